@@ -1,11 +1,27 @@
+# Each bench/*_bench.cpp is one executable linked against every module that is built; benchmarks
+# that need more (PCL, NLopt, a GL context) live in a subfolder with its own CMakeLists.txt.
+set(flowput_bench_modules)
+foreach(module perception touch surface layout calibration render sim io)
+  if(TARGET flowput_${module})
+    list(APPEND flowput_bench_modules flowput::${module})
+  endif()
+endforeach()
+
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 foreach(src ${bench_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE flowput::perception flowput::sim flowput::io benchmark::benchmark opencv_core opencv_imgproc opencv_imgcodecs)
+  target_link_libraries(${name} PRIVATE ${flowput_bench_modules} benchmark::benchmark opencv_core opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(${name} PRIVATE FLOWPUT_SHARED_DATA_DIR="${FLOWPUT_SHARED_DATA_DIR}" FLOWPUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   flowput_warnings(${name})
 endforeach()
 if(TARGET flowput_io_pcd)
   target_link_libraries(noise_compare_bench PRIVATE flowput::io_pcd)
 endif()
+
+file(GLOB bench_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${bench_dirs})
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,6 +1,7 @@
 # One library target per module folder; lower rows never include higher rows (docs/ARCHITECTURE.md).
-add_subdirectory(core)
-add_subdirectory(io)
-add_subdirectory(sim)
-add_subdirectory(perception)
-add_subdirectory(cli)
+# A module folder that does not exist yet is skipped, so modules land one at a time.
+foreach(module core io sim perception touch surface layout calibration render sensor server cli)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()

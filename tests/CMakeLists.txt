@@ -19,3 +19,11 @@ if(TARGET flowput_io_pcd)
   target_link_libraries(test_perception PRIVATE flowput::io_pcd)
   target_compile_definitions(test_perception PRIVATE FLOWPUT_HAVE_PCD=1)
 endif()
+
+# Modules from touch on: each test folder has its own CMakeLists.txt (one test executable per
+# module, flowput_test), so that modules land independently.
+foreach(module touch surface layout calibration render sensor server cli)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()

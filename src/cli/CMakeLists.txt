@@ -1,5 +1,16 @@
+# The flowput command: main.cpp dispatches to the subcommands that register themselves
+# (commands.hpp, FLOWPUT_COMMAND). A cmd_*.cpp for a module is compiled only when that module is
+# built (its name says which: cmd_<module>*.cpp, or any other name for always).
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+set(cli_modules)
+foreach(module core io sim perception touch surface layout calibration render sensor server)
+  if(TARGET flowput_${module})
+    list(APPEND cli_modules flowput::${module})
+  else()
+    list(FILTER sources EXCLUDE REGEX ".*/cmd_${module}[^/]*\\.cpp$")
+  endif()
+endforeach()
 add_executable(flowput ${sources})
-target_link_libraries(flowput PRIVATE flowput::core flowput::io flowput::sim flowput::perception nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
+target_link_libraries(flowput PRIVATE ${cli_modules} nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_definitions(flowput PRIVATE FLOWPUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 flowput_warnings(flowput)

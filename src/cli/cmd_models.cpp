@@ -30,4 +30,6 @@ int run_models(const std::vector<std::string>& args) {
   return 0;
 }
 
+FLOWPUT_COMMAND(models, "models", "models --out DIR [--unit m|mm]", "write the shipped shapes as PLY files", 30, run_models);
+
 }  // namespace flowput::cli

@@ -87,4 +87,7 @@ int run_sim(const std::vector<std::string>& args) {
   return 0;
 }
 
+FLOWPUT_COMMAND(sim, "sim", "sim SCENARIO --out DIR [--frames N] [--seed S] | sim --list",
+                "simulate a scenario, write a BOP scene; list scenarios and shapes", 10, run_sim);
+
 }  // namespace flowput::cli

@@ -145,9 +145,9 @@ int run_track(const std::vector<std::string>& args) {
   return 0;
 }
 
-int run_eval(const std::vector<std::string>& args) {
-  if (args.size() != 3 || args[0] != "track") throw UsageError("usage: flowput eval track DIR poses.jsonl");
-  const BopScene scene = BopScene::open(args[1]);
+int run_eval_track(const std::vector<std::string>& args) {
+  if (args.size() != 2) throw UsageError("usage: flowput eval track DIR poses.jsonl");
+  const BopScene scene = BopScene::open(args[0]);
   const Pose T_table_camera = camera_table(scene).inverse();
   std::vector<perception::GtPose> gt;
   for (size_t i = 0; i < scene.num_frames(); ++i) {
@@ -159,15 +159,15 @@ int run_eval(const std::vector<std::string>& args) {
       gt.push_back({f.image_id, name, T_table_camera * f.gt[k].T_camera_object, visib});
     }
   }
-  std::ifstream in(args[2]);
-  if (!in) throw InputError(args[2], "cannot open the poses file");
+  std::ifstream in(args[1]);
+  if (!in) throw InputError(args[1], "cannot open the poses file");
   std::vector<perception::EstimatedPose> est;
   std::string text;
   int line_no = 0;
   while (std::getline(in, text)) {
     ++line_no;
     if (text.empty()) continue;
-    const std::string where = args[2] + ":" + std::to_string(line_no);
+    const std::string where = args[1] + ":" + std::to_string(line_no);
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(text);
@@ -191,5 +191,8 @@ int run_eval(const std::vector<std::string>& args) {
   std::printf("%d of %zu objects tracked successfully\n", ok, results.size());
   return 0;
 }
+
+FLOWPUT_COMMAND(track, "track", "track DIR [--model NAME=FILE[:unit]] [--out F]", "recognise and track objects in a scene", 40, run_track);
+FLOWPUT_COMMAND(eval_track, "eval track", "eval track DIR poses.jsonl", "score tracking against the ground truth", 41, run_eval_track);
 
 }  // namespace flowput::cli

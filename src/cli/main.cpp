@@ -1,31 +1,30 @@
-// flowput: the command line of the FlowPut framework.
+// flowput: the command line of the FlowPut framework. The subcommands register themselves
+// (commands.hpp); this file finds the one asked for and reports its errors.
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <string>
 #include <vector>
 
 #include "cli/commands.hpp"
-#include "cli/preview.hpp"
 #include "core/error.hpp"
 
+namespace flowput::cli {
+
 namespace {
-
-const char* kUsage =
-    "usage: flowput COMMAND [ARGS]\n"
-    "\n"
-    "Commands:\n"
-    "  sim SCENARIO --out DIR [--frames N] [--seed S]   simulate a scenario, write a BOP scene\n"
-    "  sim --list                                        list the shipped scenarios and shapes\n"
-    "  preview DIR --out FILE.png [--video FILE.mp4]     contact sheet (and video) of a scene\n"
-    "  models --out DIR [--unit m|mm]                    write the shipped shapes as PLY files\n"
-    "  track DIR [--model NAME=FILE[:unit]] [--out F]    recognise and track objects in a scene\n"
-    "  eval track DIR poses.jsonl                        score tracking against the ground truth\n"
-    "\n"
-    "Run 'flowput COMMAND --help' for a command's options.\n";
-
+std::vector<Command>& registry() {
+  static std::vector<Command> r;
+  return r;
+}
 }  // namespace
 
-namespace flowput::cli {
+bool register_command(Command c) {
+  registry().push_back(std::move(c));
+  std::stable_sort(registry().begin(), registry().end(), [](const Command& a, const Command& b) { return a.order < b.order; });
+  return true;
+}
+
+const std::vector<Command>& commands() { return registry(); }
 
 int parse_int(const std::string& text, const std::string& flag, long long lo, long long hi) {
   size_t used = 0;
@@ -42,21 +41,60 @@ int parse_int(const std::string& text, const std::string& flag, long long lo, lo
 
 }  // namespace flowput::cli
 
+namespace {
+
+std::string usage() {
+  std::string u = "usage: flowput COMMAND [ARGS]\n\nCommands:\n";
+  size_t width = 0;
+  for (const auto& c : flowput::cli::commands()) width = std::max(width, c.synopsis.size());
+  width = std::min<size_t>(width, 56);
+  for (const auto& c : flowput::cli::commands()) {
+    std::string line = "  " + c.synopsis;
+    if (c.synopsis.size() > width) line += "\n  " + std::string(width, ' ');
+    else line += std::string(width - c.synopsis.size(), ' ');
+    u += line + "  " + c.summary + "\n";
+  }
+  return u + "\nRun 'flowput COMMAND --help' for a command's options.\n";
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help") {
-    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    std::fputs(usage().c_str(), argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
   }
-  const std::string cmd = argv[1];
-  const std::vector<std::string> args(argv + 2, argv + argc);
-  try {
-    if (cmd == "sim") return flowput::cli::run_sim(args);
-    if (cmd == "preview") return flowput::run_preview(args);
-    if (cmd == "models") return flowput::cli::run_models(args);
-    if (cmd == "track") return flowput::cli::run_track(args);
-    if (cmd == "eval") return flowput::cli::run_eval(args);
-    std::fprintf(stderr, "flowput: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
+  std::string cmd = argv[1];
+  int first_arg = 2;
+  const flowput::cli::Command* found = nullptr;
+  for (const auto& c : flowput::cli::commands()) {
+    if (argc > 2 && c.name == cmd + " " + argv[2]) {  // a two-word command wins
+      found = &c;
+      first_arg = 3;
+      break;
+    }
+  }
+  if (!found) {
+    for (const auto& c : flowput::cli::commands())
+      if (c.name == cmd) found = &c;
+  }
+  if (!found) {
+    bool is_group = false;
+    for (const auto& c : flowput::cli::commands()) is_group |= c.name.rfind(cmd + " ", 0) == 0;
+    if (is_group) std::fprintf(stderr, "flowput %s: expects one of:\n", cmd.c_str());
+    else std::fprintf(stderr, "flowput: unknown command '%s'\n\n", cmd.c_str());
+    if (is_group) {
+      for (const auto& c : flowput::cli::commands())
+        if (c.name.rfind(cmd + " ", 0) == 0) std::fprintf(stderr, "  flowput %s\n", c.synopsis.c_str());
+    } else {
+      std::fputs(usage().c_str(), stderr);
+    }
     return 2;
+  }
+  cmd = found->name;
+  const std::vector<std::string> args(argv + first_arg, argv + argc);
+  try {
+    return found->run(args);
   } catch (const flowput::cli::UsageError& e) {
     std::fprintf(stderr, "flowput %s: %s\n", cmd.c_str(), e.what());
     return 2;

@@ -1,5 +1,7 @@
 #include "cli/preview.hpp"
 
+#include "cli/commands.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -422,5 +424,10 @@ int run_preview(const std::vector<std::string>& args) {
   }
   return 1;
 }
+
+namespace cli {
+FLOWPUT_COMMAND(preview, "preview", "preview DIR --out FILE.png [--video FILE.mp4]", "contact sheet (and video) of a scene", 20,
+                run_preview);
+}  // namespace cli
 
 }  // namespace flowput
