@@ -35,7 +35,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
       Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
       int used = 0;
       for (const auto& p : scene) {
-        const NearestResult nn = model.nearest(T_object_table * p);
+        const NearestResult nn = model.nearest_fast(T_object_table * p);
         if (nn.index < 0 || nn.distance > cutoff) continue;
         const Eigen::Vector3d q = (T * cloud.points[static_cast<size_t>(nn.index)]).cast<double>();
         const Eigen::Vector3d n = (R * cloud.normals[static_cast<size_t>(nn.index)]).cast<double>();

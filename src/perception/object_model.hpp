@@ -16,6 +16,9 @@ namespace flowput::perception {
 struct ObjectModelConfig {
   float tracking_spacing = 0.002f;  // metres between tracking-cloud samples (§4.1.1: 2 mm)
   float fitness_spacing = 0.01f;    // metres between fitness-cloud samples (§4.1.1: 1 cm)
+  // nearest_fast()'s grid reaches this far (metres) beyond the model's bounds; farther points
+  // fall back to the k-d tree. Above the last ICP cut-off (1 cm), so the fine stage never does.
+  float fast_margin = 0.012f;
 };
 
 struct NearestResult {
@@ -39,8 +42,14 @@ class ObjectModel {
   const PointSet& fitness() const { return fitness_; }
   const Aabb& bounds() const { return bounds_; }
 
-  // The tracking-cloud point nearest to p (object frame).
+  // The tracking-cloud point nearest to p (object frame): exact, k-d tree.
   NearestResult nearest(const Eigen::Vector3f& p_object) const;
+  // The same through a precomputed grid (a discretised distance field, built on first call:
+  // ≈ 0.1–0.3 s for a tangible): start at the sample nearest to the centre of p's 2 mm cell and
+  // walk to neighbouring samples (8 nearest of each) while they are nearer to p. That ends at the
+  // exact nearest sample or at one next to it (a local minimum over the sample graph), at a small
+  // part of a k-d tree query's cost; ICP uses it. Points off the grid get nearest().
+  NearestResult nearest_fast(const Eigen::Vector3f& p_object) const;
 
  private:
   struct Index;
@@ -48,6 +57,7 @@ class ObjectModel {
   TriangleMesh mesh_;
   PointSet tracking_, fitness_;
   Aabb bounds_;
+  ObjectModelConfig cfg_;
   std::unique_ptr<Index> index_;
 };
 

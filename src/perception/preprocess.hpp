@@ -67,8 +67,9 @@ struct PreprocessResult {
 // anew costs more in page faults than the computation (measured 27 ms against 8 ms a frame in
 // the pipeline). Not shared between threads.
 struct PreprocessScratch {
-  std::vector<std::uint8_t> above, kept;
-  std::vector<std::int32_t> parent, root_of, comp_of_root, size_of, cluster_of_root;
+  std::vector<std::uint8_t> above, kept;              // per pixel
+  std::vector<std::int32_t> above_list, kept_list;   // the pixels above the table, and those kept
+  std::vector<std::int32_t> parent, root_of, comp_of_root, size_of, cluster_of_root;  // per pixel
 };
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,

@@ -54,6 +54,15 @@ struct RayGrid {
   }
 };
 
+// Every step-th point (all for step ≤ 1), spread evenly over the crop, which is in image order.
+std::vector<Eigen::Vector3f> strided(const std::vector<Eigen::Vector3f>& points, size_t step) {
+  if (step <= 1) return points;
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(points.size() / step + 1);
+  for (size_t i = step / 2; i < points.size(); i += step) out.push_back(points[i]);
+  return out;
+}
+
 }  // namespace
 
 TrackState start_track(const Pose& T_table_object, double time_s) {
@@ -164,14 +173,15 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& sc
   icp.max_iterations_per_stage = cfg.max_iterations_per_stage;
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
-    std::vector<Eigen::Vector3f> coarse;
-    const size_t step = static_cast<size_t>(std::max(1, cfg.coarse_subsample));
-    for (size_t i = 0; i < box.size(); i += step) coarse.push_back(box[i]);
+    const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
+    const std::vector<Eigen::Vector3f> coarse = strided(box, std::max(static_cast<size_t>(std::max(1, cfg.coarse_subsample)),
+                                                                      (box.size() + cap - 1) / cap));
     icp.cutoffs.assign(cfg.cutoffs.begin(), cfg.cutoffs.end() - 1);
     T = align_icp(coarse, model, T, icp).T_table_object;
   }
   icp.cutoffs = {cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back()};
-  res.icp = align_icp(box, model, T, icp);
+  const size_t fine_cap = static_cast<size_t>(std::max(1, cfg.max_fine_points));
+  res.icp = align_icp(strided(box, (box.size() + fine_cap - 1) / fine_cap), model, T, icp);
   // The confidence sees the whole scene: an occluder above the box still hides the model.
   res.confidence = confidence_of(scene, model, res.icp.T_table_object, res.icp.inlier_rms, cfg);
 

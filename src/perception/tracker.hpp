@@ -34,6 +34,13 @@ struct TrackerConfig {
   // Scene points used in all but the last stage: every n-th point of the crop (1 = all). The
   // coarse stages only need to get into the basin; the last stage uses every point.
   int coarse_subsample = 4;
+  // At most this many scene points in the last stage and in the coarse stages (an even stride
+  // through the crop). A 20 × 15 cm tangible at 95 cm is ≈ 4,000 pixels; 3-DoF point-to-plane ICP
+  // needs far fewer than that, and every point costs a k-d tree query per iteration: capping them
+  // is what keeps tracking near 0.3 ms an object. Noise of the fit shrinks as 1/√n: with 800
+  // points and 1.5 mm per-point noise, ≈ 0.05 mm — far below the rest smoothing's effect.
+  int max_fine_points = 800;
+  int max_coarse_points = 250;
   // 3 DoF (x, y, yaw) on the table instead of 6 (objects rest on the table); z and tilt stay
   // those of the previous pose. Measured in tracker_test: planar is at least as accurate.
   bool planar = true;
