@@ -40,12 +40,13 @@ cv::Mat3b panel_sheet(const std::vector<Panel>& panels, int per_row, int panel_w
 }
 
 cv::Mat3b projectability_sheet(const TableMap& map, const ProjectabilityMap& p, const ProjectabilityConfig& cfg, int panel_width) {
-  char buf[4][64];
+  char buf[5][64];
+  std::snprintf(buf[4], sizeof buf[4], "table map colour (top-down, %.0f mm cells)", map.grid.cell * 1e3);
   std::snprintf(buf[0], sizeof buf[0], "C colour edges (w %.2g)", cfg.w_smooth);
   std::snprintf(buf[1], sizeof buf[1], "L darkness (w %.2g, white %.0f)", cfg.w_light, p.white_level);
   std::snprintf(buf[2], sizeof buf[2], "D depth edges (w %.2g)", cfg.w_depth);
   std::snprintf(buf[3], sizeof buf[3], "U user mask (w %.2g)", cfg.w_user);
-  return panel_sheet({{"table map colour (top-down, 2 mm cells)", color_image(map)},
+  return panel_sheet({{buf[4], color_image(map)},
                       {"P projectability (blue good, red bad)", heat_map(p.P)},
                       {buf[0], heat_map(p.smooth, map.seen)},
                       {buf[1], heat_map(p.light, map.seen)},
