@@ -42,16 +42,23 @@ BezierLoop bezier_through(const std::vector<Eigen::Vector2f>& poly, float smooth
 
 const MaxSpaceLayer& MaxSpace::update(const ProjectabilityMap& p, const std::vector<Eigen::Vector2f>& footprint_table) {
   if (p.P.empty()) throw InputError("MaxSpace::update", "the projectability map is empty");
-  cv::Mat1b foot = cv::Mat1b::zeros(p.grid.rows, p.grid.cols);
+  if (foot_full_.rows != p.grid.rows || foot_full_.cols != p.grid.cols) {
+    foot_full_ = cv::Mat1b::zeros(p.grid.rows, p.grid.cols);
+    foot_box_ = {};
+  } else if (foot_box_.area() > 0) {
+    foot_full_(foot_box_).setTo(0);
+  }
+  foot_box_ = {};
   if (footprint_table.size() >= 3) {
     std::vector<cv::Point> pts;
     for (const auto& q : footprint_table) {
       const Eigen::Vector2f c = p.grid.to_cell(q);
       pts.emplace_back(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())));
     }
-    cv::fillPoly(foot, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+    cv::fillPoly(foot_full_, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+    foot_box_ = cv::boundingRect(pts) & cv::Rect(0, 0, p.grid.cols, p.grid.rows);
   }
-  return update(p, foot);
+  return run(p, foot_full_, foot_box_.area() > 0 ? cv::boundingRect(foot_full_(foot_box_)) + foot_box_.tl() : cv::Rect());
 }
 
 const MaxSpaceLayer& MaxSpace::update(const ProjectabilityMap& p, const cv::Mat1b& footprint) {
@@ -60,11 +67,26 @@ const MaxSpaceLayer& MaxSpace::update(const ProjectabilityMap& p, const cv::Mat1
   if (footprint.cols != g.cols || footprint.rows != g.rows)
     throw InputError("MaxSpace::update", "footprint mask is " + std::to_string(footprint.cols) + "x" + std::to_string(footprint.rows) +
                                              ", the grid " + std::to_string(g.cols) + "x" + std::to_string(g.rows));
+  return run(p, footprint, cv::boundingRect(footprint));
+}
+
+const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& footprint, const cv::Rect& fb) {
+  const TableGrid& g = p.grid;
   MaxSpaceLayer& L = layer_;
+  // Keep the grid-size buffers (a fresh 400k-cell buffer per update costs more in page faults
+  // than the rest); clear only what the last update wrote.
+  cv::Mat1b region = L.region, clip = L.clip_mask;
+  const cv::Rect last_roi = L.roi;
   L = MaxSpaceLayer{};
-  L.region = cv::Mat1b::zeros(g.rows, g.cols);
-  L.clip_mask = cv::Mat1b::zeros(g.rows, g.cols);
-  const cv::Rect fb = cv::boundingRect(footprint);
+  if (region.rows != g.rows || region.cols != g.cols) {
+    region = cv::Mat1b::zeros(g.rows, g.cols);
+    clip = cv::Mat1b::zeros(g.rows, g.cols);
+  } else if (last_roi.area() > 0) {
+    region(last_roi).setTo(0);
+    clip(last_roi).setTo(0);
+  }
+  L.region = region;
+  L.clip_mask = clip;
   if (fb.area() == 0) {
     L.reason = "the footprint has no cell on the grid";
     previous_.release();
@@ -84,18 +106,30 @@ const MaxSpaceLayer& MaxSpace::update(const ProjectabilityMap& p, const cv::Mat1
   // Max-pool P and the footprint into the ROI.
   pooled_.create(H, W);
   foot_.create(H, W);
-  for (int r = 0; r < H; ++r)
-    for (int c = 0; c < W; ++c) {
-      std::uint8_t best = 0, f = 0;
-      const int gr0 = (y0 + r) * d, gc0 = (x0 + c) * d;
-      for (int rr = gr0; rr < std::min(g.rows, gr0 + d); ++rr) {
-        const std::uint8_t* pr = p.P.ptr<std::uint8_t>(rr);
-        const std::uint8_t* fr = footprint.ptr<std::uint8_t>(rr);
-        for (int cc = gc0; cc < std::min(g.cols, gc0 + d); ++cc) best = std::max(best, pr[cc]), f = std::max(f, fr[cc]);
+  pooled_.setTo(0);
+  foot_.setTo(0);
+  const bool fast2 = d == 2 && (y0 + H) * 2 <= g.rows && (x0 + W) * 2 <= g.cols;
+  if (fast2) {
+    for (int r = 0; r < H; ++r) {
+      const std::uint8_t *p0 = p.P.ptr<std::uint8_t>(2 * (y0 + r)) + 2 * x0, *p1 = p.P.ptr<std::uint8_t>(2 * (y0 + r) + 1) + 2 * x0;
+      const std::uint8_t *f0 = footprint.ptr<std::uint8_t>(2 * (y0 + r)) + 2 * x0,
+                         *f1 = footprint.ptr<std::uint8_t>(2 * (y0 + r) + 1) + 2 * x0;
+      std::uint8_t *po = pooled_.ptr<std::uint8_t>(r), *fo = foot_.ptr<std::uint8_t>(r);
+      for (int c = 0; c < W; ++c) {
+        po[c] = std::max(std::max(p0[2 * c], p0[2 * c + 1]), std::max(p1[2 * c], p1[2 * c + 1]));
+        fo[c] = std::max(std::max(f0[2 * c], f0[2 * c + 1]), std::max(f1[2 * c], f1[2 * c + 1]));
       }
-      pooled_(r, c) = best;
-      foot_(r, c) = f;
     }
+  }
+  for (int gr = y0 * d; !fast2 && gr < std::min(g.rows, (y0 + H) * d); ++gr) {
+    const std::uint8_t* pr = p.P.ptr<std::uint8_t>(gr);
+    const std::uint8_t* fr = footprint.ptr<std::uint8_t>(gr);
+    std::uint8_t* po = pooled_.ptr<std::uint8_t>(gr / d - y0);
+    std::uint8_t* fo = foot_.ptr<std::uint8_t>(gr / d - y0);
+    const int gc_end = std::min(g.cols, (x0 + W) * d);
+    for (int pc = 0, gc = x0 * d; gc < gc_end; ++pc)
+      for (int k = 0; k < d && gc < gc_end; ++k, ++gc) po[pc] = std::max(po[pc], pr[gc]), fo[pc] = std::max(fo[pc], fr[gc]);
+  }
   const int m = static_cast<int>(std::lround(cfg_.footprint_margin / (g.cell * d)));
   if (m > 0) cv::dilate(foot_, foot_, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * m + 1, 2 * m + 1)));
 
@@ -129,8 +163,14 @@ const MaxSpaceLayer& MaxSpace::update(const ProjectabilityMap& p, const cv::Mat1
   work_.copyTo(previous_(proi));
   for (int r = L.roi.y; r < L.roi.y + L.roi.height; ++r) {
     const std::uint8_t* wr = work_.ptr<std::uint8_t>(r / d - y0);
-    std::uint8_t* out = L.region.ptr<std::uint8_t>(r);
-    for (int c = L.roi.x; c < L.roi.x + L.roi.width; ++c) out[c] = wr[c / d - x0];
+    std::uint8_t* out = L.region.ptr<std::uint8_t>(r) + L.roi.x;
+    const int n_out = L.roi.width;
+    if (d == 2 && n_out == 2 * W) {
+      for (int pc = 0; pc < W; ++pc) out[2 * pc] = out[2 * pc + 1] = wr[pc];
+      continue;
+    }
+    for (int pc = 0, c = 0; pc < W && c < n_out; ++pc)
+      for (int k = 0; k < d && c < n_out; ++k, ++c) out[c] = wr[pc];
   }
 
   // 4. Contours → low-complexity polygons (table metres).

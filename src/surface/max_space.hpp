@@ -70,11 +70,16 @@ class MaxSpace {
   // cells (255 = the tangible). Throws InputError when P is empty or the mask's size differs.
   const MaxSpaceLayer& update(const ProjectabilityMap& p, const std::vector<Eigen::Vector2f>& footprint_table);
   const MaxSpaceLayer& update(const ProjectabilityMap& p, const cv::Mat1b& footprint_cells);
+  // The layer of the last update. Its region and clip_mask share buffers with the next update's:
+  // clone() them to keep them.
   const MaxSpaceLayer& layer() const { return layer_; }
   void reset() { previous_.release(); }
 
  private:
+  const MaxSpaceLayer& run(const ProjectabilityMap& p, const cv::Mat1b& footprint, const cv::Rect& footprint_box);
   MaxSpaceConfig cfg_;
+  cv::Mat1b foot_full_;  // the polygon overload's footprint mask, and the box it last drew into
+  cv::Rect foot_box_;
   cv::Mat1b previous_;  // pooled grid: the previous region
   MaxSpaceLayer layer_;
   cv::Mat1b pooled_, free_, foot_, work_;

@@ -33,16 +33,27 @@ void check_table_map(const TableMap& map, const char* where) {
 }
 
 ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& user_mask, const ProjectabilityConfig& cfg) {
+  ProjectabilityMap out;
+  compute_projectability(map, user_mask, cfg, out);
+  return out;
+}
+
+void compute_projectability(const TableMap& map, const cv::Mat1b& user_mask, const ProjectabilityConfig& cfg, ProjectabilityMap& out) {
   check_table_map(map, "compute_projectability");
   const int cols = map.grid.cols, rows = map.grid.rows;
   if (!user_mask.empty() && (user_mask.cols != cols || user_mask.rows != rows))
     throw InputError("compute_projectability", "user mask is " + size_text(user_mask) + ", the grid " + std::to_string(cols) +
                                                    "x" + std::to_string(rows));
-  ProjectabilityMap out;
   out.grid = map.grid;
-
-  // C: Sobel per channel, the largest channel's magnitude.
-  cv::Mat gx, gy;
+  // Work buffers reused across calls of this thread (fresh 400k-cell buffers every call cost more
+  // in page faults than the computation).
+  struct Scratch {
+    cv::Mat gx, gy;
+    cv::Mat1b grey;
+    cv::Mat1f h, hx, hy;
+  };
+  thread_local Scratch scratch;
+  cv::Mat &gx = scratch.gx, &gy = scratch.gy;
   cv::Sobel(map.color, gx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
   cv::Sobel(map.color, gy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
   out.smooth.create(rows, cols);
@@ -63,7 +74,8 @@ ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& u
                cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
 
   // L: grey level, normalised to white, thresholded, inverted.
-  cv::Mat1b grey(rows, cols);
+  cv::Mat1b& grey = scratch.grey;
+  grey.create(rows, cols);
   for (int r = 0; r < rows; ++r) {
     const cv::Vec3b* cr = map.color.ptr<cv::Vec3b>(r);
     std::uint8_t* g = grey.ptr<std::uint8_t>(r);
@@ -101,14 +113,14 @@ ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& u
   }
 
   // D: Sobel of the height (unknown heights enter as the table level, and get depth_missing).
-  cv::Mat1f h;
+  cv::Mat1f& h = scratch.h;
   map.height.copyTo(h);
   cv::patchNaNs(h, 0.0);
   if (cfg.depth_blur > 0) {
     const double sigma = cfg.depth_blur / map.grid.cell;
     cv::GaussianBlur(h, h, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
   }
-  cv::Mat1f hx, hy;
+  cv::Mat1f &hx = scratch.hx, &hy = scratch.hy;
   cv::Sobel(h, hx, CV_32F, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
   cv::Sobel(h, hy, CV_32F, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
   out.depth.create(rows, cols);
@@ -123,9 +135,10 @@ ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& u
   }
 
   // U and P.
-  if (user_mask.empty())
-    out.user = cv::Mat1b::zeros(rows, cols);
-  else
+  if (user_mask.empty()) {
+    out.user.create(rows, cols);
+    out.user.setTo(0);
+  } else
     user_mask.copyTo(out.user);
   out.P.create(rows, cols);
   for (int r = 0; r < rows; ++r) {
@@ -137,7 +150,6 @@ ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& u
       P[c] = S[c] ? to_u8(cfg.w_smooth * C[c] + cfg.w_light * L[c] + cfg.w_depth * D[c] + cfg.w_user * U[c])
                   : to_u8(cfg.unseen_cost);
   }
-  return out;
 }
 
 }  // namespace flowput::surface

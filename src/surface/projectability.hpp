@@ -15,7 +15,7 @@
 // (the kernel's weights 1 2 1 sum to 4). So C = color_gain × Δ for a colour step of Δ grey levels,
 // and D = 255 × s / depth_step_full for a height step of s metres (before the optional blur).
 //
-// Pure function; deterministic.
+// Pure function; deterministic; thread-safe.
 #include <opencv2/core.hpp>
 
 #include "surface/table_map.hpp"
@@ -55,6 +55,11 @@ struct ProjectabilityMap {
 // mask is neither empty nor of the grid's size.
 ProjectabilityMap compute_projectability(const TableMap& map, const cv::Mat1b& user_mask /* empty = none */,
                                          const ProjectabilityConfig& cfg = {});
+
+// The same into `out`, reusing its buffers (for a loop over frames). Thread-safe: the work
+// buffers are per thread.
+void compute_projectability(const TableMap& map, const cv::Mat1b& user_mask, const ProjectabilityConfig& cfg,
+                            ProjectabilityMap& out);
 
 // Validates a table map's shape against its grid (InputError naming `where` and the image).
 void check_table_map(const TableMap& map, const char* where);

@@ -120,7 +120,7 @@ const ProjectabilityMap& ProjectabilityCache::update(const TableMap& fresh, cons
       if (T[c]) ++stats_.stale;
     }
   }
-  map_ = compute_projectability(merged_, user_mask, cfg_.projectability);
+  compute_projectability(merged_, user_mask, cfg_.projectability, map_);
   return map_;
 }
 

@@ -4,6 +4,7 @@
 // pixels (the floor is the larger plane in this view).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
@@ -129,8 +130,8 @@ TEST(RealDesk, PrintedDarkAndEdgesScoreBadlyBareDeskWell) {
   EXPECT_GT(mean_in(d, d.p.P, kDie), 128);
   EXPECT_GT(mean_in(d, d.p.depth, kDie), 60);  // a physical edge
   EXPECT_LT(mean_in(d, d.p.light, kDie), 40);  // the die itself is light
-  // The picture for docs/SURFACE.md (written into the build tree; docs/img has a copy).
-  cv::imwrite("tum_desk_projectability.png", projectability_sheet(d.map, d.p, {}, 420));
+  // The picture for docs/SURFACE.md (docs/img/tum_desk_projectability.png), on request only.
+  if (const char* out = std::getenv("FLOWPUT_SURFACE_PICTURE")) cv::imwrite(out, projectability_sheet(d.map, d.p, {}, 420));
 }
 
 }  // namespace
