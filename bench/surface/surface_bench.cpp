@@ -151,39 +151,39 @@ int run_interference(const std::string& dir) {
   const float px0 = kPanel[0] + 0.02f, py0 = kPanel[1] + 0.02f, px1 = kPanel[2] - 0.02f, py1 = kPanel[3] - 0.02f;
   const float dx0 = 0.066f, dx1 = 0.174f, dy0 = -0.105f, dy1 = 0.065f;  // the document's printed part
   ProjectabilityCache cache;
-  const ProjectabilityMap clean = cache.update(map(before, 0), {});
+  // Copies: the cache's map reuses its buffers on the next update.
+  const cv::Mat1b clean_P = cache.update(map(before, 0), {}).P.clone();
   before.set_projector_image(panel);
   after.set_projector_image(panel);
   // (a) projected content on the white table, frames 1..10.
-  double fresh_sum = 0, cached_sum = 0, clean_mean = mean_over(clean.P, grid, px0, py0, px1, py1);
+  double fresh_sum = 0, cached_sum = 0, clean_mean = mean_over(clean_P, grid, px0, py0, px1, py1);
   int stale_a = 0;
   TableMap shown;
-  ProjectabilityMap fresh_p, cached_p;
+  cv::Mat1b fresh_P, cached_P, noticed_P, stale;
   for (int k = 1; k <= 10; ++k) {
     shown = map(before, k);
-    fresh_p = compute_projectability(shown, {});
-    cached_p = cache.update(shown, mask);
-    fresh_sum += mean_over(fresh_p.P, grid, px0, py0, px1, py1);
-    cached_sum += mean_over(cached_p.P, grid, px0, py0, px1, py1);
+    fresh_P = compute_projectability(shown, {}).P;
+    cached_P = cache.update(shown, mask).P.clone();
+    fresh_sum += mean_over(fresh_P, grid, px0, py0, px1, py1);
+    cached_sum += mean_over(cached_P, grid, px0, py0, px1, py1);
     stale_a = std::max(stale_a, cache.stats().stale);
   }
   // (b) the document appears at frame 11 under the panel.
   int noticed = -1;
   double doc_before = mean_over(cache.map().P, grid, dx0, dy0, dx1, dy1), doc_after = 0;
-  ProjectabilityMap noticed_p;
   for (int k = 11; k <= 20; ++k) {
     const ProjectabilityMap& p = cache.update(map(after, k), mask);
     const double m = mean_over(p.P, grid, dx0, dy0, dx1, dy1);
-    if (noticed < 0 && m > 100) noticed = k - 11 + 1, doc_after = m, noticed_p = p;
+    if (noticed < 0 && m > 100) noticed = k - 11 + 1, doc_after = m, noticed_P = p.P.clone(), stale = cache.stale().clone();
   }
   const int stale_b = cache.stats().stale;
   cv::imwrite(dir + "/surface_interference.png",
-              panel_sheet({{"clean map P (nothing projected)", heat_map(clean.P)},
-                           {"colour camera with the panel projected", color_image(shown)},
-                           {"P computed afresh: chases its own tail", heat_map(fresh_p.P)},
-                           {"P from the cache: unchanged", heat_map(cached_p.P)},
-                           {"document slid under the panel: cache P", heat_map(noticed_p.P.empty() ? cache.map().P : noticed_p.P)},
-                           {"stale cells (IR changed under projection)", heat_map(cache.stale())}},
+              panel_sheet({{"1 clean P, nothing projected", heat_map(clean_P)},
+                           {"2 colour map, panel projected", color_image(shown)},
+                           {"3 P afresh: chases its tail", heat_map(fresh_P)},
+                           {"4 P from the cache", heat_map(cached_P)},
+                           {"5 document put under: cache P", heat_map(noticed_P.empty() ? cache.map().P : noticed_P)},
+                           {"6 stale: IR changed", heat_map(stale.empty() ? cache.stale() : stale)}},
                           3, 300));
   std::ofstream md(dir + "/interference.md");
   char buf[2048];

@@ -58,6 +58,7 @@ class ProjectabilityCache {
   // sizes that do not match the map's grid.
   const ProjectabilityMap& update(const TableMap& fresh, const cv::Mat1b& projected, const cv::Mat1b& user_mask = {});
 
+  // The map of the last update. Its images are reused by the next update: clone() to keep them.
   const ProjectabilityMap& map() const { return map_; }
   const TableMap& merged() const { return merged_; }  // the map P was computed from
   const cv::Mat1b& stale() const { return stale_; }   // 255: changed under projection, not yet seen clean
