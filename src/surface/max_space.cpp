@@ -90,11 +90,15 @@ const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& 
   if (fb.area() == 0) {
     L.reason = "the footprint has no cell on the grid";
     previous_.release();
+    last_proi_ = {};
     return L;
   }
   const int d = std::max(1, cfg_.downsample);
   const int pcols = (g.cols + d - 1) / d, prows = (g.rows + d - 1) / d;
-  if (previous_.cols != pcols || previous_.rows != prows) previous_ = cv::Mat1b::zeros(prows, pcols);
+  if (previous_.cols != pcols || previous_.rows != prows) {
+    previous_ = cv::Mat1b::zeros(prows, pcols);
+    last_proi_ = {};
+  }
   // ROI in pooled cells.
   const int reach = static_cast<int>(std::ceil((cfg_.max_reach + cfg_.footprint_margin) / (g.cell * d)));
   const int x0 = std::max(0, fb.x / d - reach), y0 = std::max(0, fb.y / d - reach);
@@ -159,8 +163,9 @@ const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& 
     work_ |= foot_;  // erosion at the ROI's edge must not eat into the footprint
   }
   // Remember, and write the region at grid resolution.
-  previous_.setTo(0);
+  if (last_proi_.area() > 0) previous_(last_proi_ & cv::Rect(0, 0, pcols, prows)).setTo(0);
   work_.copyTo(previous_(proi));
+  last_proi_ = proi;
   for (int r = L.roi.y; r < L.roi.y + L.roi.height; ++r) {
     const std::uint8_t* wr = work_.ptr<std::uint8_t>(r / d - y0);
     std::uint8_t* out = L.region.ptr<std::uint8_t>(r) + L.roi.x;

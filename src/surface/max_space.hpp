@@ -73,7 +73,10 @@ class MaxSpace {
   // The layer of the last update. Its region and clip_mask share buffers with the next update's:
   // clone() them to keep them.
   const MaxSpaceLayer& layer() const { return layer_; }
-  void reset() { previous_.release(); }
+  void reset() {
+    previous_.release();
+    last_proi_ = {};
+  }
 
  private:
   const MaxSpaceLayer& run(const ProjectabilityMap& p, const cv::Mat1b& footprint, const cv::Rect& footprint_box);
@@ -81,6 +84,7 @@ class MaxSpace {
   cv::Mat1b foot_full_;  // the polygon overload's footprint mask, and the box it last drew into
   cv::Rect foot_box_;
   cv::Mat1b previous_;  // pooled grid: the previous region
+  cv::Rect last_proi_;  // where previous_ was written
   MaxSpaceLayer layer_;
   cv::Mat1b pooled_, free_, foot_, work_;
   cv::Mat1i labels_;
