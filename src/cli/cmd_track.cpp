@@ -9,12 +9,10 @@
 
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
-#include "core/depth_cloud.hpp"
+#include "cli/scene_input.hpp"
 #include "core/error.hpp"
 #include "io/bop_scene.hpp"
-#include "io/mesh_io.hpp"
 #include "perception/pipeline.hpp"
-#include "perception/table_plane.hpp"
 #include "perception/track_eval.hpp"
 
 namespace flowput::cli {
@@ -44,31 +42,6 @@ Pose from_row_major(const nlohmann::json& j, const std::string& where) {
   return T;
 }
 
-struct ModelArg {
-  std::string name, file, unit = "m";
-};
-
-ModelArg parse_model_arg(const std::string& a) {
-  const auto eq = a.find('=');
-  if (eq == std::string::npos || eq == 0) throw UsageError("--model expects NAME=FILE[:unit], got '" + a + "'");
-  ModelArg m{a.substr(0, eq), a.substr(eq + 1)};
-  const auto colon = m.file.rfind(':');
-  if (colon != std::string::npos && m.file.find('/', colon) == std::string::npos) {
-    m.unit = m.file.substr(colon + 1);
-    m.file = m.file.substr(0, colon);
-  }
-  return m;
-}
-
-// T_camera_table from the scene when it has one, else fitted to the first frame.
-Pose camera_table(const BopScene& scene) {
-  if (!scene.info().T_camera_table.isApprox(Pose::Identity())) return scene.info().T_camera_table;
-  const BopFrame f = scene.read_frame(0);
-  const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(f.depth, f.camera), {});
-  if (!fit.ok) throw InputError(scene.dir().string(), "no table plane in the scene file and none found in frame 0: " + fit.reason);
-  return fit.T_camera_table;
-}
-
 }  // namespace
 
 int run_track(const std::vector<std::string>& args) {
@@ -92,18 +65,7 @@ int run_track(const std::vector<std::string>& args) {
   if (dir.empty()) throw UsageError(kTrackUsage);
   const BopScene scene = BopScene::open(dir);
   if (scene.num_frames() == 0) throw InputError(dir, "the scene has no frames");
-  if (models.empty())
-    for (const auto& m : scene.info().objects)
-      if (!m.model_file.empty()) models.push_back({m.name.empty() ? "obj_" + std::to_string(m.obj_id) : m.name, (scene.dir() / m.model_file).string(), "mm"});
-  if (models.empty()) throw UsageError("the scene names no models: give them with --model NAME=FILE[:unit]");
-
-  perception::ModelDatabase db;
-  for (const auto& m : models) {
-    if (db.find(m.name) >= 0) continue;  // several copies of one model share its entry
-    MeshLoadOptions opt;
-    opt.unit = parse_length_unit(m.unit);
-    db.add(perception::ObjectModel(m.name, load_mesh(m.file, opt)));
-  }
+  const perception::ModelDatabase db = load_models(models, scene);
   const Pose T_camera_table = camera_table(scene);
   const BopFrame first = scene.read_frame(0);
   perception::Perception perception(db, first.camera, T_camera_table.inverse());

@@ -189,6 +189,15 @@ float axial_sigma(const DepthNoiseConfig& cfg, float z_m, float cos_incidence, f
   return SigmaModel(cfg)(z_m, cos_incidence, radial_norm_value * radial_norm_value);
 }
 
+std::vector<Eigen::Vector2f> axial_sigma_table(const DepthNoiseConfig& cfg, float z_min_m, float z_max_m, int n) {
+  std::vector<Eigen::Vector2f> t;
+  for (int i = 0; i < n; ++i) {
+    const float z = z_min_m + (z_max_m - z_min_m) * static_cast<float>(i) / static_cast<float>(std::max(n - 1, 1));
+    t.emplace_back(z, axial_sigma(cfg, z, 1.0f, 0.0f));
+  }
+  return t;
+}
+
 float radial_norm(const CameraModel& camera, float u, float v) {
   const double rx = std::max(camera.cx, camera.width - 1 - camera.cx);
   const double ry = std::max(camera.cy, camera.height - 1 - camera.cy);

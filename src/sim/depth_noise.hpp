@@ -19,6 +19,7 @@
 //
 // Thread safety: pure functions of their arguments; no shared state.
 #include <cstdint>
+#include <vector>
 
 #include "core/camera_model.hpp"
 #include "core/image.hpp"
@@ -82,6 +83,11 @@ DepthNoiseConfig kinect_v1_like();
 // Axial σ (metres) at depth z_m (metres), |cos| of the incidence angle (0..1) and normalised
 // radial distance (0..1, see DepthNoiseConfig::radial_gain). Ignores `enabled`.
 float axial_sigma(const DepthNoiseConfig& cfg, float z_m, float cos_incidence, float radial_norm);
+
+// (range z, σ) pairs (metres) of axial_sigma at the image centre and normal incidence, n of them
+// evenly from z_min_m to z_max_m: the noise model as a table, for code that must not depend on
+// the simulator (touch::DepthSigmaTable). Precondition: n >= 2.
+std::vector<Eigen::Vector2f> axial_sigma_table(const DepthNoiseConfig& cfg, float z_min_m = 0.5f, float z_max_m = 4.5f, int n = 17);
 
 // Normalised radial distance of pixel (u, v) of `camera` (0 at the principal point, 1 at the
 // farthest image corner).

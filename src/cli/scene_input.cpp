@@ -1,0 +1,46 @@
+#include "cli/scene_input.hpp"
+
+#include "cli/commands.hpp"
+#include "core/depth_cloud.hpp"
+#include "core/error.hpp"
+#include "io/mesh_io.hpp"
+#include "perception/table_plane.hpp"
+
+namespace flowput::cli {
+
+ModelArg parse_model_arg(const std::string& a) {
+  const auto eq = a.find('=');
+  if (eq == std::string::npos || eq == 0) throw UsageError("--model expects NAME=FILE[:unit], got '" + a + "'");
+  ModelArg m{a.substr(0, eq), a.substr(eq + 1)};
+  const auto colon = m.file.rfind(':');
+  if (colon != std::string::npos && m.file.find('/', colon) == std::string::npos) {
+    m.unit = m.file.substr(colon + 1);
+    m.file = m.file.substr(0, colon);
+  }
+  return m;
+}
+
+perception::ModelDatabase load_models(std::vector<ModelArg> models, const BopScene& scene) {
+  if (models.empty())
+    for (const auto& m : scene.info().objects)
+      if (!m.model_file.empty()) models.push_back({m.name.empty() ? "obj_" + std::to_string(m.obj_id) : m.name, (scene.dir() / m.model_file).string(), "mm"});
+  if (models.empty()) throw UsageError("the scene names no models: give them with --model NAME=FILE[:unit]");
+  perception::ModelDatabase db;
+  for (const auto& m : models) {
+    if (db.find(m.name) >= 0) continue;
+    MeshLoadOptions opt;
+    opt.unit = parse_length_unit(m.unit);
+    db.add(perception::ObjectModel(m.name, load_mesh(m.file, opt)));
+  }
+  return db;
+}
+
+Pose camera_table(const BopScene& scene) {
+  if (!scene.info().T_camera_table.isApprox(Pose::Identity())) return scene.info().T_camera_table;
+  const BopFrame f = scene.read_frame(0);
+  const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(f.depth, f.camera), {});
+  if (!fit.ok) throw InputError(scene.dir().string(), "no table plane in the scene file and none found in frame 0: " + fit.reason);
+  return fit.T_camera_table;
+}
+
+}  // namespace flowput::cli

@@ -1,0 +1,299 @@
+#include "touch/touch_contacts.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace flowput::touch {
+
+float DepthSigmaTable::operator()(float z) const {
+  if (samples.empty()) throw std::invalid_argument("DepthSigmaTable: no samples");
+  if (z <= samples.front().x()) return samples.front().y();
+  for (size_t i = 1; i < samples.size(); ++i)
+    if (z <= samples[i].x()) {
+      const Eigen::Vector2f& a = samples[i - 1];
+      const Eigen::Vector2f& b = samples[i];
+      const float t = b.x() > a.x() ? (z - a.x()) / (b.x() - a.x()) : 1.0f;
+      return a.y() + t * (b.y() - a.y());
+    }
+  return samples.back().y();
+}
+
+const char* to_string(SurfaceKind k) { return k == SurfaceKind::table ? "table" : "object"; }
+
+ContactCamera ContactCamera::from(const CameraModel& camera, const Pose& T_table_camera) {
+  ContactCamera c;
+  c.position_table = T_table_camera.translation();
+  c.focal_px = static_cast<float>(0.5 * (camera.fx + camera.fy));
+  return c;
+}
+
+namespace {
+
+// Points hashed into cubic cells of `cell` metres, for radius queries up to `cell`.
+class Grid {
+ public:
+  Grid(float cell, const std::vector<Eigen::Vector3f>& pts, const std::vector<int>& which) : cell_(cell), pts_(pts) {
+    for (int i : which) cells_[key(cell_of(pts[static_cast<size_t>(i)]))].push_back(i);
+  }
+  template <typename F>
+  void near(const Eigen::Vector3f& p, float radius, F&& f) const {
+    const Eigen::Vector3i c = cell_of(p);
+    const float r2 = radius * radius;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (int j : it->second)
+            if ((pts_[static_cast<size_t>(j)] - p).squaredNorm() <= r2) f(j);
+        }
+  }
+
+ private:
+  Eigen::Vector3i cell_of(const Eigen::Vector3f& p) const { return (p / cell_).array().floor().cast<int>(); }
+  static long long key(const Eigen::Vector3i& c) {
+    return (static_cast<long long>(c.x() & 0x1fffff) << 42) | (static_cast<long long>(c.y() & 0x1fffff) << 21) |
+           static_cast<long long>(c.z() & 0x1fffff);
+  }
+  float cell_;
+  const std::vector<Eigen::Vector3f>& pts_;
+  std::unordered_map<long long, std::vector<int>> cells_;
+};
+
+int find_root(std::vector<int>& parent, int i) {
+  while (parent[static_cast<size_t>(i)] != i) {
+    parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    i = parent[static_cast<size_t>(i)];
+  }
+  return i;
+}
+
+// Where one body point is relative to the surfaces: its nearest candidate surface (-1 table,
+// else an index into the live objects) and the distance, or explained / free.
+struct PointClass {
+  enum Kind { free, candidate, explained } kind = free;
+  int surface = -1;
+  float distance = 0;
+};
+
+struct LiveObject {
+  const perception::TrackedObject* track;
+  const perception::ObjectModel* model;
+  Pose T_object_table;
+  Aabb box;  // model bounds grown by area_distance, object frame
+};
+
+bool in_box(const Aabb& b, const Eigen::Vector3f& p) { return (p.array() >= b.min.array()).all() && (p.array() <= b.max.array()).all(); }
+
+// Signed distance of p (object frame) to the model surface: point-to-plane at the nearest sample
+// when it is close (the samples are 2 mm apart), else point-to-point with the sign of the plane.
+float model_distance(const perception::ObjectModel& m, const Eigen::Vector3f& p, int* sample) {
+  const perception::NearestResult nr = m.nearest(p);
+  if (nr.index < 0) return std::numeric_limits<float>::infinity();
+  *sample = nr.index;
+  const Eigen::Vector3f& q = m.tracking().points[static_cast<size_t>(nr.index)];
+  const Eigen::Vector3f& n = m.tracking().normals[static_cast<size_t>(nr.index)];
+  const float plane = (p - q).dot(n);
+  if (nr.distance < 0.004f) return plane;
+  return plane >= 0 ? nr.distance : -nr.distance;
+}
+
+}  // namespace
+
+ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, const std::vector<perception::TrackedObject>& objects,
+                            const perception::ModelDatabase& db, const ContactCamera& camera, const ContactConfig& cfg) {
+  ContactResult out;
+  std::vector<LiveObject> live;
+  for (const auto& o : objects) {
+    if (o.status == perception::TrackStatus::lost) continue;
+    if (o.model < 0 || static_cast<size_t>(o.model) >= db.size())
+      throw std::invalid_argument("find_contacts: object " + std::to_string(o.id) + " has model index " + std::to_string(o.model) +
+                                  ", the database has " + std::to_string(db.size()));
+    const perception::ObjectModel& m = db.model(static_cast<size_t>(o.model));
+    Aabb b = m.bounds();
+    b.min -= Eigen::Vector3f::Constant(cfg.area_distance);
+    b.max += Eigen::Vector3f::Constant(cfg.area_distance);
+    live.push_back({&o, &m, o.T_table_object.inverse(), b});
+  }
+
+  for (size_t bi = 0; bi < bodies.size(); ++bi) {
+    const std::vector<Eigen::Vector3f>& pts = bodies[bi].points_table;
+    const int n = static_cast<int>(pts.size());
+    out.stats.body_points += n;
+    if (n == 0) continue;
+    // 1. Classify every point against the table and the objects near it.
+    std::vector<PointClass> cls(static_cast<size_t>(n));
+    std::vector<int> candidates, free_pts;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = pts[static_cast<size_t>(i)];
+      if (!p.allFinite()) {
+        cls[static_cast<size_t>(i)].kind = PointClass::explained;
+        continue;
+      }
+      const float range = (p - camera.position_table).norm();
+      const float explain = cfg.explain_sigmas * cfg.sigma(range) * cfg.incidence_gain;
+      PointClass c;
+      c.surface = -1;
+      c.distance = p.z();
+      for (size_t k = 0; k < live.size() && c.kind != PointClass::explained; ++k) {
+        const Eigen::Vector3f q = live[k].T_object_table * p;
+        if (!in_box(live[k].box, q)) continue;
+        int sample = -1;
+        const float d = model_distance(*live[k].model, q, &sample);
+        if (d < explain) {  // on the surface, or inside: the object's own point (or noise)
+          c.kind = PointClass::explained;
+        } else if (d < c.distance) {
+          c.distance = d;
+          c.surface = static_cast<int>(k);
+        }
+      }
+      if (c.kind != PointClass::explained) c.kind = c.distance < cfg.area_distance ? PointClass::candidate : PointClass::free;
+      cls[static_cast<size_t>(i)] = c;
+      if (c.kind == PointClass::candidate) candidates.push_back(i);
+      else if (c.kind == PointClass::free) free_pts.push_back(i);
+    }
+    out.stats.explained_points += n - static_cast<int>(candidates.size() + free_pts.size());
+    out.stats.candidate_points += static_cast<int>(candidates.size());
+    if (candidates.empty()) continue;
+
+    // 2. Touched areas: candidates of the same surface within area_link of each other.
+    std::vector<int> parent(static_cast<size_t>(n));
+    std::iota(parent.begin(), parent.end(), 0);
+    const Grid cand_grid(cfg.area_link, pts, candidates);
+    for (int i : candidates)
+      cand_grid.near(pts[static_cast<size_t>(i)], cfg.area_link, [&](int j) {
+        if (cls[static_cast<size_t>(j)].surface != cls[static_cast<size_t>(i)].surface) return;
+        const int a = find_root(parent, i), b = find_root(parent, j);
+        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+      });
+    std::unordered_map<int, std::vector<int>> areas;
+    for (int i : candidates) areas[find_root(parent, i)].push_back(i);
+    const Grid free_grid(cfg.attach_distance, pts, free_pts);
+
+    for (auto& [root, area] : areas) {
+      ++out.stats.areas;
+      const int surface = cls[static_cast<size_t>(area.front())].surface;
+      // 3. Its lowest points and the fingertip's cap above them.
+      std::vector<float> ds;
+      ds.reserve(area.size());
+      for (int i : area) ds.push_back(cls[static_cast<size_t>(i)].distance);
+      std::vector<float> sorted = ds;
+      const size_t rank = std::min(static_cast<size_t>(std::max(cfg.clearance_rank, 0)), sorted.size() - 1);
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(rank), sorted.end());
+      const float clearance = sorted[rank];
+      std::vector<int> tip;
+      Eigen::Vector3f tip_centroid = Eigen::Vector3f::Zero();
+      for (size_t a = 0; a < area.size(); ++a)
+        if (ds[a] <= clearance + cfg.fingertip_radius) {
+          tip.push_back(area[a]);
+          tip_centroid += pts[static_cast<size_t>(area[a])];
+        }
+      tip_centroid /= static_cast<float>(tip.size());
+      const float range = (tip_centroid - camera.position_table).norm();
+      const float pixel = range / camera.focal_px;  // metres a pixel covers at that range
+      const float px_area = pixel * pixel;
+      if (static_cast<float>(tip.size()) * px_area < cfg.min_tip_area) {
+        ++out.stats.rejected_small;
+        continue;
+      }
+      if (static_cast<float>(tip.size()) * px_area > cfg.max_tip_area) {
+        ++out.stats.rejected_large;
+        continue;
+      }
+      // 4. Attached to the rest of the body?
+      bool attached = false;
+      for (int i : area) {
+        free_grid.near(pts[static_cast<size_t>(i)], cfg.attach_distance, [&](int) { attached = true; });
+        if (attached) break;
+      }
+      if (!attached) {
+        ++out.stats.rejected_detached;
+        continue;
+      }
+      // 5. The touch point: the surface point closest to the fingertip's centre.
+      TouchContact c;
+      c.body = static_cast<int>(bi);
+      c.clearance = clearance;
+      c.range = range;
+      c.sigma = cfg.sigma(range) * cfg.incidence_gain;
+      c.area_points = static_cast<int>(area.size());
+      c.tip_points = static_cast<int>(tip.size());
+      const Eigen::Vector3f to_camera = (camera.position_table - tip_centroid).normalized();
+      c.fingertip_table = tip_centroid - 0.5f * cfg.fingertip_radius * to_camera;
+      if (surface < 0) {
+        c.surface = SurfaceKind::table;
+        c.point_table = Eigen::Vector3f(c.fingertip_table.x(), c.fingertip_table.y(), 0.0f);
+        c.point_object = c.point_table;
+        c.normal_table = Eigen::Vector3f::UnitZ();
+        c.tip_height = c.fingertip_table.z();
+      } else {
+        const LiveObject& lo = live[static_cast<size_t>(surface)];
+        c.surface = SurfaceKind::object;
+        c.object_id = lo.track->id;
+        c.model = lo.track->model;
+        c.model_name = lo.track->model_name;
+        Eigen::Vector3f f_obj = lo.T_object_table * c.fingertip_table;
+        perception::NearestResult nr = lo.model->nearest(f_obj);
+        // A side seen edge-on: the camera sees the finger's top and none of its underside, so the
+        // area's closest points (within σ of its clearance) are the top of the fingertip.
+        const Eigen::Vector3f n_table = lo.track->T_table_object.linear() * lo.model->tracking().normals[static_cast<size_t>(nr.index)];
+        if (std::abs(n_table.dot(to_camera)) < cfg.side_view_cos) {
+          Eigen::Vector3f m = Eigen::Vector3f::Zero();
+          int k = 0;
+          for (size_t a = 0; a < area.size(); ++a)
+            if (ds[a] <= clearance + c.sigma) m += pts[static_cast<size_t>(area[a])], ++k;
+          // Those are the finger's top: its centre lies a radius below them, away from the camera.
+          c.fingertip_table = m / static_cast<float>(std::max(k, 1)) - cfg.fingertip_radius * to_camera;
+          f_obj = lo.T_object_table * c.fingertip_table;
+          nr = lo.model->nearest(f_obj);
+        }
+        const Eigen::Vector3f& q = lo.model->tracking().points[static_cast<size_t>(nr.index)];
+        const Eigen::Vector3f& nq = lo.model->tracking().normals[static_cast<size_t>(nr.index)];
+        // Onto the sample's tangent plane, but no farther from the sample than the cloud's spacing.
+        Eigen::Vector3f p_obj = f_obj - (f_obj - q).dot(nq) * nq;
+        if ((p_obj - q).norm() > 0.002f) p_obj = q + (p_obj - q).normalized() * 0.002f;
+        c.tip_height = (f_obj - q).dot(nq);
+        c.sample = nr.index;
+        c.triangle = lo.model->tracking().triangles.empty() ? -1 : lo.model->tracking().triangles[static_cast<size_t>(nr.index)];
+        c.point_object = p_obj;
+        c.point_table = lo.track->T_table_object * p_obj;
+        c.normal_table = lo.track->T_table_object.linear() * nq;
+      }
+      // 6. The finger's direction: principal axis of the body near the tip, pointing at the tip.
+      std::vector<Eigen::Vector3f> near_pts;
+      const float fl2 = cfg.finger_length * cfg.finger_length;
+      for (const auto& p : pts)
+        if (p.allFinite() && (p - tip_centroid).squaredNorm() <= fl2) near_pts.push_back(p);
+      if (near_pts.size() >= 10) {
+        Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+        for (const auto& p : near_pts) mean += p;
+        mean /= static_cast<float>(near_pts.size());
+        Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+        for (const auto& p : near_pts) cov += (p - mean) * (p - mean).transpose();
+        cov /= static_cast<float>(near_pts.size());
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es(cov);
+        const float l1 = std::max(es.eigenvalues()(2), 0.0f), l2 = std::max(es.eigenvalues()(1), 1e-12f);
+        Eigen::Vector3f dir = es.eigenvectors().col(2);
+        if (dir.dot(tip_centroid - mean) < 0) dir = -dir;
+        if (std::sqrt(l1 / l2) >= cfg.min_finger_elongation) {
+          float s_max = -std::numeric_limits<float>::infinity();
+          for (const auto& p : near_pts) s_max = std::max(s_max, (p - mean).dot(dir));
+          c.has_finger = true;
+          c.finger_dir = dir;
+          c.finger_tip = mean + s_max * dir;
+          c.finger_base = c.finger_tip - cfg.finger_length * dir;
+        }
+      }
+      out.contacts.push_back(c);
+    }
+  }
+  return out;
+}
+
+}  // namespace flowput::touch

@@ -1,0 +1,119 @@
+#pragma once
+// Touch contacts (§4.4): where the body clusters (arms and hands) come close to the table plane or
+// to a tracked object's posed model surface, as touch candidates of fingertip size.
+//
+// For every point of a body cluster, its distance to the table (z) and to each tracked object
+// near it (nearest sample of the 2 mm model cloud, point-to-plane). Points on an object's surface
+// (|d| within explain_sigmas σ) are the object's own points — a hand touching an object merges
+// with it into one cluster — and are set aside. The other points within area_distance of a
+// surface are grouped into touched areas (area_link apart, §4.4: 1 cm); an area is kept when
+//  - its tip (the points within fingertip_radius above its lowest ones) covers a fingertip's area
+//    (§4.4: 5–50 points at 2–2.5 mm; here an area in m², turned into a pixel count at the area's
+//    range through the camera's focal length, so it scales with distance and resolution);
+//  - it is attached to the rest of the body (a point farther than area_distance from every
+//    surface lies within attach_distance): flying pixels along an object's rim are not.
+// A camera above sees a fingertip's top, never its underside: the lowest points of a touching
+// finger lie about one fingertip radius above the surface. So each contact carries its
+// `clearance` (a low order statistic of the area's distances) and the σ of the depth noise there;
+// whether that is a touch or a hover is the tracker's decision (touch_tracker.hpp: thresholds from
+// the noise model, with hysteresis).
+//
+// The touch point is the surface point closest to the fingertip's estimated centre: the tip's
+// centroid moved back by half a fingertip radius along the view ray (a hemisphere's surface
+// centroid lies r/2 from its centre), then projected onto the table or the model surface. On a
+// side seen edge-on the camera sees the finger's top, so there the fingertip's centre is a radius
+// below the area's closest points (within σ of its clearance), away from the camera.
+//
+// Frames: table frame (z up, z = 0 the table top) unless a name says _object; metres.
+// Pure function; safe to call concurrently with the same database.
+#include <string>
+#include <vector>
+
+#include "core/camera_model.hpp"
+#include "core/pose.hpp"
+#include "perception/pipeline.hpp"
+
+namespace flowput::touch {
+
+// Axial depth noise σ(z) of the camera as a table of (range z in metres, σ in metres), linearly
+// interpolated and held constant beyond its ends. The default samples the Kinect v2 model of the
+// simulator (src/sim/depth_noise.hpp: 0.5 mm + 0.8 mm/m · z at the image centre, normal
+// incidence); sim::axial_sigma_table() builds it from any sim::DepthNoiseConfig.
+struct DepthSigmaTable {
+  std::vector<Eigen::Vector2f> samples = {{0.5f, 0.0009f}, {1.0f, 0.0013f}, {2.0f, 0.0021f}, {4.5f, 0.0041f}};
+  // σ at range z (metres). Throws std::invalid_argument when the table is empty.
+  float operator()(float z) const;
+};
+
+struct ContactConfig {
+  DepthSigmaTable sigma;
+  // The noise on a fingertip is that of a curved surface seen obliquely: σ(z) × this
+  // (the simulator's 1/cos θ, at θ ≈ 60° — the rim of the visible cap).
+  float incidence_gain = 2.0f;
+  float explain_sigmas = 3.0f;         // |d| within this many σ of a tracked model: the object's own point
+  float area_distance = 0.03f;         // metres: points nearer a surface than this are candidates
+  float area_link = 0.01f;             // metres between points of one touched area (§4.4: 1 cm)
+  float fingertip_radius = 0.009f;     // metres (§4.4: 16–20 mm fingertips)
+  // Fingertip-sized tips (§4.4: 5–50 points at 2–2.5 mm resolution, i.e. 5 × (2.25 mm)² to
+  // 50 × (2.25 mm)² of surface seen from above), turned into points at each area's range.
+  float min_tip_area = 2.5e-5f;        // m²
+  float max_tip_area = 4.0e-4f;        // m² (a 16 mm finger end seen slanted: about 16 × 22 mm)
+  // A surface whose normal is within acos(side_view_cos) of perpendicular to the view is a side:
+  // its touch point comes from the area's closest points instead of the fingertip's cap.
+  float side_view_cos = 0.5f;
+  float attach_distance = 0.02f;       // metres from the area to the free part of its body
+  int clearance_rank = 2;              // the clearance is the k-th smallest distance (0 = the smallest): robust to a flying pixel
+  // Finger direction: principal axis of the body's points within this radius of the tip.
+  float finger_length = 0.05f;         // metres
+  float min_finger_elongation = 3.0f;  // largest / second principal extent for a direction to count
+};
+
+enum class SurfaceKind { table, object };
+const char* to_string(SurfaceKind k);
+
+struct TouchContact {
+  int body = -1;                        // index into FrameResult::bodies
+  SurfaceKind surface = SurfaceKind::table;
+  int object_id = 0;                    // TrackedObject::id when surface == object
+  int model = -1;                       // ModelDatabase index, -1 for the table
+  std::string model_name;
+  Eigen::Vector3f point_table = Eigen::Vector3f::Zero();   // touch point on the surface
+  Eigen::Vector3f point_object = Eigen::Vector3f::Zero();  // the same in the object frame (= table frame for the table)
+  Eigen::Vector3f normal_table = Eigen::Vector3f::UnitZ(); // surface normal there
+  int sample = -1;                      // nearest tracking-cloud sample (objects), -1 for the table
+  int triangle = -1;                    // its source triangle
+  Eigen::Vector3f fingertip_table = Eigen::Vector3f::Zero();  // estimated fingertip centre
+  float clearance = 0;                  // metres between the area's lowest points and the surface
+  float tip_height = 0;                 // metres from the surface to the estimated fingertip centre
+  float sigma = 0;                      // metres: σ of the depth noise on the fingertip (incidence_gain applied)
+  float range = 0;                      // metres from the camera
+  int area_points = 0, tip_points = 0;
+  bool has_finger = false;              // the finger's direction could be measured
+  Eigen::Vector3f finger_tip = Eigen::Vector3f::Zero();   // the finger's end (table frame)
+  Eigen::Vector3f finger_base = Eigen::Vector3f::Zero();  // finger_length back along it
+  Eigen::Vector3f finger_dir = Eigen::Vector3f::Zero();   // unit, base → tip
+};
+
+struct ContactStats {
+  int body_points = 0, explained_points = 0, candidate_points = 0;
+  int areas = 0, rejected_small = 0, rejected_large = 0, rejected_detached = 0;
+};
+
+struct ContactResult {
+  std::vector<TouchContact> contacts;
+  ContactStats stats;
+};
+
+// The camera as the contact search needs it: where it is and its focal length in pixels.
+struct ContactCamera {
+  Eigen::Vector3f position_table = Eigen::Vector3f(0.0f, -0.05f, 0.95f);
+  float focal_px = 366.0f;
+  static ContactCamera from(const CameraModel& camera, const Pose& T_table_camera);
+};
+
+// `objects` with status lost are ignored. An empty body or one far from everything gives no
+// contacts. Throws std::invalid_argument for an object whose model index is not in `db`.
+ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, const std::vector<perception::TrackedObject>& objects,
+                            const perception::ModelDatabase& db, const ContactCamera& camera, const ContactConfig& cfg = {});
+
+}  // namespace flowput::touch

@@ -1,0 +1,96 @@
+#pragma once
+// Touch tracking (§4.4): contacts of successive frames → touches with stable ids and down, move
+// and up events.
+//
+//  - Touch or hover: a contact is pressed when its clearance (touch_contacts.hpp) is at most
+//    fingertip_clearance + down_sigmas · σ and stays pressed while it is at most
+//    fingertip_clearance + up_sigmas · σ (hysteresis: up_sigmas > down_sigmas), with σ the depth
+//    noise at the fingertip. The thresholds follow the noise model, not a number picked by hand.
+//  - A touch goes down after frames_to_down consecutive pressed frames and up after frames_to_up
+//    consecutive frames without a pressed contact: a single noisy frame neither starts nor ends
+//    a touch.
+//  - Each touch belongs to a body (a hand and its arm); bodies are followed from frame to frame
+//    by the nearest centroid, so two hands keep their touches apart.
+//  - Position smoothing: the One-Euro filter (Casiez et al., CHI 2012) — an exponential filter
+//    whose cut-off rises with speed, so a resting finger is steady and a swipe does not lag.
+//
+// Not thread-safe: one TouchTracker per camera, fed in time order.
+#include <string>
+#include <vector>
+
+#include "touch/touch_contacts.hpp"
+
+namespace flowput::touch {
+
+struct TouchTrackerConfig {
+  // Metres: where the lowest visible points of a touching fingertip lie above the surface — about
+  // its radius, since a camera above sees only its top half (§4.4: 16–20 mm fingertips; the
+  // simulator's is 16 mm).
+  float fingertip_clearance = 0.008f;
+  float down_sigmas = 1.5f;            // pressed below fingertip_clearance + this many σ
+  float up_sigmas = 3.0f;              // released above fingertip_clearance + this many σ
+  int frames_to_down = 2;              // consecutive pressed frames before down
+  int frames_to_up = 2;                // consecutive frames without a pressed contact before up
+  float match_distance = 0.04f;        // metres a touch may move between frames (about 1.2 m/s at 30 Hz)
+  float body_match_distance = 0.20f;   // metres a body's centroid may move between frames
+  // One-Euro filter: cut-off (Hz) = min_cutoff + beta × speed (m/s).
+  float min_cutoff_hz = 1.0f;
+  float beta = 40.0f;                  // Hz per m/s
+  float derivative_cutoff_hz = 1.0f;
+};
+
+enum class TouchPhase { down, move, up };
+const char* to_string(TouchPhase p);
+
+struct TouchEvent {
+  int touch_id = 0;
+  int body_id = 0;                     // stable id of the hand/arm the touch belongs to
+  TouchPhase phase = TouchPhase::down;
+  double time_s = 0;
+  TouchContact contact;                // the latest contact; points smoothed (see below)
+  Eigen::Vector3f position_table = Eigen::Vector3f::Zero();   // smoothed touch point, table frame
+  Eigen::Vector3f position_object = Eigen::Vector3f::Zero();  // smoothed, object frame
+  std::string region;                  // filled by the caller from touch_regions (empty: none)
+};
+
+class TouchTracker {
+ public:
+  explicit TouchTracker(TouchTrackerConfig cfg = {});
+
+  // One frame: its contacts (find_contacts) and the bodies they index. Returns the events of
+  // this frame: ups first, then downs and moves. Bodies without contacts are still followed.
+  std::vector<TouchEvent> update(const std::vector<TouchContact>& contacts, const std::vector<perception::Cluster>& bodies,
+                                 double time_s);
+
+  // Whether a contact counts as pressed (start = true: the threshold to start a touch).
+  bool pressed(const TouchContact& c, bool start) const;
+  int active_touches() const;
+  const TouchTrackerConfig& config() const { return cfg_; }
+
+ private:
+  struct Filter {
+    Eigen::Vector3f x = Eigen::Vector3f::Zero(), dx = Eigen::Vector3f::Zero();
+    bool init = false;
+    Eigen::Vector3f step(const Eigen::Vector3f& v, double dt, const TouchTrackerConfig& cfg);
+  };
+  struct Track {
+    int id = 0, body_id = 0;
+    int pressed_frames = 0, missed_frames = 0;
+    bool down = false;
+    TouchContact contact;
+    Filter f_table, f_object;
+    double time_s = 0;
+  };
+  struct Body {
+    int id;
+    Eigen::Vector3f centroid;
+  };
+  std::vector<int> match_bodies(const std::vector<perception::Cluster>& bodies);
+
+  TouchTrackerConfig cfg_;
+  std::vector<Track> tracks_;
+  std::vector<Body> bodies_;
+  int next_touch_ = 1, next_body_ = 1;
+};
+
+}  // namespace flowput::touch
