@@ -27,8 +27,8 @@ struct TouchTrackerConfig {
   // its radius, since a camera above sees only its top half (§4.4: 16–20 mm fingertips; the
   // simulator's is 16 mm).
   float fingertip_clearance = 0.008f;
-  float down_sigmas = 1.5f;            // pressed below fingertip_clearance + this many σ
-  float up_sigmas = 3.0f;              // released above fingertip_clearance + this many σ
+  float down_sigmas = 2.0f;            // pressed below fingertip_clearance + this many σ
+  float up_sigmas = 3.5f;              // released above fingertip_clearance + this many σ
   int frames_to_down = 2;              // consecutive pressed frames before down
   int frames_to_up = 2;                // consecutive frames without a pressed contact before up
   float match_distance = 0.04f;        // metres a touch may move between frames (about 1.2 m/s at 30 Hz)

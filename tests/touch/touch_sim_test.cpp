@@ -1,0 +1,196 @@
+// Touch detection on simulated frames, against the simulator's contact ground truth.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "sim/shapes.hpp"
+#include "sim/simulator.hpp"
+#include "touch/touch_contacts.hpp"
+#include "touch/touch_regions.hpp"
+#include "touch/touch_tracker.hpp"
+
+namespace flowput::touch {
+namespace {
+
+// Runs perception on frame 0 (recognition) and then on the frames of [first, last], feeding a
+// fresh touch tracker with the contacts; returns the events of those frames.
+struct SegmentRun {
+  std::vector<TouchEvent> events;
+  std::vector<std::vector<TouchContact>> contacts;  // per frame of the segment
+  std::vector<BopFrame> frames;
+};
+
+class SimRunner {
+ public:
+  explicit SimRunner(const sim::Scenario& sc) : sim_(sc) {
+    for (size_t k = 0; k < sim_.object_models().size(); ++k) db_.add(perception::ObjectModel(sc.objects[k].name, sim_.object_models()[k]));
+    perception_ = std::make_unique<perception::Perception>(db_, sim_.depth_camera(), sim_.T_table_camera());
+    camera_ = ContactCamera::from(sim_.depth_camera(), sim_.T_table_camera());
+    cfg_.sigma.samples = axial_sigma_table(sc.camera.noise);
+    const BopFrame f0 = sim_.frame(0);
+    perception_->process(f0.depth, f0.timestamp_s);
+  }
+  SegmentRun segment(int first, int last) {
+    SegmentRun run;
+    TouchTracker tracker;
+    for (int i = first; i <= last; ++i) {
+      BopFrame f = sim_.frame(i);
+      const perception::FrameResult r = perception_->process(f.depth, f.timestamp_s);
+      const ContactResult c = find_contacts(r.bodies, r.objects, db_, camera_, cfg_);
+      for (auto& e : tracker.update(c.contacts, r.bodies, f.timestamp_s)) run.events.push_back(e);
+      run.contacts.push_back(c.contacts);
+      f.depth = {};
+      f.rgb = {};
+      f.ir = {};
+      run.frames.push_back(std::move(f));
+    }
+    return run;
+  }
+  int frame_of(double t) const { return static_cast<int>(std::lround(t * sim_.scenario().fps)); }
+  const sim::Simulator& sim() const { return sim_; }
+
+ private:
+  sim::Simulator sim_;
+  perception::ModelDatabase db_;
+  std::unique_ptr<perception::Perception> perception_;
+  ContactCamera camera_;
+  ContactConfig cfg_;
+};
+
+// The middle of a touch's dwell: the ground-truth contact there.
+const TouchContactGt* touching(const BopFrame& f) {
+  for (const auto& c : f.contacts)
+    if (c.touching) return &c;
+  return nullptr;
+}
+
+TEST(TouchSim, FindsTouchesOnEverySurfaceTypeAtTheRightPlace) {
+  // touch_targets: a side facing the user, a side facing +x, the relief map's peak (convex) and
+  // valley (concave), the table. For each, the frames from just before contact to mid-dwell.
+  const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("touch_targets"));
+  SimRunner runner(sc);
+  const char* names[] = {"side (frontal)", "side (lateral)", "convex", "concave", "table"};
+  for (int t = 0; t < 5; ++t) {
+    const sim::TouchSpec& spec = sc.hands[0].touches[static_cast<size_t>(t)];
+    const int contact = runner.frame_of(spec.start);
+    const SegmentRun run = runner.segment(contact - 4, contact + 8);
+    int downs = 0, elsewhere = 0;
+    const TouchContactGt& target = *touching(run.frames.back());
+    for (const TouchEvent& e : run.events) {
+      if (e.phase != TouchPhase::down) continue;
+      if ((e.position_table - target.point_table).norm() > 0.03f) {
+        // Known limit (docs/TOUCH.md): the curled fingers under the palm come within ~11 mm of the
+        // table when the index finger touches a low side, and now and then count as a touch.
+        ++elsewhere;
+        continue;
+      }
+      ++downs;
+      // The ground truth at the frame of the down, or the first frame in contact.
+      const BopFrame* f = nullptr;
+      for (const auto& fr : run.frames)
+        if (fr.timestamp_s >= e.time_s - 1e-6 && touching(fr)) {
+          f = &fr;
+          break;
+        }
+      ASSERT_NE(f, nullptr) << names[t];
+      const TouchContactGt& gt = *touching(*f);
+      EXPECT_EQ(to_string(e.contact.surface), gt.surface) << names[t];
+      if (gt.surface == "object") {
+        EXPECT_EQ(e.contact.model_name, sc.objects[static_cast<size_t>(gt.instance_id - sim::kInstanceObject)].name) << names[t];
+      }
+      // Half a fingertip (16 mm): the touch is on the fingertip's footprint. On the block's sides
+      // the tracked pose itself is pulled up to ~5 mm towards the touching hand (perception), so
+      // the table-frame error includes that.
+      const float err = (e.position_table - gt.point_table).norm();
+      EXPECT_LT(err, 0.008f) << names[t] << ": reported " << e.position_table.transpose() << ", true " << gt.point_table.transpose();
+      // The normal of the touched surface: up for tops and the table, horizontal on the sides.
+      EXPECT_GT(e.contact.normal_table.dot(gt.normal_table), 0.8f) << names[t];
+    }
+    EXPECT_EQ(downs, 1) << names[t] << ": exactly one touch goes down on the target";
+    EXPECT_LE(elsewhere, 1) << names[t];
+  }
+}
+
+TEST(TouchSim, HoveringFingersAreNotTouches) {
+  // A finger hovering 10 mm and 15 mm above the table and 10 mm above the block's top, each for
+  // half a second: the issue's target is no false touch from 10 mm up.
+  const std::string yaml = R"(
+frames: 200
+objects:
+  - {name: block, model: box_10x6x3, pose: [0.12, 0.0, 0]}
+hands:
+  - name: right
+    offset: 0.06
+    touches:
+      - {target: table, top: [-0.05, -0.15], start: 0.9, dwell: 0.5, gap: 0.010}
+      - {target: table, top: [0.0, -0.2], start: 2.4, dwell: 0.5, gap: 0.015}
+      - {target: block, top: [0.0, 0.0], start: 3.9, dwell: 0.5, gap: 0.010}
+)";
+  const sim::Scenario sc = sim::parse_scenario(yaml, "hover.yaml");
+  SimRunner runner(sc);
+  for (const auto& spec : sc.hands[0].touches) {
+    const int contact = runner.frame_of(spec.start);
+    const SegmentRun run = runner.segment(contact - 6, contact + runner.frame_of(spec.dwell) + 2);
+    int hover_frames = 0;
+    for (const auto& f : run.frames)
+      for (const auto& c : f.contacts) hover_frames += !c.touching && c.distance >= spec.gap - 1e-4f;
+    EXPECT_GT(hover_frames, 10) << "the hand hovers in these frames";
+    for (const auto& e : run.events) ADD_FAILURE() << "false touch " << to_string(e.phase) << " hovering at " << spec.gap * 1e3 << " mm";
+  }
+}
+
+TEST(TouchSim, AHandAwayFromTheObjectsTouchesOnlyTheTable) {
+  const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("touch_targets"));
+  SimRunner runner(sc);
+  const int contact = runner.frame_of(sc.hands[0].touches[4].start);  // the table, 18 cm from the objects
+  const SegmentRun run = runner.segment(contact - 10, contact + 10);
+  int table = 0;
+  for (const auto& frame_contacts : run.contacts)
+    for (const auto& c : frame_contacts) {
+      EXPECT_EQ(c.surface, SurfaceKind::table);
+      table += c.surface == SurfaceKind::table;
+    }
+  EXPECT_GT(table, 5);
+  for (const auto& e : run.events) EXPECT_EQ(e.contact.surface, SurfaceKind::table);
+}
+
+TEST(TouchSim, RegionsFireWithTheirNames) {
+  // The toy car with its shipped region file: a touch on the roof and one on the bonnet.
+  const std::string yaml = R"(
+frames: 120
+objects:
+  - {name: toy_car, model: toy_car, pose: [0.0, 0.0, 0]}
+hands:
+  - name: right
+    offset: 0.06
+    touches:
+      - {target: toy_car, top: [-0.011, 0.0], start: 0.9, dwell: 0.5}
+      - {target: toy_car, top: [0.055, 0.0], start: 2.4, dwell: 0.5}
+)";
+  std::ifstream in(std::string(FLOWPUT_SOURCE_DIR) + "/scenarios/regions/toy_car.regions.json");
+  ASSERT_TRUE(in) << "scenarios/regions/toy_car.regions.json";
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const RegionSet regions = parse_regions(ss.str(), "toy_car.regions.json");
+  const sim::Scenario sc = sim::parse_scenario(yaml, "car.yaml");
+  SimRunner runner(sc);
+  const char* expected[] = {"roof", "bonnet"};
+  for (int t = 0; t < 2; ++t) {
+    const int contact = runner.frame_of(sc.hands[0].touches[static_cast<size_t>(t)].start);
+    const SegmentRun run = runner.segment(contact - 3, contact + 6);
+    // The ground truth's contact point lies in the region (the file agrees with the shape)…
+    EXPECT_EQ(regions.region_at(touching(run.frames.back())->point_object), expected[t]);
+    // …and so does the detected touch.
+    int downs = 0;
+    for (const auto& e : run.events) {
+      if (e.phase != TouchPhase::down) continue;
+      ++downs;
+      EXPECT_EQ(regions.region_at(e.contact.point_object, e.contact.sample, e.contact.triangle), expected[t]);
+    }
+    EXPECT_EQ(downs, 1) << expected[t];
+  }
+}
+
+}  // namespace
+}  // namespace flowput::touch

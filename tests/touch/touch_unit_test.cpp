@@ -1,0 +1,324 @@
+// Touch contacts, tracking, regions and evaluation on constructed input, where the right answer
+// is known exactly.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "sim/depth_noise.hpp"
+#include "sim/shapes.hpp"
+#include "touch/touch_contacts.hpp"
+#include "touch/touch_eval.hpp"
+#include "touch/touch_regions.hpp"
+#include "touch/touch_tracker.hpp"
+
+namespace flowput::touch {
+namespace {
+
+constexpr float kPixel = 0.0026f;  // the Kinect v2's pixel footprint at 0.95 m (366 px focal length)
+
+// An arm rising from `from` to the camera's image border: free points far from every surface.
+void add_arm(perception::Cluster& c, const Eigen::Vector3f& from, const Eigen::Vector3f& dir) {
+  for (float s = 0; s < 0.25f; s += kPixel)
+    for (float w = -0.02f; w <= 0.02f; w += kPixel) c.points_table.push_back(from + s * dir.normalized() + Eigen::Vector3f(w, 0, 0));
+}
+
+// The top half of a fingertip sphere (what a camera above sees) resting on the table at (x, y),
+// with its finger going back along -y and up at 50°.
+perception::Cluster fingertip_on_table(float x, float y, float gap) {
+  const float r = 0.008f;
+  perception::Cluster c;
+  const Eigen::Vector3f centre(x, y, r + gap);
+  for (float dx = -r; dx <= r; dx += kPixel)
+    for (float dy = -r; dy <= r; dy += kPixel)
+      if (dx * dx + dy * dy <= r * r) c.points_table.push_back(centre + Eigen::Vector3f(dx, dy, std::sqrt(r * r - dx * dx - dy * dy)));
+  const Eigen::Vector3f dir(0, -std::cos(0.87f), std::sin(0.87f));
+  for (float s = kPixel; s < 0.09f; s += kPixel)
+    for (float w = -r; w <= r; w += kPixel) c.points_table.push_back(centre + s * dir + Eigen::Vector3f(w, 0, std::sqrt(r * r - w * w)));
+  add_arm(c, centre + 0.09f * dir + Eigen::Vector3f(0, 0, 0.02f), dir);
+  return c;
+}
+
+TEST(TouchContacts, AFingertipOnTheTableIsFoundUnderItsCentre) {
+  const perception::ModelDatabase db;
+  const ContactResult r = find_contacts({fingertip_on_table(0.1f, -0.2f, 0)}, {}, db, ContactCamera{});
+  ASSERT_EQ(r.contacts.size(), 1u);
+  const TouchContact& c = r.contacts[0];
+  EXPECT_EQ(c.surface, SurfaceKind::table);
+  // Within a pixel's footprint (2.6 mm) of the true contact point under the sphere's centre.
+  EXPECT_LT((c.point_table - Eigen::Vector3f(0.1f, -0.2f, 0)).norm(), kPixel);
+  // The sphere's lowest visible points are at its equator, one radius up — a little higher on a
+  // 2.6 mm grid, whose outermost samples sit inside the equator (up to 3 mm higher).
+  EXPECT_GE(c.clearance, 0.008f - 1e-4f);
+  EXPECT_LE(c.clearance, 0.011f);
+  // The finger runs back along -y and up: its direction points at the tip (+y, down).
+  ASSERT_TRUE(c.has_finger);
+  EXPECT_GT(c.finger_dir.dot(Eigen::Vector3f(0, std::cos(0.87f), -std::sin(0.87f))), 0.9f);
+  TouchTracker tracker;
+  EXPECT_TRUE(tracker.pressed(c, true));
+}
+
+TEST(TouchContacts, APalmFlatOnTheTableIsNotATouch) {
+  // A 9 × 9 cm palm whose top is 10 mm above the table (the camera sees only its top), arm attached.
+  perception::Cluster palm;
+  for (float x = -0.045f; x <= 0.045f; x += kPixel)
+    for (float y = -0.045f; y <= 0.045f; y += kPixel) palm.points_table.emplace_back(x, y, 0.010f);
+  add_arm(palm, Eigen::Vector3f(0, -0.05f, 0.03f), Eigen::Vector3f(0, -1, 0.5f));
+  const perception::ModelDatabase db;
+  const ContactResult r = find_contacts({palm}, {}, db, ContactCamera{});
+  EXPECT_TRUE(r.contacts.empty());
+  EXPECT_GE(r.stats.rejected_large, 1) << "rejected for its size, not missed";
+}
+
+TEST(TouchContacts, EmptyAndFarBodiesGiveNothingAndNoError) {
+  const perception::ModelDatabase db;
+  perception::Cluster empty, far;
+  add_arm(far, Eigen::Vector3f(0, 0, 0.2f), Eigen::Vector3f(0, -1, 0.3f));
+  const ContactResult r = find_contacts({empty, far}, {}, db, ContactCamera{});
+  EXPECT_TRUE(r.contacts.empty());
+  EXPECT_EQ(r.stats.candidate_points, 0);
+  TouchTracker tracker;
+  EXPECT_TRUE(tracker.update(r.contacts, {empty, far}, 0.0).empty());
+  EXPECT_TRUE(find_contacts({}, {}, db, ContactCamera{}).contacts.empty());
+}
+
+TEST(TouchContacts, AFingertipHoveringIsACandidateButNotPressed) {
+  const perception::ModelDatabase db;
+  TouchTracker tracker;
+  for (float gap : {0.010f, 0.015f}) {
+    const ContactResult r = find_contacts({fingertip_on_table(0, -0.2f, gap)}, {}, db, ContactCamera{});
+    ASSERT_EQ(r.contacts.size(), 1u) << gap;
+    EXPECT_GE(r.contacts[0].clearance, 0.008f + gap - 1e-4f);  // as above, raised by the gap
+    EXPECT_LE(r.contacts[0].clearance, 0.011f + gap);
+    EXPECT_FALSE(tracker.pressed(r.contacts[0], true)) << "hovering " << gap * 1e3 << " mm";
+  }
+}
+
+TEST(TouchContacts, ObjectPointsOnItsSurfaceAreSetAsideAndTouchesOnItCount) {
+  // A tracked 10 × 6 × 3 cm box: its top's points belong to the body cluster (a touching hand
+  // merges with the object) and must not count; a fingertip on the top must.
+  perception::ModelDatabase db;
+  db.add(perception::ObjectModel("box", sim::box(0.10f, 0.06f, 0.03f)));
+  perception::TrackedObject obj;
+  obj.id = 7;
+  obj.model = 0;
+  obj.model_name = "box";
+  obj.T_table_object = planar_pose(0.2f, 0.0f, 0.0f, 0.3f);
+  perception::Cluster body = fingertip_on_table(0, 0, 0);
+  for (auto& p : body.points_table) p = obj.T_table_object * (p + Eigen::Vector3f(0, 0, 0.03f));
+  for (float x = -0.05f; x <= 0.05f; x += kPixel)
+    for (float y = -0.03f; y <= 0.03f; y += kPixel) body.points_table.push_back(obj.T_table_object * Eigen::Vector3f(x, y, 0.03f));
+  const ContactResult r = find_contacts({body}, {obj}, db, ContactCamera{});
+  ASSERT_EQ(r.contacts.size(), 1u);
+  const TouchContact& c = r.contacts[0];
+  EXPECT_EQ(c.surface, SurfaceKind::object);
+  EXPECT_EQ(c.object_id, 7);
+  // In the object frame, under the fingertip's centre on the top (the 2 mm sample spacing).
+  EXPECT_LT((c.point_object - Eigen::Vector3f(0, 0, 0.03f)).norm(), kPixel);
+  EXPECT_GT(c.normal_table.z(), 0.99f);
+  EXPECT_GT(r.stats.explained_points, 500);
+  // A model index outside the database is a programming error.
+  obj.model = 3;
+  EXPECT_THROW(find_contacts({body}, {obj}, db, ContactCamera{}), std::invalid_argument);
+}
+
+TEST(DepthSigma, TheTableFollowsTheNoiseModel) {
+  const DepthNoiseConfig cfg;
+  DepthSigmaTable t;
+  t.samples = axial_sigma_table(cfg, 0.5f, 4.5f, 17);
+  for (float z : {0.6f, 0.95f, 1.7f, 3.3f}) EXPECT_NEAR(t(z), axial_sigma(cfg, z, 1, 0), 1e-6f) << z;  // σ is linear in z
+  // The default table is the simulator's Kinect v2 model within 3 % (its samples are rounded).
+  const DepthSigmaTable def;
+  for (float z : {0.6f, 0.95f, 1.7f, 3.3f}) EXPECT_NEAR(def(z), axial_sigma(cfg, z, 1, 0), 0.03f * axial_sigma(cfg, z, 1, 0)) << z;
+  EXPECT_THROW(DepthSigmaTable{{}}(1.0f), std::invalid_argument);
+}
+
+// A synthetic contact on the table at `p` with clearance `cl` (σ 2.5 mm).
+TouchContact contact_at(const Eigen::Vector3f& p, float cl, int body = 0) {
+  TouchContact c;
+  c.body = body;
+  c.point_table = c.point_object = p;
+  c.clearance = cl;
+  c.sigma = 0.0025f;
+  return c;
+}
+
+std::vector<perception::Cluster> bodies_at(std::initializer_list<Eigen::Vector3f> centres) {
+  std::vector<perception::Cluster> b;
+  for (const auto& c : centres) {
+    b.emplace_back();
+    b.back().points_table.push_back(c);
+  }
+  return b;
+}
+
+TEST(TouchTracker, OneIdThroughAFastSwipeWithoutLag) {
+  // A finger swiping at 1 m/s over the table for 20 frames (3.3 cm a frame at 30 Hz).
+  TouchTracker tracker;
+  std::vector<TouchEvent> all;
+  const double dt = 1 / 30.0;
+  for (int i = 0; i < 24; ++i) {
+    const Eigen::Vector3f p(-0.3f + static_cast<float>(i * dt), 0, 0);
+    const auto contacts = i < 22 ? std::vector<TouchContact>{contact_at(p, 0.008f)} : std::vector<TouchContact>{};
+    for (auto& e : tracker.update(contacts, bodies_at({{p.x(), -0.3f, 0.2f}}), i * dt)) {
+      all.push_back(e);
+      if (e.phase == TouchPhase::move && i > 8 && i < 22) {
+        // The One-Euro filter at speed: under 5 mm behind (an exponential filter with the
+        // resting cut-off of 1 Hz would lag by ~15 cm).
+        EXPECT_LT((e.position_table - p).norm(), 0.005f) << "frame " << i;
+      }
+    }
+  }
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all.front().phase, TouchPhase::down);
+  EXPECT_EQ(all.back().phase, TouchPhase::up);
+  for (const auto& e : all) EXPECT_EQ(e.touch_id, all.front().touch_id);
+  EXPECT_EQ(std::count_if(all.begin(), all.end(), [](const TouchEvent& e) { return e.phase == TouchPhase::down; }), 1);
+}
+
+TEST(TouchTracker, SmoothsAFingerAtRest) {
+  // ±2 mm of alternating noise on a resting finger: the filter cuts it well below that.
+  TouchTracker tracker;
+  float worst = 0;
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3f p(0.002f * (i % 2 ? 1.0f : -1.0f), 0, 0);
+    for (const auto& e : tracker.update({contact_at(p, 0.008f)}, bodies_at({{0, -0.3f, 0.2f}}), i / 30.0))
+      if (i > 20) worst = std::max(worst, std::abs(e.position_table.x()));
+  }
+  EXPECT_LT(worst, 0.001f);
+}
+
+TEST(TouchTracker, OneNoisyFrameNeitherStartsNorEndsATouch) {
+  TouchTracker tracker;
+  const Eigen::Vector3f p(0, -0.2f, 0);
+  const auto body = bodies_at({{0, -0.4f, 0.2f}});
+  int downs = 0, ups = 0;
+  auto step = [&](float cl, int i) {
+    for (const auto& e : tracker.update({contact_at(p, cl)}, body, i / 30.0)) downs += e.phase == TouchPhase::down, ups += e.phase == TouchPhase::up;
+  };
+  step(0.030f, 0);
+  step(0.008f, 1);  // one pressed frame alone
+  step(0.030f, 2);
+  EXPECT_EQ(downs, 0);
+  step(0.008f, 3);
+  step(0.008f, 4);
+  EXPECT_EQ(downs, 1);
+  step(0.030f, 5);  // one released frame alone
+  step(0.008f, 6);
+  EXPECT_EQ(ups, 0);
+  // Hysteresis: between the start and the release thresholds (8 + 2σ and 8 + 3.5σ mm) a touch
+  // stays down…
+  step(0.015f, 7);
+  step(0.015f, 8);
+  EXPECT_EQ(ups, 0);
+  // …and it ends after two released frames.
+  step(0.030f, 9);
+  step(0.030f, 10);
+  EXPECT_EQ(ups, 1);
+  // A finger between the thresholds does not start a touch.
+  for (int i = 11; i < 20; ++i) step(0.015f, i);
+  EXPECT_EQ(downs, 1);
+}
+
+TEST(TouchTracker, TwoHandsKeepTheirTouchesApart) {
+  // Two fingers of two hands 3 cm apart (within one touch's matching distance): each touch stays
+  // with its own body.
+  TouchTracker tracker;
+  std::map<int, std::set<int>> bodies_of_touch;
+  for (int i = 0; i < 10; ++i) {
+    const float s = 0.003f * static_cast<float>(i);
+    const auto contacts = std::vector<TouchContact>{contact_at({s, 0, 0}, 0.008f, 0), contact_at({0.03f - s, 0, 0}, 0.008f, 1)};
+    for (const auto& e : tracker.update(contacts, bodies_at({{-0.1f, -0.4f, 0.2f}, {0.1f, 0.4f, 0.2f}}), i / 30.0))
+      bodies_of_touch[e.touch_id].insert(e.body_id);
+  }
+  ASSERT_EQ(bodies_of_touch.size(), 2u);
+  std::set<int> all;
+  for (const auto& [id, b] : bodies_of_touch) {
+    EXPECT_EQ(b.size(), 1u);
+    all.insert(*b.begin());
+  }
+  EXPECT_EQ(all.size(), 2u);
+}
+
+TEST(TouchRegions, VolumesTrianglesAndSamplesAndTheFirstMatchWins) {
+  const RegionSet set = parse_regions(R"({"format_version": 1, "model": "m", "unit": "mm", "regions": [
+      {"name": "a", "boxes": [{"min": [0, 0, 0], "max": [10, 10, 10]}]},
+      {"name": "b", "spheres": [{"center": [5, 5, 5], "radius": 20}], "triangles": [3]},
+      {"name": "c", "samples": [42]}]})",
+                                      "t.json");
+  EXPECT_EQ(set.region_at({0.005f, 0.005f, 0.005f}), "a");       // in both a and b: a is first
+  EXPECT_EQ(set.region_at({0.005f, 0.005f, 0.02f}), "b");        // only in b's sphere (mm → m)
+  EXPECT_EQ(set.region_at({1, 1, 1}, -1, 3), "b");               // by triangle
+  EXPECT_EQ(set.region_at({1, 1, 1}, 42, -1), "c");              // by sample
+  EXPECT_EQ(set.region_at({1, 1, 1}, 41, 2), "");
+  // Written and read back: the same answers.
+  const RegionSet back = parse_regions(regions_to_json(set), "back.json");
+  ASSERT_EQ(back.regions.size(), 3u);
+  EXPECT_EQ(back.region_at({0.005f, 0.005f, 0.02f}), "b");
+  EXPECT_NEAR(back.regions[1].spheres[0].radius, 0.02f, 1e-7f);
+}
+
+TEST(TouchRegions, BadFilesNameWhatAndWhere) {
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_regions(text, "r.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of(R"({"regions": [{"name": "a", "box": []}]})").find("regions[0]: unknown key 'box'"), std::string::npos);
+  EXPECT_NE(error_of(R"({"regions": [{"name": "a"}]})").find("names no triangles"), std::string::npos);
+  EXPECT_NE(error_of(R"({"unit": "ft", "regions": []})").find("r.json: unit"), std::string::npos);
+  EXPECT_NE(error_of(R"({"regions": [{"name": "a", "boxes": [{"min": [1, 0, 0], "max": [0, 1, 1]}]}]})").find("min must not exceed max"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"regions": [{"name": "a", "triangles": [-1]}]})").find("triangles[0]"), std::string::npos);
+  EXPECT_NE(error_of("{not json").find("not valid JSON"), std::string::npos);
+}
+
+TEST(TouchRegions, TheShippedCarFileMatchesTheCarsLayout) {
+  // scenarios/regions/toy_car.regions.json was made with `flowput regions` from ToyCarLayout's
+  // numbers; the roof's centre, the top of each wheel and the bonnet's front are where they say.
+  std::ifstream in(std::string(FLOWPUT_SOURCE_DIR) + "/scenarios/regions/toy_car.regions.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const RegionSet set = parse_regions(ss.str(), "toy_car.regions.json");
+  const sim::ToyCarLayout car;
+  EXPECT_EQ(set.region_at({(car.roof_x_min + car.roof_x_max) / 2, 0, car.roof_z_min + 0.002f}), "roof");
+  for (float sx : {-1.0f, 1.0f})
+    for (float sy : {-1.0f, 1.0f})
+      EXPECT_EQ(set.region_at({sx * car.wheel_x, sy * (car.wheel_inner_y + car.width / 2) / 2, 2 * car.wheel_radius}), "tire") << sx << sy;
+  EXPECT_EQ(set.region_at({car.length / 2 - 0.005f, 0, 0.015f}), "bonnet");
+  EXPECT_EQ(set.region_at({-car.length / 2 + 0.005f, 0, 0.015f}), "");
+}
+
+TEST(TouchEval, CountsLatencyAndErrorExactly) {
+  // Two ground-truth touches (frames 10–19 on the table, 40–49 on a side) and three tracked
+  // touches: one 1 frame late and 1 mm off in x, one on time and 2 mm off in z, one false.
+  std::vector<GtContactRecord> gt;
+  for (int f = 10; f < 20; ++f) gt.push_back({f, 0, true, "table", {0.1f, 0, 0}});
+  for (int f = 40; f < 50; ++f) gt.push_back({f, 0, true, "side", {0.2f, 0, 0.01f}});
+  std::vector<EventRecord> ev;
+  ev.push_back({11, 1, "down", {0.101f, 0, 0}});
+  for (int f = 12; f < 22; ++f) ev.push_back({f, 1, "move", {0.101f, 0, 0}});
+  ev.push_back({22, 1, "up", {0.101f, 0, 0}});
+  ev.push_back({40, 2, "down", {0.2f, 0, 0.012f}});
+  for (int f = 41; f < 50; ++f) ev.push_back({f, 2, "move", {0.2f, 0, 0.012f}});
+  ev.push_back({51, 2, "up", {0.2f, 0, 0.012f}});
+  ev.push_back({70, 3, "down", {0.5f, 0, 0}});
+  const TouchEvalResult r = evaluate_touches(gt, ev);
+  EXPECT_EQ(r.touches, 2);
+  EXPECT_EQ(r.detected, 2);
+  EXPECT_EQ(r.false_touches, 1);
+  EXPECT_EQ(r.surfaces.at("table").latency_down, std::vector<int>{1});
+  EXPECT_EQ(r.surfaces.at("table").latency_up, std::vector<int>{2});  // up at 22, contact ended after 19
+  EXPECT_NEAR(r.surfaces.at("table").mean_error().x(), 0.001f, 1e-6f);
+  EXPECT_NEAR(r.surfaces.at("side").mean_error().z(), 0.002f, 1e-6f);
+  EXPECT_EQ(r.surfaces.at("side").latency_down, std::vector<int>{0});
+}
+
+}  // namespace
+}  // namespace flowput::touch
