@@ -1,0 +1,259 @@
+// touch_bench WORK_DIR: §8.3's Table 4 reproduced on the simulator (five surfaces, 15 touches
+// each, accuracy against ground truth beside the paper's repeatability), false touches of
+// hovering fingers with the threshold trade-off, latency in frames, and the time of touch
+// detection + tracking with two hands and two tracked objects. Writes WORK_DIR/touch.md.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <ctime>
+
+#include "sim/random.hpp"
+#include "sim/simulator.hpp"
+#include "touch/touch_contacts.hpp"
+#include "touch/touch_eval.hpp"
+#include "touch/touch_tracker.hpp"
+
+using namespace flowput;
+
+namespace {
+
+struct Frame {
+  int index;
+  double time_s;
+  std::vector<touch::TouchContact> contacts;
+  std::vector<perception::Cluster> bodies;  // one point each: the centroid (all the tracker uses)
+  std::vector<TouchContactGt> gt;
+};
+
+struct Recorded {
+  std::vector<Frame> frames;
+  std::vector<double> touch_ms;  // contacts + tracking, frames with a body
+};
+
+// Runs the scenario's frames in the windows around each touch (plus frame 0 for recognition).
+Recorded record(const sim::Scenario& sc, double before_s, double after_s) {
+  const sim::Simulator sim(sc);
+  perception::ModelDatabase db;
+  for (size_t k = 0; k < sim.object_models().size(); ++k) db.add(perception::ObjectModel(sc.objects[k].name, sim.object_models()[k]));
+  perception::Perception per(db, sim.depth_camera(), sim.T_table_camera());
+  const touch::ContactCamera cam = touch::ContactCamera::from(sim.depth_camera(), sim.T_table_camera());
+  touch::ContactConfig cfg;
+  cfg.sigma.samples = axial_sigma_table(sc.camera.noise);
+  std::vector<bool> wanted(static_cast<size_t>(sc.frames), false);
+  wanted[0] = true;
+  for (const auto& h : sc.hands)
+    for (const auto& t : h.touches)
+      for (int f = static_cast<int>((t.start - before_s) * sc.fps); f <= static_cast<int>((t.start + t.dwell + after_s) * sc.fps); ++f)
+        if (f >= 0 && f < sc.frames) wanted[static_cast<size_t>(f)] = true;
+  Recorded out;
+  touch::TouchTracker timing_tracker;
+  BopFrame f;
+  for (int i = 0; i < sc.frames; ++i) {
+    if (!wanted[static_cast<size_t>(i)]) continue;
+    sim.frame(i, f);
+    const perception::FrameResult r = per.process(f.depth, f.timestamp_s);
+    // Thread CPU time: the machine is shared, wall time would count the other processes.
+    timespec c0{}, c1{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+    const touch::ContactResult c = touch::find_contacts(r.bodies, r.objects, db, cam, cfg);
+    timing_tracker.update(c.contacts, r.bodies, f.timestamp_s);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+    const double ms = (c1.tv_sec - c0.tv_sec) * 1e3 + (c1.tv_nsec - c0.tv_nsec) * 1e-6;
+    if (!r.bodies.empty()) out.touch_ms.push_back(ms);
+    Frame fr{i, f.timestamp_s, c.contacts, {}, f.contacts};
+    for (const auto& b : r.bodies) {
+      Eigen::Vector3f m = Eigen::Vector3f::Zero();
+      for (const auto& p : b.points_table) m += p;
+      fr.bodies.emplace_back();
+      fr.bodies.back().points_table.push_back(m / static_cast<float>(std::max<size_t>(b.points_table.size(), 1)));
+    }
+    out.frames.push_back(std::move(fr));
+  }
+  return out;
+}
+
+// The tracker over recorded contacts; gaps between windows reset it.
+std::vector<touch::EventRecord> replay(const Recorded& rec, const touch::TouchTrackerConfig& cfg) {
+  std::vector<touch::EventRecord> ev;
+  touch::TouchTracker tracker(cfg);
+  int last = -10;
+  for (const Frame& f : rec.frames) {
+    if (f.index != last + 1) tracker = touch::TouchTracker(cfg);
+    last = f.index;
+    for (const auto& e : tracker.update(f.contacts, f.bodies, f.time_s)) ev.push_back({f.index, e.touch_id, touch::to_string(e.phase), e.position_table});
+  }
+  return ev;
+}
+
+std::vector<touch::GtContactRecord> ground_truth(const Recorded& rec, const std::string& type) {
+  std::vector<touch::GtContactRecord> gt;
+  for (const Frame& f : rec.frames)
+    for (const auto& c : f.gt) gt.push_back({f.index, c.hand, c.touching, type, c.point_table});
+  return gt;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+std::string header() {
+  return "frames: 1\nseed: 4\ntable: {base: white}\nobjects:\n  - {name: block, model: box_10x6x3, pose: [0.12, 0.0, 0]}\n"
+         "  - {name: relief, model: relief_map, pose: [-0.12, 0.02, 0]}\n";
+}
+
+// 15 touches on one surface, each a little elsewhere and from a slightly different direction
+// (the paper's participants touched a marked spot three times each).
+sim::Scenario table4_scenario(int surface, int touches) {
+  sim::SplitMix64 rng(100 + static_cast<std::uint64_t>(surface));
+  auto u = [&](float a) { return a * (2 * static_cast<float>(rng.uniform()) - 1); };
+  std::ostringstream y;
+  y << header() << "hands:\n  - name: right\n    offset: 0.06\n    touches:\n";
+  const float spacing = 1.3f, dwell = 0.4f;
+  for (int k = 0; k < touches; ++k) {
+    const float start = 1.0f + spacing * static_cast<float>(k);
+    y << "      - {start: " << start << ", dwell: " << dwell << ", ";
+    const float az = u(0.35f), down = 0.87f + u(0.17f);  // ±20° around the arm's direction, 40–60° down onto tops
+    const std::string approach = "approach: [" + std::to_string(std::sin(az) * std::cos(down)) + ", " +
+                                 std::to_string(std::cos(az) * std::cos(down)) + ", " + std::to_string(-std::sin(down)) + "]";
+    switch (surface) {
+      case 0: y << "target: block, side: {at: [" << u(0.02f) << ", 0.0, " << 0.015f + u(0.004f) << "], dir: [0, 1]}"; break;
+      case 1: y << "target: block, side: {at: [0.0, " << u(0.015f) << ", " << 0.015f + u(0.004f) << "], dir: [-1, 0]}"; break;
+      case 2: y << "target: relief, top: [" << -0.035f + u(0.002f) << ", " << 0.012f + u(0.002f) << "], " << approach; break;
+      case 3: y << "target: relief, top: [" << u(0.002f) << ", " << -0.012f + u(0.002f) << "], " << approach; break;
+      default: y << "target: table, top: [" << u(0.005f) << ", " << -0.18f + u(0.005f) << "], " << approach; break;
+    }
+    y << "}\n";
+  }
+  sim::Scenario sc = sim::parse_scenario(y.str(), "table4_" + std::to_string(surface) + ".yaml");
+  sc.frames = static_cast<int>((1.0f + spacing * static_cast<float>(touches) + 1.0f) * sc.fps);
+  return sc;
+}
+
+sim::Scenario hover_scenario(float gap, int hovers) {
+  std::ostringstream y;
+  y << header() << "hands:\n  - name: right\n    offset: 0.06\n    touches:\n";
+  for (int k = 0; k < hovers; ++k) {
+    const float start = 1.0f + 1.3f * static_cast<float>(k);
+    // Alternately over the table and over the relief map's peak and the block's top.
+    const int where = k % 3;
+    y << "      - {start: " << start << ", dwell: 0.4, gap: " << gap << ", ";
+    if (where == 0) y << "target: table, top: [" << 0.01f * static_cast<float>(k % 5) << ", -0.18]}\n";
+    else if (where == 1) y << "target: relief, top: [-0.035, 0.012]}\n";
+    else y << "target: block, top: [0.0, 0.0]}\n";
+  }
+  sim::Scenario sc = sim::parse_scenario(y.str(), "hover.yaml");
+  sc.frames = static_cast<int>((2.0f + 1.3f * static_cast<float>(hovers)) * sc.fps);
+  return sc;
+}
+
+int downs(const std::vector<touch::EventRecord>& ev) {
+  return static_cast<int>(std::count_if(ev.begin(), ev.end(), [](const auto& e) { return e.phase == "down"; }));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string work = argc > 1 ? argv[1] : ".";
+  const int n_touch = 15;
+  const char* names[] = {"Side (frontal)", "Side (lateral)", "Convex", "Concave", "Flat (table)"};
+  const float paper[5][3] = {{2.95f, 0.01f, 4.73f}, {0.21f, 2.83f, 4.82f}, {2.13f, 1.77f, 1.39f}, {5.25f, 2.08f, 1.63f}, {2.54f, 2.08f, 0.00f}};
+  const int paper_detected[5] = {15, 15, 15, 13, 15};
+  std::vector<Recorded> t4;
+  std::vector<double> touch_ms;
+  for (int s = 0; s < 5; ++s) {
+    std::fprintf(stderr, "touch_bench: %s\n", names[s]);
+    t4.push_back(record(table4_scenario(s, n_touch), 0.5, 0.5));
+  }
+  const touch::TouchTrackerConfig def;
+  std::ostringstream md;
+  md << "## Touch (§4.4, §8.3)\n\n"
+     << "`bench/touch/touch_bench`: the simulated table (Kinect v2 noise, 16 mm fingertip), perception, then touch "
+        "detection and tracking (`src/touch`, [TOUCH.md](TOUCH.md)). Thresholds from the noise model: a touch starts at "
+     << def.fingertip_clearance * 1e3 << " mm + " << def.down_sigmas << " σ and ends above " << def.fingertip_clearance * 1e3 << " mm + "
+     << def.up_sigmas << " σ of clearance (σ ≈ 2.5 mm at 0.95 m on a fingertip).\n\n"
+     << "### Table 4: touch accuracy per surface, 15 touches each\n\n"
+     << "Each touch lands a little elsewhere (±2–20 mm) from a slightly different direction. The paper measured the spread "
+        "of the reported coordinates (repeatability); with ground truth, the error of each touch (its mean over the frames in "
+        "contact, table frame) gives accuracy: its mean (bias) and σ per axis.\n\n"
+     << "| surface | detected (paper) | paper σ x/y/z [mm] | our σ x/y/z [mm] | our mean error x/y/z [mm] | target: all detected, σ ≤ 2, \\|mean\\| ≤ 3 |\n"
+     << "|---|---:|---|---|---|---|\n";
+  std::vector<int> lat_down, lat_up;
+  char buf[512];
+  for (int s = 0; s < 5; ++s) {
+    const touch::TouchEvalResult r = touch::evaluate_touches(ground_truth(t4[s], names[s]), replay(t4[s], def));
+    const touch::SurfaceScore& sc = r.surfaces.count(names[s]) ? r.surfaces.at(names[s]) : touch::SurfaceScore{};
+    const Eigen::Vector3f sd = sc.sigma() * 1e3f, m = sc.mean_error() * 1e3f;
+    lat_down.insert(lat_down.end(), sc.latency_down.begin(), sc.latency_down.end());
+    lat_up.insert(lat_up.end(), sc.latency_up.begin(), sc.latency_up.end());
+    const bool met = sc.detected == sc.touches && sd.maxCoeff() <= 2 && m.cwiseAbs().maxCoeff() <= 3;
+    std::snprintf(buf, sizeof buf, "| %s | %d of %d (%d) | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | %+.2f / %+.2f / %+.2f | %s%s |\n", names[s],
+                  sc.detected, sc.touches, paper_detected[s], paper[s][0], paper[s][1], paper[s][2], sd.x(), sd.y(), sd.z(), m.x(), m.y(), m.z(),
+                  met ? "met" : "NOT met", r.false_touches ? (", " + std::to_string(r.false_touches) + " false touch(es) elsewhere").c_str() : "");
+    md << buf;
+    touch_ms.insert(touch_ms.end(), t4[s].touch_ms.begin(), t4[s].touch_ms.end());
+  }
+  md << "\nOn the block's sides the table-frame error includes the tracked pose itself, which a touching hand pulls by up to "
+        "~5 mm towards it (perception's tracker crops the hand with the object).\n\n";
+
+  // Hover.
+  const float gaps[] = {0.005f, 0.010f, 0.015f, 0.020f};
+  const int n_hover = 12;
+  std::vector<Recorded> hov;
+  for (float g : gaps) {
+    std::fprintf(stderr, "touch_bench: hover %.0f mm\n", g * 1e3);
+    hov.push_back(record(hover_scenario(g, n_hover), 0.5, 0.5));
+  }
+  md << "### Hover: false touches of a fingertip hovering above the table, the relief map and the block\n\n"
+     << n_hover << " hovers of 0.4 s at each height (a third each over the table, the relief map's peak and the block's top). "
+     << "The start threshold trades detections (of the 75 touches above) against false touches; the release threshold is 1.5 σ above it.\n\n"
+     << "| start threshold | detected of 75 | false at 5 mm | 10 mm | 15 mm | 20 mm |\n|---|---:|---:|---:|---:|---:|\n";
+  for (float k : {1.0f, 1.5f, 2.0f, 2.5f, 3.0f, 4.0f}) {
+    touch::TouchTrackerConfig cfg = def;
+    cfg.down_sigmas = k;
+    cfg.up_sigmas = k + 1.5f;
+    int detected = 0;
+    for (int s = 0; s < 5; ++s) detected += touch::evaluate_touches(ground_truth(t4[s], names[s]), replay(t4[s], cfg)).detected;
+    std::snprintf(buf, sizeof buf, "| %.0f mm + %.1f σ%s | %d |", cfg.fingertip_clearance * 1e3, k, k == def.down_sigmas ? " (default)" : "", detected);
+    md << buf;
+    for (const auto& h : hov) md << " " << downs(replay(h, cfg)) << " |";
+    md << "\n";
+  }
+  int false10 = 0;
+  for (size_t g = 1; g < hov.size(); ++g) false10 += downs(replay(hov[g], def));
+  md << "\nTarget: no false touch at 10 mm and above — " << (false10 == 0 ? "met" : "NOT met") << " (" << false10 << " with the default).\n\n";
+
+  // Latency and time.
+  std::vector<double> ld(lat_down.begin(), lat_down.end()), lu(lat_up.begin(), lat_up.end());
+  const int max_down = lat_down.empty() ? 99 : *std::max_element(lat_down.begin(), lat_down.end());
+  std::fprintf(stderr, "touch_bench: two hands, two objects\n");
+  sim::Scenario two = sim::parse_scenario(header() + "hands:\n"
+                                                     "  - {name: right, offset: 0.06, touches: [{target: block, top: [0.0, 0.0], start: 1.0, dwell: 3.0}]}\n"
+                                                     "  - {name: left, side: north, touches: [{target: relief, top: [-0.035, 0.012], start: 1.0, dwell: 3.0}]}\n",
+                                          "two_hands.yaml");
+  two.frames = 150;
+  const Recorded r2 = record(two, 0.0, 0.0);
+  size_t two_bodies = 0;
+  for (const auto& f : r2.frames) two_bodies = std::max(two_bodies, f.bodies.size());
+  const double ms2 = median(r2.touch_ms);
+  md << "### Latency and time\n\n| what | paper | FlowPut | target |\n|---|---:|---:|---|\n";
+  std::snprintf(buf, sizeof buf, "| contact → down [frames], median (max) over the detected touches | | %.0f (%d) | ≤ 2: %s |\n", median(ld), max_down,
+                max_down <= 2 ? "met" : "NOT met");
+  md << buf;
+  std::snprintf(buf, sizeof buf, "| lift-off → up [frames], median | | %.0f | |\n", median(lu));
+  md << buf;
+  std::snprintf(buf, sizeof buf, "| touch detection + tracking, two hands touching two tracked objects [ms CPU], median | 0.3 | %.3f | ≤ 0.3: %s |\n", ms2,
+                ms2 <= 0.3 ? "met" : "NOT met");
+  md << buf;
+  std::snprintf(buf, sizeof buf, "| the same over all Table 4 frames with a hand [ms CPU], median | | %.3f | |\n", median(touch_ms));
+  md << buf;
+  md << "\nA down may come a frame *before* the simulator's contact (negative latency): the threshold lies a little above the "
+        "surface, and the finger is within a few millimetres of it in the frame before.\n";
+  std::ofstream(work + "/touch.md") << md.str();
+  std::fputs(md.str().c_str(), stdout);
+  return 0;
+}
