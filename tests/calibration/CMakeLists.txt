@@ -1,0 +1,2 @@
+file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+flowput_test(calibration SOURCES ${t} DEPS flowput::calibration flowput::calibration_sim flowput::sim flowput::io)
