@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace flowput::calibration {
@@ -116,7 +117,7 @@ struct LmResult {
 // (central-difference) Jacobian: 12 parameters, so the normal equations are 12 × 12 whatever
 // the number of points.
 LmResult levenberg_marquardt(const std::vector<Correspondence>& pts, const std::vector<size_t>& idx, Params x,
-                             bool solve_radial) {
+                             const std::array<bool, 12>& free) {
   const int n_par = 12;
   auto cost = [&](const Params& p) {
     double c = 0;
@@ -134,7 +135,7 @@ LmResult levenberg_marquardt(const std::vector<Correspondence>& pts, const std::
       const Eigen::Vector2d r = project(x, pts[i].p_camera) - pts[i].projector_px;
       Eigen::Matrix<double, 2, 12> J;
       for (int k = 0; k < n_par; ++k) {
-        if (!solve_radial && (k == 4 || k == 5)) {
+        if (!free[static_cast<size_t>(k)]) {
           J.col(k).setZero();
           continue;
         }
@@ -145,7 +146,8 @@ LmResult levenberg_marquardt(const std::vector<Correspondence>& pts, const std::
       JtJ += J.transpose() * J;
       Jtr += J.transpose() * r;
     }
-    if (!solve_radial) JtJ(4, 4) = JtJ(5, 5) = 1;
+    for (int k = 0; k < n_par; ++k)
+      if (!free[static_cast<size_t>(k)]) JtJ(k, k) = 1;
     bool improved = false;
     for (int tries = 0; tries < 10 && !improved; ++tries) {
       Eigen::Matrix<double, 12, 12> A = JtJ;
@@ -215,7 +217,10 @@ ProjectorSolution solve_projector(const std::vector<Correspondence>& points, int
       sol.reason = "too few inliers left after removing outliers";
       return sol;
     }
-    const LmResult lm = levenberg_marquardt(points, act, x0, cfg.solve_radial);
+    std::array<bool, 12> free;
+    free.fill(true);
+    free[4] = free[5] = cfg.solve_radial;
+    const LmResult lm = levenberg_marquardt(points, act, x0, free);
     x0 = lm.x;
     sol.fx_sigma_px = lm.sigma(0);
     sol.cx_sigma_px = lm.sigma(2);
@@ -244,6 +249,36 @@ ProjectorSolution solve_projector(const std::vector<Correspondence>& points, int
   sol.rms_px = std::sqrt(sq / std::max(1, sol.inliers));
   sol.ok = true;
   return sol;
+}
+
+}  // namespace flowput::calibration
+
+namespace flowput::calibration {
+
+Pose solve_projector_pose(const std::vector<Correspondence>& points, const CameraModel& projector, const Pose& T_camera_projector_guess) {
+  Params x;
+  const Pose T = T_camera_projector_guess.inverse();
+  const Eigen::AngleAxisd aa(T.linear().cast<double>());
+  x << projector.fx, projector.fy, projector.cx, projector.cy, projector.distortion.k1, projector.distortion.k2, 0, 0, 0, 0, 0, 0;
+  x.segment<3>(6) = aa.axis() * aa.angle();
+  x.segment<3>(9) = T.translation().cast<double>();
+  std::vector<size_t> idx(points.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::array<bool, 12> free;
+  free.fill(false);
+  for (size_t k = 6; k < 12; ++k) free[k] = true;
+  // Two rounds: the second without the worst decodes (residual beyond 4 σ of the first).
+  LmResult r = levenberg_marquardt(points, idx, x, free);
+  std::vector<double> e;
+  for (size_t i : idx) e.push_back((project(r.x, points[i].p_camera) - points[i].projector_px).norm());
+  std::vector<double> sorted = e;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double thr = std::max(4 * 1.4826 * sorted[sorted.size() / 2], 1.0);
+  std::vector<size_t> keep;
+  for (size_t i = 0; i < e.size(); ++i)
+    if (e[i] <= thr) keep.push_back(i);
+  if (keep.size() >= 20) r = levenberg_marquardt(points, keep, r.x, free);
+  return pose_of(r.x).inverse().cast<float>();
 }
 
 }  // namespace flowput::calibration

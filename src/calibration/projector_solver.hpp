@@ -46,6 +46,11 @@ struct ProjectorSolution {
 ProjectorSolution solve_projector(const std::vector<Correspondence>& points, int proj_width, int proj_height,
                                   const SolverConfig& cfg = {});
 
+// The projector's pose alone, its intrinsics fixed (for re-checking a stored calibration), from
+// a guess near it; trimmed like solve_projector. Returns T_camera_projector.
+Pose solve_projector_pose(const std::vector<Correspondence>& points, const CameraModel& projector,
+                          const Pose& T_camera_projector_guess);
+
 // Projector pixel of a camera-frame point through a solution's model (nullopt behind it).
 std::optional<Eigen::Vector2d> project_to_projector(const CameraModel& projector, const Pose& T_camera_projector,
                                                     const Eigen::Vector3d& p_camera);

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <memory>
 
+#include "calibration/check.hpp"
 #include "calibration/sim_capture.hpp"
 #include "sim/scenario.hpp"
 
@@ -12,56 +14,114 @@ namespace {
 
 constexpr float kRad2Deg = 180.0f / static_cast<float>(M_PI);
 
-[[maybe_unused]] PatternCapture capture(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
-  sim::Simulator s(sim::load_scenario(sim::resolve_scenario(scenario), overrides));
-  return capture_sim(s, gray_code_sequence(1280, 800));
+struct SimRun {
+  std::unique_ptr<sim::Simulator> sim;
+  CalibrationResult result;
+};
+
+// Captures the full Gray-code sequence of a scenario (44 simulated frames) and calibrates.
+SimRun simulate(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
+  SimRun r;
+  r.sim = std::make_unique<sim::Simulator>(sim::load_scenario(sim::resolve_scenario(scenario), overrides));
+  const std::vector<PatternCapture> views{capture_sim(*r.sim, gray_code_sequence(1280, 800))};
+  r.result = calibrate(views, r.sim->T_table_camera());
+  for (const auto& d : r.result.diagnoses) std::printf("  [%s] %s: %s\n", scenario.c_str(), d.name.c_str(), d.what.c_str());
+  return r;
 }
 
-TEST(Calibrate, RecoversTheSimulatedProjector) {
-  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes")));
-  std::vector<PatternCapture> views{capture_sim(s, gray_code_sequence(1280, 800))};
-  const CalibrationResult r = calibrate(views, s.T_table_camera());
-  for (const auto& d : r.diagnoses) std::printf("%s: %s\n", d.name.c_str(), d.what.c_str());
+// The good scene is calibrated once for the tests that need it.
+class CalibrateSim : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { good_ = new SimRun(simulate("calib_boxes")); }
+  static void TearDownTestSuite() {
+    delete good_;
+    good_ = nullptr;
+  }
+  static SimRun* good_;
+};
+SimRun* CalibrateSim::good_ = nullptr;
+
+TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
+  const CalibrationResult& r = good_->result;
   ASSERT_TRUE(r.ok);
   const CameraModel& p = r.calibration.projector;
-  const CameraModel& t = s.projector_camera();
-  std::printf("points %zu inliers %d median %.3f p95 %.3f coverage %.2f offplane %.2f\n", r.correspondences.size(),
-              r.solution.inliers, r.median_px, r.p95_px, r.coverage, r.off_plane_share);
-  std::printf("fx %.2f/%.2f fy %.2f/%.2f cx %.2f/%.2f cy %.2f/%.2f k1 %.4f k2 %.4f sigma_fx %.2f\n", p.fx, t.fx, p.fy, t.fy, p.cx, t.cx, p.cy, t.cy,
-              p.distortion.k1, p.distortion.k2, r.solution.fx_sigma_px);
-  const float dt = translation_distance(r.calibration.T_table_projector, s.T_table_projector());
-  const float dr = rotation_distance(r.calibration.T_table_projector, s.T_table_projector()) * kRad2Deg;
-  std::printf("pose error %.2f mm %.3f deg; decode %.2fs solve %.2fs\n", dt * 1000, dr, r.seconds_decode, r.seconds_solve);
+  const CameraModel& t = good_->sim->projector_camera();
+  const float dt = translation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector());
+  const float dr = rotation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector()) * kRad2Deg;
+  std::printf("median %.3f px p95 %.3f px coverage %.2f; fx %.2f (true %.2f) cx %.2f cy %.2f; pose %.2f mm %.3f deg\n", r.median_px,
+              r.p95_px, r.coverage, p.fx, t.fx, p.cx, p.cy, dt * 1000, dr);
+  // The targets: reprojection ≤ 0.5 px, pose within 2 mm and 0.2°. Measured here: 0.07 px,
+  // 0.2-0.5 mm, 0.003°, so the bounds leave room for other seeds (bench: median and worst).
   EXPECT_LE(r.median_px, 0.5);
   EXPECT_LE(dt, 0.002f);
   EXPECT_LE(dr, 0.2f);
+  // Intrinsics: focal length within 0.1 % (2.6 px; 1 mm of pose along the axis is 0.04 %),
+  // principal point within 2 px.
+  EXPECT_NEAR(p.fx, t.fx, 0.001 * t.fx);
+  EXPECT_NEAR(p.fy, t.fy, 0.001 * t.fy);
+  EXPECT_NEAR(p.cx, t.cx, 2.0);
+  EXPECT_NEAR(p.cy, t.cy, 2.0);
+  // The true projector has no distortion: what is solved must be negligible at the image corner.
+  const Eigen::Vector2d corner = p.distort_normalized({t.width / 2.0 / t.fx, t.height / 2.0 / t.fy});
+  EXPECT_NEAR(corner.x(), t.width - 0.5 + 0.5, 1.0);
+  // The good scene raises no diagnosis.
+  EXPECT_TRUE(r.diagnoses.empty());
+  EXPECT_GT(r.coverage, 0.9f);
 }
 
-}  // namespace
-}  // namespace flowput::calibration
-namespace flowput::calibration {
-namespace {
-TEST(Calibrate, Experiment) {
-  for (int noise = 0; noise < 2; ++noise) {
-    std::vector<std::string> ov;
-    if (noise == 0) ov.push_back("camera={noise: {enabled: false}}");
-    sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), ov));
-    std::vector<PatternCapture> v{capture_sim(s, gray_code_sequence(1280, 800))};
-    CalibrationConfig cfg;
-    const CalibrationResult r = calibrate(v, s.T_table_camera(), cfg);
-    const CameraModel& p = r.calibration.projector;
-    const Pose dT = s.T_table_projector().inverse() * r.calibration.T_table_projector;
-    double zs[4] = {0, 0, 0, 0};
-    int ns[4] = {0, 0, 0, 0};
-    for (const auto& c : r.correspondences) {
-      const float z = (s.T_table_camera() * c.p_camera.cast<float>()).z();
-      for (int k = 0; k < 4; ++k)
-        if (std::abs(z - 0.1f * k) < 0.01f) zs[k] += z - 0.1 * k, ++ns[k];
-    }
-    std::printf("noise %d: median %.3f fx %.2f err %.2f mm (%.2f %.2f %.2f); z bias mm %.3f %.3f %.3f %.3f\n", noise, r.median_px, p.fx,
-                dT.translation().norm() * 1000, dT.translation().x() * 1000, dT.translation().y() * 1000, dT.translation().z() * 1000,
-                1000 * zs[0] / ns[0], 1000 * zs[1] / ns[1], 1000 * zs[2] / ns[2], 1000 * zs[3] / ns[3]);
-  }
+TEST_F(CalibrateSim, CheckSeesNothingMovedOnTheSameSetup) {
+  ASSERT_TRUE(good_->result.ok);
+  // The same set-up, other noise (another seed): nothing moved.
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"seed=7"}));
+  const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
+  ASSERT_TRUE(c.ok) << c.reason;
+  std::printf("unmoved: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
+  EXPECT_FALSE(c.camera_moved);
+  EXPECT_FALSE(c.projector_moved) << c.summary;
+  EXPECT_LT(c.median_px, 0.5);
 }
+
+TEST_F(CalibrateSim, CheckSeesTheProjectorMovedByOneCentimetre) {
+  ASSERT_TRUE(good_->result.ok);
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"projector.position=[0.01, -0.10, 2.35]", "projector.look_at=[0.01, 0, 0]"}));
+  const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
+  ASSERT_TRUE(c.ok) << c.reason;
+  std::printf("moved 1 cm: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
+  EXPECT_FALSE(c.camera_moved);
+  EXPECT_TRUE(c.projector_moved);
+  // Shifted 1 cm sideways without turning: the re-solved pose must say so within 1 mm (the
+  // calibration's own error is ≈ 0.5 mm). (Moved but re-aimed at the table's centre, the image on
+  // the table shifts only ≈ 0.3 px; the re-solved pose still shows 10 mm and 0.25°.)
+  const Pose T_true = s.T_table_camera().inverse() * s.T_table_projector();
+  EXPECT_NEAR(c.projector_shift_m, translation_distance(T_true, good_->result.calibration.T_camera_projector()), 0.001);
+  EXPECT_GT(c.median_px, 5.0);  // 1 cm at 2.35 m ≈ 11 projector pixels
+}
+
+TEST(CalibrateDiagnosis, FlatSceneIsTooFlat) {
+  const SimRun r = simulate("empty_table");
+  EXPECT_TRUE(has(r.result.diagnoses, "SCENE_TOO_FLAT"));
+  EXPECT_FALSE(r.result.ok);  // fatal: no intrinsics from one plane
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+}
+
+TEST(CalibrateDiagnosis, DimProjectorIsTooDark) {
+  const SimRun r = simulate("calib_boxes", {"projector.brightness=0.05"});
+  EXPECT_TRUE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_WASHED_OUT"));
+}
+
+TEST(CalibrateDiagnosis, BrightProjectorIsWashedOut) {
+  const SimRun r = simulate("calib_boxes", {"projector.brightness=2.0"});
+  EXPECT_TRUE(has(r.result.diagnoses, "PATTERNS_WASHED_OUT"));
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+}
+
+TEST(CalibrateDiagnosis, ProjectorMostlyOffTheTableHasLowCoverage) {
+  // Aimed 1 m to the east: most of its image lands beyond the camera's view.
+  const SimRun r = simulate("calib_boxes", {"projector.position=[1.0, -0.10, 2.35]", "projector.look_at=[1.0, 0, 0]"});
+  EXPECT_TRUE(has(r.result.diagnoses, "LOW_COVERAGE"));
+  EXPECT_LT(r.result.coverage, 0.5f);
+}
+
 }  // namespace
 }  // namespace flowput::calibration

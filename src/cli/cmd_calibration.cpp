@@ -1,0 +1,283 @@
+// flowput calibrate: camera <-> projector calibration from Gray codes (docs/CALIBRATION.md), and
+// --check: re-validating a stored calibration with a short pattern sequence.
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+#include "calibration/calibrate.hpp"
+#include "calibration/check.hpp"
+#include "calibration/residual_plot.hpp"
+#include "cli/commands.hpp"
+#include "cli/progress.hpp"
+#include "core/error.hpp"
+#include "io/bop_scene.hpp"
+#include "sim/scenario.hpp"
+#include "sim/simulator.hpp"
+
+namespace flowput::cli {
+
+namespace {
+
+const char* kUsage =
+    "usage: flowput calibrate --source SRC [--source SRC ...] --out calib.yaml [--report report.png]\n"
+    "       flowput calibrate --check calib.yaml --source SRC\n"
+    "       flowput calibrate --record DIR --source sim:SCENARIO [--check-sequence]\n"
+    "SRC is sim:SCENARIO (a shipped name or a YAML file) or replay:DIR (a recording of the patterns,\n"
+    "see docs/CALIBRATION.md). Several --source give several views (objects moved between them).\n"
+    "  --set key=value   changes a value of every sim scenario (docs/SCENARIOS.md), e.g.\n"
+    "                    --set projector.brightness=0.1 or --set projector.position=[0.01,-0.1,2.35]\n"
+    "  --seed S          the simulator's seed\n"
+    "  --report F.png    a picture of the residuals over the projector image\n"
+    "  --check F         re-validates F against the current scene (14 patterns) and says whether the\n"
+    "                    camera or the projector has moved; exit status 3 when one has\n"
+    "  --record DIR      writes what the camera sees under the patterns as a BOP scene (a replay:\n"
+    "                    source); --check-sequence records the short check sequence instead\n"
+    "Prints the reprojection error (median, p95), the coverage of the projector image and the\n"
+    "diagnoses (SCENE_TOO_FLAT, PATTERNS_TOO_DARK, PATTERNS_WASHED_OUT, LOW_COVERAGE) with what to do.\n"
+    "Exit status 2 when no calibration could be made.\n";
+
+constexpr const char* kPatternsFile = "flowput_patterns.json";
+
+struct View {
+  calibration::PatternCapture capture;
+  std::optional<Pose> T_table_camera;       // when the source knows the table frame
+  std::optional<Pose> true_T_table_projector;  // the simulator's truth
+  std::optional<CameraModel> true_projector;
+  int projector_width = 0, projector_height = 0;
+};
+
+enum class Sequence { full, check };
+
+std::vector<ColorImage> patterns_for(Sequence s, int w, int h, int check_bits) {
+  return s == Sequence::full ? calibration::gray_code_sequence(w, h) : calibration::check_sequence(w, h, check_bits);
+}
+
+sim::Scenario load_sim(const std::string& name, const std::vector<std::string>& overrides, long long seed) {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario(name), overrides);
+  if (seed >= 0) sc.seed = static_cast<std::uint64_t>(seed);
+  if (!sc.projector.enabled) throw InputError(name, "the scenario's projector is disabled (projector.enabled: false)");
+  for (const auto& o : sc.objects)
+    if (o.path) throw InputError(name, "object '" + o.name + "' moves (has a path): calibration needs a static scene");
+  if (!sc.hands.empty()) throw InputError(name, "the scenario has hands: calibration needs a static scene");
+  return sc;
+}
+
+View capture_source(const std::string& src, const std::vector<std::string>& overrides, long long seed, Sequence seq,
+                    int check_bits) {
+  View v;
+  if (src.rfind("sim:", 0) == 0) {
+    sim::Simulator s(load_sim(src.substr(4), overrides, seed));
+    v.projector_width = s.projector_camera().width;
+    v.projector_height = s.projector_camera().height;
+    const auto patterns = patterns_for(seq, v.projector_width, v.projector_height, check_bits);
+    Progress progress("capture " + src, patterns.size());
+    // As calibration::capture_sim (not linked here: the CLI links the modules only), a pattern at
+    // a time for the progress bar.
+    v.capture.name = src;
+    v.capture.camera = s.depth_camera();
+    BopFrame f;
+    for (size_t k = 0; k < patterns.size(); ++k) {
+      s.set_projector_image(patterns[k]);
+      s.frame(static_cast<int>(k), f);
+      v.capture.images.push_back(f.rgb);
+      v.capture.depth.push_back(f.depth);
+      progress.update(k + 1);
+    }
+    v.T_table_camera = s.T_table_camera();
+    v.true_T_table_projector = s.T_table_projector();
+    v.true_projector = s.projector_camera();
+    return v;
+  }
+  if (src.rfind("replay:", 0) == 0) {
+    const std::filesystem::path dir = src.substr(7);
+    const std::filesystem::path pf = dir / kPatternsFile;
+    std::ifstream f(pf);
+    if (!f) throw InputError(pf.string(), "cannot open: a replay: source needs the pattern list of a recording (docs/CALIBRATION.md)");
+    nlohmann::json j;
+    try {
+      f >> j;
+      v.projector_width = j.at("projector_width").get<int>();
+      v.projector_height = j.at("projector_height").get<int>();
+      const std::string kind = j.at("sequence").get<std::string>();
+      if (kind != (seq == Sequence::full ? "graycode" : "check"))
+        throw InputError(pf.string(), "'sequence' is '" + kind + "', this needs '" + (seq == Sequence::full ? "graycode" : "check") +
+                                          "' (record with" + (seq == Sequence::full ? "out" : "") + " --check-sequence)");
+      if (seq == Sequence::check && j.at("check_bits").get<int>() != check_bits)
+        throw InputError(pf.string(), "'check_bits' must be " + std::to_string(check_bits));
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(pf.string(), std::string("malformed pattern list: ") + e.what());
+    }
+    const BopScene scene = BopScene::open(dir);
+    const size_t n = patterns_for(seq, v.projector_width, v.projector_height, check_bits).size();
+    if (scene.num_frames() != n)
+      throw InputError(dir.string(), "the recording has " + std::to_string(scene.num_frames()) + " frames, the sequence " +
+                                         std::to_string(n) + " (frame i must show pattern i)");
+    v.capture.name = src;
+    Progress progress("read " + src, n);
+    for (size_t k = 0; k < n; ++k) {
+      BopFrame fr = scene.read_frame(k);
+      if (fr.rgb.empty() || fr.depth.empty())
+        throw InputError(dir.string(), "frame " + std::to_string(fr.image_id) + " lacks its rgb or depth image");
+      v.capture.camera = fr.camera;
+      v.capture.images.push_back(std::move(fr.rgb));
+      v.capture.depth.push_back(std::move(fr.depth));
+      progress.update(k + 1);
+    }
+    if (scene.info().depth_camera.width > 0) v.capture.camera = scene.info().depth_camera;
+    if (!scene.info().T_camera_table.isApprox(Pose::Identity())) v.T_table_camera = scene.info().T_camera_table.inverse();
+    if (scene.info().projector) {
+      v.true_projector = scene.info().projector;
+      v.true_T_table_projector = scene.info().T_table_projector;
+    }
+    return v;
+  }
+  throw UsageError("--source expects sim:SCENARIO or replay:DIR, got '" + src + "'");
+}
+
+int record(const std::string& src, const std::string& out, const std::vector<std::string>& overrides, long long seed, Sequence seq,
+           int check_bits) {
+  if (src.rfind("sim:", 0) != 0) throw UsageError("--record needs a sim: source");
+  sim::Simulator s(load_sim(src.substr(4), overrides, seed));
+  const int w = s.projector_camera().width, h = s.projector_camera().height;
+  const auto patterns = patterns_for(seq, w, h, check_bits);
+  BopSceneWriter writer(out, s.scene_info());
+  Progress progress("record " + src, patterns.size());
+  BopFrame f;
+  for (size_t k = 0; k < patterns.size(); ++k) {
+    s.set_projector_image(patterns[k]);
+    s.frame(static_cast<int>(k), f);
+    writer.write(f);
+    progress.update(k + 1);
+  }
+  writer.finish();
+  nlohmann::json j = {{"sequence", seq == Sequence::full ? "graycode" : "check"},
+                      {"projector_width", w},
+                      {"projector_height", h},
+                      {"check_bits", check_bits},
+                      {"frames", patterns.size()},
+                      {"note", "frame i (image id i) shows pattern i of the sequence; docs/CALIBRATION.md"}};
+  std::ofstream(std::filesystem::path(out) / kPatternsFile) << j.dump(2) << "\n";
+  std::printf("recorded %zu pattern frames of %s to %s\n", patterns.size(), src.c_str(), out.c_str());
+  return 0;
+}
+
+void print_diagnoses(const std::vector<calibration::Diagnosis>& ds) {
+  if (ds.empty()) {
+    std::printf("diagnoses: none\n");
+    return;
+  }
+  for (const auto& d : ds)
+    std::printf("%s %s: %s\n    what to do: %s\n", d.fatal ? "ERROR" : "WARNING", d.name.c_str(), d.what.c_str(), d.todo.c_str());
+}
+
+}  // namespace
+
+int run_calibrate(const std::vector<std::string>& args) {
+  std::vector<std::string> sources, overrides;
+  std::string out, report, check, record_dir;
+  long long seed = -1;
+  bool check_sequence = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* flag) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
+      return args[++i];
+    };
+    if (a == "--source") sources.push_back(value("--source"));
+    else if (a == "--out") out = value("--out");
+    else if (a == "--report") report = value("--report");
+    else if (a == "--check") check = value("--check");
+    else if (a == "--record") record_dir = value("--record");
+    else if (a == "--check-sequence") check_sequence = true;
+    else if (a == "--set") overrides.push_back(value("--set"));
+    else if (a == "--seed") seed = parse_int(value("--seed"), "--seed", 0, 2147483647);
+    else if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else throw UsageError("unknown argument " + a + "\n" + kUsage);
+  }
+  if (sources.empty()) throw UsageError(std::string("--source is required\n") + kUsage);
+  const calibration::CheckConfig check_cfg;
+  const int bits = check_cfg.patterns.check_bits;
+  if (!record_dir.empty()) {
+    if (sources.size() != 1) throw UsageError("--record takes one --source");
+    return record(sources[0], record_dir, overrides, seed, check_sequence ? Sequence::check : Sequence::full, bits);
+  }
+
+  if (!check.empty()) {
+    if (sources.size() != 1) throw UsageError("--check takes one --source");
+    const calibration::Calibration stored = calibration::load_calibration(check);
+    const View v = capture_source(sources[0], overrides, seed, Sequence::check, bits);
+    if (v.projector_width != stored.projector.width || v.projector_height != stored.projector.height)
+      throw InputError(check, "the stored projector is " + std::to_string(stored.projector.width) + "x" +
+                                  std::to_string(stored.projector.height) + ", the source's " + std::to_string(v.projector_width) +
+                                  "x" + std::to_string(v.projector_height));
+    const calibration::CheckResult r = calibration::check_calibration(stored, v.capture, check_cfg);
+    if (!r.ok) {
+      std::printf("check failed: %s\n", r.reason.c_str());
+      return 2;
+    }
+    std::printf("check of %s against %s: %d points\n", check.c_str(), sources[0].c_str(), r.points);
+    std::printf("  stored model's error now: median %.3f px, p95 %.3f px\n", r.median_px, r.p95_px);
+    std::printf("  projector re-solved: moved %.2f mm, %.3f deg relative to the camera\n", 1000 * r.projector_shift_m,
+                r.projector_rotation_deg);
+    std::printf("  table plane: tilt %.3f deg, offset %.2f mm\n", r.plane_tilt_deg, 1000 * r.plane_offset_m);
+    std::fputs(r.summary.c_str(), stdout);
+    return r.camera_moved || r.projector_moved ? 3 : 0;
+  }
+
+  if (out.empty()) throw UsageError(std::string("--out is required\n") + kUsage);
+  std::vector<View> views;
+  std::vector<calibration::PatternCapture> captures;
+  for (const auto& s : sources) {
+    views.push_back(capture_source(s, overrides, seed, Sequence::full, bits));
+    if (views.back().projector_width != views[0].projector_width || views.back().projector_height != views[0].projector_height)
+      throw InputError(s, "the projector's size differs from the first source's");
+    captures.push_back(views.back().capture);
+  }
+  calibration::CalibrationConfig cfg;
+  cfg.projector_width = views[0].projector_width;
+  cfg.projector_height = views[0].projector_height;
+  const calibration::CalibrationResult r = calibration::calibrate(captures, views[0].T_table_camera, cfg);
+  std::printf("calibration from %zu view(s): %zu correspondences", views.size(), r.correspondences.size());
+  if (r.ok) std::printf(", %d inliers", r.solution.inliers);
+  std::printf("\n");
+  for (const auto& ps : r.pattern_stats)
+    std::printf("  %s: %.0f %% of the camera lit, %.0f %% of that decoded, contrast %.0f, black %.0f, saturated %.0f %%\n",
+                ps.view.c_str(), 100 * ps.lit_share, 100 * ps.decoded_share, ps.median_contrast, ps.median_black,
+                100 * ps.saturated_share);
+  std::printf("  points off the table plane: %.0f %%\n", 100 * r.off_plane_share);
+  if (r.ok) {
+    const auto& p = r.calibration.projector;
+    std::printf("  reprojection error: median %.3f px, p95 %.3f px (target: median <= 0.5 px)\n", r.median_px, r.p95_px);
+    std::printf("  coverage: %.0f %% of the projector image\n", 100 * r.coverage);
+    std::printf("  projector %dx%d: fx %.2f fy %.2f cx %.2f cy %.2f (sigma fx %.2f) k1 %.5f k2 %.5f\n", p.width, p.height, p.fx, p.fy,
+                p.cx, p.cy, r.solution.fx_sigma_px, p.distortion.k1, p.distortion.k2);
+    if (views[0].true_T_table_projector) {
+      const Pose& T = *views[0].true_T_table_projector;
+      std::printf("  against the truth: pose %.2f mm, %.3f deg; fx %+.2f px (target: 2 mm, 0.2 deg)\n",
+                  1000 * translation_distance(T, r.calibration.T_table_projector),
+                  rotation_distance(T, r.calibration.T_table_projector) * 180 / M_PI, p.fx - views[0].true_projector->fx);
+    }
+    std::printf("  time: decode %.2f s, solve %.2f s\n", r.seconds_decode, r.seconds_solve);
+  }
+  print_diagnoses(r.diagnoses);
+  if (!report.empty()) {
+    calibration::write_residual_plot(report, r);
+    std::printf("wrote %s\n", report.c_str());
+  }
+  if (!r.ok) return 2;
+  calibration::save_calibration(out, r.calibration);
+  std::printf("wrote %s\n", out.c_str());
+  return 0;
+}
+
+FLOWPUT_COMMAND(calibrate, "calibrate",
+                "calibrate --source sim:SCENARIO|replay:DIR ... --out calib.yaml [--report F.png] | --check calib.yaml --source SRC",
+                "camera-projector calibration from Gray codes; re-check a stored one", 60, run_calibrate);
+
+}  // namespace flowput::cli
