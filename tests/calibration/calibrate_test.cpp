@@ -62,8 +62,9 @@ TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
   EXPECT_NEAR(p.cx, t.cx, 2.0);
   EXPECT_NEAR(p.cy, t.cy, 2.0);
   // The true projector has no distortion: what is solved must be negligible at the image corner.
-  const Eigen::Vector2d corner = p.distort_normalized({t.width / 2.0 / t.fx, t.height / 2.0 / t.fy});
-  EXPECT_NEAR(corner.x(), t.width - 0.5 + 0.5, 1.0);
+  const Eigen::Vector2d xn(t.width / 2.0 / p.fx, t.height / 2.0 / p.fy);  // the image corner's ray
+  const Eigen::Vector2d pinhole(p.fx * xn.x() + p.cx, p.fy * xn.y() + p.cy);
+  EXPECT_LT((p.distort_normalized(xn) - pinhole).norm(), 0.5);
   // The good scene raises no diagnosis.
   EXPECT_TRUE(r.diagnoses.empty());
   EXPECT_GT(r.coverage, 0.9f);
