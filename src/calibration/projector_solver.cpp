@@ -186,8 +186,8 @@ ProjectorSolution solve_projector(const std::vector<Correspondence>& points, int
   }
   // Evenly subsampled indices.
   std::vector<size_t> use;
-  const size_t step = std::max<size_t>(1, (points.size() + cfg.max_points - 1) / cfg.max_points);
-  for (size_t i = 0; i < points.size(); i += step) use.push_back(i);
+  const size_t n_use = std::min(points.size(), static_cast<size_t>(std::max(cfg.max_points, 50)));
+  for (size_t k = 0; k < n_use; ++k) use.push_back(k * points.size() / n_use);
   std::vector<bool> active(use.size(), true);
 
   cv::Mat K;

@@ -2,6 +2,7 @@
 // --check: re-validating a stored calibration with a short pattern sequence.
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -244,7 +245,10 @@ int run_calibrate(const std::vector<std::string>& args) {
   cfg.projector_height = views[0].projector_height;
   const calibration::CalibrationResult r = calibration::calibrate(captures, views[0].T_table_camera, cfg);
   std::printf("calibration from %zu view(s): %zu correspondences", views.size(), r.correspondences.size());
-  if (r.ok) std::printf(", %d inliers", r.solution.inliers);
+  if (r.ok) {
+    const auto used = std::count_if(r.solution.residual_px.begin(), r.solution.residual_px.end(), [](double e) { return std::isfinite(e); });
+    std::printf(", %ld used by the solver, %d inliers", static_cast<long>(used), r.solution.inliers);
+  }
   std::printf("\n");
   for (const auto& ps : r.pattern_stats)
     std::printf("  %s: %.0f %% of the camera lit, %.0f %% of that decoded, contrast %.0f, black %.0f, saturated %.0f %%\n",
