@@ -70,9 +70,10 @@ int main(int argc, char** argv) {
   char buf[512];
   md << "## Camera-projector calibration (simulator)\n\n";
   std::snprintf(buf, sizeof buf,
-                "Gray codes (44 frames a view) in the simulated colour camera, two views of `calib_boxes` (boxes 10-30 cm and "
-                "two ramps), %d seeds; against the simulator's true 1280x800 projector. The paper gives no figure "
-                "(its projector was calibrated with a separate toolkit).\n\n",
+                "Gray codes (44 frames a view) in the simulated colour camera, two views (`calib_boxes`, `calib_boxes_2`: "
+                "boxes 10-30 cm high and two ramps), %d seeds (a seed changes the depth and colour noise; scene and "
+                "projector stay); against the simulator's true 1280x800 projector. No figure of the paper to compare "
+                "with.\n\n",
                 seeds);
   md << buf;
   md << "| | median | worst | target | |\n|---|---|---|---|---|\n";
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
   md << buf;
   std::snprintf(buf, sizeof buf, "| time: solve (DLT + robust LM) (s) | %.2f | %.2f | | |\n\n", median(t_solve), worst(t_solve));
   md << buf;
-  md << "Times on a shared 2-core machine (noisy). Residuals of seed 1 over the projector image: `calibration_residuals.png`.\n";
+  md << "Wall-clock times on a shared 2-core machine (noisy; the simulation dominates, calibration proper is decode + "
+        "solve). Residuals of seed 1 over the projector image: `calibration_residuals.png`.\n";
   return 0;
 }
