@@ -1,0 +1,128 @@
+#include "calibration/calibrate.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "calibration/check.hpp"
+#include "calibration/sim_capture.hpp"
+#include "sim/scenario.hpp"
+
+namespace flowput::calibration {
+namespace {
+
+constexpr float kRad2Deg = 180.0f / static_cast<float>(M_PI);
+
+struct SimRun {
+  std::unique_ptr<sim::Simulator> sim;
+  CalibrationResult result;
+};
+
+// Captures the full Gray-code sequence of a scenario (44 simulated frames) and calibrates.
+SimRun simulate(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
+  SimRun r;
+  r.sim = std::make_unique<sim::Simulator>(sim::load_scenario(sim::resolve_scenario(scenario), overrides));
+  const std::vector<PatternCapture> views{capture_sim(*r.sim, gray_code_sequence(1280, 800))};
+  r.result = calibrate(views, r.sim->T_table_camera());
+  for (const auto& d : r.result.diagnoses) std::printf("  [%s] %s: %s\n", scenario.c_str(), d.name.c_str(), d.what.c_str());
+  return r;
+}
+
+// The good scene is calibrated once for the tests that need it.
+class CalibrateSim : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { good_ = new SimRun(simulate("calib_boxes")); }
+  static void TearDownTestSuite() {
+    delete good_;
+    good_ = nullptr;
+  }
+  static SimRun* good_;
+};
+SimRun* CalibrateSim::good_ = nullptr;
+
+TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
+  const CalibrationResult& r = good_->result;
+  ASSERT_TRUE(r.ok);
+  const CameraModel& p = r.calibration.projector;
+  const CameraModel& t = good_->sim->projector_camera();
+  const float dt = translation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector());
+  const float dr = rotation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector()) * kRad2Deg;
+  std::printf("median %.3f px p95 %.3f px coverage %.2f; fx %.2f (true %.2f) cx %.2f cy %.2f; pose %.2f mm %.3f deg\n", r.median_px,
+              r.p95_px, r.coverage, p.fx, t.fx, p.cx, p.cy, dt * 1000, dr);
+  // The targets: reprojection ≤ 0.5 px, pose within 2 mm and 0.2°. Measured here: 0.07 px,
+  // 0.2-0.5 mm, 0.003°, so the bounds leave room for other seeds (bench: median and worst).
+  EXPECT_LE(r.median_px, 0.5);
+  EXPECT_LE(dt, 0.002f);
+  EXPECT_LE(dr, 0.2f);
+  // Intrinsics: focal length within 0.1 % (2.6 px; 1 mm of pose along the axis is 0.04 %),
+  // principal point within 2 px.
+  EXPECT_NEAR(p.fx, t.fx, 0.001 * t.fx);
+  EXPECT_NEAR(p.fy, t.fy, 0.001 * t.fy);
+  EXPECT_NEAR(p.cx, t.cx, 2.0);
+  EXPECT_NEAR(p.cy, t.cy, 2.0);
+  // The true projector has no distortion: what is solved must be negligible at the image corner.
+  const Eigen::Vector2d xn(t.width / 2.0 / p.fx, t.height / 2.0 / p.fy);  // the image corner's ray
+  const Eigen::Vector2d pinhole(p.fx * xn.x() + p.cx, p.fy * xn.y() + p.cy);
+  EXPECT_LT((p.distort_normalized(xn) - pinhole).norm(), 0.5);
+  // The good scene raises no diagnosis.
+  EXPECT_TRUE(r.diagnoses.empty());
+  EXPECT_GT(r.coverage, 0.9f);
+}
+
+TEST_F(CalibrateSim, CheckSeesNothingMovedOnTheSameSetup) {
+  ASSERT_TRUE(good_->result.ok);
+  // The same set-up, other noise (another seed): nothing moved.
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"seed=7"}));
+  const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
+  ASSERT_TRUE(c.ok) << c.reason;
+  std::printf("unmoved: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
+  EXPECT_FALSE(c.camera_moved);
+  EXPECT_FALSE(c.projector_moved) << c.summary;
+  EXPECT_LT(c.median_px, 0.5);
+}
+
+TEST_F(CalibrateSim, CheckSeesTheProjectorMovedByOneCentimetre) {
+  ASSERT_TRUE(good_->result.ok);
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"projector.position=[0.01, -0.10, 2.35]", "projector.look_at=[0.01, 0, 0]"}));
+  const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
+  ASSERT_TRUE(c.ok) << c.reason;
+  std::printf("moved 1 cm: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
+  EXPECT_FALSE(c.camera_moved);
+  EXPECT_TRUE(c.projector_moved);
+  // Shifted 1 cm sideways without turning: the re-solved pose must say so within 1 mm (the
+  // calibration's own error is ≈ 0.5 mm). (Moved but re-aimed at the table's centre, the image on
+  // the table shifts only ≈ 0.3 px; the re-solved pose still shows 10 mm and 0.25°.)
+  const Pose T_true = s.T_table_camera().inverse() * s.T_table_projector();
+  EXPECT_NEAR(c.projector_shift_m, translation_distance(T_true, good_->result.calibration.T_camera_projector()), 0.001);
+  EXPECT_GT(c.median_px, 5.0);  // 1 cm at 2.35 m ≈ 11 projector pixels
+}
+
+TEST(CalibrateDiagnosis, FlatSceneIsTooFlat) {
+  const SimRun r = simulate("empty_table");
+  EXPECT_TRUE(has(r.result.diagnoses, "SCENE_TOO_FLAT"));
+  EXPECT_FALSE(r.result.ok);  // fatal: no intrinsics from one plane
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+}
+
+TEST(CalibrateDiagnosis, DimProjectorIsTooDark) {
+  const SimRun r = simulate("calib_boxes", {"projector.brightness=0.05"});
+  EXPECT_TRUE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_WASHED_OUT"));
+}
+
+TEST(CalibrateDiagnosis, BrightProjectorIsWashedOut) {
+  const SimRun r = simulate("calib_boxes", {"projector.brightness=2.0"});
+  EXPECT_TRUE(has(r.result.diagnoses, "PATTERNS_WASHED_OUT"));
+  EXPECT_FALSE(has(r.result.diagnoses, "PATTERNS_TOO_DARK"));
+}
+
+TEST(CalibrateDiagnosis, ProjectorMostlyOffTheTableHasLowCoverage) {
+  // Aimed 1 m to the east: most of its image lands beyond the camera's view.
+  const SimRun r = simulate("calib_boxes", {"projector.position=[1.0, -0.10, 2.35]", "projector.look_at=[1.0, 0, 0]"});
+  EXPECT_TRUE(has(r.result.diagnoses, "LOW_COVERAGE"));
+  EXPECT_LT(r.result.coverage, 0.5f);
+}
+
+}  // namespace
+}  // namespace flowput::calibration
