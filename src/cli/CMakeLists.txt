@@ -14,3 +14,8 @@ add_executable(flowput ${sources})
 target_link_libraries(flowput PRIVATE ${cli_modules} nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_definitions(flowput PRIVATE FLOWPUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 flowput_warnings(flowput)
+# flowput recognize reads PCD scenes and models when the PCD adapter is built.
+if(TARGET flowput_io_pcd)
+  target_link_libraries(flowput PRIVATE flowput::io_pcd)
+  target_compile_definitions(flowput PRIVATE FLOWPUT_HAVE_PCD=1)
+endif()
