@@ -1,0 +1,415 @@
+// The paper's perception pipeline (§7: "plane removal, noise removal, Euclidean clustering,
+// nearest-neighbour searches (k-d tree), iterative closest point and principal component
+// analysis provided by PCL") written with PCL as a careful user would, run on the same simulated
+// frames as FlowPut's Perception in the same process, stage by stage:
+//   preprocess  PCL: depth → cloud (table frame), PassThrough on height (0.25 cm), RadiusOutlier-
+//               Removal (5 neighbours in 0.75 cm), EuclideanClusterExtraction (k-d tree built
+//               once per frame, FlowPut's 2 cm tolerance and 30-point minimum, border = body).
+//   tracking    PCL: CropBox (model box + 2 cm at the last pose), VoxelGrid 3 mm on the crop,
+//               IterativeClosestPoint (2.5 cm cut-off, §4.3) onto the 2 mm model cloud, whose
+//               k-d tree is built once per model and reused (setSearchMethodTarget(tree, true)).
+//   recognition PCL: PCA of each unclaimed cluster's top view vs the model's (yaw and yaw + π,
+//               §4.2), ICP from each, mean distance to the model cloud (k-d tree), accepted
+//               under 2 mm (§4.2); the same claim and "rejected recently" rules as FlowPut.
+// Accuracy: pose error of every tracked object against the simulator's ground truth.
+//
+// usage: pcl_reference_bench [SCENARIO [FRAMES [OUT.md]]]   (default cluttered_table 60)
+#include <pcl/common/pca.h>
+#include <pcl/filters/crop_box.h>
+#include <pcl/filters/passthrough.h>
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/icp.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/depth_cloud.hpp"
+#include "perception/pipeline.hpp"
+#include "sim/simulator.hpp"
+
+using namespace flowput;
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
+}
+constexpr float kPi = 3.14159265f;
+
+// Pose error against the ground truth; `square` footprints count k·90° about z as no error
+// (the model is rotationally symmetric there, both pipelines may pick any of the four).
+void pose_error(const Pose& est, const Pose& gt, bool square, double& t_mm, double& r_deg) {
+  t_mm = 1e3 * translation_distance(est, gt);
+  float best = rotation_distance(est, gt);
+  if (square)
+    for (int k = 1; k < 4; ++k)
+      best = std::min(best, rotation_distance(est, gt * planar_pose(0, 0, 0, static_cast<float>(k) * kPi / 2)));
+  r_deg = best * 180.0 / kPi;
+}
+
+struct PclModel {
+  std::string name;
+  Cloud::Ptr cloud{new Cloud};            // 2 mm tracking cloud, object frame
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>};
+  Eigen::Vector3f box_min, box_max;
+  Eigen::Vector2f mean_xy;
+  float yaw = 0;                          // principal axis of the top view
+};
+
+struct PclTrack {
+  int model;
+  Pose T_table_object;
+};
+
+struct StageMs {
+  std::vector<double> pre, trk, rec, total;
+};
+
+struct Accuracy {
+  std::vector<double> t_mm, r_deg;
+  int frames_tracked = 0, frames_expected = 0, recognised_frame = -1;
+};
+
+class PclPipeline {
+ public:
+  PclPipeline(const perception::ModelDatabase& db, const CameraModel& cam, const Pose& T_table_camera)
+      : rays_(pixel_rays(cam)), width_(cam.width), height_(cam.height), T_table_camera_(T_table_camera) {
+    for (size_t i = 0; i < db.size(); ++i) {
+      PclModel m;
+      m.name = db.model(i).name();
+      for (const auto& p : db.model(i).tracking().points) m.cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+      m.tree->setInputCloud(m.cloud);
+      m.box_min = db.model(i).bounds().min, m.box_max = db.model(i).bounds().max;
+      Cloud::Ptr top(new Cloud);
+      for (const auto& p : *m.cloud)
+        if (p.z > 0.0025f) top->push_back(p);
+      pcl::PCA<pcl::PointXYZ> pca;
+      pca.setInputCloud(top);
+      m.mean_xy = pca.getMean().head<2>();
+      m.yaw = std::atan2(pca.getEigenVectors()(1, 0), pca.getEigenVectors()(0, 0));
+      models_.push_back(std::move(m));
+    }
+  }
+
+  // One frame; returns the tracked poses (model index, T_table_object) and adds the stage times.
+  std::vector<PclTrack> process(const DepthImage& depth, double time_s, StageMs& ms) {
+    const auto t_frame = std::chrono::steady_clock::now();
+    // --- preprocess
+    auto t0 = std::chrono::steady_clock::now();
+    Cloud::Ptr cloud(new Cloud);
+    std::vector<int> pixel;  // pixel of each cloud point
+    cloud->reserve(depth.size());
+    for (size_t i = 0; i < depth.size(); ++i)
+      if (depth.data[i] > 0) {
+        const Eigen::Vector3f p = T_table_camera_ * (rays_[i] * depth.data[i]);
+        cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+        pixel.push_back(static_cast<int>(i));
+      }
+    pcl::PassThrough<pcl::PointXYZ> pass;
+    pass.setInputCloud(cloud);
+    pass.setFilterFieldName("z");
+    pass.setFilterLimits(0.0025f, 1.0f);  // §4.1.2: 0.25 cm above the table
+    pcl::Indices above_idx;
+    pass.filter(above_idx);
+    // The outlier filter must see only what survived the height threshold (given the whole cloud
+    // and indices, PCL counts table points as neighbours too, and its tree spans the whole frame).
+    Cloud::Ptr above(new Cloud);
+    pcl::copyPointCloud(*cloud, above_idx, *above);
+    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+    ror.setInputCloud(above);
+    ror.setRadiusSearch(0.0075);  // §4.1.2: 5 neighbours within 0.75 cm
+    ror.setMinNeighborsInRadius(5);
+    pcl::Indices ror_idx;
+    ror.filter(ror_idx);
+    pcl::Indices kept(ror_idx.size());  // into `cloud` (and `pixel`)
+    for (size_t k = 0; k < ror_idx.size(); ++k) kept[k] = above_idx[static_cast<size_t>(ror_idx[k])];
+    Cloud::Ptr filtered(new Cloud);
+    pcl::copyPointCloud(*above, ror_idx, *filtered);
+    pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+    tree->setInputCloud(filtered);
+    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+    ec.setClusterTolerance(0.02);  // FlowPut's PreprocessConfig::cluster_tolerance (see there why not 5 cm)
+    ec.setMinClusterSize(30);
+    ec.setSearchMethod(tree);
+    ec.setInputCloud(filtered);
+    std::vector<pcl::PointIndices> clusters;
+    ec.extract(clusters);
+    ms.pre.push_back(ms_since(t0));
+
+    // --- tracking
+    t0 = std::chrono::steady_clock::now();
+    std::vector<PclTrack> kept_tracks;
+    for (PclTrack& t : tracks_) {
+      const PclModel& m = models_[static_cast<size_t>(t.model)];
+      pcl::CropBox<pcl::PointXYZ> crop;
+      crop.setInputCloud(filtered);
+      crop.setMin(Eigen::Vector4f(m.box_min.x() - 0.02f, m.box_min.y() - 0.02f, m.box_min.z() - 0.02f, 1));
+      crop.setMax(Eigen::Vector4f(m.box_max.x() + 0.02f, m.box_max.y() + 0.02f, m.box_max.z() + 0.02f, 1));
+      crop.setTransform(Eigen::Affine3f(t.T_table_object.inverse().matrix()));  // points → object frame
+      Cloud::Ptr box(new Cloud);
+      crop.filter(*box);
+      Cloud::Ptr src(new Cloud);
+      pcl::VoxelGrid<pcl::PointXYZ> vg;
+      vg.setInputCloud(box);
+      vg.setLeafSize(0.003f, 0.003f, 0.003f);
+      vg.filter(*src);
+      if (src->size() < 20) continue;  // lost
+      pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+      icp.setInputSource(src);
+      icp.setInputTarget(m.cloud);
+      icp.setSearchMethodTarget(m.tree, true);  // the model's tree, built once
+      icp.setMaxCorrespondenceDistance(0.025);  // §4.3: 2.5 cm
+      icp.setMaximumIterations(30);
+      icp.setTransformationEpsilon(1e-9);
+      icp.setEuclideanFitnessEpsilon(1e-9);
+      Cloud aligned;
+      icp.align(aligned, t.T_table_object.inverse().matrix());  // source (table) → target (object)
+      Pose T_object_table;
+      T_object_table.matrix() = icp.getFinalTransformation();
+      const double fitness = icp.getFitnessScore(0.01);
+      if (!icp.hasConverged() || fitness > 0.004 * 0.004) {
+        lost_.push_back({t.model, t.T_table_object});
+        continue;
+      }
+      t.T_table_object = T_object_table.inverse();
+      // Re-orthonormalise (float drift over many frames).
+      t.T_table_object.linear() = Eigen::Quaternionf(t.T_table_object.linear()).normalized().toRotationMatrix();
+      kept_tracks.push_back(t);
+    }
+    tracks_ = kept_tracks;
+    ms.trk.push_back(ms_since(t0));
+
+    // --- recognition
+    t0 = std::chrono::steady_clock::now();
+    rejected_.erase(std::remove_if(rejected_.begin(), rejected_.end(), [&](const Rejected& r) { return time_s - r.time_s > 0.5; }),
+                    rejected_.end());
+    for (const auto& c : clusters) {
+      bool border = false;
+      Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9f), hi = -lo;
+      for (const int k : c.indices) {
+        const int px = pixel[static_cast<size_t>(kept[static_cast<size_t>(k)])];
+        const int x = px % width_, y = px / width_;
+        border |= x < 3 || y < 3 || x >= width_ - 3 || y >= height_ - 3;
+        const auto& p = (*filtered)[static_cast<size_t>(k)];
+        lo = lo.cwiseMin(p.getVector3fMap()), hi = hi.cwiseMax(p.getVector3fMap());
+      }
+      if (border) continue;
+      if (claimed(*filtered, c)) continue;
+      const Eigen::Vector3f centre = (lo + hi) / 2;
+      const int n = static_cast<int>(c.indices.size());
+      if (std::any_of(rejected_.begin(), rejected_.end(),
+                      [&](const Rejected& r) { return (r.centre - centre).norm() < 0.01f && std::abs(r.points - n) < n / 5; }))
+        continue;
+      if (!recognise(filtered, c)) rejected_.push_back({centre, n, time_s});
+    }
+    ms.rec.push_back(ms_since(t0));
+    ms.total.push_back(ms_since(t_frame));
+    return tracks_;
+  }
+
+ private:
+  struct Rejected {
+    Eigen::Vector3f centre;
+    int points;
+    double time_s;
+  };
+
+  bool claimed(const Cloud& cloud, const pcl::PointIndices& c) const {
+    for (const PclTrack& t : tracks_) {
+      const PclModel& m = models_[static_cast<size_t>(t.model)];
+      const Pose T = t.T_table_object.inverse();
+      int inside = 0;
+      for (const int k : c.indices) {
+        const Eigen::Vector3f o = T * cloud[static_cast<size_t>(k)].getVector3fMap();
+        inside += (o.array() >= m.box_min.array() - 0.01f).all() && (o.array() <= m.box_max.array() + 0.01f).all();
+      }
+      if (inside >= 0.3 * static_cast<double>(c.indices.size())) return true;
+    }
+    return false;
+  }
+
+  bool recognise(const Cloud::Ptr& cloud, const pcl::PointIndices& c) {
+    pcl::PCA<pcl::PointXYZ> pca;
+    pca.setInputCloud(cloud);
+    pcl::IndicesPtr idx(new pcl::Indices(c.indices));
+    pca.setIndices(idx);
+    const Eigen::Vector2f mean = pca.getMean().head<2>();
+    const float yaw = std::atan2(pca.getEigenVectors()(1, 0), pca.getEigenVectors()(0, 0));
+    Cloud::Ptr pts(new Cloud);
+    pcl::copyPointCloud(*cloud, c.indices, *pts);
+    Cloud::Ptr src(new Cloud);
+    pcl::VoxelGrid<pcl::PointXYZ> vg;
+    vg.setInputCloud(pts);
+    vg.setLeafSize(0.003f, 0.003f, 0.003f);
+    vg.filter(*src);
+    // The cluster's extent along and across its principal axis, and its height: a model is tried
+    // only when its top view can hold the cluster and the cluster covers most of it (as FlowPut's
+    // gate; without it a 30-point patch of table noise fits any flat part of any model).
+    const Eigen::Vector2f ax(std::cos(yaw), std::sin(yaw));
+    float a_lo = 1e9f, a_hi = -1e9f, b_lo = 1e9f, b_hi = -1e9f, top = 0;
+    for (const auto& p : *pts) {
+      const Eigen::Vector2f q = p.getVector3fMap().head<2>() - mean;
+      a_lo = std::min(a_lo, q.dot(ax)), a_hi = std::max(a_hi, q.dot(ax));
+      b_lo = std::min(b_lo, q.x() * -ax.y() + q.y() * ax.x()), b_hi = std::max(b_hi, q.x() * -ax.y() + q.y() * ax.x());
+      top = std::max(top, p.z);
+    }
+    int best_model = -1;
+    double best_score = 0.002;  // §4.2: accepted under 2 mm mean distance
+    Pose best_T;
+    for (size_t mi = 0; mi < models_.size(); ++mi) {
+      const PclModel& m = models_[mi];
+      const Eigen::Vector3f ext = m.box_max - m.box_min;
+      const float major = std::max(ext.x(), ext.y()), minor = std::min(ext.x(), ext.y());
+      if (a_hi - a_lo > major + 0.015f || b_hi - b_lo > minor + 0.015f || top > ext.z() + 0.008f || a_hi - a_lo < 0.6f * major) continue;
+      for (const float flip : {0.0f, kPi}) {
+        const float a = yaw - m.yaw + flip;
+        const Eigen::Vector2f t = mean - Eigen::Rotation2Df(a) * m.mean_xy;
+        const Pose guess = planar_pose(t.x(), t.y(), 0, a);
+        pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+        icp.setInputSource(src);
+        icp.setInputTarget(m.cloud);
+        icp.setSearchMethodTarget(m.tree, true);
+        icp.setMaxCorrespondenceDistance(0.025);
+        icp.setMaximumIterations(30);
+        icp.setTransformationEpsilon(1e-9);
+        Cloud aligned;
+        icp.align(aligned, guess.inverse().matrix());
+        // Mean distance of the cluster to the model (its k-d tree).
+        double sum = 0;
+        pcl::Indices nn(1);
+        std::vector<float> d2(1);
+        for (const auto& p : aligned) {
+          m.tree->nearestKSearch(p, 1, nn, d2);
+          sum += std::min(std::sqrt(static_cast<double>(d2[0])), 0.01);
+        }
+        const double score = aligned.empty() ? 1 : sum / static_cast<double>(aligned.size());
+        if (score < best_score) {
+          best_score = score, best_model = static_cast<int>(mi);
+          best_T.matrix() = icp.getFinalTransformation();
+          best_T = best_T.inverse();
+        }
+      }
+    }
+    if (best_model < 0) return false;
+    tracks_.push_back({best_model, best_T});
+    return true;
+  }
+
+  std::vector<Eigen::Vector3f> rays_;
+  int width_, height_;
+  Pose T_table_camera_;
+  std::vector<PclModel> models_;
+  std::vector<PclTrack> tracks_;
+  std::vector<PclTrack> lost_;
+  std::vector<Rejected> rejected_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string scenario = argc > 1 ? argv[1] : "cluttered_table";
+  sim::Simulator sim{sim::load_scenario(sim::resolve_scenario(scenario))};
+  const int frames = argc > 2 ? std::stoi(argv[2]) : sim.num_frames();
+  perception::ModelDatabase db;
+  for (size_t k = 0; k < sim.object_models().size(); ++k) db.add(perception::ObjectModel(sim.scenario().objects[k].name, sim.object_models()[k]));
+  std::vector<bool> square(db.size());
+  for (size_t i = 0; i < db.size(); ++i) square[i] = db.candidate_yaws(i).size() == 4;
+
+  perception::Perception flowput(db, sim.depth_camera(), sim.T_table_camera());
+  PclPipeline pcl_pipe(db, sim.depth_camera(), sim.T_table_camera());
+  StageMs fp_ms, pcl_ms;
+  std::vector<Accuracy> fp_acc(db.size()), pcl_acc(db.size());
+  BopFrame f;
+  for (int i = 0; i < frames; ++i) {
+    sim.frame(i, f);
+    const sim::SceneState gt = sim.state_at(f.timestamp_s);
+    // Alternate which pipeline runs first, so neither always finds a warm cache.
+    std::vector<PclTrack> pcl_tracks;
+    perception::FrameResult r;
+    if (i % 2) {
+      pcl_tracks = pcl_pipe.process(f.depth, f.timestamp_s, pcl_ms);
+      r = flowput.process(f.depth, f.timestamp_s);
+    } else {
+      r = flowput.process(f.depth, f.timestamp_s);
+      pcl_tracks = pcl_pipe.process(f.depth, f.timestamp_s, pcl_ms);
+    }
+    fp_ms.pre.push_back(r.timings.preprocess_ms), fp_ms.trk.push_back(r.timings.tracking_ms);
+    fp_ms.rec.push_back(r.timings.recognition_ms), fp_ms.total.push_back(r.timings.total_ms);
+    for (size_t k = 0; k < db.size(); ++k) {
+      ++fp_acc[k].frames_expected, ++pcl_acc[k].frames_expected;
+      for (const auto& o : r.objects)
+        if (o.model == static_cast<int>(k) && o.status != perception::TrackStatus::lost) {
+          double t, a;
+          pose_error(o.T_table_object, gt.T_table_object[k], square[k], t, a);
+          fp_acc[k].t_mm.push_back(t), fp_acc[k].r_deg.push_back(a), ++fp_acc[k].frames_tracked;
+          if (fp_acc[k].recognised_frame < 0) fp_acc[k].recognised_frame = i;
+          break;
+        }
+      for (const auto& o : pcl_tracks)
+        if (o.model == static_cast<int>(k)) {
+          double t, a;
+          pose_error(o.T_table_object, gt.T_table_object[k], square[k], t, a);
+          pcl_acc[k].t_mm.push_back(t), pcl_acc[k].r_deg.push_back(a), ++pcl_acc[k].frames_tracked;
+          if (pcl_acc[k].recognised_frame < 0) pcl_acc[k].recognised_frame = i;
+          break;
+        }
+    }
+  }
+
+  std::ostringstream md;
+  char buf[512];
+  md << "| stage | paper (§8.1) | PCL pipeline, median (p90) | FlowPut, median (p90) | PCL / FlowPut (medians) | target ≥ 10× |\n"
+        "|---|---|---|---|---|---|\n";
+  const auto row = [&](const char* name, const char* paper, const std::vector<double>& p, const std::vector<double>& q) {
+    const double ratio = median(q) > 0 ? median(p) / median(q) : 0;
+    std::snprintf(buf, sizeof buf, "| %s | %s | %.2f ms (%.2f) | %.2f ms (%.2f) | %.1f× | %s |\n", name, paper, median(p), percentile(p, 0.9), median(q),
+                  percentile(q, 0.9), ratio, ratio >= 10 ? "met" : "not met");
+    md << buf;
+  };
+  row("preprocessing", "15.6 ms", pcl_ms.pre, fp_ms.pre);
+  row("tracking", "4.3 ms", pcl_ms.trk, fp_ms.trk);
+  row("recognition", "1.2 ms", pcl_ms.rec, fp_ms.rec);
+  row("**whole frame**", "19.9 ms", pcl_ms.total, fp_ms.total);
+  // Recognition happens in the first frames only; its cost there is what a new object costs.
+  std::snprintf(buf, sizeof buf, "\nFrame 0 (everything recognised from scratch): PCL %.1f ms, FlowPut %.1f ms of recognition.\n", pcl_ms.rec[0],
+                fp_ms.rec[0]);
+  md << buf;
+  md << "\n| object | pipeline | recognised in frame | frames tracked | translation median / max | rotation median / max |\n"
+        "|---|---|---|---|---|---|\n";
+  for (size_t k = 0; k < db.size(); ++k)
+    for (int which = 0; which < 2; ++which) {
+      const Accuracy& a = which ? fp_acc[k] : pcl_acc[k];
+      std::snprintf(buf, sizeof buf, "| %s%s | %s | %d | %d / %d | %.2f / %.2f mm | %.2f / %.2f° |\n", db.model(k).name().c_str(), square[k] ? " (square)" : "",
+                    which ? "FlowPut" : "PCL", a.recognised_frame, a.frames_tracked, a.frames_expected, median(a.t_mm),
+                    a.t_mm.empty() ? 0 : *std::max_element(a.t_mm.begin(), a.t_mm.end()), median(a.r_deg),
+                    a.r_deg.empty() ? 0 : *std::max_element(a.r_deg.begin(), a.r_deg.end()));
+      md << buf;
+    }
+  if (argc > 3) std::ofstream(argv[3]) << md.str();
+  else std::fputs(md.str().c_str(), stdout);
+  return 0;
+}

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Section: the paper's pipeline in PCL against FlowPut's Perception, same frames, same run
+# (bench/pcl_reference/pcl_reference_bench). args: BUILD_DIR WORK_DIR DOCS_DIR
+set -euo pipefail
+build=$1 work=$2
+exe="$build/bench/pcl_reference/pcl_reference_bench"
+echo "## The paper's pipeline in PCL vs FlowPut (same frames, same run)"
+echo
+if [ ! -x "$exe" ]; then
+  echo "Not run: $exe was not built (it needs PCL's filters, segmentation, registration and search libraries)."
+  exit 0
+fi
+"$exe" cluttered_table 60 "$work/pcl_reference.md" 2>"$work/pcl_reference.log"
+cat <<'TXT'
+What §7 says the paper used, written with PCL 1.13 as a careful user would, run in the same
+process on the same 60 simulated `cluttered_table` frames (Kinect v2 noise, three tangibles,
+keyboard, mug, pen, two hands) as FlowPut's `Perception`, alternating which runs first:
+**preprocessing** = depth → cloud in the table frame, `PassThrough` on height (0.25 cm),
+`RadiusOutlierRemoval` (5 neighbours in 0.75 cm) on what passed, `EuclideanClusterExtraction`
+(2 cm, 30 points, one k-d tree per frame), border clusters = bodies; **tracking** = `CropBox`
+(model box + 2 cm at the last pose), `VoxelGrid` 3 mm, `IterativeClosestPoint` (2.5 cm cut-off,
+§4.3) onto the 2 mm model cloud whose k-d tree is built once and reused; **recognition** = `PCA`
+of each unclaimed cluster vs the model (yaw, yaw + π), ICP from both, mean distance ≤ 2 mm
+(§4.2), with the same size gate, claim rule and retry delay as FlowPut. Single thread each;
+medians over the frames; the machine was shared with other jobs, so absolute times are noisy,
+the ratio less so. Accuracy is against the simulator's ground truth (for the square piece,
+rotations by 90° count as equal).
+
+TXT
+cat "$work/pcl_reference.md"
