@@ -29,3 +29,7 @@ if(PCL_REF_INCLUDE_DIR AND pcl_ref_ok AND FLANN_REF_INCLUDE_DIR AND TARGET flowp
 else()
   message(STATUS "FlowPut: PCL's filters/segmentation/registration not found, the PCL reference pipeline is not built")
 endif()
+if(TARGET pcl_reference_bench AND TARGET flowput_io_pcd)
+  target_link_libraries(pcl_reference_bench PRIVATE flowput::io_pcd)
+  target_compile_definitions(pcl_reference_bench PRIVATE FLOWPUT_HAVE_PCD=1)
+endif()

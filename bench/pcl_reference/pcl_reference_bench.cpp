@@ -14,6 +14,7 @@
 // Accuracy: pose error of every tracked object against the simulator's ground truth.
 //
 // usage: pcl_reference_bench [SCENARIO [FRAMES [OUT.md]]]   (default cluttered_table 60)
+//        pcl_reference_bench --mosd OUT.md                    (the real mOSD scenes, preprocessing only)
 #include <pcl/common/pca.h>
 #include <pcl/filters/crop_box.h>
 #include <pcl/filters/passthrough.h>
@@ -36,7 +37,15 @@
 #include <string>
 #include <vector>
 
+#include <filesystem>
+
 #include "core/depth_cloud.hpp"
+#include "perception/cloud_frame.hpp"
+#include "perception/sensor_scale.hpp"
+#include "perception/table_plane.hpp"
+#ifdef FLOWPUT_HAVE_PCD
+#include "io/pcd_io.hpp"
+#endif
 #include "perception/pipeline.hpp"
 #include "sim/simulator.hpp"
 
@@ -328,9 +337,140 @@ class PclPipeline {
   std::vector<Rejected> rejected_;
 };
 
+#ifdef FLOWPUT_HAVE_PCD
+// The real mOSD scenes (shared/data/mosd, Kinect v1): preprocessing only (there is nothing to
+// track and no model), PCL's filters against FlowPut's preprocess with the same thresholds (the
+// noise-scaled ones of perception/sensor_scale.hpp), scored per object against the labels as in
+// bench/perception_real/mosd_bench.
+struct PrScore {
+  double precision = 0, recall = 0;
+  int objects = 0;
+};
+
+PrScore score_labels(const PointSet& cloud, const std::vector<int>& cluster_of_pixel, const std::vector<float>& height, float threshold) {
+  std::map<int, std::map<int, int>> by_object;
+  std::map<int, int> size, all;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const int c = cluster_of_pixel[i];
+    if (c >= 0) ++size[c];
+    const int l = static_cast<int>(cloud.labels[i]);
+    if (l < 20 || !cloud.points[i].allFinite()) continue;
+    ++all[l / 10];
+    if (height[i] > threshold) ++by_object[l / 10][c];
+  }
+  PrScore s;
+  for (const auto& [o, m] : by_object) {
+    if (all[o] < 100) continue;
+    int total = 0, best = 0, best_c = -1;
+    for (const auto& [c, k] : m) {
+      total += k;
+      if (c >= 0 && k > best) best = k, best_c = c;
+    }
+    ++s.objects;
+    s.recall += total ? static_cast<double>(best) / total : 0;
+    s.precision += best_c >= 0 ? static_cast<double>(best) / size[best_c] : 0;
+  }
+  if (s.objects) s.precision /= s.objects, s.recall /= s.objects;
+  return s;
+}
+
+int run_mosd(const std::string& out) {
+  const std::filesystem::path dir = std::filesystem::path(FLOWPUT_SHARED_DATA_DIR) / "mosd";
+  if (!std::filesystem::exists(dir)) {
+    std::fprintf(stderr, "pcl_reference_bench: %s absent (shared/data is absent)\n", dir.c_str());
+    return 2;
+  }
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".pcd") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::ostringstream md;
+  md << "| scene | PCL P / R | FlowPut P / R | PCL ms | FlowPut ms | PCL / FlowPut |\n|---|---|---|---|---|---|\n";
+  char buf[256];
+  std::vector<double> ratios;
+  for (const auto& f : files) {
+    const PointSet cloud = load_pcd(f.string());
+    const perception::CloudFrame frame = perception::frame_from_cloud(cloud);
+    const perception::TablePlaneFit plane = perception::fit_table_plane(perception::valid_points(frame));
+    if (!plane.ok) continue;
+    const Pose T_table_camera = plane.T_camera_table.inverse();
+    perception::SensorScale sc;
+    sc.depth_m = frame.median_depth, sc.pixel_m = frame.pixel_at_median_depth, sc.noise_sigma_m = perception::kinect_v1_sigma(frame.median_depth);
+    const perception::PreprocessConfig cfg = perception::scaled_preprocess_config(sc);
+    std::vector<double> t_fp, t_pcl;
+    perception::PreprocessResult r;
+    std::vector<int> pcl_label(cloud.size(), -1);
+    std::vector<float> height(cloud.size(), NAN);
+    for (int rep = 0; rep < 3; ++rep) {
+      auto t0 = std::chrono::steady_clock::now();
+      r = perception::preprocess(frame.depth, frame.rays, T_table_camera, cfg);
+      t_fp.push_back(ms_since(t0));
+      t0 = std::chrono::steady_clock::now();
+      Cloud::Ptr c(new Cloud);
+      std::vector<int> pixel;
+      for (size_t i = 0; i < frame.depth.size(); ++i)
+        if (frame.depth.data[i] > 0) {
+          const Eigen::Vector3f p = T_table_camera * (frame.rays[i] * frame.depth.data[i]);
+          c->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+          pixel.push_back(static_cast<int>(i));
+        }
+      pcl::PassThrough<pcl::PointXYZ> pass;
+      pass.setInputCloud(c);
+      pass.setFilterFieldName("z");
+      pass.setFilterLimits(cfg.height_threshold, 1.0f);
+      pcl::Indices above_idx;
+      pass.filter(above_idx);
+      Cloud::Ptr above(new Cloud);
+      pcl::copyPointCloud(*c, above_idx, *above);
+      pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+      ror.setInputCloud(above);
+      ror.setRadiusSearch(cfg.neighbour_radius);
+      ror.setMinNeighborsInRadius(cfg.min_neighbours);
+      pcl::Indices ror_idx;
+      ror.filter(ror_idx);
+      Cloud::Ptr filtered(new Cloud);
+      pcl::copyPointCloud(*above, ror_idx, *filtered);
+      pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+      tree->setInputCloud(filtered);
+      pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+      ec.setClusterTolerance(cfg.cluster_tolerance);
+      ec.setMinClusterSize(cfg.min_cluster_points);
+      ec.setSearchMethod(tree);
+      ec.setInputCloud(filtered);
+      std::vector<pcl::PointIndices> clusters;
+      ec.extract(clusters);
+      t_pcl.push_back(ms_since(t0));
+      std::fill(pcl_label.begin(), pcl_label.end(), -1);
+      for (size_t k = 0; k < clusters.size(); ++k)
+        for (const int j : clusters[k].indices)
+          pcl_label[static_cast<size_t>(pixel[static_cast<size_t>(above_idx[static_cast<size_t>(ror_idx[static_cast<size_t>(j)])])])] = static_cast<int>(k);
+    }
+    for (size_t i = 0; i < cloud.size(); ++i) height[i] = r.height.data[i];
+    const PrScore a = score_labels(cloud, pcl_label, height, cfg.height_threshold), b = score_labels(cloud, r.labels.data, height, cfg.height_threshold);
+    const double ratio = median(t_pcl) / median(t_fp);
+    ratios.push_back(ratio);
+    std::snprintf(buf, sizeof buf, "| %s | %.0f %% / %.0f %% | %.0f %% / %.0f %% | %.1f | %.1f | %.1f× |\n", f.stem().c_str(), 100 * a.precision, 100 * a.recall,
+                  100 * b.precision, 100 * b.recall, median(t_pcl), median(t_fp), ratio);
+    md << buf;
+  }
+  std::snprintf(buf, sizeof buf, "\nMedian ratio over the scenes: %.1f×.\n", median(ratios));
+  md << buf;
+  std::ofstream(out) << md.str();
+  return 0;
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--mosd") {
+#ifdef FLOWPUT_HAVE_PCD
+    return run_mosd(argc > 2 ? argv[2] : "/dev/stdout");
+#else
+    std::fprintf(stderr, "pcl_reference_bench: built without the PCD reader\n");
+    return 2;
+#endif
+  }
   const std::string scenario = argc > 1 ? argv[1] : "cluttered_table";
   sim::Simulator sim{sim::load_scenario(sim::resolve_scenario(scenario))};
   const int frames = argc > 2 ? std::stoi(argv[2]) : sim.num_frames();

@@ -28,3 +28,19 @@ rotations by 90° count as equal).
 
 TXT
 cat "$work/pcl_reference.md"
+
+echo
+echo "### The real mOSD scenes (preprocessing only)"
+echo
+if "$exe" --mosd "$work/pcl_reference_mosd.md" 2>>"$work/pcl_reference.log"; then
+  cat <<'TXT'
+On the seven labelled Kinect v1 scenes there is nothing to track and no model, so only the
+preprocessing stage compares: PCL's PassThrough + RadiusOutlierRemoval + EuclideanClusterExtraction
+against FlowPut's preprocess, both with the same noise-scaled thresholds (see the mOSD section),
+scored per object against the labels; medians of 3 runs.
+
+TXT
+  cat "$work/pcl_reference_mosd.md"
+else
+  echo "Not run (needs the PCD reader and shared/data): $(tail -n 1 "$work/pcl_reference.log")"
+fi
