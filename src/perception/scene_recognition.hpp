@@ -25,7 +25,8 @@ namespace flowput::perception {
 struct SceneSetupConfig {
   TablePlaneConfig table;                  // inlier_band is widened to 4.5 σ_z once σ_z is known
   std::optional<Pose> T_camera_table;      // known plane (a calibrated scene): no fit
-  std::optional<float> noise_sigma_m;      // known σ_z; else the plane fit's RMS residual
+  std::optional<float> noise_sigma_m;      // known σ_z; else the plane fit's RMS residual (with a
+                                           //   given plane and no σ_z: the Kinect v2 reference's)
   PreprocessConfig preprocess;             // the bases the scaled configs start from
   RecognitionConfig recognition;
   TopViewConfig top_view;
