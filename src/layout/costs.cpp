@@ -1,0 +1,207 @@
+#include "layout/costs.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace flowput::layout {
+
+std::array<Eigen::Vector2f, 4> RotatedRect::corners() const {
+  const Eigen::Vector2f u(std::cos(alpha), std::sin(alpha)), v(-u.y(), u.x());
+  return {centre - half_w * u - half_h * v, centre + half_w * u - half_h * v, centre + half_w * u + half_h * v,
+          centre - half_w * u + half_h * v};
+}
+
+RotatedRect element_rect(const Element& e, const ElementPose& v, float grow) {
+  return {v.centre(), 0.5f * e.width * v.s + grow, 0.5f * e.height * v.s + grow, v.alpha};
+}
+
+CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles) : grid_(grid) {
+  if (grid.cols <= 0 || grid.rows <= 0 || !(grid.cell > 0))
+    throw InputError("layout map", "grid must have positive cols, rows and cell");
+  if (P.type() != CV_8UC1 || P.rows != grid.rows || P.cols != grid.cols)
+    throw InputError("layout map", "P must be 8-bit single channel, " + std::to_string(grid.rows) + " rows x " +
+                                       std::to_string(grid.cols) + " cols (the grid); got " + std::to_string(P.rows) + " x " +
+                                       std::to_string(P.cols) + " of type " + std::to_string(P.type()));
+  if (!obstacles.empty() && (obstacles.type() != CV_8UC1 || obstacles.rows != grid.rows || obstacles.cols != grid.cols))
+    throw InputError("layout map", "obstacle mask must be empty or 8-bit single channel of the grid's size");
+  P_ = P;
+  obstacles_ = obstacles.empty() ? cv::Mat1b(grid.rows, grid.cols, std::uint8_t{0}) : cv::Mat1b(obstacles);
+  cv::integral(P_, int_p_, CV_32S);
+  cv::Mat1b obs01;
+  cv::threshold(obstacles_, obs01, 0, 1, cv::THRESH_BINARY);
+  cv::integral(obs01, int_obs_, CV_32S);
+}
+
+CostMap::BoxSums CostMap::box(int c0, int r0, int c1, int r1) const {
+  BoxSums b;
+  b.cells = static_cast<double>(std::max(0, c1 - c0)) * std::max(0, r1 - r0);
+  const int cc0 = std::clamp(c0, 0, grid_.cols), cc1 = std::clamp(c1, 0, grid_.cols);
+  const int rr0 = std::clamp(r0, 0, grid_.rows), rr1 = std::clamp(r1, 0, grid_.rows);
+  const double inside = static_cast<double>(std::max(0, cc1 - cc0)) * std::max(0, rr1 - rr0);
+  b.outside_cells = b.cells - inside;
+  if (inside > 0) {
+    auto s = [&](const cv::Mat1i& I) { return static_cast<double>(I(rr1, cc1) - I(rr0, cc1) - I(rr1, cc0) + I(rr0, cc0)); };
+    b.p_sum = s(int_p_);
+    b.obstacle_cells = s(int_obs_);
+  }
+  b.p_sum += 255.0 * b.outside_cells;
+  return b;
+}
+
+namespace {
+
+// x-interval (cell units) of the slab |(q − c)·a| ≤ h on the horizontal line at offset dy from c.
+inline bool slab(double ax, double ay, double h, double dy, double& lo, double& hi) {
+  const double t = dy * ay;
+  if (std::abs(ax) < 1e-12) {
+    if (std::abs(t) > h) return false;
+    lo = -1e30;
+    hi = 1e30;
+    return true;
+  }
+  double a = (-h - t) / ax, b = (h - t) / ax;
+  if (a > b) std::swap(a, b);
+  lo = a;
+  hi = b;
+  return true;
+}
+
+}  // namespace
+
+Coverage CostMap::cover(const RotatedRect& rect) const {
+  const double cell = grid_.cell;
+  const double qcx = (rect.centre.x() - grid_.x_min) / cell, qcy = (grid_.y_max() - rect.centre.y()) / cell;
+  const double ca = std::cos(rect.alpha), sa = std::sin(rect.alpha);
+  // Axes in cell coordinates (rows grow southwards, so y flips).
+  const double ux = ca, uy = -sa, vx = -sa, vy = -ca;
+  const double hw = rect.half_w / cell, hh = rect.half_h / cell;
+  const double ext_y = hw * std::abs(uy) + hh * std::abs(vy);
+  int r_lo = static_cast<int>(std::ceil(qcy - ext_y - 0.5)), r_hi = static_cast<int>(std::floor(qcy + ext_y - 0.5));
+  if (r_hi < r_lo) r_lo = r_hi = static_cast<int>(std::floor(qcy));  // thinner than a row: its centre row
+  double p_sum = 0, obs = 0, len = 0, out_len = 0;
+  const int cols = grid_.cols;
+  for (int r = r_lo; r <= r_hi; ++r) {
+    const double dy = r + 0.5 - qcy;
+    double a0, a1, b0, b1;
+    if (!slab(ux, uy, hw, dy, a0, a1) || !slab(vx, vy, hh, dy, b0, b1)) continue;
+    double xl = qcx + std::max(a0, b0), xr = qcx + std::min(a1, b1);
+    if (r_lo == r_hi && xr <= xl) {  // degenerate: a point-sized sample at the centre
+      xl = qcx - 0.5;
+      xr = qcx + 0.5;
+    }
+    if (xr <= xl) continue;
+    len += xr - xl;
+    if (r < 0 || r >= grid_.rows) {
+      out_len += xr - xl;
+      continue;
+    }
+    const double cl = std::clamp(xl, 0.0, static_cast<double>(cols)), cr = std::clamp(xr, 0.0, static_cast<double>(cols));
+    out_len += (xr - xl) - (cr - cl);
+    if (cr <= cl) continue;
+    const int* ip0 = int_p_[r];
+    const int* ip1 = int_p_[r + 1];
+    const int* io0 = int_obs_[r];
+    const int* io1 = int_obs_[r + 1];
+    const std::uint8_t* prow = P_[r];
+    const std::uint8_t* orow = obstacles_[r];
+    // Continuous prefix along the row: whole cells from the integral image, the partial cell linearly.
+    auto prefix = [&](double x, double& fp, double& fo) {
+      int k = static_cast<int>(x);
+      if (k >= cols) k = cols - 1;
+      const double frac = x - k;
+      fp = (ip1[k] - ip0[k]) + frac * prow[k];
+      fo = (io1[k] - io0[k]) + frac * (orow[k] != 0 ? 1.0 : 0.0);
+    };
+    double pl, ol, pr, orr;
+    prefix(cl, pl, ol);
+    prefix(cr, pr, orr);
+    p_sum += pr - pl;
+    obs += orr - ol;
+  }
+  Coverage c;
+  c.area_cells = len;
+  if (len <= 0) return c;
+  c.mean_p = (p_sum + 255.0 * out_len) / len;
+  c.obstacle_cells = obs;
+  c.outside_fraction = out_len / len;
+  return c;
+}
+
+double normalised_angle_cost(float alpha, float facing) {
+  double d = std::fmod(static_cast<double>(alpha) - facing, 2 * std::numbers::pi);
+  if (d > std::numbers::pi) d -= 2 * std::numbers::pi;
+  if (d < -std::numbers::pi) d += 2 * std::numbers::pi;
+  return std::abs(d) / std::numbers::pi;
+}
+
+double normalised_scale_cost(const Element& e, float s) {
+  const double range = std::max(e.preferred_scale - e.s_min, e.s_max - e.preferred_scale);
+  if (range <= 0) return 0;
+  return std::min(1.0, std::abs(static_cast<double>(s) - e.preferred_scale) / range);
+}
+
+ElementCosts element_costs(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cfg) {
+  ElementCosts c;
+  c.coverage = map.cover(element_rect(e, v));
+  c.c_P = c.coverage.mean_p / 255.0;
+  c.c_pos = std::min(1.0, static_cast<double>((v.centre() - e.anchor).norm()) / cfg.distance_norm);
+  c.c_angle = normalised_angle_cost(v.alpha, e.facing);
+  c.c_scale = normalised_scale_cost(e, v.s);
+  c.weighted = e.w_P * c.c_P + e.w_pos * c.c_pos + e.w_angle * c.c_angle + e.w_scale * c.c_scale;
+  return c;
+}
+
+namespace {
+
+using Poly = std::vector<Eigen::Vector2d>;
+
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+}  // namespace
+
+double overlap_area(const RotatedRect& a, const RotatedRect& b) {
+  // Quick reject by bounding circles.
+  const float ra = std::hypot(a.half_w, a.half_h), rb = std::hypot(b.half_w, b.half_h);
+  if ((a.centre - b.centre).squaredNorm() >= (ra + rb) * (ra + rb)) return 0;
+  Poly poly;
+  for (const auto& p : a.corners()) poly.push_back(p.cast<double>());
+  const auto bc = b.corners();
+  // Sutherland–Hodgman: clip a against each edge of b (both counter-clockwise).
+  for (int k = 0; k < 4 && !poly.empty(); ++k) {
+    const Eigen::Vector2d e0 = bc[k].cast<double>(), e1 = bc[(k + 1) % 4].cast<double>();
+    const Eigen::Vector2d d = e1 - e0;
+    Poly out;
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const Eigen::Vector2d& p = poly[i];
+      const Eigen::Vector2d& q = poly[(i + 1) % poly.size()];
+      const double sp = cross(d, p - e0), sq = cross(d, q - e0);
+      if (sp >= 0) out.push_back(p);
+      if ((sp >= 0) != (sq >= 0)) out.push_back(p + (q - p) * (sp / (sp - sq)));
+    }
+    poly.swap(out);
+  }
+  double area = 0;
+  for (size_t i = 0; i < poly.size(); ++i) area += cross(poly[i], poly[(i + 1) % poly.size()]);
+  return std::max(0.0, 0.5 * area);
+}
+
+bool segments_cross(const Eigen::Vector2f& p0, const Eigen::Vector2f& p1, const Eigen::Vector2f& q0, const Eigen::Vector2f& q1) {
+  auto orient = [](const Eigen::Vector2f& a, const Eigen::Vector2f& b, const Eigen::Vector2f& c) {
+    return static_cast<double>(b.x() - a.x()) * (c.y() - a.y()) - static_cast<double>(b.y() - a.y()) * (c.x() - a.x());
+  };
+  const double d1 = orient(q0, q1, p0), d2 = orient(q0, q1, p1), d3 = orient(p0, p1, q0), d4 = orient(p0, p1, q1);
+  return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+}
+
+double point_segment_distance(const Eigen::Vector2f& p, const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
+  const Eigen::Vector2d ab = (b - a).cast<double>(), ap = (p - a).cast<double>();
+  const double L2 = ab.squaredNorm();
+  const double t = L2 > 0 ? std::clamp(ap.dot(ab) / L2, 0.0, 1.0) : 0.0;
+  return (ap - t * ab).norm();
+}
+
+}  // namespace flowput::layout

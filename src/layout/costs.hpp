@@ -1,0 +1,104 @@
+#pragma once
+// The costs of one element's pose (§5.2.1), each normalised to [0, 1] (§5.2.2), and the hard
+// constraints (no overlap, not on a tangible, inside the table map).
+//
+//   c_P     = mean P over the element's rotated rectangle / 255. Area outside the map counts as
+//             255 (nothing can be projected there). Computed exactly per map row from an
+//             integral image: each row of cells the rectangle crosses contributes the integral
+//             of P between the rectangle's two edges on that row (piecewise linear within a cell,
+//             so c_P moves continuously with x). O(rows crossed), about 40 rows for 8 cm at 2 mm.
+//   c_pos   = min(1, |centre − anchor| / distance_norm)  (Euclidean, §5.2.1; default 0.5 m)
+//   c_angle = |wrap(α − α_d)| / π                         (wrapped into [0, π], so in [0, 1])
+//   c_scale = |s − s_d| / max(s_d − s_min, s_max − s_d)   (the largest deviation the bounds allow;
+//             0 when s_min = s_d = s_max)
+//   crossings: how many leader lines (anchor → element centre) this element's line crosses, plus
+//             how many other anchors it passes within anchor_radius of (§8.4: "Lines intersect
+//             other landmarks"). A count, weighted by CostConfig::crossing_weight.
+//
+// Obstacles (tangibles' footprints) are never covered: any obstacle cell whose row centre lies
+// under the rectangle makes the pose infeasible; so does any part of it off the map, and any
+// overlap with another element (rectangles grown by min_gap / 2).
+// Thread safety: CostMap is immutable after construction; concurrent reads are safe. Lifetime:
+// CostMap shares (does not copy) the pixels of the cv::Mat it was given; keep them unchanged.
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <string>
+
+#include "layout/element.hpp"
+#include "surface/table_grid.hpp"
+
+namespace flowput::layout {
+
+struct CostConfig {
+  float distance_norm = 0.5f;    // metres: c_pos reaches 1 at this distance from the anchor
+  float min_gap = 0.004f;        // metres kept free between two elements
+  float anchor_radius = 0.01f;   // metres: a leader line passing this close to another anchor crosses it
+  float crossing_weight = 0.3f;  // cost per leader-line crossing
+};
+
+// A rectangle in the table frame: centre, half width along (cos α, sin α), half height across.
+struct RotatedRect {
+  Eigen::Vector2f centre = Eigen::Vector2f::Zero();
+  float half_w = 0, half_h = 0;  // metres
+  float alpha = 0;               // radians
+  std::array<Eigen::Vector2f, 4> corners() const;  // counter-clockwise
+};
+
+RotatedRect element_rect(const Element& e, const ElementPose& v, float grow = 0.0f);
+
+// What the rectangle covers on the map.
+struct Coverage {
+  double mean_p = 255;           // 0..255, off-map area counted as 255
+  double obstacle_cells = 0;     // obstacle area under it, in cells (0 = feasible)
+  double outside_fraction = 0;   // share of its area off the map
+  double area_cells = 0;         // its area as measured row by row, in cells
+};
+
+class CostMap {
+ public:
+  // P: rows × cols of the grid, 0 very good .. 255 unusable. obstacles: same size, non-zero =
+  // a tangible's footprint; may be empty (no obstacles). Throws InputError when a size does not
+  // match the grid or a type is not 8-bit single channel.
+  CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles);
+
+  const surface::TableGrid& grid() const { return grid_; }
+  const cv::Mat1b& P() const { return P_; }
+  const cv::Mat1b& obstacles() const { return obstacles_; }
+
+  Coverage cover(const RotatedRect& r) const;
+  // Axis-aligned box of cells [c0, c1) × [r0, r1) (clamped to the map; off-map cells count as
+  // 255 and as no obstacle): sum of P and obstacle cells, O(1) through the integral images.
+  struct BoxSums {
+    double p_sum = 0, obstacle_cells = 0, cells = 0, outside_cells = 0;
+  };
+  BoxSums box(int c0, int r0, int c1, int r1) const;
+
+ private:
+  surface::TableGrid grid_;
+  cv::Mat1b P_, obstacles_;
+  cv::Mat1i int_p_, int_obs_;  // (rows + 1) × (cols + 1) integral images
+};
+
+struct ElementCosts {
+  double c_P = 1, c_pos = 0, c_angle = 0, c_scale = 0;  // each in [0, 1]
+  int crossings = 0;
+  double weighted = 0;   // w_P c_P + w_pos c_pos + w_angle c_angle + w_scale c_scale + crossing_weight · crossings
+  Coverage coverage;
+  double overlap_m2 = 0;  // area overlapping other elements (grown by min_gap / 2), square metres
+  bool feasible() const { return coverage.obstacle_cells <= 0 && coverage.outside_fraction <= 0 && overlap_m2 <= 0; }
+};
+
+// The four normalised costs and the coverage; crossings and overlap stay 0 (they need the others).
+ElementCosts element_costs(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cfg);
+
+double normalised_angle_cost(float alpha, float facing);
+double normalised_scale_cost(const Element& e, float s);
+
+// Area of the intersection of two rotated rectangles (convex polygon clipping), square metres.
+double overlap_area(const RotatedRect& a, const RotatedRect& b);
+// True when segments p0–p1 and q0–q1 cross at a point interior to both (touching ends do not count).
+bool segments_cross(const Eigen::Vector2f& p0, const Eigen::Vector2f& p1, const Eigen::Vector2f& q0, const Eigen::Vector2f& q1);
+double point_segment_distance(const Eigen::Vector2f& p, const Eigen::Vector2f& a, const Eigen::Vector2f& b);
+
+}  // namespace flowput::layout

@@ -1,0 +1,648 @@
+#include "layout/layout.hpp"
+
+#include <nlopt.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "core/error.hpp"
+
+namespace flowput::layout {
+
+const char* to_string(Algorithm a) {
+  switch (a) {
+    case Algorithm::praxis: return "praxis";
+    case Algorithm::praxis_reparam: return "praxis_reparam";
+    case Algorithm::bobyqa: return "bobyqa";
+    case Algorithm::cobyla: return "cobyla";
+    case Algorithm::neldermead: return "neldermead";
+    case Algorithm::sbplx: return "sbplx";
+  }
+  return "?";
+}
+
+std::optional<Algorithm> algorithm_from_string(const std::string& name) {
+  for (Algorithm a : {Algorithm::praxis, Algorithm::praxis_reparam, Algorithm::bobyqa, Algorithm::cobyla,
+                      Algorithm::neldermead, Algorithm::sbplx})
+    if (name == to_string(a)) return a;
+  return std::nullopt;
+}
+
+const char* to_string(ElementStatus s) {
+  switch (s) {
+    case ElementStatus::placed: return "placed";
+    case ElementStatus::shrunk: return "shrunk";
+    case ElementStatus::pinned: return "pinned";
+    case ElementStatus::hidden: return "hidden";
+    case ElementStatus::rejected: return "rejected";
+  }
+  return "?";
+}
+
+const char* to_string(LayoutStatus s) {
+  switch (s) {
+    case LayoutStatus::ok: return "ok";
+    case LayoutStatus::some_hidden: return "some_hidden";
+    case LayoutStatus::no_good_surface: return "no_good_surface";
+    case LayoutStatus::infeasible: return "infeasible";
+  }
+  return "?";
+}
+
+const PlacedElement* LayoutResult::find(const std::string& id) const {
+  for (const auto& e : elements)
+    if (e.id == id) return &e;
+  return nullptr;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kPi = std::numbers::pi;
+
+// Variable scales: one unit of the optimiser's variables is 1 cm, 0.05 of scale, 5° (so that
+// the initial steps and tolerances are alike in every dimension, which PRAXIS needs).
+constexpr double kUnitXY = 0.01, kUnitS = 0.05, kUnitA = 5.0 * kPi / 180.0;
+
+void validate(const std::vector<Element>& elements) {
+  for (size_t i = 0; i < elements.size(); ++i) {
+    const Element& e = elements[i];
+    const std::string where = "element '" + e.id + "' (#" + std::to_string(i) + ")";
+    if (e.id.empty()) throw InputError("element #" + std::to_string(i), "id is empty");
+    for (size_t j = 0; j < i; ++j)
+      if (elements[j].id == e.id) throw InputError(where, "duplicate id");
+    const float nums[] = {e.width, e.height, e.anchor.x(), e.anchor.y(), e.preferred_scale, e.s_min, e.s_max,
+                          e.alpha_min, e.alpha_max, e.facing, e.w_P, e.w_pos, e.w_angle, e.w_scale};
+    for (float v : nums)
+      if (!std::isfinite(v)) throw InputError(where, "a number is not finite");
+    if (e.width <= 0 || e.height <= 0) throw InputError(where, "width and height must be > 0 (metres)");
+    if (e.s_min <= 0 || e.s_min > e.s_max) throw InputError(where, "needs 0 < s_min <= s_max");
+    if (e.preferred_scale < e.s_min || e.preferred_scale > e.s_max)
+      throw InputError(where, "preferred_scale must lie in [s_min, s_max]");
+    if (e.alpha_min > e.alpha_max) throw InputError(where, "needs alpha_min <= alpha_max");
+    if (e.w_P < 0 || e.w_pos < 0 || e.w_angle < 0 || e.w_scale < 0) throw InputError(where, "weights must be >= 0");
+  }
+}
+
+// Why an element cannot be shown at all, or "" when it can: larger than the map at s_min at
+// every allowed angle.
+std::string too_large(const Element& e, const surface::TableGrid& g) {
+  std::vector<float> angles{e.alpha_min, e.alpha_max};
+  for (int k = -8; k <= 8; ++k)
+    if (k * kPi / 2 >= e.alpha_min && k * kPi / 2 <= e.alpha_max) angles.push_back(static_cast<float>(k * kPi / 2));
+  for (int k = 0; k <= 32; ++k) angles.push_back(e.alpha_min + (e.alpha_max - e.alpha_min) * static_cast<float>(k) / 32);
+  const float W = g.x_max() - g.x_min, H = g.y_max() - g.y_min;
+  for (float a : angles) {
+    const float w = e.width * e.s_min, h = e.height * e.s_min;
+    const float bx = w * std::abs(std::cos(a)) + h * std::abs(std::sin(a)), by = w * std::abs(std::sin(a)) + h * std::abs(std::cos(a));
+    if (bx <= W && by <= H) return "";
+  }
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "larger than the table map at s_min: %.3f x %.3f m against %.3f x %.3f m",
+                static_cast<double>(e.width * e.s_min), static_cast<double>(e.height * e.s_min), static_cast<double>(W),
+                static_cast<double>(H));
+  return buf;
+}
+
+struct Shown {
+  RotatedRect grown;  // rectangle grown by min_gap / 2
+  Eigen::Vector2f anchor, centre;
+};
+
+// Everything the objective of one element needs.
+struct Problem {
+  const CostMap* map = nullptr;
+  const Element* e = nullptr;
+  const CostConfig* cfg = nullptr;
+  const std::vector<Shown>* placed = nullptr;
+  const std::vector<Eigen::Vector2f>* anchors = nullptr;  // every element's anchor
+  double penalty = 10;
+  Clock::time_point deadline;
+  int* evals = nullptr;
+  bool* out_of_time = nullptr;
+  // Variable mapping: which of (x, y, s, α) are free, and how they map.
+  bool fixed_s = false;
+  float s_fixed = 1;
+  bool reparam = false;
+  double x0 = 0, y0 = 0;  // reference point for the scaled x, y
+};
+
+struct Scored {
+  double f = std::numeric_limits<double>::infinity();
+  ElementCosts costs;
+  bool feasible = false;
+};
+
+Scored evaluate(const Problem& p, const ElementPose& v) {
+  Scored r;
+  const Element& e = *p.e;
+  r.costs = element_costs(*p.map, e, v, *p.cfg);
+  const RotatedRect grown = element_rect(e, v, 0.5f * p.cfg->min_gap);
+  const Eigen::Vector2f c = v.centre();
+  double overlap = 0;
+  int crossings = 0;
+  for (const Shown& s : *p.placed) {
+    overlap += overlap_area(grown, s.grown);
+    if ((s.anchor - e.anchor).norm() > p.cfg->anchor_radius && segments_cross(e.anchor, c, s.anchor, s.centre)) ++crossings;
+  }
+  for (const Eigen::Vector2f& a : *p.anchors)
+    if ((a - e.anchor).norm() > p.cfg->anchor_radius && point_segment_distance(a, e.anchor, c) < p.cfg->anchor_radius) ++crossings;
+  r.costs.overlap_m2 = overlap;
+  r.costs.crossings = crossings;
+  r.costs.weighted += p.cfg->crossing_weight * crossings;
+  r.feasible = r.costs.feasible();
+  r.f = r.costs.weighted;
+  if (!r.feasible) {
+    const double area = std::max(1e-12, static_cast<double>(e.width * e.height * v.s * v.s));
+    const double cells = std::max(1.0, r.costs.coverage.area_cells);
+    r.f += p.penalty * (1.0 + r.costs.coverage.obstacle_cells / cells + r.costs.coverage.outside_fraction + overlap / area);
+  }
+  return r;
+}
+
+// Optimiser variables ↔ pose.
+ElementPose to_pose(const Problem& p, const double* z) {
+  const Element& e = *p.e;
+  ElementPose v;
+  v.x = static_cast<float>(p.x0 + z[0] * kUnitXY);
+  v.y = static_cast<float>(p.y0 + z[1] * kUnitXY);
+  int k = 2;
+  auto map_bounded = [&](double zk, double lo, double hi, double unit) {
+    if (!p.reparam) return zk * unit;
+    const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+    if (half <= 0) return mid;
+    return mid + half * std::sin(zk * unit / half);
+  };
+  v.s = p.fixed_s ? p.s_fixed : static_cast<float>(map_bounded(z[k++], e.s_min, e.s_max, kUnitS));
+  v.alpha = static_cast<float>(map_bounded(z[k], e.alpha_min, e.alpha_max, kUnitA));
+  return v;
+}
+
+void from_pose(const Problem& p, const ElementPose& v, double* z) {
+  const Element& e = *p.e;
+  z[0] = (v.x - p.x0) / kUnitXY;
+  z[1] = (v.y - p.y0) / kUnitXY;
+  int k = 2;
+  auto unmap = [&](double x, double lo, double hi, double unit) {
+    if (!p.reparam) return x / unit;
+    const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+    if (half <= 0) return 0.0;
+    return std::asin(std::clamp((x - mid) / half, -1.0, 1.0)) * half / unit;
+  };
+  if (!p.fixed_s) z[k++] = unmap(v.s, e.s_min, e.s_max, kUnitS);
+  z[k] = unmap(v.alpha, e.alpha_min, e.alpha_max, kUnitA);
+}
+
+struct NloptContext {
+  const Problem* p;
+  nlopt_opt opt;
+  ElementPose best;
+  Scored best_score;
+};
+
+double nlopt_objective(unsigned n, const double* z, double* grad, void* data) {
+  (void)n;
+  (void)grad;  // derivative-free algorithms only
+  auto* ctx = static_cast<NloptContext*>(data);
+  const Problem& p = *ctx->p;
+  if (Clock::now() >= p.deadline) {
+    *p.out_of_time = true;
+    nlopt_force_stop(ctx->opt);
+  }
+  ++*p.evals;
+  const ElementPose v = to_pose(p, z);
+  const Scored s = evaluate(p, v);
+  if (s.f < ctx->best_score.f) {
+    ctx->best_score = s;
+    ctx->best = v;
+  }
+  return s.f;
+}
+
+nlopt_algorithm nlopt_id(Algorithm a) {
+  switch (a) {
+    case Algorithm::praxis:
+    case Algorithm::praxis_reparam: return NLOPT_LN_PRAXIS;
+    case Algorithm::bobyqa: return NLOPT_LN_BOBYQA;
+    case Algorithm::cobyla: return NLOPT_LN_COBYLA;
+    case Algorithm::neldermead: return NLOPT_LN_NELDERMEAD;
+    case Algorithm::sbplx: return NLOPT_LN_SBPLX;
+  }
+  return NLOPT_LN_BOBYQA;
+}
+
+// Local refinement from `start`; returns the best pose seen (never worse than the start).
+std::pair<ElementPose, Scored> refine(Problem p, const ElementPose& start, const LayoutConfig& cfg) {
+  const Element& e = *p.e;
+  p.reparam = cfg.algorithm == Algorithm::praxis_reparam;
+  p.x0 = start.x;
+  p.y0 = start.y;
+  const unsigned n = p.fixed_s ? 3 : 4;
+  double z[4], lb[4], ub[4], step[4], xtol[4];
+  ElementPose s0 = start;
+  s0.s = std::clamp(s0.s, e.s_min, e.s_max);
+  s0.alpha = std::clamp(s0.alpha, e.alpha_min, e.alpha_max);
+  from_pose(p, s0, z);
+  const surface::TableGrid& g = p.map->grid();
+  lb[0] = (g.x_min - p.x0) / kUnitXY;
+  ub[0] = (g.x_max() - p.x0) / kUnitXY;
+  lb[1] = (g.y_min - p.y0) / kUnitXY;
+  ub[1] = (g.y_max() - p.y0) / kUnitXY;
+  step[0] = step[1] = 1.0;  // 1 cm
+  xtol[0] = xtol[1] = 0.02;  // 0.2 mm
+  int k = 2;
+  if (!p.fixed_s) {
+    lb[k] = e.s_min / kUnitS;
+    ub[k] = e.s_max / kUnitS;
+    step[k] = 1.0;
+    xtol[k] = 0.02;
+    ++k;
+  }
+  lb[k] = e.alpha_min / kUnitA;
+  ub[k] = e.alpha_max / kUnitA;
+  step[k] = 1.0;
+  xtol[k] = 0.02;
+  // Degenerate bounds (s_min = s_max, α_min = α_max): give the bounded algorithms a sliver.
+  for (unsigned i = 0; i < n; ++i) {
+    if (ub[i] - lb[i] < 1e-6) {
+      lb[i] -= 1e-6;
+      ub[i] += 1e-6;
+      step[i] = 1e-7;
+    } else {
+      step[i] = std::min(step[i], 0.25 * (ub[i] - lb[i]));
+    }
+  }
+  nlopt_opt opt = nlopt_create(nlopt_id(cfg.algorithm), n);
+  NloptContext ctx{&p, opt, s0, evaluate(p, s0)};
+  ++*p.evals;
+  nlopt_set_min_objective(opt, nlopt_objective, &ctx);
+  if (!p.reparam) {
+    nlopt_set_lower_bounds(opt, lb);
+    nlopt_set_upper_bounds(opt, ub);
+  }
+  nlopt_set_initial_step(opt, step);
+  nlopt_set_xtol_abs(opt, xtol);
+  nlopt_set_ftol_abs(opt, 1e-5);
+  nlopt_set_maxeval(opt, cfg.evals_per_start);
+  double fmin = 0;
+  nlopt_optimize(opt, z, &fmin);  // the result code does not matter: ctx keeps the best pose seen
+  nlopt_destroy(opt);
+  ElementPose best = ctx.best;
+  best.s = std::clamp(best.s, e.s_min, e.s_max);
+  best.alpha = std::clamp(best.alpha, e.alpha_min, e.alpha_max);
+  if (p.fixed_s) best.s = p.s_fixed;
+  return {best, evaluate(p, best)};
+}
+
+// Free spots near the anchor: a grid of candidate centres within search_radius, each scored in
+// O(1) by its axis-aligned box at the element's preferred scale and facing angle (integral
+// images), overlaps with placed elements tested exactly. Returns up to `count` starts, the best
+// first, at least two steps apart.
+std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
+  const Element& e = *p.e;
+  const surface::TableGrid& g = p.map->grid();
+  const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
+  const float w = e.width * s, h = e.height * s;
+  const float bx = 0.5f * (w * std::abs(std::cos(a)) + h * std::abs(std::sin(a)));
+  const float by = 0.5f * (w * std::abs(std::sin(a)) + h * std::abs(std::cos(a)));
+  const float step = std::max({cfg.search_step, 0.25f * std::min(w, h), g.cell});
+  const int n = static_cast<int>(cfg.search_radius / step);
+  struct Cand {
+    double score;
+    Eigen::Vector2f c;
+  };
+  std::vector<Cand> cands;
+  cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  for (int j = -n; j <= n; ++j)
+    for (int i = -n; i <= n; ++i) {
+      if (i * i + j * j > n * n) continue;
+      const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(i), static_cast<float>(j));
+      const int c0 = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
+      const int c1 = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
+      const int r0 = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
+      const int r1 = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
+      const CostMap::BoxSums b = p.map->box(c0, r0, c1, r1);
+      if (b.cells <= 0) continue;
+      double score = e.w_P * b.p_sum / (255.0 * b.cells) +
+                     e.w_pos * std::min(1.0, static_cast<double>((c - e.anchor).norm()) / p.cfg->distance_norm);
+      if (b.obstacle_cells > 0 || b.outside_cells > 0) score += p.penalty;
+      cands.push_back({score, c});
+    }
+  std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) { return x.score < y.score; });
+  std::vector<ElementPose> out;
+  for (const Cand& cd : cands) {
+    if (static_cast<int>(out.size()) >= count) break;
+    bool near = false;
+    for (const ElementPose& o : out)
+      if ((o.centre() - cd.c).norm() < 2.5f * step) near = true;
+    if (near) continue;
+    const ElementPose v{cd.c.x(), cd.c.y(), s, a};
+    const RotatedRect r = element_rect(e, v, 0.5f * p.cfg->min_gap);
+    bool overlaps = false;
+    for (const Shown& sh : *p.placed)
+      if (overlap_area(r, sh.grown) > 0) {
+        overlaps = true;
+        break;
+      }
+    if (overlaps) continue;
+    out.push_back(v);
+  }
+  return out;
+}
+
+// The best pose for one element given the placed ones: local refinements from the current pose
+// and from free spots.
+std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::optional<ElementPose>& current,
+                                                const LayoutConfig& cfg) {
+  const Element& e = *p.e;
+  const float s0 = p.fixed_s ? p.s_fixed : e.preferred_scale;
+  std::vector<ElementPose> starts;
+  if (current) starts.push_back(*current);
+  for (const ElementPose& v : free_spots(p, s0, cfg, cfg.starts)) starts.push_back(v);
+  if (starts.empty()) starts.push_back({e.anchor.x(), e.anchor.y(), s0, std::clamp(e.facing, e.alpha_min, e.alpha_max)});
+  // Refine the best `starts` of them (by their score at the start).
+  std::vector<std::pair<double, ElementPose>> scored;
+  for (const ElementPose& v : starts) {
+    ++*p.evals;
+    scored.push_back({evaluate(p, v).f, v});
+  }
+  std::stable_sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::pair<ElementPose, Scored> best{scored.front().second, evaluate(p, scored.front().second)};
+  const size_t n = std::min<size_t>(scored.size(), static_cast<size_t>(std::max(1, cfg.starts)));
+  for (size_t i = 0; i < n; ++i) {
+    if (*p.out_of_time) break;
+    auto r = refine(p, scored[i].second, cfg);
+    if (r.second.f < best.second.f) best = r;
+  }
+  return best;
+}
+
+bool close(const ElementPose& a, const ElementPose& b, float min_move) {
+  return (a.centre() - b.centre()).norm() < min_move && std::abs(a.alpha - b.alpha) < static_cast<float>(kPi / 180) &&
+         std::abs(a.s - b.s) < 0.01f;
+}
+
+}  // namespace
+
+Layout::Layout(LayoutConfig config) : config_(config) {}
+
+Layout::State* Layout::find_state(const std::string& id) {
+  for (auto& [k, s] : state_)
+    if (k == id) return &s;
+  return nullptr;
+}
+
+void Layout::reset() { state_.clear(); }
+
+void Layout::drag(const std::string& id, const Eigen::Vector2f& to) {
+  State* s = find_state(id);
+  if (!s) return;
+  s->dragged_anchor = to;
+  s->just_dragged = true;
+  s->pose.x = s->target.x = to.x();
+  s->pose.y = s->target.y = to.y();
+}
+
+LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& input) {
+  const Clock::time_point t0 = Clock::now();
+  validate(input);
+  nlopt_srand(config_.seed);
+  LayoutResult result;
+  result.elements.resize(input.size());
+  bool out_of_time = false;
+  const CostConfig& cc = config_.costs;
+
+  // Elements with their dragged anchors; states for new ids.
+  std::vector<Element> elements = input;
+  std::vector<State*> states(elements.size());
+  for (size_t i = 0; i < elements.size(); ++i) {
+    State* s = find_state(elements[i].id);
+    if (!s) {
+      state_.push_back({elements[i].id, State{}});
+      s = &state_.back().second;
+    }
+    if (s->dragged_anchor) elements[i].anchor = *s->dragged_anchor;
+    states[i] = s;
+  }
+  for (size_t i = 0; i < elements.size(); ++i) states[i] = find_state(elements[i].id);  // push_back may have moved them
+  // Forget ids no longer present (keeps the state small and the result a function of the inputs).
+  std::erase_if(state_, [&](const auto& kv) {
+    return std::none_of(elements.begin(), elements.end(), [&](const Element& e) { return e.id == kv.first; });
+  });
+  for (size_t i = 0; i < elements.size(); ++i) states[i] = find_state(elements[i].id);
+
+  std::vector<Eigen::Vector2f> anchors;
+  for (const Element& e : elements) anchors.push_back(e.anchor);
+  double weight_sum = 0;
+  for (const Element& e : elements) weight_sum = std::max(weight_sum, static_cast<double>(e.w_P + e.w_pos + e.w_angle + e.w_scale));
+  const double penalty = 2 * weight_sum + cc.crossing_weight * static_cast<double>(elements.size()) + 10;
+
+  // Order: pinned first (they are obstacles for all), then priority, then input order.
+  std::vector<size_t> order(elements.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    const bool pa = elements[a].pinned && states[a]->has_pose, pb = elements[b].pinned && states[b]->has_pose;
+    if (pa != pb) return pa;
+    return elements[a].priority > elements[b].priority;
+  });
+
+  const Clock::time_point deadline = t0 + std::chrono::microseconds(static_cast<long long>(config_.time_budget_ms * 1000));
+  std::vector<Shown> placed;
+  for (size_t idx : order) {
+    const Element& e = elements[idx];
+    State& st = *states[idx];
+    PlacedElement& out = result.elements[idx];
+    out.id = e.id;
+    if (std::string why = too_large(e, map.grid()); !why.empty()) {
+      out.status = ElementStatus::rejected;
+      out.reason = why;
+      st.has_pose = false;
+      continue;
+    }
+    Problem p;
+    p.map = &map;
+    p.e = &e;
+    p.cfg = &cc;
+    p.placed = &placed;
+    p.anchors = &anchors;
+    p.penalty = penalty;
+    p.deadline = deadline;
+    p.evals = &result.evaluations;
+    p.out_of_time = &out_of_time;
+
+    if (e.pinned && st.has_pose) {
+      out.status = ElementStatus::pinned;
+      st.pose = st.target;  // a pinned element stops where it was going
+    } else {
+      std::optional<ElementPose> current;
+      if (st.has_pose) current = st.target;
+      auto best = optimise_element(p, current, config_);
+      out.status = e.pinned ? ElementStatus::pinned : ElementStatus::placed;
+      if (!best.second.feasible && !out_of_time) {
+        // Out of space: retry at s_min, then hide (§ "running out of space" in layout.hpp).
+        Problem ps = p;
+        ps.fixed_s = true;
+        ps.s_fixed = e.s_min;
+        std::optional<ElementPose> cur_small;
+        if (current) cur_small = ElementPose{current->x, current->y, e.s_min, current->alpha};
+        auto small = optimise_element(ps, cur_small, config_);
+        if (small.second.feasible) {
+          best = small;
+          if (!e.pinned) out.status = ElementStatus::shrunk;
+        }
+      }
+      if (!best.second.feasible && !out_of_time) {
+        out.status = ElementStatus::hidden;
+        out.reason = "no free place even at s_min (lowest priority so far: hidden)";
+        st.has_pose = false;
+        continue;
+      }
+      // Hysteresis (§8.4): stay unless the new place is clearly better or the current one is lost.
+      bool move = true;
+      if (current && !st.just_dragged) {
+        ++result.evaluations;
+        const Scored now = evaluate(p, *current);
+        if (now.feasible && (now.f <= best.second.f + config_.hysteresis || close(*current, best.first, config_.min_move)))
+          move = false;
+      }
+      if (st.just_dragged) {
+        // The drag put it at its new anchor; only the angle and scale come from the optimiser
+        // unless that spot is not feasible.
+        ElementPose there{st.target.x, st.target.y, best.first.s, best.first.alpha};
+        if (evaluate(p, there).feasible) best.first = there;
+      }
+      if (move || !st.has_pose) {
+        out.moved = !st.has_pose || !close(st.target, best.first, 1e-6f);
+        st.target = best.first;
+        if (!st.has_pose) st.pose = st.target;  // appears at once where it belongs
+      }
+      if (st.just_dragged) st.pose = st.target;
+      st.has_pose = true;
+      st.just_dragged = false;
+    }
+    placed.push_back({element_rect(e, st.target, 0.5f * cc.min_gap), e.anchor, st.target.centre()});
+  }
+
+  // Smoothing: shown poses move toward their targets; a shown pose that would overlap another
+  // shown element or an obstacle snaps to its (feasible) target instead.
+  std::vector<Shown> shown;
+  for (size_t idx : order) {
+    const Element& e = elements[idx];
+    State& st = *states[idx];
+    PlacedElement& out = result.elements[idx];
+    if (!out.visible()) continue;
+    if (out.status != ElementStatus::pinned) {
+      const double k = std::clamp(config_.smoothing, 0.0, 1.0);
+      ElementPose next = st.pose;
+      next.x += static_cast<float>(k * (st.target.x - st.pose.x));
+      next.y += static_cast<float>(k * (st.target.y - st.pose.y));
+      next.s += static_cast<float>(k * (st.target.s - st.pose.s));
+      next.alpha += static_cast<float>(k * (st.target.alpha - st.pose.alpha));
+      if ((next.centre() - st.target.centre()).norm() < config_.snap_distance && std::abs(next.alpha - st.target.alpha) < 1e-3f &&
+          std::abs(next.s - st.target.s) < 1e-3f)
+        next = st.target;
+      Problem p;
+      p.map = &map;
+      p.e = &e;
+      p.cfg = &cc;
+      p.placed = &shown;
+      p.anchors = &anchors;
+      if (!evaluate(p, next).feasible) next = st.target;
+      st.pose = next;
+    }
+    shown.push_back({element_rect(e, st.pose, 0.5f * cc.min_gap), e.anchor, st.pose.centre()});
+  }
+
+  // Final costs of the shown poses against all other shown elements.
+  bool any_infeasible = false, any_hidden = false;
+  int visible = 0, bad = 0;
+  for (size_t i = 0; i < elements.size(); ++i) {
+    PlacedElement& out = result.elements[i];
+    if (!out.visible()) {
+      any_hidden = true;
+      continue;
+    }
+    const State& st = *states[i];
+    out.pose = st.pose;
+    out.target = st.target;
+    std::vector<Shown> others;
+    for (size_t j = 0; j < elements.size(); ++j)
+      if (j != i && result.elements[j].visible())
+        others.push_back({element_rect(elements[j], states[j]->pose, 0.5f * cc.min_gap), elements[j].anchor, states[j]->pose.centre()});
+    Problem p;
+    p.map = &map;
+    p.e = &elements[i];
+    p.cfg = &cc;
+    p.placed = &others;
+    p.anchors = &anchors;
+    const Scored s = evaluate(p, st.pose);
+    out.costs = s.costs;
+    out.on_bad_surface = s.costs.coverage.mean_p > config_.bad_surface_p;
+    if (out.on_bad_surface && out.reason.empty()) out.reason = "on bad surface (mean P above bad_surface_p): the least bad place found";
+    if (!s.feasible && out.status != ElementStatus::pinned) any_infeasible = true;
+    ++visible;
+    if (out.on_bad_surface) ++bad;
+  }
+  {
+    // The total counts a crossing of two leader lines once (each element's costs above count it).
+    std::vector<Element> vis;
+    std::vector<ElementPose> poses;
+    for (size_t i = 0; i < elements.size(); ++i)
+      if (result.elements[i].visible()) {
+        vis.push_back(elements[i]);
+        poses.push_back(states[i]->pose);
+      }
+    result.total_cost = total_cost(map, vis, poses, cc);
+  }
+  result.budget_exhausted = out_of_time;
+  if (any_infeasible) {
+    result.status = LayoutStatus::infeasible;
+    result.message = "time budget spent before every element was feasible: an overlap or obstacle remains";
+  } else if (visible > 0 && bad == visible) {
+    result.status = LayoutStatus::no_good_surface;
+    result.message = "every shown element lies on bad surface (P above bad_surface_p): least bad placement";
+  } else if (any_hidden) {
+    result.status = LayoutStatus::some_hidden;
+    result.message = "some elements are hidden or rejected: see their status";
+  }
+  result.time_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return result;
+}
+
+LayoutResult place(const CostMap& map, const std::vector<Element>& elements, const LayoutConfig& config) {
+  LayoutConfig c = config;
+  Layout l(c);
+  return l.update(map, elements);
+}
+
+double total_cost(const CostMap& map, const std::vector<Element>& elements, const std::vector<ElementPose>& poses,
+                  const CostConfig& cfg, bool* feasible) {
+  std::vector<Eigen::Vector2f> anchors;
+  for (const Element& e : elements) anchors.push_back(e.anchor);
+  std::vector<Shown> placed;
+  double total = 0;
+  bool ok = true;
+  int evals = 0;
+  bool oot = false;
+  for (size_t i = 0; i < elements.size(); ++i) {
+    Problem p;
+    p.map = &map;
+    p.e = &elements[i];
+    p.cfg = &cfg;
+    p.placed = &placed;
+    p.anchors = &anchors;
+    p.evals = &evals;
+    p.out_of_time = &oot;
+    const Scored s = evaluate(p, poses[i]);
+    total += s.costs.weighted;
+    ok = ok && s.feasible;
+    placed.push_back({element_rect(elements[i], poses[i], 0.5f * cfg.min_gap), elements[i].anchor, poses[i].centre()});
+  }
+  if (feasible) *feasible = ok;
+  return total;
+}
+
+}  // namespace flowput::layout
