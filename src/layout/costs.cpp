@@ -157,36 +157,53 @@ ElementCosts element_costs(const CostMap& map, const Element& e, const ElementPo
 
 namespace {
 
-using Poly = std::vector<Eigen::Vector2d>;
-
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 }  // namespace
 
 double overlap_area(const RotatedRect& a, const RotatedRect& b) {
-  // Quick reject by bounding circles.
-  const float ra = std::hypot(a.half_w, a.half_h), rb = std::hypot(b.half_w, b.half_h);
+  // Quick reject by bounding circles, then by separating axes (exact for rectangles).
+  const float ra = std::sqrt(a.half_w * a.half_w + a.half_h * a.half_h), rb = std::sqrt(b.half_w * b.half_w + b.half_h * b.half_h);
   if ((a.centre - b.centre).squaredNorm() >= (ra + rb) * (ra + rb)) return 0;
-  Poly poly;
-  for (const auto& p : a.corners()) poly.push_back(p.cast<double>());
+  if (!rects_intersect(a, b)) return 0;
+  // Sutherland–Hodgman: clip a against each edge of b (both counter-clockwise). A quadrilateral
+  // clipped by four half-planes has at most 8 vertices; fixed buffers, no allocation.
+  std::array<Eigen::Vector2d, 12> buf_a, buf_b;
+  size_t n = 0;
+  for (const auto& p : a.corners()) buf_a[n++] = p.cast<double>();
+  Eigen::Vector2d* poly = buf_a.data();
+  Eigen::Vector2d* out = buf_b.data();
   const auto bc = b.corners();
-  // Sutherland–Hodgman: clip a against each edge of b (both counter-clockwise).
-  for (int k = 0; k < 4 && !poly.empty(); ++k) {
+  for (int k = 0; k < 4 && n > 0; ++k) {
     const Eigen::Vector2d e0 = bc[k].cast<double>(), e1 = bc[(k + 1) % 4].cast<double>();
     const Eigen::Vector2d d = e1 - e0;
-    Poly out;
-    for (size_t i = 0; i < poly.size(); ++i) {
+    size_t m = 0;
+    for (size_t i = 0; i < n; ++i) {
       const Eigen::Vector2d& p = poly[i];
-      const Eigen::Vector2d& q = poly[(i + 1) % poly.size()];
+      const Eigen::Vector2d& q = poly[(i + 1) % n];
       const double sp = cross(d, p - e0), sq = cross(d, q - e0);
-      if (sp >= 0) out.push_back(p);
-      if ((sp >= 0) != (sq >= 0)) out.push_back(p + (q - p) * (sp / (sp - sq)));
+      if (sp >= 0 && m < 12) out[m++] = p;
+      if ((sp >= 0) != (sq >= 0) && m < 12) out[m++] = p + (q - p) * (sp / (sp - sq));
     }
-    poly.swap(out);
+    std::swap(poly, out);
+    n = m;
   }
   double area = 0;
-  for (size_t i = 0; i < poly.size(); ++i) area += cross(poly[i], poly[(i + 1) % poly.size()]);
+  for (size_t i = 0; i < n; ++i) area += cross(poly[i], poly[(i + 1) % n]);
   return std::max(0.0, 0.5 * area);
+}
+
+bool rects_intersect(const RotatedRect& a, const RotatedRect& b) {
+  // Separating axis theorem over the four edge normals.
+  const Eigen::Vector2f d = b.centre - a.centre;
+  const Eigen::Vector2f au(std::cos(a.alpha), std::sin(a.alpha)), av(-au.y(), au.x());
+  const Eigen::Vector2f bu(std::cos(b.alpha), std::sin(b.alpha)), bv(-bu.y(), bu.x());
+  auto separated = [&](const Eigen::Vector2f& axis) {
+    const float ea = a.half_w * std::abs(au.dot(axis)) + a.half_h * std::abs(av.dot(axis));
+    const float eb = b.half_w * std::abs(bu.dot(axis)) + b.half_h * std::abs(bv.dot(axis));
+    return std::abs(d.dot(axis)) >= ea + eb;
+  };
+  return !(separated(au) || separated(av) || separated(bu) || separated(bv));
 }
 
 bool segments_cross(const Eigen::Vector2f& p0, const Eigen::Vector2f& p1, const Eigen::Vector2f& q0, const Eigen::Vector2f& q1) {

@@ -97,6 +97,8 @@ double normalised_scale_cost(const Element& e, float s);
 
 // Area of the intersection of two rotated rectangles (convex polygon clipping), square metres.
 double overlap_area(const RotatedRect& a, const RotatedRect& b);
+// True when the two rectangles' interiors intersect (separating axes; touching edges do not).
+bool rects_intersect(const RotatedRect& a, const RotatedRect& b);
 // True when segments p0–p1 and q0–q1 cross at a point interior to both (touching ends do not count).
 bool segments_cross(const Eigen::Vector2f& p0, const Eigen::Vector2f& p1, const Eigen::Vector2f& q0, const Eigen::Vector2f& q1);
 double point_segment_distance(const Eigen::Vector2f& p, const Eigen::Vector2f& a, const Eigen::Vector2f& b);

@@ -313,6 +313,7 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
   struct Cand {
     double score;
     Eigen::Vector2f c;
+    int order;
   };
   std::vector<Cand> cands;
   cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
@@ -328,12 +329,32 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
       if (b.cells <= 0) continue;
       double score = e.w_P * b.p_sum / (255.0 * b.cells) +
                      e.w_pos * std::min(1.0, static_cast<double>((c - e.anchor).norm()) / p.cfg->distance_norm);
-      if (b.obstacle_cells > 0 || b.outside_cells > 0) score += p.penalty;
-      cands.push_back({score, c});
+      if (b.obstacle_cells > 0 || b.outside_cells > 0) {
+        score += p.penalty;
+      } else {
+        // Overlap with the placed elements (bounding circles first: most are far away).
+        const RotatedRect r{c, 0.5f * w + 0.5f * p.cfg->min_gap, 0.5f * h + 0.5f * p.cfg->min_gap, a};
+        const float rr = std::sqrt(r.half_w * r.half_w + r.half_h * r.half_h);
+        for (const Shown& sh : *p.placed) {
+          const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
+          if ((sh.grown.centre - c).squaredNorm() >= (rr + rs) * (rr + rs)) continue;
+          if (rects_intersect(r, sh.grown)) {
+            score += p.penalty;
+            break;
+          }
+        }
+      }
+      cands.push_back({score, c, static_cast<int>(cands.size())});
     }
-  std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) { return x.score < y.score; });
+  // Only the best few matter: a partial selection instead of a full sort (ties broken by position
+  // in the scan, so the choice is deterministic).
+  auto better = [](const Cand& x, const Cand& y) { return x.score < y.score || (x.score == y.score && x.order < y.order); };
+  const size_t keep = std::min(cands.size(), static_cast<size_t>(16 * std::max(1, count)));
+  std::partial_sort(cands.begin(), cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);
   std::vector<ElementPose> out;
-  for (const Cand& cd : cands) {
+  for (size_t ci = 0; ci < cands.size(); ++ci) {
+    if (ci == keep) std::sort(cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);  // rarely needed
+    const Cand& cd = cands[ci];
     if (static_cast<int>(out.size()) >= count) break;
     bool near = false;
     for (const ElementPose& o : out)
@@ -356,12 +377,13 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
 // The best pose for one element given the placed ones: local refinements from the current pose
 // and from free spots.
 std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::optional<ElementPose>& current,
-                                                const LayoutConfig& cfg) {
+                                                const LayoutConfig& cfg, bool steady) {
   const Element& e = *p.e;
   const float s0 = p.fixed_s ? p.s_fixed : e.preferred_scale;
   std::vector<ElementPose> starts;
   if (current) starts.push_back(*current);
-  for (const ElementPose& v : free_spots(p, s0, cfg, cfg.starts)) starts.push_back(v);
+  if (cfg.free_spot_starts)
+    for (const ElementPose& v : free_spots(p, s0, cfg, cfg.starts)) starts.push_back(v);
   if (starts.empty()) starts.push_back({e.anchor.x(), e.anchor.y(), s0, std::clamp(e.facing, e.alpha_min, e.alpha_max)});
   // Refine the best `starts` of them (by their score at the start).
   std::vector<std::pair<double, ElementPose>> scored;
@@ -371,9 +393,19 @@ std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::opt
   }
   std::stable_sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   std::pair<ElementPose, Scored> best{scored.front().second, evaluate(p, scored.front().second)};
-  const size_t n = std::min<size_t>(scored.size(), static_cast<size_t>(std::max(1, cfg.starts)));
+  // Steady state with a still feasible current place: the current place is only compared with
+  // the free spots (refined when they start less than `hysteresis` worse than it): the element
+  // would not move for a smaller gain anyway. Otherwise the best `starts` starts are refined.
+  bool light = false;
+  if (steady && current) {
+    const Scored now = evaluate(p, *current);
+    light = now.feasible;
+  }
+  const double f_current = current ? evaluate(p, *current).f : std::numeric_limits<double>::infinity();
+  const size_t n = light ? scored.size() : std::min<size_t>(scored.size(), static_cast<size_t>(std::max(1, cfg.starts)));
   for (size_t i = 0; i < n; ++i) {
     if (*p.out_of_time) break;
+    if (light && (scored[i].second.centre() == current->centre() || scored[i].first > f_current + cfg.hysteresis)) continue;
     auto r = refine(p, scored[i].second, cfg);
     if (r.second.f < best.second.f) best = r;
   }
@@ -450,11 +482,17 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   });
 
   const Clock::time_point deadline = t0 + std::chrono::microseconds(static_cast<long long>(config_.time_budget_ms * 1000));
+  LayoutConfig pass_cfg = config_;
+  bool steady = true;
+  for (size_t i = 0; i < elements.size(); ++i) steady = steady && states[i]->has_pose && !states[i]->just_dragged;
+  // One sequential pass in a given order, on copies of the states; returns the pass's score (the
+  // total cost of its targets, plus a penalty per hidden element so that hiding fewer wins).
+  auto run_pass = [&](const std::vector<size_t>& ord, std::vector<State>& sts, std::vector<PlacedElement>& outs) {
   std::vector<Shown> placed;
-  for (size_t idx : order) {
+  for (size_t idx : ord) {
     const Element& e = elements[idx];
-    State& st = *states[idx];
-    PlacedElement& out = result.elements[idx];
+    State& st = sts[idx];
+    PlacedElement& out = outs[idx];
     out.id = e.id;
     if (std::string why = too_large(e, map.grid()); !why.empty()) {
       out.status = ElementStatus::rejected;
@@ -479,7 +517,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     } else {
       std::optional<ElementPose> current;
       if (st.has_pose) current = st.target;
-      auto best = optimise_element(p, current, config_);
+      auto best = optimise_element(p, current, pass_cfg, steady);
       out.status = e.pinned ? ElementStatus::pinned : ElementStatus::placed;
       if (!best.second.feasible && !out_of_time) {
         // Out of space: retry at s_min, then hide (§ "running out of space" in layout.hpp).
@@ -488,7 +526,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
         ps.s_fixed = e.s_min;
         std::optional<ElementPose> cur_small;
         if (current) cur_small = ElementPose{current->x, current->y, e.s_min, current->alpha};
-        auto small = optimise_element(ps, cur_small, config_);
+        auto small = optimise_element(ps, cur_small, pass_cfg, steady);
         if (small.second.feasible) {
           best = small;
           if (!e.pinned) out.status = ElementStatus::shrunk;
@@ -525,6 +563,64 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     }
     placed.push_back({element_rect(e, st.target, 0.5f * cc.min_gap), e.anchor, st.target.centre()});
   }
+  std::vector<Element> vis;
+  std::vector<ElementPose> poses;
+  double score = 0;
+  for (size_t i = 0; i < elements.size(); ++i) {
+    if (outs[i].visible()) {
+      vis.push_back(elements[i]);
+      poses.push_back(sts[i].target);
+    } else if (outs[i].status == ElementStatus::hidden) {
+      score += penalty;
+    }
+  }
+  return score + total_cost(map, vis, poses, cc);
+  };
+
+  // Orders to try (LayoutConfig::orders): priority order; then, within equal priority, reversed;
+  // then largest first. The pass with the lowest score wins.
+  std::vector<std::vector<size_t>> orders{order};
+  if (steady) pass_cfg.starts = std::max(1, config_.steady_starts);
+  const int n_orders = steady ? 1 : config_.orders;
+  if (n_orders >= 2) {
+    std::vector<size_t> rev = order;
+    for (size_t i = 0; i < rev.size();) {
+      size_t j = i;
+      while (j < rev.size() && elements[rev[j]].priority == elements[rev[i]].priority &&
+             (elements[rev[j]].pinned && states[rev[j]]->has_pose) == (elements[rev[i]].pinned && states[rev[i]]->has_pose))
+        ++j;
+      std::reverse(rev.begin() + static_cast<std::ptrdiff_t>(i), rev.begin() + static_cast<std::ptrdiff_t>(j));
+      i = j;
+    }
+    if (rev != order) orders.push_back(rev);
+  }
+  if (n_orders >= 3) {
+    std::vector<size_t> big = order;
+    std::stable_sort(big.begin(), big.end(), [&](size_t a, size_t b) {
+      const bool pa = elements[a].pinned && states[a]->has_pose, pb = elements[b].pinned && states[b]->has_pose;
+      if (pa != pb) return pa;
+      if (elements[a].priority != elements[b].priority) return elements[a].priority > elements[b].priority;
+      return elements[a].width * elements[a].height > elements[b].width * elements[b].height;
+    });
+    if (std::find(orders.begin(), orders.end(), big) == orders.end()) orders.push_back(big);
+  }
+  std::vector<State> best_states;
+  std::vector<PlacedElement> best_outs;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (const auto& ord : orders) {
+    if (out_of_time && !best_outs.empty()) break;
+    std::vector<State> sts;
+    for (State* st : states) sts.push_back(*st);
+    std::vector<PlacedElement> outs(elements.size());
+    const double score = run_pass(ord, sts, outs);
+    if (score < best_score) {
+      best_score = score;
+      best_states = std::move(sts);
+      best_outs = std::move(outs);
+    }
+  }
+  for (size_t i = 0; i < elements.size(); ++i) *states[i] = best_states[i];
+  result.elements = std::move(best_outs);
 
   // Smoothing: shown poses move toward their targets; a shown pose that would overlap another
   // shown element or an obstacle snaps to its (feasible) target instead.

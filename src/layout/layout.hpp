@@ -15,6 +15,9 @@
 //  - Stability (§8.4): an element moves to a new place only when that place is better than its
 //    current one by more than `hysteresis` (cost units) — or its current one became infeasible —
 //    and then moves there over a few updates (`smoothing`).
+//  - Steady state: when every element already has a place (no new element, no drag) an update
+//    runs one pass in priority order and refines each element from its current pose and its best
+//    `steady_starts` free spots; a first layout (or one with new elements) tries `orders` orders.
 //  - Time: a hard budget; when it is spent the best poses found so far are returned and the
 //    result says so. For the same inputs (the same sequence of update() calls) the results are
 //    identical, provided the budget was not hit (a budget depends on the machine's speed).
@@ -52,10 +55,14 @@ struct LayoutConfig {
   Algorithm algorithm = Algorithm::bobyqa;  // chosen on bench/layout measurements (docs/LAYOUT.md)
   Strategy strategy = Strategy::sequential; // chosen on the same measurements
   double time_budget_ms = 5.0;      // milliseconds: hard limit for one update(); best-so-far when spent
-  int evals_per_start = 80;         // NLopt evaluations for one local refinement
+  int evals_per_start = 40;         // NLopt evaluations for one local refinement
   int starts = 3;                   // local refinements per element (free spots + current pose)
+  int steady_starts = 1;            // free spots refined per element in the steady state (besides its current pose)
+  int orders = 2;                   // sequential passes in different orders (1 priority; 2 + reversed ties; 3 + largest first); best wins
+                                    //   (steady state: 1 — see layout.hpp "Steady state")
+  bool free_spot_starts = true;     // false: start only from the current pose or the anchor (as the paper)
   int joint_evals = 400;            // evaluations of the joint refinement (Strategy::joint)
-  float search_radius = 0.30f;      // metres around the anchor in which free spots are sought
+  float search_radius = 0.25f;      // metres around the anchor in which free spots are sought
   float search_step = 0.01f;        // metres between free-spot candidates
   double hysteresis = 0.03;         // cost units: a new place must be this much better to move there
   float min_move = 0.002f;          // metres: target changes smaller than this (and < 1°, 1 % scale) are ignored

@@ -154,7 +154,7 @@ TEST(Layout, OverlappingStartsEndApart) {
 TEST(Layout, UnusableMapGivesAClearStatusAndTheLeastBadPlacement) {
   const auto g = grid();
   const CostMap map(g, cv::Mat1b(g.rows, g.cols, std::uint8_t{255}), cv::Mat());
-  const std::vector<Element> es{photo("a", {0, 0}), photo("b", {0.1f, 0.05f})};
+  const std::vector<Element> es{photo("a", {0, 0}), photo("b", {0.2f, 0.1f})};
   const LayoutResult r = place(map, es, roomy());
   EXPECT_EQ(r.status, LayoutStatus::no_good_surface);
   EXPECT_FALSE(r.message.empty());
@@ -164,9 +164,12 @@ TEST(Layout, UnusableMapGivesAClearStatusAndTheLeastBadPlacement) {
     EXPECT_TRUE(pe.costs.feasible());
     EXPECT_FALSE(pe.reason.empty());
   }
-  // Least bad: with P the same everywhere, the first element sits on its anchor (c_pos = 0)
+  // Least bad: with P the same everywhere and room for both, each sits on its anchor (c_pos = 0)
   // facing its user; allow 1 mm for the optimiser's tolerance.
-  EXPECT_LT((r.elements[0].pose.centre() - es[0].anchor).norm(), 0.001f);
+  for (size_t k = 0; k < es.size(); ++k) {
+    EXPECT_LT((r.elements[k].pose.centre() - es[k].anchor).norm(), 0.001f) << k;
+    EXPECT_NEAR(r.elements[k].pose.alpha, es[k].facing, 0.01f) << k;
+  }
 }
 
 TEST(Layout, ElementsLargerThanTheTableAreRejectedWithAReason) {

@@ -1,0 +1,530 @@
+// Layout benchmarks (issue 5, docs/LAYOUT.md): time for 12 elements, quality against exhaustive
+// search, NLopt algorithms compared, stability over 300 noisy simulated frames, share of element
+// area on clutter. Prints Markdown on stdout; pictures into OUT_DIR.
+//   layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <random>
+#include <string>
+#include <ctime>
+
+#include "layout/layout.hpp"
+#include "layout/picture.hpp"
+#include "sim_maps.hpp"
+
+using namespace flowput;
+using namespace flowput::layout;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+
+// Thread CPU time: the machine these run on is shared (load ≫ cores), so wall time measures the
+// neighbours. The layouts below get a generous wall budget so that load does not cut them short.
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+constexpr double kBenchBudgetMs = 500;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+}
+double mean(const std::vector<double>& v) { return v.empty() ? 0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()); }
+
+// ---- random cluttered maps ----
+
+struct RandomScene {
+  surface::TableGrid g;
+  cv::Mat1b P, obstacles;
+  std::vector<Eigen::Vector2f> tangibles;  // centres
+};
+
+std::vector<cv::Point> rect_cells(const surface::TableGrid& g, Eigen::Vector2f c, float w, float h, float a) {
+  std::vector<cv::Point> poly;
+  for (const auto& p : RotatedRect{c, 0.5f * w, 0.5f * h, a}.corners()) {
+    const Eigen::Vector2f q = g.to_cell(p);
+    poly.emplace_back(static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y())));
+  }
+  return poly;
+}
+
+RandomScene random_scene(std::uint32_t seed, const surface::TableGrid& g, int tangibles) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> U(0, 1);
+  RandomScene s;
+  s.g = g;
+  cv::Mat1b noise(g.rows, g.cols);
+  cv::randu(noise, 0, 30);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 3);
+  s.P = noise + 8;  // bare table: 8..~25 (wood grain)
+  s.obstacles = cv::Mat1b(g.rows, g.cols, std::uint8_t{0});
+  const float W = g.x_max() - g.x_min, H = g.y_max() - g.y_min;
+  auto rnd_xy = [&](float margin) {
+    return Eigen::Vector2f(g.x_min + margin + (W - 2 * margin) * U(rng), g.y_min + margin + (H - 2 * margin) * U(rng));
+  };
+  // Tangibles first (their centres), so that clutter can be placed around them.
+  for (int k = 0; k < tangibles; ++k) s.tangibles.push_back(rnd_xy(0.15f));
+  const int docs = 4 + static_cast<int>(U(rng) * 4);
+  for (int k = 0; k < docs; ++k) {
+    cv::Mat1b mask(g.rows, g.cols, std::uint8_t{0});
+    cv::fillConvexPoly(mask, rect_cells(g, rnd_xy(0.0f), 0.12f + 0.18f * U(rng), 0.15f + 0.15f * U(rng), kPi * U(rng)), 255);
+    cv::Mat1b text(g.rows, g.cols);
+    cv::randu(text, 100, 256);  // printed matter: strong edges all over
+    text.copyTo(s.P, mask);
+  }
+  for (int k = 0; k < 2; ++k)  // dark notebooks
+    cv::fillConvexPoly(s.P, rect_cells(g, rnd_xy(0.0f), 0.10f + 0.10f * U(rng), 0.14f + 0.08f * U(rng), kPi * U(rng)), 255);
+  for (const auto& c : s.tangibles) {
+    cv::Mat1b m(g.rows, g.cols, std::uint8_t{0});
+    cv::fillConvexPoly(m, rect_cells(g, c, 0.06f + 0.08f * U(rng), 0.06f + 0.06f * U(rng), kPi * U(rng)), 255);
+    cv::Mat1b rim;
+    cv::dilate(m, rim, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    s.P.setTo(255, rim);  // depth edge around it
+    s.obstacles |= m;
+  }
+  return s;
+}
+
+Element photo(const std::string& id, Eigen::Vector2f anchor, float w = 0.10f, float h = 0.075f) {
+  Element e;
+  e.id = id;
+  e.width = w;
+  e.height = h;
+  e.anchor = anchor;
+  return e;
+}
+
+std::vector<Element> twelve(const RandomScene& s, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> U(-1, 1);
+  std::vector<Element> es;
+  for (int k = 0; k < 12; ++k) {
+    const Eigen::Vector2f a = s.tangibles[static_cast<size_t>(k) % s.tangibles.size()] + 0.02f * Eigen::Vector2f(U(rng), U(rng));
+    es.push_back(photo("e" + std::to_string(k), a, 0.08f + 0.02f * U(rng), 0.06f + 0.015f * U(rng)));
+    es.back().priority = k % 3;
+  }
+  return es;
+}
+
+// ---- (1) time ----
+
+void bench_time(int scenes) {
+  const auto g = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f);  // the whole 1.6 × 1.0 m table
+  std::vector<double> t_first, t_update, t_map, evals, evals_update;
+  int budget_hits = 0, infeasible = 0, hidden = 0;
+  for (int k = 0; k < scenes; ++k) {
+    const RandomScene s = random_scene(1000 + k, g, 3);
+    const auto es = twelve(s, 77 + k);
+    const double m0 = cpu_ms();
+    const CostMap map(g, s.P, s.obstacles);
+    t_map.push_back(cpu_ms() - m0);
+    LayoutConfig cfg;
+    cfg.time_budget_ms = kBenchBudgetMs;
+    Layout l(cfg);
+    double c0 = cpu_ms();
+    const LayoutResult r = l.update(map, es);
+    t_first.push_back(cpu_ms() - c0);
+    evals.push_back(r.evaluations);
+    budget_hits += r.budget_exhausted;
+    infeasible += r.status == LayoutStatus::infeasible;
+    for (const auto& pe : r.elements) hidden += !pe.visible();
+    for (int u = 0; u < 3; ++u) {
+      c0 = cpu_ms();
+      const LayoutResult r2 = l.update(map, es);
+      t_update.push_back(cpu_ms() - c0);
+      evals_update.push_back(r2.evaluations);
+      budget_hits += r2.budget_exhausted;
+    }
+  }
+  const double med = median(t_update), med_first = median(t_first);
+  std::printf("### Time for 12 elements (§8.1)\n\n");
+  std::printf("%d random cluttered maps of the whole 1.6 × 1.0 m table (800 × 500 cells), 3 tangibles, 12 elements of "
+              "6–10 cm, default `LayoutConfig` (%s, sequential, %d starts × %d evaluations) but a %.0f ms wall budget so that the shared machine's "
+              "load does not cut the work short; times are the thread's CPU time (the machine had load ≫ 2 cores).\n\n",
+              scenes, to_string(LayoutConfig{}.algorithm), LayoutConfig{}.starts, LayoutConfig{}.evals_per_start, kBenchBudgetMs);
+  std::printf("| what | paper | FlowPut median [ms] | p90 [ms] | target |\n|---|---:|---:|---:|---|\n");
+  std::printf("| update with history (the steady state: every later call) | 12 ms for 8 | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med,
+              percentile(t_update, 0.9), med <= 1.5 ? "met" : "NOT met");
+  std::printf("| first layout (no history) | | %.2f | %.2f | |\n", med_first, percentile(t_first, 0.9));
+  std::printf("| integral images of a new map (`CostMap`) | | %.2f | %.2f | |\n\n", median(t_map), percentile(t_map, 0.9));
+  std::printf("Cost evaluations (machine-independent): median %.0f per first layout, %.0f per update with history. Budget spent: %d of %d updates; layouts left infeasible: %d; "
+              "elements hidden for lack of space: %d of %d.\n\n",
+              median(evals), median(evals_update), budget_hits, scenes * 4, infeasible, hidden, scenes * 12);
+}
+
+// ---- (2) + (3) quality against exhaustive search, algorithms compared ----
+
+struct Candidate {
+  double f;
+  ElementPose v;
+};
+
+// Every feasible pose of one element on the grid, its own cost (crossings with nothing placed).
+std::vector<Candidate> grid_poses(const CostMap& map, const Element& e, const std::vector<Eigen::Vector2f>& anchors, const CostConfig& cc,
+                                  float radius, float step, int n_s, int n_a) {
+  std::vector<Candidate> out;
+  const int n = static_cast<int>(radius / step);
+  for (int j = -n; j <= n; ++j)
+    for (int i = -n; i <= n; ++i)
+      for (int si = 0; si < n_s; ++si)
+        for (int ai = 0; ai < n_a; ++ai) {
+          ElementPose v{e.anchor.x() + i * step, e.anchor.y() + j * step, e.s_min + (e.s_max - e.s_min) * si / (n_s - 1),
+                        e.alpha_min + (e.alpha_max - e.alpha_min) * ai / (n_a - 1)};
+          bool feasible = false;
+          (void)anchors;
+          const double f = total_cost(map, {e}, {v}, cc, &feasible);
+          if (feasible) out.push_back({f, v});
+        }
+  std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.f < b.f; });
+  return out;
+}
+
+// Exhaustive optimum over the grid for one or two elements (two: branch and bound over the two
+// sorted lists, exact on the grid because the pair's cost is at least the sum of the two own costs).
+double exhaustive(const CostMap& map, const std::vector<Element>& es, const CostConfig& cc, float radius, float step, int n_s, int n_a) {
+  std::vector<Eigen::Vector2f> anchors;
+  for (const auto& e : es) anchors.push_back(e.anchor);
+  // Each element's own cost includes passing near the other's anchor: evaluate with both present.
+  std::vector<std::vector<Candidate>> lists;
+  for (size_t k = 0; k < es.size(); ++k) {
+    auto l = grid_poses(map, es[k], anchors, cc, radius, step, n_s, n_a);
+    if (es.size() == 2) {  // add the anchor-crossing term of the other element's anchor
+      for (auto& c : l) {
+        std::vector<Element> two = es;
+        std::vector<ElementPose> poses(2);
+        poses[k] = c.v;
+        // total_cost of the pair minus the other's term is not separable; recompute own cost with both anchors:
+        const Eigen::Vector2f other = es[1 - k].anchor;
+        if ((other - es[k].anchor).norm() > cc.anchor_radius && point_segment_distance(other, es[k].anchor, c.v.centre()) < cc.anchor_radius)
+          c.f += cc.crossing_weight;
+      }
+      std::sort(l.begin(), l.end(), [](const Candidate& a, const Candidate& b) { return a.f < b.f; });
+    }
+    lists.push_back(std::move(l));
+  }
+  if (es.size() == 1) return lists[0].empty() ? 1e9 : lists[0][0].f;
+  double best = 1e9;
+  const auto& A = lists[0];
+  const auto& B = lists[1];
+  if (A.empty() || B.empty()) return best;
+  for (const auto& a : A) {
+    if (a.f + B[0].f >= best) break;
+    const RotatedRect ra = element_rect(es[0], a.v, 0.5f * cc.min_gap);
+    for (const auto& b : B) {
+      if (a.f + b.f >= best) break;
+      if (overlap_area(ra, element_rect(es[1], b.v, 0.5f * cc.min_gap)) > 0) continue;
+      bool feasible = false;
+      const double f = total_cost(map, es, {a.v, b.v}, cc, &feasible);
+      if (feasible) best = std::min(best, f);
+    }
+  }
+  return best;
+}
+
+struct Variant {
+  std::string name;
+  LayoutConfig cfg;
+};
+
+void bench_quality(int maps, const fs::path& out) {
+  const auto g = surface::TableGrid::covering(-0.4f, -0.25f, 0.4f, 0.25f);  // 0.8 × 0.5 m: 400 × 250 cells
+  std::vector<Variant> variants;
+  for (Algorithm a : {Algorithm::praxis, Algorithm::praxis_reparam, Algorithm::bobyqa, Algorithm::cobyla, Algorithm::neldermead, Algorithm::sbplx}) {
+    LayoutConfig c;
+    c.algorithm = a;
+    c.time_budget_ms = kBenchBudgetMs;
+    variants.push_back({to_string(a), c});
+  }
+  {
+    LayoutConfig c;
+    c.orders = 2;
+    c.time_budget_ms = kBenchBudgetMs;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 2 orders", c});
+    c.orders = 3;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 3 orders", c});
+    c.orders = 1;
+    c.evals_per_start = 40;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 40 evaluations a start", c});
+    c.evals_per_start = LayoutConfig{}.evals_per_start;
+    c.starts = 2;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 2 starts", c});
+  }
+  {
+    LayoutConfig c;
+    c.algorithm = Algorithm::praxis;
+    c.free_spot_starts = false;
+    c.time_budget_ms = kBenchBudgetMs;
+    variants.push_back({"praxis, anchor start only (as the paper)", c});
+  }
+  const float radius = 0.14f, step = 0.004f;
+  const int n_s = 5, n_a = 13;  // s in steps of 0.1, α in steps of 7.5°
+  struct Row {
+    std::vector<double> gap1, gap2, t12, c12;
+    int overlaps = 0, infeasible = 0;
+  };
+  std::vector<Row> rows(variants.size());
+  double exh_time = 0;
+  const CostConfig cc;
+  for (int m = 0; m < maps; ++m) {
+    const RandomScene s = random_scene(5000 + m, g, 1);
+    const CostMap map(g, s.P, s.obstacles);
+    const Eigen::Vector2f a = s.tangibles[0];
+    const std::vector<Element> one{photo("a", a)};
+    const std::vector<Element> two{photo("a", a + Eigen::Vector2f(-0.015f, 0)), photo("b", a + Eigen::Vector2f(0.015f, 0), 0.08f, 0.06f)};
+    const auto t0 = Clock::now();
+    const double e1 = exhaustive(map, one, cc, radius, step, n_s, n_a);
+    const double e2 = exhaustive(map, two, cc, radius, step, n_s, n_a);
+    exh_time += std::chrono::duration<double>(Clock::now() - t0).count();
+    for (size_t v = 0; v < variants.size(); ++v) {
+      for (int n : {1, 2}) {
+        const auto& es = n == 1 ? one : two;
+        const LayoutResult r = place(map, es, variants[v].cfg);
+        std::vector<ElementPose> poses;
+        for (const auto& pe : r.elements) poses.push_back(pe.pose);
+        bool feasible = false;
+        const double f = total_cost(map, es, poses, cc, &feasible);
+        const double e = n == 1 ? e1 : e2;
+        (n == 1 ? rows[v].gap1 : rows[v].gap2).push_back((f - e) / e);
+        if (!feasible) ++rows[v].infeasible;
+        for (size_t i = 0; i < es.size(); ++i)
+          for (size_t j = i + 1; j < es.size(); ++j)
+            if (overlap_area(element_rect(es[i], poses[i]), element_rect(es[j], poses[j])) > 0) ++rows[v].overlaps;
+      }
+      // 12 elements on the whole table for time and total cost.
+      if (m < 20) {
+        const auto gb = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f);
+        const RandomScene sb = random_scene(1000 + m, gb, 3);
+        const CostMap mb(gb, sb.P, sb.obstacles);
+        const auto es = twelve(sb, 77 + m);
+        LayoutConfig c = variants[v].cfg;
+        c.time_budget_ms = kBenchBudgetMs;
+        const double c0 = cpu_ms();
+        const LayoutResult r0 = place(mb, es, c);
+        rows[v].t12.push_back(cpu_ms() - c0);
+        rows[v].c12.push_back(r0.total_cost);
+      }
+    }
+    if (m == 0) {
+      const LayoutResult r = place(map, two, LayoutConfig{});
+      cv::imwrite((out / "layout_quality_example.png").string(), draw_layout(map, two, r, {2, true, {}}));
+    }
+  }
+  std::printf("### Quality against exhaustive search (%d random cluttered maps)\n\n", maps);
+  std::printf("Maps of 0.8 × 0.5 m (400 × 250 cells): bare table P ≈ 8–25, 4–7 printed documents (P 100–255), two dark "
+              "notebooks (255), one tangible (obstacle, with a 255 depth-edge rim) carrying the anchor(s). Exhaustive search "
+              "over x, y within ±%.0f cm of the anchor in %.0f mm steps, s ∈ [0.6, 1] in %d steps, α ∈ [−45°, 45°] in %d steps "
+              "(%.1f s for all maps); for two elements a branch and bound over the two sorted candidate lists, exact on that "
+              "grid. Gap = (ours − exhaustive) / exhaustive in total cost: negative where the continuous optimiser beats the "
+              "grid. 12 elements: the time and total cost of a first layout on the whole table (20 maps).\n\n",
+              100 * radius, 1000 * step, n_s, n_a, exh_time);
+  std::printf("| algorithm | 1 element: mean gap | worst | 2 elements: mean gap | worst | overlaps | infeasible | 12 elements: median ms | mean total cost |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (size_t v = 0; v < variants.size(); ++v) {
+    const Row& r = rows[v];
+    std::printf("| %s%s | %+.2f %% | %+.1f %% | %+.2f %% | %+.1f %% | %d | %d | %.2f | %.3f |\n", variants[v].name.c_str(),
+                v == 2 ? " (default)" : "",
+                100 * mean(r.gap1), 100 * *std::max_element(r.gap1.begin(), r.gap1.end()), 100 * mean(r.gap2),
+                100 * *std::max_element(r.gap2.begin(), r.gap2.end()), r.overlaps, r.infeasible, median(r.t12), mean(r.c12));
+  }
+  const Row& d = rows[2];
+  const double avg = 0.5 * (mean(d.gap1) + mean(d.gap2));
+  std::printf("\nDefault (%s): mean gap %.2f %% over 1 and 2 elements — target within 2 %%: %s; overlaps %d — target never: %s.\n\n",
+              to_string(LayoutConfig{}.algorithm), 100 * avg, avg <= 0.02 ? "met" : "NOT met", d.overlaps, d.overlaps == 0 ? "met" : "NOT met");
+}
+
+// ---- (4) stability and (5) clutter on the simulated cluttered table ----
+
+sim::Scenario static_scene(int frames, bool noise) {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
+  sc.hands.clear();
+  sc.frames = frames;
+  sc.camera.noise.enabled = noise;
+  return sc;
+}
+
+// The §8.4 study: photos bound to landmarks on the relief map; plus labels for the car and the piece.
+std::vector<Element> study_elements(const bench::SimTable& t) {
+  std::vector<Element> es;
+  const Eigen::Vector2f relief = t.object_xy[0], car = t.object_xy[1], piece = t.object_xy[2];
+  const Eigen::Vector2f marks[] = {{-0.05f, 0.03f}, {0.04f, 0.03f}, {-0.02f, -0.03f}, {0.05f, -0.035f}, {0.0f, 0.0f}, {-0.06f, -0.02f}};
+  for (int k = 0; k < 6; ++k) es.push_back(photo("photo" + std::to_string(k), relief + marks[k], 0.08f, 0.06f));
+  es.push_back(photo("car", car, 0.09f, 0.05f));
+  es.push_back(photo("piece", piece, 0.07f, 0.04f));
+  for (size_t k = 0; k < es.size(); ++k) es[k].priority = static_cast<int>(es.size() - k);
+  return es;
+}
+
+const surface::TableGrid kSimGrid = surface::TableGrid::covering(-0.6f, -0.4f, 0.6f, 0.45f);
+
+void bench_stability(int frames, const fs::path& out) {
+  const sim::Simulator clean(static_scene(1, false));
+  const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
+  const sim::Simulator noisy(static_scene(frames, true));
+  const auto es = study_elements(t);
+  LayoutConfig cfg;
+  cfg.time_budget_ms = kBenchBudgetMs;
+  Layout layout(cfg);
+  std::vector<ElementPose> prev;
+  std::vector<double> path(es.size(), 0.0), max_dev(es.size(), 0.0), times;
+  std::vector<ElementPose> first;
+  int moves = 0;
+  BopFrame f;
+  cv::Mat1b P_last;
+  LayoutResult last;
+  for (int k = 0; k < frames; ++k) {
+    noisy.frame(k, f);
+    const cv::Mat1b P = bench::frame_map(t, bench::height_map(f, noisy.T_table_camera(), kSimGrid));
+    const CostMap map(kSimGrid, P, t.obstacles);
+    const double c0 = cpu_ms();
+    const LayoutResult r = layout.update(map, es);
+    times.push_back(cpu_ms() - c0);
+    if (k == 0)
+      for (const auto& pe : r.elements) first.push_back(pe.pose);
+    for (size_t i = 0; i < es.size(); ++i) {
+      const ElementPose& v = r.elements[i].pose;
+      if (k > 0) {
+        path[i] += (v.centre() - prev[i].centre()).norm();
+        moves += r.elements[i].moved;
+      }
+      max_dev[i] = std::max(max_dev[i], static_cast<double>((v.centre() - first[i].centre()).norm()));
+    }
+    prev.clear();
+    for (const auto& pe : r.elements) prev.push_back(pe.pose);
+    if (k == frames - 1) {
+      P_last = P;
+      last = r;
+    }
+  }
+  const double worst = *std::max_element(path.begin(), path.end());
+  // Without hysteresis, for comparison.
+  LayoutConfig nh;
+  nh.hysteresis = 0;
+  nh.min_move = 0;
+  nh.smoothing = 1;
+  nh.time_budget_ms = kBenchBudgetMs;
+  Layout raw(nh);
+  std::vector<double> path_raw(es.size(), 0.0);
+  prev.clear();
+  const int raw_frames = std::min(frames, 100);
+  for (int k = 0; k < raw_frames; ++k) {
+    noisy.frame(k, f);
+    const CostMap map(kSimGrid, bench::frame_map(t, bench::height_map(f, noisy.T_table_camera(), kSimGrid)), t.obstacles);
+    const LayoutResult r = raw.update(map, es);
+    for (size_t i = 0; i < es.size() && k > 0; ++i) path_raw[i] += (r.elements[i].pose.centre() - prev[i].centre()).norm();
+    prev.clear();
+    for (const auto& pe : r.elements) prev.push_back(pe.pose);
+  }
+  std::printf("### Stability (§8.4): a static cluttered scene with camera noise, %d frames\n\n", frames);
+  std::printf("`cluttered_table` without hands (three tangibles, keyboard, mug, pen, two documents, a notebook), Kinect v2 depth "
+              "noise on. P per frame: colour edges and darkness of the table's ground-truth albedo, 3D clutter unusable, and "
+              "depth edges (Sobel, 3 P units per mm) of that frame's noisy height map — a stand-in for the surface module's "
+              "map, which was not on this branch (docs/LAYOUT.md). Eight elements: six photos bound to landmarks of the relief "
+              "map as in the §8.4 study, a label each for the car and the piece.\n\n");
+  std::printf("| what | FlowPut | target |\n|---|---:|---|\n");
+  std::printf("| largest path of any element over all frames [mm] | %.3f | ≤ 1 mm: %s |\n", 1000 * worst, worst <= 0.001 ? "met" : "NOT met");
+  std::printf("| largest distance of any element from where it first appeared [mm] | %.3f | |\n", 1000 * *std::max_element(max_dev.begin(), max_dev.end()));
+  std::printf("| moves decided (target changed) | %d | |\n", moves);
+  std::printf("| without hysteresis (hysteresis 0, no smoothing), first %d frames: largest path [mm] | %.1f | |\n", raw_frames,
+              1000 * *std::max_element(path_raw.begin(), path_raw.end()));
+  std::printf("| update time, median [ms] | %.2f | |\n\n", median(times));
+  PictureOptions po;
+  po.pixels_per_cell = 1;
+  po.outline = t.clutter;
+  cv::imwrite((out / "layout_sim.png").string(), draw_layout(CostMap(kSimGrid, P_last, t.obstacles), es, last, po));
+}
+
+double clutter_share(const bench::SimTable& t, const std::vector<Element>& es, const std::vector<ElementPose>& poses, double* on_tangible,
+                     double* overlap) {
+  const CostMap cm(t.grid, cv::Mat1b(t.grid.rows, t.grid.cols, std::uint8_t{0}), t.clutter);
+  const CostMap tm(t.grid, cv::Mat1b(t.grid.rows, t.grid.cols, std::uint8_t{0}), t.obstacles);
+  double on = 0, area = 0, tang = 0, ov = 0;
+  for (size_t i = 0; i < es.size(); ++i) {
+    const RotatedRect r = element_rect(es[i], poses[i]);
+    const Coverage c = cm.cover(r);
+    on += c.obstacle_cells;
+    area += c.area_cells;
+    tang += tm.cover(r).obstacle_cells;
+    for (size_t j = i + 1; j < es.size(); ++j) ov += overlap_area(r, element_rect(es[j], poses[j]));
+  }
+  *on_tangible = tang / area;
+  *overlap = ov;
+  return on / area;
+}
+
+void bench_clutter(const fs::path& out) {
+  const sim::Simulator clean(static_scene(1, false));
+  const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
+  const auto es = study_elements(t);
+  const BopFrame f = clean.frame(0);
+  const CostMap map(kSimGrid, bench::frame_map(t, bench::height_map(f, clean.T_table_camera(), kSimGrid)), t.obstacles);
+  const LayoutResult ours = place(map, es);
+  std::vector<ElementPose> p_ours, p_list, p_none;
+  for (const auto& pe : ours.elements) p_ours.push_back(pe.pose);
+  // §8.4's static condition: a list of the photos right of the relief map (two columns), the
+  // other labels likewise right of their objects.
+  const Eigen::Vector2f relief = t.object_xy[0];
+  for (size_t k = 0; k < es.size(); ++k) {
+    if (k < 6) {
+      const float x = relief.x() + 0.079f + 0.02f + 0.04f + (k % 2) * 0.09f, y = relief.y() + 0.05f - 0.03f - (k / 2) * 0.07f;
+      p_list.push_back({x, y, 1, 0});
+    } else {
+      p_list.push_back({es[k].anchor.x() + 0.09f + 0.5f * es[k].width, es[k].anchor.y(), 1, 0});
+    }
+    // No layout: each element where a naive system puts it, centred a fixed 8 cm east of its anchor.
+    p_none.push_back({es[k].anchor.x() + 0.08f, es[k].anchor.y(), 1, 0});
+  }
+  std::printf("### Against clutter: share of element area on clutter\n\n");
+  std::printf("The scene and elements of the stability run (noise-free frame). Clutter = the simulator's ground truth: the "
+              "two printed documents and the notebook (texture items) and the footprints of keyboard, mug and pen. The "
+              "static list (§8.4's static condition): the six photos in a two-column list right of the relief map, each "
+              "label 9 cm right of its object. No layout: every element centred 8 cm east of its anchor.\n\n");
+  std::printf("| layout | element area on clutter | on a tangible | overlap between elements [cm²] |\n|---|---:|---:|---:|\n");
+  for (auto [name, poses] : {std::pair<const char*, std::vector<ElementPose>*>{"FlowPut (default config)", &p_ours},
+                             {"static list (§8.4)", &p_list}, {"no layout", &p_none}}) {
+    double tang = 0, ov = 0;
+    const double share = clutter_share(t, es, *poses, &tang, &ov);
+    std::printf("| %s | %.1f %% | %.1f %% | %.1f |\n", name, 100 * share, 100 * tang, 1e4 * ov);
+  }
+  std::printf("\n");
+  LayoutResult list_r = ours;
+  for (size_t k = 0; k < es.size(); ++k) list_r.elements[k].pose = p_list[k];
+  PictureOptions po;
+  po.outline = t.clutter;
+  cv::imwrite((out / "layout_static_list.png").string(), draw_layout(map, es, list_r, po));
+  cv::imwrite((out / "layout_flowput.png").string(), draw_layout(map, es, ours, po));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]\n");
+    return 2;
+  }
+  const std::string what = argv[1];
+  const fs::path out = argv[2];
+  const bool quick = argc > 3 && std::string(argv[3]) == "--quick";
+  fs::create_directories(out);
+  if (what == "time" || what == "all") bench_time(quick ? 10 : 50);
+  if (what == "quality" || what == "all") bench_quality(quick ? 8 : 50, out);
+  if (what == "stability" || what == "all") bench_stability(quick ? 30 : 300, out);
+  if (what == "clutter" || what == "all") bench_clutter(out);
+  return 0;
+}
