@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <string>
 #include <ctime>
@@ -17,6 +18,8 @@
 #include "layout/layout.hpp"
 #include "layout/picture.hpp"
 #include "sim_maps.hpp"
+#include "surface/projectability.hpp"
+#include "surface/table_map.hpp"
 
 using namespace flowput;
 using namespace flowput::layout;
@@ -129,12 +132,15 @@ void bench_time(int scenes) {
   const auto g = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f);  // the whole 1.6 × 1.0 m table
   std::vector<double> t_first, t_update, t_map, evals, evals_update;
   int budget_hits = 0, infeasible = 0, hidden = 0;
+  std::optional<CostMap> map_storage;
   for (int k = 0; k < scenes; ++k) {
     const RandomScene s = random_scene(1000 + k, g, 3);
     const auto es = twelve(s, 77 + k);
     const double m0 = cpu_ms();
-    const CostMap map(g, s.P, s.obstacles);
+    if (k == 0) map_storage.emplace(g, s.P, s.obstacles);
+    else map_storage->assign(s.P, s.obstacles);  // a new map into the same buffers, as a running system would
     t_map.push_back(cpu_ms() - m0);
+    const CostMap& map = *map_storage;
     LayoutConfig cfg;
     cfg.time_budget_ms = kBenchBudgetMs;
     Layout l(cfg);
@@ -163,7 +169,7 @@ void bench_time(int scenes) {
   std::printf("| update with history (the steady state: every later call) | 12 ms for 8 | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med,
               percentile(t_update, 0.9), med <= 1.5 ? "met" : "NOT met");
   std::printf("| first layout (no history) | | %.2f | %.2f | |\n", med_first, percentile(t_first, 0.9));
-  std::printf("| integral images of a new map (`CostMap`) | | %.2f | %.2f | |\n\n", median(t_map), percentile(t_map, 0.9));
+  std::printf("| integral images of a new map (`CostMap::assign`) | | %.2f | %.2f | |\n\n", median(t_map), percentile(t_map, 0.9));
   std::printf("Cost evaluations (machine-independent): median %.0f per first layout, %.0f per update with history. Budget spent: %d of %d updates; layouts left infeasible: %d; "
               "elements hidden for lack of space: %d of %d.\n\n",
               median(evals), median(evals_update), budget_hits, scenes * 4, infeasible, hidden, scenes * 12);
@@ -351,11 +357,33 @@ void bench_quality(int maps, const fs::path& out) {
 
 // ---- (4) stability and (5) clutter on the simulated cluttered table ----
 
-sim::Scenario static_scene(int frames, bool noise) {
+// `cluttered_table` without hands; variant > 0 moves the documents, the notebook, the keyboard,
+// mug and pen to random places (3D clutter at least 12 cm from every tangible), tangibles stay.
+sim::Scenario static_scene(int frames, bool noise, int variant = 0) {
   sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
   sc.hands.clear();
   sc.frames = frames;
   sc.camera.noise.enabled = noise;
+  if (variant > 0) {
+    std::mt19937 rng(static_cast<std::uint32_t>(900 + variant));
+    std::uniform_real_distribution<float> X(-0.5f, 0.5f), Y(-0.32f, 0.36f), A(-kPi, kPi);
+    for (auto& it : sc.table.texture.items) {
+      it.centre = {X(rng), Y(rng)};
+      it.angle = A(rng);
+    }
+    for (auto& c : sc.clutter) {
+      for (int tries = 0; tries < 100; ++tries) {
+        const Eigen::Vector2f p(X(rng), Y(rng));
+        bool ok = true;
+        for (const auto& o : sc.objects) ok = ok && (p - o.pose.head<2>()).norm() > 0.12f + (c.model == "keyboard" ? 0.12f : 0.0f);
+        if (ok) {
+          c.pose = Eigen::Vector3f(p.x(), p.y(), 180.0f / kPi * A(rng));
+          break;
+        }
+      }
+    }
+    sc.table.texture.seed = static_cast<std::uint64_t>(variant);
+  }
   return sc;
 }
 
@@ -373,24 +401,35 @@ std::vector<Element> study_elements(const bench::SimTable& t) {
 
 const surface::TableGrid kSimGrid = surface::TableGrid::covering(-0.6f, -0.4f, 0.6f, 0.45f);
 
+// The surface module's projectability map of one simulated frame (§5.1).
+cv::Mat1b surface_map(surface::TableMapper& mapper, surface::TableMap& tm, const BopFrame& f) {
+  mapper.build(f.depth, f.rgb, f.ir, tm);
+  return surface::compute_projectability(tm, {}).P;
+}
+
 void bench_stability(int frames, const fs::path& out) {
   const sim::Simulator clean(static_scene(1, false));
   const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
   const sim::Simulator noisy(static_scene(frames, true));
+  surface::TableMapper mapper(kSimGrid, noisy.depth_camera(), noisy.T_table_camera());
+  surface::TableMap tm;
   const auto es = study_elements(t);
   LayoutConfig cfg;
   cfg.time_budget_ms = kBenchBudgetMs;
   Layout layout(cfg);
-  std::vector<ElementPose> prev;
-  std::vector<double> path(es.size(), 0.0), max_dev(es.size(), 0.0), times;
+  std::vector<ElementPose> prev, prev_raw;
+  std::vector<double> path(es.size(), 0.0), max_dev(es.size(), 0.0), path_raw(es.size(), 0.0), times, p_change;
   std::vector<ElementPose> first;
   int moves = 0;
   BopFrame f;
-  cv::Mat1b P_last;
+  cv::Mat1b P_last, P_prev;
   LayoutResult last;
+  const int raw_frames = std::min(frames, 60);
   for (int k = 0; k < frames; ++k) {
     noisy.frame(k, f);
-    const cv::Mat1b P = bench::frame_map(t, bench::height_map(f, noisy.T_table_camera(), kSimGrid));
+    const cv::Mat1b P = surface_map(mapper, tm, f);
+    if (!P_prev.empty()) p_change.push_back(cv::norm(P, P_prev, cv::NORM_L1) / static_cast<double>(P.total()));
+    P_prev = P.clone();
     const CostMap map(kSimGrid, P, t.obstacles);
     const double c0 = cpu_ms();
     const LayoutResult r = layout.update(map, es);
@@ -407,43 +446,34 @@ void bench_stability(int frames, const fs::path& out) {
     }
     prev.clear();
     for (const auto& pe : r.elements) prev.push_back(pe.pose);
+    // For comparison: a fresh optimisation every frame (no history, so no hysteresis or smoothing).
+    if (k < raw_frames) {
+      LayoutConfig rc = cfg;
+      const LayoutResult rr = place(map, es, rc);
+      for (size_t i = 0; i < es.size() && k > 0; ++i) path_raw[i] += (rr.elements[i].pose.centre() - prev_raw[i].centre()).norm();
+      prev_raw.clear();
+      for (const auto& pe : rr.elements) prev_raw.push_back(pe.pose);
+    }
     if (k == frames - 1) {
       P_last = P;
       last = r;
     }
   }
   const double worst = *std::max_element(path.begin(), path.end());
-  // Without hysteresis, for comparison.
-  LayoutConfig nh;
-  nh.hysteresis = 0;
-  nh.min_move = 0;
-  nh.smoothing = 1;
-  nh.time_budget_ms = kBenchBudgetMs;
-  Layout raw(nh);
-  std::vector<double> path_raw(es.size(), 0.0);
-  prev.clear();
-  const int raw_frames = std::min(frames, 100);
-  for (int k = 0; k < raw_frames; ++k) {
-    noisy.frame(k, f);
-    const CostMap map(kSimGrid, bench::frame_map(t, bench::height_map(f, noisy.T_table_camera(), kSimGrid)), t.obstacles);
-    const LayoutResult r = raw.update(map, es);
-    for (size_t i = 0; i < es.size() && k > 0; ++i) path_raw[i] += (r.elements[i].pose.centre() - prev[i].centre()).norm();
-    prev.clear();
-    for (const auto& pe : r.elements) prev.push_back(pe.pose);
-  }
   std::printf("### Stability (§8.4): a static cluttered scene with camera noise, %d frames\n\n", frames);
   std::printf("`cluttered_table` without hands (three tangibles, keyboard, mug, pen, two documents, a notebook), Kinect v2 depth "
-              "noise on. P per frame: colour edges and darkness of the table's ground-truth albedo, 3D clutter unusable, and "
-              "depth edges (Sobel, 3 P units per mm) of that frame's noisy height map — a stand-in for the surface module's "
-              "map, which was not on this branch (docs/LAYOUT.md). Eight elements: six photos bound to landmarks of the relief "
-              "map as in the §8.4 study, a label each for the car and the piece.\n\n");
+              "noise on; P of every frame from the surface module (`TableMapper` + `compute_projectability`, default "
+              "configs) — the map changes by %.2f P units per cell from frame to frame on average. Obstacles: the tangibles' "
+              "footprints from the simulator's ground truth. Eight elements: six photos bound to landmarks of the relief map "
+              "as in the §8.4 study, a label each for the car and the piece; default `LayoutConfig`.\n\n",
+              mean(p_change));
   std::printf("| what | FlowPut | target |\n|---|---:|---|\n");
   std::printf("| largest path of any element over all frames [mm] | %.3f | ≤ 1 mm: %s |\n", 1000 * worst, worst <= 0.001 ? "met" : "NOT met");
   std::printf("| largest distance of any element from where it first appeared [mm] | %.3f | |\n", 1000 * *std::max_element(max_dev.begin(), max_dev.end()));
   std::printf("| moves decided (target changed) | %d | |\n", moves);
-  std::printf("| without hysteresis (hysteresis 0, no smoothing), first %d frames: largest path [mm] | %.1f | |\n", raw_frames,
+  std::printf("| a fresh optimisation every frame instead (no history), first %d frames: largest path [mm] | %.1f | |\n", raw_frames,
               1000 * *std::max_element(path_raw.begin(), path_raw.end()));
-  std::printf("| update time, median [ms] | %.2f | |\n\n", median(times));
+  std::printf("| update time, median CPU [ms] | %.2f | |\n\n", median(times));
   PictureOptions po;
   po.pixels_per_cell = 1;
   po.outline = t.clutter;
@@ -468,47 +498,68 @@ double clutter_share(const bench::SimTable& t, const std::vector<Element>& es, c
   return on / area;
 }
 
-void bench_clutter(const fs::path& out) {
-  const sim::Simulator clean(static_scene(1, false));
-  const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
-  const auto es = study_elements(t);
-  const BopFrame f = clean.frame(0);
-  const CostMap map(kSimGrid, bench::frame_map(t, bench::height_map(f, clean.T_table_camera(), kSimGrid)), t.obstacles);
-  const LayoutResult ours = place(map, es);
-  std::vector<ElementPose> p_ours, p_list, p_none;
-  for (const auto& pe : ours.elements) p_ours.push_back(pe.pose);
-  // §8.4's static condition: a list of the photos right of the relief map (two columns), the
-  // other labels likewise right of their objects.
-  const Eigen::Vector2f relief = t.object_xy[0];
-  for (size_t k = 0; k < es.size(); ++k) {
-    if (k < 6) {
-      const float x = relief.x() + 0.079f + 0.02f + 0.04f + (k % 2) * 0.09f, y = relief.y() + 0.05f - 0.03f - (k / 2) * 0.07f;
-      p_list.push_back({x, y, 1, 0});
-    } else {
-      p_list.push_back({es[k].anchor.x() + 0.09f + 0.5f * es[k].width, es[k].anchor.y(), 1, 0});
+void bench_clutter(const fs::path& out, int variants) {
+  struct Acc {
+    std::vector<double> share, tang, ov;
+  };
+  Acc acc[3];
+  const char* names[3] = {"FlowPut (default config)", "static list (§8.4)", "no layout"};
+  for (int var = 0; var < variants; ++var) {
+    const sim::Simulator clean(static_scene(1, false, var));
+    const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
+    const auto es = study_elements(t);
+    const BopFrame f = clean.frame(0);
+    surface::TableMapper mapper(kSimGrid, clean.depth_camera(), clean.T_table_camera());
+    surface::TableMap tm;
+    const CostMap map(kSimGrid, surface_map(mapper, tm, f), t.obstacles);
+    const LayoutResult ours = place(map, es);
+    std::vector<ElementPose> p_ours, p_list, p_none;
+    for (const auto& pe : ours.elements) p_ours.push_back(pe.pose);
+    // §8.4's static condition: a list of the photos right of the relief map (two columns), the
+    // other labels likewise right of their objects.
+    const Eigen::Vector2f relief = t.object_xy[0];
+    for (size_t k = 0; k < es.size(); ++k) {
+      if (k < 6) {
+        const float x = relief.x() + 0.079f + 0.02f + 0.04f + static_cast<float>(k % 2) * 0.09f;
+        const float y = relief.y() + 0.05f - 0.03f - static_cast<float>(k / 2) * 0.07f;
+        p_list.push_back({x, y, 1, 0});
+      } else {
+        p_list.push_back({es[k].anchor.x() + 0.09f + 0.5f * es[k].width, es[k].anchor.y(), 1, 0});
+      }
+      // No layout: each element where a naive system puts it, centred a fixed 8 cm east of its anchor.
+      p_none.push_back({es[k].anchor.x() + 0.08f, es[k].anchor.y(), 1, 0});
     }
-    // No layout: each element where a naive system puts it, centred a fixed 8 cm east of its anchor.
-    p_none.push_back({es[k].anchor.x() + 0.08f, es[k].anchor.y(), 1, 0});
+    const std::vector<ElementPose>* sets[3] = {&p_ours, &p_list, &p_none};
+    for (int l = 0; l < 3; ++l) {
+      double tang = 0, ov = 0;
+      acc[l].share.push_back(clutter_share(t, es, *sets[l], &tang, &ov));
+      acc[l].tang.push_back(tang);
+      acc[l].ov.push_back(ov);
+    }
+    if (var == 1) {
+      LayoutResult list_r = ours;
+      for (size_t k = 0; k < es.size(); ++k) list_r.elements[k].pose = p_list[k];
+      PictureOptions po;
+      po.outline = t.clutter;
+      cv::imwrite((out / "layout_static_list.png").string(), draw_layout(map, es, list_r, po));
+      cv::imwrite((out / "layout_flowput.png").string(), draw_layout(map, es, ours, po));
+    }
   }
   std::printf("### Against clutter: share of element area on clutter\n\n");
-  std::printf("The scene and elements of the stability run (noise-free frame). Clutter = the simulator's ground truth: the "
-              "two printed documents and the notebook (texture items) and the footprints of keyboard, mug and pen. The "
-              "static list (§8.4's static condition): the six photos in a two-column list right of the relief map, each "
-              "label 9 cm right of its object. No layout: every element centred 8 cm east of its anchor.\n\n");
+  std::printf("P from the surface module on the noise-free frame. The elements of the stability run on %d noise-free variants of the scene: the shipped `cluttered_table` and "
+              "%d with documents, notebook, keyboard, mug and pen moved to random places (tangibles fixed). Clutter = the "
+              "simulator's ground truth: the printed documents and the notebook (texture items) and the footprints of "
+              "keyboard, mug and pen. The static list (§8.4's static condition): the six photos in a two-column list right "
+              "of the relief map, each label 9 cm right of its object. No layout: every element centred 8 cm east of its "
+              "anchor. Means over the variants (worst in brackets).\n\n",
+              variants, variants - 1);
   std::printf("| layout | element area on clutter | on a tangible | overlap between elements [cm²] |\n|---|---:|---:|---:|\n");
-  for (auto [name, poses] : {std::pair<const char*, std::vector<ElementPose>*>{"FlowPut (default config)", &p_ours},
-                             {"static list (§8.4)", &p_list}, {"no layout", &p_none}}) {
-    double tang = 0, ov = 0;
-    const double share = clutter_share(t, es, *poses, &tang, &ov);
-    std::printf("| %s | %.1f %% | %.1f %% | %.1f |\n", name, 100 * share, 100 * tang, 1e4 * ov);
+  for (int l = 0; l < 3; ++l) {
+    auto mx = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+    std::printf("| %s | %.1f %% (%.1f %%) | %.1f %% (%.1f %%) | %.1f (%.1f) |\n", names[l], 100 * mean(acc[l].share), 100 * mx(acc[l].share),
+                100 * mean(acc[l].tang), 100 * mx(acc[l].tang), 1e4 * mean(acc[l].ov), 1e4 * mx(acc[l].ov));
   }
   std::printf("\n");
-  LayoutResult list_r = ours;
-  for (size_t k = 0; k < es.size(); ++k) list_r.elements[k].pose = p_list[k];
-  PictureOptions po;
-  po.outline = t.clutter;
-  cv::imwrite((out / "layout_static_list.png").string(), draw_layout(map, es, list_r, po));
-  cv::imwrite((out / "layout_flowput.png").string(), draw_layout(map, es, ours, po));
 }
 
 }  // namespace
@@ -525,6 +576,6 @@ int main(int argc, char** argv) {
   if (what == "time" || what == "all") bench_time(quick ? 10 : 50);
   if (what == "quality" || what == "all") bench_quality(quick ? 8 : 50, out);
   if (what == "stability" || what == "all") bench_stability(quick ? 30 : 300, out);
-  if (what == "clutter" || what == "all") bench_clutter(out);
+  if (what == "clutter" || what == "all") bench_clutter(out, quick ? 3 : 10);
   return 0;
 }
