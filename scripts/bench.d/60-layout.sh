@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Layout (§5.2, §8.1, §8.4): time for 12 elements, quality against exhaustive search, NLopt
+# algorithms compared, stability over 300 noisy frames, element area on clutter.
+# args: BUILD_DIR WORK_DIR DOCS_DIR; prints the Markdown section on stdout.
+set -euo pipefail
+build=$1
+work=$2
+docs=$3
+out="$work/layout"
+mkdir -p "$out" "$docs/img"
+echo "## Layout: element placement (§5.2)"
+echo
+echo "\`bench/layout/layout_bench all\` (docs/LAYOUT.md explains the set-ups and the choices made on these numbers)."
+echo
+"$build/bench/layout/layout_bench" all "$out"
+cp "$out/layout_sim.png" "$docs/img/layout_sim.png"
+cp "$out/layout_flowput.png" "$docs/img/layout_clutter_flowput.png"
+cp "$out/layout_static_list.png" "$docs/img/layout_clutter_static_list.png"
+echo "Pictures: [\`img/layout_sim.png\`](img/layout_sim.png) (the last stability frame), [\`img/layout_clutter_flowput.png\`](img/layout_clutter_flowput.png) and [\`img/layout_clutter_static_list.png\`](img/layout_clutter_static_list.png) (a clutter variant: ours and the static list)."

@@ -1,0 +1,272 @@
+// flowput layout: places UI elements (§5.2) on the projectability map of one frame of a recorded
+// scene and writes their poses and costs as JSON, and a picture in the manner of Fig. 5.
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "core/depth_cloud.hpp"
+#include "core/error.hpp"
+#include "io/bop_scene.hpp"
+#include "layout/layout.hpp"
+#include "layout/picture.hpp"
+#include "perception/table_plane.hpp"
+#include "surface/projectability.hpp"
+#include "surface/table_map.hpp"
+
+namespace flowput::cli {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+const char* kUsage =
+    "usage: flowput layout --scene DIR --frame N --elements FILE.json [--out layout.json] [--png vis.png]\n"
+    "                      [--area X0,Y0,X1,Y1] [--cell M]\n"
+    "Builds the projectability map of frame N (from 0) of the BOP scene in DIR (surface module, default\n"
+    "configs), places the elements of FILE.json on it (§5.2; format in docs/LAYOUT.md) and writes their\n"
+    "poses, statuses and costs as JSON (stdout without --out) and a picture: P as a heat map (blue good,\n"
+    "red bad), raised things outlined (they are obstacles), elements, anchors, leader lines.\n"
+    "  --area   table-frame rectangle in metres (default -0.8,-0.5,0.8,0.5)\n"
+    "  --cell   cell size in metres (default 0.002)\n"
+    "Anchors are table-frame points, or an object of the scene's ground truth (\"anchor_object\": its\n"
+    "name or obj_id) plus an optional offset. Everything raised more than 1 cm above the table is an\n"
+    "obstacle (tangibles and 3D clutter are never covered).\n";
+
+std::vector<float> floats(const std::string& text, const std::string& flag, size_t n) {
+  std::vector<float> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stof(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw UsageError(flag + " expects numbers, got '" + text + "'");
+    }
+  }
+  if (v.size() != n) throw UsageError(flag + " expects " + std::to_string(n) + " comma-separated numbers, got '" + text + "'");
+  return v;
+}
+
+float num(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_number()) throw InputError(where, "expected a number");
+  return j.get<float>();
+}
+
+Eigen::Vector2f pair(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 2) throw InputError(where, "expected two numbers [a, b]");
+  return {num(j[0], where), num(j[1], where)};
+}
+
+struct Parsed {
+  std::vector<layout::Element> elements;
+  layout::LayoutConfig config;
+};
+
+// Elements file (docs/LAYOUT.md). Unknown keys are errors.
+Parsed parse_elements(const std::string& file, const BopFrame& f, const BopSceneInfo& info, const Pose& T_table_camera) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "cannot read the elements file");
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw InputError(file, std::string("not JSON: ") + e.what());
+  }
+  if (!root.is_object() || !root.contains("elements") || !root["elements"].is_array())
+    throw InputError(file, "expected an object with an \"elements\" list");
+  for (const auto& [k, v] : root.items())
+    if (k != "elements" && k != "config") throw InputError(file, "unknown key '" + k + "'");
+  Parsed p;
+  if (root.contains("config")) {
+    const auto& c = root["config"];
+    const std::string w = file + ": config";
+    if (!c.is_object()) throw InputError(w, "expected an object");
+    for (const auto& [k, v] : c.items()) {
+      if (k == "algorithm") {
+        const auto a = layout::algorithm_from_string(v.is_string() ? v.get<std::string>() : "");
+        if (!a) throw InputError(w + ".algorithm", "one of praxis, praxis_reparam, bobyqa, cobyla, neldermead, sbplx");
+        p.config.algorithm = *a;
+      } else if (k == "time_budget_ms") p.config.time_budget_ms = num(v, w + "." + k);
+      else if (k == "hysteresis") p.config.hysteresis = num(v, w + "." + k);
+      else if (k == "orders") p.config.orders = static_cast<int>(num(v, w + "." + k));
+      else if (k == "search_radius") p.config.search_radius = num(v, w + "." + k);
+      else throw InputError(w, "unknown key '" + k + "'");
+    }
+  }
+  for (size_t i = 0; i < root["elements"].size(); ++i) {
+    const auto& j = root["elements"][i];
+    const std::string w = file + ": elements[" + std::to_string(i) + "]";
+    if (!j.is_object()) throw InputError(w, "expected an object");
+    layout::Element e;
+    std::optional<Eigen::Vector2f> anchor;
+    Eigen::Vector2f offset = Eigen::Vector2f::Zero();
+    std::string anchor_object;
+    for (const auto& [k, v] : j.items()) {
+      const std::string wk = w + "." + k;
+      if (k == "id") {
+        if (!v.is_string()) throw InputError(wk, "expected a string");
+        e.id = v.get<std::string>();
+      } else if (k == "size") {
+        const Eigen::Vector2f s = pair(v, wk);
+        e.width = s.x();
+        e.height = s.y();
+      } else if (k == "anchor") anchor = pair(v, wk);
+      else if (k == "anchor_object") anchor_object = v.is_string() ? v.get<std::string>() : std::to_string(v.get<int>());
+      else if (k == "anchor_offset") offset = pair(v, wk);
+      else if (k == "preferred_scale") e.preferred_scale = num(v, wk);
+      else if (k == "scale") {
+        const Eigen::Vector2f s = pair(v, wk);
+        e.s_min = s.x();
+        e.s_max = s.y();
+      } else if (k == "angle_deg") {
+        const Eigen::Vector2f a = pair(v, wk);
+        e.alpha_min = static_cast<float>(a.x() * kDeg);
+        e.alpha_max = static_cast<float>(a.y() * kDeg);
+      } else if (k == "facing_deg") e.facing = static_cast<float>(num(v, wk) * kDeg);
+      else if (k == "weights") {
+        if (!v.is_object()) throw InputError(wk, "expected {\"P\", \"pos\", \"angle\", \"scale\"}");
+        for (const auto& [wk2, wv] : v.items()) {
+          if (wk2 == "P") e.w_P = num(wv, wk + ".P");
+          else if (wk2 == "pos") e.w_pos = num(wv, wk + ".pos");
+          else if (wk2 == "angle") e.w_angle = num(wv, wk + ".angle");
+          else if (wk2 == "scale") e.w_scale = num(wv, wk + ".scale");
+          else throw InputError(wk, "unknown weight '" + wk2 + "'");
+        }
+      } else if (k == "priority") e.priority = static_cast<int>(num(v, wk));
+      else if (k == "pinned") {
+        if (!v.is_boolean()) throw InputError(wk, "expected true or false");
+        e.pinned = v.get<bool>();
+      } else throw InputError(w, "unknown key '" + k + "'");
+    }
+    if (e.id.empty()) throw InputError(w, "needs an \"id\"");
+    if (!anchor_object.empty()) {
+      bool found = false;
+      for (const auto& gt : f.gt) {
+        const BopObjectModel* m = info.find_object(gt.obj_id);
+        if (std::to_string(gt.obj_id) == anchor_object || (m && m->name == anchor_object)) {
+          const Pose T_table_object = T_table_camera * gt.T_camera_object;
+          anchor = T_table_object.translation().head<2>();
+          found = true;
+          break;
+        }
+      }
+      if (!found) throw InputError(w + ".anchor_object", "no object '" + anchor_object + "' in this frame's ground truth");
+    }
+    if (!anchor) throw InputError(w, "needs \"anchor\": [x, y] or \"anchor_object\"");
+    e.anchor = *anchor + offset;
+    p.elements.push_back(e);
+  }
+  return p;
+}
+
+int run_layout(const std::vector<std::string>& args) {
+  std::string dir, elements_file, out, png;
+  long long frame = -1;
+  std::vector<float> area{-0.8f, -0.5f, 0.8f, 0.5f};
+  float cell = 0.002f;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* flag) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
+      return args[++i];
+    };
+    if (a == "--scene") dir = value("--scene");
+    else if (a == "--frame") frame = parse_int(value("--frame"), "--frame", 0, 1 << 30);
+    else if (a == "--elements") elements_file = value("--elements");
+    else if (a == "--out") out = value("--out");
+    else if (a == "--png") png = value("--png");
+    else if (a == "--area") area = floats(value("--area"), "--area", 4);
+    else if (a == "--cell") cell = floats(value("--cell"), "--cell", 1)[0];
+    else if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else throw UsageError("unexpected argument " + a + "\n" + kUsage);
+  }
+  if (dir.empty() || frame < 0 || elements_file.empty())
+    throw UsageError(std::string("--scene, --frame and --elements are required\n") + kUsage);
+  if (!(cell > 0) || !(area[2] > area[0]) || !(area[3] > area[1])) throw UsageError("--area must be X0<X1, Y0<Y1 and --cell > 0");
+
+  const BopScene scene = BopScene::open(dir);
+  if (static_cast<size_t>(frame) >= scene.num_frames())
+    throw InputError(dir, "frame " + std::to_string(frame) + " does not exist (the scene has " + std::to_string(scene.num_frames()) + ")");
+  const BopFrame f = scene.read_frame(static_cast<size_t>(frame));
+  if (scene.info().color_camera)
+    throw InputError(dir, "rgb/ comes from a separate colour camera; the table map needs colour registered to depth");
+  Pose T_camera_table = scene.info().T_camera_table;
+  if (T_camera_table.isApprox(Pose::Identity())) {
+    const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(scene.read_frame(0).depth, f.camera), {});
+    if (!fit.ok) throw InputError(dir, "no table plane in the scene file and none found in frame 0: " + fit.reason);
+    T_camera_table = fit.T_camera_table;
+  }
+  const Pose T_table_camera = T_camera_table.inverse();
+  const Parsed parsed = parse_elements(elements_file, f, scene.info(), T_table_camera);
+
+  const surface::TableGrid grid = surface::TableGrid::covering(area[0], area[1], area[2], area[3], cell);
+  const surface::TableMap tmap = surface::build_table_map(grid, f.depth, f.rgb, f.ir, f.camera, T_table_camera);
+  const surface::ProjectabilityMap pm = surface::compute_projectability(tmap, {});
+  // Obstacles: anything raised above 1 cm (tangibles, 3D clutter), grown by 2 cells.
+  cv::Mat1b obstacles(grid.rows, grid.cols, std::uint8_t{0});
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.cols; ++c)
+      if (std::isfinite(tmap.height(r, c)) && tmap.height(r, c) > 0.01f) obstacles(r, c) = 255;
+  cv::dilate(obstacles, obstacles, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  const layout::CostMap map(grid, pm.P, obstacles);
+  const layout::LayoutResult r = layout::place(map, parsed.elements, parsed.config);
+
+  nlohmann::json j;
+  j["status"] = layout::to_string(r.status);
+  j["message"] = r.message;
+  j["time_ms"] = r.time_ms;
+  j["evaluations"] = r.evaluations;
+  j["budget_exhausted"] = r.budget_exhausted;
+  j["total_cost"] = r.total_cost;
+  j["algorithm"] = layout::to_string(parsed.config.algorithm);
+  j["elements"] = nlohmann::json::array();
+  for (size_t i = 0; i < r.elements.size(); ++i) {
+    const auto& pe = r.elements[i];
+    nlohmann::json e{{"id", pe.id}, {"status", layout::to_string(pe.status)}, {"reason", pe.reason}};
+    if (pe.visible()) {
+      e["x_m"] = pe.pose.x;
+      e["y_m"] = pe.pose.y;
+      e["scale"] = pe.pose.s;
+      e["angle_deg"] = pe.pose.alpha / kDeg;
+      e["anchor_m"] = {parsed.elements[i].anchor.x(), parsed.elements[i].anchor.y()};
+      e["on_bad_surface"] = pe.on_bad_surface;
+      e["costs"] = {{"c_P", pe.costs.c_P}, {"c_pos", pe.costs.c_pos}, {"c_angle", pe.costs.c_angle}, {"c_scale", pe.costs.c_scale},
+                    {"crossings", pe.costs.crossings}, {"weighted", pe.costs.weighted}, {"mean_P", pe.costs.coverage.mean_p}};
+    }
+    j["elements"].push_back(e);
+  }
+  if (out.empty()) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::ofstream o(out);
+    if (!o) throw InputError(out, "cannot write");
+    o << j.dump(2) << "\n";
+  }
+  if (!png.empty()) {
+    layout::PictureOptions po;
+    po.pixels_per_cell = grid.cols < 500 ? 2 : 1;
+    if (!cv::imwrite(png, layout::draw_layout(map, parsed.elements, r, po))) throw InputError(png, "cannot write the picture");
+  }
+  std::fprintf(stderr, "layout: %s, %zu elements, %.2f ms, total cost %.3f%s%s\n", layout::to_string(r.status), r.elements.size(), r.time_ms,
+               r.total_cost, r.message.empty() ? "" : ": ", r.message.c_str());
+  return 0;
+}
+
+}  // namespace
+
+FLOWPUT_COMMAND(layout, "layout", "layout --scene DIR --frame N --elements FILE.json [--out F] [--png F]",
+                "place UI elements on a frame's projectability map", 62, run_layout);
+
+}  // namespace flowput::cli
