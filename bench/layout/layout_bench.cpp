@@ -162,9 +162,9 @@ void bench_time(int scenes) {
   const double med = median(t_update), med_first = median(t_first);
   std::printf("### Time for 12 elements (§8.1)\n\n");
   std::printf("%d random cluttered maps of the whole 1.6 × 1.0 m table (800 × 500 cells), 3 tangibles, 12 elements of "
-              "6–10 cm, default `LayoutConfig` (%s, sequential, %d starts × %d evaluations) but a %.0f ms wall budget so that the shared machine's "
+              "6–10 cm, default `LayoutConfig` (%s, sequential in %d orders for a first layout, %d starts × %d evaluations) but a %.0f ms wall budget so that the shared machine's "
               "load does not cut the work short; times are the thread's CPU time (the machine had load ≫ 2 cores).\n\n",
-              scenes, to_string(LayoutConfig{}.algorithm), LayoutConfig{}.starts, LayoutConfig{}.evals_per_start, kBenchBudgetMs);
+              scenes, to_string(LayoutConfig{}.algorithm), LayoutConfig{}.orders, LayoutConfig{}.starts, LayoutConfig{}.evals_per_start, kBenchBudgetMs);
   std::printf("| what | paper | FlowPut median [ms] | p90 [ms] | target |\n|---|---:|---:|---:|---|\n");
   std::printf("| update with history (the steady state: every later call) | 12 ms for 8 | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med,
               percentile(t_update, 0.9), med <= 1.5 ? "met" : "NOT met");
@@ -260,14 +260,14 @@ void bench_quality(int maps, const fs::path& out) {
   }
   {
     LayoutConfig c;
-    c.orders = 2;
     c.time_budget_ms = kBenchBudgetMs;
-    variants.push_back({std::string(to_string(c.algorithm)) + ", 2 orders", c});
+    c.orders = 1;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 1 order (priority order only)", c});
     c.orders = 3;
     variants.push_back({std::string(to_string(c.algorithm)) + ", 3 orders", c});
-    c.orders = 1;
-    c.evals_per_start = 40;
-    variants.push_back({std::string(to_string(c.algorithm)) + ", 40 evaluations a start", c});
+    c.orders = LayoutConfig{}.orders;
+    c.evals_per_start = 80;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 80 evaluations a start", c});
     c.evals_per_start = LayoutConfig{}.evals_per_start;
     c.starts = 2;
     variants.push_back({std::string(to_string(c.algorithm)) + ", 2 starts", c});
@@ -280,7 +280,7 @@ void bench_quality(int maps, const fs::path& out) {
     variants.push_back({"praxis, anchor start only (as the paper)", c});
   }
   const float radius = 0.14f, step = 0.004f;
-  const int n_s = 5, n_a = 13;  // s in steps of 0.1, α in steps of 7.5°
+  const int n_s = 5, n_a = 10;  // s in steps of 0.1, α in steps of 10°
   struct Row {
     std::vector<double> gap1, gap2, t12, c12;
     int overlaps = 0, infeasible = 0;
@@ -294,10 +294,10 @@ void bench_quality(int maps, const fs::path& out) {
     const Eigen::Vector2f a = s.tangibles[0];
     const std::vector<Element> one{photo("a", a)};
     const std::vector<Element> two{photo("a", a + Eigen::Vector2f(-0.015f, 0)), photo("b", a + Eigen::Vector2f(0.015f, 0), 0.08f, 0.06f)};
-    const auto t0 = Clock::now();
+    const double t0 = cpu_ms();
     const double e1 = exhaustive(map, one, cc, radius, step, n_s, n_a);
     const double e2 = exhaustive(map, two, cc, radius, step, n_s, n_a);
-    exh_time += std::chrono::duration<double>(Clock::now() - t0).count();
+    exh_time += 1e-3 * (cpu_ms() - t0);
     for (size_t v = 0; v < variants.size(); ++v) {
       for (int n : {1, 2}) {
         const auto& es = n == 1 ? one : two;
@@ -336,7 +336,7 @@ void bench_quality(int maps, const fs::path& out) {
   std::printf("Maps of 0.8 × 0.5 m (400 × 250 cells): bare table P ≈ 8–25, 4–7 printed documents (P 100–255), two dark "
               "notebooks (255), one tangible (obstacle, with a 255 depth-edge rim) carrying the anchor(s). Exhaustive search "
               "over x, y within ±%.0f cm of the anchor in %.0f mm steps, s ∈ [0.6, 1] in %d steps, α ∈ [−45°, 45°] in %d steps "
-              "(%.1f s for all maps); for two elements a branch and bound over the two sorted candidate lists, exact on that "
+              "(%.0f s of CPU for all maps); for two elements a branch and bound over the two sorted candidate lists, exact on that "
               "grid. Gap = (ours − exhaustive) / exhaustive in total cost: negative where the continuous optimiser beats the "
               "grid. 12 elements: the time and total cost of a first layout on the whole table (20 maps).\n\n",
               100 * radius, 1000 * step, n_s, n_a, exh_time);
@@ -345,11 +345,11 @@ void bench_quality(int maps, const fs::path& out) {
   for (size_t v = 0; v < variants.size(); ++v) {
     const Row& r = rows[v];
     std::printf("| %s%s | %+.2f %% | %+.1f %% | %+.2f %% | %+.1f %% | %d | %d | %.2f | %.3f |\n", variants[v].name.c_str(),
-                v == 2 ? " (default)" : "",
+                variants[v].cfg.algorithm == LayoutConfig{}.algorithm && variants[v].name == to_string(variants[v].cfg.algorithm) ? " (default)" : "",
                 100 * mean(r.gap1), 100 * *std::max_element(r.gap1.begin(), r.gap1.end()), 100 * mean(r.gap2),
                 100 * *std::max_element(r.gap2.begin(), r.gap2.end()), r.overlaps, r.infeasible, median(r.t12), mean(r.c12));
   }
-  const Row& d = rows[2];
+  const Row& d = rows[static_cast<size_t>(LayoutConfig{}.algorithm)];  // the first rows follow the enum's order
   const double avg = 0.5 * (mean(d.gap1) + mean(d.gap2));
   std::printf("\nDefault (%s): mean gap %.2f %% over 1 and 2 elements — target within 2 %%: %s; overlaps %d — target never: %s.\n\n",
               to_string(LayoutConfig{}.algorithm), 100 * avg, avg <= 0.02 ? "met" : "NOT met", d.overlaps, d.overlaps == 0 ? "met" : "NOT met");

@@ -19,7 +19,10 @@ RotatedRect element_rect(const Element& e, const ElementPose& v, float grow) {
   return {v.centre(), 0.5f * e.width * v.s + grow, 0.5f * e.height * v.s + grow, v.alpha};
 }
 
-CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles) : grid_(grid) {
+CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles) : grid_(grid) { assign(P, obstacles); }
+
+void CostMap::assign(const cv::Mat& P, const cv::Mat& obstacles) {
+  const surface::TableGrid& grid = grid_;
   if (grid.cols <= 0 || grid.rows <= 0 || !(grid.cell > 0))
     throw InputError("layout map", "grid must have positive cols, rows and cell");
   if (P.type() != CV_8UC1 || P.rows != grid.rows || P.cols != grid.cols)
@@ -29,11 +32,34 @@ CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat
   if (!obstacles.empty() && (obstacles.type() != CV_8UC1 || obstacles.rows != grid.rows || obstacles.cols != grid.cols))
     throw InputError("layout map", "obstacle mask must be empty or 8-bit single channel of the grid's size");
   P_ = P;
-  obstacles_ = obstacles.empty() ? cv::Mat1b(grid.rows, grid.cols, std::uint8_t{0}) : cv::Mat1b(obstacles);
-  cv::integral(P_, int_p_, CV_32S);
-  cv::Mat1b obs01;
-  cv::threshold(obstacles_, obs01, 0, 1, cv::THRESH_BINARY);
-  cv::integral(obs01, int_obs_, CV_32S);
+  if (obstacles.empty()) {
+    if (no_obstacles_.rows != grid.rows || no_obstacles_.cols != grid.cols) no_obstacles_ = cv::Mat1b(grid.rows, grid.cols, std::uint8_t{0});
+    obstacles_ = no_obstacles_;
+  } else {
+    obstacles_ = obstacles;
+  }
+  // Both integral images in one pass, into buffers kept across assign() calls (a new map every
+  // frame would otherwise pay for fresh pages each time).
+  int_p_.create(grid.rows + 1, grid.cols + 1);
+  int_obs_.create(grid.rows + 1, grid.cols + 1);
+  std::fill(int_p_[0], int_p_[0] + grid.cols + 1, 0);
+  std::fill(int_obs_[0], int_obs_[0] + grid.cols + 1, 0);
+  for (int r = 0; r < grid.rows; ++r) {
+    const std::uint8_t* prow = P_[r];
+    const std::uint8_t* orow = obstacles_[r];
+    const int* ip = int_p_[r];
+    const int* io = int_obs_[r];
+    int* np = int_p_[r + 1];
+    int* no = int_obs_[r + 1];
+    int sp = 0, so = 0;
+    np[0] = no[0] = 0;
+    for (int c = 0; c < grid.cols; ++c) {
+      sp += prow[c];
+      so += orow[c] != 0;
+      np[c + 1] = ip[c + 1] + sp;
+      no[c + 1] = io[c + 1] + so;
+    }
+  }
 }
 
 CostMap::BoxSums CostMap::box(int c0, int r0, int c1, int r1) const {

@@ -62,6 +62,9 @@ class CostMap {
   // match the grid or a type is not 8-bit single channel.
   CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles);
 
+  // A new map of the same grid, reusing this one's buffers (same checks).
+  void assign(const cv::Mat& P, const cv::Mat& obstacles);
+
   const surface::TableGrid& grid() const { return grid_; }
   const cv::Mat1b& P() const { return P_; }
   const cv::Mat1b& obstacles() const { return obstacles_; }
@@ -76,7 +79,7 @@ class CostMap {
 
  private:
   surface::TableGrid grid_;
-  cv::Mat1b P_, obstacles_;
+  cv::Mat1b P_, obstacles_, no_obstacles_;
   cv::Mat1i int_p_, int_obs_;  // (rows + 1) × (cols + 1) integral images
 };
 

@@ -52,7 +52,7 @@ enum class Strategy {
 };
 
 struct LayoutConfig {
-  Algorithm algorithm = Algorithm::bobyqa;  // chosen on bench/layout measurements (docs/LAYOUT.md)
+  Algorithm algorithm = Algorithm::sbplx;   // chosen on bench/layout measurements (docs/LAYOUT.md)
   Strategy strategy = Strategy::sequential; // chosen on the same measurements
   double time_budget_ms = 5.0;      // milliseconds: hard limit for one update(); best-so-far when spent
   int evals_per_start = 40;         // NLopt evaluations for one local refinement
