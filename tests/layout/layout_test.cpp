@@ -215,7 +215,7 @@ TEST(Layout, DeterministicForTheSameInput) {
   const CostMap map(g, P, cv::Mat());
   std::vector<Element> es;
   for (int k = 0; k < 6; ++k) es.push_back(photo("e" + std::to_string(k), {-0.25f + 0.1f * k, 0.05f * (k % 2)}, k % 3));
-  for (Algorithm a : {Algorithm::praxis, Algorithm::bobyqa}) {
+  for (Algorithm a : {Algorithm::praxis, Algorithm::bobyqa, Algorithm::sbplx}) {
     LayoutConfig cfg = roomy();
     cfg.algorithm = a;
     cfg.smoothing = 0.35;
