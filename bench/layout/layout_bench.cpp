@@ -280,7 +280,7 @@ void bench_quality(int maps, const fs::path& out) {
     variants.push_back({"praxis, anchor start only (as the paper)", c});
   }
   const float radius = 0.14f, step = 0.004f;
-  const int n_s = 5, n_a = 10;  // s in steps of 0.1, α in steps of 10°
+  const int n_s = 5, n_a = 11;  // s in steps of 0.1, α in steps of 9° (odd: α = 0, the facing angle, is on the grid)
   struct Row {
     std::vector<double> gap1, gap2, t12, c12;
     int overlaps = 0, infeasible = 0;
