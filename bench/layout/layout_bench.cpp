@@ -1,0 +1,581 @@
+// Layout benchmarks (issue 5, docs/LAYOUT.md): time for 12 elements, quality against exhaustive
+// search, NLopt algorithms compared, stability over 300 noisy simulated frames, share of element
+// area on clutter. Prints Markdown on stdout; pictures into OUT_DIR.
+//   layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <optional>
+#include <random>
+#include <string>
+#include <ctime>
+
+#include "layout/layout.hpp"
+#include "layout/picture.hpp"
+#include "sim_maps.hpp"
+#include "surface/projectability.hpp"
+#include "surface/table_map.hpp"
+
+using namespace flowput;
+using namespace flowput::layout;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+
+// Thread CPU time: the machine these run on is shared (load ≫ cores), so wall time measures the
+// neighbours. The layouts below get a generous wall budget so that load does not cut them short.
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+constexpr double kBenchBudgetMs = 500;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+}
+double mean(const std::vector<double>& v) { return v.empty() ? 0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()); }
+
+// ---- random cluttered maps ----
+
+struct RandomScene {
+  surface::TableGrid g;
+  cv::Mat1b P, obstacles;
+  std::vector<Eigen::Vector2f> tangibles;  // centres
+};
+
+std::vector<cv::Point> rect_cells(const surface::TableGrid& g, Eigen::Vector2f c, float w, float h, float a) {
+  std::vector<cv::Point> poly;
+  for (const auto& p : RotatedRect{c, 0.5f * w, 0.5f * h, a}.corners()) {
+    const Eigen::Vector2f q = g.to_cell(p);
+    poly.emplace_back(static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y())));
+  }
+  return poly;
+}
+
+RandomScene random_scene(std::uint32_t seed, const surface::TableGrid& g, int tangibles) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> U(0, 1);
+  RandomScene s;
+  s.g = g;
+  cv::Mat1b noise(g.rows, g.cols);
+  cv::randu(noise, 0, 30);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 3);
+  s.P = noise + 8;  // bare table: 8..~25 (wood grain)
+  s.obstacles = cv::Mat1b(g.rows, g.cols, std::uint8_t{0});
+  const float W = g.x_max() - g.x_min, H = g.y_max() - g.y_min;
+  auto rnd_xy = [&](float margin) {
+    return Eigen::Vector2f(g.x_min + margin + (W - 2 * margin) * U(rng), g.y_min + margin + (H - 2 * margin) * U(rng));
+  };
+  // Tangibles first (their centres), so that clutter can be placed around them.
+  for (int k = 0; k < tangibles; ++k) s.tangibles.push_back(rnd_xy(0.15f));
+  const int docs = 4 + static_cast<int>(U(rng) * 4);
+  for (int k = 0; k < docs; ++k) {
+    cv::Mat1b mask(g.rows, g.cols, std::uint8_t{0});
+    cv::fillConvexPoly(mask, rect_cells(g, rnd_xy(0.0f), 0.12f + 0.18f * U(rng), 0.15f + 0.15f * U(rng), kPi * U(rng)), 255);
+    cv::Mat1b text(g.rows, g.cols);
+    cv::randu(text, 100, 256);  // printed matter: strong edges all over
+    text.copyTo(s.P, mask);
+  }
+  for (int k = 0; k < 2; ++k)  // dark notebooks
+    cv::fillConvexPoly(s.P, rect_cells(g, rnd_xy(0.0f), 0.10f + 0.10f * U(rng), 0.14f + 0.08f * U(rng), kPi * U(rng)), 255);
+  for (const auto& c : s.tangibles) {
+    cv::Mat1b m(g.rows, g.cols, std::uint8_t{0});
+    cv::fillConvexPoly(m, rect_cells(g, c, 0.06f + 0.08f * U(rng), 0.06f + 0.06f * U(rng), kPi * U(rng)), 255);
+    cv::Mat1b rim;
+    cv::dilate(m, rim, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+    s.P.setTo(255, rim);  // depth edge around it
+    s.obstacles |= m;
+  }
+  return s;
+}
+
+Element photo(const std::string& id, Eigen::Vector2f anchor, float w = 0.10f, float h = 0.075f) {
+  Element e;
+  e.id = id;
+  e.width = w;
+  e.height = h;
+  e.anchor = anchor;
+  return e;
+}
+
+std::vector<Element> twelve(const RandomScene& s, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> U(-1, 1);
+  std::vector<Element> es;
+  for (int k = 0; k < 12; ++k) {
+    const Eigen::Vector2f a = s.tangibles[static_cast<size_t>(k) % s.tangibles.size()] + 0.02f * Eigen::Vector2f(U(rng), U(rng));
+    es.push_back(photo("e" + std::to_string(k), a, 0.08f + 0.02f * U(rng), 0.06f + 0.015f * U(rng)));
+    es.back().priority = k % 3;
+  }
+  return es;
+}
+
+// ---- (1) time ----
+
+void bench_time(int scenes) {
+  const auto g = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f);  // the whole 1.6 × 1.0 m table
+  std::vector<double> t_first, t_update, t_map, evals, evals_update;
+  int budget_hits = 0, infeasible = 0, hidden = 0;
+  std::optional<CostMap> map_storage;
+  for (int k = 0; k < scenes; ++k) {
+    const RandomScene s = random_scene(1000 + k, g, 3);
+    const auto es = twelve(s, 77 + k);
+    const double m0 = cpu_ms();
+    if (k == 0) map_storage.emplace(g, s.P, s.obstacles);
+    else map_storage->assign(s.P, s.obstacles);  // a new map into the same buffers, as a running system would
+    t_map.push_back(cpu_ms() - m0);
+    const CostMap& map = *map_storage;
+    LayoutConfig cfg;
+    cfg.time_budget_ms = kBenchBudgetMs;
+    Layout l(cfg);
+    double c0 = cpu_ms();
+    const LayoutResult r = l.update(map, es);
+    t_first.push_back(cpu_ms() - c0);
+    evals.push_back(r.evaluations);
+    budget_hits += r.budget_exhausted;
+    infeasible += r.status == LayoutStatus::infeasible;
+    for (const auto& pe : r.elements) hidden += !pe.visible();
+    for (int u = 0; u < 3; ++u) {
+      c0 = cpu_ms();
+      const LayoutResult r2 = l.update(map, es);
+      t_update.push_back(cpu_ms() - c0);
+      evals_update.push_back(r2.evaluations);
+      budget_hits += r2.budget_exhausted;
+    }
+  }
+  const double med = median(t_update), med_first = median(t_first);
+  std::printf("### Time for 12 elements (§8.1)\n\n");
+  std::printf("%d random cluttered maps of the whole 1.6 × 1.0 m table (800 × 500 cells), 3 tangibles, 12 elements of "
+              "6–10 cm, default `LayoutConfig` (%s, sequential in %d orders for a first layout, %d starts × %d evaluations) but a %.0f ms wall budget so that the shared machine's "
+              "load does not cut the work short; times are the thread's CPU time (the machine had load ≫ 2 cores).\n\n",
+              scenes, to_string(LayoutConfig{}.algorithm), LayoutConfig{}.orders, LayoutConfig{}.starts, LayoutConfig{}.evals_per_start, kBenchBudgetMs);
+  std::printf("| what | paper | FlowPut median [ms] | p90 [ms] | target |\n|---|---:|---:|---:|---|\n");
+  std::printf("| update with history (the steady state: every later call) | 12 ms for 8 | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med,
+              percentile(t_update, 0.9), med <= 1.5 ? "met" : "NOT met");
+  std::printf("| first layout (no history) | | %.2f | %.2f | |\n", med_first, percentile(t_first, 0.9));
+  std::printf("| integral images of a new map (`CostMap::assign`) | | %.2f | %.2f | |\n\n", median(t_map), percentile(t_map, 0.9));
+  std::printf("Cost evaluations (machine-independent): median %.0f per first layout, %.0f per update with history. Budget spent: %d of %d updates; layouts left infeasible: %d; "
+              "elements hidden for lack of space: %d of %d.\n\n",
+              median(evals), median(evals_update), budget_hits, scenes * 4, infeasible, hidden, scenes * 12);
+}
+
+// ---- (2) + (3) quality against exhaustive search, algorithms compared ----
+
+struct Candidate {
+  double f;
+  ElementPose v;
+};
+
+// Every feasible pose of one element on the grid, its own cost (crossings with nothing placed).
+std::vector<Candidate> grid_poses(const CostMap& map, const Element& e, const std::vector<Eigen::Vector2f>& anchors, const CostConfig& cc,
+                                  float radius, float step, int n_s, int n_a) {
+  std::vector<Candidate> out;
+  const int n = static_cast<int>(radius / step);
+  for (int j = -n; j <= n; ++j)
+    for (int i = -n; i <= n; ++i)
+      for (int si = 0; si < n_s; ++si)
+        for (int ai = 0; ai < n_a; ++ai) {
+          ElementPose v{e.anchor.x() + i * step, e.anchor.y() + j * step, e.s_min + (e.s_max - e.s_min) * si / (n_s - 1),
+                        e.alpha_min + (e.alpha_max - e.alpha_min) * ai / (n_a - 1)};
+          bool feasible = false;
+          (void)anchors;
+          const double f = total_cost(map, {e}, {v}, cc, &feasible);
+          if (feasible) out.push_back({f, v});
+        }
+  std::sort(out.begin(), out.end(), [](const Candidate& a, const Candidate& b) { return a.f < b.f; });
+  return out;
+}
+
+// Exhaustive optimum over the grid for one or two elements (two: branch and bound over the two
+// sorted lists, exact on the grid because the pair's cost is at least the sum of the two own costs).
+double exhaustive(const CostMap& map, const std::vector<Element>& es, const CostConfig& cc, float radius, float step, int n_s, int n_a) {
+  std::vector<Eigen::Vector2f> anchors;
+  for (const auto& e : es) anchors.push_back(e.anchor);
+  // Each element's own cost includes passing near the other's anchor: evaluate with both present.
+  std::vector<std::vector<Candidate>> lists;
+  for (size_t k = 0; k < es.size(); ++k) {
+    auto l = grid_poses(map, es[k], anchors, cc, radius, step, n_s, n_a);
+    if (es.size() == 2) {  // add the anchor-crossing term of the other element's anchor
+      for (auto& c : l) {
+        std::vector<Element> two = es;
+        std::vector<ElementPose> poses(2);
+        poses[k] = c.v;
+        // total_cost of the pair minus the other's term is not separable; recompute own cost with both anchors:
+        const Eigen::Vector2f other = es[1 - k].anchor;
+        if ((other - es[k].anchor).norm() > cc.anchor_radius && point_segment_distance(other, es[k].anchor, c.v.centre()) < cc.anchor_radius)
+          c.f += cc.crossing_weight;
+      }
+      std::sort(l.begin(), l.end(), [](const Candidate& a, const Candidate& b) { return a.f < b.f; });
+    }
+    lists.push_back(std::move(l));
+  }
+  if (es.size() == 1) return lists[0].empty() ? 1e9 : lists[0][0].f;
+  double best = 1e9;
+  const auto& A = lists[0];
+  const auto& B = lists[1];
+  if (A.empty() || B.empty()) return best;
+  for (const auto& a : A) {
+    if (a.f + B[0].f >= best) break;
+    const RotatedRect ra = element_rect(es[0], a.v, 0.5f * cc.min_gap);
+    for (const auto& b : B) {
+      if (a.f + b.f >= best) break;
+      if (overlap_area(ra, element_rect(es[1], b.v, 0.5f * cc.min_gap)) > 0) continue;
+      bool feasible = false;
+      const double f = total_cost(map, es, {a.v, b.v}, cc, &feasible);
+      if (feasible) best = std::min(best, f);
+    }
+  }
+  return best;
+}
+
+struct Variant {
+  std::string name;
+  LayoutConfig cfg;
+};
+
+void bench_quality(int maps, const fs::path& out) {
+  const auto g = surface::TableGrid::covering(-0.4f, -0.25f, 0.4f, 0.25f);  // 0.8 × 0.5 m: 400 × 250 cells
+  std::vector<Variant> variants;
+  for (Algorithm a : {Algorithm::praxis, Algorithm::praxis_reparam, Algorithm::bobyqa, Algorithm::cobyla, Algorithm::neldermead, Algorithm::sbplx}) {
+    LayoutConfig c;
+    c.algorithm = a;
+    c.time_budget_ms = kBenchBudgetMs;
+    variants.push_back({to_string(a), c});
+  }
+  {
+    LayoutConfig c;
+    c.time_budget_ms = kBenchBudgetMs;
+    c.orders = 1;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 1 order (priority order only)", c});
+    c.orders = 3;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 3 orders", c});
+    c.orders = LayoutConfig{}.orders;
+    c.evals_per_start = 80;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 80 evaluations a start", c});
+    c.evals_per_start = LayoutConfig{}.evals_per_start;
+    c.starts = 2;
+    variants.push_back({std::string(to_string(c.algorithm)) + ", 2 starts", c});
+  }
+  {
+    LayoutConfig c;
+    c.algorithm = Algorithm::praxis;
+    c.free_spot_starts = false;
+    c.time_budget_ms = kBenchBudgetMs;
+    variants.push_back({"praxis, anchor start only (as the paper)", c});
+  }
+  const float radius = 0.14f, step = 0.004f;
+  const int n_s = 5, n_a = 11;  // s in steps of 0.1, α in steps of 9° (odd: α = 0, the facing angle, is on the grid)
+  struct Row {
+    std::vector<double> gap1, gap2, t12, c12;
+    int overlaps = 0, infeasible = 0;
+  };
+  std::vector<Row> rows(variants.size());
+  double exh_time = 0;
+  const CostConfig cc;
+  for (int m = 0; m < maps; ++m) {
+    const RandomScene s = random_scene(5000 + m, g, 1);
+    const CostMap map(g, s.P, s.obstacles);
+    const Eigen::Vector2f a = s.tangibles[0];
+    const std::vector<Element> one{photo("a", a)};
+    const std::vector<Element> two{photo("a", a + Eigen::Vector2f(-0.015f, 0)), photo("b", a + Eigen::Vector2f(0.015f, 0), 0.08f, 0.06f)};
+    const double t0 = cpu_ms();
+    const double e1 = exhaustive(map, one, cc, radius, step, n_s, n_a);
+    const double e2 = exhaustive(map, two, cc, radius, step, n_s, n_a);
+    exh_time += 1e-3 * (cpu_ms() - t0);
+    for (size_t v = 0; v < variants.size(); ++v) {
+      for (int n : {1, 2}) {
+        const auto& es = n == 1 ? one : two;
+        const LayoutResult r = place(map, es, variants[v].cfg);
+        std::vector<ElementPose> poses;
+        for (const auto& pe : r.elements) poses.push_back(pe.pose);
+        bool feasible = false;
+        const double f = total_cost(map, es, poses, cc, &feasible);
+        const double e = n == 1 ? e1 : e2;
+        (n == 1 ? rows[v].gap1 : rows[v].gap2).push_back((f - e) / e);
+        if (!feasible) ++rows[v].infeasible;
+        for (size_t i = 0; i < es.size(); ++i)
+          for (size_t j = i + 1; j < es.size(); ++j)
+            if (overlap_area(element_rect(es[i], poses[i]), element_rect(es[j], poses[j])) > 0) ++rows[v].overlaps;
+      }
+      // 12 elements on the whole table for time and total cost.
+      if (m < 20) {
+        const auto gb = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f);
+        const RandomScene sb = random_scene(1000 + m, gb, 3);
+        const CostMap mb(gb, sb.P, sb.obstacles);
+        const auto es = twelve(sb, 77 + m);
+        LayoutConfig c = variants[v].cfg;
+        c.time_budget_ms = kBenchBudgetMs;
+        const double c0 = cpu_ms();
+        const LayoutResult r0 = place(mb, es, c);
+        rows[v].t12.push_back(cpu_ms() - c0);
+        rows[v].c12.push_back(r0.total_cost);
+      }
+    }
+    if (m == 0) {
+      const LayoutResult r = place(map, two, LayoutConfig{});
+      cv::imwrite((out / "layout_quality_example.png").string(), draw_layout(map, two, r, {2, true, {}}));
+    }
+  }
+  std::printf("### Quality against exhaustive search (%d random cluttered maps)\n\n", maps);
+  std::printf("Maps of 0.8 × 0.5 m (400 × 250 cells): bare table P ≈ 8–25, 4–7 printed documents (P 100–255), two dark "
+              "notebooks (255), one tangible (obstacle, with a 255 depth-edge rim) carrying the anchor(s). Exhaustive search "
+              "over x, y within ±%.0f cm of the anchor in %.0f mm steps, s ∈ [0.6, 1] in %d steps, α ∈ [−45°, 45°] in %d steps "
+              "(%.0f s of CPU for all maps); for two elements a branch and bound over the two sorted candidate lists, exact on that "
+              "grid. Gap = (ours − exhaustive) / exhaustive in total cost: negative where the continuous optimiser beats the "
+              "grid. 12 elements: the time and total cost of a first layout on the whole table (20 maps).\n\n",
+              100 * radius, 1000 * step, n_s, n_a, exh_time);
+  std::printf("| algorithm | 1 element: mean gap | worst | 2 elements: mean gap | worst | overlaps | infeasible | 12 elements: median ms | mean total cost |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (size_t v = 0; v < variants.size(); ++v) {
+    const Row& r = rows[v];
+    std::printf("| %s%s | %+.2f %% | %+.1f %% | %+.2f %% | %+.1f %% | %d | %d | %.2f | %.3f |\n", variants[v].name.c_str(),
+                variants[v].cfg.algorithm == LayoutConfig{}.algorithm && variants[v].name == to_string(variants[v].cfg.algorithm) ? " (default)" : "",
+                100 * mean(r.gap1), 100 * *std::max_element(r.gap1.begin(), r.gap1.end()), 100 * mean(r.gap2),
+                100 * *std::max_element(r.gap2.begin(), r.gap2.end()), r.overlaps, r.infeasible, median(r.t12), mean(r.c12));
+  }
+  const Row& d = rows[static_cast<size_t>(LayoutConfig{}.algorithm)];  // the first rows follow the enum's order
+  const double avg = 0.5 * (mean(d.gap1) + mean(d.gap2));
+  std::printf("\nDefault (%s): mean gap %.2f %% over 1 and 2 elements — target within 2 %%: %s; overlaps %d — target never: %s.\n\n",
+              to_string(LayoutConfig{}.algorithm), 100 * avg, avg <= 0.02 ? "met" : "NOT met", d.overlaps, d.overlaps == 0 ? "met" : "NOT met");
+}
+
+// ---- (4) stability and (5) clutter on the simulated cluttered table ----
+
+// `cluttered_table` without hands; variant > 0 moves the documents, the notebook, the keyboard,
+// mug and pen to random places (3D clutter at least 12 cm from every tangible), tangibles stay.
+sim::Scenario static_scene(int frames, bool noise, int variant = 0) {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
+  sc.hands.clear();
+  sc.frames = frames;
+  sc.camera.noise.enabled = noise;
+  if (variant > 0) {
+    std::mt19937 rng(static_cast<std::uint32_t>(900 + variant));
+    std::uniform_real_distribution<float> X(-0.5f, 0.5f), Y(-0.32f, 0.36f), A(-kPi, kPi);
+    for (auto& it : sc.table.texture.items) {
+      it.centre = {X(rng), Y(rng)};
+      it.angle = A(rng);
+    }
+    for (auto& c : sc.clutter) {
+      for (int tries = 0; tries < 100; ++tries) {
+        const Eigen::Vector2f p(X(rng), Y(rng));
+        bool ok = true;
+        for (const auto& o : sc.objects) ok = ok && (p - o.pose.head<2>()).norm() > 0.12f + (c.model == "keyboard" ? 0.12f : 0.0f);
+        if (ok) {
+          c.pose = Eigen::Vector3f(p.x(), p.y(), 180.0f / kPi * A(rng));
+          break;
+        }
+      }
+    }
+    sc.table.texture.seed = static_cast<std::uint64_t>(variant);
+  }
+  return sc;
+}
+
+// The §8.4 study: photos bound to landmarks on the relief map; plus labels for the car and the piece.
+std::vector<Element> study_elements(const bench::SimTable& t) {
+  std::vector<Element> es;
+  const Eigen::Vector2f relief = t.object_xy[0], car = t.object_xy[1], piece = t.object_xy[2];
+  const Eigen::Vector2f marks[] = {{-0.05f, 0.03f}, {0.04f, 0.03f}, {-0.02f, -0.03f}, {0.05f, -0.035f}, {0.0f, 0.0f}, {-0.06f, -0.02f}};
+  for (int k = 0; k < 6; ++k) es.push_back(photo("photo" + std::to_string(k), relief + marks[k], 0.08f, 0.06f));
+  es.push_back(photo("car", car, 0.09f, 0.05f));
+  es.push_back(photo("piece", piece, 0.07f, 0.04f));
+  for (size_t k = 0; k < es.size(); ++k) es[k].priority = static_cast<int>(es.size() - k);
+  return es;
+}
+
+const surface::TableGrid kSimGrid = surface::TableGrid::covering(-0.6f, -0.4f, 0.6f, 0.45f);
+
+// The surface module's projectability map of one simulated frame (§5.1).
+cv::Mat1b surface_map(surface::TableMapper& mapper, surface::TableMap& tm, const BopFrame& f) {
+  mapper.build(f.depth, f.rgb, f.ir, tm);
+  return surface::compute_projectability(tm, {}).P;
+}
+
+void bench_stability(int frames, const fs::path& out) {
+  const sim::Simulator clean(static_scene(1, false));
+  const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
+  const sim::Simulator noisy(static_scene(frames, true));
+  surface::TableMapper mapper(kSimGrid, noisy.depth_camera(), noisy.T_table_camera());
+  surface::TableMap tm;
+  const auto es = study_elements(t);
+  LayoutConfig cfg;
+  cfg.time_budget_ms = kBenchBudgetMs;
+  Layout layout(cfg);
+  std::vector<ElementPose> prev, prev_raw;
+  std::vector<double> path(es.size(), 0.0), max_dev(es.size(), 0.0), path_raw(es.size(), 0.0), times, p_change;
+  std::vector<ElementPose> first;
+  int moves = 0;
+  BopFrame f;
+  cv::Mat1b P_last, P_prev;
+  LayoutResult last;
+  const int raw_frames = std::min(frames, 60);
+  for (int k = 0; k < frames; ++k) {
+    noisy.frame(k, f);
+    const cv::Mat1b P = surface_map(mapper, tm, f);
+    if (!P_prev.empty()) p_change.push_back(cv::norm(P, P_prev, cv::NORM_L1) / static_cast<double>(P.total()));
+    P_prev = P.clone();
+    const CostMap map(kSimGrid, P, t.obstacles);
+    const double c0 = cpu_ms();
+    const LayoutResult r = layout.update(map, es);
+    times.push_back(cpu_ms() - c0);
+    if (k == 0)
+      for (const auto& pe : r.elements) first.push_back(pe.pose);
+    for (size_t i = 0; i < es.size(); ++i) {
+      const ElementPose& v = r.elements[i].pose;
+      if (k > 0) {
+        path[i] += (v.centre() - prev[i].centre()).norm();
+        moves += r.elements[i].moved;
+      }
+      max_dev[i] = std::max(max_dev[i], static_cast<double>((v.centre() - first[i].centre()).norm()));
+    }
+    prev.clear();
+    for (const auto& pe : r.elements) prev.push_back(pe.pose);
+    // For comparison: a fresh optimisation every frame (no history, so no hysteresis or smoothing).
+    if (k < raw_frames) {
+      LayoutConfig rc = cfg;
+      const LayoutResult rr = place(map, es, rc);
+      for (size_t i = 0; i < es.size() && k > 0; ++i) path_raw[i] += (rr.elements[i].pose.centre() - prev_raw[i].centre()).norm();
+      prev_raw.clear();
+      for (const auto& pe : rr.elements) prev_raw.push_back(pe.pose);
+    }
+    if (k == frames - 1) {
+      P_last = P;
+      last = r;
+    }
+  }
+  const double worst = *std::max_element(path.begin(), path.end());
+  std::printf("### Stability (§8.4): a static cluttered scene with camera noise, %d frames\n\n", frames);
+  std::printf("`cluttered_table` without hands (three tangibles, keyboard, mug, pen, two documents, a notebook), Kinect v2 depth "
+              "noise on; P of every frame from the surface module (`TableMapper` + `compute_projectability`, default "
+              "configs) — the map changes by %.2f P units per cell from frame to frame on average. Obstacles: the tangibles' "
+              "footprints from the simulator's ground truth. Eight elements: six photos bound to landmarks of the relief map "
+              "as in the §8.4 study, a label each for the car and the piece; default `LayoutConfig`.\n\n",
+              mean(p_change));
+  std::printf("| what | FlowPut | target |\n|---|---:|---|\n");
+  std::printf("| largest path of any element over all frames [mm] | %.3f | ≤ 1 mm: %s |\n", 1000 * worst, worst <= 0.001 ? "met" : "NOT met");
+  std::printf("| largest distance of any element from where it first appeared [mm] | %.3f | |\n", 1000 * *std::max_element(max_dev.begin(), max_dev.end()));
+  std::printf("| moves decided (target changed) | %d | |\n", moves);
+  std::printf("| a fresh optimisation every frame instead (no history), first %d frames: largest path [mm] | %.1f | |\n", raw_frames,
+              1000 * *std::max_element(path_raw.begin(), path_raw.end()));
+  std::printf("| update time, median CPU [ms] | %.2f | |\n\n", median(times));
+  PictureOptions po;
+  po.pixels_per_cell = 1;
+  po.outline = t.clutter;
+  cv::imwrite((out / "layout_sim.png").string(), draw_layout(CostMap(kSimGrid, P_last, t.obstacles), es, last, po));
+}
+
+double clutter_share(const bench::SimTable& t, const std::vector<Element>& es, const std::vector<ElementPose>& poses, double* on_tangible,
+                     double* overlap) {
+  const CostMap cm(t.grid, cv::Mat1b(t.grid.rows, t.grid.cols, std::uint8_t{0}), t.clutter);
+  const CostMap tm(t.grid, cv::Mat1b(t.grid.rows, t.grid.cols, std::uint8_t{0}), t.obstacles);
+  double on = 0, area = 0, tang = 0, ov = 0;
+  for (size_t i = 0; i < es.size(); ++i) {
+    const RotatedRect r = element_rect(es[i], poses[i]);
+    const Coverage c = cm.cover(r);
+    on += c.obstacle_cells;
+    area += c.area_cells;
+    tang += tm.cover(r).obstacle_cells;
+    for (size_t j = i + 1; j < es.size(); ++j) ov += overlap_area(r, element_rect(es[j], poses[j]));
+  }
+  *on_tangible = tang / area;
+  *overlap = ov;
+  return on / area;
+}
+
+void bench_clutter(const fs::path& out, int variants) {
+  struct Acc {
+    std::vector<double> share, tang, ov;
+  };
+  Acc acc[3];
+  const char* names[3] = {"FlowPut (default config)", "static list (§8.4)", "no layout"};
+  for (int var = 0; var < variants; ++var) {
+    const sim::Simulator clean(static_scene(1, false, var));
+    const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
+    const auto es = study_elements(t);
+    const BopFrame f = clean.frame(0);
+    surface::TableMapper mapper(kSimGrid, clean.depth_camera(), clean.T_table_camera());
+    surface::TableMap tm;
+    const CostMap map(kSimGrid, surface_map(mapper, tm, f), t.obstacles);
+    const LayoutResult ours = place(map, es);
+    std::vector<ElementPose> p_ours, p_list, p_none;
+    for (const auto& pe : ours.elements) p_ours.push_back(pe.pose);
+    // §8.4's static condition: a list of the photos right of the relief map (two columns), the
+    // other labels likewise right of their objects.
+    const Eigen::Vector2f relief = t.object_xy[0];
+    for (size_t k = 0; k < es.size(); ++k) {
+      if (k < 6) {
+        const float x = relief.x() + 0.079f + 0.02f + 0.04f + static_cast<float>(k % 2) * 0.09f;
+        const float y = relief.y() + 0.05f - 0.03f - static_cast<float>(k / 2) * 0.07f;
+        p_list.push_back({x, y, 1, 0});
+      } else {
+        p_list.push_back({es[k].anchor.x() + 0.09f + 0.5f * es[k].width, es[k].anchor.y(), 1, 0});
+      }
+      // No layout: each element where a naive system puts it, centred a fixed 8 cm east of its anchor.
+      p_none.push_back({es[k].anchor.x() + 0.08f, es[k].anchor.y(), 1, 0});
+    }
+    const std::vector<ElementPose>* sets[3] = {&p_ours, &p_list, &p_none};
+    for (int l = 0; l < 3; ++l) {
+      double tang = 0, ov = 0;
+      acc[l].share.push_back(clutter_share(t, es, *sets[l], &tang, &ov));
+      acc[l].tang.push_back(tang);
+      acc[l].ov.push_back(ov);
+    }
+    if (var == 1) {
+      LayoutResult list_r = ours;
+      for (size_t k = 0; k < es.size(); ++k) list_r.elements[k].pose = p_list[k];
+      PictureOptions po;
+      po.outline = t.clutter;
+      cv::imwrite((out / "layout_static_list.png").string(), draw_layout(map, es, list_r, po));
+      cv::imwrite((out / "layout_flowput.png").string(), draw_layout(map, es, ours, po));
+    }
+  }
+  std::printf("### Against clutter: share of element area on clutter\n\n");
+  std::printf("P from the surface module on the noise-free frame. The elements of the stability run on %d noise-free variants of the scene: the shipped `cluttered_table` and "
+              "%d with documents, notebook, keyboard, mug and pen moved to random places (tangibles fixed). Clutter = the "
+              "simulator's ground truth: the printed documents and the notebook (texture items) and the footprints of "
+              "keyboard, mug and pen. The static list (§8.4's static condition): the six photos in a two-column list right "
+              "of the relief map, each label 9 cm right of its object. No layout: every element centred 8 cm east of its "
+              "anchor. Means over the variants (worst in brackets).\n\n",
+              variants, variants - 1);
+  std::printf("| layout | element area on clutter | on a tangible | overlap between elements [cm²] |\n|---|---:|---:|---:|\n");
+  for (int l = 0; l < 3; ++l) {
+    auto mx = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+    std::printf("| %s | %.1f %% (%.1f %%) | %.1f %% (%.1f %%) | %.1f (%.1f) |\n", names[l], 100 * mean(acc[l].share), 100 * mx(acc[l].share),
+                100 * mean(acc[l].tang), 100 * mx(acc[l].tang), 1e4 * mean(acc[l].ov), 1e4 * mx(acc[l].ov));
+  }
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]\n");
+    return 2;
+  }
+  const std::string what = argv[1];
+  const fs::path out = argv[2];
+  const bool quick = argc > 3 && std::string(argv[3]) == "--quick";
+  fs::create_directories(out);
+  if (what == "time" || what == "all") bench_time(quick ? 10 : 50);
+  if (what == "quality" || what == "all") bench_quality(quick ? 8 : 50, out);
+  if (what == "stability" || what == "all") bench_stability(quick ? 30 : 300, out);
+  if (what == "clutter" || what == "all") bench_clutter(out, quick ? 3 : 10);
+  return 0;
+}
