@@ -613,4 +613,83 @@ void Simulator::frame(int index, BopFrame& f) const {
   f.contacts = st.contacts;
 }
 
+ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera, double time_s) const {
+  const SceneState st = state_at(time_s);
+  const Scenario& sc = scenario_;
+  // Everything, static or not: no background was rendered for this camera.
+  RenderScene moving, all;
+  for (size_t k = 0; k < impl_->render_models.size(); ++k)
+    moving.meshes.push_back({&impl_->render_models[k], st.T_table_object[k], static_cast<std::uint16_t>(kInstanceObject + k), true});
+  std::vector<TriangleMesh> hand_meshes;
+  hand_meshes.reserve(st.hands.size());
+  for (size_t h = 0; h < st.hands.size(); ++h)
+    if (st.hands[h]) {
+      hand_meshes.push_back(hand_mesh(*st.hands[h], impl_->hand_geometry));
+      moving.meshes.push_back({&hand_meshes.back(), Pose::Identity(), static_cast<std::uint16_t>(kInstanceHand + h), true});
+    }
+  for (size_t k = 0; k < impl_->occluder_meshes.size(); ++k)
+    moving.meshes.push_back({&impl_->occluder_meshes[k], st.T_table_occluder[k], static_cast<std::uint16_t>(kInstanceOccluder + k), true});
+  RenderPlane table;
+  table.half_x = sc.table.texture.size_x / 2;
+  table.half_y = sc.table.texture.size_y / 2;
+  table.instance = kInstanceTable;
+  all.planes.push_back(table);
+  RenderPlane floor;
+  floor.T_world_plane = planar_pose(0, 0, -sc.table.height, 0);
+  floor.instance = kInstanceFloor;
+  all.planes.push_back(floor);
+  for (size_t k = 0; k < impl_->clutter_meshes.size(); ++k)
+    all.meshes.push_back({&impl_->clutter_meshes[k], impl_->T_table_clutter[k], static_cast<std::uint16_t>(kInstanceClutter + k), true});
+  all.meshes.insert(all.meshes.end(), moving.meshes.begin(), moving.meshes.end());
+  const RenderCamera cam(model, T_table_camera);
+  RenderTarget rt, shadow;
+  render(cam, all, rt);
+  const bool projecting = !impl_->projector_image.empty();
+  if (projecting) render_over(impl_->shadow_camera, impl_->shadow_background, moving, shadow);
+  const Pose T_projector_world = projector_.T_world_camera.inverse();
+  const Eigen::Vector3f proj_centre = projector_.T_world_camera.translation();
+  const Eigen::Vector3f c = T_table_camera.translation();
+  const Eigen::Matrix3f R = T_table_camera.linear();
+  ColorImage out(model.width, model.height);
+  for (size_t i = 0; i < out.data.size(); ++i) {
+    const std::uint16_t id = rt.instance.data[i];
+    const float z = rt.depth.data[i];
+    if (id == 0 || z <= 0) continue;
+    const Eigen::Vector3f p = c + R * (cam.rays[i] * z);
+    // The same albedos and lights as frame() (there: per depth pixel, precomputed for the table).
+    Rgb8 albedo{0, 0, 0};
+    if (id == kInstanceTable) albedo = texture_.sample(p.x(), p.y());
+    else if (id == kInstanceFloor) albedo = {95, 85, 75};
+    else if (id >= kInstanceOccluder) albedo = {185, 150, 110};
+    else if (id >= kInstanceHand) albedo = {222, 170, 140};
+    else if (id >= kInstanceClutter) albedo = sc.clutter[id - kInstanceClutter].color;
+    else if (id >= kInstanceObject) albedo = sc.objects[id - kInstanceObject].color;
+    const Eigen::Vector3f& n = rt.normal_world.data[i];
+    const float light = 0.55f + 0.3f * std::max(0.0f, n.z());
+    float pr = 0, pg = 0, pb = 0;
+    if (projecting) {
+      const Eigen::Vector3f q = T_projector_world * p;
+      const auto uv = projector_.model.project(q.cast<double>());
+      if (uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() < projector_.model.width - 0.5 && uv->y() < projector_.model.height - 0.5) {
+        const auto suv = impl_->shadow_camera.model.project(q.cast<double>());
+        bool lit = true;
+        if (suv) {
+          const int sx = std::clamp(static_cast<int>(std::lround(suv->x())), 0, shadow.depth.width - 1);
+          const int sy = std::clamp(static_cast<int>(std::lround(suv->y())), 0, shadow.depth.height - 1);
+          const float sz = shadow.depth.at(sx, sy);
+          lit = sz <= 0 || q.z() <= sz + 0.01f;
+        }
+        if (lit) {
+          const Rgb8 px = impl_->projector_image.at(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y())));
+          const float gain = sc.projector.brightness * std::max(0.0f, n.dot((proj_centre - p).normalized())) * 0.9f;
+          pr = gain * px.r / 255.0f, pg = gain * px.g / 255.0f, pb = gain * px.b / 255.0f;
+        }
+      }
+    }
+    auto channel = [&](std::uint8_t a, float extra) { return static_cast<std::uint8_t>(std::clamp(a * (light + extra), 0.0f, 255.0f)); };
+    out.data[i] = {channel(albedo.r, pr), channel(albedo.g, pg), channel(albedo.b, pb)};
+  }
+  return out;
+}
+
 }  // namespace flowput::sim

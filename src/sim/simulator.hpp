@@ -66,6 +66,12 @@ class Simulator {
   // The same into `out`, reusing its image buffers: for loops over many frames.
   void frame(int index, BopFrame& out) const;
 
+  // What a camera anywhere sees at `time_s`: the colour image lit by the room and the projector,
+  // with frame()'s shading but no sensor noise, e.g. a user's-eye view of the projection. Slower
+  // than frame(): nothing is pre-rendered for an arbitrary camera (about a frame's time per
+  // 0.2 megapixels on one core). Const and thread-safe like frame().
+  ColorImage view(const CameraModel& camera, const Pose& T_table_camera, double time_s) const;
+
   // What the projector shows from now on (projector pixels; resized when its size differs).
   void set_projector_image(const ColorImage& image);
 
