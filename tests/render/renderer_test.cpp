@@ -276,6 +276,13 @@ TEST(Renderer, WithoutADisplayCreateSaysWhyAndNothingElseBreaks) {
   EXPECT_NE(a.error.find("no EGL device 99"), std::string::npos) << a.error;
   EXPECT_NE(a.error.find("found"), std::string::npos) << a.error;
 
+  // Device 0 exists wherever Mesa is (its software device): the device path works too.
+  RendererConfig device0;
+  device0.backend = "egl_device";
+  const auto dev = Renderer::create(cam, kTableProjector, device0);
+  ASSERT_TRUE(dev) << dev.error;
+  EXPECT_NE(dev.renderer->description().find("EGL device 0"), std::string::npos);
+
   RendererConfig unknown;
   unknown.backend = "vulkan";
   const auto b = Renderer::create(cam, kTableProjector, unknown);
