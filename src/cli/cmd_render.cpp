@@ -178,6 +178,8 @@ int run_render(const std::vector<std::string>& args) {
     std::vector<std::optional<Pose>> poses(meshes.size());
     if (perception) {
       sim.frame(i, f);
+      // A track is matched to its scenario object (for its texture) by model and nearness to the
+      // truth; the pose drawn is the tracked one.
       for (const auto& o : perception->process(f.depth, t).objects) {
         if (o.status == perception::TrackStatus::lost) continue;
         for (size_t k = 0; k < meshes.size(); ++k)

@@ -154,5 +154,35 @@ TEST(ClosedLoop, TextureHalvesLandOnTheirHalvesAndTheUserSeesThem) {
   EXPECT_GT(right_half.b, right_half.r + 60);
 }
 
+TEST(ClosedLoop, SimulatorViewFromTheDepthCameraIsItsColourImage) {
+  // Simulator::view (added for the user's-eye view) must shade like frame(): from the depth
+  // camera's own pose it gives frame()'s colour image less its sensor noise (σ 1.5 levels): mean
+  // absolute difference that of the noise alone, σ·√(2/π) ≈ 1.2 (under 1.5; a shading difference
+  // of a few levels anywhere would exceed it), and all but edge pixels (hit differently by the two rasterisations'
+  // edge rules: < 1 %) within 8 levels (5σ).
+  Loop loop(scenario());
+  const sim::SceneState st = loop.sim.state_at(0);
+  FLOWPUT_GL_RENDERER(r, loop.sim.projector_camera(), loop.sim.T_table_projector(), RendererConfig{});
+  RenderScene s;
+  RenderObject o;
+  o.mesh = &loop.sim.object_models()[0];
+  o.T_table_object = st.T_table_object[0];
+  o.colour = {255, 0, 255, 255};
+  s.objects.push_back(o);
+  const BopFrame lit = loop.lit_by(r.render_rgb(s));
+  const ColorImage view = loop.sim.view(loop.sim.depth_camera(), loop.sim.T_table_camera(), 0);
+  ASSERT_EQ(view.width, lit.rgb.width);
+  double sum = 0;
+  int far_off = 0;
+  for (size_t i = 0; i < view.data.size(); ++i) {
+    const int d = std::abs(view.data[i].r - lit.rgb.data[i].r) + std::abs(view.data[i].g - lit.rgb.data[i].g) +
+                  std::abs(view.data[i].b - lit.rgb.data[i].b);
+    sum += d / 3.0;
+    far_off += d > 24;
+  }
+  EXPECT_LT(sum / view.data.size(), 1.5);
+  EXPECT_LT(far_off, static_cast<int>(view.data.size() / 100));
+}
+
 }  // namespace
 }  // namespace flowput::render
