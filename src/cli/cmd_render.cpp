@@ -31,7 +31,7 @@ const char* kRenderUsage =
     "                      [--monitor NAME|INDEX] [--device N]\n"
     "Runs SCENARIO (a shipped name or a YAML file) on the simulated table and renders the projector's\n"
     "frame for it: each object NAME textured with IMAGE (its mesh's UVs, else the image laid over its top\n"
-    "view, first row at +y), a --label image as a 8 x 6 cm element beside it with a leader line, a --halo\n"
+    "view, first row at +y; objects without one are lit white), a --label image as a 8 x 6 cm element beside it with a leader line, a --halo\n"
     "context layer around it clipped by its contour, and a dot at every touch. Poses are the simulator's\n"
     "truth, or with --track what the perception pipeline tracks from the depth frames. The frame is drawn\n"
     "for the moment it is shown (--latency, default 0.155 s; --no-predict draws the measured pose), and the\n"
