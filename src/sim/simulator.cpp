@@ -286,7 +286,11 @@ BopSceneInfo Simulator::scene_info() const {
   return info;
 }
 
-SceneState Simulator::state_at(double time_s) const {
+SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) const {
+  for (const auto& [k, T] : overrides.T_table_object)
+    if (k >= scenario_.objects.size()) throw std::out_of_range("SceneOverrides: no object " + std::to_string(k));
+  for (const auto& [h, p] : overrides.hands)
+    if (h >= scenario_.hands.size()) throw std::out_of_range("SceneOverrides: no hand " + std::to_string(h));
   SceneState st;
   st.time_s = time_s;
   const float t = static_cast<float>(time_s);
@@ -301,6 +305,10 @@ SceneState Simulator::state_at(double time_s) const {
       st.T_table_object.push_back(planar_pose(ps.position.x(), ps.position.y(), 0, ps.heading + o.path->yaw_offset_deg * kDeg));
       st.object_moving.push_back(ps.moving);
     }
+    if (const auto it = overrides.T_table_object.find(k); it != overrides.T_table_object.end()) {
+      st.T_table_object.back() = it->second;
+      st.object_moving.back() = false;
+    }
   }
   const float half_y = scenario_.table.texture.size_y / 2, half_x = scenario_.table.texture.size_x / 2;
   auto shoulder_for = [&](const HandSpec& h, const Eigen::Vector3f& target) -> Eigen::Vector3f {
@@ -312,6 +320,10 @@ SceneState Simulator::state_at(double time_s) const {
   const float r = impl_->hand_geometry.finger_radius;
   for (size_t hi = 0; hi < scenario_.hands.size(); ++hi) {
     const HandSpec& h = scenario_.hands[hi];
+    if (const auto it = overrides.hands.find(hi); it != overrides.hands.end()) {
+      st.hands.push_back(it->second);
+      continue;
+    }
     std::optional<HandPose> pose;
     if (!h.carry.empty()) {
       size_t k = 0;
@@ -449,9 +461,9 @@ void fit(Image<T>& img, int w, int h) {
 }
 }  // namespace
 
-void Simulator::frame(int index, BopFrame& f) const {
+void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) const {
   const double t = index / static_cast<double>(scenario_.fps);
-  const SceneState st = state_at(t);
+  const SceneState st = state_at(t, overrides);
   const Scenario& sc = scenario_;
 
   // What moves, rendered over the static background: objects first (their index is their

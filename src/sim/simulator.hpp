@@ -12,6 +12,7 @@
 //
 // Thread safety: frame() is const and may be called from several threads at once;
 // set_projector_image() must not run concurrently with frame().
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,6 +42,17 @@ struct SceneState {
   std::vector<Pose> T_table_occluder;      // per occluder
 };
 
+// Run-time replacements of what the scenario says, for live sources that API clients drive
+// (sensor::SimSource). Keys are scenario indices (objects[k], hands[h]). An overridden object
+// stands at its pose instead of following its path or static pose; hands carrying it, touches
+// aimed at it and occluders covering it follow it. An overridden hand is at its pose (nullopt:
+// away from the table) instead of following its timeline, and reports no contact ground truth.
+struct SceneOverrides {
+  std::map<size_t, Pose> T_table_object;
+  std::map<size_t, std::optional<HandPose>> hands;
+  bool empty() const { return T_table_object.empty() && hands.empty(); }
+};
+
 class Simulator {
  public:
   // Loads the models and builds the table. Throws InputError for missing or broken model files
@@ -61,10 +73,14 @@ class Simulator {
   // The scene description for a BOP writer; model files named models/obj_%06d.ply.
   BopSceneInfo scene_info() const;
 
-  SceneState state_at(double time_s) const;
+  SceneState state_at(double time_s) const { return state_at(time_s, {}); }
+  // With run-time overrides; keys out of range are std::out_of_range.
+  SceneState state_at(double time_s, const SceneOverrides& overrides) const;
   BopFrame frame(int index) const;
   // The same into `out`, reusing its image buffers: for loops over many frames.
-  void frame(int index, BopFrame& out) const;
+  void frame(int index, BopFrame& out) const { frame(index, {}, out); }
+  // Frame `index` (at time index / fps, past num_frames() too) with run-time overrides.
+  void frame(int index, const SceneOverrides& overrides, BopFrame& out) const;
 
   // What the projector shows from now on (projector pixels; resized when its size differs).
   void set_projector_image(const ColorImage& image);

@@ -1,0 +1,51 @@
+#pragma once
+// A real depth camera (Kinect, Xtion, Orbbec Astra; Kinect v2 through its OpenNI2 driver) or an
+// .oni recording, through OpenNI2. Built when libopenni2 is found (FLOWPUT_WITH_OPENNI2,
+// FLOWPUT_HAVE_OPENNI2 defined for users of the sensor target).
+//
+// The depth stream only, in metres; the intrinsics come from the device's field of view (an
+// undistorted pinhole; use a calibration for better), the table's pose is not known (the caller
+// fits the table plane). A device that cannot be opened does not throw: the source is `failed`
+// with a reason naming the URI and OpenNI's own message, so a server can keep serving and retry
+// with restart(). Frames that stop for longer than frame_timeout_s fail the source the same way.
+// An .oni file ends after its last frame (or loops).
+//
+// Thread safety: next() and restart() from one thread; status() from any.
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "sensor/frame_source.hpp"
+
+namespace flowput::sensor {
+
+struct OpenNI2SourceConfig {
+  double frame_timeout_s = 2.0;  // seconds without a frame before the source is failed
+  bool loop = false;             // .oni files: start over after the last frame
+};
+
+class OpenNI2Source final : public FrameSource {
+ public:
+  // uri: a device URI as OpenNI2 lists it, "" or "any" for the first device, or an .oni file.
+  explicit OpenNI2Source(std::string uri, OpenNI2SourceConfig cfg = {});
+  ~OpenNI2Source() override;
+
+  bool next(SensorFrame& out) override;
+  void restart() override;
+  SourceStatus status() const override;
+  std::string describe() const override { return "openni2:" + uri_; }
+  double frame_rate_hz() const override;
+
+ private:
+  struct Device;
+  void open();  // sets status_; never throws
+  void fail(const std::string& reason);
+  std::string uri_;
+  OpenNI2SourceConfig cfg_;
+  std::unique_ptr<Device> dev_;
+  mutable std::mutex mutex_;  // guards status_
+  SourceStatus status_;
+  double fps_ = 30;
+};
+
+}  // namespace flowput::sensor
