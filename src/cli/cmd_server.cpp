@@ -1,0 +1,129 @@
+// flowput serve: the running system (sensor → perception → events) behind the gRPC API.
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+
+#include "cli/commands.hpp"
+#include "core/error.hpp"
+#include "sensor/make_source.hpp"
+#include "server/grpc_server.hpp"
+#include "server/request_error.hpp"
+#include "server/runtime.hpp"
+#include "server/server_config.hpp"
+
+namespace flowput::cli {
+
+namespace {
+
+const char* kServeUsage =
+    "usage: flowput serve --source sim:SCENARIO | replay:DIR | openni2:URI [options]\n"
+    "Runs the pipeline on the source and serves the API (proto/flowput/v1, docs/API.md) until\n"
+    "SIGINT or SIGTERM.\n"
+    "  --listen ADDR       host:port (default 127.0.0.1:50151; port 0 picks a free one). An address\n"
+    "                      beyond loopback needs --token.\n"
+    "  --token T           every call must carry metadata \"authorization: Bearer T\"\n"
+    "  --state FILE        keep registered models in FILE (and FILE.models/) across restarts\n"
+    "  --config FILE       server settings (YAML, docs/API.md \"Configuration\")\n"
+    "  --model NAME=FILE[:unit]  register a model at start (kept in the state like any other)\n"
+    "  --set KEY=VALUE     sim: a scenario override, e.g. objects[0].path.speed=0.2 (repeatable)\n"
+    "  --fast              sim, replay: frames as fast as the pipeline takes them, not in real time\n"
+    "  --loop              replay, .oni files: start over after the last frame\n"
+    "  --stop-at-end       sim: end (like a recording) after the scenario's frames\n"
+    "  --port-file F       write the bound port to F once serving (for scripts and tests)\n"
+    "  --quiet             no status line every 5 s\n";
+
+int run_serve(const std::vector<std::string>& args) {
+  std::string source, state, config, port_file;
+  std::vector<std::string> models;
+  server::GrpcServerConfig gcfg;
+  sensor::SourceOptions sopt;
+  bool quiet = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* flag) -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
+      return args[++i];
+    };
+    if (a == "--source") source = value("--source");
+    else if (a == "--listen") gcfg.listen = value("--listen");
+    else if (a == "--token") gcfg.token = value("--token");
+    else if (a == "--state") state = value("--state");
+    else if (a == "--config") config = value("--config");
+    else if (a == "--model") models.push_back(value("--model"));
+    else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
+    else if (a == "--port-file") port_file = value("--port-file");
+    else if (a == "--fast") sopt.real_time = false;
+    else if (a == "--loop") sopt.loop = true;
+    else if (a == "--stop-at-end") sopt.stop_at_end = true;
+    else if (a == "--quiet") quiet = true;
+    else if (a == "-h" || a == "--help") {
+      std::fputs(kServeUsage, stdout);
+      return 0;
+    } else throw UsageError("unknown option " + a + "\n" + kServeUsage);
+  }
+  if (source.empty()) throw UsageError(std::string("--source is required\n") + kServeUsage);
+  if (gcfg.listen.find(':') == std::string::npos) throw UsageError("--listen expects host:port, got '" + gcfg.listen + "'");
+  if (!server::is_loopback(gcfg.listen) && gcfg.token.empty())
+    throw UsageError("--listen " + gcfg.listen + " is reachable from other machines: give a --token that every call must carry");
+
+  const server::ServerConfig cfg = config.empty() ? server::ServerConfig{} : server::load_server_config(config);
+  server::Runtime runtime(sensor::make_source(source, sopt), cfg, state);
+  for (const std::string& m : models) {
+    const auto eq = m.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--model expects NAME=FILE[:unit], got '" + m + "'");
+    server::ModelRequest r;
+    r.name = m.substr(0, eq);
+    r.mesh_path = m.substr(eq + 1);
+    if (const auto c = r.mesh_path.rfind(':'); c != std::string::npos && r.mesh_path.find('/', c) == std::string::npos) {
+      r.unit = r.mesh_path.substr(c + 1);
+      r.mesh_path = r.mesh_path.substr(0, c);
+    }
+    bool known = false;
+    for (const auto& have : runtime.models()) known |= have.name == r.name;
+    if (known) continue;  // already in the state file
+    try {
+      runtime.register_model(r);
+    } catch (const server::RequestError& e) {
+      throw InputError("--model " + m, e.what());
+    }
+  }
+
+  // SIGINT / SIGTERM are taken by sigwait below; every thread started from here on has them blocked.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  runtime.start();
+  server::GrpcServer grpc(runtime, gcfg);
+  std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
+               runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
+  if (!port_file.empty()) {
+    std::ofstream(port_file + ".tmp") << grpc.port() << '\n';
+    std::rename((port_file + ".tmp").c_str(), port_file.c_str());
+  }
+  int sig = 0;
+  while (true) {
+    timespec timeout{5, 0};
+    sig = sigtimedwait(&signals, nullptr, &timeout);
+    if (sig == SIGINT || sig == SIGTERM) break;
+    if (!quiet) {
+      const server::RuntimeStatus s = runtime.status();
+      std::fprintf(stderr, "flowput serve: source %s%s%s, %.1f frames/s, pipeline %.2f ms median, %zu objects, %zu clients\n",
+                   sensor::to_string(s.source.status.state), s.source.status.reason.empty() ? "" : ": ", s.source.status.reason.c_str(),
+                   s.frame_rate_hz, s.median.total_ms, s.objects.size(), s.subscribers);
+    }
+  }
+  std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+  grpc.shutdown();
+  runtime.stop();
+  return 0;
+}
+
+}  // namespace
+
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F]",
+                "run the system and serve the API", 80, run_serve);
+
+}  // namespace flowput::cli

@@ -1,0 +1,212 @@
+#include "server/client.hpp"
+
+#include <grpcpp/grpcpp.h>
+
+#include "flowput/v1/events.grpc.pb.h"
+#include "flowput/v1/models.grpc.pb.h"
+#include "flowput/v1/simulation.grpc.pb.h"
+#include "flowput/v1/status.grpc.pb.h"
+#include "server/proto_convert.hpp"
+
+namespace flowput::server {
+
+namespace v1 = ::flowput::v1;
+
+namespace {
+
+const char* code_name(grpc::StatusCode c) {
+  switch (c) {
+    case grpc::OK: return "OK";
+    case grpc::CANCELLED: return "CANCELLED";
+    case grpc::UNKNOWN: return "UNKNOWN";
+    case grpc::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case grpc::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
+    case grpc::NOT_FOUND: return "NOT_FOUND";
+    case grpc::ALREADY_EXISTS: return "ALREADY_EXISTS";
+    case grpc::PERMISSION_DENIED: return "PERMISSION_DENIED";
+    case grpc::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
+    case grpc::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
+    case grpc::ABORTED: return "ABORTED";
+    case grpc::OUT_OF_RANGE: return "OUT_OF_RANGE";
+    case grpc::UNIMPLEMENTED: return "UNIMPLEMENTED";
+    case grpc::INTERNAL: return "INTERNAL";
+    case grpc::UNAVAILABLE: return "UNAVAILABLE";
+    case grpc::DATA_LOSS: return "DATA_LOSS";
+    case grpc::UNAUTHENTICATED: return "UNAUTHENTICATED";
+    default: return "?";
+  }
+}
+
+ClientError error_of(const grpc::Status& s) { return ClientError(s.error_code(), code_name(s.error_code()), s.error_message()); }
+
+void check(const grpc::Status& s) {
+  if (!s.ok()) throw error_of(s);
+}
+
+class GrpcEventStream final : public EventStream {
+ public:
+  GrpcEventStream(v1::Events::Stub& stub, const std::string& token, bool initial_state) {
+    if (!token.empty()) ctx_.AddMetadata("authorization", "Bearer " + token);
+    v1::SubscribeRequest req;
+    req.set_objects(true);
+    req.set_initial_state(initial_state);
+    reader_ = stub.Subscribe(&ctx_, req);
+  }
+  ~GrpcEventStream() override {
+    if (!finished_) {
+      ctx_.TryCancel();
+      v1::Event drain;
+      while (reader_->Read(&drain)) {
+      }
+      reader_->Finish();
+    }
+  }
+  bool next(Event& out) override {
+    if (finished_) return false;
+    if (reader_->Read(&msg_)) {
+      out = from_proto(msg_);
+      return true;
+    }
+    const grpc::Status s = reader_->Finish();
+    finished_ = true;
+    if (!s.ok()) error_ = error_of(s);
+    return false;
+  }
+  void cancel() override { ctx_.TryCancel(); }
+  std::optional<ClientError> error() override { return error_; }
+
+ private:
+  grpc::ClientContext ctx_;
+  std::unique_ptr<grpc::ClientReader<v1::Event>> reader_;
+  v1::Event msg_;
+  bool finished_ = false;
+  std::optional<ClientError> error_;
+};
+
+}  // namespace
+
+struct Client::Impl {
+  ClientOptions opt;
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Models::Stub> models;
+  std::unique_ptr<v1::Events::Stub> events;
+  std::unique_ptr<v1::Status::Stub> status;
+  std::unique_ptr<v1::Simulation::Stub> simulation;
+
+  void prepare(grpc::ClientContext& ctx) const {
+    if (!opt.token.empty()) ctx.AddMetadata("authorization", "Bearer " + opt.token);
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::duration<double>(opt.timeout_s)));
+  }
+};
+
+Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>()) {
+  impl_->opt = std::move(options);
+  grpc::ChannelArguments args;
+  args.SetMaxSendMessageSize(80 << 20);
+  impl_->channel = grpc::CreateCustomChannel(impl_->opt.address, grpc::InsecureChannelCredentials(), args);
+  impl_->models = v1::Models::NewStub(impl_->channel);
+  impl_->events = v1::Events::NewStub(impl_->channel);
+  impl_->status = v1::Status::NewStub(impl_->channel);
+  impl_->simulation = v1::Simulation::NewStub(impl_->channel);
+}
+
+Client::~Client() = default;
+
+ModelInfo Client::register_model_file(const std::string& name, const std::string& path, const std::string& unit, bool symmetric) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::RegisterModelRequest req;
+  req.set_name(name);
+  req.set_mesh_path(path);
+  req.set_unit(unit_enum(unit));
+  req.set_symmetric(symmetric);
+  v1::RegisterModelResponse resp;
+  check(impl_->models->RegisterModel(&ctx, req, &resp));
+  return from_proto(resp.model());
+}
+
+ModelInfo Client::register_model_bytes(const std::string& name, const std::string& bytes, const std::string& format, const std::string& unit,
+                                       bool symmetric) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::RegisterModelRequest req;
+  req.set_name(name);
+  req.set_mesh_data(bytes);
+  req.set_format(format);
+  req.set_unit(unit_enum(unit));
+  req.set_symmetric(symmetric);
+  v1::RegisterModelResponse resp;
+  check(impl_->models->RegisterModel(&ctx, req, &resp));
+  return from_proto(resp.model());
+}
+
+std::vector<ModelInfo> Client::list_models() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::ListModelsResponse resp;
+  check(impl_->models->ListModels(&ctx, v1::ListModelsRequest(), &resp));
+  std::vector<ModelInfo> out;
+  for (const auto& m : resp.models()) out.push_back(from_proto(m));
+  return out;
+}
+
+std::unique_ptr<EventStream> Client::subscribe(bool initial_state) {
+  return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state);
+}
+
+RuntimeStatus Client::status() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::GetStatusResponse resp;
+  check(impl_->status->GetStatus(&ctx, v1::GetStatusRequest(), &resp));
+  return from_proto(resp);
+}
+
+std::vector<std::string> Client::not_served() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::GetStatusResponse resp;
+  check(impl_->status->GetStatus(&ctx, v1::GetStatusRequest(), &resp));
+  return {resp.not_served().begin(), resp.not_served().end()};
+}
+
+void Client::restart_source() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::RestartSourceResponse resp;
+  check(impl_->status->RestartSource(&ctx, v1::RestartSourceRequest(), &resp));
+}
+
+void Client::set_object_pose(const std::string& object, const Pose& T) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetObjectPoseRequest req;
+  req.set_name(object);
+  to_proto(T, *req.mutable_t_table_object());
+  v1::SimState resp;
+  check(impl_->simulation->SetObjectPose(&ctx, req, &resp));
+}
+
+void Client::set_hand_pose(const std::string& hand, const std::optional<sim::HandPose>& pose) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetHandPoseRequest req;
+  req.set_name(hand);
+  req.set_present(pose.has_value());
+  if (pose) {
+    to_proto(pose->fingertip, *req.mutable_fingertip());
+    to_proto(pose->finger_dir, *req.mutable_finger_direction());
+    to_proto(pose->shoulder, *req.mutable_shoulder());
+  }
+  v1::SimState resp;
+  check(impl_->simulation->SetHandPose(&ctx, req, &resp));
+}
+
+void Client::clear_overrides() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SimState resp;
+  check(impl_->simulation->ClearOverrides(&ctx, v1::ClearOverridesRequest(), &resp));
+}
+
+}  // namespace flowput::server

@@ -1,0 +1,81 @@
+#pragma once
+// A small C++ client of the FlowPut API (proto/flowput/v1), in the server's plain value types, so
+// an application needs neither the generated code nor gRPC in its own headers. Target
+// flowput::client; examples/client_example.cpp shows it in use.
+//
+// Errors: every call throws ClientError with the gRPC status code's name and the server's reason
+// (INVALID_ARGUMENT "model 'x': the mesh does not load: ...").
+//
+// Thread safety: one Client may be used from several threads (gRPC channels and stubs are
+// thread-safe); an EventStream belongs to one thread.
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "server/event.hpp"
+#include "server/model_registry.hpp"
+#include "server/runtime.hpp"
+#include "sim/hand.hpp"
+
+namespace flowput::server {
+
+struct ClientOptions {
+  std::string address = "127.0.0.1:50151";  // host:port of `flowput serve`
+  std::string token;                         // sent as "authorization: Bearer <token>" when set
+  double timeout_s = 30;                     // deadline of each unary call, seconds
+};
+
+class ClientError : public std::runtime_error {
+ public:
+  ClientError(int code, std::string code_name, const std::string& message)
+      : std::runtime_error(code_name + ": " + message), code_(code), code_name_(std::move(code_name)), message_(message) {}
+  int code() const { return code_; }                   // grpc::StatusCode
+  const std::string& code_name() const { return code_name_; }  // "INVALID_ARGUMENT"
+  const std::string& message() const { return message_; }
+
+ private:
+  int code_;
+  std::string code_name_, message_;
+};
+
+// A server stream of events. next() blocks until the next event; false when the stream ended
+// (then error() says how: nullopt for a clean end, else the status, e.g. RESOURCE_EXHAUSTED when
+// the server dropped this client for being too slow).
+class EventStream {
+ public:
+  virtual ~EventStream() = default;
+  virtual bool next(Event& out) = 0;
+  virtual void cancel() = 0;
+  virtual std::optional<ClientError> error() = 0;
+};
+
+class Client {
+ public:
+  explicit Client(ClientOptions options = {});
+  ~Client();
+
+  ModelInfo register_model_file(const std::string& name, const std::string& path_on_server, const std::string& unit = "m",
+                                bool symmetric = false);
+  ModelInfo register_model_bytes(const std::string& name, const std::string& mesh_bytes, const std::string& format,
+                                 const std::string& unit = "m", bool symmetric = false);
+  std::vector<ModelInfo> list_models();
+
+  std::unique_ptr<EventStream> subscribe(bool initial_state = false);
+
+  RuntimeStatus status();
+  std::vector<std::string> not_served();
+  void restart_source();
+
+  // The Simulation service (source sim:SCENARIO).
+  void set_object_pose(const std::string& object, const Pose& T_table_object);
+  void set_hand_pose(const std::string& hand, const std::optional<sim::HandPose>& pose);
+  void clear_overrides();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace flowput::server

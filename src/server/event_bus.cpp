@@ -1,0 +1,123 @@
+#include "server/event_bus.hpp"
+
+#include <algorithm>
+
+namespace flowput::server {
+
+const char* to_string(EventKind k) {
+  switch (k) {
+    case EventKind::object_recognised: return "object_recognised";
+    case EventKind::object_moved: return "object_moved";
+    case EventKind::object_lost: return "object_lost";
+  }
+  return "?";
+}
+
+std::int64_t unix_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+Subscription::State Subscription::wait(std::vector<Event>& out, std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  cv_.wait_for(lock, timeout, [&] { return !queue_.empty() || state_ != State::open; });
+  // A dropped subscriber gets nothing more: the events it could not take in time are gone, so
+  // delivering the rest would leave a silent gap.
+  if (state_ == State::dropped) return state_;
+  out.insert(out.end(), std::make_move_iterator(queue_.begin()), std::make_move_iterator(queue_.end()));
+  queue_.clear();
+  return state_;
+}
+
+Subscription::State Subscription::state() const {
+  std::lock_guard lock(mutex_);
+  return state_;
+}
+
+std::string Subscription::reason() const {
+  std::lock_guard lock(mutex_);
+  return reason_;
+}
+
+size_t Subscription::queued() const {
+  std::lock_guard lock(mutex_);
+  return queue_.size();
+}
+
+bool Subscription::push(const Event& e) {
+  std::lock_guard lock(mutex_);
+  if (state_ != State::open) return true;
+  if (queue_.size() >= max_queue_) {
+    state_ = State::dropped;
+    reason_ = "dropped: the client did not keep up (" + std::to_string(max_queue_) + " events waiting for it)";
+    queue_.clear();
+    cv_.notify_all();
+    return false;
+  }
+  queue_.push_back(e);
+  cv_.notify_all();
+  return true;
+}
+
+void Subscription::end(State s, std::string reason) {
+  std::lock_guard lock(mutex_);
+  if (state_ != State::open) return;
+  state_ = s;
+  reason_ = std::move(reason);
+  cv_.notify_all();
+}
+
+std::shared_ptr<Subscription> EventBus::subscribe(const std::vector<Event>& initial) {
+  auto s = std::shared_ptr<Subscription>(new Subscription(std::max<size_t>(cfg_.max_queue, initial.size() + 1)));
+  std::lock_guard lock(mutex_);
+  for (const Event& e : initial) s->push(e);
+  subs_.push_back(s);
+  return s;
+}
+
+void EventBus::unsubscribe(const std::shared_ptr<Subscription>& s) {
+  s->end(Subscription::State::closed, "unsubscribed");
+  std::lock_guard lock(mutex_);
+  subs_.erase(std::remove(subs_.begin(), subs_.end(), s), subs_.end());
+}
+
+void EventBus::publish(std::vector<Event> events) {
+  if (events.empty()) return;
+  const std::int64_t now = unix_now_ns();
+  std::lock_guard lock(mutex_);
+  for (Event& e : events) {
+    e.sequence = ++sequence_;
+    e.publish_unix_ns = now;
+  }
+  // Subscribers that are dropped here leave the list; their consumer still holds them and sees why.
+  std::erase_if(subs_, [&](const std::shared_ptr<Subscription>& s) {
+    for (const Event& e : events)
+      if (!s->push(e)) {
+        ++dropped_;
+        return true;
+      }
+    return s->state() != Subscription::State::open;
+  });
+}
+
+void EventBus::close_all(const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  for (auto& s : subs_) s->end(Subscription::State::closed, reason);
+  subs_.clear();
+}
+
+size_t EventBus::subscribers() const {
+  std::lock_guard lock(mutex_);
+  return subs_.size();
+}
+
+std::uint64_t EventBus::dropped() const {
+  std::lock_guard lock(mutex_);
+  return dropped_;
+}
+
+std::uint64_t EventBus::published() const {
+  std::lock_guard lock(mutex_);
+  return sequence_;
+}
+
+}  // namespace flowput::server

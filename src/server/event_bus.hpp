@@ -1,0 +1,75 @@
+#pragma once
+// The event bus: one publisher (the frame thread), many subscribers (one per streaming client),
+// each with its own bounded queue. publish() never blocks on a subscriber: a subscriber whose
+// queue is full is dropped (it gets the reason and no more events) instead of slowing the
+// publisher or the others. Every subscriber sees the events in publish order, numbered by one
+// sequence over the whole bus.
+//
+// Thread safety: every method may be called from any thread.
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "server/event.hpp"
+
+namespace flowput::server {
+
+struct EventBusConfig {
+  size_t max_queue = 1024;  // events a subscriber may have waiting before it is dropped
+};
+
+// One subscriber's queue. Held by the bus and by the consumer (shared_ptr): either may go first.
+class Subscription {
+ public:
+  enum class State { open, dropped, closed };
+
+  // Waits up to `timeout` for events and moves all waiting ones to the end of `out`. Returns
+  // the state: events already queued are delivered before dropped/closed is returned.
+  State wait(std::vector<Event>& out, std::chrono::milliseconds timeout);
+  State state() const;
+  std::string reason() const;  // why dropped or closed
+  size_t queued() const;
+
+ private:
+  friend class EventBus;
+  explicit Subscription(size_t max_queue) : max_queue_(max_queue) {}
+  bool push(const Event& e);  // false: the queue was full, now dropped
+  void end(State s, std::string reason);
+
+  const size_t max_queue_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Event> queue_;
+  State state_ = State::open;
+  std::string reason_;
+};
+
+class EventBus {
+ public:
+  explicit EventBus(EventBusConfig cfg = {}) : cfg_(cfg) {}
+
+  // A new subscriber receiving every event published from now on; `initial` (sequence 0)
+  // comes first.
+  std::shared_ptr<Subscription> subscribe(const std::vector<Event>& initial = {});
+  void unsubscribe(const std::shared_ptr<Subscription>& s);
+  // Numbers the events, stamps publish_unix_ns and queues them for every subscriber.
+  void publish(std::vector<Event> events);
+  // Ends every subscription (closed, with the reason): server shutdown.
+  void close_all(const std::string& reason);
+
+  size_t subscribers() const;
+  std::uint64_t dropped() const;
+  std::uint64_t published() const;
+
+ private:
+  EventBusConfig cfg_;
+  mutable std::mutex mutex_;
+  std::vector<std::shared_ptr<Subscription>> subs_;
+  std::uint64_t sequence_ = 0, dropped_ = 0;
+};
+
+}  // namespace flowput::server

@@ -1,0 +1,230 @@
+#include "server/model_registry.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "core/error.hpp"
+#include "io/mesh_io.hpp"
+#include "server/request_error.hpp"
+
+namespace flowput::server {
+
+namespace fs = std::filesystem;
+using Code = RequestError::Code;
+
+namespace {
+
+constexpr int kStateVersion = 1;
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+fs::path models_dir(const fs::path& state) { return fs::path(state.string() + ".models"); }
+
+// The mesh bytes into a private temporary file with the right extension (load_mesh reads files).
+struct TempFile {
+  fs::path path;
+  TempFile(const std::string& bytes, const std::string& ext) {
+    std::random_device rd;
+    path = fs::temp_directory_path() / ("flowput_mesh_" + std::to_string(rd()) + std::to_string(rd()) + "." + ext);
+    std::ofstream out(path, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw RequestError(Code::internal, "cannot write a temporary file for the mesh");
+  }
+  ~TempFile() {
+    std::error_code ec;
+    fs::remove(path, ec);
+  }
+};
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+}  // namespace
+
+ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_file_(std::move(state_file)), limits_(limits) {
+  if (state_file_.empty() || !fs::exists(state_file_)) return;
+  const std::string where = state_file_.string();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(state_file_));
+    if (j.at("format_version").get<int>() != kStateVersion)
+      throw InputError(where, "state format_version " + std::to_string(j.at("format_version").get<int>()) + ", this server reads " +
+                                  std::to_string(kStateVersion));
+    for (const auto& m : j.at("models")) {
+      ModelRequest r;
+      r.name = m.at("name").get<std::string>();
+      r.unit = m.at("unit").get<std::string>();
+      r.symmetric = m.at("symmetric").get<bool>();
+      const std::string file = m.at("file").get<std::string>();
+      r.mesh_path = (models_dir(state_file_) / file).string();
+      LoadedModel lm;
+      try {
+        lm = load(r, where + ": model '" + r.name + "'");
+      } catch (const RequestError& e) {
+        throw InputError(where, "model '" + r.name + "' (" + r.mesh_path + ") no longer loads: " + e.what());
+      }
+      lm.info.id = m.at("id").get<int>();
+      lm.info.source = m.at("source").get<std::string>();
+      models_.push_back(lm.info);
+      startup_.push_back(std::move(lm));
+      files_.push_back(file);
+      next_id_ = std::max(next_id_, models_.back().id + 1);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where, std::string("malformed state file: ") + e.what());
+  }
+}
+
+LoadedModel ModelRegistry::load(const ModelRequest& r, const std::string& where) const {
+  LengthUnit unit;
+  try {
+    unit = parse_length_unit(r.unit);
+  } catch (const InputError& e) {
+    throw RequestError(Code::invalid_argument, e.what());
+  }
+  std::string path = r.mesh_path;
+  std::unique_ptr<TempFile> temp;
+  if (!r.mesh_data.empty()) {
+    const std::string fmt = lower(r.format);
+    if (fmt != "ply" && fmt != "stl" && fmt != "obj")
+      throw RequestError(Code::invalid_argument, where + ": format must be ply, stl or obj with mesh_data, got '" + r.format + "'");
+    temp = std::make_unique<TempFile>(r.mesh_data, fmt);
+    path = temp->path.string();
+  } else {
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec) throw RequestError(Code::invalid_argument, where + ": mesh_path " + path + " cannot be read: " + ec.message());
+    if (size > limits_.max_mesh_bytes)
+      throw RequestError(Code::invalid_argument, where + ": mesh file " + path + " has " + std::to_string(size) + " bytes, the limit is " +
+                                                     std::to_string(limits_.max_mesh_bytes));
+  }
+  TriangleMesh mesh;
+  try {
+    mesh = load_mesh(path, {unit});
+  } catch (const InputError& e) {
+    // The loader names the temporary file; the client knows it as its bytes.
+    std::string what = e.what();
+    if (temp) {
+      const auto at = what.find(path);
+      if (at != std::string::npos) what.replace(at, path.size(), "mesh_data");
+    }
+    throw RequestError(Code::invalid_argument, where + ": the mesh does not load: " + what);
+  }
+  if (mesh.num_triangles() > limits_.max_triangles)
+    throw RequestError(Code::invalid_argument, where + ": " + std::to_string(mesh.num_triangles()) + " triangles, the limit is " +
+                                                   std::to_string(limits_.max_triangles));
+  const Aabb b = mesh.bounds();
+  const float diag = b.size().norm();
+  if (!(diag >= limits_.min_size && diag <= limits_.max_size)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, ": the model is %.4f m across (bounding-box diagonal in %s); a tangible must be %.2f..%.2f m", diag,
+                  r.unit.c_str(), limits_.min_size, limits_.max_size);
+    throw RequestError(Code::invalid_argument, where + buf + (diag > limits_.max_size ? " (is the unit right? mm files need unit mm)" : ""));
+  }
+  LoadedModel lm;
+  lm.info.name = r.name;
+  lm.info.unit = to_string(unit);
+  lm.info.symmetric = r.symmetric;
+  lm.info.bounds = b;
+  lm.info.triangles = mesh.num_triangles();
+  lm.info.vertices = mesh.vertices.size();
+  lm.info.source = r.mesh_data.empty() ? r.mesh_path : "bytes";
+  try {
+    lm.model = std::make_shared<perception::ObjectModel>(r.name, std::move(mesh));
+  } catch (const std::invalid_argument& e) {
+    throw RequestError(Code::invalid_argument, where + ": " + e.what());
+  }
+  return lm;
+}
+
+LoadedModel ModelRegistry::add(const ModelRequest& r) {
+  const std::string where = "model '" + r.name + "'";
+  if (r.name.empty() || r.name.size() > limits_.max_name_length)
+    throw RequestError(Code::invalid_argument, "name must have 1.." + std::to_string(limits_.max_name_length) + " characters");
+  for (char c : r.name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
+      throw RequestError(Code::invalid_argument, where + ": name may only hold A-Z a-z 0-9 _ . -");
+  if (r.touch_regions > 0)
+    throw RequestError(Code::unimplemented, where + ": touch regions need the touch module, which this server does not have yet; register without regions");
+  if (r.mesh_data.empty() == r.mesh_path.empty())
+    throw RequestError(Code::invalid_argument, where + ": give exactly one of mesh_data and mesh_path");
+  if (r.mesh_data.size() > limits_.max_mesh_bytes)
+    throw RequestError(Code::invalid_argument, where + ": mesh_data has " + std::to_string(r.mesh_data.size()) + " bytes, the limit is " +
+                                                   std::to_string(limits_.max_mesh_bytes));
+  {
+    std::lock_guard lock(mutex_);
+    if (models_.size() >= limits_.max_models)
+      throw RequestError(Code::resource_exhausted, "the server holds its maximum of " + std::to_string(limits_.max_models) + " models");
+    for (const auto& m : models_)
+      if (m.name == r.name) throw RequestError(Code::already_exists, where + " is already registered (id " + std::to_string(m.id) + ")");
+  }
+  LoadedModel lm = load(r, where);  // the expensive part, outside the lock
+  std::lock_guard lock(mutex_);
+  for (const auto& m : models_)  // registered meanwhile by another client
+    if (m.name == r.name) throw RequestError(Code::already_exists, where + " is already registered (id " + std::to_string(m.id) + ")");
+  lm.info.id = next_id_;
+  std::string file;
+  if (!state_file_.empty()) {
+    const std::string ext = r.mesh_data.empty() ? lower(fs::path(r.mesh_path).extension().string()) : "." + lower(r.format);
+    file = std::to_string(lm.info.id) + "_" + r.name + ext;
+    std::error_code ec;
+    fs::create_directories(models_dir(state_file_), ec);
+    const fs::path dst = models_dir(state_file_) / file;
+    std::ofstream out(dst, std::ios::binary | std::ios::trunc);
+    const std::string bytes = r.mesh_data.empty() ? read_file(r.mesh_path) : r.mesh_data;
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) throw RequestError(Code::internal, where + ": cannot write " + dst.string());
+  }
+  models_.push_back(lm.info);
+  files_.push_back(file);
+  try {
+    save_locked();
+  } catch (const std::exception& e) {
+    models_.pop_back();
+    files_.pop_back();
+    throw RequestError(Code::internal, where + ": the state file cannot be written: " + e.what());
+  }
+  ++next_id_;
+  return lm;
+}
+
+void ModelRegistry::save_locked() const {
+  if (state_file_.empty()) return;
+  nlohmann::json j;
+  j["format_version"] = kStateVersion;
+  j["models"] = nlohmann::json::array();
+  for (size_t k = 0; k < models_.size(); ++k) {
+    const ModelInfo& m = models_[k];
+    j["models"].push_back({{"id", m.id}, {"name", m.name}, {"unit", m.unit}, {"symmetric", m.symmetric}, {"source", m.source}, {"file", files_[k]}});
+  }
+  const fs::path tmp = state_file_.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << j.dump(2) << '\n';
+    out.close();
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, state_file_);
+}
+
+std::vector<ModelInfo> ModelRegistry::list() const {
+  std::lock_guard lock(mutex_);
+  return models_;
+}
+
+std::vector<LoadedModel> ModelRegistry::take_startup_models() {
+  std::lock_guard lock(mutex_);
+  return std::move(startup_);
+}
+
+}  // namespace flowput::server

@@ -1,0 +1,85 @@
+#pragma once
+// The models applications registered: checked, turned into perception's ObjectModel, and kept in
+// a state file so that they survive a restart of the server.
+//
+// State on disk (when a state file is given): STATE (JSON: format_version, models[] with id,
+// name, unit, symmetric, source, file) and the mesh files beside it in STATE.models/ (the bytes
+// as registered). The JSON is replaced atomically (write + rename), so a crash leaves the old or
+// the new state, never half of one.
+//
+// Thread safety: every method may be called from any thread (one mutex).
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/mesh.hpp"
+#include "perception/object_model.hpp"
+
+namespace flowput::server {
+
+struct ModelLimits {
+  size_t max_mesh_bytes = 64u << 20;     // bytes of a mesh file (data or path)
+  size_t max_triangles = 2'000'000;      // triangles of a mesh, after loading
+  float min_size = 0.01f;                // metres: smallest bounding-box diagonal (too small to recognise below)
+  float max_size = 1.5f;                 // metres: largest bounding-box diagonal (the table is 1.6 m across)
+  size_t max_models = 64;
+  size_t max_name_length = 64;
+};
+
+struct ModelRequest {
+  std::string name;
+  std::string mesh_data;   // the bytes of a mesh file, or
+  std::string mesh_path;   // a file on this machine
+  std::string format;      // with mesh_data: "ply", "stl", "obj"
+  std::string unit = "m";  // "m", "cm", "mm", "inch"
+  bool symmetric = false;
+  size_t touch_regions = 0;  // how many the request carried (not yet supported)
+};
+
+struct ModelInfo {
+  int id = 0;
+  std::string name, unit, source;
+  bool symmetric = false;
+  Aabb bounds;             // object frame, metres
+  size_t triangles = 0, vertices = 0;
+};
+
+// A model ready for perception: registered, waiting to be handed to the pipeline (which then
+// owns the ObjectModel).
+struct LoadedModel {
+  ModelInfo info;
+  std::shared_ptr<perception::ObjectModel> model;
+};
+
+class ModelRegistry {
+ public:
+  // Reads the state file when it exists (InputError naming it when it is broken or a mesh it
+  // names does not load: nothing is silently dropped). An empty path keeps nothing on disk.
+  explicit ModelRegistry(std::filesystem::path state_file = {}, ModelLimits limits = {});
+
+  // Checks and loads; on success the model is kept (and written to the state file) and returned.
+  // Throws RequestError (invalid_argument, already_exists, unimplemented, resource_exhausted,
+  // internal when the state cannot be written); a failed request changes nothing.
+  LoadedModel add(const ModelRequest& request);
+
+  std::vector<ModelInfo> list() const;
+  // The models read from the state file, once (the caller hands them to perception).
+  std::vector<LoadedModel> take_startup_models();
+  const ModelLimits& limits() const { return limits_; }
+
+ private:
+  LoadedModel load(const ModelRequest& r, const std::string& where) const;
+  void save_locked() const;
+
+  std::filesystem::path state_file_;
+  ModelLimits limits_;
+  mutable std::mutex mutex_;
+  std::vector<ModelInfo> models_;
+  std::vector<LoadedModel> startup_;
+  std::vector<std::string> files_;  // per model: its mesh file name in STATE.models/
+  int next_id_ = 1;
+};
+
+}  // namespace flowput::server

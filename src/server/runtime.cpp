@@ -1,0 +1,330 @@
+#include "server/runtime.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/depth_cloud.hpp"
+#include "core/error.hpp"
+#include "perception/table_plane.hpp"
+#include "sensor/sim_source.hpp"
+#include "server/request_error.hpp"
+
+namespace flowput::server {
+
+using Clock = std::chrono::steady_clock;
+
+// The latest frame from the capture thread, and the restart handshake with it.
+struct Runtime::Slot {
+  std::mutex mutex;
+  std::condition_variable cv;
+  sensor::SensorFrame frame;
+  bool full = false;
+  std::int64_t arrival_unix_ns = 0;
+  Clock::time_point arrival;
+  bool restart_requested = false;
+  std::uint64_t restarts_done = 0;
+  std::string restart_error;
+};
+
+Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, std::filesystem::path state_file)
+    : cfg_(std::move(cfg)),
+      source_(std::move(source)),
+      sim_(dynamic_cast<sensor::SimSource*>(source_.get())),
+      registry_(std::move(state_file), cfg_.models),
+      bus_(cfg_.events),
+      slot_(std::make_unique<Slot>()) {
+  for (LoadedModel& m : registry_.take_startup_models()) {
+    db_.add(std::move(*m.model));
+    db_model_ids_.push_back(m.info.id);
+  }
+}
+
+Runtime::~Runtime() { stop(); }
+
+void Runtime::start() {
+  if (capture_.joinable()) return;
+  stop_ = false;
+  capture_ = std::thread([this] { capture_loop(); });
+  frame_ = std::thread([this] { frame_loop(); });
+}
+
+void Runtime::stop() {
+  stop_ = true;
+  slot_->cv.notify_all();
+  if (capture_.joinable()) capture_.join();
+  if (frame_.joinable()) frame_.join();
+  bus_.close_all("the server is shutting down");
+}
+
+ModelInfo Runtime::register_model(const ModelRequest& request) {
+  LoadedModel lm = registry_.add(request);
+  const ModelInfo info = lm.info;
+  std::lock_guard lock(pending_mutex_);
+  pending_.push_back(std::move(lm));
+  return info;
+}
+
+void Runtime::restart_source() {
+  std::unique_lock lock(slot_->mutex);
+  const std::uint64_t target = slot_->restarts_done + 1;
+  slot_->restart_requested = true;
+  slot_->cv.notify_all();
+  if (!slot_->cv.wait_for(lock, std::chrono::seconds(5), [&] { return slot_->restarts_done >= target || stop_; }))
+    throw RequestError(RequestError::Code::internal, "the source did not restart within 5 s");
+  if (!slot_->restart_error.empty()) throw RequestError(RequestError::Code::failed_precondition, slot_->restart_error);
+}
+
+void Runtime::capture_loop() {
+  sensor::SensorFrame f;
+  Clock::time_point last_retry = Clock::now();
+  while (!stop_) {
+    bool restart = false;
+    {
+      std::lock_guard lock(slot_->mutex);
+      std::swap(restart, slot_->restart_requested);
+    }
+    if (restart) {
+      std::string error;
+      try {
+        source_->restart();
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      std::lock_guard lock(slot_->mutex);
+      slot_->restart_error = error;
+      ++slot_->restarts_done;
+      slot_->cv.notify_all();
+    }
+    const sensor::SourceStatus st = source_->status();
+    if (st.state == sensor::SourceState::failed && Clock::now() - last_retry > std::chrono::duration<double>(cfg_.retry_failed_s)) {
+      last_retry = Clock::now();
+      try {
+        source_->restart();
+      } catch (const std::exception&) {
+        // Still failed; status() says why.
+      }
+      continue;
+    }
+    if (st.state != sensor::SourceState::running) {
+      std::unique_lock lock(slot_->mutex);
+      slot_->cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return slot_->restart_requested || stop_.load(); });
+      continue;
+    }
+    bool got = false;
+    try {
+      got = source_->next(f);
+    } catch (const InputError&) {
+      continue;  // one bad frame: the source keeps it in status().last_error and goes on
+    }
+    if (!got) continue;
+    const auto arrival = Clock::now();
+    const std::int64_t arrival_ns = unix_now_ns();
+    bool skipped = false;
+    {
+      std::lock_guard lock(slot_->mutex);
+      skipped = slot_->full;  // the frame thread is still busy with an older one: replace it
+      std::swap(slot_->frame, f);
+      slot_->full = true;
+      slot_->arrival = arrival;
+      slot_->arrival_unix_ns = arrival_ns;
+    }
+    slot_->cv.notify_all();
+    std::lock_guard lock(status_mutex_);
+    last_frame_at_ = arrival;
+    status_.frames_skipped += skipped;
+  }
+}
+
+void Runtime::frame_loop() {
+  sensor::SensorFrame f;
+  while (!stop_) {
+    {
+      std::vector<LoadedModel> pending;
+      {
+        std::lock_guard lock(pending_mutex_);
+        pending.swap(pending_);
+      }
+      for (LoadedModel& m : pending) {
+        db_.add(std::move(*m.model));
+        db_model_ids_.push_back(m.info.id);
+      }
+    }
+    std::int64_t arrival_ns = 0;
+    Clock::time_point arrival;
+    {
+      std::unique_lock lock(slot_->mutex);
+      slot_->cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return slot_->full || stop_.load(); });
+      if (!slot_->full) continue;
+      std::swap(f, slot_->frame);
+      slot_->full = false;
+      arrival_ns = slot_->arrival_unix_ns;
+      arrival = slot_->arrival;
+    }
+    process(f, arrival_ns, arrival);
+  }
+}
+
+ObjectInfo Runtime::object_info(const perception::TrackedObject& o) const {
+  ObjectInfo i;
+  i.object_id = o.id;
+  i.model_id = o.model >= 0 && o.model < static_cast<int>(db_model_ids_.size()) ? db_model_ids_[static_cast<size_t>(o.model)] : 0;
+  i.model_name = o.model_name;
+  i.T_table_object = o.T_table_object;
+  i.confidence = o.confidence;
+  i.moving = o.moving;
+  i.ambiguous = o.ambiguous;
+  return i;
+}
+
+void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::time_point arrival) {
+  // Where the table is: from the source when it knows, else fitted once to the first frame.
+  if (f.T_table_camera) {
+    T_table_camera_ = f.T_table_camera;
+  } else if (!T_table_camera_) {
+    const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(f.depth, f.camera));
+    if (!fit.ok) {
+      std::lock_guard lock(status_mutex_);
+      status_.table_error = "no table plane in the first frames: " + fit.reason;
+      return;
+    }
+    T_table_camera_ = fit.T_camera_table.inverse();
+  }
+  if (!perception_ || perception_camera_.width != f.camera.width || perception_camera_.height != f.camera.height ||
+      perception_camera_.fx != f.camera.fx || perception_camera_.fy != f.camera.fy) {
+    perception_ = std::make_unique<perception::Perception>(db_, f.camera, *T_table_camera_, cfg_.pipeline);
+    perception_camera_ = f.camera;
+  }
+  // Pipeline time increases across restarts of the source (the tracker predicts with it).
+  const double frame_period = 1.0 / std::max(1.0, source_->frame_rate_hz());
+  if (last_time_ >= 0 && f.index <= last_source_index_) time_offset_ = last_time_ + frame_period - f.timestamp_s;
+  last_source_index_ = f.index;
+  double t = time_offset_ + f.timestamp_s;
+  if (t <= last_time_) t = last_time_ + 1e-3;
+  last_time_ = t;
+
+  const perception::FrameResult r = perception_->process(f.depth, t);
+
+  const auto events_start = Clock::now();
+  std::vector<Event> events;
+  std::map<int, ObjectInfo> now_tracked;
+  auto event = [&](EventKind kind, const ObjectInfo& o) {
+    Event e;
+    e.frame = frames_processed_;
+    e.time_s = t;
+    e.frame_arrival_unix_ns = arrival_ns;
+    e.kind = kind;
+    e.object = o;
+    if (kind == EventKind::object_lost) e.reason = "tracking lost it (its alignment was rejected " + std::to_string(cfg_.pipeline.tracker.frames_to_lose) + " frames in a row)";
+    events.push_back(std::move(e));
+  };
+  for (const perception::TrackedObject& o : r.objects) {
+    const ObjectInfo info = object_info(o);
+    const auto last = last_sent_.find(o.id);
+    if (o.status == perception::TrackStatus::lost) {
+      event(EventKind::object_lost, info);
+      last_sent_.erase(o.id);
+      continue;
+    }
+    now_tracked[o.id] = info;
+    if (o.status == perception::TrackStatus::recognised || last == last_sent_.end()) {
+      event(EventKind::object_recognised, info);
+      last_sent_[o.id] = info;
+    } else if (translation_distance(last->second.T_table_object, info.T_table_object) > cfg_.move_threshold ||
+               rotation_distance(last->second.T_table_object, info.T_table_object) > cfg_.move_threshold_angle ||
+               last->second.moving != info.moving) {
+      event(EventKind::object_moved, info);
+      last->second = info;
+    }
+  }
+  // Tracks perception no longer reports without a lost state (none today) keep their last state.
+  for (const auto& [id, info] : last_sent_)
+    if (!now_tracked.count(id)) now_tracked[id] = info;
+  ++frames_processed_;
+
+  std::lock_guard lock(status_mutex_);
+  // Published under the status lock, so a subscriber's initial state and the events after it
+  // fit together (subscribe() takes the same lock).
+  bus_.publish(std::move(events));
+  const auto done = Clock::now();
+  Timings tm;
+  tm.preprocess_ms = r.timings.preprocess_ms;
+  tm.tracking_ms = r.timings.tracking_ms;
+  tm.recognition_ms = r.timings.recognition_ms;
+  tm.total_ms = r.timings.total_ms;
+  tm.events_ms = std::chrono::duration<double, std::milli>(done - events_start).count();
+  status_.last = tm;
+  recent_.push_back(tm);
+  if (recent_.size() > 100) recent_.pop_front();
+  processed_at_.push_back(done);
+  while (!processed_at_.empty() && done - processed_at_.front() > std::chrono::seconds(1)) processed_at_.pop_front();
+  status_.frames_processed = frames_processed_;
+  status_.table_known = true;
+  status_.table_error.clear();
+  tracked_ = std::move(now_tracked);
+  (void)arrival;
+  status_cv_.notify_all();
+}
+
+std::shared_ptr<Subscription> Runtime::subscribe(bool initial_state) {
+  std::lock_guard lock(status_mutex_);
+  std::vector<Event> initial;
+  if (initial_state)
+    for (const auto& [id, o] : tracked_) {
+      Event e;
+      e.kind = EventKind::object_recognised;
+      e.object = o;
+      e.frame = status_.frames_processed;
+      e.publish_unix_ns = unix_now_ns();
+      initial.push_back(e);
+    }
+  return bus_.subscribe(initial);
+}
+
+std::vector<ObjectInfo> Runtime::tracked_objects() const {
+  std::lock_guard lock(status_mutex_);
+  std::vector<ObjectInfo> out;
+  for (const auto& [id, o] : tracked_) out.push_back(o);
+  return out;
+}
+
+namespace {
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
+RuntimeStatus Runtime::status() const {
+  RuntimeStatus s;
+  {
+    std::lock_guard lock(status_mutex_);
+    s = status_;
+    for (const auto& [id, o] : tracked_) s.objects.push_back(o);
+    s.frame_rate_hz = static_cast<double>(processed_at_.size());
+    std::vector<double> a, b, c, d, e;
+    for (const Timings& t : recent_) {
+      a.push_back(t.preprocess_ms), b.push_back(t.tracking_ms), c.push_back(t.recognition_ms), d.push_back(t.total_ms), e.push_back(t.events_ms);
+    }
+    s.median = {median_of(a), median_of(b), median_of(c), median_of(d), median_of(e)};
+    if (last_frame_at_) s.source.seconds_since_last_frame = std::chrono::duration<double>(Clock::now() - *last_frame_at_).count();
+  }
+  s.source.description = source_->describe();
+  s.source.status = source_->status();
+  s.source.nominal_frame_rate_hz = source_->frame_rate_hz();
+  s.source.stalled = s.source.status.state == sensor::SourceState::running && s.source.seconds_since_last_frame > cfg_.stall_after_s;
+  // A source that stopped delivering shows no frame rate even if the last second had frames.
+  if (s.source.seconds_since_last_frame < 0 || s.source.seconds_since_last_frame > 1.0) s.frame_rate_hz = 0;
+  s.subscribers = bus_.subscribers();
+  s.subscribers_dropped = bus_.dropped();
+  s.events_published = bus_.published();
+  s.models = registry_.list().size();
+  return s;
+}
+
+bool Runtime::wait_for_frames(std::int64_t n, double timeout_s) const {
+  std::unique_lock lock(status_mutex_);
+  return status_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return status_.frames_processed >= n; });
+}
+
+}  // namespace flowput::server

@@ -1,0 +1,150 @@
+#pragma once
+// The running system (issue 6, §8.1): a capture thread takes frames from the source and keeps only
+// the latest; a frame thread runs perception on it as soon as it is free and publishes what
+// changed (objects recognised, moved, lost) on the event bus. Nothing on this path waits for a
+// client: a slow client only overflows its own queue (EventBus).
+//
+// The source failing (a recording ends, a device is unplugged, frames stop) is reported in
+// status(); the tracked objects are kept; the frame thread resumes when frames come back (a
+// failed source is retried every retry_failed_s; an ended one plays again on restart_source()).
+// Pipeline time keeps increasing across source restarts.
+//
+// No gRPC here: grpc_server.hpp serves a Runtime. Thread safety: every public method may be
+// called from any thread.
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "perception/pipeline.hpp"
+#include "sensor/frame_source.hpp"
+#include "server/event_bus.hpp"
+#include "server/model_registry.hpp"
+
+namespace flowput::sensor {
+class SimSource;
+}
+
+namespace flowput::server {
+
+struct ServerConfig {
+  EventBusConfig events;
+  ModelLimits models;
+  perception::PipelineConfig pipeline;
+  float move_threshold = 0.002f;        // metres an object must move since its last event for an ObjectMoved
+  float move_threshold_angle = 0.0175f; // radians (1°) of rotation, likewise
+  double stall_after_s = 1.0;           // seconds without a frame from a running source: reported as stalled
+  double retry_failed_s = 2.0;          // seconds between attempts to reopen a failed source
+};
+
+struct Timings {
+  double preprocess_ms = 0, tracking_ms = 0, recognition_ms = 0, total_ms = 0, events_ms = 0;
+};
+
+struct SourceReport {
+  std::string description;
+  sensor::SourceStatus status;
+  bool stalled = false;                 // running, but no frame for stall_after_s
+  double nominal_frame_rate_hz = 0;
+  double seconds_since_last_frame = -1; // -1: none yet
+};
+
+struct RuntimeStatus {
+  SourceReport source;
+  double frame_rate_hz = 0;             // processed frames per second over the last second
+  std::int64_t frames_processed = 0, frames_skipped = 0;
+  Timings last, median;                 // median of the last 100 frames
+  std::vector<ObjectInfo> objects;      // tracked now
+  size_t subscribers = 0;
+  std::uint64_t subscribers_dropped = 0, events_published = 0;
+  size_t models = 0;
+  bool table_known = false;
+  std::string table_error;              // why the table is not known yet
+};
+
+class Runtime {
+ public:
+  // Reads the state file's models (InputError when broken). Threads start in start().
+  Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg = {}, std::filesystem::path state_file = {});
+  ~Runtime();
+  Runtime(const Runtime&) = delete;
+  Runtime& operator=(const Runtime&) = delete;
+
+  void start();
+  // Stops the threads and closes every subscription (idempotent).
+  void stop();
+
+  // Throws RequestError; see ModelRegistry::add. The model takes part from the next frame on.
+  ModelInfo register_model(const ModelRequest& request);
+  std::vector<ModelInfo> models() const { return registry_.list(); }
+
+  RuntimeStatus status() const;
+  std::vector<ObjectInfo> tracked_objects() const;
+  // A subscription with, when initial_state, the tracked objects first as object_recognised
+  // events (sequence 0).
+  std::shared_ptr<Subscription> subscribe(bool initial_state);
+  void unsubscribe(const std::shared_ptr<Subscription>& s) { bus_.unsubscribe(s); }
+  EventBus& bus() { return bus_; }
+
+  // Asks the capture thread to restart the source; returns once it has tried (or after 5 s).
+  // Throws RequestError(failed_precondition) with the source's reason when the restart failed.
+  void restart_source();
+  // The simulator when the source is one, else nullptr (for the Simulation service).
+  sensor::SimSource* sim_source() const { return sim_; }
+  const ServerConfig& config() const { return cfg_; }
+
+  // Blocks until `n` frames have been processed in total or the timeout passes; returns whether
+  // they were (tests, bench).
+  bool wait_for_frames(std::int64_t n, double timeout_s) const;
+
+ private:
+  struct Slot;
+  void capture_loop();
+  void frame_loop();
+  void process(sensor::SensorFrame& frame, std::int64_t arrival_unix_ns, std::chrono::steady_clock::time_point arrival);
+  ObjectInfo object_info(const perception::TrackedObject& o) const;
+
+  ServerConfig cfg_;
+  std::unique_ptr<sensor::FrameSource> source_;
+  sensor::SimSource* sim_ = nullptr;
+  ModelRegistry registry_;
+  EventBus bus_;
+
+  // Perception and what feeds it: only the frame thread touches these.
+  perception::ModelDatabase db_;
+  std::vector<int> db_model_ids_;          // database index → model id
+  std::unique_ptr<perception::Perception> perception_;
+  std::optional<Pose> T_table_camera_;
+  CameraModel perception_camera_;
+  std::int64_t frames_processed_ = 0;
+  double time_offset_ = 0, last_time_ = -1;
+  std::int64_t last_source_index_ = -1;
+  std::map<int, ObjectInfo> last_sent_;    // object id → its state in the last event
+
+  // Models registered while running, waiting for the frame thread.
+  std::mutex pending_mutex_;
+  std::vector<LoadedModel> pending_;
+
+  // The latest frame (capture → frame thread), and the restart handshake.
+  std::unique_ptr<Slot> slot_;
+
+  // Status, written by the threads.
+  mutable std::mutex status_mutex_;
+  mutable std::condition_variable status_cv_;
+  RuntimeStatus status_;
+  std::deque<Timings> recent_;             // the last 100
+  std::deque<std::chrono::steady_clock::time_point> processed_at_;  // the last second
+  std::map<int, ObjectInfo> tracked_;
+  std::optional<std::chrono::steady_clock::time_point> last_frame_at_;
+
+  std::atomic<bool> stop_{false};
+  std::thread capture_, frame_;
+};
+
+}  // namespace flowput::server

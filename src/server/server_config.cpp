@@ -1,0 +1,83 @@
+#include "server/server_config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <set>
+
+#include "core/error.hpp"
+
+namespace flowput::server {
+
+namespace {
+
+struct Reader {
+  std::string where;
+  void keys(const YAML::Node& n, const std::string& path, const std::set<std::string>& allowed) const {
+    if (!n.IsMap()) throw InputError(where, (path.empty() ? "the file" : path) + " must be a mapping");
+    for (const auto& kv : n) {
+      const std::string k = kv.first.as<std::string>();
+      if (!allowed.count(k)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw InputError(where + ":" + std::to_string(kv.first.Mark().line + 1), "unknown key '" + (path.empty() ? k : path + "." + k) + "' (known: " + list + ")");
+      }
+    }
+  }
+  template <typename T>
+  void get(const YAML::Node& n, const char* key, T& out, double lo, double hi, const std::string& path) const {
+    if (!n[key]) return;
+    try {
+      out = n[key].as<T>();
+    } catch (const YAML::Exception&) {
+      throw InputError(where + ":" + std::to_string(n[key].Mark().line + 1), path + key + ": not a number");
+    }
+    const double v = static_cast<double>(out);
+    if (!(v >= lo && v <= hi))
+      throw InputError(where + ":" + std::to_string(n[key].Mark().line + 1), path + key + " must be in " + std::to_string(lo) + ".." + std::to_string(hi));
+  }
+};
+
+}  // namespace
+
+ServerConfig load_server_config(const std::filesystem::path& file) {
+  Reader r{file.string()};
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());
+  } catch (const YAML::BadFile&) {
+    throw InputError(r.where, "cannot read the config file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(r.where, std::string("malformed config: ") + e.what());
+  }
+  ServerConfig c;
+  if (root.IsNull()) return c;
+  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline"});
+  r.get(root, "move_threshold", c.move_threshold, 0, 1, "");
+  r.get(root, "move_threshold_angle", c.move_threshold_angle, 0, 3.15, "");
+  r.get(root, "stall_after_s", c.stall_after_s, 0.01, 3600, "");
+  r.get(root, "retry_failed_s", c.retry_failed_s, 0.01, 3600, "");
+  if (const YAML::Node e = root["events"]) {
+    r.keys(e, "events", {"max_queue"});
+    r.get(e, "max_queue", c.events.max_queue, 1, 1e7, "events.");
+  }
+  if (const YAML::Node m = root["models"]) {
+    r.keys(m, "models", {"max_mesh_bytes", "max_triangles", "min_size", "max_size", "max_models", "max_name_length"});
+    r.get(m, "max_mesh_bytes", c.models.max_mesh_bytes, 1, 1u << 30, "models.");
+    r.get(m, "max_triangles", c.models.max_triangles, 1, 1e8, "models.");
+    r.get(m, "min_size", c.models.min_size, 0.001, 10, "models.");
+    r.get(m, "max_size", c.models.max_size, 0.001, 10, "models.");
+    r.get(m, "max_models", c.models.max_models, 1, 10000, "models.");
+    r.get(m, "max_name_length", c.models.max_name_length, 1, 1024, "models.");
+  }
+  if (const YAML::Node p = root["pipeline"]) {
+    r.keys(p, "pipeline", {"claim_margin", "claim_share", "reacquire_radius", "forget_lost_after_s", "retry_rejected_after_s"});
+    r.get(p, "claim_margin", c.pipeline.claim_margin, 0, 1, "pipeline.");
+    r.get(p, "claim_share", c.pipeline.claim_share, 0, 1, "pipeline.");
+    r.get(p, "reacquire_radius", c.pipeline.reacquire_radius, 0, 10, "pipeline.");
+    r.get(p, "forget_lost_after_s", c.pipeline.forget_lost_after_s, 0, 1e6, "pipeline.");
+    r.get(p, "retry_rejected_after_s", c.pipeline.retry_rejected_after_s, 0, 1e6, "pipeline.");
+  }
+  return c;
+}
+
+}  // namespace flowput::server
