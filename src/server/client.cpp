@@ -39,6 +39,12 @@ const char* code_name(grpc::StatusCode c) {
 
 ClientError error_of(const grpc::Status& s) { return ClientError(s.error_code(), code_name(s.error_code()), s.error_message()); }
 
+v1::LengthUnit unit_of(const std::string& unit) {
+  if (unit != "m" && unit != "cm" && unit != "mm" && unit != "inch")
+    throw ClientError(grpc::INVALID_ARGUMENT, "INVALID_ARGUMENT", "unit must be m, cm, mm or inch, got '" + unit + "'");
+  return unit_enum(unit);
+}
+
 void check(const grpc::Status& s) {
   if (!s.ok()) throw error_of(s);
 }
@@ -118,7 +124,7 @@ ModelInfo Client::register_model_file(const std::string& name, const std::string
   v1::RegisterModelRequest req;
   req.set_name(name);
   req.set_mesh_path(path);
-  req.set_unit(unit_enum(unit));
+  req.set_unit(unit_of(unit));
   req.set_symmetric(symmetric);
   v1::RegisterModelResponse resp;
   check(impl_->models->RegisterModel(&ctx, req, &resp));
@@ -133,7 +139,7 @@ ModelInfo Client::register_model_bytes(const std::string& name, const std::strin
   req.set_name(name);
   req.set_mesh_data(bytes);
   req.set_format(format);
-  req.set_unit(unit_enum(unit));
+  req.set_unit(unit_of(unit));
   req.set_symmetric(symmetric);
   v1::RegisterModelResponse resp;
   check(impl_->models->RegisterModel(&ctx, req, &resp));

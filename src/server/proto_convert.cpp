@@ -13,7 +13,9 @@ std::string unit_name(v1::LengthUnit u) {
     case v1::CENTIMETRE: return "cm";
     case v1::MILLIMETRE: return "mm";
     case v1::INCH: return "inch";
-    default: return "m";
+    case v1::METRE:
+    case v1::LENGTH_UNIT_UNSPECIFIED: return "m";
+    default: return "unit #" + std::to_string(static_cast<int>(u));  // parse_length_unit refuses it
   }
 }
 

@@ -301,7 +301,9 @@ RuntimeStatus Runtime::status() const {
     std::lock_guard lock(status_mutex_);
     s = status_;
     for (const auto& [id, o] : tracked_) s.objects.push_back(o);
-    s.frame_rate_hz = static_cast<double>(processed_at_.size());
+    const auto now = Clock::now();
+    s.frame_rate_hz = static_cast<double>(
+        std::count_if(processed_at_.begin(), processed_at_.end(), [&](const Clock::time_point& t) { return now - t <= std::chrono::seconds(1); }));
     std::vector<double> a, b, c, d, e;
     for (const Timings& t : recent_) {
       a.push_back(t.preprocess_ms), b.push_back(t.tracking_ms), c.push_back(t.recognition_ms), d.push_back(t.total_ms), e.push_back(t.events_ms);
@@ -313,8 +315,6 @@ RuntimeStatus Runtime::status() const {
   s.source.status = source_->status();
   s.source.nominal_frame_rate_hz = source_->frame_rate_hz();
   s.source.stalled = s.source.status.state == sensor::SourceState::running && s.source.seconds_since_last_frame > cfg_.stall_after_s;
-  // A source that stopped delivering shows no frame rate even if the last second had frames.
-  if (s.source.seconds_since_last_frame < 0 || s.source.seconds_since_last_frame > 1.0) s.frame_rate_hz = 0;
   s.subscribers = bus_.subscribers();
   s.subscribers_dropped = bus_.dropped();
   s.events_published = bus_.published();

@@ -1,0 +1,6 @@
+if(TARGET flowput_server AND TARGET flowput_client)
+  add_executable(server_bench server_bench.cpp)
+  target_link_libraries(server_bench PRIVATE flowput::server flowput::client flowput::sensor flowput::sim flowput::io)
+  target_compile_definitions(server_bench PRIVATE FLOWPUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  flowput_warnings(server_bench)
+endif()

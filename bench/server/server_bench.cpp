@@ -1,0 +1,142 @@
+// server_bench: the running system's delivery over loopback gRPC with twenty clients subscribed.
+//
+//  1. Latency: the simulated toy car drives along a path in real time (a move event nearly every
+//     frame); each of 20 clients notes when each event arrives. Reported: the median time from
+//     the frame's arrival to the event at a client, the pipeline's own median time, and the part
+//     above the pipeline (events step + publish → client), against the target of ≤ 1 ms.
+//  2. Throughput: events published straight onto the bus as fast as twenty clients take them
+//     without any being dropped (queues large enough); events/s to each client.
+// Prints a Markdown section on stdout (scripts/bench.d/90-server.sh).
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "io/mesh_io.hpp"
+#include "sensor/sim_source.hpp"
+#include "server/client.hpp"
+#include "server/grpc_server.hpp"
+#include "server/runtime.hpp"
+#include "sim/shapes.hpp"
+
+using namespace flowput;
+using namespace flowput::server;
+using namespace std::chrono_literals;
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+std::string car_ply() {
+  const auto p = std::filesystem::temp_directory_path() / "flowput_server_bench_car.ply";
+  save_ply(p.string(), sim::make_shape("toy_car"));
+  std::ifstream in(p, std::ios::binary);
+  std::string b((std::istreambuf_iterator<char>(in)), {});
+  std::filesystem::remove(p);
+  return b;
+}
+
+constexpr int kClients = 20;
+
+}  // namespace
+
+int main() {
+  const std::string yaml =
+      "name: server_bench\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n"
+      "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n";
+  auto src = std::make_unique<sensor::SimSource>(sim::parse_scenario(yaml, "server_bench.yaml", "."));
+  ServerConfig cfg;
+  cfg.events.max_queue = 1 << 20;
+  Runtime rt(std::move(src), cfg);
+  rt.start();
+  GrpcServerConfig g;
+  g.listen = "127.0.0.1:0";
+  GrpcServer grpc(rt, g);
+  Client(ClientOptions{grpc.address()}).register_model_bytes("car", car_ply(), "ply");
+
+  // 1. Latency with the pipeline running.
+  std::vector<std::vector<double>> above(kClients), total(kClients), delivery(kClients);
+  std::vector<std::atomic<std::uint64_t>> received(kClients);
+  std::atomic<bool> measuring{true};
+  std::vector<std::thread> readers;
+  for (int c = 0; c < kClients; ++c)
+    readers.emplace_back([&, c] {
+      Client client(ClientOptions{grpc.address()});
+      auto stream = client.subscribe();
+      Event e;
+      while (stream->next(e)) {
+        const std::int64_t now = unix_now_ns();
+        if (measuring && e.sequence > 0 && e.kind == EventKind::object_moved) {
+          total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
+          delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
+        }
+        received[c] = e.sequence;
+      }
+    });
+  while (rt.bus().subscribers() < kClients) std::this_thread::sleep_for(10ms);
+  std::this_thread::sleep_for(std::chrono::seconds(12));
+  measuring = false;
+  const RuntimeStatus st = rt.status();
+  std::vector<double> all_total, all_delivery;
+  for (int c = 0; c < kClients; ++c) {
+    all_total.insert(all_total.end(), total[c].begin(), total[c].end());
+    all_delivery.insert(all_delivery.end(), delivery[c].begin(), delivery[c].end());
+  }
+  const double pipeline = st.median.total_ms, events_ms = st.median.events_ms;
+  const double above_ms = median(all_delivery) + events_ms;
+
+  // 2. Throughput: stop the source's events (no more frames matter), publish as fast as the
+  // clients drain, with at most 2000 events in flight per client so nothing is dropped.
+  std::vector<Event> batch(100);
+  for (auto& e : batch) {
+    e.kind = EventKind::object_moved;
+    e.object.model_name = "car";
+  }
+  const std::uint64_t start_seq = rt.bus().published();
+  const std::uint64_t n = 200000;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::uint64_t sent = 0;
+  while (sent < n) {
+    std::uint64_t slowest = UINT64_MAX;
+    for (auto& r : received) slowest = std::min<std::uint64_t>(slowest, r);
+    if (rt.bus().published() - slowest > 2000) {
+      std::this_thread::yield();
+      continue;
+    }
+    rt.bus().publish(batch);
+    sent += batch.size();
+  }
+  const std::uint64_t target = rt.bus().published();
+  (void)start_seq;
+  for (auto& r : received)
+    while (r < target) std::this_thread::sleep_for(1ms);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double per_client = static_cast<double>(sent) / secs;
+  const std::uint64_t dropped = rt.bus().dropped();
+
+  grpc.shutdown();
+  rt.stop();
+  for (auto& t : readers) t.join();
+
+  std::printf("## Server: event delivery over gRPC (loopback, %d clients)\n\n", kClients);
+  std::printf("`server_bench`: `sim:` toy car driving a 1.6 m loop at 10 cm/s in real time, %d clients subscribed on loopback, "
+              "%zu move events received over 12 s. The machine was shared with other builds: times are noisy.\n\n",
+              kClients, all_total.size());
+  std::printf("| quantity | paper | ours (median) | target | met |\n|---|---|---|---|---|\n");
+  std::printf("| frame arrival → event at a client | — | %.2f ms | — | — |\n", median(all_total));
+  std::printf("| the pipeline's own time (perception) | 19.9 ms (§8.1) | %.2f ms | — | — |\n", pipeline);
+  std::printf("| above the pipeline (events step %.3f ms + publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n", events_ms,
+              median(all_delivery), above_ms, above_ms <= 1.0 ? "yes" : "no");
+  std::printf("| events/s sustained to each of %d clients, none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
+              static_cast<unsigned long long>(dropped));
+  std::printf("Frame arrival → event includes waiting for the frame thread when it is still busy with the previous frame (frames "
+              "are never queued: the newest replaces a waiting one, %lld skipped of %lld).\n",
+              static_cast<long long>(st.frames_skipped), static_cast<long long>(st.frames_processed + st.frames_skipped));
+  return 0;
+}

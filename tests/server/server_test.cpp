@@ -1,0 +1,594 @@
+// The running system end to end, over real gRPC connections on loopback (a free port each): the
+// simulator's ground truth is what recognition and moves are checked against.
+#include <gtest/gtest.h>
+#include <grpcpp/grpcpp.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "core/error.hpp"
+#include "flowput/v1/elements.grpc.pb.h"
+#include "flowput/v1/events.grpc.pb.h"
+#include "flowput/v1/models.grpc.pb.h"
+#include "flowput/v1/simulation.grpc.pb.h"
+#include "flowput/v1/surface.grpc.pb.h"
+#include "io/mesh_io.hpp"
+#include "sensor/replay_source.hpp"
+#include "sensor/sim_source.hpp"
+#include "server/client.hpp"
+#include "server/grpc_server.hpp"
+#include "server/runtime.hpp"
+#include "sim/shapes.hpp"
+
+namespace fs = std::filesystem;
+namespace v1 = ::flowput::v1;
+using namespace flowput;
+using namespace flowput::server;
+using namespace std::chrono_literals;
+
+extern char** environ;
+
+namespace {
+
+// One toy car on the bare table; with a path it drives 40 cm along x from t = 1 s at 10 cm/s.
+sim::Scenario car_scenario(bool path, int frames = 100000) {
+  std::string yaml = "name: server_test\nframes: " + std::to_string(frames) +
+                     "\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n  - name: car\n    model: toy_car\n";
+  yaml += path ? "    path: {waypoints: [[-0.2, 0.0], [0.2, 0.0]], speed: 0.1, start: 1.0}\n" : "    pose: [0.0, 0.05, 0]\n";
+  yaml += "hands:\n  - {name: right, side: south, touches: [{target: table, top: [0.3, -0.2], start: 1000}]}\n";
+  return sim::parse_scenario(yaml, "server_test.yaml", fs::temp_directory_path());
+}
+
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+// The toy car's mesh as a PLY file's bytes (what an application would send).
+std::string car_ply(float scale = 1.0f) {
+  TriangleMesh m = sim::make_shape("toy_car");
+  for (auto& v : m.vertices) v *= scale;
+  const fs::path p = fs::temp_directory_path() / ("flowput_server_test_car_" + std::to_string(::getpid()) + ".ply");
+  save_ply(p.string(), m);
+  std::string bytes = read_bytes(p);
+  fs::remove(p);
+  return bytes;
+}
+
+struct Served {
+  std::unique_ptr<Runtime> rt;
+  std::unique_ptr<GrpcServer> grpc;
+  std::string address;
+  Served(std::unique_ptr<sensor::FrameSource> src, ServerConfig cfg = {}, GrpcServerConfig g = {}, fs::path state = {}) {
+    g.listen = "127.0.0.1:0";
+    rt = std::make_unique<Runtime>(std::move(src), cfg, state);
+    rt->start();
+    grpc = std::make_unique<GrpcServer>(*rt, g);
+    address = grpc->address();
+  }
+  ~Served() {
+    grpc->shutdown();
+    rt->stop();
+  }
+  ClientOptions options(std::string token = {}) const { return {address, std::move(token), 30}; }
+};
+
+std::unique_ptr<sensor::SimSource> sim_source(bool path, bool real_time = true) {
+  sensor::SimSourceConfig c;
+  c.real_time = real_time;
+  return std::make_unique<sensor::SimSource>(car_scenario(path), c);
+}
+
+template <typename F>
+bool eventually(F&& f, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (f()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return f();
+}
+
+}  // namespace
+
+// Register a model from mesh bytes; the simulated path carries the car 40 cm; the client hears it
+// recognised, then moving, each reported pose where the simulator had it at that time.
+TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
+  auto src = sim_source(true);
+  const sim::Simulator& truth = src->simulator();
+  Served s(std::move(src));
+  Client client(s.options());
+  auto stream = client.subscribe();
+  const ModelInfo m = client.register_model_bytes("car", car_ply(), "ply");
+  EXPECT_EQ(m.name, "car");
+  EXPECT_NEAR(m.bounds.size().x(), 0.143, 0.002);  // the shipped toy car is 14.3 cm long (SCENARIOS.md)
+  ASSERT_EQ(client.list_models().size(), 1u);
+
+  Event e;
+  std::vector<Event> got;
+  std::uint64_t last_sequence = 0;
+  while (stream->next(e)) {
+    EXPECT_GT(e.sequence, last_sequence);
+    last_sequence = e.sequence;
+    got.push_back(e);
+    if (e.object.T_table_object.translation().x() > 0.17f || got.size() > 400) break;
+  }
+  ASSERT_FALSE(got.empty()) << (stream->error() ? stream->error()->what() : "");
+  EXPECT_EQ(got.front().kind, EventKind::object_recognised);
+  EXPECT_EQ(got.front().object.model_name, "car");
+  EXPECT_EQ(got.front().object.model_id, m.id);
+  int moved = 0;
+  for (const Event& ev : got) {
+    EXPECT_EQ(ev.object.object_id, got.front().object.object_id) << "one car, one id";
+    EXPECT_NE(ev.kind, EventKind::object_lost);
+    // The event's time is the frame's scenario time (no restart: no offset); the tracker at
+    // 10 cm/s is within 1 cm of the truth (§8.2's 3 mm criterion is for the smoothed, settled
+    // pose; a moving object is reported unsmoothed, with one frame of ICP noise and lag).
+    const Pose T = truth.state_at(ev.time_s).T_table_object[0];
+    EXPECT_LT(translation_distance(T, ev.object.T_table_object), 0.01f) << "event " << ev.sequence << " at t " << ev.time_s;
+    moved += ev.kind == EventKind::object_moved;
+  }
+  EXPECT_GE(moved, 10) << "40 cm in 2 mm steps gives many moves";
+  EXPECT_GT(got.back().object.T_table_object.translation().x(), 0.17f);
+
+  const RuntimeStatus st = client.status();
+  EXPECT_EQ(st.source.description, "sim:server_test");
+  EXPECT_EQ(st.source.status.state, sensor::SourceState::running);
+  EXPECT_GT(st.frames_processed, 30);
+  EXPECT_GT(st.median.total_ms, 0);
+  ASSERT_EQ(st.objects.size(), 1u);
+  EXPECT_EQ(st.subscribers, 1u);
+}
+
+// The Simulation service moves the object; the event follows it.
+TEST(Server, SimulationApiDrivesTheObject) {
+  Served s(sim_source(false));
+  Client client(s.options());
+  client.register_model_bytes("car", car_ply(), "ply");
+  auto stream = client.subscribe(true);
+  Event e;
+  ASSERT_TRUE(stream->next(e));
+  EXPECT_EQ(e.kind, EventKind::object_recognised);
+  EXPECT_LT(translation_distance(e.object.T_table_object, planar_pose(0, 0.05f, 0, 0)), 0.005f);
+  // 1.5 cm steps to x = 9 cm, y = 5 cm: within the tracker's 2 cm crop margin, so each is followed.
+  Pose target;
+  for (int k = 1; k <= 6; ++k) {
+    target = planar_pose(0.015f * static_cast<float>(k), 0.05f, 0, 0.05f * static_cast<float>(k));
+    client.set_object_pose("car", target);
+    std::this_thread::sleep_for(100ms);
+  }
+  bool reached = false;
+  while (!reached && stream->next(e)) {
+    ASSERT_NE(e.kind, EventKind::object_lost);
+    // 3 mm and 2°: the settled (smoothed) pose of a resting object (§8.2's criterion is 3 mm, 5°).
+    reached = translation_distance(e.object.T_table_object, target) < 0.003f && rotation_distance(e.object.T_table_object, target) < 0.035f;
+  }
+  EXPECT_TRUE(reached);
+  client.clear_overrides();
+}
+
+TEST(Server, BadMessagesAreRefusedWithAReasonAndLoseNothing) {
+  ServerConfig cfg;
+  cfg.models.max_mesh_bytes = 400000;
+  Served s(sim_source(false), cfg);
+  Client client(s.options());
+  client.register_model_bytes("car", car_ply(), "ply");
+  auto expect = [&](auto&& call, const std::string& code, const std::string& says) {
+    try {
+      call();
+      ADD_FAILURE() << "accepted; expected " << code << " saying '" << says << "'";
+    } catch (const ClientError& e) {
+      EXPECT_EQ(e.code_name(), code) << e.what();
+      EXPECT_NE(e.message().find(says), std::string::npos) << e.what();
+    }
+  };
+  const std::string ply = car_ply();
+  expect([&] { client.register_model_bytes("", ply, "ply"); }, "INVALID_ARGUMENT", "name");
+  expect([&] { client.register_model_bytes("a b", ply, "ply"); }, "INVALID_ARGUMENT", "name may only");
+  expect([&] { client.register_model_bytes("car", ply, "ply"); }, "ALREADY_EXISTS", "already registered");
+  expect([&] { client.register_model_bytes("x", ply, "gltf"); }, "INVALID_ARGUMENT", "format");
+  expect([&] { client.register_model_bytes("x", "ply\nformat ascii 1.0\nelement vertex 3\n", "ply"); }, "INVALID_ARGUMENT", "does not load");
+  expect([&] { client.register_model_bytes("x", "solid x\nendsolid x\n", "stl"); }, "INVALID_ARGUMENT", "does not load");
+  expect([&] { client.register_model_file("x", "/nonexistent/car.ply"); }, "INVALID_ARGUMENT", "/nonexistent/car.ply");
+  expect([&] { client.register_model_bytes("x", ply, "ply", "mm"); }, "INVALID_ARGUMENT", "across");  // 0.14 mm
+  expect([&] { client.register_model_bytes("x", car_ply(20), "ply"); }, "INVALID_ARGUMENT", "across");  // 2.9 m
+  expect([&] { client.register_model_bytes("x", ply, "ply", "furlong"); }, "INVALID_ARGUMENT", "furlong");  // refused by the client library
+  expect([&] { client.register_model_bytes("x", std::string(500000, 'a'), "ply"); }, "INVALID_ARGUMENT", "limit is 400000");
+  const std::string nan_ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                              "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n0.1 0 0\nnan 0.1 0\n3 0 1 2\n";
+  expect([&] { client.register_model_bytes("x", nan_ply, "ply"); }, "INVALID_ARGUMENT", "does not load");
+  expect([&] { client.set_object_pose("bicycle", Pose::Identity()); }, "NOT_FOUND", "bicycle");
+  expect([&] { client.set_object_pose("car", planar_pose(std::nanf(""), 0, 0, 0)); }, "INVALID_ARGUMENT", "NaN");
+  expect([&] { client.set_object_pose("car", planar_pose(20, 0, 0, 0)); }, "INVALID_ARGUMENT", "10 m");
+  sim::HandPose bad;
+  bad.finger_dir = Eigen::Vector3f::Zero();
+  expect([&] { client.set_hand_pose("right", bad); }, "INVALID_ARGUMENT", "finger_direction");
+  expect([&] { client.set_hand_pose("left", std::nullopt); }, "NOT_FOUND", "left");
+
+  // What the client library does not send: raw messages.
+  auto channel = grpc::CreateChannel(s.address, grpc::InsecureChannelCredentials());
+  {
+    auto stub = v1::Models::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::RegisterModelRequest req;
+    req.set_name("regions");
+    req.set_mesh_data(ply);
+    req.set_format("ply");
+    req.add_regions()->set_name("roof");
+    v1::RegisterModelResponse resp;
+    const grpc::Status st = stub->RegisterModel(&ctx, req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+    EXPECT_NE(st.error_message().find("touch module"), std::string::npos) << st.error_message();
+  }
+  {
+    auto stub = v1::Models::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::RegisterModelRequest req;
+    req.set_name("unit");
+    req.set_mesh_data(ply);
+    req.set_format("ply");
+    req.set_unit(static_cast<v1::LengthUnit>(99));  // a unit from a newer proto
+    v1::RegisterModelResponse resp;
+    const grpc::Status st = stub->RegisterModel(&ctx, req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("99"), std::string::npos) << st.error_message();
+  }
+  {
+    auto stub = v1::Models::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::RegisterModelRequest req;
+    req.set_name("none");
+    v1::RegisterModelResponse resp;
+    EXPECT_EQ(stub->RegisterModel(&ctx, req, &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    auto stub = v1::Simulation::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::SetObjectPoseRequest req;
+    req.set_name("car");
+    req.mutable_t_table_object()->mutable_rotation();  // all zero
+    v1::SimState resp;
+    const grpc::Status st = stub->SetObjectPose(&ctx, req, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("zero quaternion"), std::string::npos) << st.error_message();
+  }
+  for (const bool touches : {true, false}) {
+    auto stub = v1::Events::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::SubscribeRequest req;
+    req.set_touches(touches);
+    auto reader = stub->Subscribe(&ctx, req);
+    v1::Event ev;
+    EXPECT_FALSE(reader->Read(&ev));
+    EXPECT_EQ(reader->Finish().error_code(), touches ? grpc::StatusCode::UNIMPLEMENTED : grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {
+    auto stub = v1::Elements::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::ElementResponse resp;
+    const grpc::Status st = stub->PutElement(&ctx, v1::PutElementRequest(), &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+    EXPECT_NE(st.error_message().find("layout module"), std::string::npos) << st.error_message();
+  }
+  {
+    auto stub = v1::Surface::NewStub(channel);
+    grpc::ClientContext ctx;
+    v1::GetMapResponse resp;
+    const grpc::Status st = stub->GetMap(&ctx, v1::GetMapRequest(), &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+    EXPECT_NE(st.error_message().find("surface module"), std::string::npos) << st.error_message();
+  }
+  // Nothing registered was lost, and the server still serves.
+  const auto models = client.list_models();
+  ASSERT_EQ(models.size(), 1u);
+  EXPECT_EQ(models[0].name, "car");
+  EXPECT_EQ(client.not_served().size(), not_served_rpcs().size());
+}
+
+TEST(Server, TokenIsCheckedOnEveryCall) {
+  GrpcServerConfig g;
+  g.token = "s3cret";
+  Served s(sim_source(false, false), {}, g);
+  for (const std::string token : {"", "wrong", "s3cre"}) {
+    Client c(s.options(token));
+    try {
+      c.list_models();
+      ADD_FAILURE() << "token '" << token << "' let in";
+    } catch (const ClientError& e) {
+      EXPECT_EQ(e.code_name(), "UNAUTHENTICATED");
+    }
+    auto stream = c.subscribe();
+    Event e;
+    EXPECT_FALSE(stream->next(e));
+    ASSERT_TRUE(stream->error());
+    EXPECT_EQ(stream->error()->code_name(), "UNAUTHENTICATED");
+  }
+  Client ok(s.options("s3cret"));
+  EXPECT_NO_THROW(ok.list_models());
+  EXPECT_NO_THROW(ok.status());
+  // Beyond loopback only with a token.
+  EXPECT_TRUE(is_loopback("127.0.0.1:1"));
+  EXPECT_TRUE(is_loopback("localhost:1"));
+  EXPECT_TRUE(is_loopback("[::1]:1"));
+  EXPECT_FALSE(is_loopback("0.0.0.0:1"));
+  EXPECT_FALSE(is_loopback("192.168.1.4:1"));
+  GrpcServerConfig open;
+  open.listen = "0.0.0.0:0";
+  EXPECT_THROW(GrpcServer(*s.rt, open), InputError);
+}
+
+// Twenty clients read as fast as they can; one stops reading. It is dropped with a status, the
+// twenty get every event in order, and the publisher never waited for anyone.
+TEST(Server, SlowClientIsDroppedOthersKeepEveryEventInOrder) {
+  ServerConfig cfg;
+  cfg.events.max_queue = 64;
+  GrpcServerConfig g;
+  g.cancel_dropped_after_s = 60;  // this test reads the slow client's status itself
+  Served s(sim_source(false, true), cfg, g);  // no models: the frames make no events, the test publishes them
+  constexpr int kClients = 20;
+  std::vector<std::atomic<std::uint64_t>> received(kClients);
+  std::vector<std::atomic<bool>> in_order(kClients);
+  std::vector<std::thread> readers;
+  std::atomic<bool> done{false};
+  for (int c = 0; c < kClients; ++c) {
+    in_order[c] = true;
+    readers.emplace_back([&, c] {
+      Client client(s.options());
+      auto stream = client.subscribe();
+      Event e;
+      std::uint64_t expect = 1;
+      while (!done && stream->next(e)) {
+        if (e.sequence != expect) in_order[c] = false;
+        expect = e.sequence + 1;
+        received[c] = e.sequence;
+      }
+    });
+  }
+  // The slow client: subscribes on its own channel (small flow-control window) and never reads.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 16384);
+  auto slow_channel = grpc::CreateCustomChannel(s.address, grpc::InsecureChannelCredentials(), args);
+  auto slow_stub = v1::Events::NewStub(slow_channel);
+  grpc::ClientContext slow_ctx;
+  v1::SubscribeRequest req;
+  req.set_objects(true);
+  auto slow = slow_stub->Subscribe(&slow_ctx, req);
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == kClients + 1; }, 10));
+
+  // Events with a long model name (1 kB each) fill the slow client's buffers quickly. Publish in
+  // batches and let the twenty catch up after each, until the slow one is dropped.
+  std::vector<Event> batch(50);
+  for (auto& e : batch) e.object.model_name = std::string(1000, 'x');
+  std::uint64_t published = 0;
+  int batches = 0;
+  while (s.rt->bus().dropped() == 0 && batches < 2000) {
+    s.rt->bus().publish(batch);
+    published += batch.size();
+    ++batches;
+    ASSERT_TRUE(eventually(
+        [&] {
+          for (auto& r : received)
+            if (r < published) return false;
+          return true;
+        },
+        20))
+        << "a fast client fell behind at " << published;
+  }
+  EXPECT_EQ(s.rt->bus().dropped(), 1u) << "after " << published << " events";
+  EXPECT_EQ(s.rt->bus().subscribers(), static_cast<size_t>(kClients));
+  // The slow client drains what reached it and then hears why it was dropped.
+  v1::Event ev;
+  std::uint64_t slow_got = 0;
+  while (slow->Read(&ev)) ++slow_got;
+  const grpc::Status st = slow->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
+  EXPECT_NE(st.error_message().find("did not keep up"), std::string::npos) << st.error_message();
+  EXPECT_LT(slow_got, published);
+  // The twenty keep receiving after the drop.
+  s.rt->bus().publish(batch);
+  published += batch.size();
+  EXPECT_TRUE(eventually(
+      [&] {
+        for (auto& r : received)
+          if (r < published) return false;
+        return true;
+      },
+      20));
+  for (int c = 0; c < kClients; ++c) EXPECT_TRUE(in_order[c]) << "client " << c;
+  EXPECT_EQ(Client(s.options()).status().subscribers_dropped, 1u);
+  done = true;
+  s.rt->bus().publish(batch);
+  for (auto& t : readers) t.join();
+}
+
+// A client process killed with SIGKILL mid-stream: the server notices, forgets it, serves on.
+TEST(Server, ClientKilledMidStream) {
+  Served s(sim_source(false, true));
+  const std::string port = s.address.substr(s.address.rfind(':') + 1);
+  const std::string address = "127.0.0.1:" + port;
+  std::vector<std::string> argv_s = {FLOWPUT_CLIENT_EXAMPLE, "--address", address, "--events", "0"};
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == 1; }, 20)) << "the example never subscribed";
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFSIGNALED(status));
+  EXPECT_TRUE(eventually([&] { return s.rt->bus().subscribers() == 0; }, 10)) << "the dead client's stream is still open";
+  Client client(s.options());
+  auto stream = client.subscribe();
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == 1; }, 10));
+  Event e;
+  e.kind = EventKind::object_moved;
+  s.rt->bus().publish({e});
+  ASSERT_TRUE(stream->next(e));
+  EXPECT_GT(e.sequence, 0u);
+}
+
+// A recording that ends: status says so, the tracked car is kept, RestartSource plays it again
+// with the same object id and pipeline time still increasing.
+TEST(Server, ReplayEndsAndRestarts) {
+  const fs::path dir = fs::temp_directory_path() / ("flowput_server_replay_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  {
+    const sim::Simulator sim(car_scenario(false, 12));
+    BopSceneWriter w(dir, sim.scene_info());
+    for (int k = 0; k < 12; ++k) w.write(sim.frame(k));
+    w.finish();
+  }
+  sensor::ReplaySourceConfig rc;
+  rc.real_time = true;
+  // The model comes from the state file, so it is there from the first frame.
+  const fs::path state = dir.string() + ".state.json";
+  {
+    ModelRegistry reg(state);
+    ModelRequest r;
+    r.name = "car";
+    r.mesh_data = car_ply();
+    r.format = "ply";
+    reg.add(r);
+  }
+  Served s(std::make_unique<sensor::ReplaySource>(dir, rc), {}, {}, state);
+  Client client(s.options());
+  auto stream = client.subscribe();
+  ASSERT_TRUE(eventually([&] { return client.status().source.status.state == sensor::SourceState::ended; }, 20));
+  RuntimeStatus st = client.status();
+  EXPECT_NE(st.source.status.reason.find("ended"), std::string::npos);
+  ASSERT_EQ(st.objects.size(), 1u) << "the car stays tracked while the source is over";
+  const int id = st.objects[0].object_id;
+  const std::int64_t frames = st.frames_processed;
+  EXPECT_NO_THROW(client.list_models());  // still serving
+  client.restart_source();
+  ASSERT_TRUE(eventually([&] { return client.status().frames_processed > frames + 5; }, 20));
+  ASSERT_TRUE(eventually([&] { return client.status().source.status.state == sensor::SourceState::ended; }, 20));
+  st = client.status();
+  ASSERT_EQ(st.objects.size(), 1u);
+  EXPECT_EQ(st.objects[0].object_id, id);
+  s.rt->bus().close_all("test over");
+  Event e;
+  double last_t = -1;
+  int recognised = 0;
+  while (stream->next(e)) {
+    EXPECT_GT(e.time_s, last_t);
+    last_t = e.time_s;
+    recognised += e.kind == EventKind::object_recognised;
+    EXPECT_NE(e.kind, EventKind::object_lost);
+  }
+  EXPECT_EQ(recognised, 1) << "recognised once; after the restart it is the same tracked car";
+  fs::remove_all(dir);
+  fs::remove_all(state.string() + ".models");
+  fs::remove(state);
+}
+
+// Models survive a restart of the server through the state file; a broken state file is an error
+// naming it, not a silent empty start.
+TEST(Server, StateFileKeepsModels) {
+  const fs::path state = fs::temp_directory_path() / ("flowput_server_state_" + std::to_string(::getpid()) + ".json");
+  fs::remove(state);
+  int id = 0;
+  {
+    Served s(sim_source(false, false), {}, {}, state);
+    id = Client(s.options()).register_model_bytes("car", car_ply(), "ply").id;
+  }
+  {
+    Served s(sim_source(false, true), {}, {}, state);
+    Client client(s.options());
+    const auto models = client.list_models();
+    ASSERT_EQ(models.size(), 1u);
+    EXPECT_EQ(models[0].id, id);
+    EXPECT_EQ(models[0].name, "car");
+    // And perception has it: the static car is recognised without registering again.
+    auto stream = client.subscribe(true);
+    Event e;
+    ASSERT_TRUE(stream->next(e));
+    EXPECT_EQ(e.object.model_name, "car");
+  }
+  std::ofstream(state) << "{\"format_version\": 1, \"models\": [{\"id\": 1}]}";
+  try {
+    ModelRegistry broken(state);
+    ADD_FAILURE() << "a broken state file was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(state.string()), std::string::npos) << e.what();
+  }
+  fs::remove_all(state.string() + ".models");
+  fs::remove(state);
+}
+
+namespace {
+// A source whose frames stop and come back (a camera unplugged and plugged in again).
+class GatedSource final : public sensor::FrameSource {
+ public:
+  explicit GatedSource(std::unique_ptr<sensor::SimSource> s) : inner_(std::move(s)) {}
+  bool next(sensor::SensorFrame& out) override {
+    if (paused) {
+      std::this_thread::sleep_for(10ms);
+      return false;
+    }
+    return inner_->next(out);
+  }
+  void restart() override { inner_->restart(); }
+  sensor::SourceStatus status() const override { return inner_->status(); }
+  std::string describe() const override { return "gated:" + inner_->describe(); }
+  double frame_rate_hz() const override { return inner_->frame_rate_hz(); }
+  std::atomic<bool> paused{false};
+
+ private:
+  std::unique_ptr<sensor::SimSource> inner_;
+};
+}  // namespace
+
+TEST(Server, FramesStopAndComeBack) {
+  auto gated = std::make_unique<GatedSource>(sim_source(false, true));
+  GatedSource* gate = gated.get();
+  ServerConfig cfg;
+  cfg.stall_after_s = 0.3;
+  Served s(std::move(gated), cfg);
+  Client client(s.options());
+  client.register_model_bytes("car", car_ply(), "ply");
+  ASSERT_TRUE(eventually([&] { return client.status().objects.size() == 1; }, 20));
+  gate->paused = true;
+  ASSERT_TRUE(eventually([&] { return client.status().source.stalled; }, 10));
+  // The rate counts the frames of the last second: it falls to 0 a second after the last one.
+  EXPECT_TRUE(eventually([&] { return client.status().frame_rate_hz == 0; }, 5));
+  RuntimeStatus st = client.status();
+  EXPECT_TRUE(st.source.stalled);
+  EXPECT_EQ(st.objects.size(), 1u) << "tracked state is kept while frames are away";
+  const std::int64_t frames = st.frames_processed;
+  EXPECT_NO_THROW(client.list_models());
+  gate->paused = false;
+  ASSERT_TRUE(eventually([&] { return client.status().frames_processed > frames + 3; }, 10));
+  st = client.status();
+  EXPECT_FALSE(st.source.stalled);
+  EXPECT_EQ(st.objects.size(), 1u);
+}
+
+#ifdef FLOWPUT_PYTHON3
+// The Python client, generated from the same proto, against the real server: it registers the
+// car by path and prints its recognition.
+TEST(Server, PythonClientExample) {
+  Served s(sim_source(false, true));
+  const fs::path ply = fs::temp_directory_path() / ("flowput_server_py_car_" + std::to_string(::getpid()) + ".ply");
+  std::ofstream(ply, std::ios::binary) << car_ply();
+  const fs::path out = ply.string() + ".out";
+  const std::string cmd = std::string(FLOWPUT_PYTHON3) + " " + FLOWPUT_PYTHON_DIR + "/client_example.py --address " + s.address +
+                          " --model car=" + ply.string() + " --events 1 > " + out.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string text = read_bytes(out);
+  EXPECT_EQ(rc, 0) << text;
+  EXPECT_NE(text.find("registered model 1 'car'"), std::string::npos) << text;
+  EXPECT_NE(text.find("object_recognised"), std::string::npos) << text;
+  EXPECT_NE(text.find("(car)"), std::string::npos) << text;
+  fs::remove(ply);
+  fs::remove(out);
+}
+#endif
