@@ -58,16 +58,17 @@ int main() {
   GrpcServerConfig g;
   g.listen = "127.0.0.1:0";
   GrpcServer grpc(rt, g);
-  Client(ClientOptions{grpc.address()}).register_model_bytes("car", car_ply(), "ply");
+  const ClientOptions copt{grpc.address(), "", 30};
+  Client(copt).register_model_bytes("car", car_ply(), "ply");
 
   // 1. Latency with the pipeline running.
-  std::vector<std::vector<double>> above(kClients), total(kClients), delivery(kClients);
+  std::vector<std::vector<double>> total(kClients), delivery(kClients);
   std::vector<std::atomic<std::uint64_t>> received(kClients);
   std::atomic<bool> measuring{true};
   std::vector<std::thread> readers;
   for (int c = 0; c < kClients; ++c)
     readers.emplace_back([&, c] {
-      Client client(ClientOptions{grpc.address()});
+      Client client(copt);
       auto stream = client.subscribe();
       Event e;
       while (stream->next(e)) {
@@ -82,6 +83,7 @@ int main() {
   while (rt.bus().subscribers() < kClients) std::this_thread::sleep_for(10ms);
   std::this_thread::sleep_for(std::chrono::seconds(12));
   measuring = false;
+  std::this_thread::sleep_for(200ms);  // readers finish the event they hold
   const RuntimeStatus st = rt.status();
   std::vector<double> all_total, all_delivery;
   for (int c = 0; c < kClients; ++c) {
@@ -99,7 +101,7 @@ int main() {
     e.object.model_name = "car";
   }
   const std::uint64_t start_seq = rt.bus().published();
-  const std::uint64_t n = 200000;
+  const std::uint64_t n = 30000;
   const auto t0 = std::chrono::steady_clock::now();
   std::uint64_t sent = 0;
   while (sent < n) {

@@ -43,19 +43,21 @@ size_t Subscription::queued() const {
   return queue_.size();
 }
 
-bool Subscription::push(const Event& e) {
-  std::lock_guard lock(mutex_);
-  if (state_ != State::open) return true;
-  if (queue_.size() >= max_queue_) {
-    state_ = State::dropped;
-    reason_ = "dropped: the client did not keep up (" + std::to_string(max_queue_) + " events waiting for it)";
-    queue_.clear();
-    cv_.notify_all();
-    return false;
+bool Subscription::push(const std::vector<Event>& events) {
+  {
+    std::lock_guard lock(mutex_);
+    if (state_ != State::open) return true;
+    if (queue_.size() + events.size() > max_queue_) {
+      state_ = State::dropped;
+      reason_ = "dropped: the client did not keep up (" + std::to_string(max_queue_) + " events waiting for it)";
+      queue_.clear();
+    } else {
+      queue_.insert(queue_.end(), events.begin(), events.end());
+    }
   }
-  queue_.push_back(e);
+  // One wake-up per batch, outside the lock (the consumer does not wake into a held mutex).
   cv_.notify_all();
-  return true;
+  return state() != State::dropped;
 }
 
 void Subscription::end(State s, std::string reason) {
@@ -69,7 +71,7 @@ void Subscription::end(State s, std::string reason) {
 std::shared_ptr<Subscription> EventBus::subscribe(const std::vector<Event>& initial) {
   auto s = std::shared_ptr<Subscription>(new Subscription(std::max<size_t>(cfg_.max_queue, initial.size() + 1)));
   std::lock_guard lock(mutex_);
-  for (const Event& e : initial) s->push(e);
+  if (!initial.empty()) s->push(initial);
   subs_.push_back(s);
   return s;
 }
@@ -90,11 +92,10 @@ void EventBus::publish(std::vector<Event> events) {
   }
   // Subscribers that are dropped here leave the list; their consumer still holds them and sees why.
   std::erase_if(subs_, [&](const std::shared_ptr<Subscription>& s) {
-    for (const Event& e : events)
-      if (!s->push(e)) {
-        ++dropped_;
-        return true;
-      }
+    if (!s->push(events)) {
+      ++dropped_;
+      return true;
+    }
     return s->state() != Subscription::State::open;
   });
 }

@@ -37,7 +37,8 @@ class Subscription {
  private:
   friend class EventBus;
   explicit Subscription(size_t max_queue) : max_queue_(max_queue) {}
-  bool push(const Event& e);  // false: the queue was full, now dropped
+  // Queues the events with one wake-up of the consumer; false: the queue was full, now dropped.
+  bool push(const std::vector<Event>& events);
   void end(State s, std::string reason);
 
   const size_t max_queue_;

@@ -169,6 +169,8 @@ class EventsService final : public v1::Events::Service {
       const Subscription::State st = sub.wait(batch, std::chrono::milliseconds(100));
       for (const Event& e : batch) {
         to_proto(e, msg);
+        // (WriteOptions::set_buffer_hint for all but the last of a batch left the batch unsent
+        // in gRPC 1.51 here; one Write per event it is.)
         if (!writer->Write(msg)) return Status(StatusCode::CANCELLED, "the client went away");
       }
       if (st == Subscription::State::dropped) return Status(StatusCode::RESOURCE_EXHAUSTED, sub.reason());
