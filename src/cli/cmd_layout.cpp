@@ -40,22 +40,6 @@ const char* kUsage =
     "name or obj_id) plus an optional offset. Everything raised more than 1 cm above the table is an\n"
     "obstacle (tangibles and 3D clutter are never covered).\n";
 
-std::vector<float> floats(const std::string& text, const std::string& flag, size_t n) {
-  std::vector<float> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stof(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw UsageError(flag + " expects numbers, got '" + text + "'");
-    }
-  }
-  if (v.size() != n) throw UsageError(flag + " expects " + std::to_string(n) + " comma-separated numbers, got '" + text + "'");
-  return v;
-}
 
 float num(const nlohmann::json& j, const std::string& where) {
   if (!j.is_number()) throw InputError(where, "expected a number");
@@ -185,8 +169,8 @@ int run_layout(const std::vector<std::string>& args) {
     else if (a == "--elements") elements_file = value("--elements");
     else if (a == "--out") out = value("--out");
     else if (a == "--png") png = value("--png");
-    else if (a == "--area") area = floats(value("--area"), "--area", 4);
-    else if (a == "--cell") cell = floats(value("--cell"), "--cell", 1)[0];
+    else if (a == "--area") area = parse_floats(value("--area"), "--area", 4);
+    else if (a == "--cell") cell = parse_floats(value("--cell"), "--cell", 1)[0];
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;

@@ -27,22 +27,6 @@ const char* kUsage =
     "The table frame is the scene's (flowput_scene.json); a scene without one gets the table plane\n"
     "fitted to frame 0. Prints the share of seen cells and P's quartiles.\n";
 
-std::vector<float> parse_floats(const std::string& text, const std::string& flag, size_t n) {
-  std::vector<float> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stof(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw UsageError(flag + " expects numbers, got '" + text + "'");
-    }
-  }
-  if (v.size() != n) throw UsageError(flag + " expects " + std::to_string(n) + " comma-separated numbers, got '" + text + "'");
-  return v;
-}
 
 int run_projectability(const std::vector<std::string>& args) {
   std::string dir, png;

@@ -72,22 +72,6 @@ std::string surface_type(const TouchContactGt& c) {
   return std::abs(c.normal_table.y()) >= std::abs(c.normal_table.x()) ? "side (frontal)" : "side (lateral)";
 }
 
-std::vector<float> numbers(const std::string& text, size_t n, const std::string& flag) {
-  std::vector<float> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stof(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw UsageError(flag + " expects numbers, got '" + item + "'");
-    }
-  }
-  if (v.size() != n) throw UsageError(flag + " expects " + std::to_string(n) + " comma-separated numbers, got '" + text + "'");
-  return v;
-}
 
 }  // namespace
 
@@ -323,7 +307,7 @@ int run_regions(const std::vector<std::string>& args) {
     return set.regions.back();
   };
   for (const auto& [n, text] : boxes) {
-    const auto v = numbers(text, 6, "--box " + n);
+    const auto v = parse_floats(text, "--box " + n, 6);
     Aabb box;
     box.min = Eigen::Vector3f(v[0], v[1], v[2]) * scale;
     box.max = Eigen::Vector3f(v[3], v[4], v[5]) * scale;
@@ -331,7 +315,7 @@ int run_regions(const std::vector<std::string>& args) {
     region(n).boxes.push_back(box);
   }
   for (const auto& [n, text] : spheres) {
-    const auto v = numbers(text, 4, "--sphere " + n);
+    const auto v = parse_floats(text, "--sphere " + n, 4);
     if (!(v[3] > 0)) throw UsageError("--sphere " + n + ": the radius must be positive");
     region(n).spheres.push_back({Eigen::Vector3f(v[0], v[1], v[2]) * scale, v[3] * scale});
   }

@@ -22,6 +22,8 @@ struct UsageError : std::runtime_error {
 };
 
 int parse_int(const std::string& text, const std::string& flag, long long lo, long long hi);
+// "a,b,c": exactly n comma-separated numbers for `flag`; throws UsageError naming the flag.
+std::vector<float> parse_floats(const std::string& text, const std::string& flag, size_t n);
 
 using CommandFn = int (*)(const std::vector<std::string>& args);
 

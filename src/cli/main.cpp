@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <exception>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,23 @@ int parse_int(const std::string& text, const std::string& flag, long long lo, lo
   if (used != text.size() || text.empty()) throw UsageError(flag + " expects an integer, got '" + text + "'");
   if (v < lo || v > hi) throw UsageError(flag + " must be in " + std::to_string(lo) + ".." + std::to_string(hi));
   return static_cast<int>(v);
+}
+
+std::vector<float> parse_floats(const std::string& text, const std::string& flag, size_t n) {
+  std::vector<float> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    size_t used = 0;
+    try {
+      v.push_back(std::stof(item, &used));
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size()) throw UsageError(flag + " expects numbers, got '" + text + "'");
+  }
+  if (v.size() != n) throw UsageError(flag + " expects " + std::to_string(n) + " comma-separated numbers, got '" + text + "'");
+  return v;
 }
 
 }  // namespace flowput::cli
