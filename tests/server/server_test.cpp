@@ -441,9 +441,12 @@ TEST(Server, ReplayEndsAndRestarts) {
   const fs::path dir = fs::temp_directory_path() / ("flowput_server_replay_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   {
-    const sim::Simulator sim(car_scenario(false, 12));
+    // 45 frames (1.5 s at 30 Hz): under load the frame thread may see its first frame before the
+    // model from the state file reaches it, and a rejected cluster is retried 0.5 s later; 12
+    // frames (0.4 s) left no room for that retry and made the test flaky on a busy CI machine.
+    const sim::Simulator sim(car_scenario(false, 45));
     BopSceneWriter w(dir, sim.scene_info());
-    for (int k = 0; k < 12; ++k) w.write(sim.frame(k));
+    for (int k = 0; k < 45; ++k) w.write(sim.frame(k));
     w.finish();
   }
   sensor::ReplaySourceConfig rc;
