@@ -459,6 +459,28 @@ template <typename T>
 void fit(Image<T>& img, int w, int h) {
   if (img.width != w || img.height != h) img = Image<T>(w, h);
 }
+// Projector light arriving at table point p with normal n: a gain per channel (0 where the
+// projector does not reach p or its own view hits something nearer first: a shadow).
+// frame() and view() light the scene with it.
+Eigen::Vector3f projector_light(const RenderCamera& projector, const Pose& T_projector_world, const RenderCamera& shadow_camera,
+                                const DepthImage& shadow_depth, const ColorImage& image, float brightness,
+                                const Eigen::Vector3f& p, const Eigen::Vector3f& n) {
+  const Eigen::Vector3f q = T_projector_world * p;
+  const auto uv = projector.model.project(q.cast<double>());
+  if (!uv || uv->x() < -0.5 || uv->y() < -0.5 || uv->x() >= projector.model.width - 0.5 || uv->y() >= projector.model.height - 0.5)
+    return Eigen::Vector3f::Zero();
+  if (const auto suv = shadow_camera.model.project(q.cast<double>())) {
+    const int sx = std::clamp(static_cast<int>(std::lround(suv->x())), 0, shadow_depth.width - 1);
+    const int sy = std::clamp(static_cast<int>(std::lround(suv->y())), 0, shadow_depth.height - 1);
+    const float sz = shadow_depth.at(sx, sy);
+    if (sz > 0 && q.z() > sz + 0.01f) return Eigen::Vector3f::Zero();
+  }
+  const Rgb8 px = image.at(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y())));
+  const Eigen::Vector3f centre = projector.T_world_camera.translation();
+  const float gain = brightness * std::max(0.0f, n.dot((centre - p).normalized())) * 0.9f / 255.0f;
+  return gain * Eigen::Vector3f(px.r, px.g, px.b);
+}
+
 }  // namespace
 
 void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) const {
@@ -506,7 +528,6 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
   const bool projecting = !impl_->projector_image.empty();
   if (projecting) render_over(impl_->shadow_camera, impl_->shadow_background, scene, shadow);
   const Pose T_projector_world = projector_.T_world_camera.inverse();
-  const Eigen::Vector3f proj_centre = projector_.T_world_camera.translation();
   fit(f.rgb, W, H);
   fit(f.ir, W, H);
   fit(f.hand_mask, W, H);
@@ -556,28 +577,9 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
       float light = 0.55f + 0.3f * std::max(0.0f, n.z());
       float pr = 0, pg = 0, pb = 0;
       if (projecting) {
-        const Eigen::Vector3f p = c + R * (camera_.rays[i] * z);
-        const Eigen::Vector3f q = T_projector_world * p;
-        const auto uv = projector_.model.project(q.cast<double>());
-        if (uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() < projector_.model.width - 0.5 && uv->y() < projector_.model.height - 0.5) {
-          // Shadowed where the projector's own view hits something nearer first.
-          const auto suv = impl_->shadow_camera.model.project(q.cast<double>());
-          bool lit = true;
-          if (suv) {
-            const int sx = std::clamp(static_cast<int>(std::lround(suv->x())), 0, shadow.depth.width - 1);
-            const int sy = std::clamp(static_cast<int>(std::lround(suv->y())), 0, shadow.depth.height - 1);
-            const float sz = shadow.depth.at(sx, sy);
-            lit = sz <= 0 || q.z() <= sz + 0.01f;
-          }
-          if (lit) {
-            const Rgb8 px = impl_->projector_image.at(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y())));
-            const float cosl = std::max(0.0f, n.dot((proj_centre - p).normalized()));
-            const float gain = sc.projector.brightness * cosl * 0.9f;
-            pr = gain * px.r / 255.0f;
-            pg = gain * px.g / 255.0f;
-            pb = gain * px.b / 255.0f;
-          }
-        }
+        const Eigen::Vector3f l = projector_light(projector_, T_projector_world, impl_->shadow_camera, shadow.depth, impl_->projector_image,
+                                                  sc.projector.brightness, c + R * (camera_.rays[i] * z), n);
+        pr = l.x(), pg = l.y(), pb = l.z();
       }
       auto channel = [&](std::uint8_t a, float extra) {
         gi = (gi + g_step) & (gauss.size() - 1);
@@ -659,7 +661,6 @@ ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera,
   const bool projecting = !impl_->projector_image.empty();
   if (projecting) render_over(impl_->shadow_camera, impl_->shadow_background, moving, shadow);
   const Pose T_projector_world = projector_.T_world_camera.inverse();
-  const Eigen::Vector3f proj_centre = projector_.T_world_camera.translation();
   const Eigen::Vector3f c = T_table_camera.translation();
   const Eigen::Matrix3f R = T_table_camera.linear();
   ColorImage out(model.width, model.height);
@@ -680,23 +681,9 @@ ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera,
     const float light = 0.55f + 0.3f * std::max(0.0f, n.z());
     float pr = 0, pg = 0, pb = 0;
     if (projecting) {
-      const Eigen::Vector3f q = T_projector_world * p;
-      const auto uv = projector_.model.project(q.cast<double>());
-      if (uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() < projector_.model.width - 0.5 && uv->y() < projector_.model.height - 0.5) {
-        const auto suv = impl_->shadow_camera.model.project(q.cast<double>());
-        bool lit = true;
-        if (suv) {
-          const int sx = std::clamp(static_cast<int>(std::lround(suv->x())), 0, shadow.depth.width - 1);
-          const int sy = std::clamp(static_cast<int>(std::lround(suv->y())), 0, shadow.depth.height - 1);
-          const float sz = shadow.depth.at(sx, sy);
-          lit = sz <= 0 || q.z() <= sz + 0.01f;
-        }
-        if (lit) {
-          const Rgb8 px = impl_->projector_image.at(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y())));
-          const float gain = sc.projector.brightness * std::max(0.0f, n.dot((proj_centre - p).normalized())) * 0.9f;
-          pr = gain * px.r / 255.0f, pg = gain * px.g / 255.0f, pb = gain * px.b / 255.0f;
-        }
-      }
+      const Eigen::Vector3f l = projector_light(projector_, T_projector_world, impl_->shadow_camera, shadow.depth, impl_->projector_image,
+                                                sc.projector.brightness, p, n);
+      pr = l.x(), pg = l.y(), pb = l.z();
     }
     auto channel = [&](std::uint8_t a, float extra) { return static_cast<std::uint8_t>(std::clamp(a * (light + extra), 0.0f, 255.0f)); };
     out.data[i] = {channel(albedo.r, pr), channel(albedo.g, pg), channel(albedo.b, pb)};
