@@ -4,7 +4,7 @@ generates from the same proto into build/python/flowput/v1 (the build copies thi
     from flowput_client import FlowPut
     fp = FlowPut("127.0.0.1:50151", token=None)
     fp.register_model_file("car", "/path/car.ply", unit="mm")
-    for event in fp.events():            # flowput.v1.Event messages
+    for event in fp.events(touches=True):  # flowput.v1.Event messages
         print(event.WhichOneof("kind"), event.sequence)
 
 Errors are grpc.RpcError with .code() and .details() (the server's reason).
@@ -31,12 +31,15 @@ class FlowPut:
     def _call(self, rpc, request):
         return rpc(request, metadata=self.metadata, timeout=self.timeout)
 
-    def register_model_file(self, name, path, unit="m", symmetric=False):
-        req = models_pb2.RegisterModelRequest(name=name, mesh_path=path, unit=UNITS[unit], symmetric=symmetric)
+    def register_model_file(self, name, path, unit="m", symmetric=False, regions_json=""):
+        """regions_json: a touch region file's text (docs/TOUCH.md), "" for none."""
+        req = models_pb2.RegisterModelRequest(name=name, mesh_path=path, unit=UNITS[unit], symmetric=symmetric,
+                                              regions_json=regions_json)
         return self._call(self.models.RegisterModel, req).model
 
-    def register_model_bytes(self, name, data, fmt, unit="m", symmetric=False):
-        req = models_pb2.RegisterModelRequest(name=name, mesh_data=data, format=fmt, unit=UNITS[unit], symmetric=symmetric)
+    def register_model_bytes(self, name, data, fmt, unit="m", symmetric=False, regions_json=""):
+        req = models_pb2.RegisterModelRequest(name=name, mesh_data=data, format=fmt, unit=UNITS[unit], symmetric=symmetric,
+                                              regions_json=regions_json)
         return self._call(self.models.RegisterModel, req).model
 
     def list_models(self):
@@ -48,9 +51,11 @@ class FlowPut:
     def restart_source(self):
         return self._call(self.status_stub.RestartSource, status_pb2.RestartSourceRequest()).source
 
-    def events(self, initial_state=True):
-        """The event stream (an iterator of flowput.v1.Event; cancel() it to stop)."""
-        req = events_pb2.SubscribeRequest(objects=True, initial_state=initial_state)
+    def events(self, initial_state=True, objects=True, touches=False):
+        """The event stream (an iterator of flowput.v1.Event; cancel() it to stop). Touch events have
+        kind "touch": e.touch.phase (events_pb2.TouchEvent.DOWN / MOVE / UP), touch_id, object_id
+        (0 = the table), region, point_table, point_object, normal_table."""
+        req = events_pb2.SubscribeRequest(objects=objects, touches=touches, initial_state=initial_state)
         return self.events_stub.Subscribe(req, metadata=self.metadata)
 
     def set_object_pose(self, name, x, y, yaw=0.0, z=0.0):

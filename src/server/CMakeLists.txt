@@ -35,7 +35,7 @@ target_link_libraries(flowput_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER sources EXCLUDE REGEX ".*/client\\.cpp$")
 flowput_module(server SOURCES ${sources}
-  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception
+  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception flowput::touch
   PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads)
 
 # The client library: plain C++ in its header, gRPC inside.

@@ -51,10 +51,11 @@ void check(const grpc::Status& s) {
 
 class GrpcEventStream final : public EventStream {
  public:
-  GrpcEventStream(v1::Events::Stub& stub, const std::string& token, bool initial_state) {
+  GrpcEventStream(v1::Events::Stub& stub, const std::string& token, bool initial_state, bool objects, bool touches) {
     if (!token.empty()) ctx_.AddMetadata("authorization", "Bearer " + token);
     v1::SubscribeRequest req;
-    req.set_objects(true);
+    req.set_objects(objects);
+    req.set_touches(touches);
     req.set_initial_state(initial_state);
     reader_ = stub.Subscribe(&ctx_, req);
   }
@@ -118,7 +119,8 @@ Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>()) {
 
 Client::~Client() = default;
 
-ModelInfo Client::register_model_file(const std::string& name, const std::string& path, const std::string& unit, bool symmetric) {
+ModelInfo Client::register_model_file(const std::string& name, const std::string& path, const std::string& unit, bool symmetric,
+                                      const std::string& regions_json) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::RegisterModelRequest req;
@@ -126,13 +128,14 @@ ModelInfo Client::register_model_file(const std::string& name, const std::string
   req.set_mesh_path(path);
   req.set_unit(unit_of(unit));
   req.set_symmetric(symmetric);
+  req.set_regions_json(regions_json);
   v1::RegisterModelResponse resp;
   check(impl_->models->RegisterModel(&ctx, req, &resp));
   return from_proto(resp.model());
 }
 
 ModelInfo Client::register_model_bytes(const std::string& name, const std::string& bytes, const std::string& format, const std::string& unit,
-                                       bool symmetric) {
+                                       bool symmetric, const std::string& regions_json) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::RegisterModelRequest req;
@@ -141,6 +144,7 @@ ModelInfo Client::register_model_bytes(const std::string& name, const std::strin
   req.set_format(format);
   req.set_unit(unit_of(unit));
   req.set_symmetric(symmetric);
+  req.set_regions_json(regions_json);
   v1::RegisterModelResponse resp;
   check(impl_->models->RegisterModel(&ctx, req, &resp));
   return from_proto(resp.model());
@@ -156,8 +160,8 @@ std::vector<ModelInfo> Client::list_models() {
   return out;
 }
 
-std::unique_ptr<EventStream> Client::subscribe(bool initial_state) {
-  return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state);
+std::unique_ptr<EventStream> Client::subscribe(bool initial_state, bool objects, bool touches) {
+  return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state, objects, touches);
 }
 
 RuntimeStatus Client::status() {

@@ -56,13 +56,15 @@ class Client {
   explicit Client(ClientOptions options = {});
   ~Client();
 
+  // regions_json: a touch region file's text (docs/TOUCH.md), empty for none.
   ModelInfo register_model_file(const std::string& name, const std::string& path_on_server, const std::string& unit = "m",
-                                bool symmetric = false);
+                                bool symmetric = false, const std::string& regions_json = {});
   ModelInfo register_model_bytes(const std::string& name, const std::string& mesh_bytes, const std::string& format,
-                                 const std::string& unit = "m", bool symmetric = false);
+                                 const std::string& unit = "m", bool symmetric = false, const std::string& regions_json = {});
   std::vector<ModelInfo> list_models();
 
-  std::unique_ptr<EventStream> subscribe(bool initial_state = false);
+  // Object events and/or touch events (EventKind::touch, Event::touch).
+  std::unique_ptr<EventStream> subscribe(bool initial_state = false, bool objects = true, bool touches = false);
 
   RuntimeStatus status();
   std::vector<std::string> not_served();

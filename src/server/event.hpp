@@ -2,6 +2,7 @@
 // The events the running system publishes, as plain values (the gRPC layer turns them into
 // flowput.v1.Event). Table frame, metres, radians, seconds.
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "core/pose.hpp"
@@ -19,8 +20,33 @@ struct ObjectInfo {
   bool ambiguous = false;
 };
 
-enum class EventKind { object_recognised, object_moved, object_lost };
+// One finger's contact (§4.4), from the touch module's tracker (touch/touch_tracker.hpp).
+enum class TouchPhase { down, move, up };
+const char* to_string(TouchPhase p);
+
+struct TouchInfo {
+  TouchPhase phase = TouchPhase::down;
+  int touch_id = 0;                     // stable from down to up
+  int body_id = 0;                      // the hand/arm it belongs to (stable while that body is seen)
+  Eigen::Vector3f point_table = Eigen::Vector3f::Zero();   // smoothed contact point, table frame
+  int object_id = 0;                    // the touched tracked object, 0 = the table
+  int model_id = 0;                     // its ModelRegistry id, 0 = the table
+  std::string model_name;               // empty on the table
+  Eigen::Vector3f point_object = Eigen::Vector3f::Zero();  // smoothed, object frame (= point_table on the table)
+  Eigen::Vector3f normal_table = Eigen::Vector3f::UnitZ(); // surface normal at the contact
+  std::string region;                   // the touched region's name, empty = none
+  bool has_finger = false;              // the finger's direction was measured (the arm is visible)
+  Eigen::Vector3f finger_tip = Eigen::Vector3f::Zero();    // table frame
+  Eigen::Vector3f finger_dir = Eigen::Vector3f::Zero();    // unit, base -> tip
+  // The UI element under the touch and the touch in its content image's pixels (x right, y down
+  // from the top-left pixel's centre). Filled by the element layer; empty / nullopt without one.
+  std::string element_id;
+  std::optional<Eigen::Vector2f> element_pixel;
+};
+
+enum class EventKind { object_recognised, object_moved, object_lost, touch };
 const char* to_string(EventKind k);
+bool is_touch(EventKind k);
 
 struct Event {
   std::uint64_t sequence = 0;           // set by EventBus::publish: 1, 2, 3, ...; 0 for a subscriber's initial state
@@ -29,8 +55,9 @@ struct Event {
   std::int64_t frame_arrival_unix_ns = 0;  // system clock, when the frame came from the source
   std::int64_t publish_unix_ns = 0;        // system clock, set by EventBus::publish
   EventKind kind = EventKind::object_moved;
-  ObjectInfo object;
+  ObjectInfo object;                    // object events
   std::string reason;                   // object_lost: why
+  TouchInfo touch;                      // kind == touch
 };
 
 std::int64_t unix_now_ns();

@@ -9,6 +9,18 @@ const char* to_string(EventKind k) {
     case EventKind::object_recognised: return "object_recognised";
     case EventKind::object_moved: return "object_moved";
     case EventKind::object_lost: return "object_lost";
+    case EventKind::touch: return "touch";
+  }
+  return "?";
+}
+
+bool is_touch(EventKind k) { return k == EventKind::touch; }
+
+const char* to_string(TouchPhase p) {
+  switch (p) {
+    case TouchPhase::down: return "down";
+    case TouchPhase::move: return "move";
+    case TouchPhase::up: return "up";
   }
   return "?";
 }

@@ -44,9 +44,7 @@ std::vector<std::string> not_served_rpcs() {
           "ObjectContent/ClearObjectContent: " + render,
           "Surface/SetWeights: " + surface,
           "Surface/SetUserMask: " + surface,
-          "Surface/GetMap: " + surface,
-          "Models/RegisterModel with regions: the touch module (touch regions) is not in this server yet",
-          "Events/Subscribe with touches: the touch module (touch events) is not in this server yet"};
+          "Surface/GetMap: " + surface};
 }
 
 namespace {
@@ -109,7 +107,9 @@ class ModelsService final : public v1::Models::Service {
       r.format = req->format();
       r.unit = unit_name(req->unit());
       r.symmetric = req->symmetric();
-      r.touch_regions = static_cast<size_t>(req->regions_size());
+      r.regions_json = req->regions_json();
+      for (int i = 0; i < req->regions_size(); ++i)
+        r.regions.push_back(from_proto(req->regions(i), "model '" + r.name + "': regions[" + std::to_string(i) + "]"));
       *resp->mutable_model() = to_proto(rt_.register_model(r));
       return Status::OK;
     });
@@ -143,15 +143,14 @@ class EventsService final : public v1::Events::Service {
   EventsService(Runtime& rt, std::string token, StreamWatch& watch) : rt_(rt), token_(std::move(token)), watch_(watch) {}
   Status Subscribe(ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<v1::Event>* writer) override {
     return guarded(token_, ctx, [&]() -> Status {
-      if (req->touches()) return unimplemented("Events/Subscribe with touches");
-      if (!req->objects()) return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects (touches are not served yet)");
+      if (!req->objects() && !req->touches()) return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches or both");
       const auto sub = rt_.subscribe(req->initial_state());
       std::list<StreamWatch::Entry>::iterator entry;
       {
         std::lock_guard lock(watch_.mutex);
         entry = watch_.entries.insert(watch_.entries.end(), {ctx, sub, std::nullopt});
       }
-      const Status st = stream(ctx, *sub, writer);
+      const Status st = stream(ctx, *sub, writer, req->objects(), req->touches());
       rt_.unsubscribe(sub);
       std::lock_guard lock(watch_.mutex);
       watch_.entries.erase(entry);
@@ -160,7 +159,8 @@ class EventsService final : public v1::Events::Service {
   }
 
  private:
-  Status stream(ServerContext* ctx, Subscription& sub, grpc::ServerWriter<v1::Event>* writer) {
+  // The events of the kinds asked for (the bus carries all; a subscriber's queue holds them all).
+  Status stream(ServerContext* ctx, Subscription& sub, grpc::ServerWriter<v1::Event>* writer, bool objects, bool touches) {
     std::vector<Event> batch;
     v1::Event msg;
     while (true) {
@@ -168,6 +168,7 @@ class EventsService final : public v1::Events::Service {
       batch.clear();
       const Subscription::State st = sub.wait(batch, std::chrono::milliseconds(100));
       for (const Event& e : batch) {
+        if (!(is_touch(e.kind) ? touches : objects)) continue;
         to_proto(e, msg);
         // (WriteOptions::set_buffer_hint for all but the last of a batch left the batch unsent
         // in gRPC 1.51 here; one Write per event it is.)

@@ -2,9 +2,10 @@
 // The gRPC API (proto/flowput/v1/*.proto) served over a Runtime. The generated code stays inside
 // grpc_server.cpp: this header is light.
 //
-// Served: Models (RegisterModel, ListModels), Events (Subscribe, objects), Status (GetStatus,
+// Served: Models (RegisterModel with touch regions, ListModels), Events (Subscribe: objects,
+// touches), Status (GetStatus,
 // RestartSource), Simulation (with a sim: source). Answered UNIMPLEMENTED with the missing module
-// named: Elements, ObjectContent, Surface, touch regions and touch events (not_served_rpcs()).
+// named: Elements, ObjectContent, Surface (not_served_rpcs()).
 //
 // Security: listens on loopback unless told otherwise; any other address needs a token, which
 // every call must then carry as metadata "authorization: Bearer <token>" (UNAUTHENTICATED

@@ -64,6 +64,7 @@ ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_fi
       r.name = m.at("name").get<std::string>();
       r.unit = m.at("unit").get<std::string>();
       r.symmetric = m.at("symmetric").get<bool>();
+      if (m.contains("regions")) r.regions_json = m.at("regions").dump();
       const std::string file = m.at("file").get<std::string>();
       r.mesh_path = (models_dir(state_file_) / file).string();
       LoadedModel lm;
@@ -131,6 +132,7 @@ LoadedModel ModelRegistry::load(const ModelRequest& r, const std::string& where)
     throw RequestError(Code::invalid_argument, where + buf + (diag > limits_.max_size ? " (is the unit right? mm files need unit mm)" : ""));
   }
   LoadedModel lm;
+  lm.info.regions = regions_of(r, mesh.num_triangles(), where);
   lm.info.name = r.name;
   lm.info.unit = to_string(unit);
   lm.info.symmetric = r.symmetric;
@@ -143,7 +145,53 @@ LoadedModel ModelRegistry::load(const ModelRequest& r, const std::string& where)
   } catch (const std::invalid_argument& e) {
     throw RequestError(Code::invalid_argument, where + ": " + e.what());
   }
+  const size_t samples = lm.model->tracking().size();
+  for (const touch::TouchRegion& region : lm.info.regions.regions)
+    for (int k : region.samples)
+      if (k < 0 || static_cast<size_t>(k) >= samples)
+        throw RequestError(Code::invalid_argument, where + ": region '" + region.name + "': sample " + std::to_string(k) +
+                                                       " does not exist (the model's 2 mm cloud has " + std::to_string(samples) + " samples)");
   return lm;
+}
+
+touch::RegionSet ModelRegistry::regions_of(const ModelRequest& r, size_t triangles, const std::string& where) const {
+  touch::RegionSet set;
+  if (r.regions_json.size() > limits_.max_regions_json_bytes)
+    throw RequestError(Code::invalid_argument, where + ": regions_json has " + std::to_string(r.regions_json.size()) + " bytes, the limit is " +
+                                                   std::to_string(limits_.max_regions_json_bytes));
+  if (!r.regions_json.empty()) {
+    try {
+      set = touch::parse_regions(r.regions_json, where + ": regions_json");
+    } catch (const InputError& e) {
+      throw RequestError(Code::invalid_argument, e.what());
+    }
+  }
+  set.model = r.name;
+  set.regions.insert(set.regions.end(), r.regions.begin(), r.regions.end());
+  if (set.regions.size() > limits_.max_regions)
+    throw RequestError(Code::invalid_argument, where + ": " + std::to_string(set.regions.size()) + " touch regions, the limit is " +
+                                                   std::to_string(limits_.max_regions));
+  for (size_t i = 0; i < set.regions.size(); ++i) {
+    const touch::TouchRegion& region = set.regions[i];
+    const std::string at = where + ": region #" + std::to_string(i + 1) + " '" + region.name + "'";
+    if (region.name.empty() || region.name.size() > limits_.max_name_length)
+      throw RequestError(Code::invalid_argument, at + ": a name must have 1.." + std::to_string(limits_.max_name_length) + " characters");
+    for (size_t j = 0; j < i; ++j)
+      if (set.regions[j].name == region.name) throw RequestError(Code::invalid_argument, at + ": the name is used twice in this model");
+    if (region.triangles.empty() && region.samples.empty() && region.boxes.empty() && region.spheres.empty())
+      throw RequestError(Code::invalid_argument, at + ": empty (give triangles, samples, boxes or spheres)");
+    for (int k : region.triangles)
+      if (k < 0 || static_cast<size_t>(k) >= triangles)
+        throw RequestError(Code::invalid_argument, at + ": triangle " + std::to_string(k) + " does not exist (the mesh has " +
+                                                       std::to_string(triangles) + " triangles)");
+    for (const Aabb& b : region.boxes)
+      if (!b.min.allFinite() || !b.max.allFinite() || (b.min.array() > b.max.array()).any())
+        throw RequestError(Code::invalid_argument, at + ": a box needs finite min <= max on every axis");
+    for (const touch::RegionSphere& sp : region.spheres)
+      if (!sp.center.allFinite() || !(sp.radius > 0) || !std::isfinite(sp.radius))
+        throw RequestError(Code::invalid_argument, at + ": a sphere needs a finite centre and a radius > 0");
+  }
+  return set;
 }
 
 LoadedModel ModelRegistry::add(const ModelRequest& r) {
@@ -153,8 +201,6 @@ LoadedModel ModelRegistry::add(const ModelRequest& r) {
   for (char c : r.name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
       throw RequestError(Code::invalid_argument, where + ": name may only hold A-Z a-z 0-9 _ . -");
-  if (r.touch_regions > 0)
-    throw RequestError(Code::unimplemented, where + ": touch regions need the touch module, which this server does not have yet; register without regions");
   if (r.mesh_data.empty() == r.mesh_path.empty())
     throw RequestError(Code::invalid_argument, where + ": give exactly one of mesh_data and mesh_path");
   if (r.mesh_data.size() > limits_.max_mesh_bytes)
@@ -205,7 +251,9 @@ void ModelRegistry::save_locked() const {
   j["models"] = nlohmann::json::array();
   for (size_t k = 0; k < models_.size(); ++k) {
     const ModelInfo& m = models_[k];
-    j["models"].push_back({{"id", m.id}, {"name", m.name}, {"unit", m.unit}, {"symmetric", m.symmetric}, {"source", m.source}, {"file", files_[k]}});
+    nlohmann::json e = {{"id", m.id}, {"name", m.name}, {"unit", m.unit}, {"symmetric", m.symmetric}, {"source", m.source}, {"file", files_[k]}};
+    if (!m.regions.regions.empty()) e["regions"] = nlohmann::json::parse(touch::regions_to_json(m.regions));
+    j["models"].push_back(std::move(e));
   }
   const fs::path tmp = state_file_.string() + ".tmp";
   {

@@ -1,10 +1,11 @@
 #pragma once
-// The models applications registered: checked, turned into perception's ObjectModel, and kept in
-// a state file so that they survive a restart of the server.
+// The models applications registered: checked, turned into perception's ObjectModel, with their
+// touch regions (touch/touch_regions.hpp), and kept in a state file so that they survive a
+// restart of the server.
 //
 // State on disk (when a state file is given): STATE (JSON: format_version, models[] with id,
-// name, unit, symmetric, source, file) and the mesh files beside it in STATE.models/ (the bytes
-// as registered). The JSON is replaced atomically (write + rename), so a crash leaves the old or
+// name, unit, symmetric, source, file, and regions: the touch module's region file format) and
+// the mesh files beside it in STATE.models/ (the bytes as registered). The JSON is replaced atomically (write + rename), so a crash leaves the old or
 // the new state, never half of one.
 //
 // Thread safety: every method may be called from any thread (one mutex).
@@ -16,6 +17,7 @@
 
 #include "core/mesh.hpp"
 #include "perception/object_model.hpp"
+#include "touch/touch_regions.hpp"
 
 namespace flowput::server {
 
@@ -26,6 +28,8 @@ struct ModelLimits {
   float max_size = 1.5f;                 // metres: largest bounding-box diagonal (the table is 1.6 m across)
   size_t max_models = 64;
   size_t max_name_length = 64;
+  size_t max_regions = 256;              // touch regions of one model
+  size_t max_regions_json_bytes = 4u << 20;  // bytes of a request's region file text
 };
 
 struct ModelRequest {
@@ -35,7 +39,11 @@ struct ModelRequest {
   std::string format;      // with mesh_data: "ply", "stl", "obj"
   std::string unit = "m";  // "m", "cm", "mm", "inch"
   bool symmetric = false;
-  size_t touch_regions = 0;  // how many the request carried (not yet supported)
+  // Touch regions: the text of a region file (touch_regions.hpp's JSON format), and/or regions
+  // given one by one (the gRPC message's); the file's come first. Names unique within the model;
+  // triangle and sample indices must exist in the loaded model.
+  std::string regions_json;
+  std::vector<touch::TouchRegion> regions;
 };
 
 struct ModelInfo {
@@ -44,6 +52,7 @@ struct ModelInfo {
   bool symmetric = false;
   Aabb bounds;             // object frame, metres
   size_t triangles = 0, vertices = 0;
+  touch::RegionSet regions;  // its touch regions (model = its name)
 };
 
 // A model ready for perception: registered, waiting to be handed to the pipeline (which then
@@ -60,8 +69,8 @@ class ModelRegistry {
   explicit ModelRegistry(std::filesystem::path state_file = {}, ModelLimits limits = {});
 
   // Checks and loads; on success the model is kept (and written to the state file) and returned.
-  // Throws RequestError (invalid_argument, already_exists, unimplemented, resource_exhausted,
-  // internal when the state cannot be written); a failed request changes nothing.
+  // Throws RequestError (invalid_argument, already_exists, resource_exhausted, internal when the
+  // state cannot be written); a failed request changes nothing.
   LoadedModel add(const ModelRequest& request);
 
   std::vector<ModelInfo> list() const;
@@ -71,6 +80,7 @@ class ModelRegistry {
 
  private:
   LoadedModel load(const ModelRequest& r, const std::string& where) const;
+  touch::RegionSet regions_of(const ModelRequest& r, size_t triangles, const std::string& where) const;
   void save_locked() const;
 
   std::filesystem::path state_file_;

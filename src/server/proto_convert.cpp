@@ -1,6 +1,7 @@
 #include "server/proto_convert.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "server/request_error.hpp"
 
@@ -58,6 +59,81 @@ Pose from_proto(const v1::Pose& p, const std::string& where) {
   return make_pose(q.toRotationMatrix().cast<float>(), t);
 }
 
+void to_proto(const touch::TouchRegion& r, v1::TouchRegion& out) {
+  out.set_name(r.name);
+  for (int k : r.triangles) out.add_triangles(static_cast<std::uint32_t>(k));
+  for (int k : r.samples) out.add_samples(static_cast<std::uint32_t>(k));
+  for (const Aabb& b : r.boxes) {
+    v1::RegionBox* o = out.add_boxes();
+    to_proto(b.min, *o->mutable_min());
+    to_proto(b.max, *o->mutable_max());
+  }
+  for (const touch::RegionSphere& sp : r.spheres) {
+    v1::RegionSphere* o = out.add_spheres();
+    to_proto(sp.center, *o->mutable_center());
+    o->set_radius(sp.radius);
+  }
+}
+
+touch::TouchRegion from_proto(const v1::TouchRegion& r, const std::string& where) {
+  touch::TouchRegion out;
+  out.name = r.name();
+  const std::string at = where + " '" + r.name() + "'";
+  auto index = [&](std::uint32_t k, const char* what) {
+    if (k > static_cast<std::uint32_t>(std::numeric_limits<int>::max()))
+      throw RequestError(RequestError::Code::invalid_argument, at + ": " + what + " " + std::to_string(k) + " does not exist");
+    return static_cast<int>(k);
+  };
+  for (std::uint32_t k : r.triangles()) out.triangles.push_back(index(k, "triangle"));
+  for (std::uint32_t k : r.samples()) out.samples.push_back(index(k, "sample"));
+  for (int i = 0; i < r.boxes_size(); ++i) {
+    const std::string w = at + ".boxes[" + std::to_string(i) + "]";
+    out.boxes.push_back({from_proto(r.boxes(i).min(), w + ".min"), from_proto(r.boxes(i).max(), w + ".max")});
+  }
+  for (int i = 0; i < r.spheres_size(); ++i) {
+    const std::string w = at + ".spheres[" + std::to_string(i) + "]";
+    touch::RegionSphere sp;
+    sp.center = from_proto(r.spheres(i).center(), w + ".center");
+    if (!std::isfinite(r.spheres(i).radius())) throw RequestError(RequestError::Code::invalid_argument, w + ".radius: NaN or infinite");
+    sp.radius = static_cast<float>(r.spheres(i).radius());
+    out.spheres.push_back(sp);
+  }
+  return out;
+}
+
+namespace {
+v1::TouchEvent::Phase phase_enum(TouchPhase p) {
+  switch (p) {
+    case TouchPhase::down: return v1::TouchEvent::DOWN;
+    case TouchPhase::move: return v1::TouchEvent::MOVE;
+    case TouchPhase::up: return v1::TouchEvent::UP;
+  }
+  return v1::TouchEvent::PHASE_UNSPECIFIED;
+}
+}  // namespace
+
+void to_proto(const TouchInfo& t, v1::TouchEvent& out) {
+  out.set_phase(phase_enum(t.phase));
+  out.set_touch_id(static_cast<std::uint32_t>(t.touch_id));
+  to_proto(t.point_table, *out.mutable_point_table());
+  out.set_object_id(static_cast<std::uint32_t>(t.object_id));
+  if (t.object_id != 0) to_proto(t.point_object, *out.mutable_point_object());
+  to_proto(t.normal_table, *out.mutable_normal_table());
+  out.set_region(t.region);
+  out.set_element_id(t.element_id);
+  if (t.element_pixel) {
+    out.mutable_element_pixel()->set_x(t.element_pixel->x());
+    out.mutable_element_pixel()->set_y(t.element_pixel->y());
+  }
+  out.set_body_id(static_cast<std::uint32_t>(t.body_id));
+  out.set_model_id(static_cast<std::uint32_t>(t.model_id));
+  out.set_model_name(t.model_name);
+  if (t.has_finger) {
+    to_proto(t.finger_tip, *out.mutable_finger_tip());
+    to_proto(t.finger_dir, *out.mutable_finger_direction());
+  }
+}
+
 v1::Model to_proto(const ModelInfo& m) {
   v1::Model out;
   out.set_id(static_cast<std::uint32_t>(m.id));
@@ -69,6 +145,7 @@ v1::Model to_proto(const ModelInfo& m) {
   out.set_vertices(static_cast<std::uint32_t>(m.vertices));
   out.set_symmetric(m.symmetric);
   out.set_source(m.source);
+  for (const touch::TouchRegion& r : m.regions.regions) to_proto(r, *out.add_regions());
   return out;
 }
 
@@ -92,6 +169,42 @@ ModelInfo from_proto(const v1::Model& m) {
   out.vertices = m.vertices();
   out.symmetric = m.symmetric();
   out.source = m.source();
+  out.regions.model = m.name();
+  for (const auto& r : m.regions()) {
+    touch::TouchRegion t;
+    t.name = r.name();
+    for (std::uint32_t k : r.triangles()) t.triangles.push_back(static_cast<int>(k));
+    for (std::uint32_t k : r.samples()) t.samples.push_back(static_cast<int>(k));
+    for (const auto& b : r.boxes()) t.boxes.push_back({vec(b.min()), vec(b.max())});
+    for (const auto& sp : r.spheres()) t.spheres.push_back({vec(sp.center()), static_cast<float>(sp.radius())});
+    out.regions.regions.push_back(std::move(t));
+  }
+  return out;
+}
+
+TouchInfo from_proto(const v1::TouchEvent& t) {
+  TouchInfo out;
+  switch (t.phase()) {
+    case v1::TouchEvent::MOVE: out.phase = TouchPhase::move; break;
+    case v1::TouchEvent::UP: out.phase = TouchPhase::up; break;
+    default: out.phase = TouchPhase::down; break;
+  }
+  out.touch_id = static_cast<int>(t.touch_id());
+  out.body_id = static_cast<int>(t.body_id());
+  out.point_table = vec(t.point_table());
+  out.object_id = static_cast<int>(t.object_id());
+  out.model_id = static_cast<int>(t.model_id());
+  out.model_name = t.model_name();
+  out.point_object = t.has_point_object() ? vec(t.point_object()) : out.point_table;
+  out.normal_table = vec(t.normal_table());
+  out.region = t.region();
+  out.has_finger = t.has_finger_direction();
+  if (out.has_finger) {
+    out.finger_tip = vec(t.finger_tip());
+    out.finger_dir = vec(t.finger_direction());
+  }
+  out.element_id = t.element_id();
+  if (t.has_element_pixel()) out.element_pixel = Eigen::Vector2f(static_cast<float>(t.element_pixel().x()), static_cast<float>(t.element_pixel().y()));
   return out;
 }
 
@@ -131,6 +244,7 @@ void to_proto(const Event& e, v1::Event& out) {
       to_proto(e.object, *out.mutable_object_lost()->mutable_object());
       out.mutable_object_lost()->set_reason(e.reason);
       break;
+    case EventKind::touch: to_proto(e.touch, *out.mutable_touch()); break;
   }
 }
 
@@ -151,6 +265,9 @@ Event from_proto(const v1::Event& e) {
     out.kind = EventKind::object_lost;
     out.object = from_proto(e.object_lost().object());
     out.reason = e.object_lost().reason();
+  } else if (e.has_touch()) {
+    out.kind = EventKind::touch;
+    out.touch = from_proto(e.touch());
   }
   return out;
 }
@@ -170,8 +287,11 @@ void to_proto(const Timings& t, v1::StageTimings& out) {
   out.set_recognition_ms(t.recognition_ms);
   out.set_total_ms(t.total_ms);
   out.set_events_ms(t.events_ms);
+  out.set_touch_ms(t.touch_ms);
 }
-Timings timings(const v1::StageTimings& t) { return {t.preprocess_ms(), t.tracking_ms(), t.recognition_ms(), t.total_ms(), t.events_ms()}; }
+Timings timings(const v1::StageTimings& t) {
+  return {t.preprocess_ms(), t.tracking_ms(), t.recognition_ms(), t.total_ms(), t.events_ms(), t.touch_ms()};
+}
 }  // namespace
 
 void to_proto(const RuntimeStatus& s, v1::GetStatusResponse& out) {

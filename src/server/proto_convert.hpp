@@ -19,6 +19,13 @@ void to_proto(const Pose& T, flowput::v1::Pose& out);
 Eigen::Vector3f from_proto(const flowput::v1::Vec3& v, const std::string& where);
 Pose from_proto(const flowput::v1::Pose& p, const std::string& where);
 
+// Touch regions: metres, model frame. from_proto throws RequestError(invalid_argument) naming
+// `where` for NaN / infinite values (the registry checks the rest).
+void to_proto(const touch::TouchRegion& r, flowput::v1::TouchRegion& out);
+touch::TouchRegion from_proto(const flowput::v1::TouchRegion& r, const std::string& where);
+void to_proto(const TouchInfo& t, flowput::v1::TouchEvent& out);
+TouchInfo from_proto(const flowput::v1::TouchEvent& t);
+
 flowput::v1::Model to_proto(const ModelInfo& m);
 ModelInfo from_proto(const flowput::v1::Model& m);
 void to_proto(const ObjectInfo& o, flowput::v1::ObjectState& out);

@@ -32,11 +32,15 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       sim_(dynamic_cast<sensor::SimSource*>(source_.get())),
       registry_(std::move(state_file), cfg_.models),
       bus_(cfg_.events),
+      touch_(cfg_.touch),
       slot_(std::make_unique<Slot>()) {
-  for (LoadedModel& m : registry_.take_startup_models()) {
-    db_.add(std::move(*m.model));
-    db_model_ids_.push_back(m.info.id);
-  }
+  for (LoadedModel& m : registry_.take_startup_models()) add_model(m);
+}
+
+void Runtime::add_model(LoadedModel& m) {
+  db_.add(std::move(*m.model));
+  db_model_ids_.push_back(m.info.id);
+  touch_.set_regions(m.info.id, m.info.regions);
 }
 
 Runtime::~Runtime() { stop(); }
@@ -144,10 +148,7 @@ void Runtime::frame_loop() {
         std::lock_guard lock(pending_mutex_);
         pending.swap(pending_);
       }
-      for (LoadedModel& m : pending) {
-        db_.add(std::move(*m.model));
-        db_model_ids_.push_back(m.info.id);
-      }
+      for (LoadedModel& m : pending) add_model(m);
     }
     std::int64_t arrival_ns = 0;
     Clock::time_point arrival;
@@ -177,7 +178,22 @@ ObjectInfo Runtime::object_info(const perception::TrackedObject& o) const {
 }
 
 void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::time_point arrival) {
-  // Where the table is: from the source when it knows, else fitted once to the first frame.
+  (void)arrival;
+  if (!locate_table(f)) return;
+  prepare_pipeline(f);
+  const Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns};
+  const perception::FrameResult r = perception_->process(f.depth, stamp.time_s);
+  const TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
+  const auto events_start = Clock::now();
+  std::map<int, ObjectInfo> now_tracked;
+  std::vector<Event> events = object_events(r, stamp, now_tracked);
+  append_touch_events(touches, stamp, events);
+  ++frames_processed_;
+  publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
+}
+
+// Where the table is: from the source when it knows, else fitted once to the first frame.
+bool Runtime::locate_table(const sensor::SensorFrame& f) {
   if (f.T_table_camera) {
     T_table_camera_ = f.T_table_camera;
   } else if (!T_table_camera_) {
@@ -185,33 +201,42 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
     if (!fit.ok) {
       std::lock_guard lock(status_mutex_);
       status_.table_error = "no table plane in the first frames: " + fit.reason;
-      return;
+      return false;
     }
     T_table_camera_ = fit.T_camera_table.inverse();
   }
+  return true;
+}
+
+// Perception (and the touch stage's camera) for this frame's camera: made once, again when it changes.
+void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
   if (!perception_ || perception_camera_.width != f.camera.width || perception_camera_.height != f.camera.height ||
       perception_camera_.fx != f.camera.fx || perception_camera_.fy != f.camera.fy) {
     perception_ = std::make_unique<perception::Perception>(db_, f.camera, *T_table_camera_, cfg_.pipeline);
     perception_camera_ = f.camera;
+    touch_.set_camera(f.camera, *T_table_camera_);
   }
-  // Pipeline time increases across restarts of the source (the tracker predicts with it).
+}
+
+// Pipeline time increases across restarts of the source (the trackers predict with it).
+double Runtime::pipeline_time(const sensor::SensorFrame& f) {
   const double frame_period = 1.0 / std::max(1.0, source_->frame_rate_hz());
   if (last_time_ >= 0 && f.index <= last_source_index_) time_offset_ = last_time_ + frame_period - f.timestamp_s;
   last_source_index_ = f.index;
   double t = time_offset_ + f.timestamp_s;
   if (t <= last_time_) t = last_time_ + 1e-3;
   last_time_ = t;
+  return t;
+}
 
-  const perception::FrameResult r = perception_->process(f.depth, t);
-
-  const auto events_start = Clock::now();
+// What changed about the tracked objects: recognised, moved beyond the thresholds, lost.
+std::vector<Event> Runtime::object_events(const perception::FrameResult& r, const Stamp& stamp, std::map<int, ObjectInfo>& now_tracked) {
   std::vector<Event> events;
-  std::map<int, ObjectInfo> now_tracked;
   auto event = [&](EventKind kind, const ObjectInfo& o) {
     Event e;
-    e.frame = frames_processed_;
-    e.time_s = t;
-    e.frame_arrival_unix_ns = arrival_ns;
+    e.frame = stamp.frame;
+    e.time_s = stamp.time_s;
+    e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
     e.kind = kind;
     e.object = o;
     if (kind == EventKind::object_lost) e.reason = "tracking lost it (its alignment was rejected " + std::to_string(cfg_.pipeline.tracker.frames_to_lose) + " frames in a row)";
@@ -239,8 +264,24 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   // Tracks perception no longer reports without a lost state (none today) keep their last state.
   for (const auto& [id, info] : last_sent_)
     if (!now_tracked.count(id)) now_tracked[id] = info;
-  ++frames_processed_;
+  return events;
+}
 
+// Every touch event of the frame (down, move, up), after the object events of the same frame.
+void Runtime::append_touch_events(const TouchFrame& touches, const Stamp& stamp, std::vector<Event>& events) {
+  for (const TouchInfo& t : touches.touches) {
+    Event e;
+    e.frame = stamp.frame;
+    e.time_s = stamp.time_s;
+    e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
+    e.kind = EventKind::touch;
+    e.touch = t;
+    events.push_back(std::move(e));
+  }
+}
+
+void Runtime::publish_frame(std::vector<Event> events, const perception::FrameResult& r, const TouchFrame& touches,
+                            std::map<int, ObjectInfo> now_tracked, Clock::time_point events_start) {
   std::lock_guard lock(status_mutex_);
   // Published under the status lock, so a subscriber's initial state and the events after it
   // fit together (subscribe() takes the same lock).
@@ -251,6 +292,7 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   tm.tracking_ms = r.timings.tracking_ms;
   tm.recognition_ms = r.timings.recognition_ms;
   tm.total_ms = r.timings.total_ms;
+  tm.touch_ms = touches.touch_ms;
   tm.events_ms = std::chrono::duration<double, std::milli>(done - events_start).count();
   status_.last = tm;
   recent_.push_back(tm);
@@ -261,7 +303,6 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   status_.table_known = true;
   status_.table_error.clear();
   tracked_ = std::move(now_tracked);
-  (void)arrival;
   status_cv_.notify_all();
 }
 
@@ -304,11 +345,12 @@ RuntimeStatus Runtime::status() const {
     const auto now = Clock::now();
     s.frame_rate_hz = static_cast<double>(
         std::count_if(processed_at_.begin(), processed_at_.end(), [&](const Clock::time_point& t) { return now - t <= std::chrono::seconds(1); }));
-    std::vector<double> a, b, c, d, e;
+    std::vector<double> a, b, c, d, e, g;
     for (const Timings& t : recent_) {
       a.push_back(t.preprocess_ms), b.push_back(t.tracking_ms), c.push_back(t.recognition_ms), d.push_back(t.total_ms), e.push_back(t.events_ms);
+      g.push_back(t.touch_ms);
     }
-    s.median = {median_of(a), median_of(b), median_of(c), median_of(d), median_of(e)};
+    s.median = {median_of(a), median_of(b), median_of(c), median_of(d), median_of(e), median_of(g)};
     if (last_frame_at_) s.source.seconds_since_last_frame = std::chrono::duration<double>(Clock::now() - *last_frame_at_).count();
   }
   s.source.description = source_->describe();

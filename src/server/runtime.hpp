@@ -1,7 +1,8 @@
 #pragma once
 // The running system (issue 6, §8.1): a capture thread takes frames from the source and keeps only
-// the latest; a frame thread runs perception on it as soon as it is free and publishes what
-// changed (objects recognised, moved, lost) on the event bus. Nothing on this path waits for a
+// the latest; a frame thread runs perception and then touch detection on it as soon as it is free
+// and publishes what happened (objects recognised, moved, lost; touches down, move, up) on the
+// event bus. Nothing on this path waits for a
 // client: a slow client only overflows its own queue (EventBus).
 //
 // The source failing (a recording ends, a device is unplugged, frames stop) is reported in
@@ -26,6 +27,7 @@
 #include "sensor/frame_source.hpp"
 #include "server/event_bus.hpp"
 #include "server/model_registry.hpp"
+#include "server/touch_stage.hpp"
 
 namespace flowput::sensor {
 class SimSource;
@@ -37,6 +39,7 @@ struct ServerConfig {
   EventBusConfig events;
   ModelLimits models;
   perception::PipelineConfig pipeline;
+  TouchStageConfig touch;               // contacts and the touch tracker (touch_stage.hpp)
   float move_threshold = 0.002f;        // metres an object must move since its last event for an ObjectMoved
   float move_threshold_angle = 0.0175f; // radians (1°) of rotation, likewise
   double stall_after_s = 1.0;           // seconds without a frame from a running source: reported as stalled
@@ -44,7 +47,8 @@ struct ServerConfig {
 };
 
 struct Timings {
-  double preprocess_ms = 0, tracking_ms = 0, recognition_ms = 0, total_ms = 0, events_ms = 0;
+  // total_ms: perception's whole frame; touch_ms: touch detection, tracking and regions after it.
+  double preprocess_ms = 0, tracking_ms = 0, recognition_ms = 0, total_ms = 0, events_ms = 0, touch_ms = 0;
 };
 
 struct SourceReport {
@@ -107,7 +111,22 @@ class Runtime {
   struct Slot;
   void capture_loop();
   void frame_loop();
+  // One frame, as the sequence of its stages (DESIGN.md "One frame").
   void process(sensor::SensorFrame& frame, std::int64_t arrival_unix_ns, std::chrono::steady_clock::time_point arrival);
+  // The stages of process().
+  bool locate_table(const sensor::SensorFrame& f);
+  void prepare_pipeline(const sensor::SensorFrame& f);
+  double pipeline_time(const sensor::SensorFrame& f);
+  struct Stamp {
+    std::int64_t frame = 0;
+    double time_s = 0;
+    std::int64_t arrival_unix_ns = 0;
+  };
+  std::vector<Event> object_events(const perception::FrameResult& r, const Stamp& stamp, std::map<int, ObjectInfo>& now_tracked);
+  static void append_touch_events(const TouchFrame& touches, const Stamp& stamp, std::vector<Event>& events);
+  void publish_frame(std::vector<Event> events, const perception::FrameResult& r, const TouchFrame& touches,
+                     std::map<int, ObjectInfo> now_tracked, std::chrono::steady_clock::time_point events_start);
+  void add_model(LoadedModel& m);
   ObjectInfo object_info(const perception::TrackedObject& o) const;
 
   ServerConfig cfg_;
@@ -120,6 +139,7 @@ class Runtime {
   perception::ModelDatabase db_;
   std::vector<int> db_model_ids_;          // database index → model id
   std::unique_ptr<perception::Perception> perception_;
+  TouchStage touch_;
   std::optional<Pose> T_table_camera_;
   CameraModel perception_camera_;
   std::int64_t frames_processed_ = 0;

@@ -220,11 +220,11 @@ TEST(Server, BadMessagesAreRefusedWithAReasonAndLoseNothing) {
     req.set_name("regions");
     req.set_mesh_data(ply);
     req.set_format("ply");
-    req.add_regions()->set_name("roof");
+    req.add_regions()->set_name("roof");  // a region without triangles, samples, boxes or spheres
     v1::RegisterModelResponse resp;
     const grpc::Status st = stub->RegisterModel(&ctx, req, &resp);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-    EXPECT_NE(st.error_message().find("touch module"), std::string::npos) << st.error_message();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("empty"), std::string::npos) << st.error_message();
   }
   {
     auto stub = v1::Models::NewStub(channel);
@@ -258,15 +258,14 @@ TEST(Server, BadMessagesAreRefusedWithAReasonAndLoseNothing) {
     EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
     EXPECT_NE(st.error_message().find("zero quaternion"), std::string::npos) << st.error_message();
   }
-  for (const bool touches : {true, false}) {
+  {
     auto stub = v1::Events::NewStub(channel);
     grpc::ClientContext ctx;
-    v1::SubscribeRequest req;
-    req.set_touches(touches);
+    v1::SubscribeRequest req;  // neither objects nor touches
     auto reader = stub->Subscribe(&ctx, req);
     v1::Event ev;
     EXPECT_FALSE(reader->Read(&ev));
-    EXPECT_EQ(reader->Finish().error_code(), touches ? grpc::StatusCode::UNIMPLEMENTED : grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   }
   {
     auto stub = v1::Elements::NewStub(channel);
