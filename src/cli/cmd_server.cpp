@@ -10,6 +10,9 @@
 #include "server/request_error.hpp"
 #include "server/runtime.hpp"
 #include "server/server_config.hpp"
+#ifdef FLOWPUT_HAVE_TUIO
+#include "server/tuio_output.hpp"
+#endif
 
 namespace flowput::cli {
 
@@ -30,10 +33,12 @@ const char* kServeUsage =
     "  --loop              replay, .oni files: start over after the last frame\n"
     "  --stop-at-end       sim: end (like a recording) after the scenario's frames\n"
     "  --port-file F       write the bound port to F once serving (for scripts and tests)\n"
+    "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
+    "                      127.0.0.1:3333 (default off; docs/API.md \"TUIO\")\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file;
+  std::string source, state, config, port_file, tuio;
   std::vector<std::string> models;
   server::GrpcServerConfig gcfg;
   sensor::SourceOptions sopt;
@@ -52,6 +57,7 @@ int run_serve(const std::vector<std::string>& args) {
     else if (a == "--model") models.push_back(value("--model"));
     else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
     else if (a == "--port-file") port_file = value("--port-file");
+    else if (a == "--tuio") tuio = value("--tuio");
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -95,8 +101,21 @@ int run_serve(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+#ifndef FLOWPUT_HAVE_TUIO
+  if (!tuio.empty()) throw UsageError("--tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
+#endif
+
   runtime.start();
   server::GrpcServer grpc(runtime, gcfg);
+#ifdef FLOWPUT_HAVE_TUIO
+  std::unique_ptr<server::TuioOutput> tuio_out;
+  if (!tuio.empty()) {
+    server::TuioConfig tc;
+    tc.target = tuio;
+    tuio_out = std::make_unique<server::TuioOutput>(runtime, tc);
+    std::fprintf(stderr, "flowput serve: TUIO 1.1 to %s (udp)\n", tuio.c_str());
+  }
+#endif
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
                runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
   if (!port_file.empty()) {
@@ -116,6 +135,9 @@ int run_serve(const std::vector<std::string>& args) {
     }
   }
   std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+#ifdef FLOWPUT_HAVE_TUIO
+  if (tuio_out) tuio_out->stop();
+#endif
   grpc.shutdown();
   runtime.stop();
   return 0;
@@ -123,7 +145,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--tuio H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

@@ -34,9 +34,30 @@ target_link_libraries(flowput_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
 
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER sources EXCLUDE REGEX ".*/client\\.cpp$")
+
+# TUIO 1.1 output (OSC over UDP) through Debian's liblo (liblo-dev): on when it is found.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(LIBLO QUIET IMPORTED_TARGET GLOBAL liblo)
+endif()
+option(FLOWPUT_WITH_TUIO "TUIO output of flowput serve (needs liblo)" ${LIBLO_FOUND})
+if(FLOWPUT_WITH_TUIO AND NOT LIBLO_FOUND)
+  message(FATAL_ERROR "FLOWPUT_WITH_TUIO is on but liblo was not found (apt-get install liblo-dev)")
+endif()
+if(NOT FLOWPUT_WITH_TUIO)
+  list(FILTER sources EXCLUDE REGEX ".*/tuio_output\\.cpp$")
+  message(STATUS "FlowPut: no liblo (liblo-dev): flowput serve without --tuio")
+else()
+  message(STATUS "FlowPut: liblo ${LIBLO_VERSION}: TUIO output (flowput serve --tuio)")
+endif()
+
 flowput_module(server SOURCES ${sources}
   PUBLIC_DEPS flowput::core flowput::sensor flowput::perception flowput::touch
   PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads)
+if(FLOWPUT_WITH_TUIO)
+  target_link_libraries(flowput_server PRIVATE PkgConfig::LIBLO)
+  target_compile_definitions(flowput_server PUBLIC FLOWPUT_HAVE_TUIO=1)
+endif()
 
 # The client library: plain C++ in its header, gRPC inside.
 # (It shares the server's value types and message conversions, so it links flowput_server; a

@@ -6,3 +6,6 @@ if(FLOWPUT_PYTHON_OK)
   add_dependencies(test_server flowput_python)
   target_compile_definitions(test_server PRIVATE FLOWPUT_PYTHON3="${FLOWPUT_PYTHON3}" FLOWPUT_PYTHON_DIR="${CMAKE_BINARY_DIR}/python")
 endif()
+if(FLOWPUT_WITH_TUIO)
+  target_link_libraries(test_server PRIVATE PkgConfig::LIBLO)  # tuio_test.cpp: a liblo OSC receiver
+endif()
