@@ -3,7 +3,9 @@
 //  1. Latency: the simulated toy car drives along a path in real time (a move event nearly every
 //     frame); each of 20 clients notes when each event arrives. Reported: the median time from
 //     the frame's arrival to the event at a client, the pipeline's own median time, and the part
-//     above the pipeline (events step + publish → client), against the target of ≤ 1 ms.
+//     above the pipeline (events step + publish → client), against the target of ≤ 1 ms. A
+//     simulated hand touches the table beside the car's loop six times meanwhile: the same for
+//     its touch events (the pipeline then is perception + touch detection).
 //  2. Throughput: events published straight onto the bus as fast as twenty clients take them
 //     without any being dropped (queues large enough); events/s to each client.
 // Prints a Markdown section on stdout (scripts/bench.d/90-server.sh).
@@ -49,7 +51,14 @@ constexpr int kClients = 20;
 int main() {
   const std::string yaml =
       "name: server_bench\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n"
-      "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n";
+      "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n"
+      "hands:\n  - name: right\n    side: south\n    touches:\n"
+      "      - {target: table, top: [0.0, -0.25], start: 1.5, dwell: 1.0}\n"
+      "      - {target: table, top: [0.1, -0.25], start: 3.5, dwell: 1.0}\n"
+      "      - {target: table, top: [-0.1, -0.25], start: 5.5, dwell: 1.0}\n"
+      "      - {target: table, top: [0.0, -0.3], start: 7.5, dwell: 1.0}\n"
+      "      - {target: table, top: [0.1, -0.3], start: 9.5, dwell: 1.0}\n"
+      "      - {target: table, top: [-0.1, -0.3], start: 11.5, dwell: 1.0}\n";
   auto src = std::make_unique<sensor::SimSource>(sim::parse_scenario(yaml, "server_bench.yaml", "."));
   ServerConfig cfg;
   cfg.events.max_queue = 1 << 20;
@@ -62,14 +71,14 @@ int main() {
   Client(copt).register_model_bytes("car", car_ply(), "ply");
 
   // 1. Latency with the pipeline running.
-  std::vector<std::vector<double>> total(kClients), delivery(kClients);
+  std::vector<std::vector<double>> total(kClients), delivery(kClients), touch_total(kClients), touch_delivery(kClients);
   std::vector<std::atomic<std::uint64_t>> received(kClients);
   std::atomic<bool> measuring{true};
   std::vector<std::thread> readers;
   for (int c = 0; c < kClients; ++c)
     readers.emplace_back([&, c] {
       Client client(copt);
-      auto stream = client.subscribe();
+      auto stream = client.subscribe(false, true, true);
       Event e;
       while (stream->next(e)) {
         const std::int64_t now = unix_now_ns();
@@ -77,21 +86,41 @@ int main() {
           total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
           delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
         }
+        if (measuring && e.kind == EventKind::touch) {
+          touch_total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
+          touch_delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
+        }
         received[c] = e.sequence;
       }
     });
   while (rt.bus().subscribers() < kClients) std::this_thread::sleep_for(10ms);
-  std::this_thread::sleep_for(std::chrono::seconds(12));
+  // touch_ms of the frames with the hand at the table (the simulator's contact ground truth has
+  // an entry while the fingertip is near its target): the status' median covers handless frames too.
+  std::vector<double> touch_frames_ms;
+  std::thread poller([&] {
+    std::int64_t last_frame = -1;
+    while (measuring) {
+      const RuntimeStatus ps = rt.status();
+      if (ps.frames_processed != last_frame && !rt.sim_source()->last_frame_truth().contacts.empty()) touch_frames_ms.push_back(ps.last.touch_ms);
+      last_frame = ps.frames_processed;
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::seconds(13));
   measuring = false;
+  poller.join();
   std::this_thread::sleep_for(200ms);  // readers finish the event they hold
   const RuntimeStatus st = rt.status();
-  std::vector<double> all_total, all_delivery;
+  std::vector<double> all_total, all_delivery, all_touch_total, all_touch_delivery;
   for (int c = 0; c < kClients; ++c) {
     all_total.insert(all_total.end(), total[c].begin(), total[c].end());
     all_delivery.insert(all_delivery.end(), delivery[c].begin(), delivery[c].end());
+    all_touch_total.insert(all_touch_total.end(), touch_total[c].begin(), touch_total[c].end());
+    all_touch_delivery.insert(all_touch_delivery.end(), touch_delivery[c].begin(), touch_delivery[c].end());
   }
-  const double pipeline = st.median.total_ms, events_ms = st.median.events_ms;
+  const double pipeline = st.median.total_ms, events_ms = st.median.events_ms, touch_ms = median(touch_frames_ms);
   const double above_ms = median(all_delivery) + events_ms;
+  const double touch_above_ms = median(all_touch_delivery) + events_ms;
 
   // 2. Throughput: stop the source's events (no more frames matter), publish as fast as the
   // clients drain, with at most 2000 events in flight per client so nothing is dropped.
@@ -128,13 +157,19 @@ int main() {
 
   std::printf("## Server: event delivery over gRPC (loopback, %d clients)\n\n", kClients);
   std::printf("`server_bench`: `sim:` toy car driving a 1.6 m loop at 10 cm/s in real time, %d clients subscribed on loopback, "
-              "%zu move events received over 12 s. The machine was shared with other builds: times are noisy.\n\n",
-              kClients, all_total.size());
+              "%zu move events received over 13 s; a simulated hand touches the table six times meanwhile, %zu touch events "
+              "received. The machine was shared with other builds: times are noisy.\n\n",
+              kClients, all_total.size(), all_touch_total.size());
   std::printf("| quantity | paper | ours (median) | target | met |\n|---|---|---|---|---|\n");
   std::printf("| frame arrival → event at a client | — | %.2f ms | — | — |\n", median(all_total));
   std::printf("| the pipeline's own time (perception) | 19.9 ms (§8.1) | %.2f ms | — | — |\n", pipeline);
   std::printf("| above the pipeline (events step %.3f ms + publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n", events_ms,
               median(all_delivery), above_ms, above_ms <= 1.0 ? "yes" : "no");
+  std::printf("| frame arrival → touch event at a client | — | %.2f ms | — | — |\n", median(all_touch_total));
+  std::printf("| touch detection + tracking + regions (`touch_ms`, after perception; %zu frames with the hand at the table) | 0.3 ms (§8.1) | %.2f ms | ≤ 0.3 ms (issue 4) | %s |\n",
+              touch_frames_ms.size(), touch_ms, touch_ms <= 0.3 ? "yes" : "no");
+  std::printf("| touch events above the pipeline (events step %.3f ms + publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n", events_ms,
+              median(all_touch_delivery), touch_above_ms, touch_above_ms <= 1.0 ? "yes" : "no");
   std::printf("| events/s sustained to each of %d clients, none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
               static_cast<unsigned long long>(dropped));
   std::printf("Frame arrival → event includes waiting for the frame thread when it is still busy with the previous frame (frames "
