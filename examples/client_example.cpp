@@ -1,16 +1,20 @@
 // client_example: a FlowPut application in a few lines, through the C++ client library.
 //
 //   flowput serve --source sim:toy_car &
-//   client_example [--address 127.0.0.1:50151] [--token T] [--model NAME=FILE[:unit]] [--events N] [--push OBJECT]
+//   client_example [--address 127.0.0.1:50151] [--token T] [--model NAME=FILE[:unit]] [--regions FILE]
+//                  [--touches] [--events N] [--push OBJECT]
 //
-// Registers the model (a path on the server's machine), prints the server's status, then prints
-// the object events as they come (N of them, 0 = until the stream ends). With --push OBJECT (a
+// Registers the model (a path on the server's machine; --regions: its touch region file), prints
+// the server's status, then prints the object events — and with --touches the touch events — as
+// they come (N of them, 0 = until the stream ends). With --push OBJECT (a
 // simulated object's name, sim: source only) it slides that object across the table meanwhile,
 // so there is something to see.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -21,8 +25,9 @@ using namespace flowput::server;
 
 int main(int argc, char** argv) {
   ClientOptions opt;
-  std::string model, push;
+  std::string model, push, regions;
   long events = 0;
+  bool touches = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -37,8 +42,12 @@ int main(int argc, char** argv) {
     else if (a == "--model") model = value();
     else if (a == "--events") events = std::stol(value());
     else if (a == "--push") push = value();
+    else if (a == "--regions") regions = value();
+    else if (a == "--touches") touches = true;
     else {
-      std::fprintf(stderr, "usage: client_example [--address A] [--token T] [--model NAME=FILE[:unit]] [--events N] [--push OBJECT]\n");
+      std::fprintf(stderr,
+                   "usage: client_example [--address A] [--token T] [--model NAME=FILE[:unit]] [--regions FILE] [--touches] [--events N] "
+                   "[--push OBJECT]\n");
       return 2;
     }
   }
@@ -51,8 +60,20 @@ int main(int argc, char** argv) {
         unit = file.substr(c + 1);
         file = file.substr(0, c);
       }
-      const ModelInfo m = client.register_model_file(model.substr(0, eq), file, unit);
-      std::printf("registered model %d '%s': %zu triangles, %.3f m across\n", m.id, m.name.c_str(), m.triangles, m.bounds.size().norm());
+      std::string regions_text;
+      if (!regions.empty()) {
+        std::ifstream in(regions);
+        if (!in) {
+          std::fprintf(stderr, "client_example: cannot read %s\n", regions.c_str());
+          return 1;
+        }
+        std::stringstream ss;
+        ss << in.rdbuf();
+        regions_text = ss.str();
+      }
+      const ModelInfo m = client.register_model_file(model.substr(0, eq), file, unit, false, regions_text);
+      std::printf("registered model %d '%s': %zu triangles, %.3f m across, %zu touch regions\n", m.id, m.name.c_str(), m.triangles,
+                  m.bounds.size().norm(), m.regions.regions.size());
     }
     const RuntimeStatus s = client.status();
     std::printf("server: source %s (%s), %.1f frames/s, pipeline %.2f ms median, %zu models, %zu objects tracked\n",
@@ -67,9 +88,17 @@ int main(int argc, char** argv) {
           std::this_thread::sleep_for(std::chrono::milliseconds(33));
         }
       });
-    auto stream = client.subscribe(true);
+    auto stream = client.subscribe(true, true, touches);
     Event e;
     for (long n = 0; (events == 0 || n < events) && stream->next(e); ++n) {
+      if (e.kind == EventKind::touch) {
+        const TouchInfo& t = e.touch;
+        const std::string where = t.object_id ? "object " + std::to_string(t.object_id) + " (" + t.model_name + ")" : "the table";
+        std::printf("#%llu touch %-4s id %d on %s region '%s' at x %.3f y %.3f z %.3f m\n", static_cast<unsigned long long>(e.sequence),
+                    to_string(t.phase), t.touch_id, where.c_str(), t.region.c_str(), t.point_table.x(), t.point_table.y(), t.point_table.z());
+        std::fflush(stdout);
+        continue;
+      }
       const auto t = e.object.T_table_object.translation();
       std::printf("#%llu %-17s object %d (%s) at x %.3f y %.3f m, confidence %.2f%s\n", static_cast<unsigned long long>(e.sequence),
                   to_string(e.kind), e.object.object_id, e.object.model_name.c_str(), t.x(), t.y(), e.object.confidence,

@@ -2,6 +2,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <map>
 
 #include "cli/commands.hpp"
 #include "core/error.hpp"
@@ -28,6 +29,7 @@ const char* kServeUsage =
     "  --state FILE        keep registered models in FILE (and FILE.models/) across restarts\n"
     "  --config FILE       server settings (YAML, docs/API.md \"Configuration\")\n"
     "  --model NAME=FILE[:unit]  register a model at start (kept in the state like any other)\n"
+    "  --regions NAME=FILE the touch regions of --model NAME (a region file, docs/TOUCH.md)\n"
     "  --set KEY=VALUE     sim: a scenario override, e.g. objects[0].path.speed=0.2 (repeatable)\n"
     "  --fast              sim, replay: frames as fast as the pipeline takes them, not in real time\n"
     "  --loop              replay, .oni files: start over after the last frame\n"
@@ -40,6 +42,7 @@ const char* kServeUsage =
 int run_serve(const std::vector<std::string>& args) {
   std::string source, state, config, port_file, tuio;
   std::vector<std::string> models;
+  std::map<std::string, std::string> region_files;
   server::GrpcServerConfig gcfg;
   sensor::SourceOptions sopt;
   bool quiet = false;
@@ -55,6 +58,12 @@ int run_serve(const std::vector<std::string>& args) {
     else if (a == "--state") state = value("--state");
     else if (a == "--config") config = value("--config");
     else if (a == "--model") models.push_back(value("--model"));
+    else if (a == "--regions") {
+      const std::string& v = value("--regions");
+      const auto eq = v.find('=');
+      if (eq == std::string::npos || eq == 0) throw UsageError("--regions expects NAME=FILE, got '" + v + "'");
+      region_files[v.substr(0, eq)] = v.substr(eq + 1);
+    }
     else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
     else if (a == "--port-file") port_file = value("--port-file");
     else if (a == "--tuio") tuio = value("--tuio");
@@ -87,11 +96,22 @@ int run_serve(const std::vector<std::string>& args) {
     bool known = false;
     for (const auto& have : runtime.models()) known |= have.name == r.name;
     if (known) continue;  // already in the state file
+    if (const auto it = region_files.find(r.name); it != region_files.end()) {
+      std::ifstream in(it->second);
+      if (!in) throw InputError(it->second, "cannot read the region file");
+      r.regions_json.assign(std::istreambuf_iterator<char>(in), {});
+    }
     try {
       runtime.register_model(r);
     } catch (const server::RequestError& e) {
       throw InputError("--model " + m, e.what());
     }
+  }
+
+  for (const auto& [name, file] : region_files) {
+    bool given = false;
+    for (const std::string& m : models) given |= m.rfind(name + "=", 0) == 0;
+    if (!given) throw UsageError("--regions " + name + "=" + file + ": no --model " + name + "=...");
   }
 
   // SIGINT / SIGTERM are taken by sigwait below; every thread started from here on has them blocked.
