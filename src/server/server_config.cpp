@@ -51,7 +51,7 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
   }
   ServerConfig c;
   if (root.IsNull()) return c;
-  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline"});
+  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline", "touch"});
   r.get(root, "move_threshold", c.move_threshold, 0, 1, "");
   r.get(root, "move_threshold_angle", c.move_threshold_angle, 0, 3.15, "");
   r.get(root, "stall_after_s", c.stall_after_s, 0.01, 3600, "");
@@ -76,6 +76,29 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
     r.get(p, "reacquire_radius", c.pipeline.reacquire_radius, 0, 10, "pipeline.");
     r.get(p, "forget_lost_after_s", c.pipeline.forget_lost_after_s, 0, 1e6, "pipeline.");
     r.get(p, "retry_rejected_after_s", c.pipeline.retry_rejected_after_s, 0, 1e6, "pipeline.");
+  }
+  if (const YAML::Node t = root["touch"]) {
+    // The touch module's contact search and tracker (touch/touch_contacts.hpp, touch_tracker.hpp).
+    r.keys(t, "touch", {"fingertip_clearance", "down_sigmas", "up_sigmas", "frames_to_down", "frames_to_up", "match_distance", "min_cutoff_hz",
+                        "beta", "area_distance", "fingertip_radius", "min_tip_area", "max_tip_area"});
+    touch::TouchTrackerConfig& k = c.touch.tracker;
+    touch::ContactConfig& n = c.touch.contacts;
+    r.get(t, "fingertip_clearance", k.fingertip_clearance, 0, 0.05, "touch.");
+    r.get(t, "down_sigmas", k.down_sigmas, 0, 20, "touch.");
+    r.get(t, "up_sigmas", k.up_sigmas, 0, 20, "touch.");
+    r.get(t, "frames_to_down", k.frames_to_down, 1, 100, "touch.");
+    r.get(t, "frames_to_up", k.frames_to_up, 1, 100, "touch.");
+    r.get(t, "match_distance", k.match_distance, 0.001, 1, "touch.");
+    r.get(t, "min_cutoff_hz", k.min_cutoff_hz, 0.001, 1000, "touch.");
+    r.get(t, "beta", k.beta, 0, 10000, "touch.");
+    r.get(t, "area_distance", n.area_distance, 0.001, 0.2, "touch.");
+    r.get(t, "fingertip_radius", n.fingertip_radius, 0.001, 0.05, "touch.");
+    r.get(t, "min_tip_area", n.min_tip_area, 0, 0.01, "touch.");
+    r.get(t, "max_tip_area", n.max_tip_area, 0, 0.01, "touch.");
+    if (k.up_sigmas < k.down_sigmas)
+      throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.up_sigmas must be >= touch.down_sigmas (hysteresis)");
+    if (n.max_tip_area < n.min_tip_area)
+      throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.max_tip_area must be >= touch.min_tip_area");
   }
   return c;
 }

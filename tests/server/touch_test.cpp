@@ -11,12 +11,14 @@
 #include <map>
 #include <thread>
 
+#include "core/error.hpp"
 #include "flowput/v1/models.grpc.pb.h"
 #include "io/mesh_io.hpp"
 #include "sensor/sim_source.hpp"
 #include "server/client.hpp"
 #include "server/grpc_server.hpp"
 #include "server/runtime.hpp"
+#include "server/server_config.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
 
@@ -353,3 +355,27 @@ TEST(ServerTouch, PythonClientHearsTheRoofTouch) {
   fs::remove(out);
 }
 #endif
+
+// The touch settings in the server's config file map onto the touch module's configs; unknown
+// keys and a reversed hysteresis are errors naming the file.
+TEST(ServerTouch, ConfigFileTouchSection) {
+  const fs::path file = fs::temp_directory_path() / ("flowput_touch_config_" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(file) << "touch: {down_sigmas: 1.5, up_sigmas: 4, frames_to_down: 3, beta: 20, fingertip_radius: 0.01}\n";
+  const ServerConfig c = load_server_config(file);
+  EXPECT_EQ(c.touch.tracker.down_sigmas, 1.5f);
+  EXPECT_EQ(c.touch.tracker.up_sigmas, 4.0f);
+  EXPECT_EQ(c.touch.tracker.frames_to_down, 3);
+  EXPECT_EQ(c.touch.tracker.frames_to_up, touch::TouchTrackerConfig{}.frames_to_up) << "unset keys keep their defaults";
+  EXPECT_EQ(c.touch.tracker.beta, 20.0f);
+  EXPECT_EQ(c.touch.contacts.fingertip_radius, 0.01f);
+  for (const std::string bad : {"touch: {down_sigma: 1}\n", "touch: {down_sigmas: 3, up_sigmas: 2}\n", "touch: {frames_to_up: 0}\n"}) {
+    std::ofstream(file) << bad;
+    try {
+      load_server_config(file);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+    }
+  }
+  fs::remove(file);
+}
