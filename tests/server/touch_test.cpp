@@ -97,8 +97,11 @@ std::optional<TouchContactGt> truth_at(const sim::Simulator& sim, double t) {
 }  // namespace
 
 TEST(ServerTouch, RegionTouchAndTableTouchReachTheClient) {
-  auto src = sim_source(true);
-  const sim::Simulator truth(touch_scenario());
+  // The touches 0.6 s later than the scenario's defaults: room for the car's recognition on a
+  // loaded machine before the finger lands on it.
+  const double later = 0.6;
+  auto src = sim_source(true, later);
+  const sim::Simulator truth(touch_scenario(later));
   Served s(std::move(src));
   Client client(s.options());
   auto stream = client.subscribe(false, true, true);
@@ -122,7 +125,7 @@ TEST(ServerTouch, RegionTouchAndTableTouchReachTheClient) {
     if (e.kind != EventKind::touch) continue;
     touches[e.touch.touch_id].push_back(e.touch);
     timed.emplace_back(e.time_s, e.touch);
-    table_up = e.touch.phase == TouchPhase::up && e.touch.object_id == 0 && e.time_s > kTableStart;
+    table_up = e.touch.phase == TouchPhase::up && e.touch.object_id == 0 && e.time_s > kTableStart + later;
   }
   reading = false;
   guard.join();
