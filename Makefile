@@ -18,21 +18,20 @@ configure: deps
 build: configure
 	@cmake --build --preset $(PRESET)
 
-# The demo: the relief-map scenario simulated and previewed, then the projector at work on the
-# simulated table (render_demo: the relief map slides at 25 cm/s, tracked by perception from the
-# depth frames, textured with its map, a context layer clipped around it, a label on a leader line,
-# a touch dot), drawn for the moment it is shown and seen from a seated user's eyes.
-RENDER_ARGS := render_demo --track --texture relief=docs/img/render_texture_map.png \
-	--label relief=docs/img/render_texture_label.png --halo relief --texture box=docs/img/render_texture_label.png
+# The demo (docs/DEMO.md): the whole system at work on the simulated cluttered table, closed loop —
+# the sensors lit by the last projector frame, perception, touch, the app, projectability, the
+# maximum-space layer, layout, the projector renderer. `make demo`: §6.1's relief-map photo browser
+# (the relief recognised and textured, its context map, three landmarks touched and their photos
+# laid out off the clutter, one pinned, the relief moved); `make demo CAR=1`: §6.2's car
+# configurator. Writes out/demo_<name>/: an MP4 of the seated user's view with panels, a contact
+# sheet, a frame and the events (JSON and text). About 3 minutes on 2 cores after the build.
+DEMO := $(if $(CAR),car,relief)
 demo: build
 	@mkdir -p $(OUT)
-	@rm -rf $(OUT)/relief_map
-	$(FLOWPUT) sim relief_map --out $(OUT)/relief_map --frames 90 --seed 1
-	$(FLOWPUT) preview $(OUT)/relief_map --out $(OUT)/relief_map_preview.png --video $(OUT)/relief_map.mp4
-	$(FLOWPUT) render $(RENDER_ARGS) --out $(OUT)/render_demo.mp4
-	$(FLOWPUT) render $(RENDER_ARGS) --frame 40 --out $(OUT)/render_demo.png
-	@echo "demo: wrote $(OUT)/relief_map/ (BOP scene), $(OUT)/relief_map_preview.png, $(OUT)/relief_map.mp4,"
-	@echo "      $(OUT)/render_demo.mp4 and $(OUT)/render_demo.png (projector frame | user's view)"
+	@rm -rf $(OUT)/demo_$(DEMO)
+	$(FLOWPUT) demo $(DEMO) --out $(OUT)/demo_$(DEMO)
+	@echo "demo: wrote $(OUT)/demo_$(DEMO)/demo_$(DEMO).mp4 (user's view | depth, projectability, layout, projector),"
+	@echo "      contact_sheet.png, frame.png, events.json and events.txt"
 
 test: build
 	@ctest --preset $(PRESET)

@@ -627,8 +627,8 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
   f.contacts = st.contacts;
 }
 
-ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera, double time_s) const {
-  const SceneState st = state_at(time_s);
+ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera, double time_s, const SceneOverrides& overrides) const {
+  const SceneState st = state_at(time_s, overrides);
   const Scenario& sc = scenario_;
   // Everything, static or not: no background was rendered for this camera.
   RenderScene moving, all;

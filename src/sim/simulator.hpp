@@ -86,7 +86,9 @@ class Simulator {
   // with frame()'s shading but no sensor noise, e.g. a user's-eye view of the projection. Slower
   // than frame(): nothing is pre-rendered for an arbitrary camera (about a frame's time per
   // 0.2 megapixels on one core). Const and thread-safe like frame().
-  ColorImage view(const CameraModel& camera, const Pose& T_table_camera, double time_s) const;
+  ColorImage view(const CameraModel& camera, const Pose& T_table_camera, double time_s) const { return view(camera, T_table_camera, time_s, {}); }
+  // The same with run-time overrides (as frame()'s), so that the view shows what the sensors saw.
+  ColorImage view(const CameraModel& camera, const Pose& T_table_camera, double time_s, const SceneOverrides& overrides) const;
 
   // What the projector shows from now on (projector pixels; resized when its size differs).
   void set_projector_image(const ColorImage& image);
