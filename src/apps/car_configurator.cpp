@@ -56,6 +56,7 @@ void CarConfigurator::refresh_info() {
 void CarConfigurator::select(const std::string& region, const Eigen::Vector3f& anchor, double t, std::vector<AppEvent>& ev) {
   selected_ = region;
   palette_anchor_ = anchor;
+  opened_at_ = t;
   ev.push_back({t, "palette opened", region});
 }
 
@@ -98,11 +99,13 @@ AppOutput CarConfigurator::update(const AppFrame& frame) {
   car_id_ = car->id;
   for (const auto& t : frame.touches) {
     if (t.phase != touch::TouchPhase::down) continue;
-    if (t.on_object && t.object_id == car_id_ && !t.region.empty() && !car->moving) {
+    if (t.on_object && t.object_id == car_id_ && !t.region.empty()) {
       select(t.region, t.position_object, frame.time_s, out.events);
       continue;
     }
-    if (t.on_object || selected_.empty()) continue;
+    // A swatch counts once the palette has been up for a moment: the finger that opened it, lifting
+    // off beside the car, does not pick a colour.
+    if (t.on_object || selected_.empty() || frame.time_s - opened_at_ < cfg_.settle_s) continue;
     for (const auto& s : frame.shown)
       if (s.id == "palette") {
         const Eigen::Vector2f l = s.local(t.position_table.head<2>());

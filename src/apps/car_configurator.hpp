@@ -20,6 +20,7 @@ struct CarConfiguratorConfig {
   render::Rgba8 base{255, 255, 255, 255};  // unpainted parts (white light)
   Eigen::Vector2f palette_size = Eigen::Vector2f(0.12f, 0.045f);  // metres
   Eigen::Vector2f info_size = Eigen::Vector2f(0.10f, 0.0625f);    // metres
+  double settle_s = 0.6;            // seconds after the palette opens before a swatch touch counts
 };
 
 class CarConfigurator : public App {
@@ -48,6 +49,7 @@ class CarConfigurator : public App {
   std::map<std::string, std::string> painted_;
   std::string selected_;
   Eigen::Vector3f palette_anchor_ = Eigen::Vector3f::Zero();
+  double opened_at_ = -1e9;
   render::ImagePtr palette_image_, info_image_;
   std::vector<render::Rgba8> colours_cache_;
   std::vector<AppEvent> pending_;

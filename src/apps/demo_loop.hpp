@@ -54,7 +54,7 @@ struct DemoConfig {
   int frames = 0;                   // 0: the scenario's
   float cell = 0.004f;              // metres: the table map's cells (surface, layout)
   int view_width = 640, view_height = 400;  // the seated user's view, pixels (0: none)
-  float view_fov_deg = 42;          // its horizontal field of view
+  float view_fov_deg = 38;          // degrees: its horizontal field of view
   int view_threads = 2;             // the view is rendered in this many horizontal bands at once
   float obstacle_height = 0.01f;    // metres: table-map cells higher than this are obstacles for the layout
   int obstacle_grow = 1;            // cells the obstacles are grown by

@@ -26,7 +26,7 @@ struct Landmark {
 
 struct PhotoBrowserConfig {
   std::string model = "relief_map";    // the model name of the relief
-  Eigen::Vector2f photo_size = Eigen::Vector2f(0.10f, 0.075f);  // metres at scale 1
+  Eigen::Vector2f photo_size = Eigen::Vector2f(0.12f, 0.09f);   // metres at scale 1
   int max_photos = 3;
   Eigen::Vector2f context_size = Eigen::Vector2f(0.62f, 0.62f); // metres
 };

@@ -186,12 +186,17 @@ TEST(CarConfigurator, TouchingAPartOpensThePaletteAndASwatchPaintsIt) {
   o = app.update(f);
   ASSERT_NE(find(o, "palette"), nullptr);
   EXPECT_EQ(app.selected(), "roof");
-  // The palette as the layout showed it; a touch on the table on its first swatch (red).
+  // The palette as the layout showed it; a touch on the table on its first swatch (red) — at
+  // once it does not count (the opening finger lifting off), after settle_s it does.
   f.shown = {{"palette", {0.2f, 0.0f}, {0.12f, 0.045f}, 0.0f}};
   AppTouch on_table;
   on_table.phase = touch::TouchPhase::down;
   on_table.position_table = {0.2f - 0.045f, -0.005f, 0};  // u = 0.125, v = 0.61: the first of four swatches
   f.touches = {on_table};
+  f.time_s = 0.1;
+  app.update(f);
+  EXPECT_EQ(app.colour_of("roof"), "");
+  f.time_s = 1.0;
   o = app.update(f);
   EXPECT_EQ(app.colour_of("roof"), "red");
   EXPECT_EQ(find(o, "palette"), nullptr);  // closed after painting
