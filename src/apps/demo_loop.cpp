@@ -66,7 +66,7 @@ DemoLoop::DemoLoop(const sim::Scenario& scenario, App& app, DemoConfig cfg)
   projector_image_ = ColorImage(pc.width, pc.height);
 
   eye_ = CameraModel::from_fov(std::max(1, cfg_.view_width), std::max(1, cfg_.view_height), cfg_.view_fov_deg * kDeg);
-  T_table_eye_ = look_at({0, -hy - 0.45f, 0.45f}, {0, 0.03f, 0}, -Eigen::Vector3f::UnitZ());
+  T_table_eye_ = look_at({cfg_.view_target.x(), -hy - 0.45f, 0.45f}, cfg_.view_target, -Eigen::Vector3f::UnitZ());
 
   for (size_t h = 0; h < sc.hands.size(); ++h) hand_index_[sc.hands[h].name] = h;
   carry_windows_.assign(sc.hands.size(), {-1e9, 1e9});

@@ -55,6 +55,7 @@ struct DemoConfig {
   float cell = 0.004f;              // metres: the table map's cells (surface, layout)
   int view_width = 640, view_height = 400;  // the seated user's view, pixels (0: none)
   float view_fov_deg = 38;          // degrees: its horizontal field of view
+  Eigen::Vector3f view_target = Eigen::Vector3f(0, 0.03f, 0);  // table frame, metres: where the user looks
   int view_threads = 2;             // the view is rendered in this many horizontal bands at once
   float obstacle_height = 0.01f;    // metres: table-map cells higher than this are obstacles for the layout
   int obstacle_grow = 1;            // cells the obstacles are grown by

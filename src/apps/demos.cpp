@@ -43,6 +43,8 @@ DemoSetup car_demo(const std::vector<std::string>& overrides) {
   const TriangleMesh mesh = sim::make_shape("toy_car");
   d.app = std::make_unique<CarConfigurator>(mesh, regions);
   d.config.regions["toy_car"] = regions;
+  d.config.view_fov_deg = 24;  // the car is small: the user looks at it
+  d.config.view_target = {-0.05f, 0.02f, 0};
   // The palette opens after the roof touch (1.4 s) and the tire touch (4.4 s); the second hand
   // picks a swatch on it wherever the layout put it.
   d.config.element_touches.push_back({2.9, "palette", {0.125f, 0.65f}, "picker", 0.5});

@@ -105,8 +105,8 @@ int run_demo(const std::vector<std::string>& args) {
       if (e.kind == "relief recognised" || e.kind == "car recognised") delay = 8;
       else if (e.kind == "photo shown" || e.kind == "palette opened" || e.kind == "painted") delay = 10, tag += e.detail;
       else if (e.kind == "pinned") delay = 4;
-      else if (e.kind == "move started") delay = 30;
-      else if (e.kind == "move ended") delay = 5;
+      else if (e.kind == "move started" && name == "relief") delay = 30;
+      else if (e.kind == "move ended" && name == "relief") delay = 5;
       else continue;
       if (keyed.insert(tag).second && tiles.size() + key.size() < 9) key[f.index + delay] = last_caption;
     }
