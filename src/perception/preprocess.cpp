@@ -3,9 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <span>
 #include <string>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace flowput::perception {
 namespace {
@@ -69,67 +74,171 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   res.labels = Image<std::int32_t>(w, h, -1);
   if (n == 0) return res;
   const float* z_of = depth.data.data();
-  auto point = [&](size_t i) -> Eigen::Vector3f { return z_of[i] * rays[i]; };  // camera frame
 
-  // 1. Height above the table: the table frame's z row applied to z · ray (§4.1.2). Every later
-  // step walks the list of pixels above the table, not the whole image: on a tabletop most pixels
-  // are table.
+  // 1. Height above the table: the table frame's z row applied to z · ray (§4.1.2). One
+  // branch-free pass over the image; every later step walks the list of pixels above the table,
+  // not the whole image: on a tabletop most pixels are table. Those pixels get their table-frame
+  // point once, here; the later steps only read it (distances are the same in either frame).
   auto t0 = Clock::now();
-  const Eigen::Vector3f up = T_table_camera.linear().row(2).transpose();
-  const float up0 = T_table_camera.translation().z();
+  const Eigen::Matrix3f R = T_table_camera.linear();
+  const Eigen::Vector3f t = T_table_camera.translation();
+  const float ux = R(2, 0), uy = R(2, 1), uz = R(2, 2), up0 = t.z();
+  const float threshold = cfg.height_threshold;
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   std::vector<std::uint8_t>& above = scratch.above;
-  above.assign(n, 0);
+  above.resize(n);
   std::vector<std::int32_t>& above_list = scratch.above_list;
-  above_list.clear();
-  float z_min = std::numeric_limits<float>::infinity();
-  for (size_t i = 0; i < n; ++i) {
-    const float z = z_of[i];
-    if (!(z > 0.0f && z < kInfinity)) continue;  // no depth, or NaN
-    const float ht = z * up.dot(rays[i]) + up0;
-    res.height.data[i] = ht;
-    if (ht > cfg.height_threshold) {
-      above[i] = 1;
-      above_list.push_back(static_cast<std::int32_t>(i));
-      z_min = std::min(z_min, z);
-    } else {
-      ++res.table_pixels;
+  if (above_list.size() < n) above_list.resize(n);  // never shrunk: refilling it would cost a pass
+  size_t n_above = 0;
+  {
+    float* H = res.height.data.data();
+    std::uint8_t* A = above.data();
+    std::int32_t* L = above_list.data();
+    const Eigen::Vector3f* ray = rays.data();
+    size_t count = 0;
+    int table = 0;
+    size_t i = 0;
+#if defined(__SSE2__)
+    // Four pixels at a time: the rays (x y z packed) transposed into x, y and z lanes, the heights
+    // compared in lanes; the indices of the (few) pixels above go to the list from a bit mask.
+    const float* rf = rays.data()->data();
+    const __m128 vux = _mm_set1_ps(ux), vuy = _mm_set1_ps(uy), vuz = _mm_set1_ps(uz), vup0 = _mm_set1_ps(up0);
+    const __m128 vthr = _mm_set1_ps(threshold), vzero = _mm_setzero_ps(), vinf = _mm_set1_ps(kInfinity), vnan = _mm_set1_ps(kNaN);
+    for (; i + 4 <= n; i += 4) {
+      const __m128 m0 = _mm_loadu_ps(rf + 3 * i), m1 = _mm_loadu_ps(rf + 3 * i + 4), m2 = _mm_loadu_ps(rf + 3 * i + 8);
+      const __m128 rx = _mm_shuffle_ps(m0, _mm_shuffle_ps(m1, m2, _MM_SHUFFLE(1, 1, 2, 2)), _MM_SHUFFLE(2, 0, 3, 0));
+      const __m128 ry = _mm_shuffle_ps(_mm_shuffle_ps(m0, m1, _MM_SHUFFLE(0, 0, 1, 1)), _mm_shuffle_ps(m1, m2, _MM_SHUFFLE(2, 2, 3, 3)),
+                                       _MM_SHUFFLE(2, 0, 2, 0));
+      const __m128 rz = _mm_shuffle_ps(_mm_shuffle_ps(m0, m1, _MM_SHUFFLE(1, 1, 2, 2)), _mm_shuffle_ps(m2, m2, _MM_SHUFFLE(3, 3, 0, 0)),
+                                       _MM_SHUFFLE(2, 0, 2, 0));
+      const __m128 z = _mm_loadu_ps(z_of + i);
+      const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_mul_ps(vux, rx), _mm_mul_ps(vuy, ry)), _mm_mul_ps(vuz, rz));
+      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, dot), vup0);
+      const __m128 valid = _mm_and_ps(_mm_cmpgt_ps(z, vzero), _mm_cmplt_ps(z, vinf));  // NaN compares false
+      const __m128 a = _mm_and_ps(valid, _mm_cmpgt_ps(ht, vthr));
+      _mm_storeu_ps(H + i, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
+      int mask = _mm_movemask_ps(a);
+      // Bit counts and bytes from a table: without -mpopcnt __builtin_popcount is a library call.
+      static constexpr std::uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+      table += kBits[_mm_movemask_ps(valid)] - kBits[mask];
+      static constexpr std::uint32_t kBytes[16] = {0x00000000, 0x00000001, 0x00000100, 0x00000101, 0x00010000, 0x00010001,
+                                                   0x00010100, 0x00010101, 0x01000000, 0x01000001, 0x01000100, 0x01000101,
+                                                   0x01010000, 0x01010001, 0x01010100, 0x01010101};
+      std::memcpy(A + i, &kBytes[mask], 4);  // little-endian: byte k is bit k
+      while (mask) {
+        L[count++] = static_cast<std::int32_t>(i) + __builtin_ctz(static_cast<unsigned>(mask));
+        mask &= mask - 1;
+      }
     }
+#endif
+    for (; i < n; ++i) {
+      const float z = z_of[i];
+      const bool valid = z > 0.0f && z < kInfinity;  // false for no depth and NaN
+      const float ht = z * (ux * ray[i].x() + uy * ray[i].y() + uz * ray[i].z()) + up0;
+      const bool a = valid && ht > threshold;
+      H[i] = valid ? ht : kNaN;
+      A[i] = a;
+      L[count] = static_cast<std::int32_t>(i);
+      count += a;
+      table += valid && !a;
+    }
+    n_above = count;
+    res.table_pixels = table;
+  }
+  std::vector<Eigen::Vector3f>& P = scratch.point_table;  // table frame, valid where above
+  P.resize(n);
+  float z_min = kInfinity;
+  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
+    const size_t i = static_cast<size_t>(pi);
+    P[i] = R * (z_of[i] * rays[i]) + t;
+    z_min = std::min(z_min, z_of[i]);
   }
   res.time_ms_height = ms_since(t0);
 
   // 2. Isolated points (§4.1.2): min_neighbours others within neighbour_radius in 3D, looked for
-  // in the image window that radius covers at this pixel's depth, nearest pixels first. Pixels
-  // a window away from the border skip the bounds checks.
+  // in the image window that radius covers at this pixel's depth, nearest pixels first (on a
+  // surface the first five of the eight neighbours already settle it). Pixels a window away from
+  // the border skip the bounds checks.
   t0 = Clock::now();
   const float spacing = min_ray_spacing(rays, w, h);
   const int max_r = std::isfinite(z_min) ? window_radius(cfg.neighbour_radius, z_min, spacing, cfg.max_window_px) : 1;
-  std::vector<Offset> offsets = disk_offsets(max_r);
+  const std::vector<Offset> offsets = disk_offsets(max_r);
   std::vector<std::ptrdiff_t> linear(offsets.size());
   for (size_t k = 0; k < offsets.size(); ++k) linear[k] = static_cast<std::ptrdiff_t>(offsets[k].dy) * w + offsets[k].dx;
+  // offsets_within[r]: how many of the (sorted) offsets lie within radius r.
+  std::vector<size_t> offsets_within(static_cast<size_t>(max_r) + 1, 0);
+  for (int r = 0; r <= max_r; ++r)
+    offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
+        std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
-  std::vector<std::uint8_t>& kept = scratch.kept;
-  kept.assign(n, 0);
+  // 1 / (z · spacing) turns metres into pixels at depth z; the radius in pixels is the same
+  // ceil(radius / (z · spacing)) window_radius() computes.
+  const float radius_over_spacing = cfg.neighbour_radius / spacing;
+  // A kept pixel is marked 2 in `above` (still non-zero for the neighbour counts of this step).
   std::vector<std::int32_t>& kept_list = scratch.kept_list;
   kept_list.clear();
-  for (const std::int32_t pi : above_list) {
+  const std::uint8_t* A = above.data();
+  const Eigen::Vector3f* Pt = P.data();
+  const float* Pf = P.data()->data();  // x y z of pixel i at 3 i (Vector3f is three packed floats)
+  // Squared distance between the points of pixels i and j, in plain floats (the hot loops).
+  auto dist2 = [Pf](size_t i, size_t j) {
+    const float dx = Pf[3 * j] - Pf[3 * i], dy = Pf[3 * j + 1] - Pf[3 * i + 1], dz = Pf[3 * j + 2] - Pf[3 * i + 2];
+    return dx * dx + dy * dy + dz * dz;
+  };
+  const int min_nb = cfg.min_neighbours;
+  const std::ptrdiff_t* lin = linear.data();
+  // Summed-area table of the above-mask: S[(y + 1)(w + 1) + x + 1] = pixels above the table in
+  // [0, x] × [0, y]. A pixel whose square window holds fewer than min_nb other pixels above the
+  // table cannot have min_nb neighbours within the radius (the disk lies in the square, and a
+  // neighbour must be above the table): four look-ups settle it. That is most of the table's
+  // noise above the threshold (≈ 5 % of the table, single pixels), which otherwise walks the
+  // whole disk.
+  std::vector<std::int32_t>& S = scratch.above_sum;
+  const size_t sw = static_cast<size_t>(w) + 1;
+  S.resize(sw * (static_cast<size_t>(h) + 1));
+  std::fill(S.begin(), S.begin() + static_cast<std::ptrdiff_t>(sw), 0);
+  for (int y = 0; y < h; ++y) {
+    std::int32_t* row = S.data() + (static_cast<size_t>(y) + 1) * sw;
+    const std::int32_t* prev = row - sw;
+    const std::uint8_t* a = A + static_cast<size_t>(y) * w;
+    std::int32_t run = 0;
+    row[0] = 0;
+    for (int x = 0; x < w; ++x) {
+      run += a[x];
+      row[x + 1] = prev[x + 1] + run;
+    }
+  }
+  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
     const int x = pi % w, y = pi / w;
-    const Eigen::Vector3f p = point(i);
-    const int r = window_radius(cfg.neighbour_radius, z_of[i], spacing, max_r);
+    const int r = std::clamp(static_cast<int>(std::ceil(radius_over_spacing / z_of[i])), 1, max_r);
+    {
+      const size_t x0 = static_cast<size_t>(std::max(0, x - r)), x1 = static_cast<size_t>(std::min(w - 1, x + r)) + 1;
+      const size_t y0 = static_cast<size_t>(std::max(0, y - r)), y1 = static_cast<size_t>(std::min(h - 1, y + r)) + 1;
+      const std::int32_t in_square = S[y1 * sw + x1] - S[y0 * sw + x1] - S[y1 * sw + x0] + S[y0 * sw + x0];
+      if (in_square - 1 < min_nb) {
+        ++res.removed_isolated;
+        continue;
+      }
+    }
+    const size_t end = offsets_within[static_cast<size_t>(r)];
     const bool inside = x >= r && y >= r && x < w - r && y < h - r;
     int count = 0;
-    for (size_t k = 0; k < offsets.size(); ++k) {
-      const Offset& o = offsets[k];
-      if (o.d2 > r * r) break;
-      if (!inside) {
-        const int xx = x + o.dx, yy = y + o.dy;
-        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+    if (inside) {
+      for (size_t k = 0; k < end && count < min_nb; ++k) {
+        const size_t j = static_cast<size_t>(pi + lin[k]);
+        count += A[j] && dist2(i, j) < r2;
       }
-      const size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + linear[k]);
-      if (above[j] && (point(j) - p).squaredNorm() < r2 && ++count >= cfg.min_neighbours) break;
+    } else {
+      for (size_t k = 0; k < end && count < min_nb; ++k) {
+        const int xx = x + offsets[k].dx, yy = y + offsets[k].dy;
+        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+        const size_t j = static_cast<size_t>(pi + lin[k]);
+        count += A[j] && dist2(i, j) < r2;
+      }
     }
-    if (count >= cfg.min_neighbours) {
-      kept[i] = 1;
+    if (count >= min_nb) {
+      above[i] = 2;
       kept_list.push_back(pi);
     } else {
       ++res.removed_isolated;
@@ -143,28 +252,29 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   std::vector<std::int32_t>& parent = scratch.parent;
   parent.resize(n);
   for (const std::int32_t i : kept_list) parent[static_cast<size_t>(i)] = i;
-  auto find = [&parent](std::int32_t a) {
-    while (parent[static_cast<size_t>(a)] != a) a = parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
+  std::int32_t* par = parent.data();
+  auto find = [par](std::int32_t a) {
+    while (par[a] != a) a = par[a] = par[par[a]];
     return a;
   };
   auto unite = [&](std::int32_t a, std::int32_t b) {
+    if (par[a] == par[b]) return;  // most neighbours already share a parent
     a = find(a), b = find(b);
-    if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);  // the smaller index is the root
+    if (a != b) par[std::max(a, b)] = std::min(a, b);  // the smaller index is the root
   };
   const float c2 = cfg.connect_distance * cfg.connect_distance;
+  const std::uint8_t* K = above.data();  // K[j] == 2: kept
   for (const std::int32_t pi : kept_list) {
     const size_t i = static_cast<size_t>(pi);
     const int x = pi % w, y = pi / w;
-    const Eigen::Vector3f p = point(i);
-    auto link = [&](int xx, int yy) {
-      if (xx < 0 || xx >= w || yy >= h) return;
-      const size_t j = static_cast<size_t>(yy) * w + xx;
-      if (kept[j] && (point(j) - p).squaredNorm() < c2) unite(pi, static_cast<std::int32_t>(j));
-    };
-    link(x + 1, y);
-    link(x - 1, y + 1);
-    link(x, y + 1);
-    link(x + 1, y + 1);
+    // The right neighbour, and the three below: each pair is looked at once.
+    if (x + 1 < w && K[i + 1] == 2 && dist2(i, i + 1) < c2) unite(pi, pi + 1);
+    if (y + 1 < h) {
+      const size_t b = i + static_cast<size_t>(w);
+      if (x > 0 && K[b - 1] == 2 && dist2(i, b - 1) < c2) unite(pi, static_cast<std::int32_t>(b - 1));
+      if (K[b] == 2 && dist2(i, b) < c2) unite(pi, static_cast<std::int32_t>(b));
+      if (x + 1 < w && K[b + 1] == 2 && dist2(i, b + 1) < c2) unite(pi, static_cast<std::int32_t>(b + 1));
+    }
   }
 
   // b) Components closer than cluster_tolerance are merged. Only components whose bounding
@@ -180,14 +290,14 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     root_of[static_cast<size_t>(i)] = find(i);
     if (root_of[static_cast<size_t>(i)] == i) roots.push_back(i);
   }
-  auto root_at = [&](size_t j) { return kept[j] ? root_of[j] : -1; };
+  auto root_at = [&](size_t j) { return K[j] == 2 ? root_of[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
     std::vector<std::int32_t>& comp_of_root = scratch.comp_of_root;  // root pixel → component number
     comp_of_root.resize(n);
     for (size_t k = 0; k < roots.size(); ++k) comp_of_root[static_cast<size_t>(roots[k])] = static_cast<std::int32_t>(k);
     std::vector<Aabb> box(roots.size());
     for (const std::int32_t i : kept_list)
-      box[static_cast<size_t>(comp_of_root[static_cast<size_t>(root_of[static_cast<size_t>(i)])])].extend(point(static_cast<size_t>(i)));
+      box[static_cast<size_t>(comp_of_root[static_cast<size_t>(root_of[static_cast<size_t>(i)])])].extend(Pt[static_cast<size_t>(i)]);
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
     // For each component, the other components whose grown boxes overlap its box.
     std::vector<std::vector<std::int32_t>> near(roots.size());
@@ -204,7 +314,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       const std::vector<std::int32_t>& others = near[static_cast<size_t>(comp_of_root[static_cast<size_t>(root)])];
       if (others.empty()) continue;
       // Only pixels within the tolerance of another component's box can be that close to it.
-      const Eigen::Vector3f p = point(i);
+      const Eigen::Vector3f p = Pt[i];
       bool close = false;
       for (const std::int32_t b : others)
         close |= ((box[static_cast<size_t>(b)].min - grow).array() <= p.array()).all() &&
@@ -227,7 +337,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
           const size_t j = static_cast<size_t>(yy) * w + xx;
           const std::int32_t other = root_at(j);
           if (other < 0 || other == root) continue;
-          if ((point(j) - p).squaredNorm() < t2) unite(root, other);
+          if ((Pt[j] - p).squaredNorm() < t2) unite(root, other);
         }
     }
   }
@@ -244,15 +354,15 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     cluster_of_root[static_cast<size_t>(root)] = -1;
   }
   for (const std::int32_t i : kept_list) ++size_of[static_cast<size_t>(root_of[static_cast<size_t>(i)])];
-  res.above_pixels.reserve(kept_list.size());
-  res.above_points_table.reserve(kept_list.size());
+  res.above_pixels.assign(kept_list.begin(), kept_list.end());
+  res.above_points_table.resize(kept_list.size());
   const int m = cfg.border_margin_px;
-  for (const std::int32_t pi : kept_list) {
+  for (size_t q = 0; q < kept_list.size(); ++q) {
+    const std::int32_t pi = kept_list[q];
     const size_t i = static_cast<size_t>(pi);
     const std::int32_t root = root_of[i];
-    const Eigen::Vector3f p_table = T_table_camera * point(i);
-    res.above_pixels.push_back(pi);
-    res.above_points_table.push_back(p_table);
+    const Eigen::Vector3f& p_table = Pt[i];
+    res.above_points_table[q] = p_table;
     if (size_of[static_cast<size_t>(root)] < cfg.min_cluster_points) {
       ++res.removed_small;
       continue;
@@ -282,7 +392,14 @@ std::vector<Eigen::Vector3f> points_in_box(const std::vector<Eigen::Vector3f>& p
   if (!box_object.valid()) return out;
   const Pose T_object_table = T_table_object.inverse();
   const Eigen::Vector3f lo = box_object.min.array() - margin, hi = box_object.max.array() + margin;
+  // The table-frame bounds of the (rotated) box: a point outside them is outside the box, and
+  // most of a frame's points are, so three comparisons settle them without the transform.
+  Aabb outer;
+  for (int c = 0; c < 8; ++c)
+    outer.extend(T_table_object * Eigen::Vector3f(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z()));
+  const float x0 = outer.min.x(), x1 = outer.max.x(), y0 = outer.min.y(), y1 = outer.max.y(), z0 = outer.min.z(), z1 = outer.max.z();
   for (const auto& p : points_table) {
+    if (p.x() < x0 || p.x() > x1 || p.y() < y0 || p.y() > y1 || p.z() < z0 || p.z() > z1) continue;
     const Eigen::Vector3f q = T_object_table * p;
     if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) out.push_back(p);
   }

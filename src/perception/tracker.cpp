@@ -124,7 +124,15 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
   // What the scene shows in each model cell: at the model's range, in front of it, behind it.
   enum : std::uint8_t { kAt = 1, kFront = 2, kBehind = 4 };
   std::vector<std::uint8_t> seen(model_depth.size(), 0);
+  // Only scene points on rays through the grid can fall in a cell: the grid's cone, tested with
+  // multiplications (one cell of slack for rounding; project() decides exactly), rejects the
+  // rest of the frame — most of it — without a division.
+  const float cu0 = grid.u0 - grid.cell, cu1 = grid.u0 + static_cast<float>(grid.nu + 1) * grid.cell;
+  const float cv0 = grid.v0 - grid.cell, cv1 = grid.v0 + static_cast<float>(grid.nv + 1) * grid.cell;
   for (const auto& p : scene) {
+    const Eigen::Vector3f d = p - cam;
+    const float dz = -d.z();
+    if (d.x() < cu0 * dz || d.x() > cu1 * dz || d.y() < cv0 * dz || d.y() > cv1 * dz) continue;
     int k = 0;
     float depth = 0;
     if (!grid.project(p, k, depth)) continue;
