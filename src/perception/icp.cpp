@@ -67,12 +67,14 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
     }
     res.converged = converged;
   }
-  // Final inlier statistics at the last cut-off.
+  // Final inlier statistics at the last cut-off. nearest_fast: its grid reaches past the model's
+  // bounds by more than the fine cut-off, and it ends at the nearest sample or one beside it
+  // (2 mm apart), a k-d tree query's answer at a fraction of its cost.
   const float cutoff = cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back();
   const Pose T_object_table = T.inverse();
   double sum2 = 0;
   for (const auto& p : scene) {
-    const NearestResult nn = model.nearest(T_object_table * p);
+    const NearestResult nn = model.nearest_fast(T_object_table * p);
     if (nn.index >= 0 && nn.distance <= cutoff) {
       ++res.inliers;
       sum2 += static_cast<double>(nn.distance) * nn.distance;

@@ -169,6 +169,83 @@ TEST(Preprocess, EmptyAndMismatchedInput) {
   EXPECT_EQ(empty.table_pixels, 0);
 }
 
+// Heights (four pixels at a time with SSE2, the rest one by one), the table count and the
+// isolated-point filter (a summed-area-table bound, then the window) against a brute force over
+// every pair of pixels. The image is 37 × 23 (not a multiple of four pixels), the camera tilted,
+// and the depth has holes of every kind (0, NaN, ∞, negative), a block, random spikes and
+// table noise across the threshold.
+TEST(Preprocess, HeightsAndIsolatedFilterMatchABruteForce) {
+  const CameraModel cam = CameraModel::from_fov(37, 23, 0.5);  // ≈ 14 mm a pixel at 1 m: radius 1–2 px
+  const auto rays = pixel_rays(cam);
+  Pose T_table_camera = Pose::Identity();
+  T_table_camera.linear() = (Eigen::AngleAxisf(3.0f, Eigen::Vector3f::UnitX()) * Eigen::AngleAxisf(0.1f, Eigen::Vector3f::UnitY())).toRotationMatrix();
+  T_table_camera.translation() = Eigen::Vector3f(0.01f, -0.02f, 1.0f);
+  const Eigen::Vector3f up = T_table_camera.linear().row(2).transpose();
+  DepthImage depth(cam.width, cam.height, 0.0f);
+  std::uint32_t seed = 7;
+  auto rnd = [&seed] {  // 0..1
+    seed = seed * 1664525u + 1013904223u;
+    return static_cast<float>(seed >> 8) / 16777216.0f;
+  };
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const Eigen::Vector3f ray = rays[static_cast<size_t>(y) * cam.width + x];
+      float h = (rnd() - 0.5f) * 0.008f;                      // table noise across the 2.5 mm threshold
+      if (x > 10 && x < 20 && y > 5 && y < 15) h = 0.03f;  // a block
+      if (rnd() < 0.03f) h = 0.02f + 0.05f * rnd();          // spikes
+      // Depth along the ray to the height h above the table: h = z up·ray + up0.
+      depth.at(x, y) = (h - T_table_camera.translation().z()) / up.dot(ray);
+      const float u = rnd();
+      if (u < 0.02f) depth.at(x, y) = 0.0f;
+      else if (u < 0.04f) depth.at(x, y) = std::numeric_limits<float>::quiet_NaN();
+      else if (u < 0.05f) depth.at(x, y) = std::numeric_limits<float>::infinity();
+      else if (u < 0.06f) depth.at(x, y) = -0.5f;
+    }
+  PreprocessConfig cfg;
+  cfg.neighbour_radius = 0.02f;  // 1–2 pixels here
+  cfg.min_neighbours = 3;
+  PreprocessScratch scratch;
+  for (int run = 0; run < 2; ++run) {  // the second run reuses the scratch buffers
+    const PreprocessResult r = preprocess(depth, rays, T_table_camera, cfg, scratch);
+    const size_t n = depth.size();
+    std::vector<Eigen::Vector3f> p(n);
+    std::vector<char> above(n, 0);
+    int table = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const float z = depth.data[i];
+      const bool valid = z > 0 && std::isfinite(z);
+      if (!valid) {
+        EXPECT_TRUE(std::isnan(r.height.data[i])) << i;
+        continue;
+      }
+      p[i] = T_table_camera * (z * rays[i]);
+      // Rounding: the pass computes z (up·ray) + up0 in floats, the reference a transform.
+      EXPECT_NEAR(r.height.data[i], p[i].z(), 1e-5f) << i;
+      above[i] = r.height.data[i] > cfg.height_threshold;
+      table += !above[i];
+    }
+    EXPECT_EQ(r.table_pixels, table);
+    std::vector<char> kept(n, 0);
+    for (const int i : r.above_pixels) kept[static_cast<size_t>(i)] = 1;
+    int removed = 0, above_count = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (!above[i]) {
+        EXPECT_FALSE(kept[i]) << i;
+        continue;
+      }
+      ++above_count;
+      int nb = 0;
+      for (size_t j = 0; j < n; ++j)
+        nb += j != i && above[j] && (p[j] - p[i]).squaredNorm() < cfg.neighbour_radius * cfg.neighbour_radius;
+      EXPECT_EQ(static_cast<bool>(kept[i]), nb >= cfg.min_neighbours) << "pixel " << i << ": " << nb << " neighbours";
+      removed += nb < cfg.min_neighbours;
+    }
+    EXPECT_GT(above_count, 50);
+    EXPECT_GT(removed, 5);  // the spikes: the bound or the window must drop them
+    EXPECT_EQ(r.removed_isolated, removed);
+  }
+}
+
 // A synthetic scene with known answers: a flat table 1 m away, a 6 × 6 cm block 3 cm high in
 // the middle, a second block 1.5 cm from it (merged at the 2 cm tolerance, separate at 1 cm),
 // one lone spike (isolated), and a bar running to the image border (a body).
