@@ -3,16 +3,30 @@
 
     flowput serve --source sim:toy_car &
     python3 build/python/client_example.py [--address A] [--token T] [--model NAME=FILE[:unit]] [--events N]
+                                           [--element ID]
 
 Registers the model (a path on the server's machine), prints the server's status and then N
-object events (default 10) as they arrive.
+object events (default 10) as they arrive. --element puts an 8 x 6 cm element (a PNG made here)
+on the table at (0.3, -0.2) m and prints where the server's layout placed it.
 """
 import argparse
+import struct
 import sys
+import time
+import zlib
 
 import grpc
 
 from flowput_client import FlowPut
+
+
+def png_bytes(width, height, rgb):
+    """A plain RGB PNG of one colour (the standard library only)."""
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+    row = b"\x00" + bytes(rgb) * width
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)) +
+            chunk(b"IDAT", zlib.compress(row * height)) + chunk(b"IEND", b""))
 
 
 def main():
@@ -21,6 +35,7 @@ def main():
     ap.add_argument("--token")
     ap.add_argument("--model", help="NAME=FILE[:unit], a mesh file on the server's machine")
     ap.add_argument("--events", type=int, default=10)
+    ap.add_argument("--element", help="put an element with this id and print its placement")
     args = ap.parse_args()
     fp = FlowPut(args.address, args.token)
     try:
@@ -34,6 +49,17 @@ def main():
         s = fp.status()
         print(f"server: source {s.source.description}, {s.frame_rate_hz:.1f} frames/s, "
               f"pipeline {s.median.total_ms:.2f} ms median, {s.models} models, {len(s.objects)} objects tracked")
+        if args.element:
+            p = fp.put_element(args.element, png_bytes(160, 120, (40, 160, 220)), 0.08, 0.06, table_point=(0.3, -0.2), draw_line=True)
+            for _ in range(200):
+                p = next(q for q in fp.layout().placements if q.element_id == args.element)
+                if p.status != "pending":
+                    break
+                time.sleep(0.05)
+            print(f"element {p.element_id} {p.status} at x {p.centre_table.x:.3f} y {p.centre_table.y:.3f} m, "
+                  f"angle {p.angle:.2f} rad, scale {p.scale:.2f}", flush=True)
+        if args.events <= 0:
+            return 0
         stream = fp.events()
         for n, e in enumerate(stream):
             kind = e.WhichOneof("kind")

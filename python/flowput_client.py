@@ -14,6 +14,7 @@ import grpc
 
 from flowput.v1 import events_pb2, events_pb2_grpc, geometry_pb2, models_pb2, models_pb2_grpc
 from flowput.v1 import simulation_pb2, simulation_pb2_grpc, status_pb2, status_pb2_grpc
+from flowput.v1 import content_pb2, content_pb2_grpc, elements_pb2, elements_pb2_grpc, surface_pb2, surface_pb2_grpc
 
 UNITS = {"m": models_pb2.METRE, "cm": models_pb2.CENTIMETRE, "mm": models_pb2.MILLIMETRE, "inch": models_pb2.INCH}
 
@@ -27,6 +28,9 @@ class FlowPut:
         self.events_stub = events_pb2_grpc.EventsStub(self.channel)
         self.status_stub = status_pb2_grpc.StatusStub(self.channel)
         self.sim = simulation_pb2_grpc.SimulationStub(self.channel)
+        self.elements = elements_pb2_grpc.ElementsStub(self.channel)
+        self.surface = surface_pb2_grpc.SurfaceStub(self.channel)
+        self.content = content_pb2_grpc.ObjectContentStub(self.channel)
 
     def _call(self, rpc, request):
         return rpc(request, metadata=self.metadata, timeout=self.timeout)
@@ -62,3 +66,74 @@ class FlowPut:
 
     def clear_overrides(self):
         return self._call(self.sim.ClearOverrides, simulation_pb2.ClearOverridesRequest())
+
+    # Elements (docs/API.md "Elements"). `png` is the content as PNG bytes.
+    @staticmethod
+    def _anchor(table_point=None, object_id=0, point_object=(0.0, 0.0, 0.0)):
+        if object_id:
+            x, y, z = point_object
+            return elements_pb2.Anchor(object_point=elements_pb2.ObjectPoint(object_id=object_id, point_object=geometry_pb2.Vec3(x=x, y=y, z=z)))
+        x, y = table_point
+        return elements_pb2.Anchor(table_point=geometry_pb2.Vec3(x=x, y=y))
+
+    def put_element(self, element_id, png, width, height, table_point=None, object_id=0, point_object=(0.0, 0.0, 0.0),
+                    draw_line=False, facing=0.0, pinned=False, priority=0, **weights):
+        """Adds or replaces an element; returns its Placement (status "pending" until laid out).
+        weights: max_distance, weight_distance, weight_projectability, weight_facing, weight_stability, min_scale."""
+        c = elements_pb2.LayoutConstraints(draw_line=draw_line, **weights)
+        e = elements_pb2.Element(element_id=element_id, content=geometry_pb2.Image(encoding=geometry_pb2.Image.PNG, data=png),
+                                 size=geometry_pb2.Vec2(x=width, y=height), anchor=self._anchor(table_point, object_id, point_object),
+                                 constraints=c, user_facing_angle=facing, pinned=pinned, priority=priority)
+        return self._call(self.elements.PutElement, elements_pb2.PutElementRequest(element=e)).placement
+
+    def update_element(self, element, fields):
+        """element: a flowput.v1.Element with the fields named in `fields` set."""
+        return self._call(self.elements.UpdateElement, elements_pb2.UpdateElementRequest(element=element, fields=fields)).placement
+
+    def move_element(self, element_id, table_point=None, object_id=0, point_object=(0.0, 0.0, 0.0)):
+        req = elements_pb2.MoveElementRequest(element_id=element_id, anchor=self._anchor(table_point, object_id, point_object))
+        return self._call(self.elements.MoveElement, req).placement
+
+    def remove_element(self, element_id):
+        return self._call(self.elements.RemoveElement, elements_pb2.RemoveElementRequest(element_id=element_id)).placement
+
+    def layout(self):
+        """GetLayoutResponse: placements (centre_table, angle, scale, visible, reason, status), layout_update, status."""
+        return self._call(self.elements.GetLayout, elements_pb2.GetLayoutRequest())
+
+    # Surface.
+    def set_weights(self, colour_edges=1.0, darkness=1.0, depth_edges=1.0, user_mask=1.0):
+        w = surface_pb2.ProjectabilityWeights(colour_edges=colour_edges, darkness=darkness, depth_edges=depth_edges, user_mask=user_mask)
+        return self._call(self.surface.SetWeights, surface_pb2.SetWeightsRequest(weights=w))
+
+    def set_user_mask(self, gray_bytes=None, width=0, height=0):
+        """RAW_GRAY8 bytes (0 fine .. 255 do not project) over the table map; None clears it."""
+        req = surface_pb2.SetUserMaskRequest()
+        if gray_bytes is not None:
+            req.mask.CopyFrom(geometry_pb2.Image(encoding=geometry_pb2.Image.RAW_GRAY8, width=width, height=height, data=gray_bytes))
+        return self._call(self.surface.SetUserMask, req)
+
+    def get_map(self):
+        """GetMapResponse: map (PNG of P, 0 ideal .. 255 unusable), origin_table, cell."""
+        return self._call(self.surface.GetMap, surface_pb2.GetMapRequest(encoding=geometry_pb2.Image.PNG))
+
+    # Object content.
+    def set_region_colours(self, object_id, colours, model_id=0):
+        """colours: {region name: 0xRRGGBBAA}."""
+        rc = content_pb2.RegionColors(colors=[content_pb2.RegionColor(region=k, rgba=v) for k, v in colours.items()])
+        req = content_pb2.SetObjectTextureRequest(object_id=object_id, model_id=model_id, region_colors=rc)
+        return self._call(self.content.SetObjectTexture, req)
+
+    def set_object_texture(self, object_id, png, model_id=0):
+        req = content_pb2.SetObjectTextureRequest(object_id=object_id, model_id=model_id,
+                                                  uv_image=geometry_pb2.Image(encoding=geometry_pb2.Image.PNG, data=png))
+        return self._call(self.content.SetObjectTexture, req)
+
+    def set_context_layer(self, object_id, png, metres_per_pixel, yaw=0.0):
+        req = content_pb2.SetContextLayerRequest(object_id=object_id, image=geometry_pb2.Image(encoding=geometry_pb2.Image.PNG, data=png),
+                                                 metres_per_pixel=metres_per_pixel, yaw=yaw)
+        return self._call(self.content.SetContextLayer, req)
+
+    def clear_object_content(self, object_id):
+        return self._call(self.content.ClearObjectContent, content_pb2.ClearObjectContentRequest(object_id=object_id))
+

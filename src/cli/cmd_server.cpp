@@ -2,11 +2,16 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <memory>
+#include <optional>
 
 #include "cli/commands.hpp"
 #include "core/error.hpp"
+#include "calibration/calibration_file.hpp"
 #include "sensor/make_source.hpp"
+#include "sensor/sim_source.hpp"
 #include "server/grpc_server.hpp"
+#include "server/projector_output.hpp"
 #include "server/request_error.hpp"
 #include "server/runtime.hpp"
 #include "server/server_config.hpp"
@@ -30,10 +35,17 @@ const char* kServeUsage =
     "  --loop              replay, .oni files: start over after the last frame\n"
     "  --stop-at-end       sim: end (like a recording) after the scenario's frames\n"
     "  --port-file F       write the bound port to F once serving (for scripts and tests)\n"
+    "  --render TARGET     draw the projector's output (elements, textures, layers): out.mp4, a\n"
+    "                      directory of PNGs, or window:NAME (full screen on that monitor); headless\n"
+    "                      EGL for files. With sim: the frame is also the simulated projector's light\n"
+    "  --render-fps N      frames per second drawn (default 30)\n"
+    "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
+    "                      --render uses the simulator's true projector (sim: only)\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file;
+  std::string source, state, config, port_file, calibration_file;
+  server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   server::GrpcServerConfig gcfg;
   sensor::SourceOptions sopt;
@@ -52,6 +64,15 @@ int run_serve(const std::vector<std::string>& args) {
     else if (a == "--model") models.push_back(value("--model"));
     else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
     else if (a == "--port-file") port_file = value("--port-file");
+    else if (a == "--render") pcfg.target = value("--render");
+    else if (a == "--render-fps") {
+      const std::string& v = value("--render-fps");
+      try {
+        pcfg.fps = std::stod(v);
+      } catch (const std::exception&) {
+        throw UsageError("--render-fps expects a number, got '" + v + "'");
+      }
+    } else if (a == "--calibration") calibration_file = value("--calibration");
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -95,7 +116,20 @@ int run_serve(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // The projector: from the calibration file, else the simulator's true one.
+  std::optional<calibration::Calibration> calib;
+  if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
+  if (!pcfg.target.empty() && !calib && !runtime.sim_source())
+    throw UsageError("--render " + pcfg.target + " with " + source + " needs --calibration calib.yaml (from `flowput calibrate`): only a sim: source knows its projector");
+
   runtime.start();
+  std::unique_ptr<server::ProjectorOutput> projector;
+  if (!pcfg.target.empty()) {
+    const CameraModel cam = calib ? calib->projector : runtime.sim_source()->simulator().projector_camera();
+    const Pose T = calib ? calib->T_table_projector : runtime.sim_source()->simulator().T_table_projector();
+    projector = std::make_unique<server::ProjectorOutput>(runtime, cam, T, pcfg);
+    std::fprintf(stderr, "flowput serve: projector %dx%d to %s (%s)\n", cam.width, cam.height, pcfg.target.c_str(), projector->description().c_str());
+  }
   server::GrpcServer grpc(runtime, gcfg);
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
                runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
@@ -117,13 +151,14 @@ int run_serve(const std::vector<std::string>& args) {
   }
   std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
   grpc.shutdown();
+  if (projector) projector->stop();
   runtime.stop();
   return 0;
 }
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

@@ -19,6 +19,10 @@ bool SimSource::next(SensorFrame& out) {
       return false;
     }
     ov = overrides_;
+    if (projector_pending_) {
+      sim_.set_projector_image(*projector_pending_);
+      projector_pending_.reset();
+    }
   }
   const double t = static_cast<double>(index_) / sim_.scenario().fps;
   if (cfg_.real_time) pacer_.wait_until(t);
@@ -97,6 +101,11 @@ void SimSource::clear_overrides() {
 sim::SceneOverrides SimSource::overrides() const {
   std::lock_guard lock(mutex_);
   return overrides_;
+}
+
+void SimSource::set_projector_image(const ColorImage& image) {
+  std::lock_guard lock(mutex_);
+  projector_pending_ = image;
 }
 
 }  // namespace flowput::sensor

@@ -10,6 +10,7 @@
 // Thread safety: next() and restart() from one thread; set_*/clear_overrides/status from any.
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "sensor/frame_source.hpp"
@@ -50,6 +51,9 @@ class SimSource final : public FrameSource {
   void set_hand_pose(size_t hand, const std::optional<sim::HandPose>& pose);
   void clear_overrides();
   sim::SceneOverrides overrides() const;
+  // What the simulated projector shows from the next frame on (the closed loop, issue 7: the
+  // colour camera sees it, the IR does not); empty = dark. From any thread.
+  void set_projector_image(const ColorImage& image);
 
  private:
   sim::Simulator sim_;
@@ -57,6 +61,7 @@ class SimSource final : public FrameSource {
   Pacer pacer_;
   mutable std::mutex mutex_;  // guards overrides_, status_, truth_
   sim::SceneOverrides overrides_;
+  std::optional<ColorImage> projector_pending_;  // applied by next() (Simulator::set_projector_image is not thread-safe)
   SourceStatus status_;
   BopFrame frame_;            // the simulator's output, reused
   BopFrame truth_;            // poses and contacts of the last frame (no images)

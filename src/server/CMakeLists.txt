@@ -35,15 +35,15 @@ target_link_libraries(flowput_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER sources EXCLUDE REGEX ".*/client\\.cpp$")
 flowput_module(server SOURCES ${sources}
-  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception
-  PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads)
+  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception flowput::surface flowput::layout flowput::render
+  PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 # The client library: plain C++ in its header, gRPC inside.
 # (It shares the server's value types and message conversions, so it links flowput_server; a
 # program that only talks to a server pulls none of the pipeline's code from it.)
 flowput_module(client SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/client.cpp
   PUBLIC_DEPS flowput::server
-  PRIVATE_DEPS flowput::proto)
+  PRIVATE_DEPS flowput::proto opencv_imgcodecs)
 
 # examples/: programs written against the client library.
 if(EXISTS ${PROJECT_SOURCE_DIR}/examples/CMakeLists.txt)

@@ -2,11 +2,17 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "flowput/v1/content.grpc.pb.h"
+#include "flowput/v1/elements.grpc.pb.h"
 #include "flowput/v1/events.grpc.pb.h"
 #include "flowput/v1/models.grpc.pb.h"
 #include "flowput/v1/simulation.grpc.pb.h"
 #include "flowput/v1/status.grpc.pb.h"
+#include "flowput/v1/surface.grpc.pb.h"
 #include "server/proto_convert.hpp"
+#include "server/scene_convert.hpp"
 
 namespace flowput::server {
 
@@ -98,6 +104,9 @@ struct Client::Impl {
   std::unique_ptr<v1::Events::Stub> events;
   std::unique_ptr<v1::Status::Stub> status;
   std::unique_ptr<v1::Simulation::Stub> simulation;
+  std::unique_ptr<v1::Elements::Stub> elements;
+  std::unique_ptr<v1::Surface::Stub> surface;
+  std::unique_ptr<v1::ObjectContent::Stub> content;
 
   void prepare(grpc::ClientContext& ctx) const {
     if (!opt.token.empty()) ctx.AddMetadata("authorization", "Bearer " + opt.token);
@@ -114,6 +123,9 @@ Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>()) {
   impl_->events = v1::Events::NewStub(impl_->channel);
   impl_->status = v1::Status::NewStub(impl_->channel);
   impl_->simulation = v1::Simulation::NewStub(impl_->channel);
+  impl_->elements = v1::Elements::NewStub(impl_->channel);
+  impl_->surface = v1::Surface::NewStub(impl_->channel);
+  impl_->content = v1::ObjectContent::NewStub(impl_->channel);
 }
 
 Client::~Client() = default;
@@ -213,6 +225,154 @@ void Client::clear_overrides() {
   impl_->prepare(ctx);
   v1::SimState resp;
   check(impl_->simulation->ClearOverrides(&ctx, v1::ClearOverridesRequest(), &resp));
+}
+
+// Elements, surface, content.
+
+Placement Client::put_element(const ElementSpec& e) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::PutElementRequest req;
+  to_proto(e, *req.mutable_element());
+  v1::ElementResponse resp;
+  check(impl_->elements->PutElement(&ctx, req, &resp));
+  return from_proto(resp.placement());
+}
+
+Placement Client::update_element(const ElementSpec& e, const std::vector<std::string>& fields) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::UpdateElementRequest req;
+  to_proto(e, *req.mutable_element());
+  for (const std::string& f : fields) req.add_fields(f);
+  v1::ElementResponse resp;
+  check(impl_->elements->UpdateElement(&ctx, req, &resp));
+  return from_proto(resp.placement());
+}
+
+Placement Client::move_element(const std::string& id, const ElementAnchor& anchor) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::MoveElementRequest req;
+  req.set_element_id(id);
+  to_proto(anchor, *req.mutable_anchor());
+  v1::ElementResponse resp;
+  check(impl_->elements->MoveElement(&ctx, req, &resp));
+  return from_proto(resp.placement());
+}
+
+Placement Client::remove_element(const std::string& id) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::RemoveElementRequest req;
+  req.set_element_id(id);
+  v1::ElementResponse resp;
+  check(impl_->elements->RemoveElement(&ctx, req, &resp));
+  return from_proto(resp.placement());
+}
+
+LayoutReport Client::get_layout() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::GetLayoutResponse resp;
+  check(impl_->elements->GetLayout(&ctx, v1::GetLayoutRequest(), &resp));
+  LayoutReport r;
+  for (const auto& p : resp.placements()) r.placements.push_back(from_proto(p));
+  r.updates = resp.layout_update();
+  r.status = resp.status();
+  return r;
+}
+
+void Client::set_weights(float colour_edges, float darkness, float depth_edges, float user_mask) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetWeightsRequest req;
+  req.mutable_weights()->set_colour_edges(colour_edges);
+  req.mutable_weights()->set_darkness(darkness);
+  req.mutable_weights()->set_depth_edges(depth_edges);
+  req.mutable_weights()->set_user_mask(user_mask);
+  v1::SurfaceResponse resp;
+  check(impl_->surface->SetWeights(&ctx, req, &resp));
+}
+
+void Client::set_user_mask(const cv::Mat1b& mask) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetUserMaskRequest req;
+  if (!mask.empty()) {
+    const cv::Mat1b m = mask.isContinuous() ? mask : mask.clone();
+    v1::Image* img = req.mutable_mask();
+    img->set_encoding(v1::Image::RAW_GRAY8);
+    img->set_width(static_cast<std::uint32_t>(m.cols));
+    img->set_height(static_cast<std::uint32_t>(m.rows));
+    img->set_data(std::string(reinterpret_cast<const char*>(m.data), m.total()));
+  }
+  v1::SurfaceResponse resp;
+  check(impl_->surface->SetUserMask(&ctx, req, &resp));
+}
+
+Client::Map Client::get_map() {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::GetMapRequest req;
+  req.set_encoding(v1::Image::PNG);
+  v1::GetMapResponse resp;
+  check(impl_->surface->GetMap(&ctx, req, &resp));
+  Map m;
+  const std::string& d = resp.map().data();
+  const cv::Mat buf(1, static_cast<int>(d.size()), CV_8U, const_cast<char*>(d.data()));
+  m.P = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+  m.origin_table = Eigen::Vector2f(static_cast<float>(resp.origin_table().x()), static_cast<float>(resp.origin_table().y()));
+  m.cell = static_cast<float>(resp.cell());
+  return m;
+}
+
+void Client::set_object_texture(int object_id, int model_id, const render::RgbaImage& uv_image) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetObjectTextureRequest req;
+  req.set_object_id(static_cast<std::uint32_t>(object_id));
+  req.set_model_id(static_cast<std::uint32_t>(model_id));
+  to_proto(png_message(uv_image), *req.mutable_uv_image());
+  v1::ObjectContentResponse resp;
+  check(impl_->content->SetObjectTexture(&ctx, req, &resp));
+}
+
+void Client::set_region_colours(int object_id, int model_id, const std::map<std::string, render::Rgba8>& colours) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetObjectTextureRequest req;
+  req.set_object_id(static_cast<std::uint32_t>(object_id));
+  req.set_model_id(static_cast<std::uint32_t>(model_id));
+  v1::RegionColors* rc = req.mutable_region_colors();
+  for (const auto& [region, c] : colours) {
+    v1::RegionColor* x = rc->add_colors();
+    x->set_region(region);
+    x->set_rgba((static_cast<std::uint32_t>(c.r) << 24) | (static_cast<std::uint32_t>(c.g) << 16) | (static_cast<std::uint32_t>(c.b) << 8) | c.a);
+  }
+  v1::ObjectContentResponse resp;
+  check(impl_->content->SetObjectTexture(&ctx, req, &resp));
+}
+
+void Client::set_context_layer(int object_id, const render::RgbaImage& image, double metres_per_pixel, double yaw) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetContextLayerRequest req;
+  req.set_object_id(static_cast<std::uint32_t>(object_id));
+  to_proto(png_message(image), *req.mutable_image());
+  req.set_metres_per_pixel(metres_per_pixel);
+  req.set_yaw(yaw);
+  v1::ObjectContentResponse resp;
+  check(impl_->content->SetContextLayer(&ctx, req, &resp));
+}
+
+void Client::clear_object_content(int object_id) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::ClearObjectContentRequest req;
+  req.set_object_id(static_cast<std::uint32_t>(object_id));
+  v1::ObjectContentResponse resp;
+  check(impl_->content->ClearObjectContent(&ctx, req, &resp));
 }
 
 }  // namespace flowput::server

@@ -73,6 +73,28 @@ class Client {
   void set_hand_pose(const std::string& hand, const std::optional<sim::HandPose>& pose);
   void clear_overrides();
 
+  // Elements (docs/API.md "Elements"): the content goes as PNG. Each returns the element's
+  // latest placement (pending until the background thread laid it out).
+  Placement put_element(const ElementSpec& e);
+  Placement update_element(const ElementSpec& e, const std::vector<std::string>& fields);
+  Placement move_element(const std::string& id, const ElementAnchor& anchor);
+  Placement remove_element(const std::string& id);
+  LayoutReport get_layout();
+  // Surface: the projectability weights, the user mask (empty: none), the map P (0 good .. 255 unusable).
+  void set_weights(float colour_edges, float darkness, float depth_edges, float user_mask);
+  void set_user_mask(const cv::Mat1b& mask);
+  struct Map {
+    cv::Mat1b P;
+    Eigen::Vector2f origin_table = Eigen::Vector2f::Zero();  // centre of pixel (0, 0), metres
+    float cell = 0;                                          // metres a pixel
+  };
+  Map get_map();
+  // Object content: object_id > 0 a tracked object, or 0 with model_id for every instance of a model.
+  void set_object_texture(int object_id, int model_id, const render::RgbaImage& uv_image);
+  void set_region_colours(int object_id, int model_id, const std::map<std::string, render::Rgba8>& colours);
+  void set_context_layer(int object_id, const render::RgbaImage& image, double metres_per_pixel, double yaw);
+  void clear_object_content(int object_id);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

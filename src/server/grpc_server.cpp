@@ -2,7 +2,11 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <list>
 
 #include "core/error.hpp"
@@ -16,6 +20,7 @@
 #include "sensor/sim_source.hpp"
 #include "server/proto_convert.hpp"
 #include "server/request_error.hpp"
+#include "server/scene_convert.hpp"
 
 namespace flowput::server {
 
@@ -31,21 +36,7 @@ bool is_loopback(const std::string& listen) {
 }
 
 std::vector<std::string> not_served_rpcs() {
-  const std::string layout = "the layout module (element placement) is not in this server yet";
-  const std::string render = "the render and layout modules (projection onto objects, context layers) are not in this server yet";
-  const std::string surface = "the surface module (projectability map) is not in this server yet";
-  return {"Elements/PutElement: " + layout,
-          "Elements/UpdateElement: " + layout,
-          "Elements/MoveElement: " + layout,
-          "Elements/RemoveElement: " + layout,
-          "Elements/GetLayout: " + layout,
-          "ObjectContent/SetObjectTexture: " + render,
-          "ObjectContent/SetContextLayer: " + render,
-          "ObjectContent/ClearObjectContent: " + render,
-          "Surface/SetWeights: " + surface,
-          "Surface/SetUserMask: " + surface,
-          "Surface/GetMap: " + surface,
-          "Models/RegisterModel with regions: the touch module (touch regions) is not in this server yet",
+  return {"Models/RegisterModel with regions: the touch module (touch regions) is not in this server yet",
           "Events/Subscribe with touches: the touch module (touch events) is not in this server yet"};
 }
 
@@ -301,48 +292,190 @@ class SimulationService final : public v1::Simulation::Service {
   std::string token_;
 };
 
-// The services whose modules are not in yet: they say so instead of pretending.
+// Elements, object content and surface: over the Runtime's SceneState (scene_state.hpp); the
+// background thread lays the elements out (layout_worker.hpp).
+std::function<bool(int)> tracked_check(Runtime& rt) {
+  return [&rt](int id) {
+    for (const ObjectInfo& o : rt.tracked_objects())
+      if (o.object_id == id) return true;
+    return false;
+  };
+}
+
 class ElementsService final : public v1::Elements::Service {
  public:
-  explicit ElementsService(std::string token) : token_(std::move(token)) {}
-  Status PutElement(ServerContext* c, const v1::PutElementRequest*, v1::ElementResponse*) override { return no(c, "Elements/PutElement"); }
-  Status UpdateElement(ServerContext* c, const v1::UpdateElementRequest*, v1::ElementResponse*) override { return no(c, "Elements/UpdateElement"); }
-  Status MoveElement(ServerContext* c, const v1::MoveElementRequest*, v1::ElementResponse*) override { return no(c, "Elements/MoveElement"); }
-  Status RemoveElement(ServerContext* c, const v1::RemoveElementRequest*, v1::ElementResponse*) override { return no(c, "Elements/RemoveElement"); }
-  Status GetLayout(ServerContext* c, const v1::GetLayoutRequest*, v1::GetLayoutResponse*) override { return no(c, "Elements/GetLayout"); }
+  ElementsService(Runtime& rt, std::string token) : rt_(rt), token_(std::move(token)) {}
+  Status PutElement(ServerContext* c, const v1::PutElementRequest* req, v1::ElementResponse* resp) override {
+    return guarded(token_, c, [&] {
+      if (!req->has_element()) throw RequestError(RequestError::Code::invalid_argument, "element is missing");
+      ElementSpec e = from_proto(req->element(), rt_.scene().limits(), true);
+      to_proto(rt_.scene().put_element(std::move(e), tracked_check(rt_)), *resp->mutable_placement());
+      return Status::OK;
+    });
+  }
+  Status UpdateElement(ServerContext* c, const v1::UpdateElementRequest* req, v1::ElementResponse* resp) override {
+    return guarded(token_, c, [&] {
+      if (!req->has_element()) throw RequestError(RequestError::Code::invalid_argument, "element is missing");
+      const std::vector<std::string> fields(req->fields().begin(), req->fields().end());
+      const bool content = std::find(fields.begin(), fields.end(), "content") != fields.end();
+      const bool anchor = std::find(fields.begin(), fields.end(), "anchor") != fields.end();
+      if (anchor && !req->element().has_anchor())
+        throw RequestError(RequestError::Code::invalid_argument, "element '" + req->element().element_id() + "': anchor is missing");
+      if (!rt_.scene().element(req->element().element_id()))
+        throw RequestError(RequestError::Code::not_found, "element '" + req->element().element_id() + "' is not there (put it first)");
+      v1::Element copy = req->element();
+      if (!content) copy.clear_content();
+      ElementSpec e = content ? from_proto(copy, rt_.scene().limits(), true) : from_proto(copy, rt_.scene().limits(), false);
+      to_proto(rt_.scene().update_element(e, fields, tracked_check(rt_)), *resp->mutable_placement());
+      return Status::OK;
+    });
+  }
+  Status MoveElement(ServerContext* c, const v1::MoveElementRequest* req, v1::ElementResponse* resp) override {
+    return guarded(token_, c, [&] {
+      const ElementAnchor a = from_proto(req->anchor(), "element '" + req->element_id() + "'.anchor");
+      to_proto(rt_.scene().move_element(req->element_id(), a, tracked_check(rt_)), *resp->mutable_placement());
+      return Status::OK;
+    });
+  }
+  Status RemoveElement(ServerContext* c, const v1::RemoveElementRequest* req, v1::ElementResponse* resp) override {
+    return guarded(token_, c, [&] {
+      to_proto(rt_.scene().remove_element(req->element_id()), *resp->mutable_placement());
+      return Status::OK;
+    });
+  }
+  Status GetLayout(ServerContext* c, const v1::GetLayoutRequest*, v1::GetLayoutResponse* resp) override {
+    return guarded(token_, c, [&] {
+      const LayoutReport r = rt_.scene().layout();
+      for (const Placement& p : r.placements) to_proto(p, *resp->add_placements());
+      resp->set_layout_update(r.updates);
+      resp->set_status(r.status);
+      return Status::OK;
+    });
+  }
 
  private:
-  Status no(ServerContext* c, const std::string& rpc) { return guarded(token_, c, [&] { return unimplemented(rpc); }); }
+  Runtime& rt_;
   std::string token_;
 };
 
 class ObjectContentService final : public v1::ObjectContent::Service {
  public:
-  explicit ObjectContentService(std::string token) : token_(std::move(token)) {}
-  Status SetObjectTexture(ServerContext* c, const v1::SetObjectTextureRequest*, v1::ObjectContentResponse*) override {
-    return no(c, "ObjectContent/SetObjectTexture");
+  ObjectContentService(Runtime& rt, std::string token) : rt_(rt), token_(std::move(token)) {}
+  Status SetObjectTexture(ServerContext* c, const v1::SetObjectTextureRequest* req, v1::ObjectContentResponse*) override {
+    return guarded(token_, c, [&] {
+      int key = 0, model_id = 0;
+      if (req->object_id() != 0) {
+        const int id = static_cast<int>(std::min<std::uint32_t>(req->object_id(), 1u << 30));
+        for (const ObjectInfo& o : rt_.tracked_objects())
+          if (o.object_id == id) key = id, model_id = o.model_id;
+        if (!key) throw RequestError(RequestError::Code::not_found, "object " + std::to_string(id) + " is not tracked now");
+      } else {
+        for (const ModelInfo& m : rt_.models())
+          if (m.id == static_cast<int>(req->model_id())) model_id = m.id;
+        if (!model_id)
+          throw RequestError(RequestError::Code::not_found, "give a tracked object_id, or object_id 0 and a registered model_id (got model_id " +
+                                                                std::to_string(req->model_id()) + ")");
+        key = SceneState::model_key(model_id);
+      }
+      const SceneLimits& lim = rt_.scene().limits();
+      if (req->has_uv_image()) {
+        const auto mesh = rt_.background().mesh(model_id);
+        if (!mesh || mesh->uv.empty())
+          throw RequestError(RequestError::Code::invalid_argument,
+                             "uv_image: model " + std::to_string(model_id) + "'s mesh has no UV coordinates (use region_colors, or register a mesh with UVs)");
+        rt_.scene().set_texture(key, std::make_shared<const render::RgbaImage>(decode_rgba(from_proto(req->uv_image()), lim, "uv_image")));
+      } else if (req->has_region_colors()) {
+        std::map<std::string, render::Rgba8> colours;
+        for (const v1::RegionColor& rc : req->region_colors().colors()) {
+          if (rc.region().empty()) throw RequestError(RequestError::Code::invalid_argument, "region_colors: a colour without a region name");
+          const std::uint32_t v = rc.rgba();
+          colours[rc.region()] = render::Rgba8{static_cast<std::uint8_t>(v >> 24), static_cast<std::uint8_t>(v >> 16),
+                                               static_cast<std::uint8_t>(v >> 8), static_cast<std::uint8_t>(v)};
+        }
+        if (colours.empty()) throw RequestError(RequestError::Code::invalid_argument, "region_colors is empty");
+        rt_.scene().set_region_colours(key, std::move(colours));
+      } else {
+        throw RequestError(RequestError::Code::invalid_argument, "give a texture: uv_image or region_colors");
+      }
+      return Status::OK;
+    });
   }
-  Status SetContextLayer(ServerContext* c, const v1::SetContextLayerRequest*, v1::ObjectContentResponse*) override {
-    return no(c, "ObjectContent/SetContextLayer");
+  Status SetContextLayer(ServerContext* c, const v1::SetContextLayerRequest* req, v1::ObjectContentResponse*) override {
+    return guarded(token_, c, [&] {
+      const int id = static_cast<int>(std::min<std::uint32_t>(req->object_id(), 1u << 30));
+      if (!tracked_check(rt_)(id)) throw RequestError(RequestError::Code::not_found, "object " + std::to_string(id) + " is not tracked now");
+      const SceneLimits& lim = rt_.scene().limits();
+      const double mpp = req->metres_per_pixel(), yaw = req->yaw();
+      if (!std::isfinite(mpp) || mpp <= 0) throw RequestError(RequestError::Code::invalid_argument, "metres_per_pixel must be > 0 (finite)");
+      if (!std::isfinite(yaw)) throw RequestError(RequestError::Code::invalid_argument, "yaw is NaN or infinite");
+      auto img = std::make_shared<const render::RgbaImage>(decode_rgba(from_proto(req->image()), lim, "image"));
+      if (img->width * mpp > lim.max_layer_extent || img->height * mpp > lim.max_layer_extent)
+        throw RequestError(RequestError::Code::invalid_argument, "the layer would be " + std::to_string(img->width * mpp) + " x " +
+                                                                     std::to_string(img->height * mpp) + " m on the table: the limit is 2 m a side");
+      rt_.scene().set_context_layer(id, std::move(img), mpp, yaw);
+      return Status::OK;
+    });
   }
-  Status ClearObjectContent(ServerContext* c, const v1::ClearObjectContentRequest*, v1::ObjectContentResponse*) override {
-    return no(c, "ObjectContent/ClearObjectContent");
+  Status ClearObjectContent(ServerContext* c, const v1::ClearObjectContentRequest* req, v1::ObjectContentResponse*) override {
+    return guarded(token_, c, [&] {
+      rt_.scene().clear_content(static_cast<int>(std::min<std::uint32_t>(req->object_id(), 1u << 30)));
+      return Status::OK;
+    });
   }
 
  private:
-  Status no(ServerContext* c, const std::string& rpc) { return guarded(token_, c, [&] { return unimplemented(rpc); }); }
+  Runtime& rt_;
   std::string token_;
 };
 
 class SurfaceService final : public v1::Surface::Service {
  public:
-  explicit SurfaceService(std::string token) : token_(std::move(token)) {}
-  Status SetWeights(ServerContext* c, const v1::SetWeightsRequest*, v1::SurfaceResponse*) override { return no(c, "Surface/SetWeights"); }
-  Status SetUserMask(ServerContext* c, const v1::SetUserMaskRequest*, v1::SurfaceResponse*) override { return no(c, "Surface/SetUserMask"); }
-  Status GetMap(ServerContext* c, const v1::GetMapRequest*, v1::GetMapResponse*) override { return no(c, "Surface/GetMap"); }
+  SurfaceService(Runtime& rt, std::string token) : rt_(rt), token_(std::move(token)) {}
+  Status SetWeights(ServerContext* c, const v1::SetWeightsRequest* req, v1::SurfaceResponse*) override {
+    return guarded(token_, c, [&] {
+      if (!req->has_weights()) throw RequestError(RequestError::Code::invalid_argument, "weights is missing");
+      const v1::ProjectabilityWeights& w = req->weights();
+      rt_.scene().set_weights(static_cast<float>(w.colour_edges()), static_cast<float>(w.darkness()), static_cast<float>(w.depth_edges()),
+                              static_cast<float>(w.user_mask()));
+      return Status::OK;
+    });
+  }
+  Status SetUserMask(ServerContext* c, const v1::SetUserMaskRequest* req, v1::SurfaceResponse*) override {
+    return guarded(token_, c, [&] {
+      if (!req->has_mask()) rt_.scene().set_user_mask({});
+      else rt_.scene().set_user_mask(decode_gray(from_proto(req->mask()), rt_.scene().limits(), "mask"));
+      return Status::OK;
+    });
+  }
+  Status GetMap(ServerContext* c, const v1::GetMapRequest* req, v1::GetMapResponse* resp) override {
+    return guarded(token_, c, [&] {
+      const cv::Mat1b P = rt_.scene().map();
+      if (P.empty())
+        throw RequestError(RequestError::Code::failed_precondition, "no projectability map yet: the background thread has not had a frame");
+      const surface::TableGrid& g = rt_.scene().grid();
+      v1::Image* img = resp->mutable_map();
+      img->set_width(static_cast<std::uint32_t>(P.cols));
+      img->set_height(static_cast<std::uint32_t>(P.rows));
+      if (req->encoding() == v1::Image::RAW_GRAY8) {
+        img->set_encoding(v1::Image::RAW_GRAY8);
+        img->set_data(std::string(reinterpret_cast<const char*>(P.data), P.total()));
+      } else if (req->encoding() == v1::Image::PNG || req->encoding() == v1::Image::ENCODING_UNSPECIFIED) {
+        std::vector<std::uint8_t> buf;
+        cv::imencode(".png", P, buf);
+        img->set_encoding(v1::Image::PNG);
+        img->set_data(std::string(buf.begin(), buf.end()));
+      } else {
+        throw RequestError(RequestError::Code::invalid_argument, "encoding: the map comes as PNG or RAW_GRAY8");
+      }
+      resp->mutable_origin_table()->set_x(g.centre(0, 0).x());
+      resp->mutable_origin_table()->set_y(g.centre(0, 0).y());
+      resp->set_cell(g.cell);
+      return Status::OK;
+    });
+  }
 
  private:
-  Status no(ServerContext* c, const std::string& rpc) { return guarded(token_, c, [&] { return unimplemented(rpc); }); }
+  Runtime& rt_;
   std::string token_;
 };
 
@@ -373,9 +506,9 @@ struct GrpcServer::Impl {
         events(r, cfg.token, watch),
         status(r, cfg.token),
         simulation(r, cfg.token),
-        elements(cfg.token),
-        content(cfg.token),
-        surface(cfg.token) {}
+        elements(r, cfg.token),
+        content(r, cfg.token),
+        surface(r, cfg.token) {}
 
   void watch_streams() {
     std::unique_lock lock(mutex);

@@ -1,5 +1,7 @@
 #include "server/proto_convert.hpp"
 
+#include "server/scene_convert.hpp"
+
 #include <cmath>
 
 #include "server/request_error.hpp"
@@ -201,6 +203,7 @@ void to_proto(const RuntimeStatus& s, v1::GetStatusResponse& out) {
   out.set_events_published(s.events_published);
   out.set_models(static_cast<std::uint32_t>(s.models));
   out.set_table_known(s.table_known);
+  to_proto(s.background, *out.mutable_background());
 }
 
 RuntimeStatus from_proto(const v1::GetStatusResponse& s) {
@@ -229,6 +232,7 @@ RuntimeStatus from_proto(const v1::GetStatusResponse& s) {
   out.events_published = s.events_published();
   out.models = s.models();
   out.table_known = s.table_known();
+  out.background = from_proto(s.background());
   return out;
 }
 

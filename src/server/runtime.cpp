@@ -32,11 +32,16 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       sim_(dynamic_cast<sensor::SimSource*>(source_.get())),
       registry_(std::move(state_file), cfg_.models),
       bus_(cfg_.events),
+      scene_(std::make_unique<SceneState>(cfg_.background.grid, cfg_.scene)),
+      worker_(std::make_unique<LayoutWorker>(*scene_, cfg_.background)),
       slot_(std::make_unique<Slot>()) {
-  for (LoadedModel& m : registry_.take_startup_models()) {
-    db_.add(std::move(*m.model));
-    db_model_ids_.push_back(m.info.id);
-  }
+  for (LoadedModel& m : registry_.take_startup_models()) add_to_pipeline(m);
+}
+
+void Runtime::add_to_pipeline(LoadedModel& m) {
+  worker_->add_model(m.info.id, m.model->mesh());
+  db_.add(std::move(*m.model));
+  db_model_ids_.push_back(m.info.id);
 }
 
 Runtime::~Runtime() { stop(); }
@@ -46,6 +51,7 @@ void Runtime::start() {
   stop_ = false;
   capture_ = std::thread([this] { capture_loop(); });
   frame_ = std::thread([this] { frame_loop(); });
+  worker_->start();
 }
 
 void Runtime::stop() {
@@ -53,6 +59,7 @@ void Runtime::stop() {
   slot_->cv.notify_all();
   if (capture_.joinable()) capture_.join();
   if (frame_.joinable()) frame_.join();
+  worker_->stop();
   bus_.close_all("the server is shutting down");
 }
 
@@ -144,10 +151,7 @@ void Runtime::frame_loop() {
         std::lock_guard lock(pending_mutex_);
         pending.swap(pending_);
       }
-      for (LoadedModel& m : pending) {
-        db_.add(std::move(*m.model));
-        db_model_ids_.push_back(m.info.id);
-      }
+      for (LoadedModel& m : pending) add_to_pipeline(m);
     }
     std::int64_t arrival_ns = 0;
     Clock::time_point arrival;
@@ -240,7 +244,10 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   for (const auto& [id, info] : last_sent_)
     if (!now_tracked.count(id)) now_tracked[id] = info;
   ++frames_processed_;
+  std::vector<ObjectInfo> tracked_now;
+  for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
 
+  {
   std::lock_guard lock(status_mutex_);
   // Published under the status lock, so a subscriber's initial state and the events after it
   // fit together (subscribe() takes the same lock).
@@ -263,6 +270,9 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   tracked_ = std::move(now_tracked);
   (void)arrival;
   status_cv_.notify_all();
+  }
+  // The background thread's frame: after the events are out (a copy only when it wants one).
+  worker_->offer(f, *T_table_camera_, frames_processed_ - 1, t, tracked_now);
 }
 
 std::shared_ptr<Subscription> Runtime::subscribe(bool initial_state) {
@@ -319,6 +329,7 @@ RuntimeStatus Runtime::status() const {
   s.subscribers_dropped = bus_.dropped();
   s.events_published = bus_.published();
   s.models = registry_.list().size();
+  s.background = scene_->background();
   return s;
 }
 

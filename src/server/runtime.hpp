@@ -24,8 +24,11 @@
 
 #include "perception/pipeline.hpp"
 #include "sensor/frame_source.hpp"
+#include "render/scene.hpp"
 #include "server/event_bus.hpp"
+#include "server/layout_worker.hpp"
 #include "server/model_registry.hpp"
+#include "server/scene_state.hpp"
 
 namespace flowput::sensor {
 class SimSource;
@@ -41,6 +44,8 @@ struct ServerConfig {
   float move_threshold_angle = 0.0175f; // radians (1°) of rotation, likewise
   double stall_after_s = 1.0;           // seconds without a frame from a running source: reported as stalled
   double retry_failed_s = 2.0;          // seconds between attempts to reopen a failed source
+  LayoutWorkerConfig background;        // the background thread: table map, projectability, layout
+  SceneLimits scene;                    // elements, images, content
 };
 
 struct Timings {
@@ -66,6 +71,7 @@ struct RuntimeStatus {
   size_t models = 0;
   bool table_known = false;
   std::string table_error;              // why the table is not known yet
+  BackgroundReport background;          // the layout thread's state and timings
 };
 
 class Runtime {
@@ -99,6 +105,13 @@ class Runtime {
   sensor::SimSource* sim_source() const { return sim_; }
   const ServerConfig& config() const { return cfg_; }
 
+  // Elements, object content and surface settings, and what the background thread made of them.
+  SceneState& scene() { return *scene_; }
+  const SceneState& scene() const { return *scene_; }
+  LayoutWorker& background() { return *worker_; }
+  // What the projector should show now: the latest state as a render scene (scene_render.hpp).
+  render::RenderScene render_scene() const;
+
   // Blocks until `n` frames have been processed in total or the timeout passes; returns whether
   // they were (tests, bench).
   bool wait_for_frames(std::int64_t n, double timeout_s) const;
@@ -109,12 +122,15 @@ class Runtime {
   void frame_loop();
   void process(sensor::SensorFrame& frame, std::int64_t arrival_unix_ns, std::chrono::steady_clock::time_point arrival);
   ObjectInfo object_info(const perception::TrackedObject& o) const;
+  void add_to_pipeline(LoadedModel& m);
 
   ServerConfig cfg_;
   std::unique_ptr<sensor::FrameSource> source_;
   sensor::SimSource* sim_ = nullptr;
   ModelRegistry registry_;
   EventBus bus_;
+  std::unique_ptr<SceneState> scene_;
+  std::unique_ptr<LayoutWorker> worker_;
 
   // Perception and what feeds it: only the frame thread touches these.
   perception::ModelDatabase db_;

@@ -268,22 +268,6 @@ TEST(Server, BadMessagesAreRefusedWithAReasonAndLoseNothing) {
     EXPECT_FALSE(reader->Read(&ev));
     EXPECT_EQ(reader->Finish().error_code(), touches ? grpc::StatusCode::UNIMPLEMENTED : grpc::StatusCode::INVALID_ARGUMENT);
   }
-  {
-    auto stub = v1::Elements::NewStub(channel);
-    grpc::ClientContext ctx;
-    v1::ElementResponse resp;
-    const grpc::Status st = stub->PutElement(&ctx, v1::PutElementRequest(), &resp);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-    EXPECT_NE(st.error_message().find("layout module"), std::string::npos) << st.error_message();
-  }
-  {
-    auto stub = v1::Surface::NewStub(channel);
-    grpc::ClientContext ctx;
-    v1::GetMapResponse resp;
-    const grpc::Status st = stub->GetMap(&ctx, v1::GetMapRequest(), &resp);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-    EXPECT_NE(st.error_message().find("surface module"), std::string::npos) << st.error_message();
-  }
   // Nothing registered was lost, and the server still serves.
   const auto models = client.list_models();
   ASSERT_EQ(models.size(), 1u);

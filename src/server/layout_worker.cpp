@@ -1,0 +1,326 @@
+#include "server/layout_worker.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace flowput::server {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<cv::Point> to_cells(const surface::TableGrid& g, const std::vector<Eigen::Vector2f>& pts) {
+  std::vector<cv::Point> out;
+  out.reserve(pts.size());
+  for (const Eigen::Vector2f& p : pts) {
+    const Eigen::Vector2f c = g.to_cell(p);
+    out.emplace_back(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())));
+  }
+  return out;
+}
+
+}  // namespace
+
+LayoutWorker::LayoutWorker(SceneState& scene, LayoutWorkerConfig cfg) : scene_(scene), cfg_(std::move(cfg)), layout_(cfg_.layout) {}
+
+LayoutWorker::~LayoutWorker() { stop(); }
+
+void LayoutWorker::start() {
+  if (thread_.joinable()) return;
+  stop_ = false;
+  thread_ = std::thread([this] { loop(); });
+}
+
+void LayoutWorker::stop() {
+  stop_ = true;
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void LayoutWorker::add_model(int model_id, const TriangleMesh& mesh) {
+  auto m = std::make_shared<const TriangleMesh>(mesh);
+  std::lock_guard lock(mutex_);
+  meshes_[model_id] = std::move(m);
+}
+
+std::shared_ptr<const TriangleMesh> LayoutWorker::mesh(int model_id) const {
+  std::lock_guard lock(mutex_);
+  const auto it = meshes_.find(model_id);
+  return it == meshes_.end() ? nullptr : it->second;
+}
+
+std::shared_ptr<const FrameSnapshot> LayoutWorker::latest() const {
+  std::lock_guard lock(mutex_);
+  return latest_;
+}
+
+void LayoutWorker::offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
+                         const std::vector<ObjectInfo>& objects) {
+  if (!want_.exchange(false)) return;
+  auto s = std::make_shared<FrameSnapshot>();
+  s->frame = frame;
+  s->time_s = time_s;
+  s->camera = f.camera;
+  s->T_table_camera = T_table_camera;
+  s->depth = f.depth;
+  s->color = f.color;
+  s->ir = f.ir;
+  s->objects = objects;
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_ = std::move(s);
+  }
+  cv_.notify_all();
+}
+
+bool LayoutWorker::wait_for_updates(std::uint64_t n, double timeout_s) const {
+  const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+  while (Clock::now() < end) {
+    if (scene_.layout().updates >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return scene_.layout().updates >= n;
+}
+
+void LayoutWorker::loop() {
+  BackgroundReport idle;
+  idle.running = true;
+  scene_.set_background(idle);
+  auto last_update = Clock::now() - std::chrono::hours(1);
+  std::shared_ptr<const FrameSnapshot> current;
+  while (!stop_) {
+    std::shared_ptr<FrameSnapshot> fresh;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait_for(lock, std::chrono::milliseconds(20), [&] { return snapshot_ != nullptr || stop_.load(); });
+      fresh.swap(snapshot_);
+      if (fresh) latest_ = fresh;
+    }
+    if (stop_) break;
+    if (fresh) current = fresh;
+    const bool elements_changed = scene_.elements_version() != seen_elements_version_;
+    const bool period_passed = Clock::now() - last_update >= std::chrono::duration<double>(cfg_.period_s);
+    if (!current || (!fresh && !elements_changed)) {
+      if (period_passed) want_ = true;
+      continue;
+    }
+    if (!period_passed && !elements_changed) {
+      want_ = true;
+      continue;
+    }
+    try {
+      update(*current);
+    } catch (const std::exception& e) {
+      BackgroundReport r = scene_.background();
+      r.running = true;
+      r.error = e.what();
+      scene_.set_background(r);
+    }
+    last_update = Clock::now();
+    want_ = true;
+  }
+  BackgroundReport r = scene_.background();
+  r.running = false;
+  scene_.set_background(r);
+}
+
+cv::Mat1b LayoutWorker::footprints(const std::vector<ObjectInfo>& objects, std::map<int, std::vector<Eigen::Vector2f>>* hulls) const {
+  const surface::TableGrid& g = cfg_.grid;
+  cv::Mat1b out(g.rows, g.cols, std::uint8_t{0});
+  for (const ObjectInfo& o : objects) {
+    const auto m = mesh(o.model_id);
+    if (!m || m->vertices.empty()) continue;
+    const size_t step = std::max<size_t>(1, m->vertices.size() / static_cast<size_t>(std::max(1, cfg_.max_footprint_vertices)));
+    std::vector<cv::Point2f> pts;
+    for (size_t i = 0; i < m->vertices.size(); i += step) {
+      const Eigen::Vector3f p = o.T_table_object * m->vertices[i];
+      pts.emplace_back(p.x(), p.y());
+    }
+    std::vector<cv::Point2f> hull;
+    cv::convexHull(pts, hull);
+    std::vector<Eigen::Vector2f> poly;
+    for (const cv::Point2f& p : hull) poly.emplace_back(p.x, p.y);
+    if (hulls) (*hulls)[o.object_id] = poly;
+    const std::vector<cv::Point> cells = to_cells(g, poly);
+    if (cells.size() >= 3) cv::fillConvexPoly(out, cells, cv::Scalar(255));
+  }
+  const int r = static_cast<int>(std::ceil(cfg_.footprint_margin / g.cell));
+  if (r > 0) cv::dilate(out, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
+  return out;
+}
+
+void LayoutWorker::update(const FrameSnapshot& s) {
+  const auto t0 = Clock::now();
+  const surface::TableGrid& g = cfg_.grid;
+  BackgroundReport rep;
+  rep.running = true;
+  rep.frame = s.frame;
+
+  // 1. Table map.
+  const CameraModel& mc = mapper_ ? mapper_->camera() : s.camera;
+  if (!mapper_ || mc.width != s.camera.width || mc.height != s.camera.height || mc.fx != s.camera.fx || mc.fy != s.camera.fy ||
+      mc.cx != s.camera.cx || mc.cy != s.camera.cy || translation_distance(mapper_T_, s.T_table_camera) > 1e-4f ||
+      rotation_distance(mapper_T_, s.T_table_camera) > 1e-4f) {
+    mapper_ = std::make_unique<surface::TableMapper>(g, s.camera, s.T_table_camera, cfg_.map);
+    mapper_T_ = s.T_table_camera;
+  }
+  const ColorImage* color = &s.color;
+  if (s.color.empty() || s.color.width != s.depth.width || s.color.height != s.depth.height) {
+    if (grey_.width != s.depth.width || grey_.height != s.depth.height) grey_ = ColorImage(s.depth.width, s.depth.height, Rgb8{200, 200, 200});
+    color = &grey_;
+    rep.error = "the source has no colour image: projectability from depth only";
+  }
+  const IrImage no_ir;
+  const IrImage& ir = s.ir.width == s.depth.width && s.ir.height == s.depth.height ? s.ir : no_ir;
+  mapper_->build(s.depth, *color, ir, tmap_);
+  const auto t1 = Clock::now();
+  rep.map_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+
+  // 2. Projectability, with what is projected now: the elements' last placements and the layers.
+  const std::vector<ElementSpec> elements = scene_.elements();
+  seen_elements_version_ = scene_.elements_version();
+  cv::Mat1b projected(g.rows, g.cols, std::uint8_t{0});
+  for (const Placement& p : last_placements_) {
+    if (!p.visible) continue;
+    const auto e = std::find_if(elements.begin(), elements.end(), [&](const ElementSpec& x) { return x.id == p.id; });
+    if (e == elements.end()) continue;
+    layout::Element le;
+    le.width = e->size.x(), le.height = e->size.y();
+    const layout::RotatedRect r = layout::element_rect(le, {p.centre.x(), p.centre.y(), p.scale, p.angle});
+    const auto corners = r.corners();
+    const std::vector<cv::Point> cells = to_cells(g, {corners.begin(), corners.end()});
+    cv::fillConvexPoly(projected, cells, cv::Scalar(255));
+  }
+  for (const auto& [id, clip] : scene_.layer_clips()) {
+    const std::vector<cv::Point> cells = to_cells(g, clip);
+    if (cells.size() >= 3) cv::fillPoly(projected, std::vector<std::vector<cv::Point>>{cells}, cv::Scalar(255));
+  }
+  const std::uint64_t sv = scene_.surface_version();
+  if (!cache_ || sv != cache_surface_version_) {
+    // New weights: a new cache (its clean references start again from this frame).
+    surface::ProjectabilityCacheConfig cc = cfg_.cache;
+    cc.projectability = scene_.projectability();
+    if (!cache_ || cc.projectability.w_smooth != cache_cfg_.w_smooth || cc.projectability.w_light != cache_cfg_.w_light ||
+        cc.projectability.w_depth != cache_cfg_.w_depth || cc.projectability.w_user != cache_cfg_.w_user)
+      cache_ = std::make_unique<surface::ProjectabilityCache>(cc);
+    cache_cfg_ = cc.projectability;
+    cache_surface_version_ = sv;
+  }
+  const cv::Mat1b mask = scene_.user_mask();
+  const surface::ProjectabilityMap& pm = cache_->update(tmap_, projected, mask);
+  rep.stale_cells = cache_->stats().stale;
+  const auto t2 = Clock::now();
+  rep.projectability_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+
+  // 3.–5. Obstacles, anchors, layout.
+  std::map<int, std::vector<Eigen::Vector2f>> hulls;
+  const cv::Mat1b obstacles = footprints(s.objects, &hulls);
+  std::map<int, const ObjectInfo*> tracked;
+  for (const ObjectInfo& o : s.objects) tracked[o.object_id] = &o;
+  std::vector<layout::Element> les;
+  std::vector<size_t> le_of;  // per layout element: index into elements
+  std::vector<Placement> out(elements.size());
+  const std::uint64_t update_no = updates_ + 1;
+  for (const auto& [id, anchor] : scene_.take_moved_pinned()) {
+    Eigen::Vector2f a = anchor.point.head<2>();
+    if (anchor.object_id > 0) {
+      if (!tracked.count(anchor.object_id)) continue;
+      a = (tracked[anchor.object_id]->T_table_object * anchor.point).head<2>();
+    }
+    layout_.drag(id, a);
+  }
+  for (size_t k = 0; k < elements.size(); ++k) {
+    const ElementSpec& e = elements[k];
+    Placement& p = out[k];
+    p.id = e.id;
+    p.layout_update = update_no;
+    Eigen::Vector2f a = e.anchor.point.head<2>();
+    if (e.anchor.object_id > 0) {
+      const auto it = tracked.find(e.anchor.object_id);
+      if (it == tracked.end()) {
+        p.status = "hidden";
+        p.reason = "its object " + std::to_string(e.anchor.object_id) + " is not tracked now";
+        continue;
+      }
+      a = (it->second->T_table_object * e.anchor.point).head<2>();
+    }
+    p.anchor_table = a;
+    layout::Element le;
+    le.id = e.id;
+    le.width = e.size.x(), le.height = e.size.y();
+    le.anchor = a;
+    le.s_min = static_cast<float>(e.min_scale);
+    le.preferred_scale = 1;
+    le.s_max = 1;
+    le.facing = e.facing;
+    le.alpha_min = e.facing - std::numbers::pi_v<float> / 4;
+    le.alpha_max = e.facing + std::numbers::pi_v<float> / 4;
+    le.w_P = static_cast<float>(e.w_projectability);
+    le.w_pos = static_cast<float>(e.w_distance);
+    le.w_angle = static_cast<float>(e.w_facing);
+    le.priority = e.priority;
+    le.pinned = e.pinned;
+    les.push_back(le);
+    le_of.push_back(k);
+  }
+  const layout::CostMap cmap(g, pm.P, obstacles);
+  const layout::LayoutResult lr = layout_.update(cmap, les);
+  for (size_t j = 0; j < lr.elements.size(); ++j) {
+    const layout::PlacedElement& pe = lr.elements[j];
+    const ElementSpec& e = elements[le_of[j]];
+    Placement& p = out[le_of[j]];
+    p.status = layout::to_string(pe.status);
+    p.reason = pe.reason;
+    p.visible = pe.visible();
+    p.centre = pe.pose.centre();
+    p.angle = pe.pose.alpha;
+    p.scale = pe.pose.s;
+    if (p.visible && e.max_distance > 0 && !e.pinned && (p.centre - p.anchor_table).norm() > e.max_distance) {
+      p.visible = false;
+      p.status = "hidden";
+      p.reason = "no room within max_distance " + std::to_string(e.max_distance) + " m of its anchor";
+    }
+    if (p.visible && pe.on_bad_surface && p.reason.empty()) p.reason = "on bad surface (no better place)";
+  }
+  const auto t3 = Clock::now();
+  rep.layout_ms = std::chrono::duration<double, std::milli>(t3 - t2).count();
+
+  // 6. Maximum-space layers of the objects with a context layer.
+  std::map<int, std::vector<Eigen::Vector2f>> clips;
+  for (const auto& [key, c] : scene_.contents()) {
+    if (key <= 0 || !c.layer || !hulls.count(key)) continue;
+    const surface::MaxSpaceLayer& layer = max_space_.try_emplace(key, cfg_.max_space).first->second.update(pm, hulls[key]);
+    if (!layer.ok) continue;
+    size_t best = layer.outline.size();
+    for (size_t i = 0; i < layer.outline.size(); ++i)
+      if (!layer.outline[i].hole && (best == layer.outline.size() || layer.outline[i].points.size() > layer.outline[best].points.size())) best = i;
+    if (best < layer.outline.size()) clips[key] = layer.outline[best].sample(8);
+  }
+  for (auto it = max_space_.begin(); it != max_space_.end();)
+    it = clips.count(it->first) || hulls.count(it->first) ? std::next(it) : max_space_.erase(it);
+  const auto t4 = Clock::now();
+  rep.max_space_ms = std::chrono::duration<double, std::milli>(t4 - t3).count();
+
+  // 7. Publish.
+  updates_ = update_no;
+  rep.updates = updates_;
+  rep.total_ms = std::chrono::duration<double, std::milli>(t4 - t0).count();
+  recent_total_.push_back(rep.total_ms);
+  if (recent_total_.size() > 100) recent_total_.erase(recent_total_.begin());
+  std::vector<double> sorted = recent_total_;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  rep.median_total_ms = sorted[sorted.size() / 2];
+  rep.elements = elements.size();
+  rep.hidden = static_cast<size_t>(std::count_if(out.begin(), out.end(), [](const Placement& p) { return !p.visible; }));
+  rep.layout_status = les.empty() ? "ok" : layout::to_string(lr.status);
+  rep.seconds_since_update = 0;
+  last_placements_ = out;
+  scene_.publish(std::move(out), updates_, rep.layout_status, pm.P.clone(), std::move(clips), rep);
+}
+
+}  // namespace flowput::server

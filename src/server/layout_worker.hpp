@@ -1,0 +1,126 @@
+#pragma once
+// The background thread of the running system (§8.1: "not on the frame path"): keeps the table
+// map, the projectability map and the element layout current from the latest frame.
+//
+// Hand-over: the frame thread calls offer() after it published its events. offer() copies the
+// frame's images only when the worker asked for a new frame (after it finished an update and
+// its period passed) and then swaps a pointer under a mutex that the worker holds only for that
+// swap — the frame thread never waits for an update.
+//
+// One update, on the latest snapshot:
+//   1. table map from colour / IR / depth (surface::TableMapper; a source without colour gets a
+//      uniform grey: P then comes from depth alone, and status says so);
+//   2. projectability through the ProjectabilityCache: what is projected is the elements' last
+//      placements and the context layers' clip masks; under them the cached colour is kept and
+//      the IR decides stale cells (§5.1.5); the SceneState's weights and user mask;
+//   3. obstacles: the tracked objects' footprints (the model's vertices by the latest pose,
+//      their convex hull on the table, grown by footprint_margin);
+//   4. anchors on objects become table points by the latest pose (an element whose object is not
+//      tracked is hidden, with the reason);
+//   5. layout::Layout with its history (hysteresis, smoothing); max_distance checked after it;
+//   6. the maximum-space layer of every object with a context layer (its clip contour);
+//   7. placements, P, clips and timings published to the SceneState (GetLayout, GetMap, status).
+// A change of the elements wakes the worker at once (no waiting for the next period).
+//
+// Thread safety: offer() from the frame thread, add_model() from any; the rest is the worker's.
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/mesh.hpp"
+#include "layout/layout.hpp"
+#include "sensor/frame_source.hpp"
+#include "server/event.hpp"
+#include "server/scene_state.hpp"
+#include "surface/max_space.hpp"
+#include "surface/projectability_cache.hpp"
+#include "surface/table_map.hpp"
+
+namespace flowput::server {
+
+struct LayoutWorkerConfig {
+  surface::TableGrid grid = surface::TableGrid::covering(-0.8f, -0.5f, 0.8f, 0.5f, 0.004f);  // metres: the table map (4 mm cells)
+  double period_s = 0.1;             // seconds: at most one update this often (unless elements change)
+  surface::TableMapConfig map;
+  surface::ProjectabilityCacheConfig cache;
+  layout::LayoutConfig layout = [] {
+    layout::LayoutConfig c;
+    c.time_budget_ms = 20;           // milliseconds: off the frame path, a larger budget than the layout's default
+    return c;
+  }();
+  surface::MaxSpaceConfig max_space;
+  float footprint_margin = 0.01f;    // metres: a tracked object's footprint is grown by this to be an obstacle
+  int max_footprint_vertices = 4000; // model vertices used for a footprint (evenly subsampled beyond)
+};
+
+// What the frame thread hands over.
+struct FrameSnapshot {
+  std::int64_t frame = 0;
+  double time_s = 0;
+  CameraModel camera;
+  Pose T_table_camera = Pose::Identity();
+  DepthImage depth;
+  ColorImage color;
+  IrImage ir;
+  std::vector<ObjectInfo> objects;
+};
+
+class LayoutWorker {
+ public:
+  LayoutWorker(SceneState& scene, LayoutWorkerConfig cfg = {});
+  ~LayoutWorker();
+  LayoutWorker(const LayoutWorker&) = delete;
+  LayoutWorker& operator=(const LayoutWorker&) = delete;
+
+  void start();
+  void stop();
+  // The model's mesh (object frame, metres) for footprints and the renderer.
+  void add_model(int model_id, const TriangleMesh& mesh);
+  std::shared_ptr<const TriangleMesh> mesh(int model_id) const;
+
+  // Frame thread: a new frame and the objects tracked in it. Cheap when the worker does not want
+  // one (a flag); otherwise one copy of the images. Never blocks on an update.
+  void offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
+             const std::vector<ObjectInfo>& objects);
+  // The latest snapshot's objects and time (for the renderer).
+  std::shared_ptr<const FrameSnapshot> latest() const;
+  const LayoutWorkerConfig& config() const { return cfg_; }
+  // Blocks until `n` layout updates have been published or the timeout passes (tests).
+  bool wait_for_updates(std::uint64_t n, double timeout_s) const;
+
+ private:
+  void loop();
+  void update(const FrameSnapshot& s);
+  cv::Mat1b footprints(const std::vector<ObjectInfo>& objects, std::map<int, std::vector<Eigen::Vector2f>>* hulls) const;
+
+  SceneState& scene_;
+  LayoutWorkerConfig cfg_;
+  mutable std::mutex mutex_;            // guards snapshot_, latest_, meshes_
+  mutable std::condition_variable cv_;
+  std::shared_ptr<FrameSnapshot> snapshot_;   // the newest, not yet taken
+  std::shared_ptr<const FrameSnapshot> latest_;  // the one the last update used
+  std::map<int, std::shared_ptr<const TriangleMesh>> meshes_;
+  std::atomic<bool> want_{true}, stop_{false};
+  std::thread thread_;
+
+  // Worker-only state.
+  std::unique_ptr<surface::TableMapper> mapper_;
+  Pose mapper_T_ = Pose::Identity();
+  surface::TableMap tmap_;
+  std::unique_ptr<surface::ProjectabilityCache> cache_;
+  std::uint64_t cache_surface_version_ = 0;
+  surface::ProjectabilityConfig cache_cfg_;
+  layout::Layout layout_;
+  std::map<int, surface::MaxSpace> max_space_;
+  std::vector<Placement> last_placements_;
+  std::vector<double> recent_total_;
+  std::uint64_t updates_ = 0;
+  std::uint64_t seen_elements_version_ = 0;
+  ColorImage grey_;
+};
+
+}  // namespace flowput::server
