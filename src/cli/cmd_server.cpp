@@ -15,6 +15,9 @@
 #include "server/request_error.hpp"
 #include "server/runtime.hpp"
 #include "server/server_config.hpp"
+#ifdef FLOWPUT_HAVE_TUIO
+#include "server/tuio_output.hpp"
+#endif
 
 namespace flowput::cli {
 
@@ -41,10 +44,12 @@ const char* kServeUsage =
     "  --render-fps N      frames per second drawn (default 30)\n"
     "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
     "                      --render uses the simulator's true projector (sim: only)\n"
+    "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
+    "                      127.0.0.1:3333 (default off; docs/API.md \"TUIO\")\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, calibration_file;
+  std::string source, state, config, port_file, calibration_file, tuio;
   server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   server::GrpcServerConfig gcfg;
@@ -73,6 +78,7 @@ int run_serve(const std::vector<std::string>& args) {
         throw UsageError("--render-fps expects a number, got '" + v + "'");
       }
     } else if (a == "--calibration") calibration_file = value("--calibration");
+    else if (a == "--tuio") tuio = value("--tuio");
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -121,6 +127,9 @@ int run_serve(const std::vector<std::string>& args) {
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   if (!pcfg.target.empty() && !calib && !runtime.sim_source())
     throw UsageError("--render " + pcfg.target + " with " + source + " needs --calibration calib.yaml (from `flowput calibrate`): only a sim: source knows its projector");
+#ifndef FLOWPUT_HAVE_TUIO
+  if (!tuio.empty()) throw UsageError("--tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
+#endif
 
   runtime.start();
   std::unique_ptr<server::ProjectorOutput> projector;
@@ -131,6 +140,15 @@ int run_serve(const std::vector<std::string>& args) {
     std::fprintf(stderr, "flowput serve: projector %dx%d to %s (%s)\n", cam.width, cam.height, pcfg.target.c_str(), projector->description().c_str());
   }
   server::GrpcServer grpc(runtime, gcfg);
+#ifdef FLOWPUT_HAVE_TUIO
+  std::unique_ptr<server::TuioOutput> tuio_out;
+  if (!tuio.empty()) {
+    server::TuioConfig tc;
+    tc.target = tuio;
+    tuio_out = std::make_unique<server::TuioOutput>(runtime, tc);
+    std::fprintf(stderr, "flowput serve: TUIO 1.1 to %s (udp)\n", tuio.c_str());
+  }
+#endif
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
                runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
   if (!port_file.empty()) {
@@ -150,6 +168,9 @@ int run_serve(const std::vector<std::string>& args) {
     }
   }
   std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+#ifdef FLOWPUT_HAVE_TUIO
+  if (tuio_out) tuio_out->stop();
+#endif
   grpc.shutdown();
   if (projector) projector->stop();
   runtime.stop();
@@ -158,7 +179,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

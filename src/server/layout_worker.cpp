@@ -60,7 +60,7 @@ std::shared_ptr<const FrameSnapshot> LayoutWorker::latest() const {
 }
 
 void LayoutWorker::offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
-                         const std::vector<ObjectInfo>& objects) {
+                         const std::vector<ObjectInfo>& objects, const std::vector<Eigen::Vector3f>& body_points) {
   if (!want_.exchange(false)) return;
   auto s = std::make_shared<FrameSnapshot>();
   s->frame = frame;
@@ -71,6 +71,7 @@ void LayoutWorker::offer(const sensor::SensorFrame& f, const Pose& T_table_camer
   s->color = f.color;
   s->ir = f.ir;
   s->objects = objects;
+  s->body_points = body_points;
   {
     std::lock_guard lock(mutex_);
     snapshot_ = std::move(s);
@@ -212,8 +213,27 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     cache_surface_version_ = sv;
   }
   const cv::Mat1b mask = scene_.user_mask();
-  const surface::ProjectabilityMap& pm = cache_->update(tmap_, projected, mask);
+  surface::ProjectabilityMap pm = cache_->update(tmap_, projected, mask);  // shares the cache's images
   rep.stale_cells = cache_->stats().stale;
+  // Hands and arms: their cells, and the table they hide from the camera, keep their former P.
+  if (!s.body_points.empty() && !P_kept_.empty() && P_kept_.size() == pm.P.size()) {
+    cv::Mat1b body(g.rows, g.cols, std::uint8_t{0});
+    const Eigen::Vector3f C = s.T_table_camera.translation();
+    for (const Eigen::Vector3f& p : s.body_points) {
+      for (const Eigen::Vector2f& q : {Eigen::Vector2f(p.head<2>()),
+                                      Eigen::Vector2f((C + (p - C) * (C.z() / std::max(1e-3f, C.z() - p.z()))).head<2>())}) {
+        const Eigen::Vector2f c = g.to_cell(q);
+        const int x = static_cast<int>(c.x()), y = static_cast<int>(c.y());
+        if (x >= 0 && y >= 0 && x < g.cols && y < g.rows) body(y, x) = 255;
+      }
+    }
+    const int r = std::max(1, static_cast<int>(std::ceil(cfg_.body_margin / g.cell)));
+    cv::dilate(body, body, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
+    cv::Mat1b P = pm.P.clone();
+    P_kept_.copyTo(P, body);
+    pm.P = P;
+  }
+  P_kept_ = pm.P.clone();
   const auto t2 = Clock::now();
   rep.projectability_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
 
@@ -264,7 +284,7 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     le.w_pos = static_cast<float>(e.w_distance);
     le.w_angle = static_cast<float>(e.w_facing);
     le.priority = e.priority;
-    le.pinned = e.pinned;
+    le.pinned = e.pinned || scene_.touched_within(e.id, cfg_.hold_touched_s);
     les.push_back(le);
     le_of.push_back(k);
   }
@@ -276,6 +296,7 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     Placement& p = out[le_of[j]];
     p.status = layout::to_string(pe.status);
     p.reason = pe.reason;
+    if (pe.status == layout::ElementStatus::pinned && !e.pinned) p.status = "placed", p.reason = "held while touched";
     p.visible = pe.visible();
     p.centre = pe.pose.centre();
     p.angle = pe.pose.alpha;

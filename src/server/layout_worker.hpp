@@ -13,6 +13,8 @@
 //   2. projectability through the ProjectabilityCache: what is projected is the elements' last
 //      placements and the context layers' clip masks; under them the cached colour is kept and
 //      the IR decides stale cells (§5.1.5); the SceneState's weights and user mask;
+//      hands and arms are transient (§4.1.3): the cells they cover or hide from the camera keep
+//      the P they had before (so a hand reaching for an element does not push it away);
 //   3. obstacles: the tracked objects' footprints (the model's vertices by the latest pose,
 //      their convex hull on the table, grown by footprint_margin);
 //   4. anchors on objects become table points by the latest pose (an element whose object is not
@@ -54,6 +56,8 @@ struct LayoutWorkerConfig {
   }();
   surface::MaxSpaceConfig max_space;
   float footprint_margin = 0.01f;    // metres: a tracked object's footprint is grown by this to be an obstacle
+  float body_margin = 0.02f;         // metres: the cells under and behind (from the camera) a hand or arm, grown by this, keep their P
+  double hold_touched_s = 0.5;       // seconds: an element touched this recently stays where it is
   int max_footprint_vertices = 4000; // model vertices used for a footprint (evenly subsampled beyond)
 };
 
@@ -67,6 +71,7 @@ struct FrameSnapshot {
   ColorImage color;
   IrImage ir;
   std::vector<ObjectInfo> objects;
+  std::vector<Eigen::Vector3f> body_points;  // arms and hands (perception's border clusters), table frame, subsampled
 };
 
 class LayoutWorker {
@@ -85,7 +90,7 @@ class LayoutWorker {
   // Frame thread: a new frame and the objects tracked in it. Cheap when the worker does not want
   // one (a flag); otherwise one copy of the images. Never blocks on an update.
   void offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
-             const std::vector<ObjectInfo>& objects);
+             const std::vector<ObjectInfo>& objects, const std::vector<Eigen::Vector3f>& body_points = {});
   // The latest snapshot's objects and time (for the renderer).
   std::shared_ptr<const FrameSnapshot> latest() const;
   const LayoutWorkerConfig& config() const { return cfg_; }
@@ -117,6 +122,7 @@ class LayoutWorker {
   layout::Layout layout_;
   std::map<int, surface::MaxSpace> max_space_;
   std::vector<Placement> last_placements_;
+  cv::Mat1b P_kept_;                    // P with the hands' cells kept from before them
   std::vector<double> recent_total_;
   std::uint64_t updates_ = 0;
   std::uint64_t seen_elements_version_ = 0;

@@ -34,14 +34,16 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       bus_(cfg_.events),
       scene_(std::make_unique<SceneState>(cfg_.background.grid, cfg_.scene)),
       worker_(std::make_unique<LayoutWorker>(*scene_, cfg_.background)),
+      touch_(cfg_.touch),
       slot_(std::make_unique<Slot>()) {
-  for (LoadedModel& m : registry_.take_startup_models()) add_to_pipeline(m);
+  for (LoadedModel& m : registry_.take_startup_models()) add_model(m);
 }
 
-void Runtime::add_to_pipeline(LoadedModel& m) {
+void Runtime::add_model(LoadedModel& m) {
   worker_->add_model(m.info.id, m.model->mesh());
   db_.add(std::move(*m.model));
   db_model_ids_.push_back(m.info.id);
+  touch_.set_regions(m.info.id, m.info.regions);
 }
 
 Runtime::~Runtime() { stop(); }
@@ -151,7 +153,7 @@ void Runtime::frame_loop() {
         std::lock_guard lock(pending_mutex_);
         pending.swap(pending_);
       }
-      for (LoadedModel& m : pending) add_to_pipeline(m);
+      for (LoadedModel& m : pending) add_model(m);
     }
     std::int64_t arrival_ns = 0;
     Clock::time_point arrival;
@@ -181,7 +183,30 @@ ObjectInfo Runtime::object_info(const perception::TrackedObject& o) const {
 }
 
 void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::time_point arrival) {
-  // Where the table is: from the source when it knows, else fitted once to the first frame.
+  (void)arrival;
+  if (!locate_table(f)) return;
+  prepare_pipeline(f);
+  const Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns};
+  const perception::FrameResult r = perception_->process(f.depth, stamp.time_s);
+  TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
+  const auto events_start = Clock::now();
+  scene_->annotate_touches(touches.touches);
+  std::map<int, ObjectInfo> now_tracked;
+  std::vector<Event> events = object_events(r, stamp, now_tracked);
+  append_touch_events(touches, stamp, events);
+  ++frames_processed_;
+  std::vector<ObjectInfo> tracked_now;
+  for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
+  publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
+  // The background thread's frame: after the events are out (a copy only when it wants one).
+  std::vector<Eigen::Vector3f> body_points;
+  for (const perception::Cluster& b : r.bodies)
+    for (size_t i = 0; i < b.points_table.size(); i += 4) body_points.push_back(b.points_table[i]);
+  worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, tracked_now, body_points);
+}
+
+// Where the table is: from the source when it knows, else fitted once to the first frame.
+bool Runtime::locate_table(const sensor::SensorFrame& f) {
   if (f.T_table_camera) {
     T_table_camera_ = f.T_table_camera;
   } else if (!T_table_camera_) {
@@ -189,33 +214,42 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
     if (!fit.ok) {
       std::lock_guard lock(status_mutex_);
       status_.table_error = "no table plane in the first frames: " + fit.reason;
-      return;
+      return false;
     }
     T_table_camera_ = fit.T_camera_table.inverse();
   }
+  return true;
+}
+
+// Perception (and the touch stage's camera) for this frame's camera: made once, again when it changes.
+void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
   if (!perception_ || perception_camera_.width != f.camera.width || perception_camera_.height != f.camera.height ||
       perception_camera_.fx != f.camera.fx || perception_camera_.fy != f.camera.fy) {
     perception_ = std::make_unique<perception::Perception>(db_, f.camera, *T_table_camera_, cfg_.pipeline);
     perception_camera_ = f.camera;
+    touch_.set_camera(f.camera, *T_table_camera_);
   }
-  // Pipeline time increases across restarts of the source (the tracker predicts with it).
+}
+
+// Pipeline time increases across restarts of the source (the trackers predict with it).
+double Runtime::pipeline_time(const sensor::SensorFrame& f) {
   const double frame_period = 1.0 / std::max(1.0, source_->frame_rate_hz());
   if (last_time_ >= 0 && f.index <= last_source_index_) time_offset_ = last_time_ + frame_period - f.timestamp_s;
   last_source_index_ = f.index;
   double t = time_offset_ + f.timestamp_s;
   if (t <= last_time_) t = last_time_ + 1e-3;
   last_time_ = t;
+  return t;
+}
 
-  const perception::FrameResult r = perception_->process(f.depth, t);
-
-  const auto events_start = Clock::now();
+// What changed about the tracked objects: recognised, moved beyond the thresholds, lost.
+std::vector<Event> Runtime::object_events(const perception::FrameResult& r, const Stamp& stamp, std::map<int, ObjectInfo>& now_tracked) {
   std::vector<Event> events;
-  std::map<int, ObjectInfo> now_tracked;
   auto event = [&](EventKind kind, const ObjectInfo& o) {
     Event e;
-    e.frame = frames_processed_;
-    e.time_s = t;
-    e.frame_arrival_unix_ns = arrival_ns;
+    e.frame = stamp.frame;
+    e.time_s = stamp.time_s;
+    e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
     e.kind = kind;
     e.object = o;
     if (kind == EventKind::object_lost) e.reason = "tracking lost it (its alignment was rejected " + std::to_string(cfg_.pipeline.tracker.frames_to_lose) + " frames in a row)";
@@ -243,11 +277,24 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   // Tracks perception no longer reports without a lost state (none today) keep their last state.
   for (const auto& [id, info] : last_sent_)
     if (!now_tracked.count(id)) now_tracked[id] = info;
-  ++frames_processed_;
-  std::vector<ObjectInfo> tracked_now;
-  for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
+  return events;
+}
 
-  {
+// Every touch event of the frame (down, move, up), after the object events of the same frame.
+void Runtime::append_touch_events(const TouchFrame& touches, const Stamp& stamp, std::vector<Event>& events) {
+  for (const TouchInfo& t : touches.touches) {
+    Event e;
+    e.frame = stamp.frame;
+    e.time_s = stamp.time_s;
+    e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
+    e.kind = EventKind::touch;
+    e.touch = t;
+    events.push_back(std::move(e));
+  }
+}
+
+void Runtime::publish_frame(std::vector<Event> events, const perception::FrameResult& r, const TouchFrame& touches,
+                            std::map<int, ObjectInfo> now_tracked, Clock::time_point events_start) {
   std::lock_guard lock(status_mutex_);
   // Published under the status lock, so a subscriber's initial state and the events after it
   // fit together (subscribe() takes the same lock).
@@ -258,6 +305,7 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   tm.tracking_ms = r.timings.tracking_ms;
   tm.recognition_ms = r.timings.recognition_ms;
   tm.total_ms = r.timings.total_ms;
+  tm.touch_ms = touches.touch_ms;
   tm.events_ms = std::chrono::duration<double, std::milli>(done - events_start).count();
   status_.last = tm;
   recent_.push_back(tm);
@@ -268,11 +316,10 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   status_.table_known = true;
   status_.table_error.clear();
   tracked_ = std::move(now_tracked);
-  (void)arrival;
+  touch_points_.clear();
+  for (const TouchInfo& t : touches.touches)
+    if (t.phase != TouchPhase::up) touch_points_.push_back(t.point_table);
   status_cv_.notify_all();
-  }
-  // The background thread's frame: after the events are out (a copy only when it wants one).
-  worker_->offer(f, *T_table_camera_, frames_processed_ - 1, t, tracked_now);
 }
 
 std::shared_ptr<Subscription> Runtime::subscribe(bool initial_state) {
@@ -314,11 +361,12 @@ RuntimeStatus Runtime::status() const {
     const auto now = Clock::now();
     s.frame_rate_hz = static_cast<double>(
         std::count_if(processed_at_.begin(), processed_at_.end(), [&](const Clock::time_point& t) { return now - t <= std::chrono::seconds(1); }));
-    std::vector<double> a, b, c, d, e;
+    std::vector<double> a, b, c, d, e, g;
     for (const Timings& t : recent_) {
       a.push_back(t.preprocess_ms), b.push_back(t.tracking_ms), c.push_back(t.recognition_ms), d.push_back(t.total_ms), e.push_back(t.events_ms);
+      g.push_back(t.touch_ms);
     }
-    s.median = {median_of(a), median_of(b), median_of(c), median_of(d), median_of(e)};
+    s.median = {median_of(a), median_of(b), median_of(c), median_of(d), median_of(e), median_of(g)};
     if (last_frame_at_) s.source.seconds_since_last_frame = std::chrono::duration<double>(Clock::now() - *last_frame_at_).count();
   }
   s.source.description = source_->describe();

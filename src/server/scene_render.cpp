@@ -16,8 +16,7 @@ float yaw_of(const Pose& T) {
 }  // namespace
 
 render::RenderScene build_render_scene(const SceneState& scene, const LayoutWorker& worker, const std::vector<ObjectInfo>& objects,
-                                       double time_s, const std::vector<RenderDotSpec>& touches,
-                                       const std::function<std::vector<int>(int, const std::string&)>& region_triangles) {
+                                       double time_s, const std::vector<RenderDotSpec>& touches, const RegionOf& region_of) {
   render::RenderScene out;
   out.time_s = time_s;
   const std::map<int, ObjectContent> contents = scene.contents();
@@ -37,10 +36,12 @@ render::RenderScene build_render_scene(const SceneState& scene, const LayoutWork
         ro.texture = c->texture;
       } else if (!c->region_colours.empty()) {
         ro.triangle_colours.assign(mesh->triangles.size(), render::Rgba8{0, 0, 0, 255});
-        for (const auto& [region, colour] : c->region_colours)
-          if (region_triangles)
-            for (const int t : region_triangles(o.model_id, region))
-              if (t >= 0 && static_cast<size_t>(t) < ro.triangle_colours.size()) ro.triangle_colours[static_cast<size_t>(t)] = colour;
+        for (size_t t = 0; t < mesh->triangles.size() && region_of; ++t) {
+          const auto& tri = mesh->triangles[t];
+          const Eigen::Vector3f centroid = (mesh->vertices[tri[0]] + mesh->vertices[tri[1]] + mesh->vertices[tri[2]]) / 3;
+          const auto it = c->region_colours.find(region_of(o.model_id, centroid, static_cast<int>(t)));
+          if (it != c->region_colours.end()) ro.triangle_colours[t] = it->second;
+        }
       }
       if (ro.texture || !ro.triangle_colours.empty()) out.objects.push_back(std::move(ro));
     }
@@ -88,7 +89,19 @@ render::RenderScene build_render_scene(const SceneState& scene, const LayoutWork
 
 render::RenderScene Runtime::render_scene() const {
   const auto snap = worker_->latest();
-  return build_render_scene(*scene_, *worker_, tracked_objects(), snap ? snap->time_s : 0.0);
+  std::vector<RenderDotSpec> dots;
+  {
+    std::lock_guard lock(status_mutex_);
+    for (const Eigen::Vector3f& p : touch_points_) dots.push_back({p});
+  }
+  // Colours per touch region: the region's triangles, from the model's registered regions.
+  const std::vector<ModelInfo> models = registry_.list();
+  auto region_of = [&](int model_id, const Eigen::Vector3f& p, int triangle) -> std::string {
+    for (const ModelInfo& m : models)
+      if (m.id == model_id) return m.regions.region_at(p, -1, triangle);
+    return {};
+  };
+  return build_render_scene(*scene_, *worker_, tracked_objects(), snap ? snap->time_s : 0.0, dots, region_of);
 }
 
 }  // namespace flowput::server

@@ -263,6 +263,31 @@ LayoutReport SceneState::layout() const {
   return r;
 }
 
+bool SceneState::touched_within(const std::string& id, double seconds) const {
+  std::lock_guard lock(mutex_);
+  const auto it = touched_at_.find(id);
+  return it != touched_at_.end() && std::chrono::steady_clock::now() - it->second < std::chrono::duration<double>(seconds);
+}
+
+void SceneState::annotate_touches(std::vector<TouchInfo>& touches) {
+  if (touches.empty()) return;
+  std::lock_guard lock(mutex_);
+  for (TouchInfo& t : touches) {
+    if (t.object_id != 0) continue;
+    // Elements never overlap (the layout keeps them apart); the last put wins where two touch.
+    for (auto e = elements_.rbegin(); e != elements_.rend(); ++e) {
+      const auto p = placements_.find(e->id);
+      if (p == placements_.end()) continue;
+      if (const auto px = element_pixel(p->second, *e, t.point_table.head<2>())) {
+        t.element_id = e->id;
+        t.element_pixel = *px;
+        touched_at_[e->id] = std::chrono::steady_clock::now();
+        break;
+      }
+    }
+  }
+}
+
 std::uint64_t SceneState::elements_version() const {
   std::lock_guard lock(mutex_);
   return elements_version_;

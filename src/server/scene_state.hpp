@@ -23,6 +23,7 @@
 #include <opencv2/core.hpp>
 
 #include "render/scene.hpp"
+#include "server/event.hpp"
 #include "surface/projectability.hpp"
 #include "surface/table_grid.hpp"
 
@@ -136,6 +137,12 @@ class SceneState {
   std::vector<ElementSpec> elements() const;
   std::optional<ElementSpec> element(const std::string& id) const;
   LayoutReport layout() const;
+  // Frame thread: the touches on the table (object_id 0) that land on a shown element get its id
+  // and the element-local pixel (element_pixel above), by the latest placements. Lock-free when
+  // there are no touches.
+  void annotate_touches(std::vector<TouchInfo>& touches);
+  // Whether a touch landed on the element within the last `seconds` (the layout holds it then).
+  bool touched_within(const std::string& id, double seconds) const;
   // Increases with every change of the elements (the background thread lays out again at once).
   std::uint64_t elements_version() const;
   // Pinned elements moved by move_element since the last call: id → new anchor (background thread).
@@ -184,6 +191,7 @@ class SceneState {
   std::map<int, std::vector<Eigen::Vector2f>> layer_clips_;
   BackgroundReport background_;
   std::chrono::steady_clock::time_point published_at_;
+  std::map<std::string, std::chrono::steady_clock::time_point> touched_at_;
 };
 
 }  // namespace flowput::server

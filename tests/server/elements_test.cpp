@@ -529,3 +529,72 @@ TEST(Elements, ProjectorOutputDrawsTheLayoutAndLightsTheSimulatedTable) {
   EXPECT_LT(dark[0] + dark[1] + dark[2], 10) << "nothing is projected where there is no element";
   fs::remove_all(dir);
 }
+
+// A touch that lands on an element carries its id and the touch in the element's own pixels:
+// put an element, read its layout, drive the simulated hand onto a known point of it, and hear
+// the element-local coordinates of that point.
+TEST(Elements, TouchOnAnElementCarriesItsPixel) {
+  Served s;
+  ElementSpec e = element("button", {0, Eigen::Vector3f(0.2f, -0.15f, 0)});
+  e.content = picture(80, 60);  // 8 x 6 cm at 1 mm a pixel
+  s.client->put_element(e);
+  const LayoutReport r = settled(*s.client, *s.rt, 4);
+  ASSERT_TRUE(r.placements[0].visible) << r.placements[0].reason;
+  const Placement p = r.placements[0];
+  // The point 2 cm right of and 1 cm above the element's centre, in its own frame.
+  const Eigen::Vector2f local(0.02f, 0.01f);
+  const Eigen::Vector2f target = p.centre + Eigen::Vector2f(std::cos(p.angle) * local.x() - std::sin(p.angle) * local.y(),
+                                                            std::sin(p.angle) * local.x() + std::cos(p.angle) * local.y());
+  const auto expected = element_pixel(p, e, target);
+  ASSERT_TRUE(expected);
+  // 2 cm right, 1 cm up at 1 mm a pixel (divided by the scale it is shown at) from the centre pixel (39.5, 29.5).
+  EXPECT_NEAR(expected->x(), 39.5f + 20 / p.scale, 1e-2);
+  EXPECT_NEAR(expected->y(), 29.5f - 10 / p.scale, 1e-2);
+
+  auto stream = s.client->subscribe(false, false, true);
+  std::this_thread::sleep_for(200ms);
+  sim::HandPose hand;
+  hand.finger_dir = Eigen::Vector3f(0, 1, -1).normalized();
+  hand.shoulder = Eigen::Vector3f(target.x(), -0.9f, 0.3f);
+  hand.fingertip = Eigen::Vector3f(target.x(), target.y(), 0.05f);  // hovering 4 cm above
+  s.client->set_hand_pose("right", hand);
+  std::this_thread::sleep_for(400ms);
+  hand.fingertip.z() = 0.0078f;  // the 16 mm fingertip resting on the table
+  s.client->set_hand_pose("right", hand);
+  std::this_thread::sleep_for(1000ms);
+  hand.fingertip.z() = 0.05f;
+  s.client->set_hand_pose("right", hand);
+  std::this_thread::sleep_for(400ms);
+  s.client->set_hand_pose("right", std::nullopt);
+
+  std::atomic<bool> reading{true};
+  std::thread guard([&] {
+    for (int i = 0; i < 100 && reading; ++i) std::this_thread::sleep_for(100ms);
+    if (reading) stream->cancel();
+  });
+  Event ev;
+  std::vector<TouchInfo> on_button;
+  bool up = false;
+  while (!up && stream->next(ev)) {
+    if (ev.kind != EventKind::touch) continue;
+    if (ev.touch.element_id == "button") on_button.push_back(ev.touch);
+    up = ev.touch.phase == TouchPhase::up && !on_button.empty();
+  }
+  reading = false;
+  guard.join();
+  ASSERT_FALSE(on_button.empty()) << "no touch on the element";
+  EXPECT_EQ(on_button.front().phase, TouchPhase::down);
+  for (const TouchInfo& t : on_button) {
+    ASSERT_TRUE(t.element_pixel);
+    // Where the finger was sent, within 10 px = 10 mm at 1 mm a pixel: the touch module puts a
+    // table touch within 8 mm of the true contact (tests/server/touch_test.cpp, tests/touch), and
+    // the element may have crept by smoothing since its placement was read (≤ 2 mm).
+    EXPECT_LT((*t.element_pixel - *expected).norm(), 10.0f) << "reported " << t.element_pixel->transpose() << ", expected " << expected->transpose();
+    EXPECT_EQ(t.object_id, 0);
+  }
+  // And the pixel is the element-local coordinate of the reported table point (the same mapping).
+  const LayoutReport now = s.client->get_layout();
+  const auto again = element_pixel(now.placements[0], e, on_button.back().point_table.head<2>());
+  ASSERT_TRUE(again);
+  EXPECT_LT((*again - *on_button.back().element_pixel).norm(), 3.0f) << "the same placement up to the last frames' smoothing";
+}
