@@ -598,3 +598,38 @@ TEST(Elements, TouchOnAnElementCarriesItsPixel) {
   ASSERT_TRUE(again);
   EXPECT_LT((*again - *on_button.back().element_pixel).norm(), 3.0f) << "the same placement up to the last frames' smoothing";
 }
+
+// A colour per touch region (§6.2's car configurator): the region names are checked against the
+// model's registered regions, and the render scene paints the roof's triangles in its colour.
+TEST(Elements, RegionColoursPaintTheirTriangles) {
+  Served s;
+  std::ifstream in(fs::path(FLOWPUT_SOURCE_DIR) / "scenarios/regions/toy_car.regions.json");
+  const std::string regions((std::istreambuf_iterator<char>(in)), {});
+  auto stream = s.client->subscribe(true);
+  const ModelInfo m = s.client->register_model_bytes("car", car_ply(), "ply", "m", false, regions);
+  Event ev;
+  int car = 0;
+  while (!car && stream->next(ev))
+    if (ev.kind == EventKind::object_recognised) car = ev.object.object_id;
+  ASSERT_GT(car, 0);
+  expect_refused([&] { s.client->set_region_colours(car, 0, {{"spoiler", render::Rgba8{255, 0, 0, 255}}}); }, "INVALID_ARGUMENT",
+                 "no touch region 'spoiler'");
+  const render::Rgba8 red{255, 0, 0, 255};
+  s.client->set_region_colours(0, m.id, {{"roof", red}});  // every car
+  const render::RenderScene rs = s.rt->render_scene();
+  ASSERT_EQ(rs.objects.size(), 1u);
+  const auto& colours = rs.objects[0].triangle_colours;
+  const TriangleMesh mesh = sim::make_shape("toy_car");
+  ASSERT_EQ(colours.size(), mesh.triangles.size());
+  // Every red triangle is in the roof region by the model's own regions, and there are some.
+  size_t red_count = 0;
+  for (size_t t = 0; t < colours.size(); ++t) {
+    if (!(colours[t] == red)) continue;
+    ++red_count;
+    const auto& tri = mesh.triangles[t];
+    const Eigen::Vector3f c = (mesh.vertices[tri[0]] + mesh.vertices[tri[1]] + mesh.vertices[tri[2]]) / 3;
+    EXPECT_EQ(m.regions.region_at(c, -1, static_cast<int>(t)), "roof");
+  }
+  EXPECT_GT(red_count, 10u);
+  EXPECT_LT(red_count, colours.size() / 2) << "the roof, not the whole car";
+}
