@@ -3,11 +3,16 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <optional>
 
 #include "cli/commands.hpp"
 #include "core/error.hpp"
+#include "calibration/calibration_file.hpp"
 #include "sensor/make_source.hpp"
+#include "sensor/sim_source.hpp"
 #include "server/grpc_server.hpp"
+#include "server/projector_output.hpp"
 #include "server/request_error.hpp"
 #include "server/runtime.hpp"
 #include "server/server_config.hpp"
@@ -35,12 +40,19 @@ const char* kServeUsage =
     "  --loop              replay, .oni files: start over after the last frame\n"
     "  --stop-at-end       sim: end (like a recording) after the scenario's frames\n"
     "  --port-file F       write the bound port to F once serving (for scripts and tests)\n"
+    "  --render TARGET     draw the projector's output (elements, textures, layers): out.mp4, a\n"
+    "                      directory of PNGs, or window:NAME (full screen on that monitor); headless\n"
+    "                      EGL for files. With sim: the frame is also the simulated projector's light\n"
+    "  --render-fps N      frames per second drawn (default 30)\n"
+    "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
+    "                      --render uses the simulator's true projector (sim: only)\n"
     "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
     "                      127.0.0.1:3333 (default off; docs/API.md \"TUIO\")\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, tuio;
+  std::string source, state, config, port_file, calibration_file, tuio;
+  server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   std::map<std::string, std::string> region_files;
   server::GrpcServerConfig gcfg;
@@ -66,6 +78,15 @@ int run_serve(const std::vector<std::string>& args) {
     }
     else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
     else if (a == "--port-file") port_file = value("--port-file");
+    else if (a == "--render") pcfg.target = value("--render");
+    else if (a == "--render-fps") {
+      const std::string& v = value("--render-fps");
+      try {
+        pcfg.fps = std::stod(v);
+      } catch (const std::exception&) {
+        throw UsageError("--render-fps expects a number, got '" + v + "'");
+      }
+    } else if (a == "--calibration") calibration_file = value("--calibration");
     else if (a == "--tuio") tuio = value("--tuio");
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
@@ -121,11 +142,23 @@ int run_serve(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // The projector: from the calibration file, else the simulator's true one.
+  std::optional<calibration::Calibration> calib;
+  if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
+  if (!pcfg.target.empty() && !calib && !runtime.sim_source())
+    throw UsageError("--render " + pcfg.target + " with " + source + " needs --calibration calib.yaml (from `flowput calibrate`): only a sim: source knows its projector");
 #ifndef FLOWPUT_HAVE_TUIO
   if (!tuio.empty()) throw UsageError("--tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
 #endif
 
   runtime.start();
+  std::unique_ptr<server::ProjectorOutput> projector;
+  if (!pcfg.target.empty()) {
+    const CameraModel cam = calib ? calib->projector : runtime.sim_source()->simulator().projector_camera();
+    const Pose T = calib ? calib->T_table_projector : runtime.sim_source()->simulator().T_table_projector();
+    projector = std::make_unique<server::ProjectorOutput>(runtime, cam, T, pcfg);
+    std::fprintf(stderr, "flowput serve: projector %dx%d to %s (%s)\n", cam.width, cam.height, pcfg.target.c_str(), projector->description().c_str());
+  }
   server::GrpcServer grpc(runtime, gcfg);
 #ifdef FLOWPUT_HAVE_TUIO
   std::unique_ptr<server::TuioOutput> tuio_out;
@@ -159,13 +192,14 @@ int run_serve(const std::vector<std::string>& args) {
   if (tuio_out) tuio_out->stop();
 #endif
   grpc.shutdown();
+  if (projector) projector->stop();
   runtime.stop();
   return 0;
 }
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--tuio H:P]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

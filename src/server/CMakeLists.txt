@@ -52,8 +52,8 @@ else()
 endif()
 
 flowput_module(server SOURCES ${sources}
-  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception flowput::touch
-  PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads)
+  PUBLIC_DEPS flowput::core flowput::sensor flowput::perception flowput::touch flowput::surface flowput::layout flowput::render
+  PRIVATE_DEPS flowput::proto flowput::io nlohmann_json::nlohmann_json yaml-cpp Threads::Threads opencv_imgcodecs opencv_imgproc opencv_videoio)
 if(FLOWPUT_WITH_TUIO)
   target_link_libraries(flowput_server PRIVATE PkgConfig::LIBLO)
   target_compile_definitions(flowput_server PUBLIC FLOWPUT_HAVE_TUIO=1)
@@ -64,7 +64,7 @@ endif()
 # program that only talks to a server pulls none of the pipeline's code from it.)
 flowput_module(client SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/client.cpp
   PUBLIC_DEPS flowput::server
-  PRIVATE_DEPS flowput::proto)
+  PRIVATE_DEPS flowput::proto opencv_imgcodecs)
 
 # examples/: programs written against the client library.
 if(EXISTS ${PROJECT_SOURCE_DIR}/examples/CMakeLists.txt)

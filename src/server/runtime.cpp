@@ -32,12 +32,15 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       sim_(dynamic_cast<sensor::SimSource*>(source_.get())),
       registry_(std::move(state_file), cfg_.models),
       bus_(cfg_.events),
+      scene_(std::make_unique<SceneState>(cfg_.background.grid, cfg_.scene)),
+      worker_(std::make_unique<LayoutWorker>(*scene_, cfg_.background)),
       touch_(cfg_.touch),
       slot_(std::make_unique<Slot>()) {
   for (LoadedModel& m : registry_.take_startup_models()) add_model(m);
 }
 
 void Runtime::add_model(LoadedModel& m) {
+  worker_->add_model(m.info.id, m.model->mesh());
   db_.add(std::move(*m.model));
   db_model_ids_.push_back(m.info.id);
   touch_.set_regions(m.info.id, m.info.regions);
@@ -50,6 +53,7 @@ void Runtime::start() {
   stop_ = false;
   capture_ = std::thread([this] { capture_loop(); });
   frame_ = std::thread([this] { frame_loop(); });
+  worker_->start();
 }
 
 void Runtime::stop() {
@@ -57,6 +61,7 @@ void Runtime::stop() {
   slot_->cv.notify_all();
   if (capture_.joinable()) capture_.join();
   if (frame_.joinable()) frame_.join();
+  worker_->stop();
   bus_.close_all("the server is shutting down");
 }
 
@@ -183,13 +188,21 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   prepare_pipeline(f);
   const Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns};
   const perception::FrameResult r = perception_->process(f.depth, stamp.time_s);
-  const TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
+  TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
   const auto events_start = Clock::now();
+  scene_->annotate_touches(touches.touches);
   std::map<int, ObjectInfo> now_tracked;
   std::vector<Event> events = object_events(r, stamp, now_tracked);
   append_touch_events(touches, stamp, events);
   ++frames_processed_;
+  std::vector<ObjectInfo> tracked_now;
+  for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
   publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
+  // The background thread's frame: after the events are out (a copy only when it wants one).
+  std::vector<Eigen::Vector3f> body_points;
+  for (const perception::Cluster& b : r.bodies)
+    for (size_t i = 0; i < b.points_table.size(); i += 4) body_points.push_back(b.points_table[i]);
+  worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, tracked_now, body_points);
 }
 
 // Where the table is: from the source when it knows, else fitted once to the first frame.
@@ -303,6 +316,9 @@ void Runtime::publish_frame(std::vector<Event> events, const perception::FrameRe
   status_.table_known = true;
   status_.table_error.clear();
   tracked_ = std::move(now_tracked);
+  touch_points_.clear();
+  for (const TouchInfo& t : touches.touches)
+    if (t.phase != TouchPhase::up) touch_points_.push_back(t.point_table);
   status_cv_.notify_all();
 }
 
@@ -361,6 +377,7 @@ RuntimeStatus Runtime::status() const {
   s.subscribers_dropped = bus_.dropped();
   s.events_published = bus_.published();
   s.models = registry_.list().size();
+  s.background = scene_->background();
   return s;
 }
 
