@@ -22,7 +22,7 @@ endif()
 
 # Modules from touch on: each test folder has its own CMakeLists.txt (one test executable per
 # module, flowput_test), so that modules land independently.
-foreach(module touch surface layout calibration render sensor server cli)
+foreach(module touch surface layout calibration render sensor server cli apps)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

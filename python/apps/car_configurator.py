@@ -1,0 +1,189 @@
+#!/usr/bin/env python3
+"""car_configurator.py: the car configurator of the paper's §6.2, written against the FlowPut API.
+
+    flowput serve --source sim:toy_car --render /tmp/frames &
+    flowput models --out /tmp/models
+    PYTHONPATH=build/python python3 python/apps/car_configurator.py --model /tmp/models/toy_car.ply \
+        [--regions scenarios/regions/toy_car.regions.json] [--address A] [--seconds S]
+
+Registers the toy car with its touch regions (roof, tire, bonnet) and paints it plain white. A
+touch on a part opens a palette element beside the car (four colour swatches in a row) and an
+info element with the part's name; a touch on a swatch paints that part in the swatch's colour
+(SetObjectTexture with a colour per region), closes the palette and writes the choice in the
+info element. The swatch is found from the touch's element_id and element_pixel when the server
+fills them, else by hit-testing the touch against the palette's placement from GetLayout.
+
+Prints one line per thing it does ("ready object 2", "part roof ...", "painted roof red ...").
+"""
+import argparse
+import os
+import signal
+import sys
+import threading
+import time
+
+from app_common import Canvas, log, rgba_hex, text_width, touched_element
+
+import grpc
+from flowput_client import FlowPut
+from flowput.v1 import events_pb2
+
+SWATCHES = [("red", (220, 30, 40)), ("blue", (30, 80, 220)), ("green", (30, 170, 60)), ("yellow", (240, 200, 20))]
+SWATCH_PIXELS = 60                       # each swatch is 60 x 60 pixels, in one row
+PALETTE_PIXELS = (SWATCH_PIXELS * len(SWATCHES), SWATCH_PIXELS)
+PALETTE_SIZE = (0.16, 0.04)              # metres on the table: 4 cm a swatch
+INFO_PIXELS = (240, 60)
+INFO_SIZE = (0.12, 0.03)
+BODY_RGB = (240, 240, 240)               # every part before it is configured
+# The layout's weights (§5.2): proto3 leaves an unset weight at 0, so an app states all of them.
+WEIGHTS = dict(weight_distance=2.0, weight_projectability=1.0, weight_facing=0.5)
+MAX_DISTANCE = 0.3                       # metres from the part
+
+
+def palette_png():
+    c = Canvas(*PALETTE_PIXELS, (255, 255, 255))
+    for k, (_, rgb) in enumerate(SWATCHES):
+        c.fill(k * SWATCH_PIXELS + 4, 4, (k + 1) * SWATCH_PIXELS - 4, SWATCH_PIXELS - 4, rgb)
+    return c.png()
+
+
+def info_png(lines):
+    c = Canvas(*INFO_PIXELS, (30, 30, 40))
+    for k, s in enumerate(lines):
+        c.text((INFO_PIXELS[0] - text_width(s)) // 2, 10 + 24 * k, s, (255, 255, 255))
+    return c.png()
+
+
+def swatch_at(px):
+    """The swatch under a palette pixel (x right from the left pixel centre), or None between swatches."""
+    k = int((px[0] + 0.5) // SWATCH_PIXELS)
+    if k < 0 or k >= len(SWATCHES):
+        return None
+    return k
+
+
+class CarConfigurator:
+    def __init__(self, fp, model_path, regions_path, unit="m", name="car"):
+        self.fp, self.name = fp, name
+        self.model_path, self.regions_path, self.unit = model_path, regions_path, unit
+        self.model_id = 0
+        self.object_id = 0
+        self.regions = []
+        self.colours = {}       # region -> swatch name
+        self.part = None        # the part the open palette is for
+        self.palette = palette_png()
+
+    def register(self):
+        regions = open(self.regions_path).read() if self.regions_path else ""
+        try:
+            m = self.fp.register_model_file(self.name, os.path.abspath(self.model_path), self.unit, regions_json=regions)
+        except grpc.RpcError as e:
+            if e.code() != grpc.StatusCode.ALREADY_EXISTS:
+                raise
+            m = next(x for x in self.fp.list_models() if x.name == self.name)
+        self.model_id = m.id
+        self.regions = [r.name for r in m.regions]
+        log(f"registered model {m.id} '{m.name}' with regions {', '.join(self.regions)}")
+
+    def paint(self):
+        rgb = dict(SWATCHES)
+        colours = {r: rgba_hex(rgb[self.colours[r]] if r in self.colours else BODY_RGB) for r in self.regions}
+        self.fp.set_region_colours(self.object_id, colours)
+
+    def wait_placed(self, eid, seconds=5.0):
+        end = time.monotonic() + seconds
+        while True:
+            p = next((q for q in self.fp.layout().placements if q.element_id == eid), None)
+            if (p is not None and p.status != "pending") or time.monotonic() > end:
+                return p
+            time.sleep(0.05)
+
+    def info(self, lines, anchor):
+        self.fp.put_element("info", info_png(lines), *INFO_SIZE, object_id=self.object_id, point_object=anchor,
+                            max_distance=MAX_DISTANCE, **WEIGHTS, priority=5)
+
+    def open_palette(self, part, point_object):
+        self.part = part
+        self.anchor = point_object
+        self.fp.put_element("palette", self.palette, *PALETTE_SIZE, object_id=self.object_id, point_object=point_object,
+                            draw_line=True, max_distance=MAX_DISTANCE, **WEIGHTS, priority=10)
+        self.info(["PART: " + part.upper(), "NOW: " + self.colours.get(part, "white").upper()], point_object)
+        p = self.wait_placed("palette")
+        log(f"part {part} palette status {p.status} at x {p.centre_table.x:.3f} y {p.centre_table.y:.3f} "
+            f"angle {p.angle:.3f} scale {p.scale:.3f} visible {p.visible}")
+
+    def pick(self, k, px):
+        name = SWATCHES[k][0]
+        self.colours[self.part] = name
+        self.fp.remove_element("palette")
+        self.paint()
+        self.info(["PART: " + self.part.upper(), "NOW: " + name.upper()], self.anchor)
+        log(f"painted {self.part} {name} rgba 0x{rgba_hex(SWATCHES[k][1]):08x} (swatch {k}, palette pixel {px[0]:.0f}, {px[1]:.0f})")
+        self.part = None
+
+    def on_touch(self, t):
+        if t.phase != events_pb2.TouchEvent.DOWN:
+            return
+        if self.part is not None:
+            eid, px = touched_element(t, self.fp.layout(), {"palette": (PALETTE_SIZE, PALETTE_PIXELS)})
+            if eid == "palette":
+                k = swatch_at(px)
+                if k is not None:
+                    self.pick(k, px)
+                return
+        if t.object_id == self.object_id and t.object_id != 0 and t.region in self.regions:
+            p = t.point_object
+            self.open_palette(t.region, (p.x, p.y, p.z))
+        else:
+            log(f"touch on {'the table' if t.object_id == 0 else t.model_name} region '{t.region}': nothing to do")
+
+    def run(self, seconds=0.0):
+        stream = self.fp.events(initial_state=True, objects=True, touches=True)
+        timer = None
+        if seconds > 0:
+            timer = threading.Timer(seconds, stream.cancel)
+            timer.start()
+        signal.signal(signal.SIGTERM, lambda *_: stream.cancel())
+        try:
+            for e in stream:
+                kind = e.WhichOneof("kind")
+                if kind == "object_recognised":
+                    o = e.object_recognised.object
+                    if o.model_id == self.model_id and self.object_id == 0:
+                        self.object_id = o.object_id
+                        self.paint()
+                        log(f"ready object {o.object_id}")
+                elif kind == "touch" and self.object_id:
+                    self.on_touch(e.touch)
+        except grpc.RpcError as err:
+            if err.code() != grpc.StatusCode.CANCELLED:
+                raise
+        finally:
+            if timer:
+                timer.cancel()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap.add_argument("--address", default="127.0.0.1:50151")
+    ap.add_argument("--token")
+    ap.add_argument("--model", required=True, help="the toy car's PLY (flowput models --out DIR writes toy_car.ply)")
+    ap.add_argument("--unit", default="m", choices=["m", "cm", "mm"])
+    ap.add_argument("--regions", default=os.path.join(here, "..", "..", "scenarios", "regions", "toy_car.regions.json"))
+    ap.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: until SIGINT / SIGTERM)")
+    args = ap.parse_args()
+    app = CarConfigurator(FlowPut(args.address, args.token), args.model, args.regions, args.unit)
+    try:
+        app.register()
+        app.run(args.seconds)
+    except grpc.RpcError as e:
+        print(f"car_configurator.py: {e.code().name}: {e.details()}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,10 @@
+# The paper's two applications (python/apps: §6.1's photo browser, §6.2's car configurator)
+# end to end against `flowput serve --source sim:...` (apps_test.py starts both as subprocesses).
+# Registered only with a python3 that has grpc_tools (the generated Python client) and the server.
+if(FLOWPUT_PYTHON_OK AND TARGET flowput_server)
+  foreach(app PhotoBrowserTest CarConfiguratorTest)
+    add_test(NAME apps_${app} COMMAND ${FLOWPUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/apps_test.py -v ${app})
+    set_tests_properties(apps_${app} PROPERTIES TIMEOUT 180 LABELS apps
+      ENVIRONMENT "FLOWPUT_BIN=$<TARGET_FILE:flowput>;PYTHONPATH=${CMAKE_BINARY_DIR}/python;FLOWPUT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  endforeach()
+endif()
