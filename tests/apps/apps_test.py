@@ -30,7 +30,8 @@ import app_common  # noqa: E402  (after the path: it finds build/python)
 import car_configurator  # noqa: E402
 import photo_browser  # noqa: E402
 from flowput_client import FlowPut  # noqa: E402
-from flowput.v1 import geometry_pb2, simulation_pb2  # noqa: E402
+import grpc  # noqa: E402
+from flowput.v1 import events_pb2, geometry_pb2, simulation_pb2  # noqa: E402
 
 FLOWPUT = os.environ.get("FLOWPUT_BIN", os.path.join(SOURCE, "build", "src", "cli", "flowput"))
 FINGER_RADIUS = 0.008  # the simulator's fingertip (src/sim/hand.hpp): its centre is this far off the surface
@@ -136,8 +137,10 @@ class AppTest(unittest.TestCase):
         self.address = "127.0.0.1:" + port()
         self.fp = FlowPut(self.address)
         self.lift()
+        self.watch_touches()
 
     def tearDown(self):
+        self.stream.cancel()
         if self.app:
             self.app.stop()
         self.server.stop()
@@ -167,15 +170,33 @@ class AppTest(unittest.TestCase):
     def lift(self):
         self.fp._call(self.fp.sim.SetHandPose, simulation_pb2.SetHandPoseRequest(name=self.hand, present=False))
 
+    def watch_touches(self):
+        """Counts the touch UP events this test hears itself (so a tap ends before the next)."""
+        self.ups = 0
+        self.stream = self.fp.events(initial_state=False, objects=False, touches=True)
+
+        def read():
+            try:
+                for e in self.stream:
+                    if e.WhichOneof("kind") == "touch" and e.touch.phase == events_pb2.TouchEvent.UP:
+                        self.ups += 1
+            except grpc.RpcError:
+                pass
+        self.watcher = threading.Thread(target=read, daemon=True)
+        self.watcher.start()
+
     def tap(self, point, expect, timeout=15):
-        """Press until the app reports `expect` (its reaction to the DOWN), then lift and let the
-        touch end (UP after the tracker's frames without contact)."""
+        """Press until the app reports `expect` (its reaction to the DOWN), then lift and wait for
+        the touch's UP (the tracker's frames without contact), so the next tap is a new touch."""
+        ups = self.ups
         self.press(point)
         try:
             return self.app.wait_for(expect, timeout)
         finally:
             self.lift()
-            time.sleep(0.6)
+            end = time.monotonic() + 10
+            while self.ups == ups and time.monotonic() < end:
+                time.sleep(0.05)
 
     def newest_frame_after(self, t0, timeout=10):
         end = time.monotonic() + timeout
