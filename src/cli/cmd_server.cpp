@@ -2,6 +2,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -15,6 +16,9 @@
 #include "server/request_error.hpp"
 #include "server/runtime.hpp"
 #include "server/server_config.hpp"
+#ifdef FLOWPUT_HAVE_TUIO
+#include "server/tuio_output.hpp"
+#endif
 
 namespace flowput::cli {
 
@@ -30,6 +34,7 @@ const char* kServeUsage =
     "  --state FILE        keep registered models in FILE (and FILE.models/) across restarts\n"
     "  --config FILE       server settings (YAML, docs/API.md \"Configuration\")\n"
     "  --model NAME=FILE[:unit]  register a model at start (kept in the state like any other)\n"
+    "  --regions NAME=FILE the touch regions of --model NAME (a region file, docs/TOUCH.md)\n"
     "  --set KEY=VALUE     sim: a scenario override, e.g. objects[0].path.speed=0.2 (repeatable)\n"
     "  --fast              sim, replay: frames as fast as the pipeline takes them, not in real time\n"
     "  --loop              replay, .oni files: start over after the last frame\n"
@@ -41,12 +46,15 @@ const char* kServeUsage =
     "  --render-fps N      frames per second drawn (default 30)\n"
     "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
     "                      --render uses the simulator's true projector (sim: only)\n"
+    "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
+    "                      127.0.0.1:3333 (default off; docs/API.md \"TUIO\")\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, calibration_file;
+  std::string source, state, config, port_file, calibration_file, tuio;
   server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
+  std::map<std::string, std::string> region_files;
   server::GrpcServerConfig gcfg;
   sensor::SourceOptions sopt;
   bool quiet = false;
@@ -62,6 +70,12 @@ int run_serve(const std::vector<std::string>& args) {
     else if (a == "--state") state = value("--state");
     else if (a == "--config") config = value("--config");
     else if (a == "--model") models.push_back(value("--model"));
+    else if (a == "--regions") {
+      const std::string& v = value("--regions");
+      const auto eq = v.find('=');
+      if (eq == std::string::npos || eq == 0) throw UsageError("--regions expects NAME=FILE, got '" + v + "'");
+      region_files[v.substr(0, eq)] = v.substr(eq + 1);
+    }
     else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
     else if (a == "--port-file") port_file = value("--port-file");
     else if (a == "--render") pcfg.target = value("--render");
@@ -73,6 +87,7 @@ int run_serve(const std::vector<std::string>& args) {
         throw UsageError("--render-fps expects a number, got '" + v + "'");
       }
     } else if (a == "--calibration") calibration_file = value("--calibration");
+    else if (a == "--tuio") tuio = value("--tuio");
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -102,11 +117,22 @@ int run_serve(const std::vector<std::string>& args) {
     bool known = false;
     for (const auto& have : runtime.models()) known |= have.name == r.name;
     if (known) continue;  // already in the state file
+    if (const auto it = region_files.find(r.name); it != region_files.end()) {
+      std::ifstream in(it->second);
+      if (!in) throw InputError(it->second, "cannot read the region file");
+      r.regions_json.assign(std::istreambuf_iterator<char>(in), {});
+    }
     try {
       runtime.register_model(r);
     } catch (const server::RequestError& e) {
       throw InputError("--model " + m, e.what());
     }
+  }
+
+  for (const auto& [name, file] : region_files) {
+    bool given = false;
+    for (const std::string& m : models) given |= m.rfind(name + "=", 0) == 0;
+    if (!given) throw UsageError("--regions " + name + "=" + file + ": no --model " + name + "=...");
   }
 
   // SIGINT / SIGTERM are taken by sigwait below; every thread started from here on has them blocked.
@@ -121,6 +147,9 @@ int run_serve(const std::vector<std::string>& args) {
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   if (!pcfg.target.empty() && !calib && !runtime.sim_source())
     throw UsageError("--render " + pcfg.target + " with " + source + " needs --calibration calib.yaml (from `flowput calibrate`): only a sim: source knows its projector");
+#ifndef FLOWPUT_HAVE_TUIO
+  if (!tuio.empty()) throw UsageError("--tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
+#endif
 
   runtime.start();
   std::unique_ptr<server::ProjectorOutput> projector;
@@ -131,6 +160,15 @@ int run_serve(const std::vector<std::string>& args) {
     std::fprintf(stderr, "flowput serve: projector %dx%d to %s (%s)\n", cam.width, cam.height, pcfg.target.c_str(), projector->description().c_str());
   }
   server::GrpcServer grpc(runtime, gcfg);
+#ifdef FLOWPUT_HAVE_TUIO
+  std::unique_ptr<server::TuioOutput> tuio_out;
+  if (!tuio.empty()) {
+    server::TuioConfig tc;
+    tc.target = tuio;
+    tuio_out = std::make_unique<server::TuioOutput>(runtime, tc);
+    std::fprintf(stderr, "flowput serve: TUIO 1.1 to %s (udp)\n", tuio.c_str());
+  }
+#endif
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
                runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
   if (!port_file.empty()) {
@@ -150,6 +188,9 @@ int run_serve(const std::vector<std::string>& args) {
     }
   }
   std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+#ifdef FLOWPUT_HAVE_TUIO
+  if (tuio_out) tuio_out->stop();
+#endif
   grpc.shutdown();
   if (projector) projector->stop();
   runtime.stop();
@@ -158,7 +199,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

@@ -22,10 +22,10 @@ struct RenderDotSpec {
   Eigen::Vector3f p_table = Eigen::Vector3f::Zero();
 };
 
-// `region_triangles(model_id, region)`: the triangles of a touch region of a model (empty when
-// unknown), for colours per region.
+// `region_of(model_id, point_object, triangle)`: the touch region a triangle (its centroid) lies
+// in, "" for none — for colours per region (triangles in no coloured region stay dark).
+using RegionOf = std::function<std::string(int, const Eigen::Vector3f&, int)>;
 render::RenderScene build_render_scene(const SceneState& scene, const LayoutWorker& worker, const std::vector<ObjectInfo>& objects,
-                                       double time_s, const std::vector<RenderDotSpec>& touches = {},
-                                       const std::function<std::vector<int>(int, const std::string&)>& region_triangles = {});
+                                       double time_s, const std::vector<RenderDotSpec>& touches = {}, const RegionOf& region_of = {});
 
 }  // namespace flowput::server
