@@ -202,11 +202,27 @@ class AppTest(unittest.TestCase):
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             files = sorted(f for f in os.listdir(self.frames) if f.endswith(".png")) if os.path.isdir(self.frames) else []
-            fresh = [f for f in files if os.path.getmtime(os.path.join(self.frames, f)) > t0 + 0.3]
+            fresh = [f for f in files if os.path.getmtime(os.path.join(self.frames, f)) > t0 + 0.5]
             if len(fresh) >= 2:
                 return os.path.join(self.frames, fresh[-2])  # the last one may still be being written
             time.sleep(0.2)
         raise AssertionError(f"serve --render wrote no frame after the paint in {timeout} s")
+
+    def settled(self, eid, timeout=8):
+        """The element's placement once it is visible and has stopped moving (the layout's history
+        eases a new element in over a few updates): within 1 mm over 0.5 s."""
+        end = time.monotonic() + timeout
+        last = None
+        while True:
+            p = self.placement(eid)
+            ok = p is not None and p.visible and p.status in ("placed", "shrunk")
+            if ok and last is not None and math.hypot(p.centre_table.x - last.centre_table.x,
+                                                      p.centre_table.y - last.centre_table.y) < 0.001:
+                return p
+            if time.monotonic() > end:
+                return p
+            last = p if ok else None
+            time.sleep(0.5)
 
     def placement(self, eid):
         return next((p for p in self.fp.layout().placements if p.element_id == eid), None)
@@ -227,12 +243,7 @@ class PhotoBrowserTest(AppTest):
         # Touch the main peak: its photo appears, laid out.
         peak = landmark_table("peak")
         self.tap(peak, "shown peak")
-        p = None
-        for _ in range(40):  # the layout's history smooths a new element in: a few updates
-            p = self.placement("photo-peak")
-            if p is not None and p.visible and p.status in ("placed", "shrunk"):
-                break
-            time.sleep(0.1)
+        p = self.settled("photo-peak")
         self.assertIsNotNone(p, "no photo-peak element in GetLayout")
         self.assertTrue(p.visible, f"photo-peak not visible: {p.status} {p.reason}")
         # Its anchor is the peak by the tracked pose: within 1 cm of the true peak (tracking is
@@ -294,12 +305,7 @@ class CarConfiguratorTest(AppTest):
         T = self.truth("car")
         roof = to_table(T, (-0.011, 0.0, app_common.top_z(verts, tris, -0.011, 0.0)))
         self.tap(roof, "part roof")
-        p = None
-        for _ in range(40):
-            p = self.placement("palette")
-            if p is not None and p.visible and p.status in ("placed", "shrunk"):
-                break
-            time.sleep(0.1)
+        p = self.settled("palette")
         self.assertTrue(p is not None and p.visible, f"no visible palette: {p}")
         info = self.placement("info")
         self.assertIsNotNone(info, "no info element beside the car")
@@ -315,8 +321,8 @@ class CarConfiguratorTest(AppTest):
         swatch = (p.centre_table.x + c * lx - s * ly, p.centre_table.y + s * lx + c * ly, 0.0)
         # The hit test the app falls back to agrees: that table point is swatch 1.
         self.assertEqual(car_configurator.swatch_at(app_common.element_pixel(p, car_configurator.PALETTE_SIZE, (W, H), swatch)), k)
-        t0 = time.time()
         line = self.tap(swatch, "painted roof")
+        t_painted = time.time()
         name, rgb = car_configurator.SWATCHES[k]
         self.assertIn(f"painted roof {name} rgba 0x{app_common.rgba_hex(rgb):08x}", line)
         self.assertIsNone(self.placement("palette"), "the palette stays open after the pick")
@@ -326,7 +332,9 @@ class CarConfiguratorTest(AppTest):
         # roof of ~4.6 x 6.6 cm is ~1900 projector pixels at the simulator's ~0.8 px/mm; 300 is
         # well above stray anti-aliased edges and well below what is left when the car's pose or
         # the region's triangles are partly off.
-        frame = self.newest_frame_after(t0 + 1.0)
+        frame = self.newest_frame_after(t_painted)
+        if os.environ.get("FLOWPUT_APPS_KEEP"):
+            shutil.copy(frame, os.environ["FLOWPUT_APPS_KEEP"])
         data, fw, fh = rgb_frame(frame)
         self.assertEqual(len(data), 3 * fw * fh)
         self.assertGreater(count_colour(data, rgb), 300, f"{frame}: too few roof pixels in {name}")
