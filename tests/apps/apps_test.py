@@ -173,6 +173,7 @@ class AppTest(unittest.TestCase):
     def watch_touches(self):
         """Counts the touch UP events this test hears itself (so a tap ends before the next)."""
         self.ups = 0
+        self.downs = []
         self.stream = self.fp.events(initial_state=False, objects=False, touches=True)
 
         def read():
@@ -180,6 +181,8 @@ class AppTest(unittest.TestCase):
                 for e in self.stream:
                     if e.WhichOneof("kind") == "touch" and e.touch.phase == events_pb2.TouchEvent.UP:
                         self.ups += 1
+                    if e.WhichOneof("kind") == "touch" and e.touch.phase == events_pb2.TouchEvent.DOWN:
+                        self.downs.append(e.touch)
             except grpc.RpcError:
                 pass
         self.watcher = threading.Thread(target=read, daemon=True)
@@ -326,6 +329,14 @@ class CarConfiguratorTest(AppTest):
         name, rgb = car_configurator.SWATCHES[k]
         self.assertIn(f"painted roof {name} rgba 0x{app_common.rgba_hex(rgb):08x}", line)
         self.assertIsNone(self.placement("palette"), "the palette stays open after the pick")
+        # The server's touch named the palette, and its element_pixel is on swatch 1; the app's
+        # own hit test (its fallback) puts the touch's table point on the same swatch.
+        down = next((t for t in reversed(self.downs) if t.element_id == "palette"), None)
+        self.assertIsNotNone(down, "no touch DOWN on the palette heard")
+        self.assertEqual(car_configurator.swatch_at((down.element_pixel.x, down.element_pixel.y)), k)
+        own = app_common.element_pixel(p, car_configurator.PALETTE_SIZE, (W, H), (down.point_table.x, down.point_table.y))
+        self.assertIsNotNone(own)
+        self.assertEqual(car_configurator.swatch_at(own), k)
 
         # What the server projects (serve --render): the roof in the swatch's colour. The palette
         # is closed, so no other swatch colour is on the frame and the blue is the car's roof. A
