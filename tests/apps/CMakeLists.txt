@@ -5,6 +5,6 @@ if(FLOWPUT_PYTHON_OK AND TARGET flowput_server)
   foreach(app PhotoBrowserTest CarConfiguratorTest)
     add_test(NAME apps_${app} COMMAND ${FLOWPUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/apps_test.py -v ${app})
     set_tests_properties(apps_${app} PROPERTIES TIMEOUT 180 LABELS apps
-      ENVIRONMENT "FLOWPUT_BIN=$<TARGET_FILE:flowput>;PYTHONPATH=${CMAKE_BINARY_DIR}/python;FLOWPUT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;FLOWPUT_BIN=$<TARGET_FILE:flowput>;PYTHONPATH=${CMAKE_BINARY_DIR}/python;FLOWPUT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endforeach()
 endif()

@@ -22,6 +22,8 @@ import threading
 import time
 import unittest
 
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree (the apps' subprocesses: PYTHONDONTWRITEBYTECODE)
+os.environ.setdefault("PYTHONDONTWRITEBYTECODE", "1")
 SOURCE = os.environ.get("FLOWPUT_SOURCE_DIR", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 APPS = os.path.join(SOURCE, "python", "apps")
 sys.path.insert(0, APPS)
