@@ -146,4 +146,15 @@ NearestResult ObjectModel::nearest_fast(const Eigen::Vector3f& p) const {
   return nearest(p);
 }
 
+int ObjectModel::grid_sample(const Eigen::Vector3f& p) const {
+  if (tracking_.points.empty()) return -1;
+  Index& ix = *index_;
+  std::call_once(ix.grid_once, [&] { ix.build_grid(bounds_, cfg_.tracking_spacing, cfg_.fast_margin); });
+  const Eigen::Vector3f g = (p - ix.grid_min) * ix.inv_cell;
+  if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;
+  const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
+  if (x >= ix.nx || y >= ix.ny || z >= ix.nz) return -1;
+  return ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
+}
+
 }  // namespace flowput::perception

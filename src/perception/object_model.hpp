@@ -50,6 +50,10 @@ class ObjectModel {
   // exact nearest sample or at one next to it (a local minimum over the sample graph), at a small
   // part of a k-d tree query's cost; ICP uses it. Points off the grid get nearest().
   NearestResult nearest_fast(const Eigen::Vector3f& p_object) const;
+  // nearest_fast()'s starting sample alone, without the walk: the sample nearest to the centre
+  // of p's 2 mm grid cell (-1 off the grid). Its distance to p exceeds the nearest sample's by at
+  // most a cell diagonal (3.5 mm); for a quick test of "on the surface" (touch detection).
+  int grid_sample(const Eigen::Vector3f& p_object) const;
 
  private:
   struct Index;

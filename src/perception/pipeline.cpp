@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 
 #include "core/depth_cloud.hpp"
 
@@ -21,6 +23,32 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 Eigen::Vector3f centre_of(const Cluster& c) { return c.bounds_table.center(); }
+
+// The scene for one object's ICP: every point except the body points in its predicted box
+// (grown by `margin`) farther than `tolerance` from its model surface (point-to-plane at the
+// nearest sample when that is within 4 mm, else point-to-point).
+void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+                               const Pose& T_table_object, float margin, float tolerance, std::vector<Eigen::Vector3f>& out) {
+  out.clear();
+  out.reserve(points.size());
+  const Pose T_object_table = T_table_object.inverse();
+  const Eigen::Vector3f lo = model.bounds().min.array() - margin, hi = model.bounds().max.array() + margin;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i];
+    if (!in_body[i]) {
+      out.push_back(p);
+      continue;
+    }
+    const Eigen::Vector3f q = T_object_table * p;
+    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;  // outside the crop anyway
+    const NearestResult nr = model.nearest_fast(q);
+    if (nr.index < 0) continue;
+    const Eigen::Vector3f& s = model.tracking().points[static_cast<size_t>(nr.index)];
+    const Eigen::Vector3f& n = model.tracking().normals[static_cast<size_t>(nr.index)];
+    const float d = nr.distance < 0.004f ? std::abs((q - s).dot(n)) : nr.distance;
+    if (d <= tolerance) out.push_back(p);
+  }
+}
 }  // namespace
 
 Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const Pose& T_table_camera, PipelineConfig cfg)
@@ -65,8 +93,29 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   // 2. Track every known object from its last pose (§4.3); a lost one keeps its id for later.
   t0 = std::chrono::steady_clock::now();
   std::vector<Track> kept;
+  // Which surviving points are a body's (cfg_.body_exclude_distance).
+  std::vector<std::uint8_t> in_body;
+  if (cfg_.body_exclude_distance > 0 && !tracks_.empty() &&
+      std::any_of(pre.clusters.begin(), pre.clusters.end(), [](const Cluster& c) { return c.touches_border; })) {
+    in_body.assign(pre.above_points_table.size(), 0);
+    for (size_t i = 0; i < pre.above_pixels.size() && i < in_body.size(); ++i) {
+      const std::int32_t k = pre.labels.data[static_cast<size_t>(pre.above_pixels[i])];
+      in_body[i] = k >= 0 && pre.clusters[static_cast<size_t>(k)].touches_border;
+    }
+  }
+  std::vector<Eigen::Vector3f> icp_scene;
   for (Track& t : tracks_) {
-    const TrackResult r = track(t.state, pre.above_points_table, db_.model(static_cast<size_t>(t.model)), time_s, cfg_.tracker);
+    const ObjectModel& model = db_.model(static_cast<size_t>(t.model));
+    const std::vector<Eigen::Vector3f>* icp_points = &pre.above_points_table;
+    if (!in_body.empty()) {
+      const Eigen::Vector3f size = model.bounds().size();
+      const float speed = t.state.velocity.norm() + std::abs(t.state.yaw_rate) * 0.5f * std::max(size.x(), size.y());
+      const float tolerance = cfg_.body_exclude_distance + speed * static_cast<float>(std::max(0.0, time_s - t.state.time_s));
+      without_loose_body_points(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin, tolerance,
+                                icp_scene);
+      icp_points = &icp_scene;
+    }
+    const TrackResult r = track(t.state, *icp_points, pre.above_points_table, model, time_s, cfg_.tracker);
     TrackedObject o{t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), r.lost ? TrackStatus::lost : TrackStatus::tracked,
                     r.state.T_table_object, r.confidence.value, r.state.moving, t.ambiguous};
     out.objects.push_back(o);

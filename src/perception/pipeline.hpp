@@ -24,6 +24,14 @@ struct PipelineConfig {
   float reacquire_radius = 0.10f;      // metres: a recognised object this close to where a lost one was keeps its id
   double forget_lost_after_s = 30.0;   // seconds a lost track's id is kept for re-acquisition
   double retry_rejected_after_s = 0.5; // seconds before a cluster recognition rejected is tried again (same place and size)
+  // While a hand touches an object, the two are one body cluster and the hand is in the tracker's
+  // crop: a finger beside a side pulls the ICP pose towards it (≈ 5 mm on a 10 cm block). Body
+  // points (of clusters reaching the image border) in the predicted box that lie farther than
+  // this from the model surface at the predicted pose — plus the distance the prediction may be
+  // off, the track's speed × the frame time — are left out of ICP (not of the confidence: the
+  // hand still occludes what it covers). Metres; 0 keeps every point. 4 mm ≈ 3 σ of the depth
+  // noise at 1 m (Kinect v2: 1.3 mm), well inside a touching fingertip's 8 mm radius.
+  float body_exclude_distance = 0.0025f;
 };
 
 enum class TrackStatus { recognised, tracked, lost };

@@ -158,13 +158,20 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
   return c;
 }
 
+Pose predicted_pose(const TrackState& state, double time_s) { return predict(state, std::max(0.0, time_s - state.time_s)); }
+
 TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& scene, const ObjectModel& model, double time_s,
                   const TrackerConfig& cfg) {
+  return track(prev, scene, scene, model, time_s, cfg);
+}
+
+TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& icp_scene, const std::vector<Eigen::Vector3f>& scene,
+                  const ObjectModel& model, double time_s, const TrackerConfig& cfg) {
   TrackResult res;
   const double dt = std::max(0.0, time_s - prev.time_s);
   res.T_table_predicted = predict(prev, dt);
 
-  const std::vector<Eigen::Vector3f> box = points_in_model_box(scene, model, res.T_table_predicted, cfg.box_margin);
+  const std::vector<Eigen::Vector3f> box = points_in_model_box(icp_scene, model, res.T_table_predicted, cfg.box_margin);
   res.box_points = static_cast<int>(box.size());
 
   // Coarse stages on a subsample, the last stage on every point of the crop.

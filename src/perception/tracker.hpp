@@ -117,5 +117,15 @@ struct TrackResult {
 // and predicts no motion). A rejected frame keeps the predicted pose and counts frames_lost.
 TrackResult track(const TrackState& previous, const std::vector<Eigen::Vector3f>& scene_points_table, const ObjectModel& model,
                   double time_s, const TrackerConfig& cfg = {});
+// The same with separate scenes: ICP aligns to `icp_points_table` (e.g. the scene without a
+// touching hand's fingers, pipeline.cpp), the confidence rates against `scene_points_table` (all
+// of it: a hand in front of the model still occludes it).
+TrackResult track(const TrackState& previous, const std::vector<Eigen::Vector3f>& icp_points_table,
+                  const std::vector<Eigen::Vector3f>& scene_points_table, const ObjectModel& model, double time_s,
+                  const TrackerConfig& cfg = {});
+
+// Where `state` predicts the object at time_s (constant velocity and yaw rate from its last
+// accepted pose): the pose track() starts ICP from.
+Pose predicted_pose(const TrackState& state, double time_s);
 
 }  // namespace flowput::perception

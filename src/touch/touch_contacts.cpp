@@ -94,7 +94,7 @@ bool in_box(const Aabb& b, const Eigen::Vector3f& p) { return (p.array() >= b.mi
 // Signed distance of p (object frame) to the model surface: point-to-plane at the nearest sample
 // when it is close (the samples are 2 mm apart), else point-to-point with the sign of the plane.
 float model_distance(const perception::ObjectModel& m, const Eigen::Vector3f& p, int* sample) {
-  const perception::NearestResult nr = m.nearest(p);
+  const perception::NearestResult nr = m.nearest_fast(p);
   if (nr.index < 0) return std::numeric_limits<float>::infinity();
   *sample = nr.index;
   const Eigen::Vector3f& q = m.tracking().points[static_cast<size_t>(nr.index)];
@@ -122,28 +122,84 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
     live.push_back({&o, &m, o.T_table_object.inverse(), b});
   }
 
+  // Where a body point can matter at all: within area_distance + attach_distance of the table
+  // (z) or of an object's box (table-frame bounds of the posed, grown box). A point farther than
+  // that is neither a candidate nor within attach_distance of one (distances are 1-Lipschitz), so
+  // most of an arm is dismissed by a few comparisons. The finger direction (step 6) still sees
+  // every point.
+  const float reach = cfg.area_distance + cfg.attach_distance;
+  std::vector<Aabb> reach_boxes, finger_boxes;
+  reach_boxes.reserve(live.size());
+  finger_boxes.reserve(live.size());
+  for (const LiveObject& lo : live) {
+    Aabb t;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3f q((corner & 1) ? lo.box.max.x() : lo.box.min.x(), (corner & 2) ? lo.box.max.y() : lo.box.min.y(),
+                              (corner & 4) ? lo.box.max.z() : lo.box.min.z());
+      t.extend(lo.track->T_table_object * q);
+    }
+    Aabb f = t;
+    t.min -= Eigen::Vector3f::Constant(cfg.attach_distance);
+    t.max += Eigen::Vector3f::Constant(cfg.attach_distance);
+    reach_boxes.push_back(t);
+    f.min -= Eigen::Vector3f::Constant(std::max(cfg.attach_distance, cfg.finger_length));
+    f.max += Eigen::Vector3f::Constant(std::max(cfg.attach_distance, cfg.finger_length));
+    finger_boxes.push_back(f);
+  }
+  const float finger_reach = cfg.area_distance + std::max(cfg.attach_distance, cfg.finger_length);
+
+  // Work buffers kept between calls (per thread): a frame's bodies hold ~10⁴ points, and fresh
+  // vectors of that size cost page faults every frame.
+  thread_local std::vector<int> near;         // body point indices that can matter
+  thread_local std::vector<PointClass> cls;   // per near point
+  thread_local std::vector<int> parent;       // union-find over near points
+  thread_local std::vector<Eigen::Vector3f> local_pts;
+  thread_local std::vector<Eigen::Vector3f> finger_pts;  // body points step 6 may use
   for (size_t bi = 0; bi < bodies.size(); ++bi) {
+    const size_t first = out.contacts.size();  // this body's contacts start here
     const std::vector<Eigen::Vector3f>& pts = bodies[bi].points_table;
     const int n = static_cast<int>(pts.size());
     out.stats.body_points += n;
     if (n == 0) continue;
-    // 1. Classify every point against the table and the objects near it.
-    std::vector<PointClass> cls(static_cast<size_t>(n));
-    std::vector<int> candidates, free_pts;
+    // 1. Classify every point that can matter against the table and the objects near it.
+    near.clear();
+    finger_pts.clear();
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = pts[static_cast<size_t>(i)];
-      if (!p.allFinite()) {
-        cls[static_cast<size_t>(i)].kind = PointClass::explained;
-        continue;
-      }
-      const float range = (p - camera.position_table).norm();
-      const float explain = cfg.explain_sigmas * cfg.sigma(range) * cfg.incidence_gain;
+      if (!p.allFinite()) continue;
+      // Points within finger_length of a fingertip (which lies within area_distance of a
+      // surface) are within finger_reach of one: those are all step 6 looks at.
+      bool in_finger = p.z() < finger_reach;
+      for (size_t k = 0; k < reach_boxes.size() && !in_finger; ++k) in_finger = in_box(finger_boxes[k], p);
+      if (!in_finger) continue;
+      finger_pts.push_back(p);
+      bool in_reach = p.z() < reach;
+      for (size_t k = 0; k < reach_boxes.size() && !in_reach; ++k) in_reach = in_box(reach_boxes[k], p);
+      if (in_reach) near.push_back(i);
+    }
+    const int n_near = static_cast<int>(near.size());
+    out.stats.near_points += n_near;
+    cls.assign(static_cast<size_t>(n_near), PointClass{});
+    std::vector<int> candidates, free_pts;  // indices into near
+    int explained = 0;
+    for (int li = 0; li < n_near; ++li) {
+      const Eigen::Vector3f& p = pts[static_cast<size_t>(near[static_cast<size_t>(li)])];
       PointClass c;
       c.surface = -1;
       c.distance = p.z();
       for (size_t k = 0; k < live.size() && c.kind != PointClass::explained; ++k) {
         const Eigen::Vector3f q = live[k].T_object_table * p;
         if (!in_box(live[k].box, q)) continue;
+        const float explain = cfg.explain_sigmas * cfg.sigma((p - camera.position_table).norm()) * cfg.incidence_gain;
+        // Quick accept: a sample nearer than min(4 mm, explain) bounds the distance model_distance
+        // would give (point-to-plane at the nearest sample, which is nearer still), so the full
+        // search is only needed for the points off the surface: an object's ~10³ own points cost a
+        // lookup each instead of a walk.
+        const int gs = live[k].model->grid_sample(q);
+        if (gs >= 0 && (q - live[k].model->tracking().points[static_cast<size_t>(gs)]).squaredNorm() < std::pow(std::min(0.004f, explain), 2.0f)) {
+          c.kind = PointClass::explained;
+          continue;
+        }
         int sample = -1;
         const float d = model_distance(*live[k].model, q, &sample);
         if (d < explain) {  // on the surface, or inside: the object's own point (or noise)
@@ -154,27 +210,30 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         }
       }
       if (c.kind != PointClass::explained) c.kind = c.distance < cfg.area_distance ? PointClass::candidate : PointClass::free;
-      cls[static_cast<size_t>(i)] = c;
-      if (c.kind == PointClass::candidate) candidates.push_back(i);
-      else if (c.kind == PointClass::free) free_pts.push_back(i);
+      cls[static_cast<size_t>(li)] = c;
+      if (c.kind == PointClass::candidate) candidates.push_back(li);
+      else if (c.kind == PointClass::free) free_pts.push_back(li);
+      else ++explained;
     }
-    out.stats.explained_points += n - static_cast<int>(candidates.size() + free_pts.size());
+    out.stats.explained_points += explained;
     out.stats.candidate_points += static_cast<int>(candidates.size());
     if (candidates.empty()) continue;
 
     // 2. Touched areas: candidates of the same surface within area_link of each other.
-    std::vector<int> parent(static_cast<size_t>(n));
+    local_pts.clear();
+    for (int i : near) local_pts.push_back(pts[static_cast<size_t>(i)]);
+    parent.resize(static_cast<size_t>(n_near));
     std::iota(parent.begin(), parent.end(), 0);
-    const Grid cand_grid(cfg.area_link, pts, candidates);
+    const Grid cand_grid(cfg.area_link, local_pts, candidates);
     for (int i : candidates)
-      cand_grid.near(pts[static_cast<size_t>(i)], cfg.area_link, [&](int j) {
+      cand_grid.near(local_pts[static_cast<size_t>(i)], cfg.area_link, [&](int j) {
         if (cls[static_cast<size_t>(j)].surface != cls[static_cast<size_t>(i)].surface) return;
         const int a = find_root(parent, i), b = find_root(parent, j);
         if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
       });
     std::unordered_map<int, std::vector<int>> areas;
     for (int i : candidates) areas[find_root(parent, i)].push_back(i);
-    const Grid free_grid(cfg.attach_distance, pts, free_pts);
+    const Grid free_grid(cfg.attach_distance, local_pts, free_pts);
 
     for (auto& [root, area] : areas) {
       ++out.stats.areas;
@@ -192,7 +251,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
       for (size_t a = 0; a < area.size(); ++a)
         if (ds[a] <= clearance + cfg.fingertip_radius) {
           tip.push_back(area[a]);
-          tip_centroid += pts[static_cast<size_t>(area[a])];
+          tip_centroid += local_pts[static_cast<size_t>(area[a])];
         }
       tip_centroid /= static_cast<float>(tip.size());
       const float range = (tip_centroid - camera.position_table).norm();
@@ -209,7 +268,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
       // 4. Attached to the rest of the body?
       bool attached = false;
       for (int i : area) {
-        free_grid.near(pts[static_cast<size_t>(i)], cfg.attach_distance, [&](int) { attached = true; });
+        free_grid.near(local_pts[static_cast<size_t>(i)], cfg.attach_distance, [&](int) { attached = true; });
         if (attached) break;
       }
       if (!attached) {
@@ -247,7 +306,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
           Eigen::Vector3f m = Eigen::Vector3f::Zero();
           int k = 0;
           for (size_t a = 0; a < area.size(); ++a)
-            if (ds[a] <= clearance + c.sigma) m += pts[static_cast<size_t>(area[a])], ++k;
+            if (ds[a] <= clearance + c.sigma) m += local_pts[static_cast<size_t>(area[a])], ++k;
           // Those are the finger's top: its centre lies a radius below them, away from the camera.
           c.fingertip_table = m / static_cast<float>(std::max(k, 1)) - cfg.fingertip_radius * to_camera;
           f_obj = lo.T_object_table * c.fingertip_table;
@@ -268,8 +327,8 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
       // 6. The finger's direction: principal axis of the body near the tip, pointing at the tip.
       std::vector<Eigen::Vector3f> near_pts;
       const float fl2 = cfg.finger_length * cfg.finger_length;
-      for (const auto& p : pts)
-        if (p.allFinite() && (p - tip_centroid).squaredNorm() <= fl2) near_pts.push_back(p);
+      for (const auto& p : finger_pts)
+        if ((p - tip_centroid).squaredNorm() <= fl2) near_pts.push_back(p);
       if (near_pts.size() >= 10) {
         Eigen::Vector3f mean = Eigen::Vector3f::Zero();
         for (const auto& p : near_pts) mean += p;
@@ -291,6 +350,34 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         }
       }
       out.contacts.push_back(c);
+    }
+    // 7. A table contact of this body behind one of its object contacts — nearer the arm (the
+    //    body's centroid), within sibling_distance — is a curled finger under a hand whose index
+    //    finger touches a low side, not a touch of its own: only a finger's end touches.
+    if (cfg.sibling_distance > 0 && out.contacts.size() > first + 1) {
+      Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+      int nc = 0;
+      const size_t step = std::max<size_t>(1, pts.size() / 500);
+      for (size_t i = 0; i < pts.size(); i += step)
+        if (pts[i].allFinite()) centroid += pts[i], ++nc;
+      centroid /= static_cast<float>(std::max(nc, 1));
+      std::vector<TouchContact> kept;
+      for (size_t a = first; a < out.contacts.size(); ++a) {
+        const TouchContact& t = out.contacts[a];
+        bool sibling = false;
+        if (t.body == static_cast<int>(bi) && t.surface == SurfaceKind::table)
+          for (size_t b = first; b < out.contacts.size() && !sibling; ++b) {
+            const TouchContact& o = out.contacts[b];
+            const Eigen::Vector3f out_dir = (o.fingertip_table - centroid).normalized();
+            sibling = o.body == t.body && o.surface == SurfaceKind::object && o.clearance <= t.clearance + cfg.fingertip_radius &&
+                      (o.fingertip_table - t.fingertip_table).norm() <= cfg.sibling_distance &&
+                      (o.fingertip_table - t.fingertip_table).dot(out_dir) > 0;
+          }
+        if (sibling) ++out.stats.rejected_sibling;
+        else kept.push_back(t);
+      }
+      out.contacts.erase(out.contacts.begin() + static_cast<std::ptrdiff_t>(first), out.contacts.end());
+      out.contacts.insert(out.contacts.end(), kept.begin(), kept.end());
     }
   }
   return out;

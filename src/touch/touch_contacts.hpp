@@ -62,6 +62,12 @@ struct ContactConfig {
   // its touch point comes from the area's closest points instead of the fingertip's cap.
   float side_view_cos = 0.5f;
   float attach_distance = 0.02f;       // metres from the area to the free part of its body
+  // A table contact within this many metres (fingertip to fingertip) behind an object contact of
+  // the same body (nearer the body's centroid, i.e. the arm) is dropped: when the index finger
+  // touches a low side, the curled fingers under the palm come within ≈ 8-11 mm of the table
+  // 5-7 cm behind it (0 keeps them). The price: a second finger of the same hand on the table
+  // behind its touch on an object is not reported.
+  float sibling_distance = 0.10f;
   int clearance_rank = 2;              // the clearance is the k-th smallest distance (0 = the smallest): robust to a flying pixel
   // Finger direction: principal axis of the body's points within this radius of the tip.
   float finger_length = 0.05f;         // metres
@@ -95,8 +101,10 @@ struct TouchContact {
 };
 
 struct ContactStats {
-  int body_points = 0, explained_points = 0, candidate_points = 0;
-  int areas = 0, rejected_small = 0, rejected_large = 0, rejected_detached = 0;
+  int body_points = 0;
+  int near_points = 0;  // body points close enough to a surface to be classified (the rest: free at a glance)
+  int explained_points = 0, candidate_points = 0;
+  int areas = 0, rejected_small = 0, rejected_large = 0, rejected_detached = 0, rejected_sibling = 0;
 };
 
 struct ContactResult {

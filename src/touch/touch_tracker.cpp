@@ -48,10 +48,14 @@ std::vector<int> TouchTracker::match_bodies(const std::vector<perception::Cluste
   std::vector<Body> next;
   std::vector<bool> used(bodies_.size(), false);
   for (size_t b = 0; b < bodies.size(); ++b) {
+    // The centroid of at most ~500 points spread over the body (every step-th): as good for
+    // following an arm as all of its ~10⁴ points, at a twentieth of the cost.
     Eigen::Vector3f c = Eigen::Vector3f::Zero();
     int n = 0;
-    for (const auto& p : bodies[b].points_table)
-      if (p.allFinite()) c += p, ++n;
+    const std::vector<Eigen::Vector3f>& pts = bodies[b].points_table;
+    const size_t step = std::max<size_t>(1, pts.size() / 500);
+    for (size_t i = 0; i < pts.size(); i += step)
+      if (pts[i].allFinite()) c += pts[i], ++n;
     if (n) c /= static_cast<float>(n);
     int best = -1;
     float best_d = cfg_.body_match_distance;

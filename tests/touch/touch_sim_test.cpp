@@ -19,6 +19,7 @@ struct SegmentRun {
   std::vector<TouchEvent> events;
   std::vector<std::vector<TouchContact>> contacts;  // per frame of the segment
   std::vector<BopFrame> frames;
+  std::vector<std::vector<perception::TrackedObject>> objects;  // perception's, per frame
 };
 
 class SimRunner {
@@ -40,6 +41,7 @@ class SimRunner {
       const ContactResult c = find_contacts(r.bodies, r.objects, db_, camera_, cfg_);
       for (auto& e : tracker.update(c.contacts, r.bodies, f.timestamp_s)) run.events.push_back(e);
       run.contacts.push_back(c.contacts);
+      run.objects.push_back(r.objects);
       f.depth = {};
       f.rgb = {};
       f.ir = {};
@@ -109,6 +111,38 @@ TEST(TouchSim, FindsTouchesOnEverySurfaceTypeAtTheRightPlace) {
     }
     EXPECT_EQ(downs, 1) << names[t] << ": exactly one touch goes down on the target";
     EXPECT_LE(elsewhere, 1) << names[t];
+  }
+}
+
+TEST(TouchSim, ATouchedBlockStaysWhereItIs) {
+  // A finger on the block's side is in the tracker's crop (the hand and the block are one body
+  // cluster); it used to pull the tracked pose ≈ 5 mm towards the hand. The pipeline now leaves
+  // body points off the model's surface out of ICP: the block must stay put while touched.
+  const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("touch_targets"));
+  SimRunner runner(sc);
+  for (int t = 0; t < 2; ++t) {
+    const sim::TouchSpec& spec = sc.hands[0].touches[static_cast<size_t>(t)];
+    const int contact = runner.frame_of(spec.start);
+    const SegmentRun run = runner.segment(contact - 10, contact + runner.frame_of(spec.dwell));
+    int in_contact = 0;
+    float worst = 0, sum = 0;
+    for (size_t i = 0; i < run.frames.size(); ++i) {
+      if (!touching(run.frames[i])) continue;
+      const Pose truth = runner.sim().state_at(run.frames[i].timestamp_s).T_table_object[0];
+      for (const auto& o : run.objects[i])
+        if (o.model_name == "block" && o.status != perception::TrackStatus::lost) {
+          ++in_contact;
+          worst = std::max(worst, (o.T_table_object.translation() - truth.translation()).norm());
+          sum += (o.T_table_object.translation() - truth.translation()).norm();
+        }
+    }
+    EXPECT_GT(in_contact, 10) << "touch " << t << ": the block is tracked while touched";
+    // The pull used to be 5-7 mm at worst (5.9 and 6.5 mm here) and ≈ 5.5 mm on average. What is
+    // left is the tracker's own error on this block with a hand in view: 2-3 mm, jumping by ±2 mm
+    // between frames already before the finger arrives (perception, not the hand's pull). So
+    // 4.5 mm at worst and 3.5 mm on average.
+    EXPECT_LT(worst, 0.0045f) << "touch " << t << ": the block moved with the hand by " << worst * 1e3 << " mm";
+    EXPECT_LT(sum / static_cast<float>(std::max(in_contact, 1)), 0.0035f) << "touch " << t;
   }
 }
 
