@@ -82,8 +82,8 @@ TEST(TouchSim, FindsTouchesOnEverySurfaceTypeAtTheRightPlace) {
     for (const TouchEvent& e : run.events) {
       if (e.phase != TouchPhase::down) continue;
       if ((e.position_table - target.point_table).norm() > 0.03f) {
-        // Known limit (docs/TOUCH.md): the curled fingers under the palm come within ~11 mm of the
-        // table when the index finger touches a low side, and now and then count as a touch.
+        // The curled fingers under the palm come within ~8-11 mm of the table when the index
+        // finger touches a low side; they are behind its object contact and dropped (step 7).
         ++elsewhere;
         continue;
       }
@@ -102,15 +102,14 @@ TEST(TouchSim, FindsTouchesOnEverySurfaceTypeAtTheRightPlace) {
         EXPECT_EQ(e.contact.model_name, sc.objects[static_cast<size_t>(gt.instance_id - sim::kInstanceObject)].name) << names[t];
       }
       // Half a fingertip (16 mm): the touch is on the fingertip's footprint. On the block's sides
-      // the tracked pose itself is pulled up to ~5 mm towards the touching hand (perception), so
-      // the table-frame error includes that.
+      // the table-frame error includes the tracked pose's own error (2-4 mm with a hand in view).
       const float err = (e.position_table - gt.point_table).norm();
       EXPECT_LT(err, 0.008f) << names[t] << ": reported " << e.position_table.transpose() << ", true " << gt.point_table.transpose();
       // The normal of the touched surface: up for tops and the table, horizontal on the sides.
       EXPECT_GT(e.contact.normal_table.dot(gt.normal_table), 0.8f) << names[t];
     }
     EXPECT_EQ(downs, 1) << names[t] << ": exactly one touch goes down on the target";
-    EXPECT_LE(elsewhere, 1) << names[t];
+    EXPECT_EQ(elsewhere, 0) << names[t] << ": touches elsewhere (curled fingers)";
   }
 }
 
