@@ -69,7 +69,7 @@ Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool k
     if (keep_inputs && !r.bodies.empty()) out.inputs.push_back(r);
     if (std::getenv("TOUCH_BENCH_CONTACTS"))
       for (const auto& ct : c.contacts)
-        std::fprintf(stderr, "contact %d: body %d %s clearance %.1f mm sigma %.1f tip %.3f %.3f %.3f area %d\n", i, ct.body, touch::to_string(ct.surface),
+        std::fprintf(stderr, "contact %d: body %d %s tip_height %.1f clearance %.1f mm sigma %.1f tip %.3f %.3f %.3f area %d\n", i, ct.body, touch::to_string(ct.surface), ct.tip_height * 1e3,
                      ct.clearance * 1e3, ct.sigma * 1e3, ct.fingertip_table.x(), ct.fingertip_table.y(), ct.fingertip_table.z(), ct.area_points);
     if (std::getenv("TOUCH_BENCH_DEBUG"))
       std::fprintf(stderr, "frame %d: %.3f ms, %zu bodies, %d points, %d near, %d explained, %d candidates, %d areas\n", i, ms, r.bodies.size(),
