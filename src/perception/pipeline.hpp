@@ -29,8 +29,9 @@ struct PipelineConfig {
   // points (of clusters reaching the image border) in the predicted box that lie farther than
   // this from the model surface at the predicted pose — plus the distance the prediction may be
   // off, the track's speed × the frame time — are left out of ICP (not of the confidence: the
-  // hand still occludes what it covers). Metres; 0 keeps every point. 4 mm ≈ 3 σ of the depth
-  // noise at 1 m (Kinect v2: 1.3 mm), well inside a touching fingertip's 8 mm radius.
+  // hand still occludes what it covers). Metres; 0 keeps every point. 2.5 mm ≈ 2 σ of the depth
+  // noise at 1 m (Kinect v2: 1.3 mm), well inside a touching fingertip's 8 mm radius; measured
+  // in touch_bench: 4 mm left a 3.7 mm pull on the block's sides, 2.5 mm leaves 2.1-2.6 mm.
   float body_exclude_distance = 0.0025f;
 };
 
