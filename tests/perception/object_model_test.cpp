@@ -32,6 +32,36 @@ TEST(ObjectModel, CloudsAtTheirSpacingAndNearestMatchesBruteForce) {
   }
 }
 
+TEST(ObjectModel, GridSampleIsWithinACellDiagonalOfTheNearest) {
+  // grid_sample(p): the sample nearest to the centre of p's 2 mm cell. By the triangle inequality
+  // it is at most a cell diagonal (2 mm · √3 = 3.46 mm) farther from p than the nearest sample
+  // (brute force). The grid spans the bounds + fast_margin (12 mm) and keeps cells within
+  // margin + a cell of the surface: a point within 10 mm of the surface inside the bounds + 10 mm
+  // is on it, a point beyond the bounds + 14 mm (the grid's last cell may overhang by < 2 mm) is
+  // off it (-1).
+  const ObjectModel m("car", sim::toy_car());
+  sim::SplitMix64 rng(7);
+  int on_grid = 0;
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector3f p(0.12f * (rng.uniform() - 0.5f) * 2, 0.08f * (rng.uniform() - 0.5f) * 2, 0.07f * rng.uniform() - 0.01f);
+    float best_d = 1e9f;
+    for (const auto& s : m.tracking().points) best_d = std::min(best_d, (s - p).norm());
+    const int g = m.grid_sample(p);
+    const Aabb& b = m.bounds();
+    auto within = [&](float grow) { return (p.array() >= b.min.array() - grow).all() && (p.array() <= b.max.array() + grow).all(); };
+    if (!within(0.014f)) {
+      EXPECT_EQ(g, -1) << p.transpose();
+    }
+    if (within(0.010f) && best_d <= 0.010f) {
+      EXPECT_GE(g, 0) << p.transpose();
+    }
+    if (g < 0) continue;
+    ++on_grid;
+    EXPECT_LE((m.tracking().points[static_cast<size_t>(g)] - p).norm(), best_d + 0.00347f) << p.transpose();
+  }
+  EXPECT_GT(on_grid, 50);
+}
+
 TEST(ObjectModel, EmptyMeshIsAnError) { EXPECT_THROW(ObjectModel("x", TriangleMesh{}), std::invalid_argument); }
 
 }  // namespace
