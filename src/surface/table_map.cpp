@@ -65,8 +65,7 @@ TableMapper::TableMapper(const TableGrid& grid, const CameraModel& camera, const
   const Projector proj(camera);
   const size_t n = static_cast<size_t>(grid.cols) * grid.rows;
   ground_camera_.resize(n);
-  ground_pixel_.assign(n, -1);
-  ground_uv_.assign(n, {0.0f, 0.0f});
+  lookup_.assign(n, CellLookup{});
   for (int r = 0; r < grid.rows; ++r)
     for (int c = 0; c < grid.cols; ++c) {
       const size_t i = static_cast<size_t>(r) * grid.cols + c;
@@ -74,9 +73,24 @@ TableMapper::TableMapper(const TableGrid& grid, const CameraModel& camera, const
       ground_camera_[i] = T_camera_table * Eigen::Vector3f(xy.x(), xy.y(), 0.0f);
       float u = 0, v = 0;
       if (!proj(ground_camera_[i], u, v)) continue;
+      CellLookup& L = lookup_[i];
       const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
-      ground_uv_[i] = {u, v};
-      if (iu >= 0 && iv >= 0 && iu < W && iv < H) ground_pixel_[i] = iv * W + iu;
+      if (iu >= 0 && iv >= 0 && iu < W && iv < H) {
+        L.depth_pixel = iv * W + iu;
+        // The other pixels of the 2x2 neighbourhood towards the ground point, for dropouts.
+        const int su = u >= static_cast<float>(iu) ? 1 : -1, sv = v >= static_cast<float>(iv) ? 1 : -1;
+        const int cand[3][2] = {{iu + su, iv}, {iu, iv + sv}, {iu + su, iv + sv}};
+        for (int k = 0; k < 3; ++k)
+          if (cand[k][0] >= 0 && cand[k][1] >= 0 && cand[k][0] < W && cand[k][1] < H) L.alt[k] = cand[k][1] * W + cand[k][0];
+      }
+      // The derivative along the height by a central difference over ±1 cm.
+      float u1 = 0, v1 = 0, u2 = 0, v2 = 0;
+      constexpr float kDh = 0.01f;
+      if (!proj(ground_camera_[i] + kDh * up_camera_, u1, v1) || !proj(ground_camera_[i] - kDh * up_camera_, u2, v2)) continue;
+      L.u = u;
+      L.v = v;
+      L.du = (u1 - u2) / (2 * kDh);
+      L.dv = (v1 - v2) / (2 * kDh);
     }
 }
 
@@ -139,24 +153,21 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
     const float* sprow = splat_.ptr<float>(r);
     for (int c = 0; c < cols; ++c) {
       const size_t i = static_cast<size_t>(r) * cols + c;
-      const int gp = ground_pixel_[i];
+      const CellLookup& L = lookup_[i];
       float h = kNaN;
       bool seen = false;
       bool ground = false, no_depth = false;
-      if (gp >= 0) {
+      if (L.depth_pixel >= 0) {
         // The nearest pixel; when it has no measurement (a dropout), the others of its 2×2
         // neighbourhood towards the ground point, so that single dropouts leave no hole.
-        const int gu = gp % W, gv = gp / W;
-        const int su = ground_uv_[i][0] >= static_cast<float>(gu) ? 1 : -1, sv = ground_uv_[i][1] >= static_cast<float>(gv) ? 1 : -1;
-        const int cand[4][2] = {{gu, gv}, {gu + su, gv}, {gu, gv + sv}, {gu + su, gv + sv}};
         no_depth = true;
-        for (const auto& q : cand) {
-          if (q[0] < 0 || q[1] < 0 || q[0] >= W || q[1] >= H) continue;
-          const size_t qp = static_cast<size_t>(q[1]) * W + q[0];
-          const float z = depth.data[qp];
+        for (int k = -1; k < 3; ++k) {
+          const int qp = k < 0 ? L.depth_pixel : L.alt[k];
+          if (qp < 0) continue;
+          const float z = depth.data[static_cast<size_t>(qp)];
           if (!(z > 0)) continue;
           no_depth = false;
-          const float hz = centre_table_.z() + z * ray_table_[qp].z();
+          const float hz = centre_table_.z() + z * ray_table_[static_cast<size_t>(qp)].z();
           ground = std::abs(hz) <= band;
           if (ground) h = hz;
           break;
@@ -206,10 +217,19 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
         srow[c] = 0;
         continue;
       }
-      // 3. Appearance where the surface point (x, y, h) projects.
-      const Eigen::Vector3f pc = ground_camera_[i] + (h == h ? h : 0.0f) * up_camera_;
+      // 3. Appearance where the surface point projects: a bare-table cell at its precomputed
+      // ground sample (z = 0), anything above the table projected at its height.
       float u = 0, v = 0;
-      const bool in = proj(pc, u, v) && u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1;
+      bool in = false;
+      if (ground || !(h == h)) {
+        const float hh = h == h ? h : 0.0f;
+        u = L.u + hh * L.du;
+        v = L.v + hh * L.dv;
+        in = L.u >= 0 && u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1;
+      } else {
+        const Eigen::Vector3f pc = ground_camera_[i] + h * up_camera_;
+        in = proj(pc, u, v) && u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1;
+      }
       if (!in) {
         hrow[c] = kNaN;
         irow[c] = kNaN;
@@ -218,9 +238,10 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
         continue;
       }
       const int u0 = std::min(static_cast<int>(u), W - 2), v0 = std::min(static_cast<int>(v), H - 2);
-      const float a = u - u0, b = v - v0;
+      const float a = u - static_cast<float>(u0), b = v - static_cast<float>(v0);
+      const size_t p00 = static_cast<size_t>(v0) * W + u0;
       const float w00 = (1 - a) * (1 - b), w10 = a * (1 - b), w01 = (1 - a) * b, w11 = a * b;
-      const size_t p00 = static_cast<size_t>(v0) * W + u0, p10 = p00 + 1, p01 = p00 + W, p11 = p01 + 1;
+      const size_t p10 = p00 + 1, p01 = p00 + W, p11 = p01 + 1;
       const Rgb8 &c00 = color.data[p00], &c10 = color.data[p10], &c01 = color.data[p01], &c11 = color.data[p11];
       auto mix = [&](std::uint8_t x00, std::uint8_t x10, std::uint8_t x01, std::uint8_t x11) {
         return static_cast<std::uint8_t>(std::clamp(w00 * x00 + w10 * x10 + w01 * x01 + w11 * x11 + 0.5f, 0.0f, 255.0f));

@@ -15,7 +15,11 @@
 //      rim of a splatted region is not grown.
 //   3. Appearance: colour and IR are sampled bilinearly where the cell's surface point
 //      (x, y, height) projects into the image — so a cell covered by an object shows the
-//      object's top, not the table under it.
+//      object's top, not the table under it. For a bare-table cell (|height| within
+//      ground_band) the pixel comes from a per-cell look-up table (cv::remap-style): the ground
+//      point's pixel at z = 0 plus its derivative along the height (first order; the error is
+//      below 0.01 px within the band), so the common case costs no projection; cells above the
+//      band are projected exactly at their height.
 //   A cell whose ground ray is blocked by something and that no splat reaches (the shadow behind
 //   an object), or that sees something below the table (the floor past its edge), or that lies
 //   outside the image, is not seen. A cell whose depth pixel has no measurement (0) but whose
@@ -28,6 +32,7 @@
 // function.
 #include <opencv2/core.hpp>
 #include <array>
+#include <cstdint>
 #include <vector>
 
 #include "core/camera_model.hpp"
@@ -78,8 +83,14 @@ class TableMapper {
   Eigen::Vector3f up_camera_;            // table z axis in the camera frame
   std::vector<Eigen::Vector3f> ray_table_;   // per depth pixel: its ray (camera z = 1) in the table frame
   std::vector<Eigen::Vector3f> ground_camera_;  // per cell: the cell centre at z = 0, camera frame
-  std::vector<std::array<float, 2>> ground_uv_;  // per cell: the ground point's pixel
-  std::vector<int> ground_pixel_;        // per cell: the nearest depth pixel of the ground point, -1 = outside
+  // Per cell, precomputed (the look-up table of the ground case):
+  struct CellLookup {
+    std::int32_t depth_pixel = -1;   // nearest depth pixel of the ground point, -1 = outside the image
+    float u = -1, v = -1;            // the ground point's pixel (z = 0); u < 0: not in front of the camera
+    float du = 0, dv = 0;            // d(u, v)/d(height), pixels per metre, at z = 0
+    std::int32_t alt[3] = {-1, -1, -1};  // the other pixels of the 2x2 neighbourhood towards the ground point (dropouts)
+  };
+  std::vector<CellLookup> lookup_;
   cv::Mat1f splat_;                      // scratch: highest elevated point per cell
 };
 
