@@ -82,12 +82,16 @@ const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& 
     region = cv::Mat1b::zeros(g.rows, g.cols);
     clip = cv::Mat1b::zeros(g.rows, g.cols);
   } else if (last_roi.area() > 0) {
-    region(last_roi).setTo(0);
     clip(last_roi).setTo(0);
   }
   L.region = region;
   L.clip_mask = clip;
+  // The region's ROI is overwritten below: clear the last one only where the ROI moved.
+  auto clear_last_region = [&](const cv::Rect& now) {
+    if (last_roi.area() > 0 && last_roi != now && region.size() == cv::Size(g.cols, g.rows)) region(last_roi).setTo(0);
+  };
   if (fb.area() == 0) {
+    clear_last_region({});
     L.reason = "the footprint has no cell on the grid";
     previous_.release();
     last_proi_ = {};
@@ -106,55 +110,113 @@ const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& 
   const cv::Rect proi(x0, y0, x1 - x0, y1 - y0);
   L.roi = cv::Rect(x0 * d, y0 * d, std::min(g.cols, x1 * d) - x0 * d, std::min(g.rows, y1 * d) - y0 * d);
   const int W = proi.width, H = proi.height;
+  clear_last_region(L.roi);
 
-  // Max-pool P and the footprint into the ROI.
+  // Max-pool P and the footprint into the ROI (the footprint only over its own box: it is
+  // small against the ROI, and zero elsewhere).
   pooled_.create(H, W);
   foot_.create(H, W);
-  pooled_.setTo(0);
   foot_.setTo(0);
   const bool fast2 = d == 2 && (y0 + H) * 2 <= g.rows && (x0 + W) * 2 <= g.cols;
   if (fast2) {
+    // Rows pairwise (cv::max is vectorised), then columns pairwise.
+    const cv::Mat even(H, 2 * W, CV_8UC1, const_cast<std::uint8_t*>(p.P.ptr<std::uint8_t>(2 * y0) + 2 * x0), 2 * p.P.step[0]);
+    const cv::Mat odd(H, 2 * W, CV_8UC1, const_cast<std::uint8_t*>(p.P.ptr<std::uint8_t>(2 * y0 + 1) + 2 * x0), 2 * p.P.step[0]);
+    cv::Mat rowmax = rowmax_;
+    cv::max(even, odd, rowmax);
+    rowmax_ = rowmax;
     for (int r = 0; r < H; ++r) {
-      const std::uint8_t *p0 = p.P.ptr<std::uint8_t>(2 * (y0 + r)) + 2 * x0, *p1 = p.P.ptr<std::uint8_t>(2 * (y0 + r) + 1) + 2 * x0;
-      const std::uint8_t *f0 = footprint.ptr<std::uint8_t>(2 * (y0 + r)) + 2 * x0,
-                         *f1 = footprint.ptr<std::uint8_t>(2 * (y0 + r) + 1) + 2 * x0;
-      std::uint8_t *po = pooled_.ptr<std::uint8_t>(r), *fo = foot_.ptr<std::uint8_t>(r);
-      for (int c = 0; c < W; ++c) {
-        po[c] = std::max(std::max(p0[2 * c], p0[2 * c + 1]), std::max(p1[2 * c], p1[2 * c + 1]));
-        fo[c] = std::max(std::max(f0[2 * c], f0[2 * c + 1]), std::max(f1[2 * c], f1[2 * c + 1]));
-      }
+      const std::uint8_t* q = rowmax_.ptr<std::uint8_t>(r);
+      std::uint8_t* po = pooled_.ptr<std::uint8_t>(r);
+      for (int c = 0; c < W; ++c) po[c] = std::max(q[2 * c], q[2 * c + 1]);
+    }
+  } else {
+    pooled_.setTo(0);
+    for (int gr = y0 * d; gr < std::min(g.rows, (y0 + H) * d); ++gr) {
+      const std::uint8_t* pr = p.P.ptr<std::uint8_t>(gr);
+      std::uint8_t* po = pooled_.ptr<std::uint8_t>(gr / d - y0);
+      const int gc_end = std::min(g.cols, (x0 + W) * d);
+      for (int pc = 0, gc = x0 * d; gc < gc_end; ++pc)
+        for (int k = 0; k < d && gc < gc_end; ++k, ++gc) po[pc] = std::max(po[pc], pr[gc]);
     }
   }
-  for (int gr = y0 * d; !fast2 && gr < std::min(g.rows, (y0 + H) * d); ++gr) {
-    const std::uint8_t* pr = p.P.ptr<std::uint8_t>(gr);
+  for (int gr = fb.y; gr < fb.y + fb.height; ++gr) {
     const std::uint8_t* fr = footprint.ptr<std::uint8_t>(gr);
-    std::uint8_t* po = pooled_.ptr<std::uint8_t>(gr / d - y0);
     std::uint8_t* fo = foot_.ptr<std::uint8_t>(gr / d - y0);
-    const int gc_end = std::min(g.cols, (x0 + W) * d);
-    for (int pc = 0, gc = x0 * d; gc < gc_end; ++pc)
-      for (int k = 0; k < d && gc < gc_end; ++k, ++gc) po[pc] = std::max(po[pc], pr[gc]), fo[pc] = std::max(fo[pc], fr[gc]);
+    for (int gc = fb.x; gc < fb.x + fb.width; ++gc)
+      if (fr[gc]) fo[gc / d - x0] = 255;
   }
   const int m = static_cast<int>(std::lround(cfg_.footprint_margin / (g.cell * d)));
   if (m > 0) cv::dilate(foot_, foot_, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * m + 1, 2 * m + 1)));
 
-  // 1. Free cells, with hysteresis against the previous region.
+  // 1. Free cells, with hysteresis against the previous region (integer thresholds: for a
+  // byte v, v < t exactly when v < ceil(t)).
   free_.create(H, W);
   const cv::Mat1b prev = previous_(proi);
-  for (int r = 0; r < H; ++r)
+  const int t_free = static_cast<int>(std::ceil(cfg_.threshold)), t_keep = static_cast<int>(std::ceil(cfg_.threshold + cfg_.hysteresis));
+  for (int r = 0; r < H; ++r) {
+    const std::uint8_t *pr = pooled_.ptr<std::uint8_t>(r), *fr = foot_.ptr<std::uint8_t>(r), *hr = prev.ptr<std::uint8_t>(r);
+    std::uint8_t* out = free_.ptr<std::uint8_t>(r);
     for (int c = 0; c < W; ++c) {
-      const float v = pooled_(r, c);
-      free_(r, c) = foot_(r, c) || v < cfg_.threshold || (prev(r, c) && v < cfg_.threshold + cfg_.hysteresis) ? 255 : 0;
+      const int v = pr[c];
+      out[c] = (fr[c] | (v < t_free ? 255 : 0) | (hr[c] && v < t_keep ? 255 : 0)) ? 255 : 0;
     }
-  // 2. The connected part touching the footprint.
-  const int n = cv::connectedComponents(free_, labels_, 8, CV_32S);
-  std::vector<std::uint8_t> keep(static_cast<size_t>(n), 0);
-  for (int r = 0; r < H; ++r)
-    for (int c = 0; c < W; ++c)
-      if (foot_(r, c)) keep[static_cast<size_t>(labels_(r, c))] = 1;
-  keep[0] = 0;
+  }
+  // 2. The connected part touching the footprint, on runs of free cells: runs of adjacent rows
+  // that touch (8-connected: overlapping or diagonal) are joined by union-find; the parts with a
+  // footprint cell are kept. Work and memory grow with the number of runs, not of cells.
+  runs_.clear();
+  row_first_.assign(static_cast<size_t>(H) + 1, 0);
+  for (int r = 0; r < H; ++r) {
+    row_first_[static_cast<size_t>(r)] = static_cast<int>(runs_.size());
+    const std::uint8_t* fr = free_.ptr<std::uint8_t>(r);
+    for (int c = 0; c < W;) {
+      if (!fr[c]) {
+        ++c;
+        continue;
+      }
+      const int c0 = c;
+      while (c < W && fr[c]) ++c;
+      runs_.push_back({r, c0, c, static_cast<int>(runs_.size())});
+    }
+  }
+  row_first_[static_cast<size_t>(H)] = static_cast<int>(runs_.size());
+  auto root = [&](int i) {
+    while (runs_[static_cast<size_t>(i)].parent != i) {
+      runs_[static_cast<size_t>(i)].parent = runs_[static_cast<size_t>(runs_[static_cast<size_t>(i)].parent)].parent;
+      i = runs_[static_cast<size_t>(i)].parent;
+    }
+    return i;
+  };
+  for (int r = 1; r < H; ++r) {
+    int j = row_first_[static_cast<size_t>(r - 1)];
+    const int j_end = row_first_[static_cast<size_t>(r)];
+    for (int i = row_first_[static_cast<size_t>(r)]; i < row_first_[static_cast<size_t>(r) + 1]; ++i) {
+      const Run& a = runs_[static_cast<size_t>(i)];
+      while (j < j_end && runs_[static_cast<size_t>(j)].c1 < a.c0) ++j;  // ends before a's diagonal neighbour
+      for (int k = j; k < j_end && runs_[static_cast<size_t>(k)].c0 <= a.c1; ++k) {
+        const int ra = root(i), rb = root(k);
+        if (ra != rb) runs_[static_cast<size_t>(std::max(ra, rb))].parent = std::min(ra, rb);
+      }
+    }
+  }
+  keep_.assign(runs_.size(), 0);
+  for (size_t i = 0; i < runs_.size(); ++i) {
+    const Run& a = runs_[i];
+    const std::uint8_t* fr = foot_.ptr<std::uint8_t>(a.r);
+    for (int c = a.c0; c < a.c1; ++c)
+      if (fr[c]) {
+        keep_[static_cast<size_t>(root(static_cast<int>(i)))] = 1;
+        break;
+      }
+  }
   work_.create(H, W);
-  for (int r = 0; r < H; ++r)
-    for (int c = 0; c < W; ++c) work_(r, c) = keep[static_cast<size_t>(labels_(r, c))] ? 255 : 0;
+  work_.setTo(0);
+  for (size_t i = 0; i < runs_.size(); ++i)
+    if (keep_[static_cast<size_t>(root(static_cast<int>(i)))]) {
+      const Run& a = runs_[i];
+      std::fill(work_.ptr<std::uint8_t>(a.r) + a.c0, work_.ptr<std::uint8_t>(a.r) + a.c1, std::uint8_t{255});
+    }
   // 3. Close tiny holes.
   if (cfg_.close_iterations > 0) {
     const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
@@ -163,9 +225,13 @@ const MaxSpaceLayer& MaxSpace::run(const ProjectabilityMap& p, const cv::Mat1b& 
     work_ |= foot_;  // erosion at the ROI's edge must not eat into the footprint
   }
   // Remember, and write the region at grid resolution.
-  if (last_proi_.area() > 0) previous_(last_proi_ & cv::Rect(0, 0, pcols, prows)).setTo(0);
+  if (last_proi_.area() > 0 && last_proi_ != proi) previous_(last_proi_ & cv::Rect(0, 0, pcols, prows)).setTo(0);
   work_.copyTo(previous_(proi));
   last_proi_ = proi;
+  if (d == 2 && L.roi.width == 2 * W && L.roi.height == 2 * H) {
+    cv::Mat1b dst = L.region(L.roi);
+    cv::resize(work_, dst, dst.size(), 0, 0, cv::INTER_NEAREST);
+  } else
   for (int r = L.roi.y; r < L.roi.y + L.roi.height; ++r) {
     const std::uint8_t* wr = work_.ptr<std::uint8_t>(r / d - y0);
     std::uint8_t* out = L.region.ptr<std::uint8_t>(r) + L.roi.x;

@@ -8,7 +8,8 @@
 //   1. free = P < threshold; a cell that was in the region at the previous update stays free
 //      while P < threshold + hysteresis (temporal smoothing: the border does not flicker with
 //      camera noise); the footprint grown by footprint_margin is passable (its own depth edges);
-//   2. flood fill: the connected part of free that touches the footprint;
+//   2. flood fill: the connected part of free that touches the footprint (8-connected; union-find
+//      over runs of free cells);
 //   3. close_iterations × (3×3 dilate), then as many erodes: tiny holes close (§5.3: two);
 //   4. the contour, approximated by a low-complexity polygon (cv::approxPolyDP,
 //      polygon_epsilon), holes smaller than min_hole_area dropped;
@@ -86,8 +87,14 @@ class MaxSpace {
   cv::Mat1b previous_;  // pooled grid: the previous region
   cv::Rect last_proi_;  // where previous_ was written
   MaxSpaceLayer layer_;
-  cv::Mat1b pooled_, free_, foot_, work_;
-  cv::Mat1i labels_;
+  cv::Mat1b pooled_, rowmax_, free_, foot_, work_;
+  struct Run {
+    int r, c0, c1;  // row, columns [c0, c1) of a run of free cells
+    int parent;     // union-find
+  };
+  std::vector<Run> runs_;
+  std::vector<int> row_first_;
+  std::vector<std::uint8_t> keep_;
 };
 
 // One-shot (no temporal smoothing).
