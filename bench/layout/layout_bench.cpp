@@ -1,7 +1,7 @@
 // Layout benchmarks (issue 5, docs/LAYOUT.md): time for 12 elements, quality against exhaustive
 // search, NLopt algorithms compared, stability over 300 noisy simulated frames, share of element
 // area on clutter. Prints Markdown on stdout; pictures into OUT_DIR.
-//   layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]
+//   layout_bench time|quality|stability|clutter|slide|all OUT_DIR [--quick]
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -18,6 +18,7 @@
 #include "layout/layout.hpp"
 #include "layout/picture.hpp"
 #include "sim_maps.hpp"
+#include "slide.hpp"
 #include "surface/projectability.hpp"
 #include "surface/table_map.hpp"
 
@@ -562,11 +563,42 @@ void bench_clutter(const fs::path& out, int variants) {
   std::printf("\n");
 }
 
+// ---- interference, second half: a document slid under a projected element ----
+
+void bench_slide(const fs::path& out) {
+  const double t0 = cpu_ms();
+  const bench::SlideResult r = bench::run_slide({});
+  const double t1 = cpu_ms();
+  cv::imwrite((out / "layout_slide.png").string(), r.picture);
+  std::printf("### Interference (§5.1.5): a document slid under a projected element\n\n");
+  std::printf("The simulator's white table; a photo (12 × 9 cm, anchored at the table origin) and a label (8 × 4 cm, "
+              "22 cm away) projected where the layout puts them — the colour camera sees them, the IR image does not. "
+              "An A5 document slides in from the east at 10 cm/s (a `path` on the texture item) until it lies under the "
+              "photo's anchor. Every frame (30 Hz): table map → `ProjectabilityCache` (projected mask from the "
+              "projector image) → `Layout::update` (default config, 500 ms wall budget) → the projector image. "
+              "Ground truth: the document's pose and its own texture from the simulator; \"under\" = ink of it (IR "
+              "reflectance < 128) lies under the photo as projected in that frame (1 mm raster). %d frames, %.0f ms CPU in all.\n\n",
+              120, t1 - t0);
+  std::printf("| what | FlowPut | target |\n|---|---:|---|\n");
+  std::printf("| first half: element path while nothing changes (projection on, %d frames) [mm] | %.3f | 0 (no jump): %s |\n",
+              r.frames_before, r.still_path_mm, r.still_path_mm < 1.0 ? "met" : "not met");
+  std::printf("| mean cached P under the photo before the document arrives | %.1f | |\n", r.p_under_before);
+  std::printf("| frame ink first lies under the projected photo | %d | |\n", r.first_under);
+  std::printf("| mean cached P over the projected photo ∩ the printed part, that frame | %.1f | |\n", r.p_doc_when_under);
+  std::printf("| N: longest run of consecutive frames with ink under the projected photo | %d | ≤ 5: %s |\n", r.longest_under,
+              r.first_under >= 0 && r.longest_under <= 5 ? "met" : "not met");
+  std::printf("| frames with ink under it in all (the document keeps sliding: each intrusion is one run) | %d | |\n", r.frames_under);
+  std::printf("| moves of the photo decided | %d | |\n", r.moves);
+  std::printf("| ink under the photo at the end [cm²] | %.1f | 0 |\n", r.final_overlap_cm2);
+  std::printf("| path of the label (far from the document) over the run [mm] | %.3f | 0 |\n\n", r.label_path_mm);
+  std::printf("![slide](img/layout_slide.png)\n\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|all OUT_DIR [--quick]\n");
+    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|slide|all OUT_DIR [--quick]\n");
     return 2;
   }
   const std::string what = argv[1];
@@ -577,5 +609,6 @@ int main(int argc, char** argv) {
   if (what == "quality" || what == "all") bench_quality(quick ? 8 : 50, out);
   if (what == "stability" || what == "all") bench_stability(quick ? 30 : 300, out);
   if (what == "clutter" || what == "all") bench_clutter(out, quick ? 3 : 10);
+  if (what == "slide" || what == "all") bench_slide(out);
   return 0;
 }

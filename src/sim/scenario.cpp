@@ -137,6 +137,8 @@ void parse_noise(MapReader& r, DepthNoiseConfig& n) {
   r.finish();
 }
 
+PathSpec parse_path(MapReader& r);
+
 void parse_table(MapReader& r, TableSpec& t) {
   Eigen::Vector2f size(t.texture.size_x, t.texture.size_y);
   r.get_vec<2>("size", size);
@@ -164,6 +166,15 @@ void parse_table(MapReader& r, TableSpec& t) {
       item.angle = angle_deg * static_cast<float>(M_PI / 180);
       item.size = item.kind == "document" ? Eigen::Vector2f(0.21f, 0.297f) : Eigen::Vector2f(0.15f, 0.21f);
       ir.get_vec<2>("size", item.size);
+      if (ir.has("path")) {
+        // A moving item: waypoints, speed and start as an object's path (no preset, no yaw).
+        MapReader pr(ir.child("path"), ir.where(), ir.key_path("path"));
+        const PathSpec ps = parse_path(pr);
+        require(ps.preset.empty() && ps.yaw_offset_deg == 0, ir, ir.key_path("path") + ": an item's path takes waypoints, speed and start only");
+        item.path = ps.waypoints;
+        item.path_speed = ps.speed;
+        item.path_start = ps.start;
+      }
       ir.finish();
       t.texture.items.push_back(item);
     }

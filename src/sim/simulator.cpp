@@ -140,6 +140,30 @@ struct Simulator::Impl {
   RenderTarget background, shadow_background;
   std::vector<Rgb8> table_albedo;
   std::vector<float> table_ir;
+  // Moving texture items (TableTextureSpec::Item::path), drawn over the table per frame; none:
+  // the pre-sampled table albedo above is all (the fast path).
+  struct MovingItem {
+    size_t index;                           // in the scenario's items
+    SurfaceTexture texture;                 // the item alone, its own frame
+    Path path;
+  };
+  std::vector<MovingItem> moving_items;
+  std::vector<Eigen::Vector2f> table_xy;    // per depth pixel: where its ray meets z = 0 (only with moving items)
+  // The table's albedo and IR reflectance (0..1) at table point p with the moving items at `items`.
+  bool moving_item_at(const std::vector<const TableTextureSpec::Item*>& specs, const std::vector<Eigen::Vector3f>& items,
+                      const Eigen::Vector2f& p, Rgb8& albedo, float& ir) const {
+    for (size_t m = moving_items.size(); m-- > 0;) {  // later ones on top
+      const Eigen::Vector3f& q = items[moving_items[m].index];
+      const float c = std::cos(q.z()), s = std::sin(q.z());
+      const Eigen::Vector2f d = p - q.head<2>();
+      const Eigen::Vector2f local(c * d.x() + s * d.y(), -s * d.x() + c * d.y());
+      if (!item_covers(*specs[m], local)) continue;
+      albedo = moving_items[m].texture.sample(local.x(), local.y());
+      ir = moving_items[m].texture.sample_ir(local.x(), local.y()) / 255.0f;
+      return true;
+    }
+    return false;
+  }
 };
 
 Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_unique<Impl>()) {
@@ -214,6 +238,11 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
   }
   // Table.
   texture_ = make_table_texture(scenario_.table.texture);
+  for (size_t k = 0; k < scenario_.table.texture.items.size(); ++k) {
+    const auto& item = scenario_.table.texture.items[k];
+    if (!item.moves()) continue;
+    impl_->moving_items.push_back({k, make_item_texture(scenario_.table.texture, k), Path(item.path, item.path_speed, item.path_start)});
+  }
   // Cameras.
   const CameraSpec& cs = scenario_.camera;
   CameraModel cam = cs.model == "kinect_v2" ? kinect_v2_camera()
@@ -252,6 +281,14 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
     const Eigen::Vector3f p = c + r * (-c.z() / r.z());  // where the pixel's ray meets z = 0
     impl_->table_albedo[i] = texture_.sample(p.x(), p.y());
     impl_->table_ir[i] = texture_.sample_ir(p.x(), p.y()) / 255.0f;
+  }
+  if (!impl_->moving_items.empty()) {
+    impl_->table_xy.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f r = camera_.T_world_camera.linear() * camera_.rays[i];
+      const Eigen::Vector3f c = camera_.T_world_camera.translation();
+      impl_->table_xy[i] = (c + r * (-c.z() / r.z())).head<2>();
+    }
   }
 }
 
@@ -310,6 +347,8 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
       st.object_moving.back() = false;
     }
   }
+  for (const auto& item : scenario_.table.texture.items) st.texture_items.emplace_back(item.centre.x(), item.centre.y(), item.angle);
+  for (const auto& m : impl_->moving_items) st.texture_items[m.index].head<2>() = m.path.at(t).position;
   const float half_y = scenario_.table.texture.size_y / 2, half_x = scenario_.table.texture.size_x / 2;
   auto shoulder_for = [&](const HandSpec& h, const Eigen::Vector3f& target) -> Eigen::Vector3f {
     if (h.side == "south") return {target.x() + h.offset, -half_y - 0.35f, 0.30f};
@@ -487,6 +526,8 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
   const double t = index / static_cast<double>(scenario_.fps);
   const SceneState st = state_at(t, overrides);
   const Scenario& sc = scenario_;
+  std::vector<const TableTextureSpec::Item*> moving_specs;
+  for (const auto& m : impl_->moving_items) moving_specs.push_back(&sc.table.texture.items[m.index]);
 
   // What moves, rendered over the static background: objects first (their index is their
   // number), then hands and occluders.
@@ -548,8 +589,10 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
       float ir_albedo = 0;
       const float z = rt.depth.data[i];
       if (id == kInstanceTable) {
-        albedo = impl_->table_albedo[i];
-        ir_albedo = impl_->table_ir[i];
+        if (moving_specs.empty() || !impl_->moving_item_at(moving_specs, st.texture_items, impl_->table_xy[i], albedo, ir_albedo)) {
+          albedo = impl_->table_albedo[i];
+          ir_albedo = impl_->table_ir[i];
+        }
       } else if (id == kInstanceFloor) {
         albedo = {95, 85, 75};
         ir_albedo = 0.35f;
@@ -630,6 +673,8 @@ void Simulator::frame(int index, const SceneOverrides& overrides, BopFrame& f) c
 ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera, double time_s) const {
   const SceneState st = state_at(time_s);
   const Scenario& sc = scenario_;
+  std::vector<const TableTextureSpec::Item*> moving_specs;
+  for (const auto& m : impl_->moving_items) moving_specs.push_back(&sc.table.texture.items[m.index]);
   // Everything, static or not: no background was rendered for this camera.
   RenderScene moving, all;
   for (size_t k = 0; k < impl_->render_models.size(); ++k)
@@ -671,7 +716,11 @@ ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera,
     const Eigen::Vector3f p = c + R * (cam.rays[i] * z);
     // The same albedos and lights as frame() (there: per depth pixel, precomputed for the table).
     Rgb8 albedo{0, 0, 0};
-    if (id == kInstanceTable) albedo = texture_.sample(p.x(), p.y());
+    float item_ir = 0;
+    if (id == kInstanceTable) {
+      if (moving_specs.empty() || !impl_->moving_item_at(moving_specs, st.texture_items, p.head<2>(), albedo, item_ir))
+        albedo = texture_.sample(p.x(), p.y());
+    }
     else if (id == kInstanceFloor) albedo = {95, 85, 75};
     else if (id >= kInstanceOccluder) albedo = {185, 150, 110};
     else if (id >= kInstanceHand) albedo = {222, 170, 140};

@@ -280,6 +280,7 @@ SurfaceTexture make_table_texture(const TableTextureSpec& spec) {
   else throw std::invalid_argument("TableTextureSpec.base: unknown '" + spec.base + "' (known: wood, white)");
   for (size_t k = 0; k < spec.items.size(); ++k) {
     const auto& item = spec.items[k];
+    if (item.moves()) continue;
     const std::uint64_t item_seed = hash(spec.seed, static_cast<std::int64_t>(k), 101);
     if (item.kind == "document") paste_document(t, item.centre, item.angle, item.size, item_seed);
     else if (item.kind == "notebook") paste_notebook(t, item.centre, item.angle, item.size, item_seed);
@@ -288,6 +289,29 @@ SurfaceTexture make_table_texture(const TableTextureSpec& spec) {
                                   "' (known: document, notebook)");
   }
   return t;
+}
+
+SurfaceTexture make_item_texture(const TableTextureSpec& spec, size_t k) {
+  if (k >= spec.items.size()) throw std::invalid_argument("make_item_texture: no item " + std::to_string(k));
+  const auto& item = spec.items[k];
+  if (!(item.size.x() > 0) || !(item.size.y() > 0)) throw std::invalid_argument("TableTextureSpec.items[" + std::to_string(k) + "].size must be > 0");
+  SurfaceTexture t = white_table(item.size.x(), item.size.y(), spec.metres_per_pixel);
+  const std::uint64_t item_seed = hash(spec.seed, static_cast<std::int64_t>(k), 101);
+  if (item.kind == "document") paste_document(t, Eigen::Vector2f::Zero(), 0, item.size, item_seed);
+  else if (item.kind == "notebook") paste_notebook(t, Eigen::Vector2f::Zero(), 0, item.size, item_seed);
+  else
+    throw std::invalid_argument("TableTextureSpec.items[" + std::to_string(k) + "].kind: unknown '" + item.kind +
+                                "' (known: document, notebook)");
+  return t;
+}
+
+bool item_covers(const TableTextureSpec::Item& item, const Eigen::Vector2f& local) {
+  const float hx = 0.5f * item.size.x(), hy = 0.5f * item.size.y();
+  if (std::abs(local.x()) > hx || std::abs(local.y()) > hy) return false;
+  if (item.kind != "notebook") return true;
+  const float corner = std::min(0.005f, 0.5f * item.size.minCoeff());  // as paste_notebook
+  const float du = std::max(std::abs(local.x()) - (hx - corner), 0.0f), dv = std::max(std::abs(local.y()) - (hy - corner), 0.0f);
+  return du * du + dv * dv <= corner * corner;
 }
 
 }  // namespace flowput::sim

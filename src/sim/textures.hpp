@@ -58,14 +58,30 @@ struct TableTextureSpec {
     Eigen::Vector2f centre = Eigen::Vector2f::Zero();  // table frame, metres
     float angle = 0;                   // radians
     Eigen::Vector2f size = Eigen::Vector2f(0.210f, 0.297f);  // metres
+    // A moving item (a document slid across the table): its centre walks these waypoints
+    // (table frame, metres; at least 2; `centre` is ignored) at path_speed from path_start
+    // seconds on, keeping its angle; before the start it waits at the first waypoint, after the
+    // end at the last. Empty: the item lies still and is baked into the table texture.
+    std::vector<Eigen::Vector2f> path;
+    float path_speed = 0.1f;           // m/s
+    float path_start = 0.0f;           // seconds
+    bool moves() const { return path.size() >= 2; }
   };
-  std::vector<Item> items;             // pasted in order (later ones on top)
+  std::vector<Item> items;             // pasted in order (later ones on top); moving ones lie on top of all still ones
   std::uint64_t seed = 1;
 };
 
 // Base plus items; item k gets a seed derived from spec.seed and k. Unknown base or kind, or a
 // non-positive size or resolution → std::invalid_argument naming the field.
+// Moving items are left out (see Item::path).
 SurfaceTexture make_table_texture(const TableTextureSpec& spec);
+
+// Item k alone in its own frame (centred on the origin, angle 0), with the seed it would get in
+// make_table_texture: a moving item's appearance. Throws std::invalid_argument like it.
+SurfaceTexture make_item_texture(const TableTextureSpec& spec, size_t k);
+// Whether a point of the item's own frame (metres from its centre, along its axes) lies on it
+// (a notebook's rounded corners excluded).
+bool item_covers(const TableTextureSpec::Item& item, const Eigen::Vector2f& local);
 
 // Plain per-object albedo: 3D prints in white PLA.
 inline constexpr Rgb8 kWhitePla{236, 234, 228};

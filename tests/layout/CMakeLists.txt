@@ -1,2 +1,5 @@
 file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-flowput_test(layout SOURCES ${t} DEPS flowput::layout opencv_core opencv_imgproc)
+# slide_test runs bench/layout/slide.cpp, the experiment of layout_bench's `slide` section.
+flowput_test(layout SOURCES ${t} ${PROJECT_SOURCE_DIR}/bench/layout/slide.cpp
+             DEPS flowput::layout flowput::surface flowput::sim flowput::io opencv_core opencv_imgproc)
+target_include_directories(test_layout PRIVATE ${PROJECT_SOURCE_DIR}/bench/layout)
