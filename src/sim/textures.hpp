@@ -62,7 +62,7 @@ struct TableTextureSpec {
     // (table frame, metres; at least 2; `centre` is ignored) at path_speed from path_start
     // seconds on, keeping its angle; before the start it waits at the first waypoint, after the
     // end at the last. Empty: the item lies still and is baked into the table texture.
-    std::vector<Eigen::Vector2f> path;
+    std::vector<Eigen::Vector2f> path = {};
     float path_speed = 0.1f;           // m/s
     float path_start = 0.0f;           // seconds
     bool moves() const { return path.size() >= 2; }
