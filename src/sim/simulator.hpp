@@ -40,7 +40,7 @@ struct SceneState {
   std::vector<std::optional<HandPose>> hands;  // nullopt: the hand is away
   std::vector<TouchContactGt> contacts;    // fingertips touching or hovering over a target
   std::vector<Pose> T_table_occluder;      // per occluder
-  std::vector<Eigen::Vector3f> texture_items;  // per table texture item (scenario order): x, y (metres), angle (radians)
+  std::vector<Eigen::Vector3f> texture_items = {};  // per table texture item (scenario order): x, y (metres), angle (radians)
 };
 
 // Run-time replacements of what the scenario says, for live sources that API clients drive
