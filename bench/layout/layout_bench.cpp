@@ -569,7 +569,7 @@ void bench_slide(const fs::path& out) {
   const double t0 = cpu_ms();
   const bench::SlideResult r = bench::run_slide({});
   const double t1 = cpu_ms();
-  cv::imwrite((out / "layout_slide.png").string(), r.picture);
+  cv::imwrite((out / "layout_slide.png").string(), r.picture, {cv::IMWRITE_PNG_COMPRESSION, 9});
   std::printf("### Interference (§5.1.5): a document slid under a projected element\n\n");
   std::printf("The simulator's white table; a photo (12 × 9 cm, anchored at the table origin) and a label (8 × 4 cm, "
               "22 cm away) projected where the layout puts them — the colour camera sees them, the IR image does not. "
