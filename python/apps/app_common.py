@@ -4,10 +4,13 @@ font for labels, the model's surface height from its PLY file, a hit test of a t
 element's placement (for servers that do not fill TouchEvent.element_id), and the event loop's
 plumbing. Needs build/python (the generated flowput/v1 code and flowput_client.py) on the path.
 """
+import argparse
 import math
 import os
+import signal
 import struct
 import sys
+import threading
 import zlib
 
 _here = os.path.dirname(os.path.abspath(__file__))
@@ -232,3 +235,50 @@ def touched_element(touch, layout, elements):
 
 def log(*args):
     print(*args, flush=True)
+
+
+def serve_events(fp, seconds, on_event):
+    """Calls on_event(kind, event) for every event of the server's stream (objects and touches,
+    the tracked objects first) until `seconds` have passed (0: until SIGTERM or SIGINT)."""
+    import grpc
+    stream = fp.events(initial_state=True, objects=True, touches=True)
+    timer = threading.Timer(seconds, stream.cancel) if seconds > 0 else None
+    if timer:
+        timer.start()
+    signal.signal(signal.SIGTERM, lambda *_: stream.cancel())
+    try:
+        for e in stream:
+            on_event(e.WhichOneof("kind"), e)
+    except grpc.RpcError as err:
+        if err.code() != grpc.StatusCode.CANCELLED:
+            raise
+    finally:
+        if timer:
+            timer.cancel()
+
+
+def app_arguments(doc, model_help, regions_file):
+    """The options every app takes: the server, the model and its regions, how long to run."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap.add_argument("--address", default="127.0.0.1:50151")
+    ap.add_argument("--token")
+    ap.add_argument("--model", required=True, help=model_help)
+    ap.add_argument("--unit", default="m", choices=["m", "cm", "mm"])
+    ap.add_argument("--regions", default=os.path.join(here, "..", "..", "scenarios", "regions", regions_file))
+    ap.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: until SIGINT / SIGTERM)")
+    return ap
+
+
+def run_app(name, app, run):
+    """Registers the app's model and runs it; a gRPC error is printed with the app's name (exit 1)."""
+    import grpc
+    try:
+        app.register()
+        run()
+    except grpc.RpcError as e:
+        print(f"{name}: {e.code().name}: {e.details()}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        pass
+    return 0

@@ -15,14 +15,11 @@ fills them, else by hit-testing the touch against the palette's placement from G
 
 Prints one line per thing it does ("ready object 2", "part roof ...", "painted roof red ...").
 """
-import argparse
 import os
-import signal
 import sys
-import threading
 import time
 
-from app_common import Canvas, log, rgba_hex, text_width, touched_element
+from app_common import app_arguments, run_app, serve_events, Canvas, log, rgba_hex, text_width, touched_element
 
 import grpc
 from flowput_client import FlowPut
@@ -138,51 +135,24 @@ class CarConfigurator:
             log(f"touch on {'the table' if t.object_id == 0 else t.model_name} region '{t.region}': nothing to do")
 
     def run(self, seconds=0.0):
-        stream = self.fp.events(initial_state=True, objects=True, touches=True)
-        timer = None
-        if seconds > 0:
-            timer = threading.Timer(seconds, stream.cancel)
-            timer.start()
-        signal.signal(signal.SIGTERM, lambda *_: stream.cancel())
-        try:
-            for e in stream:
-                kind = e.WhichOneof("kind")
-                if kind == "object_recognised":
-                    o = e.object_recognised.object
-                    if o.model_id == self.model_id and self.object_id == 0:
-                        self.object_id = o.object_id
-                        self.paint()
-                        log(f"ready object {o.object_id}")
-                elif kind == "touch" and self.object_id:
-                    self.on_touch(e.touch)
-        except grpc.RpcError as err:
-            if err.code() != grpc.StatusCode.CANCELLED:
-                raise
-        finally:
-            if timer:
-                timer.cancel()
+        def on_event(kind, e):
+            if kind == "object_recognised":
+                o = e.object_recognised.object
+                if o.model_id == self.model_id and self.object_id == 0:
+                    self.object_id = o.object_id
+                    self.paint()
+                    log(f"ready object {o.object_id}")
+            elif kind == "touch" and self.object_id:
+                self.on_touch(e.touch)
+
+        serve_events(self.fp, seconds, on_event)
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--address", default="127.0.0.1:50151")
-    ap.add_argument("--token")
-    ap.add_argument("--model", required=True, help="the toy car's PLY (flowput models --out DIR writes toy_car.ply)")
-    ap.add_argument("--unit", default="m", choices=["m", "cm", "mm"])
-    ap.add_argument("--regions", default=os.path.join(here, "..", "..", "scenarios", "regions", "toy_car.regions.json"))
-    ap.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: until SIGINT / SIGTERM)")
+    ap = app_arguments(__doc__, "the toy car's PLY (flowput models --out DIR writes toy_car.ply)", "toy_car.regions.json")
     args = ap.parse_args()
     app = CarConfigurator(FlowPut(args.address, args.token), args.model, args.regions, args.unit)
-    try:
-        app.register()
-        app.run(args.seconds)
-    except grpc.RpcError as e:
-        print(f"car_configurator.py: {e.code().name}: {e.details()}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        pass
-    return 0
+    return run_app("car_configurator.py", app, lambda: app.run(args.seconds))
 
 
 if __name__ == "__main__":

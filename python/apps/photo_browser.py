@@ -16,14 +16,11 @@ scripted touches (sim:relief_map touches all three landmarks) happen while the a
 
 Prints one line per thing it does ("ready object 3", "shown peak ...", "hidden peak ...").
 """
-import argparse
 import os
-import signal
 import sys
-import threading
 import time
 
-from app_common import Canvas, log, read_ply, rgba_hex, text_width, top_z, touched_element
+from app_common import app_arguments, run_app, serve_events, Canvas, log, read_ply, rgba_hex, text_width, top_z, touched_element
 
 import grpc
 from flowput_client import FlowPut
@@ -163,59 +160,34 @@ class PhotoBrowser:
             self.show(t.region)
 
     def run(self, seconds=0.0, replay=False):
-        stream = self.fp.events(initial_state=True, objects=True, touches=True)
-        timer = None
-        if seconds > 0:
-            timer = threading.Timer(seconds, stream.cancel)
-            timer.start()
-        signal.signal(signal.SIGTERM, lambda *_: stream.cancel())
         ready = False
-        try:
-            for e in stream:
-                kind = e.WhichOneof("kind")
-                if kind in ("object_recognised", "object_moved"):
-                    o = getattr(e, kind).object
-                    if o.model_id == self.model_id and (self.object_id == 0 or kind == "object_recognised"):
-                        self.object_id = o.object_id
-                        self.dress(o.object_id)
-                        if not ready:
-                            ready = True
-                            log(f"ready object {o.object_id}")
-                            if replay:
-                                self.fp.restart_source()
-                elif kind == "object_lost":
-                    log(f"lost object {e.object_lost.object.object_id}")
-                elif kind == "touch" and ready:
-                    self.on_touch(e.touch)
-        except grpc.RpcError as err:
-            if err.code() != grpc.StatusCode.CANCELLED:
-                raise
-        finally:
-            if timer:
-                timer.cancel()
+
+        def on_event(kind, e):
+            nonlocal ready
+            if kind in ("object_recognised", "object_moved"):
+                o = getattr(e, kind).object
+                if o.model_id == self.model_id and (self.object_id == 0 or kind == "object_recognised"):
+                    self.object_id = o.object_id
+                    self.dress(o.object_id)
+                    if not ready:
+                        ready = True
+                        log(f"ready object {o.object_id}")
+                        if replay:
+                            self.fp.restart_source()
+            elif kind == "object_lost":
+                log(f"lost object {e.object_lost.object.object_id}")
+            elif kind == "touch" and ready:
+                self.on_touch(e.touch)
+
+        serve_events(self.fp, seconds, on_event)
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--address", default="127.0.0.1:50151")
-    ap.add_argument("--token")
-    ap.add_argument("--model", required=True, help="the relief map's PLY (flowput models --out DIR writes relief_map.ply)")
-    ap.add_argument("--unit", default="m", choices=["m", "cm", "mm"])
-    ap.add_argument("--regions", default=os.path.join(here, "..", "..", "scenarios", "regions", "relief_map.regions.json"))
-    ap.add_argument("--seconds", type=float, default=0.0, help="stop after this long (0: until SIGINT / SIGTERM)")
+    ap = app_arguments(__doc__, "the relief map's PLY (flowput models --out DIR writes relief_map.ply)", "relief_map.regions.json")
     ap.add_argument("--replay", action="store_true", help="sim: restart the scenario once the relief is tracked")
     args = ap.parse_args()
     app = PhotoBrowser(FlowPut(args.address, args.token), args.model, args.regions, args.unit)
-    try:
-        app.register()
-        app.run(args.seconds, args.replay)
-    except grpc.RpcError as e:
-        print(f"photo_browser.py: {e.code().name}: {e.details()}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        pass
-    return 0
+    return run_app("photo_browser.py", app, lambda: app.run(args.seconds, args.replay))
 
 
 if __name__ == "__main__":
