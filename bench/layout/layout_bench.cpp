@@ -292,12 +292,15 @@ void bench_quality(int maps, const fs::path& out) {
   for (int m = 0; m < maps; ++m) {
     const RandomScene s = random_scene(5000 + m, g, 1);
     const CostMap map(g, s.P, s.obstacles);
+    // Layouts run on `map` (c_P banded for tall elements, CoverConfig); they are judged, and the
+    // exhaustive search runs, on the exact row-by-row c_P, so the gap includes that approximation.
+    const CostMap exact(g, s.P, s.obstacles, CoverConfig{1, 0.0f});
     const Eigen::Vector2f a = s.tangibles[0];
     const std::vector<Element> one{photo("a", a)};
     const std::vector<Element> two{photo("a", a + Eigen::Vector2f(-0.015f, 0)), photo("b", a + Eigen::Vector2f(0.015f, 0), 0.08f, 0.06f)};
     const double t0 = cpu_ms();
-    const double e1 = exhaustive(map, one, cc, radius, step, n_s, n_a);
-    const double e2 = exhaustive(map, two, cc, radius, step, n_s, n_a);
+    const double e1 = exhaustive(exact, one, cc, radius, step, n_s, n_a);
+    const double e2 = exhaustive(exact, two, cc, radius, step, n_s, n_a);
     exh_time += 1e-3 * (cpu_ms() - t0);
     for (size_t v = 0; v < variants.size(); ++v) {
       for (int n : {1, 2}) {
@@ -306,7 +309,7 @@ void bench_quality(int maps, const fs::path& out) {
         std::vector<ElementPose> poses;
         for (const auto& pe : r.elements) poses.push_back(pe.pose);
         bool feasible = false;
-        const double f = total_cost(map, es, poses, cc, &feasible);
+        const double f = total_cost(exact, es, poses, cc, &feasible);
         const double e = n == 1 ? e1 : e2;
         (n == 1 ? rows[v].gap1 : rows[v].gap2).push_back((f - e) / e);
         if (!feasible) ++rows[v].infeasible;
@@ -325,7 +328,16 @@ void bench_quality(int maps, const fs::path& out) {
         const double c0 = cpu_ms();
         const LayoutResult r0 = place(mb, es, c);
         rows[v].t12.push_back(cpu_ms() - c0);
-        rows[v].c12.push_back(r0.total_cost);
+        // The total cost on the exact c_P (hidden elements, none so far on these maps, left out as in total_cost).
+        const CostMap mb_exact(gb, sb.P, sb.obstacles, CoverConfig{1, 0.0f});
+        std::vector<Element> vis;
+        std::vector<ElementPose> vposes;
+        for (size_t i = 0; i < es.size(); ++i)
+          if (r0.elements[i].visible()) {
+            vis.push_back(es[i]);
+            vposes.push_back(r0.elements[i].pose);
+          }
+        rows[v].c12.push_back(total_cost(mb_exact, vis, vposes, cc));
       }
     }
     if (m == 0) {

@@ -19,7 +19,13 @@ RotatedRect element_rect(const Element& e, const ElementPose& v, float grow) {
   return {v.centre(), 0.5f * e.width * v.s + grow, 0.5f * e.height * v.s + grow, v.alpha};
 }
 
-CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles) : grid_(grid) { assign(P, obstacles); }
+CostMap::CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles, const CoverConfig& cover)
+    : grid_(grid) {
+  if (cover.band_rows < 1) throw InputError("layout map", "CoverConfig::band_rows must be >= 1, got " + std::to_string(cover.band_rows));
+  band_rows_ = cover.band_rows;
+  band_min_rows_ = cover.band_min_height / grid.cell;
+  assign(P, obstacles);
+}
 
 void CostMap::assign(const cv::Mat& P, const cv::Mat& obstacles) {
   const surface::TableGrid& grid = grid_;
@@ -98,7 +104,10 @@ inline bool slab(double ax, double ay, double h, double dy, double& lo, double& 
 
 }  // namespace
 
-Coverage CostMap::cover(const RotatedRect& rect) const {
+Coverage CostMap::cover(const RotatedRect& rect) const { return cover_impl(rect, true); }
+Coverage CostMap::cover_exact(const RotatedRect& rect) const { return cover_impl(rect, false); }
+
+Coverage CostMap::cover_impl(const RotatedRect& rect, bool banding) const {
   const double cell = grid_.cell;
   const double qcx = (rect.centre.x() - grid_.x_min) / cell, qcy = (grid_.y_max() - rect.centre.y()) / cell;
   const double ca = std::cos(rect.alpha), sa = std::sin(rect.alpha);
@@ -106,6 +115,61 @@ Coverage CostMap::cover(const RotatedRect& rect) const {
   const double ux = ca, uy = -sa, vx = -sa, vy = -ca;
   const double hw = rect.half_w / cell, hh = rect.half_h / cell;
   const double ext_y = hw * std::abs(uy) + hh * std::abs(vy);
+  // Tall rectangles wholly on the map and clear of obstacles: c_P over bands of `band_rows_`
+  // rows (see cover_banded). Its bounding box decides, so feasibility is exactly the row-by-row one.
+  if (banding && band_rows_ > 1 && 2.0 * ext_y >= band_min_rows_) {
+    const double ext_x = hw * std::abs(ux) + hh * std::abs(vx);
+    const int c0 = static_cast<int>(std::floor(qcx - ext_x)), c1 = static_cast<int>(std::floor(qcx + ext_x)) + 1;
+    const int r0 = static_cast<int>(std::floor(qcy - ext_y)), r1 = static_cast<int>(std::floor(qcy + ext_y)) + 1;
+    if (c0 >= 0 && r0 >= 0 && c1 <= grid_.cols && r1 <= grid_.rows &&
+        int_obs_(r1, c1) - int_obs_(r0, c1) - int_obs_(r1, c0) + int_obs_(r0, c0) == 0)
+      return cover_banded(qcx, qcy, ux, uy, vx, vy, hw, hh, ext_y);
+  }
+  return cover_rows(qcx, qcy, ux, uy, vx, vy, hw, hh, ext_y);
+}
+
+Coverage CostMap::cover_banded(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh,
+                               double ext_y) const {
+  // The same rows as row by row (those whose centre the rectangle's vertical extent reaches),
+  // grouped into bands: rows [k m, k m + k) wholly among them form one band, the few left at the
+  // ends stay single rows. A band's interval between the rectangle's edges is taken on its middle
+  // line (the midpoint rule: exact for the length of a straight edge) and its P between them
+  // summed over its k rows at once from the integral image; the partial cells at the interval's
+  // ends take their column of k cells linearly, so c_P still moves continuously with x.
+  const int k = band_rows_;
+  const int r_lo = static_cast<int>(std::ceil(qcy - ext_y - 0.5)), r_hi = static_cast<int>(std::floor(qcy + ext_y - 0.5));
+  double p_sum = 0, len = 0;
+  const int cols = grid_.cols;
+  for (int r0 = r_lo; r0 <= r_hi;) {
+    const int h = (r0 % k == 0 && r0 + k - 1 <= r_hi) ? k : 1;
+    const int r1 = r0 + h;
+    const double dy = r0 + 0.5 * h - qcy;
+    double a0, a1, b0, b1;
+    const bool in = slab(ux, uy, hw, dy, a0, a1) && slab(vx, vy, hh, dy, b0, b1);
+    const double xl = in ? std::max(0.0, qcx + std::max(a0, b0)) : 0, xr = in ? std::min(static_cast<double>(cols), qcx + std::min(a1, b1)) : 0;
+    if (xr > xl) {
+      const int* i0 = int_p_[r0];
+      const int* i1 = int_p_[r1];
+      auto prefix = [&](double x) {
+        int c = static_cast<int>(x);
+        if (c >= cols) c = cols - 1;
+        const int whole = i1[c] - i0[c];
+        return whole + (x - c) * (i1[c + 1] - i0[c + 1] - whole);  // the partial cell: its column of h cells, linearly
+      };
+      p_sum += prefix(xr) - prefix(xl);
+      len += h * (xr - xl);
+    }
+    r0 = r1;
+  }
+  if (len <= 0) return cover_rows(qcx, qcy, ux, uy, vx, vy, hw, hh, ext_y);
+  Coverage c;
+  c.area_cells = len;
+  c.mean_p = p_sum / len;
+  return c;
+}
+
+Coverage CostMap::cover_rows(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh,
+                             double ext_y) const {
   int r_lo = static_cast<int>(std::ceil(qcy - ext_y - 0.5)), r_hi = static_cast<int>(std::floor(qcy + ext_y - 0.5));
   if (r_hi < r_lo) r_lo = r_hi = static_cast<int>(std::floor(qcy));  // thinner than a row: its centre row
   double p_sum = 0, obs = 0, len = 0, out_len = 0;

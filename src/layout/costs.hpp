@@ -7,6 +7,8 @@
 //             integral image: each row of cells the rectangle crosses contributes the integral
 //             of P between the rectangle's two edges on that row (piecewise linear within a cell,
 //             so c_P moves continuously with x). O(rows crossed), about 40 rows for 8 cm at 2 mm.
+//             Tall rectangles clear of obstacles and map edges are summed over bands of a few
+//             rows instead (CoverConfig), ≈ 4× fewer steps.
 //   c_pos   = min(1, |centre − anchor| / distance_norm)  (Euclidean, §5.2.1; default 0.5 m)
 //   c_angle = |wrap(α − α_d)| / π                         (wrapped into [0, π], so in [0, 1])
 //   c_scale = |s − s_d| / max(s_d − s_min, s_max − s_d)   (the largest deviation the bounds allow;
@@ -55,12 +57,24 @@ struct Coverage {
   double area_cells = 0;         // its area as measured row by row, in cells
 };
 
+// How CostMap::cover integrates c_P. Rectangles at least band_min_height tall (rotated: the
+// height of their bounding box), wholly on the map and with no obstacle cell in their bounding box,
+// are summed over bands of band_rows rows, each band's interval between the rectangle's edges
+// taken on its middle line (one integral-image lookup per band end instead of per row); all
+// others row by row as before. Feasibility (obstacles, off-map) is always the row-by-row one.
+// band_rows = 1 turns banding off. The mean P's deviation from row by row is bounded in
+// tests/layout/costs_test.cpp.
+struct CoverConfig {
+  int band_rows = 4;               // rows per band (grid rows; 4 × 2 mm = 8 mm)
+  float band_min_height = 0.03f;   // metres: shorter rectangles are summed row by row
+};
+
 class CostMap {
  public:
   // P: rows × cols of the grid, 0 very good .. 255 unusable. obstacles: same size, non-zero =
   // a tangible's footprint; may be empty (no obstacles). Throws InputError when a size does not
   // match the grid or a type is not 8-bit single channel.
-  CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles);
+  CostMap(const surface::TableGrid& grid, const cv::Mat& P, const cv::Mat& obstacles, const CoverConfig& cover = {});
 
   // A new map of the same grid, reusing this one's buffers (same checks).
   void assign(const cv::Mat& P, const cv::Mat& obstacles);
@@ -70,6 +84,8 @@ class CostMap {
   const cv::Mat1b& obstacles() const { return obstacles_; }
 
   Coverage cover(const RotatedRect& r) const;
+  // Row by row, always (the reference the banded sum is tested against).
+  Coverage cover_exact(const RotatedRect& r) const;
   // Axis-aligned box of cells [c0, c1) × [r0, r1) (clamped to the map; off-map cells count as
   // 255 and as no obstacle): sum of P and obstacle cells, O(1) through the integral images.
   struct BoxSums {
@@ -81,6 +97,11 @@ class CostMap {
   surface::TableGrid grid_;
   cv::Mat1b P_, obstacles_, no_obstacles_;
   cv::Mat1i int_p_, int_obs_;  // (rows + 1) × (cols + 1) integral images
+  int band_rows_ = 1;
+  double band_min_rows_ = 0;   // band_min_height in rows
+  Coverage cover_impl(const RotatedRect& r, bool banding) const;
+  Coverage cover_banded(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh, double ext_y) const;
+  Coverage cover_rows(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh, double ext_y) const;
 };
 
 struct ElementCosts {

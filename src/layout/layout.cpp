@@ -123,6 +123,7 @@ struct Problem {
   Clock::time_point deadline;
   int* evals = nullptr;
   bool* out_of_time = nullptr;
+  bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
   float s_fixed = 1;
@@ -317,6 +318,15 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
   };
   std::vector<Cand> cands;
   cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  // Only placed elements that can reach the scanned disc matter (most are far away).
+  const float reach = cfg.search_radius + 0.5f * std::hypot(w, h) + p.cfg->min_gap;
+  std::vector<const Shown*> near_placed;
+  for (const Shown& sh : *p.placed) {
+    const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
+    if ((sh.grown.centre - e.anchor).norm() < reach + rs) near_placed.push_back(&sh);
+  }
+  double best_free = std::numeric_limits<double>::infinity();  // best score on the map alone (placed ones ignored)
+  bool best_free_taken = false;                                // ... and whether a placed element covers it
   for (int j = -n; j <= n; ++j)
     for (int i = -n; i <= n; ++i) {
       if (i * i + j * j > n * n) continue;
@@ -332,10 +342,12 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
       if (b.obstacle_cells > 0 || b.outside_cells > 0) {
         score += p.penalty;
       } else {
+        const double map_score = score;
         // Overlap with the placed elements (bounding circles first: most are far away).
         const RotatedRect r{c, 0.5f * w + 0.5f * p.cfg->min_gap, 0.5f * h + 0.5f * p.cfg->min_gap, a};
         const float rr = std::sqrt(r.half_w * r.half_w + r.half_h * r.half_h);
-        for (const Shown& sh : *p.placed) {
+        for (const Shown* shp : near_placed) {
+          const Shown& sh = *shp;
           const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
           if ((sh.grown.centre - c).squaredNorm() >= (rr + rs) * (rr + rs)) continue;
           if (rects_intersect(r, sh.grown)) {
@@ -343,9 +355,14 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
             break;
           }
         }
+        if (map_score < best_free) {
+          best_free = map_score;
+          best_free_taken = score > map_score;
+        }
       }
       cands.push_back({score, c, static_cast<int>(cands.size())});
     }
+  if (best_free_taken && p.contested) *p.contested = true;
   // Only the best few matter: a partial selection instead of a full sort (ties broken by position
   // in the scan, so the choice is deterministic).
   auto better = [](const Cand& x, const Cand& y) { return x.score < y.score || (x.score == y.score && x.order < y.order); };
@@ -406,6 +423,9 @@ std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::opt
   for (size_t i = 0; i < n; ++i) {
     if (*p.out_of_time) break;
     if (light && (scored[i].second.centre() == current->centre() || scored[i].first > f_current + cfg.hysteresis)) continue;
+    // A further start that begins more than refine_margin worse than the best refined so far
+    // is not refined (the first one always is).
+    if (!light && i > 0 && best.second.feasible && scored[i].first > best.second.f + cfg.refine_margin) continue;
     auto r = refine(p, scored[i].second, cfg);
     if (r.second.f < best.second.f) best = r;
   }
@@ -445,6 +465,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   LayoutResult result;
   result.elements.resize(input.size());
   bool out_of_time = false;
+  bool contested = false;  // did a pass see an element lose its best free spot to another, cross a line or run out of space?
   const CostConfig& cc = config_.costs;
 
   // Elements with their dragged anchors; states for new ids.
@@ -510,6 +531,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     p.deadline = deadline;
     p.evals = &result.evaluations;
     p.out_of_time = &out_of_time;
+    p.contested = &contested;
 
     if (e.pinned && st.has_pose) {
       out.status = ElementStatus::pinned;
@@ -518,8 +540,10 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       std::optional<ElementPose> current;
       if (st.has_pose) current = st.target;
       auto best = optimise_element(p, current, pass_cfg, steady);
+      if (best.second.costs.crossings > 0) contested = true;  // its line crosses an earlier one's
       out.status = e.pinned ? ElementStatus::pinned : ElementStatus::placed;
       if (!best.second.feasible && !out_of_time) {
+        contested = true;
         // Out of space: retry at s_min, then hide (§ "running out of space" in layout.hpp).
         Problem ps = p;
         ps.fixed_s = true;
@@ -609,6 +633,10 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   double best_score = std::numeric_limits<double>::infinity();
   for (const auto& ord : orders) {
     if (out_of_time && !best_outs.empty()) break;
+    // Further orders only when the first pass was contested: otherwise every element got the
+    // best free spot it would have had alone and crossed no line, and another order could
+    // only repeat that.
+    if (!best_outs.empty() && config_.reorder_only_when_contested && !contested) break;
     std::vector<State> sts;
     for (State* st : states) sts.push_back(*st);
     std::vector<PlacedElement> outs(elements.size());

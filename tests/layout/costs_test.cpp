@@ -1,7 +1,11 @@
 // Costs against hand-computed values and brute force on synthetic maps.
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -143,6 +147,71 @@ TEST(Costs, BadMapsAreInputErrors) {
   EXPECT_THROW(CostMap(g, cv::Mat1b(10, 10), cv::Mat()), InputError);
   EXPECT_THROW(CostMap(g, cv::Mat1f(g.rows, g.cols), cv::Mat()), InputError);
   EXPECT_THROW(CostMap(g, cv::Mat1b(g.rows, g.cols), cv::Mat1b(3, 3)), InputError);
+}
+
+}  // namespace
+}  // namespace flowput::layout
+
+namespace flowput::layout {
+namespace {
+
+// A table-like P: smooth variation (blurred noise) plus sharp-edged patches (documents, shadows),
+// and a few obstacle blobs.
+void table_like(const surface::TableGrid& g, std::mt19937& rng, cv::Mat1b& P, cv::Mat1b& obs) {
+  cv::Mat1f n(g.rows, g.cols);
+  cv::randu(n, 0.0f, 255.0f);
+  cv::GaussianBlur(n, n, cv::Size(0, 0), 6.0);
+  cv::normalize(n, n, 0, 200, cv::NORM_MINMAX);
+  n.convertTo(P, CV_8U);
+  std::uniform_int_distribution<int> C(0, g.cols - 1), R(0, g.rows - 1), S(5, 40), V(0, 255);
+  for (int k = 0; k < 6; ++k) cv::rectangle(P, cv::Rect(C(rng), R(rng), S(rng), S(rng)), cv::Scalar(V(rng)), cv::FILLED);
+  obs = cv::Mat1b(g.rows, g.cols, std::uint8_t{0});
+  for (int k = 0; k < 3; ++k) cv::circle(obs, cv::Point(C(rng), R(rng)), S(rng) / 3, cv::Scalar(255), cv::FILLED);
+}
+
+TEST(Costs, BandedCoverMatchesRowByRow) {
+  // The banded c_P (CoverConfig) against the row-by-row one on table-like random maps and
+  // random rectangles 2–16 cm: feasibility (obstacles, off-map) must be identical — the banded
+  // sum is only used where the bounding box is clear — and the mean P close. Tolerance: a band
+  // of 4 rows enters and leaves at its middle line, so up to ~2 rows at each end of a 3 cm tall
+  // rectangle (15 rows) could be counted differently; on a map whose P jumps by up to 255 at patch
+  // edges that can move the mean by ~6 units at worst; the mean deviation over many poses must
+  // stay far smaller (< 1 unit), or the optimiser would see a different landscape.
+  // Measured: max 2.3, mean 0.07 (bands use exactly the row-by-row rows; only the interval
+  // on a band's middle line instead of each row's differs, at slanted edges over P jumps).
+  const auto g = surface::TableGrid::covering(-0.3f, -0.2f, 0.3f, 0.2f);  // 300 x 200 cells
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-1, 1), L(0.02f, 0.16f);
+  double max_dev = 0, sum_dev = 0;
+  int n = 0, banded = 0;
+  for (int m = 0; m < 5; ++m) {
+    cv::Mat1b P, obs;
+    table_like(g, rng, P, obs);
+    const CostMap map(g, P, obs);
+    const CostMap plain(g, P, obs, CoverConfig{1, 0.0f});
+    for (int t = 0; t < 400; ++t) {
+      const ElementPose v{0.3f * U(rng), 0.2f * U(rng), 1.0f, kPi * U(rng)};
+      const RotatedRect r = element_rect(elem(L(rng), L(rng)), v);
+      const Coverage a = map.cover(r), b = map.cover_exact(r), c = plain.cover(r);
+      EXPECT_EQ(a.obstacle_cells, b.obstacle_cells) << m << " " << t;
+      EXPECT_EQ(a.outside_fraction, b.outside_fraction) << m << " " << t;
+      EXPECT_EQ(b.mean_p, c.mean_p);  // band_rows = 1 is the row-by-row sum
+      const double dev = std::abs(a.mean_p - b.mean_p);
+      if (a.area_cells != b.area_cells) ++banded;
+      max_dev = std::max(max_dev, dev);
+      sum_dev += dev;
+      ++n;
+    }
+  }
+  std::printf("banded %d of %d, max |dP| %.3f, mean |dP| %.4f\n", banded, n, max_dev, sum_dev / n);
+  EXPECT_GT(banded, n / 4);  // the fast path is actually taken
+  EXPECT_LT(max_dev, 4.0);
+  EXPECT_LT(sum_dev / n, 0.3);
+}
+
+TEST(Costs, BandRowsMustBePositive) {
+  const auto g = small_grid();
+  EXPECT_THROW(CostMap(g, cv::Mat1b(g.rows, g.cols, std::uint8_t{0}), cv::Mat(), CoverConfig{0, 0.03f}), InputError);
 }
 
 }  // namespace
