@@ -79,10 +79,17 @@ ElementSpec from_proto(const v1::Element& e, const SceneLimits& limits, bool dec
   if (e.has_constraints()) {
     const v1::LayoutConstraints& c = e.constraints();
     out.max_distance = c.max_distance();
-    out.w_distance = c.weight_distance();
-    out.w_projectability = c.weight_projectability();
-    out.w_facing = c.weight_facing();
-    out.w_stability = c.weight_stability();
+    // All four 0 is an app that set none (proto3 reads unset as 0): keep ElementSpec's defaults
+    // rather than an element that ignores its anchor. (Debian's Python protoc has no proto3
+    // `optional`, so presence cannot be told apart.)
+    const bool none_set = c.weight_distance() == 0 && c.weight_projectability() == 0 && c.weight_facing() == 0 &&
+                          c.weight_stability() == 0;
+    if (!none_set) {
+      out.w_distance = c.weight_distance();
+      out.w_projectability = c.weight_projectability();
+      out.w_facing = c.weight_facing();
+      out.w_stability = c.weight_stability();
+    }
     out.draw_line = c.draw_line();
     out.min_scale = c.min_scale() == 0 ? 0.6 : c.min_scale();
   }
