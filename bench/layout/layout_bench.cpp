@@ -164,12 +164,13 @@ void bench_time(int scenes) {
   std::printf("### Time for 12 elements (§8.1)\n\n");
   std::printf("%d random cluttered maps of the whole 1.6 × 1.0 m table (800 × 500 cells), 3 tangibles, 12 elements of "
               "6–10 cm, default `LayoutConfig` (%s, sequential in %d orders for a first layout, %d starts × %d evaluations) but a %.0f ms wall budget so that the shared machine's "
-              "load does not cut the work short; times are the thread's CPU time (the machine had load ≫ 2 cores).\n\n",
+              "load does not cut the work short; times are the thread's CPU time (the machine is shared with other jobs). The issue's target, 12 elements in at most 1.5 ms, is held against both rows.\n\n",
               scenes, to_string(LayoutConfig{}.algorithm), LayoutConfig{}.orders, LayoutConfig{}.starts, LayoutConfig{}.evals_per_start, kBenchBudgetMs);
   std::printf("| what | paper | FlowPut median [ms] | p90 [ms] | target |\n|---|---:|---:|---:|---|\n");
   std::printf("| update with history (the steady state: every later call) | 12 ms for 8 | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med,
               percentile(t_update, 0.9), med <= 1.5 ? "met" : "NOT met");
-  std::printf("| first layout (no history) | | %.2f | %.2f | |\n", med_first, percentile(t_first, 0.9));
+  std::printf("| first layout (no history) | | %.2f | %.2f | ≤ 1.5 ms: %s |\n", med_first, percentile(t_first, 0.9),
+              med_first <= 1.5 ? "met" : "NOT met");
   std::printf("| integral images of a new map (`CostMap::assign`) | | %.2f | %.2f | |\n\n", median(t_map), percentile(t_map, 0.9));
   std::printf("Cost evaluations (machine-independent): median %.0f per first layout, %.0f per update with history. Budget spent: %d of %d updates; layouts left infeasible: %d; "
               "elements hidden for lack of space: %d of %d.\n\n",
