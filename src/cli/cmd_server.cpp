@@ -44,6 +44,8 @@ const char* kServeUsage =
     "                      directory of PNGs, or window:NAME (full screen on that monitor); headless\n"
     "                      EGL for files. With sim: the frame is also the simulated projector's light\n"
     "  --render-fps N      frames per second drawn (default 30)\n"
+    "  --latency S         seconds from the sensor's exposure to the light on the table: objects are\n"
+    "                      drawn where they will be then (default 0.155, §8.1; 0: no prediction)\n"
     "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
     "                      --render uses the simulator's true projector (sim: only)\n"
     "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
@@ -86,6 +88,14 @@ int run_serve(const std::vector<std::string>& args) {
       } catch (const std::exception&) {
         throw UsageError("--render-fps expects a number, got '" + v + "'");
       }
+    } else if (a == "--latency") {
+      const std::string& v = value("--latency");
+      try {
+        pcfg.latency_s = std::stod(v);
+      } catch (const std::exception&) {
+        throw UsageError("--latency expects seconds, got '" + v + "'");
+      }
+      if (!(pcfg.latency_s >= 0 && pcfg.latency_s <= 1)) throw UsageError("--latency must be 0..1 s, got '" + v + "'");
     } else if (a == "--calibration") calibration_file = value("--calibration");
     else if (a == "--tuio") tuio = value("--tuio");
     else if (a == "--fast") sopt.real_time = false;

@@ -18,6 +18,10 @@ struct ObjectInfo {
   float confidence = 0;       // 0..1
   bool moving = false;
   bool ambiguous = false;
+  // Fitted over the last poses (render::MotionEstimator, 0.15 s): what the projector output
+  // predicts with. Not in the events' proto.
+  Eigen::Vector3f velocity = Eigen::Vector3f::Zero();  // m/s, table frame
+  float yaw_rate = 0;                                  // rad/s about the table's z axis
 };
 
 // One finger's contact (§4.4), from the touch module's tracker (touch/touch_tracker.hpp).

@@ -28,7 +28,7 @@ struct ProjectorOutputConfig {
   double fps = 30;               // frames per second drawn
   std::string backend = "egl";   // for files and directories: "egl" or "egl_device" (headless)
   bool feed_sim = true;          // sim: the frame is the projector's light
-  double latency_s = 0;          // seconds the renderer predicts objects ahead (0: no prediction data from the server yet)
+  double latency_s = 0.155;      // seconds the renderer predicts objects ahead (§8.1: sensor exposure to light on the table); 0: no prediction
 };
 
 class ProjectorOutput {

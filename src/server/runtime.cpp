@@ -193,6 +193,7 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   scene_->annotate_touches(touches.touches);
   std::map<int, ObjectInfo> now_tracked;
   std::vector<Event> events = object_events(r, stamp, now_tracked);
+  annotate_motion(now_tracked, stamp.time_s);
   append_touch_events(touches, stamp, events);
   ++frames_processed_;
   std::vector<ObjectInfo> tracked_now;
@@ -228,6 +229,19 @@ void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
     perception_ = std::make_unique<perception::Perception>(db_, f.camera, *T_table_camera_, cfg_.pipeline);
     perception_camera_ = f.camera;
     touch_.set_camera(f.camera, *T_table_camera_);
+  }
+}
+
+// Each tracked object's velocity and yaw rate, fitted over its last poses, for the projector
+// output's latency prediction (the tracker's own velocity is not in perception's result).
+void Runtime::annotate_motion(std::map<int, ObjectInfo>& now_tracked, double time_s) {
+  std::erase_if(motion_, [&](const auto& kv) { return !now_tracked.count(kv.first); });
+  for (auto& [id, info] : now_tracked) {
+    render::MotionEstimator& me = motion_[id];
+    me.add(info.T_table_object, time_s);
+    const render::Motion m = me.motion();
+    info.velocity = m.velocity;
+    info.yaw_rate = m.yaw_rate;
   }
 }
 

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "perception/pipeline.hpp"
+#include "render/prediction.hpp"
 #include "sensor/frame_source.hpp"
 #include "render/scene.hpp"
 #include "server/event_bus.hpp"
@@ -141,6 +142,7 @@ class Runtime {
                      std::map<int, ObjectInfo> now_tracked, std::chrono::steady_clock::time_point events_start);
   void add_model(LoadedModel& m);
   ObjectInfo object_info(const perception::TrackedObject& o) const;
+  void annotate_motion(std::map<int, ObjectInfo>& now_tracked, double time_s);
 
   ServerConfig cfg_;
   std::unique_ptr<sensor::FrameSource> source_;
@@ -161,6 +163,7 @@ class Runtime {
   double time_offset_ = 0, last_time_ = -1;
   std::int64_t last_source_index_ = -1;
   std::map<int, ObjectInfo> last_sent_;    // object id → its state in the last event
+  std::map<int, render::MotionEstimator> motion_;  // object id → its fitted motion (latency prediction)
 
   // Models registered while running, waiting for the frame thread.
   std::mutex pending_mutex_;

@@ -32,6 +32,8 @@ render::RenderScene build_render_scene(const SceneState& scene, const LayoutWork
       render::RenderObject ro;
       ro.mesh = mesh.get();  // the worker keeps every registered mesh for the server's lifetime
       ro.T_table_object = o.T_table_object;
+      ro.velocity = o.velocity;
+      ro.yaw_rate = o.yaw_rate;
       if (c->texture && !mesh->uv.empty()) {
         ro.texture = c->texture;
       } else if (!c->region_colours.empty()) {

@@ -1,6 +1,8 @@
 // The running system end to end, over real gRPC connections on loopback (a free port each): the
 // simulator's ground truth is what recognition and moves are checked against.
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <spawn.h>
@@ -112,12 +114,17 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
 
   Event e;
   std::vector<Event> got;
+  std::vector<Eigen::Vector3f> velocities;
   std::uint64_t last_sequence = 0;
   while (stream->next(e)) {
     EXPECT_GT(e.sequence, last_sequence);
     last_sequence = e.sequence;
     got.push_back(e);
-    if (e.object.T_table_object.translation().x() > 0.17f || got.size() > 400) break;
+    // Mid-path (constant 10 cm/s along +x): the velocity the projector output predicts with.
+    const float x = e.object.T_table_object.translation().x();
+    if (x > -0.05f && x < 0.12f)
+      for (const ObjectInfo& o : s.rt->tracked_objects()) velocities.push_back(o.velocity);
+    if (x > 0.17f || got.size() > 400) break;
   }
   ASSERT_FALSE(got.empty()) << (stream->error() ? stream->error()->what() : "");
   EXPECT_EQ(got.front().kind, EventKind::object_recognised);
@@ -135,6 +142,15 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
     moved += ev.kind == EventKind::object_moved;
   }
   EXPECT_GE(moved, 10) << "40 cm in 2 mm steps gives many moves";
+  // The fitted velocity, median over the mid-path samples: 0.1 m/s along x. 2 cm/s of tolerance:
+  // a 0.15 s line fit through poses with ~1 mm of per-frame ICP noise is good to ~1 cm/s.
+  ASSERT_GE(velocities.size(), 5u);
+  std::vector<float> vx, vy;
+  for (const auto& v : velocities) vx.push_back(v.x()), vy.push_back(v.y());
+  std::nth_element(vx.begin(), vx.begin() + vx.size() / 2, vx.end());
+  std::nth_element(vy.begin(), vy.begin() + vy.size() / 2, vy.end());
+  EXPECT_NEAR(vx[vx.size() / 2], 0.10f, 0.02f);
+  EXPECT_NEAR(vy[vy.size() / 2], 0.0f, 0.02f);
   EXPECT_GT(got.back().object.T_table_object.translation().x(), 0.17f);
 
   const RuntimeStatus st = client.status();
