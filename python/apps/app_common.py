@@ -11,6 +11,7 @@ import signal
 import struct
 import sys
 import threading
+import time
 import zlib
 
 _here = os.path.dirname(os.path.abspath(__file__))
@@ -282,3 +283,26 @@ def run_app(name, app, run):
     except KeyboardInterrupt:
         pass
     return 0
+
+
+def register_model(fp, name, model_path, unit, regions_path):
+    """Registers the app's model with its touch regions (a region file's text), or takes the one
+    already registered under that name (a restarted app); returns the Model."""
+    import grpc
+    regions = open(regions_path).read() if regions_path else ""
+    try:
+        return fp.register_model_file(name, os.path.abspath(model_path), unit, regions_json=regions)
+    except grpc.RpcError as e:
+        if e.code() != grpc.StatusCode.ALREADY_EXISTS:
+            raise
+        return next(x for x in fp.list_models() if x.name == name)
+
+
+def wait_placed(fp, eid, seconds=5.0):
+    """The element's placement from GetLayout once an update has laid it out (None after `seconds`)."""
+    end = time.monotonic() + seconds
+    while True:
+        p = next((q for q in fp.layout().placements if q.element_id == eid), None)
+        if (p is not None and p.status != "pending") or time.monotonic() > end:
+            return p
+        time.sleep(0.05)

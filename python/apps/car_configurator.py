@@ -15,13 +15,10 @@ fills them, else by hit-testing the touch against the palette's placement from G
 
 Prints one line per thing it does ("ready object 2", "part roof ...", "painted roof red ...").
 """
-import os
 import sys
-import time
 
-from app_common import app_arguments, run_app, serve_events, Canvas, log, rgba_hex, text_width, touched_element
+from app_common import app_arguments, register_model, run_app, serve_events, wait_placed, Canvas, log, rgba_hex, text_width, touched_element
 
-import grpc
 from flowput_client import FlowPut
 from flowput.v1 import events_pb2
 
@@ -71,13 +68,7 @@ class CarConfigurator:
         self.palette = palette_png()
 
     def register(self):
-        regions = open(self.regions_path).read() if self.regions_path else ""
-        try:
-            m = self.fp.register_model_file(self.name, os.path.abspath(self.model_path), self.unit, regions_json=regions)
-        except grpc.RpcError as e:
-            if e.code() != grpc.StatusCode.ALREADY_EXISTS:
-                raise
-            m = next(x for x in self.fp.list_models() if x.name == self.name)
+        m = register_model(self.fp, self.name, self.model_path, self.unit, self.regions_path)
         self.model_id = m.id
         self.regions = [r.name for r in m.regions]
         log(f"registered model {m.id} '{m.name}' with regions {', '.join(self.regions)}")
@@ -88,12 +79,7 @@ class CarConfigurator:
         self.fp.set_region_colours(self.object_id, colours)
 
     def wait_placed(self, eid, seconds=5.0):
-        end = time.monotonic() + seconds
-        while True:
-            p = next((q for q in self.fp.layout().placements if q.element_id == eid), None)
-            if (p is not None and p.status != "pending") or time.monotonic() > end:
-                return p
-            time.sleep(0.05)
+        return wait_placed(self.fp, eid, seconds)
 
     def info(self, lines, anchor):
         self.fp.put_element("info", info_png(lines), *INFO_SIZE, object_id=self.object_id, point_object=anchor,

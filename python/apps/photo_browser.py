@@ -16,13 +16,10 @@ scripted touches (sim:relief_map touches all three landmarks) happen while the a
 
 Prints one line per thing it does ("ready object 3", "shown peak ...", "hidden peak ...").
 """
-import os
 import sys
-import time
 
-from app_common import app_arguments, run_app, serve_events, Canvas, log, read_ply, rgba_hex, text_width, top_z, touched_element
+from app_common import app_arguments, register_model, run_app, serve_events, wait_placed, Canvas, log, read_ply, rgba_hex, text_width, top_z, touched_element
 
-import grpc
 from flowput_client import FlowPut
 from flowput.v1 import events_pb2
 
@@ -94,13 +91,7 @@ class PhotoBrowser:
         self.dressed = set()
 
     def register(self):
-        regions = open(self.regions_path).read() if self.regions_path else ""
-        try:
-            m = self.fp.register_model_file(self.name, os.path.abspath(self.model_path), self.unit, regions_json=regions)
-        except grpc.RpcError as e:
-            if e.code() != grpc.StatusCode.ALREADY_EXISTS:
-                raise
-            m = next(x for x in self.fp.list_models() if x.name == self.name)
+        m = register_model(self.fp, self.name, self.model_path, self.unit, self.regions_path)
         self.model_id = m.id
         log(f"registered model {m.id} '{m.name}' with {len(m.regions)} touch regions")
 
@@ -134,13 +125,7 @@ class PhotoBrowser:
         self.paint(self.object_id)
 
     def wait_placed(self, eid, seconds=5.0):
-        """The element's placement from GetLayout once an update has laid it out."""
-        end = time.monotonic() + seconds
-        while True:
-            p = next((q for q in self.fp.layout().placements if q.element_id == eid), None)
-            if (p is not None and p.status != "pending") or time.monotonic() > end:
-                return p
-            time.sleep(0.05)
+        return wait_placed(self.fp, eid, seconds)
 
     def on_touch(self, t):
         if t.phase != events_pb2.TouchEvent.DOWN:
