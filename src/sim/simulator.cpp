@@ -115,6 +115,22 @@ ColorImage resized(const ColorImage& img, int w, int h) {
   return out;
 }
 
+// The parts of the scene that never move: the table, the floor below it and the clutter.
+void add_static_scene(const Scenario& sc, const std::vector<TriangleMesh>& clutter_meshes, const std::vector<Pose>& T_table_clutter,
+                      RenderScene& out) {
+  RenderPlane table;
+  table.half_x = sc.table.texture.size_x / 2;
+  table.half_y = sc.table.texture.size_y / 2;
+  table.instance = kInstanceTable;
+  out.planes.push_back(table);
+  RenderPlane floor;
+  floor.T_world_plane = planar_pose(0, 0, -sc.table.height, 0);
+  floor.instance = kInstanceFloor;
+  out.planes.push_back(floor);
+  for (size_t k = 0; k < clutter_meshes.size(); ++k)
+    out.meshes.push_back({&clutter_meshes[k], T_table_clutter[k], static_cast<std::uint16_t>(kInstanceClutter + k), true});
+}
+
 }  // namespace
 
 // A touch resolved against its target: the contact point and normal in the target's frame.
@@ -257,17 +273,7 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
   if (ps.enabled) impl_->projector_image = projector_pattern(ps.image, ps.width, ps.height, scenario_.base_dir);
 
   RenderScene statics;
-  RenderPlane table;
-  table.half_x = scenario_.table.texture.size_x / 2;
-  table.half_y = scenario_.table.texture.size_y / 2;
-  table.instance = kInstanceTable;
-  statics.planes.push_back(table);
-  RenderPlane floor;
-  floor.T_world_plane = planar_pose(0, 0, -scenario_.table.height, 0);
-  floor.instance = kInstanceFloor;
-  statics.planes.push_back(floor);
-  for (size_t k = 0; k < impl_->clutter_meshes.size(); ++k)
-    statics.meshes.push_back({&impl_->clutter_meshes[k], impl_->T_table_clutter[k], static_cast<std::uint16_t>(kInstanceClutter + k), true});
+  add_static_scene(scenario_, impl_->clutter_meshes, impl_->T_table_clutter, statics);
   render(camera_, statics, impl_->background);
   make_background(impl_->background);
   render(impl_->shadow_camera, statics, impl_->shadow_background);
@@ -688,17 +694,7 @@ ColorImage Simulator::view(const CameraModel& model, const Pose& T_table_camera,
     }
   for (size_t k = 0; k < impl_->occluder_meshes.size(); ++k)
     moving.meshes.push_back({&impl_->occluder_meshes[k], st.T_table_occluder[k], static_cast<std::uint16_t>(kInstanceOccluder + k), true});
-  RenderPlane table;
-  table.half_x = sc.table.texture.size_x / 2;
-  table.half_y = sc.table.texture.size_y / 2;
-  table.instance = kInstanceTable;
-  all.planes.push_back(table);
-  RenderPlane floor;
-  floor.T_world_plane = planar_pose(0, 0, -sc.table.height, 0);
-  floor.instance = kInstanceFloor;
-  all.planes.push_back(floor);
-  for (size_t k = 0; k < impl_->clutter_meshes.size(); ++k)
-    all.meshes.push_back({&impl_->clutter_meshes[k], impl_->T_table_clutter[k], static_cast<std::uint16_t>(kInstanceClutter + k), true});
+  add_static_scene(sc, impl_->clutter_meshes, impl_->T_table_clutter, all);
   all.meshes.insert(all.meshes.end(), moving.meshes.begin(), moving.meshes.end());
   const RenderCamera cam(model, T_table_camera);
   RenderTarget rt, shadow;
