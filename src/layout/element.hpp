@@ -31,6 +31,7 @@ struct Element {
   float alpha_max = std::numbers::pi_v<float> / 4;   //   α_min ≤ facing ≤ α_max is not required
   float facing = 0.0f;                      // α_d: radians, the angle that faces its user (0 = south user)
   float w_P = 1, w_pos = 1, w_angle = 1, w_scale = 1;  // cost weights (§5.2, all 1 by default), ≥ 0
+  float w_stability = 1;                    // ≥ 0: scales LayoutConfig::hysteresis for this element (2 = twice as reluctant to move, 0 = moves for any gain)
   int priority = 0;                         // higher is placed first and hidden last
   bool pinned = false;                      // stays where it is and is an obstacle for the others
 };

@@ -75,7 +75,7 @@ void validate(const std::vector<Element>& elements) {
     for (size_t j = 0; j < i; ++j)
       if (elements[j].id == e.id) throw InputError(where, "duplicate id");
     const float nums[] = {e.width, e.height, e.anchor.x(), e.anchor.y(), e.preferred_scale, e.s_min, e.s_max,
-                          e.alpha_min, e.alpha_max, e.facing, e.w_P, e.w_pos, e.w_angle, e.w_scale};
+                          e.alpha_min, e.alpha_max, e.facing, e.w_P, e.w_pos, e.w_angle, e.w_scale, e.w_stability};
     for (float v : nums)
       if (!std::isfinite(v)) throw InputError(where, "a number is not finite");
     if (e.width <= 0 || e.height <= 0) throw InputError(where, "width and height must be > 0 (metres)");
@@ -83,7 +83,7 @@ void validate(const std::vector<Element>& elements) {
     if (e.preferred_scale < e.s_min || e.preferred_scale > e.s_max)
       throw InputError(where, "preferred_scale must lie in [s_min, s_max]");
     if (e.alpha_min > e.alpha_max) throw InputError(where, "needs alpha_min <= alpha_max");
-    if (e.w_P < 0 || e.w_pos < 0 || e.w_angle < 0 || e.w_scale < 0) throw InputError(where, "weights must be >= 0");
+    if (e.w_P < 0 || e.w_pos < 0 || e.w_angle < 0 || e.w_scale < 0 || e.w_stability < 0) throw InputError(where, "weights must be >= 0");
   }
 }
 
@@ -422,7 +422,7 @@ std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::opt
   const size_t n = light ? scored.size() : std::min<size_t>(scored.size(), static_cast<size_t>(std::max(1, cfg.starts)));
   for (size_t i = 0; i < n; ++i) {
     if (*p.out_of_time) break;
-    if (light && (scored[i].second.centre() == current->centre() || scored[i].first > f_current + cfg.hysteresis)) continue;
+    if (light && (scored[i].second.centre() == current->centre() || scored[i].first > f_current + cfg.hysteresis * e.w_stability)) continue;
     // A further start that begins more than refine_margin worse than the best refined so far
     // is not refined (the first one always is).
     if (!light && i > 0 && best.second.feasible && scored[i].first > best.second.f + cfg.refine_margin) continue;
@@ -567,7 +567,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       if (current && !st.just_dragged) {
         ++result.evaluations;
         const Scored now = evaluate(p, *current);
-        if (now.feasible && (now.f <= best.second.f + config_.hysteresis || close(*current, best.first, config_.min_move)))
+        if (now.feasible && (now.f <= best.second.f + config_.hysteresis * e.w_stability || close(*current, best.first, config_.min_move)))
           move = false;
       }
       if (st.just_dragged) {
