@@ -3,12 +3,13 @@
 
     flowput serve --source sim:toy_car &
     python3 build/python/client_example.py [--address A] [--token T] [--model NAME=FILE[:unit]]
-                                           [--regions FILE] [--touches] [--events N] [--element ID]
+                                           [--regions FILE] [--touches] [--events N] [--element ID] [--layout]
 
 Registers the model (a path on the server's machine; --regions: its touch region file), prints
 the server's status and then N events (default 10) as they arrive: object events, and with
 --touches touch events too. --element puts an 8 x 6 cm element (a PNG made here) on the table at
-(0.3, -0.2) m and prints where the server's layout placed it.
+(0.3, -0.2) m and prints where the server's layout placed it; with --layout it hears that from
+the event stream (an ElementLayout event) instead of polling GetLayout.
 """
 import argparse
 import struct
@@ -40,6 +41,7 @@ def main():
     ap.add_argument("--touches", action="store_true", help="touch events too")
     ap.add_argument("--events", type=int, default=10)
     ap.add_argument("--element", help="put an element with this id and print its placement")
+    ap.add_argument("--layout", action="store_true", help="with --element: wait for its ElementLayout event, not GetLayout")
     args = ap.parse_args()
     fp = FlowPut(args.address, args.token)
     try:
@@ -54,7 +56,22 @@ def main():
         s = fp.status()
         print(f"server: source {s.source.description}, {s.frame_rate_hz:.1f} frames/s, "
               f"pipeline {s.median.total_ms:.2f} ms median, {s.models} models, {len(s.objects)} objects tracked")
-        if args.element:
+        if args.element and args.layout:
+            before = fp.status().subscribers
+            stream = fp.events(initial_state=False, objects=False, layout=True)
+            for _ in range(200):  # the server has the subscription before the element goes in
+                if fp.status().subscribers > before:
+                    break
+                time.sleep(0.02)
+            fp.put_element(args.element, png_bytes(160, 120, (40, 160, 220)), 0.08, 0.06, table_point=(0.3, -0.2), draw_line=True)
+            for e in stream:
+                el = FlowPut.element_layout(e)
+                if el and el["id"] == args.element:
+                    print(f"#{e.sequence} element_layout {el['id']} {el['status']} at x {el['x']:.3f} y {el['y']:.3f} m, "
+                          f"angle {el['angle']:.2f} rad, scale {el['scale']:.2f}, visible {el['visible']}", flush=True)
+                    stream.cancel()
+                    break
+        elif args.element:
             p = fp.put_element(args.element, png_bytes(160, 120, (40, 160, 220)), 0.08, 0.06, table_point=(0.3, -0.2), draw_line=True)
             for _ in range(200):
                 p = next(q for q in fp.layout().placements if q.element_id == args.element)

@@ -55,12 +55,24 @@ class FlowPut:
     def restart_source(self):
         return self._call(self.status_stub.RestartSource, status_pb2.RestartSourceRequest()).source
 
-    def events(self, initial_state=True, objects=True, touches=False):
+    def events(self, initial_state=True, objects=True, touches=False, layout=False):
         """The event stream (an iterator of flowput.v1.Event; cancel() it to stop). Touch events have
         kind "touch": e.touch.phase (events_pb2.TouchEvent.DOWN / MOVE / UP), touch_id, object_id
-        (0 = the table), region, point_table, point_object, normal_table."""
-        req = events_pb2.SubscribeRequest(objects=objects, touches=touches, initial_state=initial_state)
+        (0 = the table), region, point_table, point_object, normal_table. With layout=True also
+        kind "element_layout" whenever an element's place changed: e.element_layout.element_id,
+        centre_table (x, y metres), angle, scale, visible, status, reason (see element_layouts)."""
+        req = events_pb2.SubscribeRequest(objects=objects, touches=touches, layout=layout, initial_state=initial_state)
         return self.events_stub.Subscribe(req, metadata=self.metadata)
+
+    @staticmethod
+    def element_layout(event):
+        """An element_layout event as a dict (None for other kinds): id, x, y (metres, table frame),
+        angle (radians), scale, visible, status, reason."""
+        if event.WhichOneof("kind") != "element_layout":
+            return None
+        l = event.element_layout
+        return {"id": l.element_id, "x": l.centre_table.x, "y": l.centre_table.y, "angle": l.angle, "scale": l.scale,
+                "visible": l.visible, "status": l.status, "reason": l.reason}
 
     def set_object_pose(self, name, x, y, yaw=0.0, z=0.0):
         """Simulation only: the named scenario object stands at (x, y, z) metres, turned by yaw radians."""

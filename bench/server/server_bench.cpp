@@ -3,7 +3,11 @@
 //  1. Latency: the simulated toy car drives along a path in real time (a move event nearly every
 //     frame); each of 20 clients notes when each event arrives. Reported: the median time from
 //     the frame's arrival to the event at a client, the pipeline's own median time, and the part
-//     above the pipeline (events step + publish → client), against the target of ≤ 1 ms. A
+//     above the pipeline, against the target of ≤ 1 ms: per event received, the receive time
+//     minus the moment the pipeline (perception, then touch detection) was done with its frame
+//     (Event.ready_unix_ns, stamped on the frame thread; one clock, one machine), its median over
+//     all events and clients. Split into ready → published (the events step) and published →
+//     received. A
 //     simulated hand touches the table beside the car's loop six times meanwhile: the same for
 //     its touch events (the pipeline then is perception + touch detection).
 //  2. Throughput: events published straight onto the bus as fast as twenty clients take them
@@ -72,6 +76,7 @@ int main() {
 
   // 1. Latency with the pipeline running.
   std::vector<std::vector<double>> total(kClients), delivery(kClients), touch_total(kClients), touch_delivery(kClients);
+  std::vector<std::vector<double>> above(kClients), touch_above(kClients), step(kClients), touch_step(kClients);
   std::vector<std::atomic<std::uint64_t>> received(kClients);
   std::atomic<bool> measuring{true};
   std::vector<std::thread> readers;
@@ -85,10 +90,14 @@ int main() {
         if (measuring && e.sequence > 0 && e.kind == EventKind::object_moved) {
           total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
           delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
+          above[c].push_back(static_cast<double>(now - e.ready_unix_ns) * 1e-6);
+          step[c].push_back(static_cast<double>(e.publish_unix_ns - e.ready_unix_ns) * 1e-6);
         }
         if (measuring && e.kind == EventKind::touch) {
           touch_total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
           touch_delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
+          touch_above[c].push_back(static_cast<double>(now - e.ready_unix_ns) * 1e-6);
+          touch_step[c].push_back(static_cast<double>(e.publish_unix_ns - e.ready_unix_ns) * 1e-6);
         }
         received[c] = e.sequence;
       }
@@ -111,16 +120,19 @@ int main() {
   poller.join();
   std::this_thread::sleep_for(200ms);  // readers finish the event they hold
   const RuntimeStatus st = rt.status();
-  std::vector<double> all_total, all_delivery, all_touch_total, all_touch_delivery;
+  std::vector<double> all_total, all_delivery, all_touch_total, all_touch_delivery, all_above, all_touch_above, all_step, all_touch_step;
   for (int c = 0; c < kClients; ++c) {
+    all_above.insert(all_above.end(), above[c].begin(), above[c].end());
+    all_touch_above.insert(all_touch_above.end(), touch_above[c].begin(), touch_above[c].end());
+    all_step.insert(all_step.end(), step[c].begin(), step[c].end());
+    all_touch_step.insert(all_touch_step.end(), touch_step[c].begin(), touch_step[c].end());
     all_total.insert(all_total.end(), total[c].begin(), total[c].end());
     all_delivery.insert(all_delivery.end(), delivery[c].begin(), delivery[c].end());
     all_touch_total.insert(all_touch_total.end(), touch_total[c].begin(), touch_total[c].end());
     all_touch_delivery.insert(all_touch_delivery.end(), touch_delivery[c].begin(), touch_delivery[c].end());
   }
-  const double pipeline = st.median.total_ms, events_ms = st.median.events_ms, touch_ms = median(touch_frames_ms);
-  const double above_ms = median(all_delivery) + events_ms;
-  const double touch_above_ms = median(all_touch_delivery) + events_ms;
+  const double pipeline = st.median.total_ms, touch_ms = median(touch_frames_ms);
+  const double above_ms = median(all_above), touch_above_ms = median(all_touch_above);
 
   // 2. Throughput: stop the source's events (no more frames matter), publish as fast as the
   // clients drain, with at most 2000 events in flight per client so nothing is dropped.
@@ -163,15 +175,19 @@ int main() {
   std::printf("| quantity | paper | ours (median) | target | met |\n|---|---|---|---|---|\n");
   std::printf("| frame arrival → event at a client | — | %.2f ms | — | — |\n", median(all_total));
   std::printf("| the pipeline's own time (perception) | 19.9 ms (§8.1) | %.2f ms | — | — |\n", pipeline);
-  std::printf("| above the pipeline (events step %.3f ms + publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n", events_ms,
-              median(all_delivery), above_ms, above_ms <= 1.0 ? "yes" : "no");
+  std::printf("| above the pipeline: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(all_step), median(all_delivery), above_ms, above_ms <= 1.0 ? "yes" : "no");
   std::printf("| frame arrival → touch event at a client | — | %.2f ms | — | — |\n", median(all_touch_total));
   std::printf("| touch detection + tracking + regions (`touch_ms`, after perception; %zu frames with the hand at the table) | 0.3 ms (§8.1) | %.2f ms | ≤ 0.3 ms (issue 4) | %s |\n",
               touch_frames_ms.size(), touch_ms, touch_ms <= 0.3 ? "yes" : "no");
-  std::printf("| touch events above the pipeline (events step %.3f ms + publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n", events_ms,
-              median(all_touch_delivery), touch_above_ms, touch_above_ms <= 1.0 ? "yes" : "no");
+  std::printf("| touch events above the pipeline: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(all_touch_step), median(all_touch_delivery), touch_above_ms, touch_above_ms <= 1.0 ? "yes" : "no");
   std::printf("| events/s sustained to each of %d clients, none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
               static_cast<unsigned long long>(dropped));
+  std::printf("Above the pipeline is measured per event received: the client's receive time minus `ready_unix_ns`, when the "
+              "frame thread was done with perception and touch detection for that frame (both system clock, one machine); the "
+              "median over every event at every client. The events step (ready → published) and publish → client are the medians "
+              "of the two parts on their own (they need not add up to the median of the whole).\n\n");
   std::printf("Frame arrival → event includes waiting for the frame thread when it is still busy with the previous frame (frames "
               "are never queued: the newest replaces a waiting one, %lld skipped of %lld).\n",
               static_cast<long long>(st.frames_skipped), static_cast<long long>(st.frames_processed + st.frames_skipped));

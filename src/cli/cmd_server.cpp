@@ -48,8 +48,10 @@ const char* kServeUsage =
     "                      drawn where they will be then (default 0.155, §8.1; 0: no prediction)\n"
     "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
     "                      --render uses the simulator's true projector (sim: only)\n"
-    "  --tuio HOST:PORT    also send touches and objects as TUIO 1.1 (OSC over UDP), e.g.\n"
-    "                      127.0.0.1:3333 (default off; docs/API.md \"TUIO\")\n"
+    "  --tuio HOST:PORT[,x0,y0,x1,y1]  also send touches and objects as TUIO 1.1 (OSC over UDP),\n"
+    "                      e.g. 127.0.0.1:3333; x0,y0,x1,y1: the table area (metres) that TUIO's 0..1\n"
+    "                      covers (default the table map, -0.8,-0.5,0.8,0.5; or the config file's\n"
+    "                      tuio key). Default off (docs/API.md \"TUIO\")"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
@@ -157,8 +159,11 @@ int run_serve(const std::vector<std::string>& args) {
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   if (!pcfg.target.empty() && !calib && !runtime.sim_source())
     throw UsageError("--render " + pcfg.target + " with " + source + " needs --calibration calib.yaml (from `flowput calibrate`): only a sim: source knows its projector");
+  // --tuio on top of the config file's tuio settings (its area unless the flag gives one).
+  std::optional<server::TuioConfig> tuio_cfg = cfg.tuio;
+  if (!tuio.empty()) tuio_cfg = server::parse_tuio_spec(tuio, cfg.tuio.value_or(server::TuioConfig{}));
 #ifndef FLOWPUT_HAVE_TUIO
-  if (!tuio.empty()) throw UsageError("--tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
+  if (tuio_cfg) throw UsageError("--tuio / config tuio: this flowput was built without liblo (liblo-dev), so without TUIO output");
 #endif
 
   runtime.start();
@@ -172,11 +177,10 @@ int run_serve(const std::vector<std::string>& args) {
   server::GrpcServer grpc(runtime, gcfg);
 #ifdef FLOWPUT_HAVE_TUIO
   std::unique_ptr<server::TuioOutput> tuio_out;
-  if (!tuio.empty()) {
-    server::TuioConfig tc;
-    tc.target = tuio;
-    tuio_out = std::make_unique<server::TuioOutput>(runtime, tc);
-    std::fprintf(stderr, "flowput serve: TUIO 1.1 to %s (udp)\n", tuio.c_str());
+  if (tuio_cfg) {
+    tuio_out = std::make_unique<server::TuioOutput>(runtime, *tuio_cfg);
+    std::fprintf(stderr, "flowput serve: TUIO 1.1 to %s (udp), area x %.3f..%.3f m, y %.3f..%.3f m\n", tuio_cfg->target.c_str(), tuio_cfg->x_min,
+                 tuio_cfg->x_max, tuio_cfg->y_min, tuio_cfg->y_max);
   }
 #endif
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
@@ -209,7 +213,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P[,x0,y0,x1,y1]]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

@@ -57,11 +57,12 @@ void check(const grpc::Status& s) {
 
 class GrpcEventStream final : public EventStream {
  public:
-  GrpcEventStream(v1::Events::Stub& stub, const std::string& token, bool initial_state, bool objects, bool touches) {
+  GrpcEventStream(v1::Events::Stub& stub, const std::string& token, bool initial_state, bool objects, bool touches, bool layout) {
     if (!token.empty()) ctx_.AddMetadata("authorization", "Bearer " + token);
     v1::SubscribeRequest req;
     req.set_objects(objects);
     req.set_touches(touches);
+    req.set_layout(layout);
     req.set_initial_state(initial_state);
     reader_ = stub.Subscribe(&ctx_, req);
   }
@@ -172,8 +173,8 @@ std::vector<ModelInfo> Client::list_models() {
   return out;
 }
 
-std::unique_ptr<EventStream> Client::subscribe(bool initial_state, bool objects, bool touches) {
-  return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state, objects, touches);
+std::unique_ptr<EventStream> Client::subscribe(bool initial_state, bool objects, bool touches, bool layout) {
+  return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state, objects, touches, layout);
 }
 
 RuntimeStatus Client::status() {

@@ -63,8 +63,9 @@ class Client {
                                  const std::string& unit = "m", bool symmetric = false, const std::string& regions_json = {});
   std::vector<ModelInfo> list_models();
 
-  // Object events and/or touch events (EventKind::touch, Event::touch).
-  std::unique_ptr<EventStream> subscribe(bool initial_state = false, bool objects = true, bool touches = false);
+  // Object events and/or touch events (EventKind::touch, Event::touch) and/or layout events
+  // (EventKind::element_layout, Event::layout: an element's new place, docs/API.md "Events").
+  std::unique_ptr<EventStream> subscribe(bool initial_state = false, bool objects = true, bool touches = false, bool layout = false);
 
   RuntimeStatus status();
   std::vector<std::string> not_served();

@@ -48,9 +48,23 @@ struct TouchInfo {
   std::optional<Eigen::Vector2f> element_pixel;
 };
 
-enum class EventKind { object_recognised, object_moved, object_lost, touch };
+// A UI element's new place after a layout update (the background thread), table frame.
+struct ElementLayoutInfo {
+  std::string element_id;
+  Eigen::Vector2f centre = Eigen::Vector2f::Zero();  // metres
+  float angle = 0;                       // radians about z
+  float scale = 1;                       // share of the element's size
+  bool visible = false;
+  std::string status;                    // as Placement::status: placed, shrunk, pinned, hidden, rejected
+  std::string reason;                    // why hidden / rejected / on bad surface
+  std::uint64_t layout_update = 0;       // the layout update it comes from
+};
+
+enum class EventKind { object_recognised, object_moved, object_lost, touch, element_layout };
 const char* to_string(EventKind k);
 bool is_touch(EventKind k);
+bool is_layout(EventKind k);
+bool is_object(EventKind k);  // recognised, moved, lost
 
 struct Event {
   std::uint64_t sequence = 0;           // set by EventBus::publish: 1, 2, 3, ...; 0 for a subscriber's initial state
@@ -58,10 +72,15 @@ struct Event {
   double time_s = 0;                    // pipeline time of that frame
   std::int64_t frame_arrival_unix_ns = 0;  // system clock, when the frame came from the source
   std::int64_t publish_unix_ns = 0;        // system clock, set by EventBus::publish
+  // System clock when perception and touch detection were done with the frame (the start of the
+  // events step): the client's receive time minus this is the time above the pipeline.
+  // Layout events: when the layout update was done.
+  std::int64_t ready_unix_ns = 0;
   EventKind kind = EventKind::object_moved;
   ObjectInfo object;                    // object events
   std::string reason;                   // object_lost: why
   TouchInfo touch;                      // kind == touch
+  ElementLayoutInfo layout;             // kind == element_layout
 };
 
 std::int64_t unix_now_ns();

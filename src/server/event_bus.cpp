@@ -10,11 +10,14 @@ const char* to_string(EventKind k) {
     case EventKind::object_moved: return "object_moved";
     case EventKind::object_lost: return "object_lost";
     case EventKind::touch: return "touch";
+    case EventKind::element_layout: return "element_layout";
   }
   return "?";
 }
 
 bool is_touch(EventKind k) { return k == EventKind::touch; }
+bool is_layout(EventKind k) { return k == EventKind::element_layout; }
+bool is_object(EventKind k) { return !is_touch(k) && !is_layout(k); }
 
 const char* to_string(TouchPhase p) {
   switch (p) {
@@ -29,7 +32,7 @@ std::int64_t unix_now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-Subscription::State Subscription::wait(std::vector<Event>& out, std::chrono::milliseconds timeout) {
+Subscription::State Subscription::wait(std::vector<EventPtr>& out, std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   cv_.wait_for(lock, timeout, [&] { return !queue_.empty() || state_ != State::open; });
   // A dropped subscriber gets nothing more: the events it could not take in time are gone, so
@@ -38,6 +41,13 @@ Subscription::State Subscription::wait(std::vector<Event>& out, std::chrono::mil
   out.insert(out.end(), std::make_move_iterator(queue_.begin()), std::make_move_iterator(queue_.end()));
   queue_.clear();
   return state_;
+}
+
+Subscription::State Subscription::wait(std::vector<Event>& out, std::chrono::milliseconds timeout) {
+  std::vector<EventPtr> got;
+  const State st = wait(got, timeout);
+  for (const EventPtr& e : got) out.push_back(e->event);
+  return st;
 }
 
 Subscription::State Subscription::state() const {
@@ -55,21 +65,17 @@ size_t Subscription::queued() const {
   return queue_.size();
 }
 
-bool Subscription::push(const std::vector<Event>& events) {
-  {
-    std::lock_guard lock(mutex_);
-    if (state_ != State::open) return true;
-    if (queue_.size() + events.size() > max_queue_) {
-      state_ = State::dropped;
-      reason_ = "dropped: the client did not keep up (" + std::to_string(max_queue_) + " events waiting for it)";
-      queue_.clear();
-    } else {
-      queue_.insert(queue_.end(), events.begin(), events.end());
-    }
+bool Subscription::push(const std::vector<EventPtr>& events) {
+  std::lock_guard lock(mutex_);
+  if (state_ != State::open) return true;
+  if (queue_.size() + events.size() > max_queue_) {
+    state_ = State::dropped;
+    reason_ = "dropped: the client did not keep up (" + std::to_string(max_queue_) + " events waiting for it)";
+    queue_.clear();
+    return false;
   }
-  // One wake-up per batch, outside the lock (the consumer does not wake into a held mutex).
-  cv_.notify_all();
-  return state() != State::dropped;
+  queue_.insert(queue_.end(), events.begin(), events.end());
+  return true;
 }
 
 void Subscription::end(State s, std::string reason) {
@@ -82,8 +88,10 @@ void Subscription::end(State s, std::string reason) {
 
 std::shared_ptr<Subscription> EventBus::subscribe(const std::vector<Event>& initial) {
   auto s = std::shared_ptr<Subscription>(new Subscription(std::max<size_t>(cfg_.max_queue, initial.size() + 1)));
+  std::vector<EventPtr> first;
+  for (const Event& e : initial) first.push_back(std::make_shared<const PublishedEvent>(e));
   std::lock_guard lock(mutex_);
-  if (!initial.empty()) s->push(initial);
+  if (!first.empty()) s->push(first);
   subs_.push_back(s);
   return s;
 }
@@ -96,20 +104,32 @@ void EventBus::unsubscribe(const std::shared_ptr<Subscription>& s) {
 
 void EventBus::publish(std::vector<Event> events) {
   if (events.empty()) return;
-  const std::int64_t now = unix_now_ns();
-  std::lock_guard lock(mutex_);
-  for (Event& e : events) {
-    e.sequence = ++sequence_;
-    e.publish_unix_ns = now;
-  }
-  // Subscribers that are dropped here leave the list; their consumer still holds them and sees why.
-  std::erase_if(subs_, [&](const std::shared_ptr<Subscription>& s) {
-    if (!s->push(events)) {
-      ++dropped_;
-      return true;
+  std::vector<EventPtr> shared;
+  shared.reserve(events.size());
+  std::vector<std::shared_ptr<Subscription>> wake;
+  {
+    std::lock_guard lock(mutex_);
+    const std::int64_t now = unix_now_ns();
+    for (Event& e : events) {
+      e.sequence = ++sequence_;
+      e.publish_unix_ns = now;
+      shared.push_back(std::make_shared<const PublishedEvent>(std::move(e)));
     }
-    return s->state() != Subscription::State::open;
-  });
+    // Subscribers that are dropped here leave the list; their consumer still holds them and sees why.
+    wake.reserve(subs_.size());
+    std::erase_if(subs_, [&](const std::shared_ptr<Subscription>& s) {
+      const bool ok = s->push(shared);
+      wake.push_back(s);  // a dropped one is woken too (its consumer ends the stream)
+      if (!ok) {
+        ++dropped_;
+        return true;
+      }
+      return s->state() != Subscription::State::open;
+    });
+  }
+  // Every queue is filled before the first consumer wakes (a woken consumer taking this core does
+  // not hold up the others' events), and outside every lock.
+  for (const auto& s : wake) s->notify();
 }
 
 void EventBus::close_all(const std::string& reason) {

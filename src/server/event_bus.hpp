@@ -1,5 +1,5 @@
 #pragma once
-// The event bus: one publisher (the frame thread), many subscribers (one per streaming client),
+// The event bus: publishers (the frame thread; the background thread's layout events), many subscribers (one per streaming client),
 // each with its own bounded queue. publish() never blocks on a subscriber: a subscriber whose
 // queue is full is dropped (it gets the reason and no more events) instead of slowing the
 // publisher or the others. Every subscriber sees the events in publish order, numbered by one
@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -22,6 +23,26 @@ struct EventBusConfig {
   size_t max_queue = 1024;  // events a subscriber may have waiting before it is dropped
 };
 
+// A published event as every subscriber's queue holds it: one shared, immutable copy (a
+// subscriber's queue holds pointers, never copies), with a slot for its wire form that the first
+// sender makes and the others reuse (grpc_server.cpp serialises each event to protobuf once).
+class PublishedEvent {
+ public:
+  explicit PublishedEvent(Event e) : event(std::move(e)) {}
+  const Event event;
+  // The wire form: `make(event)` runs once (the first caller; concurrent callers wait for it).
+  template <typename T, typename F>
+  std::shared_ptr<const T> wire(F&& make) const {
+    std::call_once(once_, [&] { wire_ = std::shared_ptr<const T>(make(event)); });
+    return std::static_pointer_cast<const T>(wire_);
+  }
+
+ private:
+  mutable std::once_flag once_;
+  mutable std::shared_ptr<const void> wire_;
+};
+using EventPtr = std::shared_ptr<const PublishedEvent>;
+
 // One subscriber's queue. Held by the bus and by the consumer (shared_ptr): either may go first.
 class Subscription {
  public:
@@ -29,7 +50,8 @@ class Subscription {
 
   // Waits up to `timeout` for events and moves all waiting ones to the end of `out`. Returns
   // the state: events already queued are delivered before dropped/closed is returned.
-  State wait(std::vector<Event>& out, std::chrono::milliseconds timeout);
+  State wait(std::vector<EventPtr>& out, std::chrono::milliseconds timeout);
+  State wait(std::vector<Event>& out, std::chrono::milliseconds timeout);  // copies of the events
   State state() const;
   std::string reason() const;  // why dropped or closed
   size_t queued() const;
@@ -37,14 +59,16 @@ class Subscription {
  private:
   friend class EventBus;
   explicit Subscription(size_t max_queue) : max_queue_(max_queue) {}
-  // Queues the events with one wake-up of the consumer; false: the queue was full, now dropped.
-  bool push(const std::vector<Event>& events);
+  // Queues the events (no wake-up: the bus notifies after queueing for every subscriber); false:
+  // the queue was full, now dropped.
+  bool push(const std::vector<EventPtr>& events);
+  void notify() { cv_.notify_all(); }
   void end(State s, std::string reason);
 
   const size_t max_queue_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
-  std::deque<Event> queue_;
+  std::deque<EventPtr> queue_;
   State state_ = State::open;
   std::string reason_;
 };
@@ -57,7 +81,9 @@ class EventBus {
   // comes first.
   std::shared_ptr<Subscription> subscribe(const std::vector<Event>& initial = {});
   void unsubscribe(const std::shared_ptr<Subscription>& s);
-  // Numbers the events, stamps publish_unix_ns and queues them for every subscriber.
+  // Numbers the events, stamps publish_unix_ns and queues them for every subscriber (one shared
+  // copy of each), then wakes the subscribers. Any thread may publish (the frame thread its
+  // events, the background thread layout events); the sequence orders them.
   void publish(std::vector<Event> events);
   // Ends every subscription (closed, with the reason): server shutdown.
   void close_all(const std::string& reason);

@@ -1,6 +1,8 @@
 #include "server/grpc_server.hpp"
 
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/impl/rpc_service_method.h>
+#include <grpcpp/support/method_handler.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -131,19 +133,32 @@ struct StreamWatch {
   std::list<Entry> entries;
 };
 
-class EventsService final : public v1::Events::Service {
+// Events.Subscribe, registered by hand with grpc::ByteBuffer as its response type (the handler
+// the generated Events::Service registers, with the raw type, as generated raw methods do): each
+// event is serialised to protobuf once (PublishedEvent::wire, by the first stream that sends it)
+// and the same bytes are written to every subscriber. The wire format is flowput.v1.Event's.
+class EventsService final : public grpc::Service {
  public:
-  EventsService(Runtime& rt, std::string token, StreamWatch& watch) : rt_(rt), token_(std::move(token)), watch_(watch) {}
-  Status Subscribe(ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<v1::Event>* writer) override {
+  EventsService(Runtime& rt, std::string token, StreamWatch& watch) : rt_(rt), token_(std::move(token)), watch_(watch) {
+    AddMethod(new grpc::internal::RpcServiceMethod(
+        "/flowput.v1.Events/Subscribe", grpc::internal::RpcMethod::SERVER_STREAMING,
+        new grpc::internal::ServerStreamingHandler<EventsService, v1::SubscribeRequest, grpc::ByteBuffer>(
+            [](EventsService* s, ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<grpc::ByteBuffer>* w) {
+              return s->Subscribe(ctx, req, w);
+            },
+            this)));
+  }
+  Status Subscribe(ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<grpc::ByteBuffer>* writer) {
     return guarded(token_, ctx, [&]() -> Status {
-      if (!req->objects() && !req->touches()) return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches or both");
+      if (!req->objects() && !req->touches() && !req->layout())
+        return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches, layout or several");
       const auto sub = rt_.subscribe(req->initial_state());
       std::list<StreamWatch::Entry>::iterator entry;
       {
         std::lock_guard lock(watch_.mutex);
         entry = watch_.entries.insert(watch_.entries.end(), {ctx, sub, std::nullopt});
       }
-      const Status st = stream(ctx, *sub, writer, req->objects(), req->touches());
+      const Status st = stream(ctx, *sub, writer, *req);
       rt_.unsubscribe(sub);
       std::lock_guard lock(watch_.mutex);
       watch_.entries.erase(entry);
@@ -152,20 +167,29 @@ class EventsService final : public v1::Events::Service {
   }
 
  private:
-  // The events of the kinds asked for (the bus carries all; a subscriber's queue holds them all).
-  Status stream(ServerContext* ctx, Subscription& sub, grpc::ServerWriter<v1::Event>* writer, bool objects, bool touches) {
-    std::vector<Event> batch;
+  static std::shared_ptr<const std::string> serialise(const Event& e) {
     v1::Event msg;
+    to_proto(e, msg);
+    auto bytes = std::make_shared<std::string>();
+    msg.SerializeToString(bytes.get());
+    return bytes;
+  }
+  // The events of the kinds asked for (the bus carries all; a subscriber's queue holds them all).
+  Status stream(ServerContext* ctx, Subscription& sub, grpc::ServerWriter<grpc::ByteBuffer>* writer, const v1::SubscribeRequest& req) {
+    std::vector<EventPtr> batch;
     while (true) {
       if (ctx->IsCancelled()) return Status(StatusCode::CANCELLED, "the client went away");
       batch.clear();
       const Subscription::State st = sub.wait(batch, std::chrono::milliseconds(100));
-      for (const Event& e : batch) {
-        if (!(is_touch(e.kind) ? touches : objects)) continue;
-        to_proto(e, msg);
+      for (const EventPtr& p : batch) {
+        const EventKind k = p->event.kind;
+        if (!(is_touch(k) ? req.touches() : is_layout(k) ? req.layout() : req.objects())) continue;
+        const auto bytes = p->wire<std::string>(serialise);
+        grpc::Slice slice(*bytes);
+        const grpc::ByteBuffer buffer(&slice, 1);
         // (WriteOptions::set_buffer_hint for all but the last of a batch left the batch unsent
         // in gRPC 1.51 here; one Write per event it is.)
-        if (!writer->Write(msg)) return Status(StatusCode::CANCELLED, "the client went away");
+        if (!writer->Write(buffer)) return Status(StatusCode::CANCELLED, "the client went away");
       }
       if (st == Subscription::State::dropped) return Status(StatusCode::RESOURCE_EXHAUSTED, sub.reason());
       if (st == Subscription::State::closed) return Status(StatusCode::UNAVAILABLE, sub.reason());

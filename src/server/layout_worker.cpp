@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 #include "core/error.hpp"
 
@@ -59,24 +60,27 @@ std::shared_ptr<const FrameSnapshot> LayoutWorker::latest() const {
   return latest_;
 }
 
-void LayoutWorker::offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
-                         const std::vector<ObjectInfo>& objects, const std::vector<Eigen::Vector3f>& body_points) {
+void LayoutWorker::offer(sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s, std::vector<ObjectInfo> objects,
+                         std::vector<Eigen::Vector3f> body_points) {
   if (!want_.exchange(false)) return;
   auto s = std::make_shared<FrameSnapshot>();
   s->frame = frame;
   s->time_s = time_s;
   s->camera = f.camera;
   s->T_table_camera = T_table_camera;
-  s->depth = f.depth;
-  s->color = f.color;
-  s->ir = f.ir;
-  s->objects = objects;
-  s->body_points = body_points;
+  // exchange, not move: a moved-from image keeps its width and height without pixels, and a
+  // source refilling `f` would take it for allocated.
+  s->depth = std::exchange(f.depth, {});
+  s->color = std::exchange(f.color, {});
+  s->ir = std::exchange(f.ir, {});
+  s->objects = std::move(objects);
+  s->body_points = std::move(body_points);
   {
     std::lock_guard lock(mutex_);
-    snapshot_ = std::move(s);
+    snapshot_.swap(s);
   }
   cv_.notify_all();
+  // `s` (a snapshot the worker never took, if any) is freed here, outside the lock.
 }
 
 bool LayoutWorker::wait_for_updates(std::uint64_t n, double timeout_s) const {
@@ -283,6 +287,7 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     le.w_P = static_cast<float>(e.w_projectability);
     le.w_pos = static_cast<float>(e.w_distance);
     le.w_angle = static_cast<float>(e.w_facing);
+    le.w_stability = static_cast<float>(e.w_stability);
     le.priority = e.priority;
     le.pinned = e.pinned || scene_.touched_within(e.id, cfg_.hold_touched_s);
     les.push_back(le);
@@ -342,6 +347,52 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   rep.seconds_since_update = 0;
   last_placements_ = out;
   scene_.publish(std::move(out), updates_, rep.layout_status, pm.P.clone(), std::move(clips), rep);
+  layout_events(s, last_placements_);
+}
+
+void LayoutWorker::layout_events(const FrameSnapshot& s, const std::vector<Placement>& placements) {
+  if (!listener_) return;
+  constexpr float kMove = 0.001f, kTurn = 0.0087f, kScale = 0.005f;  // metres, radians (0.5°), share
+  std::vector<Event> events;
+  const std::int64_t now = unix_now_ns();
+  auto event = [&](const ElementLayoutInfo& l) {
+    Event e;
+    e.kind = EventKind::element_layout;
+    e.frame = s.frame;
+    e.time_s = s.time_s;
+    e.ready_unix_ns = now;
+    e.layout = l;
+    events.push_back(std::move(e));
+  };
+  std::map<std::string, ElementLayoutInfo> now_sent;
+  for (const Placement& p : placements) {
+    if (p.status == "pending") continue;
+    ElementLayoutInfo l;
+    l.element_id = p.id;
+    l.centre = p.centre;
+    l.angle = p.angle;
+    l.scale = p.scale;
+    l.visible = p.visible;
+    l.status = p.status;
+    l.reason = p.reason;
+    l.layout_update = p.layout_update;
+    const auto last = sent_.find(p.id);
+    const bool changed = last == sent_.end() || last->second.visible != l.visible || last->second.status != l.status ||
+                         (l.visible && ((last->second.centre - l.centre).norm() > kMove || std::abs(last->second.angle - l.angle) > kTurn ||
+                                        std::abs(last->second.scale - l.scale) > kScale));
+    if (changed) event(l);
+    now_sent[p.id] = changed || last == sent_.end() ? l : last->second;
+  }
+  for (const auto& [id, l] : sent_)
+    if (!now_sent.count(id)) {
+      ElementLayoutInfo gone;
+      gone.element_id = id;
+      gone.status = "removed";
+      gone.layout_update = updates_;
+      event(gone);
+    }
+  sent_ = std::move(now_sent);
+  if (!events.empty()) listener_(std::move(events));
 }
 
 }  // namespace flowput::server

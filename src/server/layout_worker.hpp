@@ -2,10 +2,10 @@
 // The background thread of the running system (§8.1: "not on the frame path"): keeps the table
 // map, the projectability map and the element layout current from the latest frame.
 //
-// Hand-over: the frame thread calls offer() after it published its events. offer() copies the
-// frame's images only when the worker asked for a new frame (after it finished an update and
-// its period passed) and then swaps a pointer under a mutex that the worker holds only for that
-// swap — the frame thread never waits for an update.
+// Hand-over: the frame thread calls offer() after it published its events, and only when
+// wants_frame() (the worker finished an update and its period passed): offer() moves the frame's
+// images into a snapshot (no copy) and swaps a shared_ptr under a mutex that the worker holds
+// only for that swap — the frame thread never waits for an update.
 //
 // One update, on the latest snapshot:
 //   1. table map from colour / IR / depth (surface::TableMapper; a source without colour gets a
@@ -22,11 +22,15 @@
 //   5. layout::Layout with its history (hysteresis, smoothing); max_distance checked after it;
 //   6. the maximum-space layer of every object with a context layer (its clip contour);
 //   7. placements, P, clips and timings published to the SceneState (GetLayout, GetMap, status).
+//   8. ElementLayout events for the elements whose place, visibility or status changed since the
+//      last one sent for them (beyond 1 mm, 0.5°, 0.5 % scale), and "removed" for removed ones,
+//      through the layout listener (the Runtime puts them on the event bus).
 // A change of the elements wakes the worker at once (no waiting for the next period).
 //
 // Thread safety: offer() from the frame thread, add_model() from any; the rest is the worker's.
 #include <atomic>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -87,10 +91,16 @@ class LayoutWorker {
   void add_model(int model_id, const TriangleMesh& mesh);
   std::shared_ptr<const TriangleMesh> mesh(int model_id) const;
 
-  // Frame thread: a new frame and the objects tracked in it. Cheap when the worker does not want
-  // one (a flag); otherwise one copy of the images. Never blocks on an update.
-  void offer(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s,
-             const std::vector<ObjectInfo>& objects, const std::vector<Eigen::Vector3f>& body_points = {});
+  // Frame thread: whether the worker wants a frame now (a flag).
+  bool wants_frame() const { return want_.load(); }
+  // Frame thread: a new frame and the objects tracked in it. Nothing when the worker does not want
+  // one; otherwise the frame's images move into the snapshot (`f`'s are left empty). Never blocks
+  // on an update.
+  void offer(sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s, std::vector<ObjectInfo> objects,
+             std::vector<Eigen::Vector3f> body_points = {});
+  // Called on the worker thread after each published layout with its ElementLayout events (when
+  // there are any). Set before start().
+  void set_layout_listener(std::function<void(std::vector<Event>)> listener) { listener_ = std::move(listener); }
   // The latest snapshot's objects and time (for the renderer).
   std::shared_ptr<const FrameSnapshot> latest() const;
   const LayoutWorkerConfig& config() const { return cfg_; }
@@ -100,6 +110,7 @@ class LayoutWorker {
  private:
   void loop();
   void update(const FrameSnapshot& s);
+  void layout_events(const FrameSnapshot& s, const std::vector<Placement>& placements);
   cv::Mat1b footprints(const std::vector<ObjectInfo>& objects, std::map<int, std::vector<Eigen::Vector2f>>* hulls) const;
 
   SceneState& scene_;
@@ -127,6 +138,8 @@ class LayoutWorker {
   std::uint64_t updates_ = 0;
   std::uint64_t seen_elements_version_ = 0;
   ColorImage grey_;
+  std::function<void(std::vector<Event>)> listener_;
+  std::map<std::string, ElementLayoutInfo> sent_;  // element id -> its last ElementLayout event
 };
 
 }  // namespace flowput::server

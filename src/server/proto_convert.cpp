@@ -239,6 +239,7 @@ void to_proto(const Event& e, v1::Event& out) {
   out.set_time_s(e.time_s);
   out.set_frame_arrival_unix_ns(e.frame_arrival_unix_ns);
   out.set_publish_unix_ns(e.publish_unix_ns);
+  out.set_ready_unix_ns(e.ready_unix_ns);
   switch (e.kind) {
     case EventKind::object_recognised: to_proto(e.object, *out.mutable_object_recognised()->mutable_object()); break;
     case EventKind::object_moved: to_proto(e.object, *out.mutable_object_moved()->mutable_object()); break;
@@ -247,6 +248,19 @@ void to_proto(const Event& e, v1::Event& out) {
       out.mutable_object_lost()->set_reason(e.reason);
       break;
     case EventKind::touch: to_proto(e.touch, *out.mutable_touch()); break;
+    case EventKind::element_layout: {
+      v1::ElementLayout& l = *out.mutable_element_layout();
+      l.set_element_id(e.layout.element_id);
+      l.mutable_centre_table()->set_x(e.layout.centre.x());
+      l.mutable_centre_table()->set_y(e.layout.centre.y());
+      l.set_angle(e.layout.angle);
+      l.set_scale(e.layout.scale);
+      l.set_visible(e.layout.visible);
+      l.set_status(e.layout.status);
+      l.set_reason(e.layout.reason);
+      l.set_layout_update(e.layout.layout_update);
+      break;
+    }
   }
 }
 
@@ -257,6 +271,7 @@ Event from_proto(const v1::Event& e) {
   out.time_s = e.time_s();
   out.frame_arrival_unix_ns = e.frame_arrival_unix_ns();
   out.publish_unix_ns = e.publish_unix_ns();
+  out.ready_unix_ns = e.ready_unix_ns();
   if (e.has_object_recognised()) {
     out.kind = EventKind::object_recognised;
     out.object = from_proto(e.object_recognised().object());
@@ -270,6 +285,17 @@ Event from_proto(const v1::Event& e) {
   } else if (e.has_touch()) {
     out.kind = EventKind::touch;
     out.touch = from_proto(e.touch());
+  } else if (e.has_element_layout()) {
+    const v1::ElementLayout& l = e.element_layout();
+    out.kind = EventKind::element_layout;
+    out.layout.element_id = l.element_id();
+    out.layout.centre = Eigen::Vector2f(static_cast<float>(l.centre_table().x()), static_cast<float>(l.centre_table().y()));
+    out.layout.angle = static_cast<float>(l.angle());
+    out.layout.scale = static_cast<float>(l.scale());
+    out.layout.visible = l.visible();
+    out.layout.status = l.status();
+    out.layout.reason = l.reason();
+    out.layout.layout_update = l.layout_update();
   }
   return out;
 }

@@ -37,6 +37,9 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       touch_(cfg_.touch),
       slot_(std::make_unique<Slot>()) {
   for (LoadedModel& m : registry_.take_startup_models()) add_model(m);
+  // ElementLayout events straight from the background thread onto the bus (they need no
+  // agreement with the tracked objects of a subscriber's initial state).
+  worker_->set_layout_listener([this](std::vector<Event> events) { bus_.publish(std::move(events)); });
 }
 
 void Runtime::add_model(LoadedModel& m) {
@@ -186,24 +189,31 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   (void)arrival;
   if (!locate_table(f)) return;
   prepare_pipeline(f);
-  const Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns};
+  Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns, 0};
   const perception::FrameResult r = perception_->process(f.depth, stamp.time_s);
   TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
+  // The pipeline is done with the frame: from here on is the events step (above the pipeline).
   const auto events_start = Clock::now();
+  stamp.ready_unix_ns = unix_now_ns();
   scene_->annotate_touches(touches.touches);
   std::map<int, ObjectInfo> now_tracked;
   std::vector<Event> events = object_events(r, stamp, now_tracked);
   annotate_motion(now_tracked, stamp.time_s);
   append_touch_events(touches, stamp, events);
   ++frames_processed_;
+  const bool offer = worker_->wants_frame();
   std::vector<ObjectInfo> tracked_now;
-  for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
+  if (offer)
+    for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
   publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
-  // The background thread's frame: after the events are out (a copy only when it wants one).
-  std::vector<Eigen::Vector3f> body_points;
-  for (const perception::Cluster& b : r.bodies)
-    for (size_t i = 0; i < b.points_table.size(); i += 4) body_points.push_back(b.points_table[i]);
-  worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, tracked_now, body_points);
+  // The background thread's frame: after the events are out, and only when it wants one (then
+  // the frame's images move to it, no copy).
+  if (offer) {
+    std::vector<Eigen::Vector3f> body_points;
+    for (const perception::Cluster& b : r.bodies)
+      for (size_t i = 0; i < b.points_table.size(); i += 4) body_points.push_back(b.points_table[i]);
+    worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, std::move(tracked_now), std::move(body_points));
+  }
 }
 
 // Where the table is: from the source when it knows, else fitted once to the first frame.
@@ -264,6 +274,7 @@ std::vector<Event> Runtime::object_events(const perception::FrameResult& r, cons
     e.frame = stamp.frame;
     e.time_s = stamp.time_s;
     e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
+    e.ready_unix_ns = stamp.ready_unix_ns;
     e.kind = kind;
     e.object = o;
     if (kind == EventKind::object_lost) e.reason = "tracking lost it (its alignment was rejected " + std::to_string(cfg_.pipeline.tracker.frames_to_lose) + " frames in a row)";
@@ -301,6 +312,7 @@ void Runtime::append_touch_events(const TouchFrame& touches, const Stamp& stamp,
     e.frame = stamp.frame;
     e.time_s = stamp.time_s;
     e.frame_arrival_unix_ns = stamp.arrival_unix_ns;
+    e.ready_unix_ns = stamp.ready_unix_ns;
     e.kind = EventKind::touch;
     e.touch = t;
     events.push_back(std::move(e));

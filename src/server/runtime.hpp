@@ -32,6 +32,7 @@
 #include "server/model_registry.hpp"
 #include "server/scene_state.hpp"
 #include "server/touch_stage.hpp"
+#include "server/tuio_config.hpp"
 
 namespace flowput::sensor {
 class SimSource;
@@ -50,6 +51,9 @@ struct ServerConfig {
   double retry_failed_s = 2.0;          // seconds between attempts to reopen a failed source
   LayoutWorkerConfig background;        // the background thread: table map, projectability, layout
   SceneLimits scene;                    // elements, images, content
+  // TUIO output (tuio_output.hpp) when set: the config file's `tuio` key; `serve --tuio` sets or
+  // overrides it. The Runtime itself does not use it (the serve command starts the output).
+  std::optional<TuioConfig> tuio;
 };
 
 struct Timings {
@@ -135,6 +139,7 @@ class Runtime {
     std::int64_t frame = 0;
     double time_s = 0;
     std::int64_t arrival_unix_ns = 0;
+    std::int64_t ready_unix_ns = 0;  // perception and touch done (Event::ready_unix_ns)
   };
   std::vector<Event> object_events(const perception::FrameResult& r, const Stamp& stamp, std::map<int, ObjectInfo>& now_tracked);
   static void append_touch_events(const TouchFrame& touches, const Stamp& stamp, std::vector<Event>& events);

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <set>
+#include <vector>
 
 #include "core/error.hpp"
 
@@ -51,7 +52,7 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
   }
   ServerConfig c;
   if (root.IsNull()) return c;
-  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline", "touch"});
+  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline", "touch", "tuio"});
   r.get(root, "move_threshold", c.move_threshold, 0, 1, "");
   r.get(root, "move_threshold_angle", c.move_threshold_angle, 0, 3.15, "");
   r.get(root, "stall_after_s", c.stall_after_s, 0.01, 3600, "");
@@ -99,6 +100,31 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.up_sigmas must be >= touch.down_sigmas (hysteresis)");
     if (n.max_tip_area < n.min_tip_area)
       throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.max_tip_area must be >= touch.min_tip_area");
+  }
+  if (const YAML::Node t = root["tuio"]) {
+    r.keys(t, "tuio", {"target", "area", "keepalive_s", "source"});
+    TuioConfig tc;
+    const std::string at = r.where + ":" + std::to_string(t.Mark().line + 1);
+    try {
+      if (t["target"]) tc.target = t["target"].as<std::string>();
+      if (t["source"]) tc.source = t["source"].as<std::string>();
+    } catch (const YAML::Exception&) {
+      throw InputError(at, "tuio.target and tuio.source must be strings");
+    }
+    if (tc.target.empty()) throw InputError(at, "tuio.target must be HOST:PORT");
+    r.get(t, "keepalive_s", tc.keepalive_s, 0.01, 3600, "tuio.");
+    if (const YAML::Node a = t["area"]) {
+      std::vector<float> v;
+      try {
+        v = a.as<std::vector<float>>();
+      } catch (const YAML::Exception&) {
+        v.clear();
+      }
+      if (v.size() != 4) throw InputError(r.where + ":" + std::to_string(a.Mark().line + 1), "tuio.area must be [x0, y0, x1, y1] (metres)");
+      tc.x_min = v[0], tc.y_min = v[1], tc.x_max = v[2], tc.y_max = v[3];
+    }
+    check_tuio_area(tc, at + ": tuio.area");
+    c.tuio = tc;
   }
   return c;
 }

@@ -11,6 +11,9 @@
 //            max_models: 64, max_name_length: 64}
 //   pipeline: {claim_margin: 0.01, claim_share: 0.3, reacquire_radius: 0.10,
 //              forget_lost_after_s: 30, retry_rejected_after_s: 0.5}  # perception::PipelineConfig's own fields
+//   tuio: {target: "127.0.0.1:3333",               # TUIO 1.1 output on (serve --tuio overrides the target)
+//          area: [-0.8, -0.5, 0.8, 0.5],           # x0, y0, x1, y1: the table area (metres) TUIO's 0..1 covers
+//          keepalive_s: 1.0, source: flowput}
 #include <filesystem>
 
 #include "server/runtime.hpp"

@@ -34,7 +34,7 @@ TuioOutput::TuioOutput(Runtime& runtime, TuioConfig cfg) : rt_(runtime), cfg_(st
   if (port.empty() || port.size() > 5 || !std::all_of(port.begin(), port.end(), [](unsigned char c) { return std::isdigit(c); }) ||
       std::stoi(port) < 1 || std::stoi(port) > 65535)
     throw InputError(where, "the port must be a number 1..65535, got '" + port + "'");
-  if (!(cfg_.x_max > cfg_.x_min) || !(cfg_.y_max > cfg_.y_min)) throw InputError(where, "the TUIO area is empty (x_max <= x_min or y_max <= y_min)");
+  check_tuio_area(cfg_, where);
   address_ = lo_address_new(host.c_str(), port.c_str());
   if (!address_) throw InputError(where, "liblo cannot make a UDP address of it");
   sub_ = rt_.subscribe(true);
@@ -79,6 +79,8 @@ void TuioOutput::run() {
     }
     batch.clear();
     const Subscription::State st = sub_->wait(batch, std::chrono::milliseconds(50));
+    // Layout events are not TUIO's (and come from another thread, with their own frame numbers).
+    std::erase_if(batch, [](const Event& e) { return is_layout(e.kind); });
     // One frame's events at a time (the initial state has sequence 0 and counts as one frame).
     for (size_t i = 0; i < batch.size();) {
       size_t j = i + 1;

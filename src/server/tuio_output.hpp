@@ -14,8 +14,9 @@
 // repeats alive and set for all sessions with fseq -1 (TUIO's "nothing new"), so that clients
 // that missed a UDP packet catch up and none times out.
 //
-// Coordinates: x, y in 0..1 over the table area [x_min, x_max] × [y_min, y_max] (the table map's
-// extent, surface/table_grid.hpp), TUIO's y pointing down from the far edge (table y = y_max is
+// Coordinates: x, y in 0..1 over the table area [x_min, x_max] × [y_min, y_max] (TuioConfig: by
+// default the table map's extent, surface/table_grid.hpp; `--tuio HOST:PORT,x0,y0,x1,y1` or the
+// config file's tuio.area set another; points outside it fall outside 0..1), TUIO's y pointing down from the far edge (table y = y_max is
 // TUIO y = 0), as on a screen seen from the user's side. Angles: the object's yaw, clockwise in
 // TUIO's y-down frame (a = -yaw mod 2π). Velocities in those units per second (X, Y), rotation
 // in turns per second (A), accelerations the change of speed per second (m, r). Session ids:
@@ -33,16 +34,9 @@
 #include <Eigen/Core>
 
 #include "server/runtime.hpp"
+#include "server/tuio_config.hpp"
 
 namespace flowput::server {
-
-struct TuioConfig {
-  std::string target = "127.0.0.1:3333";  // host:port of the TUIO client (UDP); 3333 is TUIO's usual port
-  // The table area mapped onto TUIO's 0..1 (metres, table frame): the table map's default extent.
-  float x_min = -0.8f, x_max = 0.8f, y_min = -0.5f, y_max = 0.5f;
-  double keepalive_s = 1.0;               // seconds between keep-alive bundles when nothing changes
-  std::string source = "flowput";         // the TUIO 1.1 source message's name
-};
 
 struct TuioStats {
   std::uint64_t bundles = 0, send_errors = 0, resubscribed = 0;

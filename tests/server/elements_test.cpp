@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <thread>
 
 #include "flowput/v1/content.grpc.pb.h"
@@ -479,6 +480,32 @@ TEST(Elements, PythonClientPutsAnElement) {
   EXPECT_EQ(e->content->height, 120);
   fs::remove(out);
 }
+
+// The Python client hears the element's placement as an ElementLayout event (--layout), and it
+// is the placement GetLayout reports (3 decimals printed: within 0.5 mm).
+TEST(Elements, PythonClientGetsTheLayoutEvent) {
+  Served s;
+  const fs::path out = fs::temp_directory_path() / ("flowput_elements_pylayout_" + std::to_string(::getpid()) + ".out");
+  const std::string cmd = std::string(FLOWPUT_PYTHON3) + " " + FLOWPUT_PYTHON_DIR + "/client_example.py --address " + s.grpc->address() +
+                          " --element py.note --layout --events 0 > " + out.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(rc, 0) << text;
+  const auto at = text.find("element_layout py.note ");
+  ASSERT_NE(at, std::string::npos) << text;
+  float x = 0, y = 0;
+  ASSERT_EQ(std::sscanf(text.c_str() + text.find(" at x ", at), " at x %f y %f", &x, &y), 2) << text;
+  Placement p;
+  for (const Placement& q : s.client->get_layout().placements)
+    if (q.id == "py.note") p = q;
+  ASSERT_EQ(p.id, "py.note");
+  // The event came from the first update; later ones may have refined it within the 1 mm event
+  // threshold only (a larger move would be another event): 1 mm + 0.5 mm of printing.
+  EXPECT_NEAR(x, p.centre.x(), 0.0015f) << text;
+  EXPECT_NEAR(y, p.centre.y(), 0.0015f) << text;
+  fs::remove(out);
+}
 #endif
 
 // serve --render: the render thread draws the element where its placement is, through the
@@ -632,4 +659,96 @@ TEST(Elements, RegionColoursPaintTheirTriangles) {
   }
   EXPECT_GT(red_count, 10u);
   EXPECT_LT(red_count, colours.size() / 2) << "the roof, not the whole car";
+}
+
+namespace {
+template <typename F>
+bool eventually(F&& f, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (f()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return f();
+}
+
+// Reads a stream on its own thread until cancelled; the events it got so far on request.
+struct Collector {
+  std::unique_ptr<EventStream> stream;
+  std::mutex mutex;
+  std::vector<Event> events;
+  std::thread thread;
+  explicit Collector(std::unique_ptr<EventStream> s) : stream(std::move(s)) {
+    thread = std::thread([this] {
+      Event e;
+      while (stream->next(e)) {
+        std::lock_guard lock(mutex);
+        events.push_back(e);
+      }
+    });
+  }
+  ~Collector() {
+    stream->cancel();
+    thread.join();
+  }
+  std::vector<Event> layouts(const std::string& id) {
+    std::lock_guard lock(mutex);
+    std::vector<Event> out;
+    for (const Event& e : events)
+      if (e.kind == EventKind::element_layout && e.layout.element_id == id) out.push_back(e);
+    return out;
+  }
+};
+}  // namespace
+
+// ElementLayout events (SubscribeRequest.layout): the first placement, then the element's new
+// places while the car it is anchored to is carried 12 cm (the simulator's object pose), the
+// last one equal to what GetLayout says; "removed" at the end. A stream without the flag gets none.
+TEST(Elements, LayoutEventsFollowTheAnchorObject) {
+  Served s;
+  const int car = s.car();
+  ASSERT_GT(car, 0);
+  Collector with(s.client->subscribe(false, false, false, true)), without(s.client->subscribe(false, true, true, false));
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() >= 2; }, 10));
+  const Eigen::Vector3f on_car(0.06f, 0.0f, 0.03f);
+  s.client->put_element(element("photo", {car, on_car}));
+  const LayoutReport r0 = settled(*s.client, *s.rt);
+  ASSERT_TRUE(r0.placements.at(0).visible) << r0.placements[0].reason;
+  ASSERT_TRUE(eventually([&] { return !with.layouts("photo").empty(); }, 10));
+  // The first event: the element's placement as laid out (floats through proto doubles: exact).
+  const Event first = with.layouts("photo").front();
+  EXPECT_TRUE(first.layout.visible);
+  EXPECT_TRUE(first.layout.status == "placed" || first.layout.status == "shrunk") << first.layout.status;
+  EXPECT_GT(first.layout.layout_update, 0u);
+  EXPECT_GT(first.ready_unix_ns, 0);
+
+  for (int k = 1; k <= 8; ++k) {
+    s.client->set_object_pose("car", planar_pose(0.015f * static_cast<float>(k), 0.05f, 0, 0));
+    std::this_thread::sleep_for(100ms);
+  }
+  std::this_thread::sleep_for(500ms);
+  const LayoutReport r1 = settled(*s.client, *s.rt, 8);
+  const Placement& p1 = r1.placements.at(0);
+  ASSERT_TRUE(p1.visible) << p1.reason;
+  std::this_thread::sleep_for(200ms);  // the last update's events reach the client
+  const std::vector<Event> moved = with.layouts("photo");
+  ASSERT_GE(moved.size(), 2u) << "the element followed the car: new places were sent";
+  const ElementLayoutInfo& last = moved.back().layout;
+  // The last event sent is where GetLayout has it, within the events' 1 mm / 0.5° / 0.5 %
+  // thresholds (a smaller change than those is not sent).
+  EXPECT_LT((last.centre - p1.centre).norm(), 0.001f + 1e-5f);
+  EXPECT_LT(std::abs(last.angle - p1.angle), 0.0088f);
+  EXPECT_LT(std::abs(last.scale - p1.scale), 0.0051f);
+  // It moved with the car (12 cm): by more than half that.
+  EXPECT_GT((last.centre - first.layout.centre).norm(), 0.06f);
+  for (size_t k = 1; k < moved.size(); ++k) EXPECT_GT(moved[k].sequence, moved[k - 1].sequence) << "in order";
+
+  s.client->remove_element("photo");
+  ASSERT_TRUE(eventually([&] { return with.layouts("photo").back().layout.status == "removed"; }, 10));
+  EXPECT_FALSE(with.layouts("photo").back().layout.visible);
+  EXPECT_TRUE(without.layouts("photo").empty()) << "no layout events without the flag";
+  {
+    std::lock_guard lock(without.mutex);
+    EXPECT_FALSE(without.events.empty()) << "the car's events still came";
+  }
 }

@@ -59,3 +59,25 @@ TEST(EventBus, InitialStateComesFirstAndCloseEnds) {
   EXPECT_EQ(s->wait(got, std::chrono::milliseconds(0)), Subscription::State::closed);
   EXPECT_EQ(s->reason(), "bye");
 }
+
+// One shared copy of each event for every subscriber, and its wire form made once for all.
+TEST(EventBus, EventsAreSharedAndTheirWireFormMadeOnce) {
+  EventBus bus;
+  auto a = bus.subscribe(), b = bus.subscribe();
+  bus.publish(events(1));
+  std::vector<EventPtr> got_a, got_b;
+  a->wait(got_a, std::chrono::milliseconds(0));
+  b->wait(got_b, std::chrono::milliseconds(0));
+  ASSERT_EQ(got_a.size(), 1u);
+  ASSERT_EQ(got_b.size(), 1u);
+  EXPECT_EQ(got_a[0].get(), got_b[0].get()) << "not a copy per subscriber";
+  int made = 0;
+  auto make = [&](const Event& e) {
+    ++made;
+    return std::make_shared<const std::string>("seq " + std::to_string(e.sequence));
+  };
+  const auto wa = got_a[0]->wire<std::string>(make), wb = got_b[0]->wire<std::string>(make);
+  EXPECT_EQ(made, 1);
+  EXPECT_EQ(wa.get(), wb.get());
+  EXPECT_EQ(*wa, "seq 1");
+}

@@ -293,6 +293,34 @@ TEST(Tuio, LiveTouchAndObjectMatchTheSimulator) {
   EXPECT_EQ(tuio.stats().send_errors, 0u);
 }
 
+// `--tuio HOST:PORT,x0,y0,x1,y1`: a receiver sees the coordinates over that area, not the table map's.
+TEST(Tuio, TheAreaOfTheSpecScalesTheCoordinates) {
+  Runtime rt(sim_table("", false));
+  rt.start();
+  Receiver rx;
+  TuioConfig cfg = parse_tuio_spec("127.0.0.1:" + std::to_string(rx.port()) + ",-0.2,-0.1,0.3,0.4");
+  EXPECT_EQ(cfg.target, "127.0.0.1:" + std::to_string(rx.port()));
+  cfg.keepalive_s = 100;
+  TuioOutput tuio(rt, cfg);
+  // x 0.0 is 0.2 m into the 0.5 m wide area: 0.4; y 0.3 is 0.1 m below its far edge 0.4 of 0.5 m: 0.2.
+  rt.bus().publish({touch_event(1, 1.0, TouchPhase::down, 1, {0.0f, 0.3f, 0})});
+  // Outside the area: beyond 0..1 (x (0.5 + 0.2) / 0.5 = 1.4, y (0.4 + 0.35) / 0.5 = 1.5), not clamped.
+  rt.bus().publish({touch_event(2, 1.1, TouchPhase::move, 1, {0.5f, -0.35f, 0})});
+  ASSERT_TRUE(eventually([&] { return rx.bundles().size() >= 2; }, 10)) << rx.bundles().size() << " bundles";
+  tuio.stop();
+  rt.stop();
+  const std::vector<Bundle> b = rx.bundles();
+  ASSERT_EQ(sets(b[0]).size(), 1u);
+  ASSERT_EQ(sets(b[1]).size(), 1u);
+  const double eps = 1e-5;  // float arithmetic on values of order 1
+  EXPECT_NEAR(sets(b[0])[0]->args[1], 0.4, eps);
+  EXPECT_NEAR(sets(b[0])[0]->args[2], 0.2, eps);
+  EXPECT_NEAR(sets(b[1])[0]->args[1], 1.4, eps);
+  EXPECT_NEAR(sets(b[1])[0]->args[2], 1.5, eps);
+  EXPECT_NEAR(tuio.normalised({0.3f, -0.1f, 0}).x(), 1.0, eps);
+  EXPECT_NEAR(tuio.normalised({0.3f, -0.1f, 0}).y(), 1.0, eps);
+}
+
 TEST(Tuio, BadTargetsAreRefused) {
   Runtime rt(sim_table("", false));
   for (const std::string t : {"nohost", ":3333", "127.0.0.1:", "127.0.0.1:99999", "127.0.0.1:33a"}) {
