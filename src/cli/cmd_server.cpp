@@ -51,7 +51,7 @@ const char* kServeUsage =
     "  --tuio HOST:PORT[,x0,y0,x1,y1]  also send touches and objects as TUIO 1.1 (OSC over UDP),\n"
     "                      e.g. 127.0.0.1:3333; x0,y0,x1,y1: the table area (metres) that TUIO's 0..1\n"
     "                      covers (default the table map, -0.8,-0.5,0.8,0.5; or the config file's\n"
-    "                      tuio key). Default off (docs/API.md \"TUIO\")"
+    "                      tuio key). Default off (docs/API.md \"TUIO\")\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
