@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <optional>
+#include <utility>
 
 #include "core/depth_cloud.hpp"
 
@@ -49,7 +51,62 @@ void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const
     if (d <= tolerance) out.push_back(p);
   }
 }
+// Any body point inside the model's box (grown by `margin`) at T_table_object.
+bool body_in_box(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+                 const Pose& T_table_object, float margin) {
+  const Pose T_object_table = T_table_object.inverse();
+  const Eigen::Vector3f lo = model.bounds().min.array() - margin, hi = model.bounds().max.array() + margin;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!in_body[i]) continue;
+    const Eigen::Vector3f q = T_object_table * points[i];
+    if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) return true;
+  }
+  return false;
+}
+
+constexpr float kDegToRad = static_cast<float>(M_PI / 180);
+
+// How far a pose is off the table: the height of its origin (the model's bottom centre: models
+// rest on z = 0 in their own frame) and the angle between its z axis and the table's.
+std::pair<float, float> off_table(const Pose& T_table_object) {
+  const float tilt = std::acos(std::clamp(T_table_object.linear()(2, 2), -1.0f, 1.0f));
+  return {T_table_object.translation().z(), tilt};
+}
+
 }  // namespace
+
+// The 6-DoF alignment of a tracked object that a hand may have lifted: first on its whole box at
+// the prediction (the hand included: the coarse-to-fine cut-offs reach the lifted surface, the
+// last keeps most of the hand out), then again on the points the model explains at that pose
+// (PipelineConfig::body_exclude_distance) so that the fingers around it do not pull it. Accepted
+// when the result is confident and off the table by held_lift or held_tilt_deg.
+std::optional<TrackResult> Perception::lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
+                                                        const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+                                                        double time_s) const {
+  TrackerConfig six = cfg_.tracker;
+  six.planar = false;
+  TrackResult first = track(state, points, points, model, time_s, six);
+  if (!first.reason.empty()) return std::nullopt;
+  // Refine from the first result on the points the model explains there.
+  std::vector<Eigen::Vector3f> explained;
+  without_loose_body_points(points, in_body, model, first.icp.T_table_object, six.box_margin, cfg_.body_exclude_distance * 2, explained);
+  TrackState from = state;
+  from.T_table_object_raw = first.icp.T_table_object;
+  from.velocity = Eigen::Vector3f::Zero();
+  from.yaw_rate = 0;
+  from.time_s = time_s;
+  six.cutoffs = {six.cutoffs.empty() ? 0.01f : six.cutoffs.back()};
+  TrackResult refined = track(from, explained, points, model, time_s, six);
+  if (!refined.reason.empty()) return std::nullopt;
+  const auto [lift, tilt] = off_table(refined.icp.T_table_object);
+  if (lift < cfg_.held_lift && tilt < cfg_.held_tilt_deg * kDegToRad) return std::nullopt;
+  // The state continues the old track (velocity from the last accepted pose to this one).
+  refined.state = first.state;
+  refined.state.T_table_object_raw = refined.state.T_table_object = refined.icp.T_table_object;
+  refined.state.moving = true;
+  refined.state.confidence = refined.confidence.value;
+  return refined;
+}
 
 Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const Pose& T_table_camera, PipelineConfig cfg)
     : db_(db), rays_(pixel_rays(camera)), T_table_camera_(T_table_camera), cfg_(std::move(cfg)) {
@@ -115,11 +172,30 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
                                 icp_scene);
       icp_points = &icp_scene;
     }
-    const TrackResult r = track(t.state, *icp_points, pre.above_points_table, model, time_s, cfg_.tracker);
+    TrackerConfig tracker_cfg = cfg_.tracker;
+    tracker_cfg.planar = !t.held;
+    TrackResult r = track(t.state, *icp_points, pre.above_points_table, model, time_s, tracker_cfg);
+    if (!t.held && !in_body.empty() && body_in_box(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin) &&
+        (!r.reason.empty() || r.icp.inlier_rms > cfg_.held_refit_rms * cfg_.tracker.noise_rms)) {
+      // A hand at the object and a poor table-bound fit: has it been lifted? (PipelineConfig::held_lift)
+      if (std::optional<TrackResult> lifted = lifted_alignment(t.state, pre.above_points_table, in_body, model, time_s); lifted) {
+        r = std::move(*lifted);
+        t.held = true;
+      }
+    } else if (t.held && r.reason.empty() && off_table(r.state.T_table_object_raw).first < cfg_.rest_lift &&
+               off_table(r.state.T_table_object_raw).second < cfg_.rest_tilt_deg * kDegToRad) {
+      // Put down: back onto the table, upright, and tracked in 3 DoF again.
+      t.held = false;
+      const Pose& raw = r.state.T_table_object_raw;
+      const float yaw = std::atan2(raw.linear()(1, 0), raw.linear()(0, 0));
+      r.state.T_table_object_raw = r.state.T_table_object = planar_pose(raw.translation().x(), raw.translation().y(), 0, yaw);
+      r.state.velocity.z() = 0;
+    }
     TrackedObject o{t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), r.lost ? TrackStatus::lost : TrackStatus::tracked,
-                    r.state.T_table_object, r.confidence.value, r.state.moving, t.ambiguous};
+                    r.state.T_table_object, r.confidence.value, r.state.moving, t.ambiguous, t.held && !r.lost};
     out.objects.push_back(o);
     if (r.lost) {
+      t.held = false;
       lost_.push_back({t.id, t.model, r.state.T_table_object_raw, time_s});
     } else {
       t.state = r.state;

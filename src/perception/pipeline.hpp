@@ -5,6 +5,8 @@
 // Perception holds the tracks between frames and nothing else; each stage it calls is a pure
 // function (preprocess, track, recognize). Not thread-safe: one Perception per camera, fed in time
 // order. The ModelDatabase must outlive it.
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,17 @@ struct PipelineConfig {
   // noise at 1 m (Kinect v2: 1.3 mm), well inside a touching fingertip's 8 mm radius; measured
   // in touch_bench: 4 mm left a 3.7 mm pull on the block's sides, 2.5 mm leaves 2.1-2.6 mm.
   float body_exclude_distance = 0.0025f;
+  // Held objects (§9.3: the paper lost an object as soon as a hand lifted it). A tracked object
+  // with a body in its box whose table-bound (planar) alignment fails or fits badly is aligned
+  // again in 6 DoF on its whole box, hand included, then refined on the points the model explains
+  // (the rest is the hand). It counts as held, and is tracked in 6 DoF, once that pose is this far
+  // off the table: its bottom above it, or tilted. Below the `rest_*` bounds it is put down again:
+  // the pose snaps back onto the table and tracking returns to 3 DoF.
+  float held_lift = 0.006f;            // metres of the pose above the table (≈ 4 σ of Kinect v2 depth noise at 1 m)
+  float held_tilt_deg = 4.0f;          // degrees from upright
+  float rest_lift = 0.003f;            // metres
+  float rest_tilt_deg = 2.0f;          // degrees
+  float held_refit_rms = 1.5f;         // planar fit RMS above this many noise_rms: try 6 DoF (with a body in the box)
 };
 
 enum class TrackStatus { recognised, tracked, lost };
@@ -47,6 +60,7 @@ struct TrackedObject {
   float confidence = 0;       // 0..1 (tracker.hpp: Confidence)
   bool moving = false;
   bool ambiguous = false;     // recognised with rotationally symmetric alternatives
+  bool held = false;          // lifted off the table (by a hand): tracked in 6 DoF
 };
 
 struct StageTimings {
@@ -75,6 +89,7 @@ class Perception {
     int model;
     TrackState state;
     bool ambiguous;
+    bool held = false;
   };
   struct LostTrack {
     int id, model;
@@ -87,6 +102,8 @@ class Perception {
     double time_s;
   };
   bool claimed(const Cluster& c) const;
+  std::optional<TrackResult> lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
+                                              const std::vector<std::uint8_t>& in_body, const ObjectModel& model, double time_s) const;
   int reuse_lost_id(int model, const Pose& T_table_object, double time_s);
 
   const ModelDatabase& db_;

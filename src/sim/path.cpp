@@ -7,11 +7,21 @@
 namespace flowput::sim {
 
 Path::Path(std::vector<Eigen::Vector2f> waypoints, float speed, float start_time)
-    : points_(std::move(waypoints)), speed_(speed), start_time_(start_time) {
+    : Path(waypoints, std::vector<float>(waypoints.size(), 0.0f), std::vector<float>(waypoints.size(), 0.0f), speed, start_time) {}
+
+Path::Path(std::vector<Eigen::Vector2f> waypoints, std::vector<float> heights, std::vector<float> tilts, float speed, float start_time)
+    : points_(std::move(waypoints)), heights_(std::move(heights)), tilts_(std::move(tilts)), speed_(speed), start_time_(start_time) {
   if (points_.size() < 2) throw std::invalid_argument("a path needs at least 2 waypoints");
+  if (heights_.size() != points_.size() || tilts_.size() != points_.size())
+    throw std::invalid_argument("a path needs one height and one tilt per waypoint");
+  if (std::any_of(heights_.begin(), heights_.end(), [](float h) { return !(h >= 0); }))
+    throw std::invalid_argument("a path's heights must be >= 0 (metres above the table)");
   if (!(speed > 0)) throw std::invalid_argument("a path's speed must be positive (m/s)");
   cumulative_.push_back(0);
-  for (size_t i = 1; i < points_.size(); ++i) cumulative_.push_back(cumulative_.back() + (points_[i] - points_[i - 1]).norm());
+  for (size_t i = 1; i < points_.size(); ++i) {
+    const float dz = heights_[i] - heights_[i - 1];
+    cumulative_.push_back(cumulative_.back() + std::sqrt((points_[i] - points_[i - 1]).squaredNorm() + dz * dz));
+  }
   if (!(length() > 0)) throw std::invalid_argument("a path's waypoints must not all coincide");
 }
 
@@ -24,11 +34,22 @@ PathState Path::at(float t) const {
   const auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), d);
   size_t i = static_cast<size_t>(std::max<std::ptrdiff_t>(1, it - cumulative_.begin()));
   i = std::min(i, points_.size() - 1);
-  while (i + 1 < points_.size() && (points_[i] - points_[i - 1]).norm() == 0) ++i;
+  while (i + 1 < points_.size() && cumulative_[i] == cumulative_[i - 1]) ++i;
   const float seg = cumulative_[i] - cumulative_[i - 1];
   const float u = seg > 0 ? (d - cumulative_[i - 1]) / seg : 0;
   s.position = points_[i - 1] + u * (points_[i] - points_[i - 1]);
-  const Eigen::Vector2f dir = points_[i] - points_[i - 1];
+  s.height = heights_[i - 1] + u * (heights_[i] - heights_[i - 1]);
+  s.tilt = tilts_[i - 1] + u * (tilts_[i] - tilts_[i - 1]);
+  // Heading: this segment's direction across the table; a vertical one (a lift) takes the
+  // nearest segment's before it, else after it.
+  auto across = [&](size_t j) { return (points_[j] - points_[j - 1]).norm() > 0; };
+  size_t j = i;
+  while (j > 1 && !across(j)) --j;
+  if (!across(j)) {
+    j = i;
+    while (j + 1 < points_.size() && !across(j)) ++j;
+  }
+  const Eigen::Vector2f dir = points_[j] - points_[j - 1];
   s.heading = std::atan2(dir.y(), dir.x());
   return s;
 }

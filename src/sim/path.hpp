@@ -11,6 +11,8 @@ namespace flowput::sim {
 
 struct PathState {
   Eigen::Vector2f position;  // table frame, metres
+  float height = 0;          // metres above the table (a lifted, carried object); 0 on the table
+  float tilt = 0;            // radians about the object's own x axis (after the heading)
   float heading = 0;         // radians, direction of travel (atan2 of the tangent)
   float distance = 0;        // metres walked since the start
   bool moving = false;       // false before the start and after the end
@@ -21,6 +23,11 @@ class Path {
   Path() = default;
   // Throws std::invalid_argument for fewer than 2 waypoints or speed <= 0.
   Path(std::vector<Eigen::Vector2f> waypoints, float speed, float start_time = 0);
+  // A path that leaves the table: a height (metres) and a tilt (radians) per waypoint, both
+  // interpolated like the position. The speed is along the 3D path (a vertical lift takes time);
+  // the heading of a vertical segment is that of the nearest segment that moves across the table.
+  // Throws std::invalid_argument when the sizes differ from the waypoints' or a height is < 0.
+  Path(std::vector<Eigen::Vector2f> waypoints, std::vector<float> heights, std::vector<float> tilts, float speed, float start_time = 0);
 
   float length() const { return cumulative_.empty() ? 0 : cumulative_.back(); }
   float speed() const { return speed_; }
@@ -34,6 +41,7 @@ class Path {
 
  private:
   std::vector<Eigen::Vector2f> points_;
+  std::vector<float> heights_, tilts_;  // per waypoint (all 0 for a path on the table)
   std::vector<float> cumulative_;
   float speed_ = 0.1f;
   float start_time_ = 0;

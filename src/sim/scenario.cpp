@@ -170,7 +170,8 @@ void parse_table(MapReader& r, TableSpec& t) {
         // A moving item: waypoints, speed and start as an object's path (no preset, no yaw).
         MapReader pr(ir.child("path"), ir.where(), ir.key_path("path"));
         const PathSpec ps = parse_path(pr);
-        require(ps.preset.empty() && ps.yaw_offset_deg == 0, ir, ir.key_path("path") + ": an item's path takes waypoints, speed and start only");
+        require(ps.preset.empty() && ps.yaw_offset_deg == 0 && ps.heights.empty(), ir,
+                ir.key_path("path") + ": an item's path takes [x, y] waypoints, speed and start only");
         item.path = ps.waypoints;
         item.path_speed = ps.speed;
         item.path_start = ps.start;
@@ -188,7 +189,30 @@ PathSpec parse_path(MapReader& r) {
   if (r.has("waypoints")) {
     const YAML::Node w = r.child("waypoints");
     require(w.IsSequence(), r, r.key_path("waypoints") + ": expected a list of [x, y]");
-    for (size_t i = 0; i < w.size(); ++i) p.waypoints.push_back(r.parse_vec<2>(w[i], r.key_path("waypoints")));
+    bool lifted = false;
+    for (size_t i = 0; i < w.size(); ++i) {
+      const std::string what = r.key_path("waypoints[" + std::to_string(i) + "]");
+      const size_t n = w[i].IsSequence() ? w[i].size() : 0;
+      if (n == 3 || n == 4) {
+        // [x, y, height] or [x, y, height, tilt_deg]: a path that leaves the table.
+        Eigen::Vector4f v = Eigen::Vector4f::Zero();
+        if (n == 3)
+          v.head<3>() = r.parse_vec<3>(w[i], what);
+        else
+          v = r.parse_vec<4>(w[i], what);
+        p.waypoints.emplace_back(v.x(), v.y());
+        p.heights.push_back(v.z());
+        p.tilts_deg.push_back(n == 4 ? v.w() : 0.0f);
+        require(v.z() >= 0 && v.z() < 1, r, what + ": height 0 to 1 m above the table");
+        require(std::abs(p.tilts_deg.back()) <= 90, r, what + ": tilt -90 to 90 degrees");
+        lifted = true;
+      } else {
+        p.waypoints.push_back(r.parse_vec<2>(w[i], what));
+        p.heights.push_back(0);
+        p.tilts_deg.push_back(0);
+      }
+    }
+    if (!lifted) p.heights.clear(), p.tilts_deg.clear();
   }
   require(p.preset.empty() || p.preset == "paper_215cm", r, r.key_path("preset") + ": the only preset is 'paper_215cm'");
   require(!p.preset.empty() || p.waypoints.size() >= 2, r, r.where() + ": a path needs a preset or at least 2 waypoints");
@@ -414,6 +438,9 @@ Scenario parse_scenario(const std::string& text, const std::string& where, const
     h.get("offset", spec.offset);
     h.get("carry", spec.carry);
     require(spec.carry.empty() || has_object(spec.carry), h, h.key_path("carry") + ": no object named '" + spec.carry + "'");
+    h.get("carry_start", spec.carry_start);
+    h.get("carry_end", spec.carry_end);
+    require(spec.carry_start < spec.carry_end, h, h.key_path("carry_end") + ": must come after carry_start (seconds)");
     if (h.has("touches")) {
       const YAML::Node ts = h.child("touches");
       require(ts.IsSequence(), h, h.key_path("touches") + ": expected a list");

@@ -34,6 +34,10 @@ struct ProjectorSpec {
 
 struct PathSpec {
   std::vector<Eigen::Vector2f> waypoints;  // table frame; or the preset below
+  // Per waypoint (objects only, e.g. carried by a hand): metres above the table and a tilt in
+  // degrees about the object's own x axis, written [x, y, height] or [x, y, height, tilt_deg].
+  // Empty: the path stays on the table.
+  std::vector<float> heights, tilts_deg;
   std::string preset;                      // "paper_215cm": §8.2's test path
   float speed = 0.10f;                     // m/s
   float start = 0.0f;                      // seconds
@@ -76,7 +80,9 @@ struct HandSpec {
   std::string side = "south";       // table edge the arm comes from: south (the user), north, east, west
   float offset = 0.0f;              // metres along that edge from the touch (right-handed users: +)
   std::vector<TouchSpec> touches;
-  std::string carry;                // an object's name: the hand holds it for the whole run
+  std::string carry;                // an object's name: the hand holds it...
+  float carry_start = -1e9f;        // ...from this time (seconds; default: the whole run)...
+  float carry_end = 1e9f;           // ...until this one; the hand is out of view before and after
 };
 
 struct OccluderSpec {

@@ -192,7 +192,13 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
     models_.push_back(std::move(m));
     if (o.path) {
       std::vector<Eigen::Vector2f> wp = o.path->preset == "paper_215cm" ? paper_test_path() : o.path->waypoints;
-      impl_->paths.emplace_back(wp, o.path->speed, o.path->start);
+      if (o.path->heights.empty()) {
+        impl_->paths.emplace_back(wp, o.path->speed, o.path->start);
+      } else {
+        std::vector<float> tilts;
+        for (const float deg : o.path->tilts_deg) tilts.push_back(deg * kDeg);
+        impl_->paths.emplace_back(wp, o.path->heights, tilts, o.path->speed, o.path->start);
+      }
     } else {
       impl_->paths.emplace_back();
     }
@@ -345,7 +351,9 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
       st.object_moving.push_back(false);
     } else {
       const PathState ps = path.at(t);
-      st.T_table_object.push_back(planar_pose(ps.position.x(), ps.position.y(), 0, ps.heading + o.path->yaw_offset_deg * kDeg));
+      Pose T = planar_pose(ps.position.x(), ps.position.y(), ps.height, ps.heading + o.path->yaw_offset_deg * kDeg);
+      if (ps.tilt != 0) T.rotate(Eigen::AngleAxisf(ps.tilt, Eigen::Vector3f::UnitX()));
+      st.T_table_object.push_back(T);
       st.object_moving.push_back(ps.moving);
     }
     if (const auto it = overrides.T_table_object.find(k); it != overrides.T_table_object.end()) {
@@ -370,6 +378,10 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
       continue;
     }
     std::optional<HandPose> pose;
+    if (!h.carry.empty() && (t < h.carry_start || t >= h.carry_end)) {  // not holding it yet, or no more: out of view
+      st.hands.emplace_back();
+      continue;
+    }
     if (!h.carry.empty()) {
       size_t k = 0;
       while (scenario_.objects[k].name != h.carry) ++k;

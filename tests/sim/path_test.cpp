@@ -51,5 +51,25 @@ TEST(Path, ArcPointsLieOnTheCircle) {
   for (const auto& q : pts) EXPECT_NEAR((q - Eigen::Vector2f(1, 2)).norm(), 0.3f, 1e-6);
 }
 
+TEST(Path, LiftsAndTiltsAlongA3dPath) {
+  // Up 0.3 m on the spot, 0.4 m along +y at that height, down again: 1 m of path at 0.1 m/s.
+  const Path p({{0, 0}, {0, 0}, {0, 0.4f}, {0, 0.4f}}, {0, 0.3f, 0.3f, 0}, {0, 0.2f, 0.2f, 0}, 0.1f);
+  EXPECT_FLOAT_EQ(p.length(), 1.0f);  // the vertical legs count: a lift takes time
+  const PathState up = p.at(1.5f);    // halfway up
+  EXPECT_NEAR(up.height, 0.15f, 1e-6);
+  EXPECT_NEAR(up.tilt, 0.1f, 1e-6);
+  EXPECT_TRUE(up.position.isApprox(Eigen::Vector2f(0, 0)));
+  EXPECT_NEAR(up.heading, M_PI / 2, 1e-6);  // a vertical leg heads like the next leg across
+  const PathState across = p.at(5.0f);      // 0.2 m along the top leg
+  EXPECT_NEAR(across.position.y(), 0.2f, 1e-6);
+  EXPECT_NEAR(across.height, 0.3f, 1e-6);
+  const PathState down = p.at(8.5f);        // halfway down: heading of the leg before it
+  EXPECT_NEAR(down.height, 0.15f, 1e-6);
+  EXPECT_NEAR(down.heading, M_PI / 2, 1e-6);
+  EXPECT_NEAR(p.at(20.0f).height, 0.0f, 1e-6);
+  EXPECT_THROW(Path({{0, 0}, {1, 0}}, {0, -0.1f}, {0, 0}, 0.1f), std::invalid_argument);  // below the table
+  EXPECT_THROW(Path({{0, 0}, {1, 0}}, {0}, {0, 0}, 0.1f), std::invalid_argument);         // one height short
+}
+
 }  // namespace
 }  // namespace flowput::sim

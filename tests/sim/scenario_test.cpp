@@ -60,6 +60,10 @@ TEST(Scenario, WrongTypesAndRangesAreErrors) {
   expect_error("objects:\n  - {name: a, model: box_5x5x2}\n  - {name: a, model: box_5x5x2}\n", {"used twice"});
   expect_error("name: [unclosed\n", {"test.yaml", "YAML syntax error"});
   expect_error("", {"empty"});
+  // Lifted paths: [x, y, height(, tilt_deg)]; never below the table, never on a sliding document.
+  expect_error("objects:\n  - {name: a, model: box_5x5x2, path: {waypoints: [[0, 0, 0], [0, 0, -0.1]]}}\n", {"waypoints[1]", "height"});
+  expect_error("objects:\n  - {name: a, model: box_5x5x2, path: {waypoints: [[0, 0, 0, 0], [0, 0, 0.1, 120]]}}\n", {"waypoints[1]", "tilt"});
+  expect_error("objects:\n  - {name: a, model: box_5x5x2}\nhands:\n  - {carry: a, carry_start: 2, carry_end: 1}\n", {"carry_end"});
 }
 
 TEST(Scenario, OverridesChangeValuesBeforeReading) {

@@ -206,6 +206,40 @@ TEST(Simulator, CarriedObjectMovesWithTheHand) {
   EXPECT_LT((moved_object - moved_hand).norm(), 1e-4);
 }
 
+TEST(Simulator, ALiftedObjectIsRenderedInTheAirAndItsHandOnlyWhileHolding) {
+  // [x, y, height, tilt_deg] waypoints lift the box 10 cm and tilt it by 10°; the carrying hand is
+  // in view only in its carry window.
+  Scenario sc = scenario_of("frames: 40\nobjects:\n"
+                            "  - {name: a, model: box_10x6x3, path: {waypoints: [[0, 0, 0, 0], [0, 0, 0.1, 10]], speed: 0.1, start: 0}}\n"
+                            "hands:\n  - {name: h, side: west, carry: a, carry_start: 0.3, carry_end: 0.9}\n");
+  sc.camera.noise.enabled = false;
+  const Simulator sim(sc);
+  EXPECT_FALSE(sim.state_at(0.1).hands[0]);
+  EXPECT_TRUE(sim.state_at(0.5).hands[0]);
+  EXPECT_FALSE(sim.state_at(0.95).hands[0]);
+  const Pose T = sim.state_at(1.2).T_table_object[0];  // at the top
+  EXPECT_NEAR(T.translation().z(), 0.1f, 1e-5);
+  EXPECT_NEAR(std::acos(T.linear()(2, 2)), 10.0f * static_cast<float>(M_PI) / 180, 1e-4);
+  // What is rendered is the lifted, tilted box: every object pixel's depth is where a ray through
+  // the ground-truth pose hits the model (as GroundTruthPoseAgreesWithWhatIsRendered), and none is
+  // at the table's height.
+  const BopFrame f = sim.frame(36);
+  const Pose T_object_camera = f.gt[0].T_camera_object.inverse();
+  const Pose T_table_camera = f.T_camera_world.inverse();
+  int checked = 0;
+  for (int y = 0; y < f.depth.height; y += 3)
+    for (int x = 0; x < f.depth.width; x += 3) {
+      if (f.instances.at(x, y) != f.gt[0].instance_id) continue;
+      const Eigen::Vector3f ray = f.camera.pixel_ray(x, y).cast<float>();
+      const auto hit = ray_cast(sim.object_models()[0], T_object_camera.translation(), T_object_camera.linear() * ray);
+      ASSERT_TRUE(hit);
+      EXPECT_NEAR((f.gt[0].T_camera_object * hit->point).z(), f.depth.at(x, y), 1e-4);
+      EXPECT_GT((T_table_camera * f.camera.unproject(x, y, f.depth.at(x, y)).cast<float>()).z(), 0.095f);
+      ++checked;
+    }
+  EXPECT_GT(checked, 30);
+}
+
 TEST(Simulator, BrokenModelNamesTheObject) {
   try {
     Simulator sim(scenario_of("objects:\n  - {name: ghost, model: no_such_file.ply}\n"));

@@ -225,5 +225,39 @@ hands:
   }
 }
 
+TEST(TouchSim, ATouchOnAHeldObjectCounts) {
+  // §9.3: one hand holds the box 7 cm above the table (tilted 8°, moving), the other touches its
+  // north side (scenarios/held_box.yaml). The box is tracked in 6 DoF while held (perception's held mode),
+  // so the touch lands on it, in its own frame, like a touch on a resting object.
+  const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("held_box"));
+  SimRunner runner(sc);
+  const sim::TouchSpec& spec = sc.hands[1].touches[0];
+  const SegmentRun run = runner.segment(1, runner.frame_of(spec.start + spec.dwell + 0.3));
+  auto toucher_contact = [](const BopFrame& f) -> const TouchContactGt* {
+    for (const auto& c : f.contacts)
+      if (c.touching && c.hand == 1) return &c;
+    return nullptr;
+  };
+  int downs_on_it = 0;
+  for (const TouchEvent& e : run.events) {
+    if (e.phase != TouchPhase::down) continue;
+    // The frame of the down, or the first in contact after it.
+    const TouchContactGt* gt = nullptr;
+    for (const auto& fr : run.frames)
+      if (fr.timestamp_s >= e.time_s - 1e-6 && (gt = toucher_contact(fr)) != nullptr) break;
+    if (gt == nullptr || (e.position_table - gt->point_table).norm() > 0.03f) continue;  // the carrying hand's grip
+    ++downs_on_it;
+    EXPECT_EQ(e.contact.surface, SurfaceKind::object);
+    EXPECT_EQ(e.contact.model_name, "box");
+    // Within a fingertip's radius (8 mm) in both frames: the held pose is within ≈ 3.5 mm of the
+    // truth (perception's held_object_test), the touch point's own error is ≈ 2-3 mm (Table 4).
+    EXPECT_LT((e.position_table - gt->point_table).norm(), 0.008f) << e.position_table.transpose() << " vs " << gt->point_table.transpose();
+    EXPECT_LT((e.position_object - gt->point_object).norm(), 0.008f) << e.position_object.transpose() << " vs " << gt->point_object.transpose();
+    // In the air: the touch point is on the box's side, 7 cm up plus half its 3 cm height.
+    EXPECT_GT(e.position_table.z(), 0.07f);
+  }
+  EXPECT_EQ(downs_on_it, 1) << "exactly one touch goes down where the second hand touches the held box";
+}
+
 }  // namespace
 }  // namespace flowput::touch
