@@ -19,6 +19,9 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
+// Padding after the per-pixel buffers: the SSE2 loads at the last pixels read up to 4 floats
+// (points) or 16 bytes (the above mask) past them; the extra lanes are masked out.
+constexpr size_t kPad = 4, kBytePad = 16;
 
 struct Offset {
   int dx, dy, d2;  // d2 = dx² + dy² (pixels²)
@@ -86,7 +89,8 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   const float threshold = cfg.height_threshold;
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   std::vector<std::uint8_t>& above = scratch.above;
-  above.resize(n);
+  above.resize(n + kBytePad);
+  std::fill(above.begin() + static_cast<std::ptrdiff_t>(n), above.end(), std::uint8_t{0});  // loads past the last pixel read zeros
   std::vector<std::int32_t>& above_list = scratch.above_list;
   if (above_list.size() < n) above_list.resize(n);  // never shrunk: refilling it would cost a pass
   size_t n_above = 0;
@@ -145,20 +149,37 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     n_above = count;
     res.table_pixels = table;
   }
-  std::vector<Eigen::Vector3f>& P = scratch.point_table;  // table frame, valid where above
-  P.resize(n);
+  // Table-frame points of the pixels above the table, in three planes (x, y, z) so that the
+  // filter below reads three neighbours of a row with one load each. Padded by kPad floats: the
+  // fourth lane of a load at the last pixel of the image reads past it (and is masked out).
+  std::vector<float>& X = scratch.point_x;
+  std::vector<float>& Y = scratch.point_y;
+  std::vector<float>& Z = scratch.point_z;
+  X.resize(n + kPad), Y.resize(n + kPad), Z.resize(n + kPad);
   float z_min = kInfinity;
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
-    P[i] = R * (z_of[i] * rays[i]) + t;
+    const Eigen::Vector3f q = R * (z_of[i] * rays[i]) + t;
+    X[i] = q.x(), Y[i] = q.y(), Z[i] = q.z();
     z_min = std::min(z_min, z_of[i]);
   }
   res.time_ms_height = ms_since(t0);
 
   // 2. Isolated points (§4.1.2): min_neighbours others within neighbour_radius in 3D, looked for
-  // in the image window that radius covers at this pixel's depth, nearest pixels first (on a
-  // surface the first five of the eight neighbours already settle it). Pixels a window away from
-  // the border skip the bounds checks.
+  // in the image window that radius covers at this pixel's depth. Each pixel is settled by the
+  // cheapest of three exact tests, in this order:
+  //   a) its eight neighbours (all inside the disk once its radius is 2 pixels or more), the three
+  //      of each row compared in one SSE2 step: on a surface that already finds min_neighbours;
+  //   b) the count of pixels above the table in its square window (sums of bytes, one SSE2 step
+  //      a row): fewer than min_neighbours others there and it cannot have them within the disk
+  //      (the disk lies in the square and a neighbour must be above the table) — most of the
+  //      table's noise above the threshold (≈ 5 % of the table, single pixels) goes here;
+  //   c) the rest of the disk, nearest pixels first, stopping at min_neighbours.
+  // Pixels near the border (or with a window over 7 pixels) skip a) or b) and walk the disk.
+  //
+  // 3a. Components, in the same pass: a pixel that is kept joins its kept left and three upper
+  // 8-neighbours closer than connect_distance (those are settled already: the list is in image
+  // order). The distances to them are the ones a) computed.
   t0 = Clock::now();
   const float spacing = min_ray_spacing(rays, w, h);
   const int max_r = std::isfinite(z_min) ? window_radius(cfg.neighbour_radius, z_min, spacing, cfg.max_window_px) : 1;
@@ -171,87 +192,27 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
         std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
+  const float c2 = cfg.connect_distance * cfg.connect_distance;
   // 1 / (z · spacing) turns metres into pixels at depth z; the radius in pixels is the same
   // ceil(radius / (z · spacing)) window_radius() computes.
   const float radius_over_spacing = cfg.neighbour_radius / spacing;
   // A kept pixel is marked 2 in `above` (still non-zero for the neighbour counts of this step).
   std::vector<std::int32_t>& kept_list = scratch.kept_list;
   kept_list.clear();
-  const std::uint8_t* A = above.data();
-  const Eigen::Vector3f* Pt = P.data();
-  const float* Pf = P.data()->data();  // x y z of pixel i at 3 i (Vector3f is three packed floats)
-  // Squared distance between the points of pixels i and j, in plain floats (the hot loops).
-  auto dist2 = [Pf](size_t i, size_t j) {
-    const float dx = Pf[3 * j] - Pf[3 * i], dy = Pf[3 * j + 1] - Pf[3 * i + 1], dz = Pf[3 * j + 2] - Pf[3 * i + 2];
+  const std::uint8_t* K = above.data();  // K[j] == 2: kept
+  const float* Xp = X.data();
+  const float* Yp = Y.data();
+  const float* Zp = Z.data();
+  // Squared distance between the points of pixels i and j, in plain floats (the hot loops). The
+  // SSE2 lanes below compute the same expression in the same order, so both agree exactly.
+  auto dist2 = [Xp, Yp, Zp](size_t i, size_t j) {
+    const float dx = Xp[j] - Xp[i], dy = Yp[j] - Yp[i], dz = Zp[j] - Zp[i];
     return dx * dx + dy * dy + dz * dz;
   };
   const int min_nb = cfg.min_neighbours;
   const std::ptrdiff_t* lin = linear.data();
-  // Summed-area table of the above-mask: S[(y + 1)(w + 1) + x + 1] = pixels above the table in
-  // [0, x] × [0, y]. A pixel whose square window holds fewer than min_nb other pixels above the
-  // table cannot have min_nb neighbours within the radius (the disk lies in the square, and a
-  // neighbour must be above the table): four look-ups settle it. That is most of the table's
-  // noise above the threshold (≈ 5 % of the table, single pixels), which otherwise walks the
-  // whole disk.
-  std::vector<std::int32_t>& S = scratch.above_sum;
-  const size_t sw = static_cast<size_t>(w) + 1;
-  S.resize(sw * (static_cast<size_t>(h) + 1));
-  std::fill(S.begin(), S.begin() + static_cast<std::ptrdiff_t>(sw), 0);
-  for (int y = 0; y < h; ++y) {
-    std::int32_t* row = S.data() + (static_cast<size_t>(y) + 1) * sw;
-    const std::int32_t* prev = row - sw;
-    const std::uint8_t* a = A + static_cast<size_t>(y) * w;
-    std::int32_t run = 0;
-    row[0] = 0;
-    for (int x = 0; x < w; ++x) {
-      run += a[x];
-      row[x + 1] = prev[x + 1] + run;
-    }
-  }
-  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
-    const size_t i = static_cast<size_t>(pi);
-    const int x = pi % w, y = pi / w;
-    const int r = std::clamp(static_cast<int>(std::ceil(radius_over_spacing / z_of[i])), 1, max_r);
-    {
-      const size_t x0 = static_cast<size_t>(std::max(0, x - r)), x1 = static_cast<size_t>(std::min(w - 1, x + r)) + 1;
-      const size_t y0 = static_cast<size_t>(std::max(0, y - r)), y1 = static_cast<size_t>(std::min(h - 1, y + r)) + 1;
-      const std::int32_t in_square = S[y1 * sw + x1] - S[y0 * sw + x1] - S[y1 * sw + x0] + S[y0 * sw + x0];
-      if (in_square - 1 < min_nb) {
-        ++res.removed_isolated;
-        continue;
-      }
-    }
-    const size_t end = offsets_within[static_cast<size_t>(r)];
-    const bool inside = x >= r && y >= r && x < w - r && y < h - r;
-    int count = 0;
-    if (inside) {
-      for (size_t k = 0; k < end && count < min_nb; ++k) {
-        const size_t j = static_cast<size_t>(pi + lin[k]);
-        count += A[j] && dist2(i, j) < r2;
-      }
-    } else {
-      for (size_t k = 0; k < end && count < min_nb; ++k) {
-        const int xx = x + offsets[k].dx, yy = y + offsets[k].dy;
-        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-        const size_t j = static_cast<size_t>(pi + lin[k]);
-        count += A[j] && dist2(i, j) < r2;
-      }
-    }
-    if (count >= min_nb) {
-      above[i] = 2;
-      kept_list.push_back(pi);
-    } else {
-      ++res.removed_isolated;
-    }
-  }
-  res.time_ms_filter = ms_since(t0);
-
-  // 3. Clusters (§4.1.3). a) Components of 8-neighbouring pixels closer than connect_distance.
-  // The disjoint sets are valid for kept pixels only (the others are never looked at).
-  t0 = Clock::now();
-  std::vector<std::int32_t>& parent = scratch.parent;
+  std::vector<std::int32_t>& parent = scratch.parent;  // disjoint sets, valid for kept pixels only
   parent.resize(n);
-  for (const std::int32_t i : kept_list) parent[static_cast<size_t>(i)] = i;
   std::int32_t* par = parent.data();
   auto find = [par](std::int32_t a) {
     while (par[a] != a) a = par[a] = par[par[a]];
@@ -262,20 +223,115 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     a = find(a), b = find(b);
     if (a != b) par[std::max(a, b)] = std::min(a, b);  // the smaller index is the root
   };
-  const float c2 = cfg.connect_distance * cfg.connect_distance;
-  const std::uint8_t* K = above.data();  // K[j] == 2: kept
-  for (const std::int32_t pi : kept_list) {
+  // Bit counts from a table: without -mpopcnt __builtin_popcount is a library call.
+  static constexpr std::uint8_t kBits[8] = {0, 1, 1, 2, 1, 2, 2, 3};
+#if defined(__SSE2__)
+  const __m128 vr2 = _mm_set1_ps(r2), vc2 = _mm_set1_ps(c2);
+  const __m128i vzero_i = _mm_setzero_si128(), vone_i = _mm_set1_epi8(1);
+  // kFirstBytes + 16 - len: a mask of the first len bytes of 16.
+  alignas(16) static constexpr std::uint8_t kFirstBytes[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
+                                                               0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0};
+  // Bits 0–2: which of the bytes at p[0..2] are non-zero (above the table) and which are 2 (kept).
+  auto above_bits = [vzero_i](const std::uint8_t* p) {
+    std::uint32_t u;
+    std::memcpy(&u, p, 4);
+    return ~_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(u)), vzero_i)) & 7;
+  };
+  const __m128i vtwo_i = _mm_set1_epi8(2);
+  auto kept_bits = [vtwo_i](const std::uint8_t* p) {
+    std::uint32_t u;
+    std::memcpy(&u, p, 4);
+    return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(u)), vtwo_i)) & 7;
+  };
+#endif
+  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
     const int x = pi % w, y = pi / w;
-    // The right neighbour, and the three below: each pair is looked at once.
-    if (x + 1 < w && K[i + 1] == 2 && dist2(i, i + 1) < c2) unite(pi, pi + 1);
-    if (y + 1 < h) {
-      const size_t b = i + static_cast<size_t>(w);
-      if (x > 0 && K[b - 1] == 2 && dist2(i, b - 1) < c2) unite(pi, static_cast<std::int32_t>(b - 1));
-      if (K[b] == 2 && dist2(i, b) < c2) unite(pi, static_cast<std::int32_t>(b));
-      if (x + 1 < w && K[b + 1] == 2 && dist2(i, b + 1) < c2) unite(pi, static_cast<std::int32_t>(b + 1));
+    const int r = std::clamp(static_cast<int>(std::ceil(radius_over_spacing / z_of[i])), 1, max_r);
+    const bool inside = x >= r && y >= r && x < w - r && y < h - r;
+    int count = 0;
+    size_t k = 0;  // the next offset of the disk to look at
+    bool kept = false;
+    int near_up = 0, near_left = 0;  // bits: the upper three / left neighbours closer than connect_distance
+    bool have_near = false;
+#if defined(__SSE2__)
+    if (r >= 2 && inside) {
+      // a) The 3 × 3 neighbourhood (rows y − 1, y, y + 1; lanes x − 1 … x + 2, the last unused).
+      const __m128 cx = _mm_set1_ps(Xp[i]), cy = _mm_set1_ps(Yp[i]), cz = _mm_set1_ps(Zp[i]);
+      auto row_d2 = [&](size_t j) {
+        const __m128 dx = _mm_sub_ps(_mm_loadu_ps(Xp + j), cx), dy = _mm_sub_ps(_mm_loadu_ps(Yp + j), cy), dz = _mm_sub_ps(_mm_loadu_ps(Zp + j), cz);
+        return _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      };
+      const size_t up = i - static_cast<size_t>(w) - 1, mid = i - 1, down = i + static_cast<size_t>(w) - 1;
+      const __m128 d_up = row_d2(up), d_mid = row_d2(mid), d_down = row_d2(down);
+      const int in_up = _mm_movemask_ps(_mm_cmplt_ps(d_up, vr2)) & above_bits(K + up);
+      const int in_mid = _mm_movemask_ps(_mm_cmplt_ps(d_mid, vr2)) & above_bits(K + mid) & 5;
+      const int in_down = _mm_movemask_ps(_mm_cmplt_ps(d_down, vr2)) & above_bits(K + down);
+      count = kBits[in_up] + kBits[in_mid] + kBits[in_down];
+      k = 8;  // the first eight offsets (d² = 1 and 2) are these neighbours
+      near_up = _mm_movemask_ps(_mm_cmplt_ps(d_up, vc2)) & kept_bits(K + up);
+      near_left = _mm_movemask_ps(_mm_cmplt_ps(d_mid, vc2)) & kept_bits(K + mid) & 1;
+      have_near = true;
+      kept = count >= min_nb;
+      if (!kept && r <= 7) {
+        // b) Pixels above the table in the square window, one row of bytes (0, 1 or 2) at a time.
+        const __m128i first = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kFirstBytes + 16 - (2 * r + 1)));
+        __m128i sum = _mm_setzero_si128();
+        const std::uint8_t* row = K + (static_cast<size_t>(y - r) * w + static_cast<size_t>(x - r));
+        for (int dy = -r; dy <= r; ++dy, row += w) {
+          const __m128i b = _mm_and_si128(_mm_min_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row)), vone_i), first);
+          sum = _mm_add_epi64(sum, _mm_sad_epu8(b, vzero_i));
+        }
+        const int in_square = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
+        if (in_square - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
+      }
+    }
+#endif
+    if (!kept) {
+      // c) The rest of the disk.
+      const size_t end = offsets_within[static_cast<size_t>(r)];
+      if (inside) {
+        for (; k < end && count < min_nb; ++k) {
+          const size_t j = static_cast<size_t>(pi + lin[k]);
+          count += K[j] && dist2(i, j) < r2;
+        }
+      } else {
+        for (; k < end && count < min_nb; ++k) {
+          const int xx = x + offsets[k].dx, yy = y + offsets[k].dy;
+          if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+          const size_t j = static_cast<size_t>(pi + lin[k]);
+          count += K[j] && dist2(i, j) < r2;
+        }
+      }
+      kept = count >= min_nb;
+    }
+    if (!kept) {
+      ++res.removed_isolated;
+      continue;
+    }
+    above[i] = 2;
+    kept_list.push_back(pi);
+    par[i] = pi;
+    // 3a. Join the kept upper and left neighbours closer than connect_distance.
+    if (have_near) {
+      if (near_left) unite(pi, pi - 1);
+      for (int b = 0; b < 3; ++b)
+        if (near_up >> b & 1) unite(pi, pi - w - 1 + b);
+    } else {
+      if (x > 0 && K[i - 1] == 2 && dist2(i, i - 1) < c2) unite(pi, pi - 1);
+      if (y > 0) {
+        const size_t u = i - static_cast<size_t>(w);
+        if (x > 0 && K[u - 1] == 2 && dist2(i, u - 1) < c2) unite(pi, static_cast<std::int32_t>(u - 1));
+        if (K[u] == 2 && dist2(i, u) < c2) unite(pi, static_cast<std::int32_t>(u));
+        if (x + 1 < w && K[u + 1] == 2 && dist2(i, u + 1) < c2) unite(pi, static_cast<std::int32_t>(u + 1));
+      }
     }
   }
+  res.time_ms_filter = ms_since(t0);
+
+  // 3. Clusters (§4.1.3): the components of 3a, merged and numbered.
+  t0 = Clock::now();
+  auto point = [Xp, Yp, Zp](size_t i) { return Eigen::Vector3f(Xp[i], Yp[i], Zp[i]); };
 
   // b) Components closer than cluster_tolerance are merged. Only components whose bounding
   // boxes, grown by the tolerance, overlap another's are searched, and only from their edge
@@ -297,7 +353,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     for (size_t k = 0; k < roots.size(); ++k) comp_of_root[static_cast<size_t>(roots[k])] = static_cast<std::int32_t>(k);
     std::vector<Aabb> box(roots.size());
     for (const std::int32_t i : kept_list)
-      box[static_cast<size_t>(comp_of_root[static_cast<size_t>(root_of[static_cast<size_t>(i)])])].extend(Pt[static_cast<size_t>(i)]);
+      box[static_cast<size_t>(comp_of_root[static_cast<size_t>(root_of[static_cast<size_t>(i)])])].extend(point(static_cast<size_t>(i)));
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
     // For each component, the other components whose grown boxes overlap its box.
     std::vector<std::vector<std::int32_t>> near(roots.size());
@@ -307,18 +363,27 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
           near[a].push_back(static_cast<std::int32_t>(b));
           near[b].push_back(static_cast<std::int32_t>(a));
         }
+    std::vector<Aabb> grown(roots.size());
+    for (size_t a = 0; a < roots.size(); ++a) grown[a].min = box[a].min - grow, grown[a].max = box[a].max + grow;
     const float t2 = cfg.cluster_tolerance * cfg.cluster_tolerance;
     for (const std::int32_t pi : kept_list) {
       const size_t i = static_cast<size_t>(pi);
       const std::int32_t root = root_of[i];
       const std::vector<std::int32_t>& others = near[static_cast<size_t>(comp_of_root[static_cast<size_t>(root)])];
       if (others.empty()) continue;
-      // Only pixels within the tolerance of another component's box can be that close to it.
-      const Eigen::Vector3f p = Pt[i];
+      // Only pixels within the tolerance of another component's box can be that close to it, and
+      // only components not merged with this one yet need looking for (a pixel within the
+      // tolerance of component C lies in C's grown box, so C is among `others`: skipping the
+      // pixel when every one of them is merged already changes no union's outcome).
+      const Eigen::Vector3f p = point(i);
       bool close = false;
-      for (const std::int32_t b : others)
-        close |= ((box[static_cast<size_t>(b)].min - grow).array() <= p.array()).all() &&
-                 (p.array() <= (box[static_cast<size_t>(b)].max + grow).array()).all();
+      for (const std::int32_t b : others) {
+        const Aabb& g = grown[static_cast<size_t>(b)];
+        if ((g.min.array() <= p.array()).all() && (p.array() <= g.max.array()).all() && find(roots[static_cast<size_t>(b)]) != find(root)) {
+          close = true;
+          break;
+        }
+      }
       if (!close) continue;
       const int x = pi % w, y = pi / w;
       bool edge = false;
@@ -337,7 +402,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
           const size_t j = static_cast<size_t>(yy) * w + xx;
           const std::int32_t other = root_at(j);
           if (other < 0 || other == root) continue;
-          if ((Pt[j] - p).squaredNorm() < t2) unite(root, other);
+          if ((point(j) - p).squaredNorm() < t2) unite(root, other);
         }
     }
   }
@@ -347,13 +412,17 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   size_of.resize(n);
   std::vector<std::int32_t>& cluster_of_root = scratch.cluster_of_root;  // valid at roots
   cluster_of_root.resize(n);
+  // A set's root is its smallest pixel (unite keeps the smaller index), which the list (in image
+  // order) reaches first: one pass resets and counts.
   for (const std::int32_t i : kept_list) {
     const std::int32_t root = find(i);
     root_of[static_cast<size_t>(i)] = root;
-    size_of[static_cast<size_t>(root)] = 0;
-    cluster_of_root[static_cast<size_t>(root)] = -1;
+    if (root == i) {
+      size_of[static_cast<size_t>(root)] = 0;
+      cluster_of_root[static_cast<size_t>(root)] = -1;
+    }
+    ++size_of[static_cast<size_t>(root)];
   }
-  for (const std::int32_t i : kept_list) ++size_of[static_cast<size_t>(root_of[static_cast<size_t>(i)])];
   res.above_pixels.assign(kept_list.begin(), kept_list.end());
   res.above_points_table.resize(kept_list.size());
   const int m = cfg.border_margin_px;
@@ -361,7 +430,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     const std::int32_t pi = kept_list[q];
     const size_t i = static_cast<size_t>(pi);
     const std::int32_t root = root_of[i];
-    const Eigen::Vector3f& p_table = Pt[i];
+    const Eigen::Vector3f p_table = point(i);
     res.above_points_table[q] = p_table;
     if (size_of[static_cast<size_t>(root)] < cfg.min_cluster_points) {
       ++res.removed_small;

@@ -67,11 +67,10 @@ struct PreprocessResult {
 // anew costs more in page faults than the computation (measured 27 ms against 8 ms a frame in
 // the pipeline). Not shared between threads.
 struct PreprocessScratch {
-  std::vector<std::uint8_t> above;                    // per pixel: 0 table or invalid, 1 above, 2 kept
+  std::vector<std::uint8_t> above;                    // per pixel (+ padding): 0 table or invalid, 1 above, 2 kept
   std::vector<std::int32_t> above_list, kept_list;   // the pixels above the table (a prefix), and those kept
   std::vector<std::int32_t> parent, root_of, comp_of_root, size_of, cluster_of_root;  // per pixel
-  std::vector<Eigen::Vector3f> point_table;           // per pixel, table frame; valid where above
-  std::vector<std::int32_t> above_sum;                // (width + 1) × (height + 1) summed-area table
+  std::vector<float> point_x, point_y, point_z;       // per pixel (+ padding), table frame; valid where above
 };
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,

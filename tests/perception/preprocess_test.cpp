@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <unordered_map>
@@ -281,6 +283,210 @@ TEST(Preprocess, SyntheticBlocksSpikeAndBorder) {
   tight.cluster_tolerance = 0.01f;
   r = preprocess(depth, rays, T_table_camera, tight);
   EXPECT_EQ(r.clusters.size(), 3u);
+}
+
+// The clusters, recomputed from preprocess's own kept points by the plain definition (header,
+// step 3), with breadth-first searches instead of disjoint sets and with none of the shortcuts
+// (the components found in the filter's pass, the box tests, skipping components merged
+// already):
+//   a) components: 8-neighbouring kept pixels closer than connect_distance;
+//   b) two components are merged when an edge pixel of one (an 8-neighbour outside it or
+//      outside the image) has a pixel of the other closer than cluster_tolerance among the
+//      samples of its window (radius: the tolerance projected at its depth with the smallest
+//      ray spacing, capped at max_window_px; every max(1, r / 3) pixels);
+//   c) clusters under min_cluster_points dropped, the rest numbered in image order; a cluster
+//      with a pixel within border_margin_px of the border touches it.
+// Everything is compared exactly: both sides compute the same float expressions.
+void expect_clusters_match_the_definition(const PreprocessResult& r, const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
+                                          const PreprocessConfig& cfg) {
+  const int w = depth.width, h = depth.height;
+  const size_t n = depth.size();
+  std::vector<int> slot(n, -1);  // pixel → index into above_pixels
+  for (size_t q = 0; q < r.above_pixels.size(); ++q) slot[static_cast<size_t>(r.above_pixels[q])] = static_cast<int>(q);
+  auto P = [&](size_t i) -> const Eigen::Vector3f& { return r.above_points_table[static_cast<size_t>(slot[i])]; };
+  auto d2 = [&](size_t i, size_t j) {  // the same expression as preprocess's
+    const Eigen::Vector3f &a = P(i), &b = P(j);
+    const float dx = b.x() - a.x(), dy = b.y() - a.y(), dz = b.z() - a.z();
+    return dx * dx + dy * dy + dz * dz;
+  };
+  // a) Components by breadth-first search.
+  std::vector<int> comp(n, -1);
+  int n_comp = 0;
+  const float c2 = cfg.connect_distance * cfg.connect_distance;
+  for (const int start : r.above_pixels) {
+    if (comp[static_cast<size_t>(start)] >= 0) continue;
+    std::vector<int> queue{start};
+    comp[static_cast<size_t>(start)] = n_comp;
+    for (size_t k = 0; k < queue.size(); ++k) {
+      const int i = queue[k], x = i % w, y = i / w;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+          const size_t j = static_cast<size_t>(yy) * w + xx;
+          if (slot[j] < 0 || comp[j] >= 0 || !(d2(static_cast<size_t>(i), j) < c2)) continue;
+          comp[j] = n_comp;
+          queue.push_back(static_cast<int>(j));
+        }
+    }
+    ++n_comp;
+  }
+  // b) The component graph, then its connected components by breadth-first search.
+  std::vector<std::vector<int>> links(static_cast<size_t>(n_comp));
+  if (cfg.cluster_tolerance > cfg.connect_distance) {
+    float spacing = std::numeric_limits<float>::infinity();  // as preprocess: every 8th pixel
+    for (int y = 0; y + 1 < h; y += 8)
+      for (int x = 0; x + 1 < w; x += 8) {
+        const size_t i = static_cast<size_t>(y) * w + x;
+        spacing = std::min({spacing, (rays[i + 1] - rays[i]).norm(), (rays[i + w] - rays[i]).norm()});
+      }
+    const float t2 = cfg.cluster_tolerance * cfg.cluster_tolerance;
+    for (const int i : r.above_pixels) {
+      const int x = i % w, y = i / w, a = comp[static_cast<size_t>(i)];
+      bool edge = false;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          edge |= xx < 0 || yy < 0 || xx >= w || yy >= h || comp[static_cast<size_t>(yy) * w + xx] != a;
+        }
+      if (!edge) continue;
+      const float z = depth.data[static_cast<size_t>(i)];
+      const int rad = std::clamp(static_cast<int>(std::ceil(cfg.cluster_tolerance / (z * spacing))), 1, cfg.max_window_px);
+      const int stride = std::max(1, rad / 3);
+      for (int dy = -rad; dy <= rad; dy += stride)
+        for (int dx = -rad; dx <= rad; dx += stride) {
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+          const size_t j = static_cast<size_t>(yy) * w + xx;
+          const int b = comp[j];
+          if (slot[j] < 0 || b == a) continue;
+          if ((P(j) - P(static_cast<size_t>(i))).squaredNorm() < t2) {
+            links[static_cast<size_t>(a)].push_back(b);
+            links[static_cast<size_t>(b)].push_back(a);
+          }
+        }
+    }
+  }
+  std::vector<int> group(static_cast<size_t>(n_comp), -1);
+  int n_group = 0;
+  for (int c = 0; c < n_comp; ++c) {
+    if (group[static_cast<size_t>(c)] >= 0) continue;
+    std::vector<int> queue{c};
+    group[static_cast<size_t>(c)] = n_group;
+    for (size_t k = 0; k < queue.size(); ++k)
+      for (const int b : links[static_cast<size_t>(queue[k])])
+        if (group[static_cast<size_t>(b)] < 0) {
+          group[static_cast<size_t>(b)] = n_group;
+          queue.push_back(b);
+        }
+    ++n_group;
+  }
+  // c) Sizes, numbering in image order, labels.
+  std::vector<int> size(static_cast<size_t>(n_group), 0), number(static_cast<size_t>(n_group), -1);
+  for (const int i : r.above_pixels) ++size[static_cast<size_t>(group[static_cast<size_t>(comp[static_cast<size_t>(i)])])];
+  std::vector<std::vector<int>> pixels;
+  std::vector<bool> border;
+  int small = 0;
+  const int m = cfg.border_margin_px;
+  for (const int i : r.above_pixels) {  // in image order
+    const int g = group[static_cast<size_t>(comp[static_cast<size_t>(i)])];
+    if (size[static_cast<size_t>(g)] < cfg.min_cluster_points) {
+      ++small;
+      continue;
+    }
+    if (number[static_cast<size_t>(g)] < 0) {
+      number[static_cast<size_t>(g)] = static_cast<int>(pixels.size());
+      pixels.emplace_back();
+      border.push_back(false);
+    }
+    const size_t k = static_cast<size_t>(number[static_cast<size_t>(g)]);
+    pixels[k].push_back(i);
+    const int x = i % w, y = i / w;
+    if (x < m || y < m || x >= w - m || y >= h - m) border[k] = true;
+  }
+  EXPECT_EQ(r.removed_small, small);
+  ASSERT_EQ(r.clusters.size(), pixels.size());
+  for (size_t k = 0; k < pixels.size(); ++k) {
+    const Cluster& c = r.clusters[k];
+    EXPECT_EQ(c.pixels, pixels[k]) << "cluster " << k;
+    EXPECT_EQ(c.touches_border, border[k]) << "cluster " << k;
+    ASSERT_EQ(c.points_table.size(), c.pixels.size());
+    Aabb b;
+    for (size_t q = 0; q < c.pixels.size(); ++q) {
+      EXPECT_EQ(c.points_table[q], P(static_cast<size_t>(c.pixels[q])));
+      b.extend(c.points_table[q]);
+    }
+    EXPECT_EQ(c.bounds_table.min, b.min);
+    EXPECT_EQ(c.bounds_table.max, b.max);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int g = slot[i] >= 0 ? group[static_cast<size_t>(comp[i])] : -1;
+    EXPECT_EQ(r.labels.data[i], g >= 0 ? number[static_cast<size_t>(g)] : -1) << "pixel " << i;
+  }
+  std::cout << r.above_pixels.size() << " kept pixels: " << n_comp << " components, " << n_group << " groups, "
+            << r.clusters.size() << " clusters\n";
+}
+
+// Random blocks, bars and spikes on a noisy table seen by a tilted camera, with holes, at
+// several tolerances (merging off, 1.5 cm, the default 2 cm, 4 cm).
+TEST(Preprocess, ClustersMatchABreadthFirstSearchOnRandomFrames) {
+  const CameraModel cam = CameraModel::from_fov(160, 120, 0.9);  // ≈ 6 mm a pixel at 0.9 m
+  const auto rays = pixel_rays(cam);
+  Pose T_table_camera = Pose::Identity();
+  T_table_camera.linear() = (Eigen::AngleAxisf(2.9f, Eigen::Vector3f::UnitX()) * Eigen::AngleAxisf(0.15f, Eigen::Vector3f::UnitY())).toRotationMatrix();
+  T_table_camera.translation() = Eigen::Vector3f(0.0f, 0.0f, 0.9f);
+  const Eigen::Vector3f up = T_table_camera.linear().row(2).transpose();
+  std::uint32_t seed = 11;
+  auto rnd = [&seed] {  // 0..1
+    seed = seed * 1664525u + 1013904223u;
+    return static_cast<float>(seed >> 8) / 16777216.0f;
+  };
+  PreprocessScratch scratch;
+  for (int frame = 0; frame < 6; ++frame) {
+    // Blocks of random size and height, some a few pixels apart (merged or not depending on the
+    // tolerance), one reaching the border.
+    struct Block { int x0, y0, x1, y1; float h; };
+    std::vector<Block> blocks;
+    for (int b = 0; b < 14; ++b) {
+      const int x0 = static_cast<int>(rnd() * cam.width), y0 = static_cast<int>(rnd() * cam.height);
+      blocks.push_back({x0, y0, x0 + 3 + static_cast<int>(rnd() * 20), y0 + 3 + static_cast<int>(rnd() * 20), 0.01f + 0.08f * rnd()});
+    }
+    DepthImage depth(cam.width, cam.height, 0.0f);
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const Eigen::Vector3f ray = rays[static_cast<size_t>(y) * cam.width + x];
+        float ht = (rnd() - 0.5f) * 0.008f;  // table noise across the threshold
+        for (const Block& b : blocks)
+          if (x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1) ht = std::max(ht, b.h + (rnd() - 0.5f) * 0.004f);
+        if (rnd() < 0.01f) ht = 0.02f + 0.05f * rnd();  // spikes
+        depth.at(x, y) = (ht - T_table_camera.translation().z()) / up.dot(ray);
+        const float u = rnd();
+        if (u < 0.02f) depth.at(x, y) = 0.0f;
+        else if (u < 0.03f) depth.at(x, y) = std::numeric_limits<float>::quiet_NaN();
+      }
+    for (const float tolerance : {0.0f, 0.015f, 0.02f, 0.04f}) {
+      SCOPED_TRACE("frame " + std::to_string(frame) + ", tolerance " + std::to_string(tolerance));
+      PreprocessConfig cfg;
+      cfg.neighbour_radius = 0.012f;  // 2 pixels
+      cfg.connect_distance = 0.01f;
+      cfg.cluster_tolerance = tolerance;
+      cfg.min_cluster_points = 8;
+      const PreprocessResult r = preprocess(depth, rays, T_table_camera, cfg, scratch);
+      EXPECT_GT(r.clusters.size(), 3u);
+      expect_clusters_match_the_definition(r, depth, rays, cfg);
+    }
+  }
+}
+
+// The same on simulated frames: objects, clutter and hands on the cluttered table.
+TEST(Preprocess, ClustersMatchABreadthFirstSearchOnSimulatedFrames) {
+  for (const int frame : {0, 33}) {
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    const BopFrame f = cluttered().sim.frame(frame);
+    const PreprocessResult r = run(f);
+    EXPECT_GT(r.clusters.size(), 3u);
+    expect_clusters_match_the_definition(r, f.depth, cluttered().rays, PreprocessConfig{});
+  }
 }
 
 #if FLOWPUT_HAVE_PCD
