@@ -86,7 +86,10 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
 
   // 1. Preprocess (§4.1.2–4.1.3): height, table removal, isolated points, clusters.
   auto t0 = std::chrono::steady_clock::now();
-  PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, cfg_.preprocess, scratch_);
+  // Without the per-pixel images: nothing below reads them (in_body uses above_cluster).
+  PreprocessConfig pre_cfg = cfg_.preprocess;
+  pre_cfg.images = false;
+  PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_);
   out.timings.preprocess_ms = ms_since(t0);
   out.clusters = static_cast<int>(pre.clusters.size());
 
@@ -98,8 +101,8 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   if (cfg_.body_exclude_distance > 0 && !tracks_.empty() &&
       std::any_of(pre.clusters.begin(), pre.clusters.end(), [](const Cluster& c) { return c.touches_border; })) {
     in_body.assign(pre.above_points_table.size(), 0);
-    for (size_t i = 0; i < pre.above_pixels.size() && i < in_body.size(); ++i) {
-      const std::int32_t k = pre.labels.data[static_cast<size_t>(pre.above_pixels[i])];
+    for (size_t i = 0; i < pre.above_cluster.size() && i < in_body.size(); ++i) {
+      const std::int32_t k = pre.above_cluster[i];
       in_body[i] = k >= 0 && pre.clusters[static_cast<size_t>(k)].touches_border;
     }
   }

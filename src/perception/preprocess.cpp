@@ -73,8 +73,10 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     throw std::invalid_argument("preprocess: " + std::to_string(rays.size()) + " rays for a " + std::to_string(w) + "×" +
                                 std::to_string(h) + " depth image");
   PreprocessResult res;
-  res.height = Image<float>(w, h, std::numeric_limits<float>::quiet_NaN());
-  res.labels = Image<std::int32_t>(w, h, -1);
+  if (cfg.images) {
+    res.height = Image<float>(w, h, std::numeric_limits<float>::quiet_NaN());
+    res.labels = Image<std::int32_t>(w, h, -1);
+  }
   if (n == 0) return res;
   const float* z_of = depth.data.data();
 
@@ -94,33 +96,36 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   std::vector<std::int32_t>& above_list = scratch.above_list;
   if (above_list.size() < n) above_list.resize(n);  // never shrunk: refilling it would cost a pass
   size_t n_above = 0;
+  // up · ray per pixel depends only on the rays and the camera's pose, which a pipeline passes
+  // unchanged every frame: it is kept in the scratch and recomputed when either changes (the
+  // rays are compared with a copy, which costs less than the products). Same float expression,
+  // same order as computing it in the pass, so the heights are the same bits.
+  if (scratch.rays.size() != n || !(scratch.up == Eigen::Vector3f(ux, uy, uz)) ||
+      std::memcmp(scratch.rays.data(), rays.data(), n * sizeof(Eigen::Vector3f)) != 0) {
+    scratch.rays = rays;
+    scratch.up = Eigen::Vector3f(ux, uy, uz);
+    scratch.up_dot.resize(n);
+    for (size_t i = 0; i < n; ++i) scratch.up_dot[i] = ux * rays[i].x() + uy * rays[i].y() + uz * rays[i].z();
+  }
   {
-    float* H = res.height.data.data();
+    float* H = cfg.images ? res.height.data.data() : nullptr;
     std::uint8_t* A = above.data();
     std::int32_t* L = above_list.data();
-    const Eigen::Vector3f* ray = rays.data();
+    const float* D = scratch.up_dot.data();
     size_t count = 0;
     int table = 0;
     size_t i = 0;
 #if defined(__SSE2__)
-    // Four pixels at a time: the rays (x y z packed) transposed into x, y and z lanes, the heights
-    // compared in lanes; the indices of the (few) pixels above go to the list from a bit mask.
-    const float* rf = rays.data()->data();
-    const __m128 vux = _mm_set1_ps(ux), vuy = _mm_set1_ps(uy), vuz = _mm_set1_ps(uz), vup0 = _mm_set1_ps(up0);
+    // Four pixels at a time, the heights compared in lanes; the indices of the (few) pixels above
+    // go to the list from a bit mask.
+    const __m128 vup0 = _mm_set1_ps(up0);
     const __m128 vthr = _mm_set1_ps(threshold), vzero = _mm_setzero_ps(), vinf = _mm_set1_ps(kInfinity), vnan = _mm_set1_ps(kNaN);
     for (; i + 4 <= n; i += 4) {
-      const __m128 m0 = _mm_loadu_ps(rf + 3 * i), m1 = _mm_loadu_ps(rf + 3 * i + 4), m2 = _mm_loadu_ps(rf + 3 * i + 8);
-      const __m128 rx = _mm_shuffle_ps(m0, _mm_shuffle_ps(m1, m2, _MM_SHUFFLE(1, 1, 2, 2)), _MM_SHUFFLE(2, 0, 3, 0));
-      const __m128 ry = _mm_shuffle_ps(_mm_shuffle_ps(m0, m1, _MM_SHUFFLE(0, 0, 1, 1)), _mm_shuffle_ps(m1, m2, _MM_SHUFFLE(2, 2, 3, 3)),
-                                       _MM_SHUFFLE(2, 0, 2, 0));
-      const __m128 rz = _mm_shuffle_ps(_mm_shuffle_ps(m0, m1, _MM_SHUFFLE(1, 1, 2, 2)), _mm_shuffle_ps(m2, m2, _MM_SHUFFLE(3, 3, 0, 0)),
-                                       _MM_SHUFFLE(2, 0, 2, 0));
       const __m128 z = _mm_loadu_ps(z_of + i);
-      const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_mul_ps(vux, rx), _mm_mul_ps(vuy, ry)), _mm_mul_ps(vuz, rz));
-      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, dot), vup0);
+      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, _mm_loadu_ps(D + i)), vup0);
       const __m128 valid = _mm_and_ps(_mm_cmpgt_ps(z, vzero), _mm_cmplt_ps(z, vinf));  // NaN compares false
       const __m128 a = _mm_and_ps(valid, _mm_cmpgt_ps(ht, vthr));
-      _mm_storeu_ps(H + i, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
+      if (H) _mm_storeu_ps(H + i, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
       int mask = _mm_movemask_ps(a);
       // Bit counts and bytes from a table: without -mpopcnt __builtin_popcount is a library call.
       static constexpr std::uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
@@ -138,9 +143,9 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     for (; i < n; ++i) {
       const float z = z_of[i];
       const bool valid = z > 0.0f && z < kInfinity;  // false for no depth and NaN
-      const float ht = z * (ux * ray[i].x() + uy * ray[i].y() + uz * ray[i].z()) + up0;
+      const float ht = z * D[i] + up0;
       const bool a = valid && ht > threshold;
-      H[i] = valid ? ht : kNaN;
+      if (H) H[i] = valid ? ht : kNaN;
       A[i] = a;
       L[count] = static_cast<std::int32_t>(i);
       count += a;
@@ -159,8 +164,11 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   float z_min = kInfinity;
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
-    const Eigen::Vector3f q = R * (z_of[i] * rays[i]) + t;
-    X[i] = q.x(), Y[i] = q.y(), Z[i] = q.z();
+    // R (z ray) + t written out, in the order Eigen's product sums (the same bits).
+    const float z = z_of[i], px = z * rays[i].x(), py = z * rays[i].y(), pz = z * rays[i].z();
+    X[i] = R(0, 0) * px + R(0, 1) * py + R(0, 2) * pz + t.x();
+    Y[i] = R(1, 0) * px + R(1, 1) * py + R(1, 2) * pz + t.y();
+    Z[i] = R(2, 0) * px + R(2, 1) * py + R(2, 2) * pz + t.z();
     z_min = std::min(z_min, z_of[i]);
   }
   res.time_ms_height = ms_since(t0);
@@ -247,7 +255,9 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
     const int x = pi % w, y = pi / w;
-    const int r = std::clamp(static_cast<int>(std::ceil(radius_over_spacing / z_of[i])), 1, max_r);
+    const float rf = radius_over_spacing / z_of[i];
+    int r = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
+    r = std::clamp(r + (static_cast<float>(r) < rf), 1, max_r);
     const bool inside = x >= r && y >= r && x < w - r && y < h - r;
     int count = 0;
     size_t k = 0;  // the next offset of the disk to look at
@@ -312,11 +322,19 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     above[i] = 2;
     kept_list.push_back(pi);
     par[i] = pi;
-    // 3a. Join the kept upper and left neighbours closer than connect_distance.
+    // 3a. Join the kept upper and left neighbours closer than connect_distance. The pixel is a
+    // set of its own until its first link, which therefore just hangs it under that neighbour's
+    // root (smaller than pi: the smaller index stays the root).
     if (have_near) {
-      if (near_left) unite(pi, pi - 1);
-      for (int b = 0; b < 3; ++b)
-        if (near_up >> b & 1) unite(pi, pi - w - 1 + b);
+      const int links = near_up | near_left << 3;  // bits 0–2: up-left, up, up-right; 3: left
+      if (links) {
+        static constexpr std::int8_t kLowest[16] = {-1, 0, 1, 0, 2, 0, 1, 0, 3, 0, 1, 0, 2, 0, 1, 0};
+        auto neighbour = [&](int b) { return b < 3 ? pi - w - 1 + b : pi - 1; };
+        const int first = kLowest[links];
+        par[i] = find(neighbour(first));
+        for (int b = first + 1; b < 4; ++b)
+          if (links >> b & 1) unite(pi, neighbour(b));
+      }
     } else {
       if (x > 0 && K[i - 1] == 2 && dist2(i, i - 1) < c2) unite(pi, pi - 1);
       if (y > 0) {
@@ -425,6 +443,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   }
   res.above_pixels.assign(kept_list.begin(), kept_list.end());
   res.above_points_table.resize(kept_list.size());
+  res.above_cluster.assign(kept_list.size(), -1);
   const int m = cfg.border_margin_px;
   for (size_t q = 0; q < kept_list.size(); ++q) {
     const std::int32_t pi = kept_list[q];
@@ -449,7 +468,8 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     c.bounds_table.extend(p_table);
     const int x = pi % w, y = pi / w;
     if (x < m || y < m || x >= w - m || y >= h - m) c.touches_border = true;
-    res.labels.data[i] = k;
+    res.above_cluster[q] = k;
+    if (cfg.images) res.labels.data[i] = k;
   }
   res.time_ms_cluster = ms_since(t0);
   return res;

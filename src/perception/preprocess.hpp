@@ -38,6 +38,10 @@ struct PreprocessConfig {
   int border_margin_px = 3;          // pixels from the image border that count as "touching" it
   int max_window_px = 12;            // cap on any search window's radius (pixels), bounds the cost
                                      //   for points very close to the camera
+  // Fill PreprocessResult::height and ::labels (two per-pixel images, 8 bytes a pixel written
+  // every frame). Off, they stay empty and only the per-point outputs are made (above_pixels,
+  // above_points_table, above_cluster, clusters): all the pipeline uses.
+  bool images = true;
 };
 
 struct Cluster {
@@ -48,13 +52,14 @@ struct Cluster {
 };
 
 struct PreprocessResult {
-  Image<float> height;                        // metres above the table per pixel, NaN invalid
-  Image<std::int32_t> labels;                 // cluster index per pixel, -1 none
+  Image<float> height;                        // metres above the table per pixel, NaN invalid (empty: !images)
+  Image<std::int32_t> labels;                 // cluster index per pixel, -1 none (empty: !images)
   std::vector<Cluster> clusters;
   // Every pixel that survived steps 1–2 (in clusters or not), with its table-frame point: what
   // points_in_box takes from.
   std::vector<int> above_pixels;
   std::vector<Eigen::Vector3f> above_points_table;
+  std::vector<std::int32_t> above_cluster;    // per above_pixels entry: its cluster index, -1 none
   int table_pixels = 0;                       // valid pixels at or below height_threshold
   int removed_isolated = 0;                   // pixels above the threshold dropped by step 2
   int removed_small = 0;                      // pixels of clusters below min_cluster_points
@@ -71,6 +76,11 @@ struct PreprocessScratch {
   std::vector<std::int32_t> above_list, kept_list;   // the pixels above the table (a prefix), and those kept
   std::vector<std::int32_t> parent, root_of, comp_of_root, size_of, cluster_of_root;  // per pixel
   std::vector<float> point_x, point_y, point_z;       // per pixel (+ padding), table frame; valid where above
+  // up · ray per pixel for the heights, and the rays and table normal (camera frame) it was
+  // computed from: recomputed when they change.
+  std::vector<Eigen::Vector3f> rays;
+  Eigen::Vector3f up = Eigen::Vector3f::Zero();
+  std::vector<float> up_dot;
 };
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,

@@ -475,6 +475,21 @@ TEST(Preprocess, ClustersMatchABreadthFirstSearchOnRandomFrames) {
       EXPECT_GT(r.clusters.size(), 3u);
       expect_clusters_match_the_definition(r, depth, rays, cfg);
     }
+    // The scratch keeps up · ray between calls: after a change of the camera's pose or of the
+    // rays, the same result as with a new scratch (the heights bit for bit).
+    Pose T_moved = T_table_camera;
+    T_moved.linear() = Eigen::AngleAxisf(0.05f * (frame + 1), Eigen::Vector3f::UnitX()).toRotationMatrix() * T_table_camera.linear();
+    std::vector<Eigen::Vector3f> rays_moved = rays;
+    for (auto& ray : rays_moved) ray.x() *= 1.01f;
+    for (const bool move_rays : {false, true}) {
+      const auto& rs = move_rays ? rays_moved : rays;
+      const PreprocessResult kept_scratch = preprocess(depth, rs, T_moved, PreprocessConfig{}, scratch);
+      const PreprocessResult fresh = preprocess(depth, rs, T_moved, PreprocessConfig{});
+      ASSERT_EQ(kept_scratch.height.size(), fresh.height.size());
+      EXPECT_EQ(std::memcmp(kept_scratch.height.data.data(), fresh.height.data.data(), fresh.height.size() * sizeof(float)), 0);
+      EXPECT_EQ(kept_scratch.above_pixels, fresh.above_pixels);
+      EXPECT_EQ(kept_scratch.labels.data, fresh.labels.data);
+    }
   }
 }
 
@@ -486,6 +501,23 @@ TEST(Preprocess, ClustersMatchABreadthFirstSearchOnSimulatedFrames) {
     const PreprocessResult r = run(f);
     EXPECT_GT(r.clusters.size(), 3u);
     expect_clusters_match_the_definition(r, f.depth, cluttered().rays, PreprocessConfig{});
+    // Without the images (as the pipeline runs it): the same points and clusters, and
+    // above_cluster is the label image at the kept pixels.
+    ASSERT_EQ(r.above_cluster.size(), r.above_pixels.size());
+    for (size_t q = 0; q < r.above_pixels.size(); ++q) EXPECT_EQ(r.above_cluster[q], r.labels.data[static_cast<size_t>(r.above_pixels[q])]);
+    PreprocessConfig no_images;
+    no_images.images = false;
+    const PreprocessResult s = run(f, no_images);
+    EXPECT_TRUE(s.height.empty());
+    EXPECT_TRUE(s.labels.empty());
+    EXPECT_EQ(s.above_pixels, r.above_pixels);
+    EXPECT_EQ(s.above_points_table, r.above_points_table);
+    EXPECT_EQ(s.above_cluster, r.above_cluster);
+    ASSERT_EQ(s.clusters.size(), r.clusters.size());
+    for (size_t k = 0; k < r.clusters.size(); ++k) {
+      EXPECT_EQ(s.clusters[k].pixels, r.clusters[k].pixels);
+      EXPECT_EQ(s.clusters[k].touches_border, r.clusters[k].touches_border);
+    }
   }
 }
 
