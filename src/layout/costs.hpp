@@ -92,6 +92,10 @@ class CostMap {
     double p_sum = 0, obstacle_cells = 0, cells = 0, outside_cells = 0;
   };
   BoxSums box(int c0, int r0, int c1, int r1) const;
+  // The integral images box() reads: (rows + 1) × (cols + 1), entry (r, c) = sum over cells
+  // [0, c) × [0, r) of P and of obstacle cells (for scans that read many boxes of one size).
+  const cv::Mat1i& integral_P() const { return int_p_; }
+  const cv::Mat1i& integral_obstacles() const { return int_obs_; }
 
  private:
   surface::TableGrid grid_;

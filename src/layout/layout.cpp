@@ -112,6 +112,8 @@ struct Shown {
   Eigen::Vector2f anchor, centre;
 };
 
+struct SpotCache;  // below: free-spot scans kept for one update
+
 // Everything the objective of one element needs.
 struct Problem {
   const CostMap* map = nullptr;
@@ -124,6 +126,7 @@ struct Problem {
   int* evals = nullptr;
   bool* out_of_time = nullptr;
   bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
+  SpotCache* spots = nullptr;  // this element's free-spot scans in this update (shared by the orders)
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
   float s_fixed = 1;
@@ -301,8 +304,38 @@ std::pair<ElementPose, Scored> refine(Problem p, const ElementPose& start, const
 // Free spots near the anchor: a grid of candidate centres within search_radius, each scored in
 // O(1) by its axis-aligned box at the element's preferred scale and facing angle (integral
 // images), overlaps with placed elements tested exactly. Returns up to `count` starts, the best
-// first, at least two steps apart.
-std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
+// first, at least 2.5 steps apart.
+//
+// The scan's map part (box sums, c_pos, obstacle and off-map cells) depends only on the element
+// and its scale, not on which elements are already placed: it is computed once per element and
+// scale in an update() (SpotScan, kept in Problem::spots) and reused by every order and the
+// shrink retry. Only the overlap with the placed elements depends on the order, and it is tested
+// lazily, walking the candidates from the best map score down until `count` starts are found.
+// The result is the same as scoring every candidate with its overlap penalty and sorting: a
+// candidate clear of obstacles and the map's edge and not overlapping a placed element scores
+// below the penalty, every other one above it.
+struct SpotScan {
+  struct Cand {
+    double score;  // map score: w_P·c_P(box) + w_pos·c_pos, plus the penalty when on an obstacle or off the map
+    Eigen::Vector2f c;
+    int order;     // position in the scan (ties)
+    bool blocked;  // on an obstacle or off the map
+  };
+  float s = -1;                // scale the scan was made at (-1: not yet)
+  float step = 0;
+  std::vector<Cand> cands;     // sorted by (score, order) in [0, sorted)
+  size_t sorted = 0;
+};
+struct SpotCache {
+  std::vector<SpotScan> scans;  // one per scale asked for (the preferred scale, s_min)
+};
+
+bool cand_better(const SpotScan::Cand& x, const SpotScan::Cand& y) {
+  return x.score < y.score || (x.score == y.score && x.order < y.order);
+}
+
+const SpotScan& spot_scan(const Problem& p, float s, const LayoutConfig& cfg, int count, SpotScan& scan) {
+  if (scan.s == s) return scan;
   const Element& e = *p.e;
   const surface::TableGrid& g = p.map->grid();
   const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
@@ -311,82 +344,158 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
   const float by = 0.5f * (w * std::abs(std::sin(a)) + h * std::abs(std::cos(a)));
   const float step = std::max({cfg.search_step, 0.25f * std::min(w, h), g.cell});
   const int n = static_cast<int>(cfg.search_radius / step);
-  struct Cand {
-    double score;
-    Eigen::Vector2f c;
-    int order;
-  };
-  std::vector<Cand> cands;
-  cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  scan.s = s;
+  scan.step = step;
+  scan.cands.clear();
+  scan.cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  // Box bounds per grid column and row of the scan (the same float expressions as a box per
+  // candidate centre, computed once per column and row), clamped to the map, and the offsets
+  // from the anchor for c_pos.
+  const size_t m = static_cast<size_t>(2 * n + 1);
+  std::vector<int> c0s(m), c1s(m), cc0s(m), cc1s(m), r0s(m), r1s(m), rr0s(m), rr1s(m);
+  std::vector<float> xs(m), ys(m), dxs(m), dys(m);
+  for (int k = -n; k <= n; ++k) {
+    const size_t q = static_cast<size_t>(k + n);
+    const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(k), static_cast<float>(k));
+    const Eigen::Vector2f d = c - e.anchor;
+    xs[q] = c.x();
+    ys[q] = c.y();
+    dxs[q] = d.x();
+    dys[q] = d.y();
+    c0s[q] = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
+    c1s[q] = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
+    r0s[q] = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
+    r1s[q] = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
+    cc0s[q] = std::clamp(c0s[q], 0, g.cols);
+    cc1s[q] = std::clamp(c1s[q], 0, g.cols);
+    rr0s[q] = std::clamp(r0s[q], 0, g.rows);
+    rr1s[q] = std::clamp(r1s[q], 0, g.rows);
+  }
+  const cv::Mat1i& IP = p.map->integral_P();
+  const cv::Mat1i& IO = p.map->integral_obstacles();
+  const double dnorm = p.cfg->distance_norm;
+  for (int j = -n; j <= n; ++j) {
+    const size_t qj = static_cast<size_t>(j + n);
+    const int r0 = r0s[qj], r1 = r1s[qj], rr0 = rr0s[qj], rr1 = rr1s[qj];
+    const int* ip0 = IP[rr0];
+    const int* ip1 = IP[rr1];
+    const int* io0 = IO[rr0];
+    const int* io1 = IO[rr1];
+    int imax = 0;  // the disc i² + j² <= n²
+    while ((imax + 1) * (imax + 1) + j * j <= n * n) ++imax;
+    for (int i = -imax; i <= imax; ++i) {
+      const size_t qi = static_cast<size_t>(i + n);
+      // CostMap::box(c0, r0, c1, r1), read directly.
+      const double cells = static_cast<double>(std::max(0, c1s[qi] - c0s[qi])) * std::max(0, r1 - r0);
+      if (cells <= 0) continue;
+      const int cc0 = cc0s[qi], cc1 = cc1s[qi];
+      const double inside = static_cast<double>(std::max(0, cc1 - cc0)) * std::max(0, rr1 - rr0);
+      const double outside = cells - inside;
+      double p_sum = 0, obstacle_cells = 0;
+      if (inside > 0) {
+        p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
+        obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
+      }
+      p_sum += 255.0 * outside;
+      const float dx = dxs[qi], dy = dys[qj];
+      double score = e.w_P * p_sum / (255.0 * cells) +
+                     e.w_pos * std::min(1.0, static_cast<double>(std::sqrt(dx * dx + dy * dy)) / dnorm);
+      const bool blocked = obstacle_cells > 0 || outside > 0;
+      if (blocked) score += p.penalty;
+      scan.cands.push_back({score, Eigen::Vector2f(xs[qi], ys[qj]), static_cast<int>(scan.cands.size()), blocked});
+    }
+  }
+  // Only the best few are usually needed: a partial selection (more is sorted when a walk needs it).
+  const size_t keep = std::min(scan.cands.size(), static_cast<size_t>(16 * std::max(1, count)));
+  const auto kept = scan.cands.begin() + static_cast<std::ptrdiff_t>(keep);
+  if (keep < scan.cands.size()) std::nth_element(scan.cands.begin(), kept, scan.cands.end(), cand_better);
+  std::sort(scan.cands.begin(), kept, cand_better);
+  scan.sorted = keep;
+  return scan;
+}
+
+std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
+  const Element& e = *p.e;
+  SpotScan local;
+  SpotScan* scan = &local;
+  if (p.spots) {
+    auto it = std::find_if(p.spots->scans.begin(), p.spots->scans.end(), [&](const SpotScan& x) { return x.s == s; });
+    if (it == p.spots->scans.end()) {
+      p.spots->scans.emplace_back();
+      it = p.spots->scans.end() - 1;
+    }
+    scan = &*it;
+  }
+  spot_scan(p, s, cfg, count, *scan);
+  const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
+  const float w = e.width * s, h = e.height * s;
+  const float step = scan->step;
   // Only placed elements that can reach the scanned disc matter (most are far away).
   const float reach = cfg.search_radius + 0.5f * std::hypot(w, h) + p.cfg->min_gap;
-  std::vector<const Shown*> near_placed;
+  struct Near {
+    const Shown* sh;
+    float rs;  // bounding radius
+  };
+  std::vector<Near> near_placed;
   for (const Shown& sh : *p.placed) {
     const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
-    if ((sh.grown.centre - e.anchor).norm() < reach + rs) near_placed.push_back(&sh);
+    if ((sh.grown.centre - e.anchor).norm() < reach + rs) near_placed.push_back({&sh, rs});
   }
-  double best_free = std::numeric_limits<double>::infinity();  // best score on the map alone (placed ones ignored)
-  bool best_free_taken = false;                                // ... and whether a placed element covers it
-  for (int j = -n; j <= n; ++j)
-    for (int i = -n; i <= n; ++i) {
-      if (i * i + j * j > n * n) continue;
-      const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(i), static_cast<float>(j));
-      const int c0 = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
-      const int c1 = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
-      const int r0 = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
-      const int r1 = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
-      const CostMap::BoxSums b = p.map->box(c0, r0, c1, r1);
-      if (b.cells <= 0) continue;
-      double score = e.w_P * b.p_sum / (255.0 * b.cells) +
-                     e.w_pos * std::min(1.0, static_cast<double>((c - e.anchor).norm()) / p.cfg->distance_norm);
-      if (b.obstacle_cells > 0 || b.outside_cells > 0) {
-        score += p.penalty;
-      } else {
-        const double map_score = score;
-        // Overlap with the placed elements (bounding circles first: most are far away).
-        const RotatedRect r{c, 0.5f * w + 0.5f * p.cfg->min_gap, 0.5f * h + 0.5f * p.cfg->min_gap, a};
-        const float rr = std::sqrt(r.half_w * r.half_w + r.half_h * r.half_h);
-        for (const Shown* shp : near_placed) {
-          const Shown& sh = *shp;
-          const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
-          if ((sh.grown.centre - c).squaredNorm() >= (rr + rs) * (rr + rs)) continue;
-          if (rects_intersect(r, sh.grown)) {
-            score += p.penalty;
-            break;
-          }
-        }
-        if (map_score < best_free) {
-          best_free = map_score;
-          best_free_taken = score > map_score;
-        }
-      }
-      cands.push_back({score, c, static_cast<int>(cands.size())});
+  const float hw = 0.5f * w + 0.5f * p.cfg->min_gap, hh = 0.5f * h + 0.5f * p.cfg->min_gap;
+  const float rr = std::sqrt(hw * hw + hh * hh);
+  auto intersects_placed = [&](const Eigen::Vector2f& c) {
+    const RotatedRect r{c, hw, hh, a};
+    for (const Near& nb : near_placed) {
+      if ((nb.sh->grown.centre - c).squaredNorm() >= (rr + nb.rs) * (rr + nb.rs)) continue;  // bounding circles first
+      if (rects_intersect(r, nb.sh->grown)) return true;
     }
-  if (best_free_taken && p.contested) *p.contested = true;
-  // Only the best few matter: a partial selection instead of a full sort (ties broken by position
-  // in the scan, so the choice is deterministic).
-  auto better = [](const Cand& x, const Cand& y) { return x.score < y.score || (x.score == y.score && x.order < y.order); };
-  const size_t keep = std::min(cands.size(), static_cast<size_t>(16 * std::max(1, count)));
-  std::partial_sort(cands.begin(), cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);
+    return false;
+  };
   std::vector<ElementPose> out;
-  for (size_t ci = 0; ci < cands.size(); ++ci) {
-    if (ci == keep) std::sort(cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);  // rarely needed
-    const Cand& cd = cands[ci];
-    if (static_cast<int>(out.size()) >= count) break;
-    bool near = false;
+  // Accepts a candidate as a start unless it is near an accepted one or overlaps a placed element.
+  auto offer = [&](const SpotScan::Cand& cd) {
     for (const ElementPose& o : out)
-      if ((o.centre() - cd.c).norm() < 2.5f * step) near = true;
-    if (near) continue;
+      if ((o.centre() - cd.c).norm() < 2.5f * step) return;
     const ElementPose v{cd.c.x(), cd.c.y(), s, a};
     const RotatedRect r = element_rect(e, v, 0.5f * p.cfg->min_gap);
-    bool overlaps = false;
     for (const Shown& sh : *p.placed)
-      if (overlap_area(r, sh.grown) > 0) {
-        overlaps = true;
-        break;
-      }
-    if (overlaps) continue;
+      if (overlap_area(r, sh.grown) > 0) return;
     out.push_back(v);
+  };
+  std::vector<SpotScan::Cand>& cands = scan->cands;
+  // Walk the free candidates in map-score order; those overlapping a placed element score above
+  // the penalty (deferred, with the blocked ones).
+  std::vector<SpotScan::Cand> deferred;
+  bool first_free = true;
+  size_t ci = 0;
+  for (; ci < cands.size() && static_cast<int>(out.size()) < count; ++ci) {
+    if (ci == scan->sorted) {  // rarely needed: sort the rest
+      std::sort(cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end(), cand_better);
+      scan->sorted = cands.size();
+    }
+    const SpotScan::Cand& cd = cands[ci];
+    if (cd.blocked) break;  // all that follow are blocked too (their score includes the penalty)
+    const bool taken = intersects_placed(cd.c);
+    if (first_free) {
+      // The best place on the map alone is covered by an element placed before: order matters.
+      if (taken && p.contested) *p.contested = true;
+      first_free = false;
+    }
+    if (taken) {
+      deferred.push_back({cd.score + p.penalty, cd.c, cd.order, true});
+      continue;
+    }
+    offer(cd);
+  }
+  if (static_cast<int>(out.size()) < count) {
+    // Not enough free starts: the taken ones and the blocked ones (all candidates from ci on)
+    // in the order of their penalised scores.
+    deferred.insert(deferred.end(), cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end());
+    std::sort(deferred.begin(), deferred.end(), cand_better);
+    for (const SpotScan::Cand& cd : deferred) {
+      if (static_cast<int>(out.size()) >= count) break;
+      offer(cd);
+    }
   }
   return out;
 }
@@ -508,6 +617,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   for (size_t i = 0; i < elements.size(); ++i) steady = steady && states[i]->has_pose && !states[i]->just_dragged;
   // One sequential pass in a given order, on copies of the states; returns the pass's score (the
   // total cost of its targets, plus a penalty per hidden element so that hiding fewer wins).
+  std::vector<SpotCache> spot_caches(elements.size());  // free-spot scans, shared by the passes
   auto run_pass = [&](const std::vector<size_t>& ord, std::vector<State>& sts, std::vector<PlacedElement>& outs) {
   std::vector<Shown> placed;
   for (size_t idx : ord) {
@@ -532,6 +642,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     p.evals = &result.evaluations;
     p.out_of_time = &out_of_time;
     p.contested = &contested;
+    p.spots = &spot_caches[idx];
 
     if (e.pinned && st.has_pose) {
       out.status = ElementStatus::pinned;
