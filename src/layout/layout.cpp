@@ -148,12 +148,25 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   const Eigen::Vector2f c = v.centre();
   double overlap = 0;
   int crossings = 0;
+  // Cheap exclusions first (each skips only what the exact test would reject anyway, with a
+  // margin far above rounding): rectangles whose bounding circles are apart, leader lines whose
+  // bounding boxes are apart, anchors farther than anchor_radius from this line's bounding box.
+  const Eigen::Vector2f lo = e.anchor.cwiseMin(c), hi = e.anchor.cwiseMax(c);
+  const float rg = std::sqrt(grown.half_w * grown.half_w + grown.half_h * grown.half_h);
   for (const Shown& s : *p.placed) {
-    overlap += overlap_area(grown, s.grown);
-    if ((s.anchor - e.anchor).norm() > p.cfg->anchor_radius && segments_cross(e.anchor, c, s.anchor, s.centre)) ++crossings;
+    const float rs = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
+    const float rsum = 1.01f * (rg + rs) + 1e-6f;
+    if ((s.grown.centre - grown.centre).squaredNorm() < rsum * rsum) overlap += overlap_area(grown, s.grown);
+    const Eigen::Vector2f slo = s.anchor.cwiseMin(s.centre), shi = s.anchor.cwiseMax(s.centre);
+    const bool boxes_apart = slo.x() > hi.x() + 1e-6f || shi.x() < lo.x() - 1e-6f || slo.y() > hi.y() + 1e-6f || shi.y() < lo.y() - 1e-6f;
+    if (!boxes_apart && (s.anchor - e.anchor).norm() > p.cfg->anchor_radius && segments_cross(e.anchor, c, s.anchor, s.centre)) ++crossings;
   }
-  for (const Eigen::Vector2f& a : *p.anchors)
+  const float ar = 1.01f * p.cfg->anchor_radius + 1e-6f;
+  for (const Eigen::Vector2f& a : *p.anchors) {
+    const float dx = std::max({lo.x() - a.x(), 0.0f, a.x() - hi.x()}), dy = std::max({lo.y() - a.y(), 0.0f, a.y() - hi.y()});
+    if (dx * dx + dy * dy > ar * ar) continue;
     if ((a - e.anchor).norm() > p.cfg->anchor_radius && point_segment_distance(a, e.anchor, c) < p.cfg->anchor_radius) ++crossings;
+  }
   r.costs.overlap_m2 = overlap;
   r.costs.crossings = crossings;
   r.costs.weighted += p.cfg->crossing_weight * crossings;
