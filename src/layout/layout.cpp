@@ -336,7 +336,8 @@ struct SpotScan {
   };
   float s = -1;                // scale the scan was made at (-1: not yet)
   float step = 0;
-  std::vector<Cand> cands;     // sorted by (score, order) in [0, sorted)
+  std::vector<Cand> cands;     // the free ones (clear of obstacles and on the map), sorted by (score, order) in [0, sorted)
+  std::vector<Cand> blocked;   // the others (their score includes the penalty: all after every free one)
   size_t sorted = 0;
 };
 struct SpotCache {
@@ -360,7 +361,9 @@ const SpotScan& spot_scan(const Problem& p, float s, const LayoutConfig& cfg, in
   scan.s = s;
   scan.step = step;
   scan.cands.clear();
+  scan.blocked.clear();
   scan.cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  int order = 0;
   // Box bounds per grid column and row of the scan (the same float expressions as a box per
   // candidate centre, computed once per column and row), clamped to the map, and the offsets
   // from the anchor for c_pos.
@@ -415,7 +418,7 @@ const SpotScan& spot_scan(const Problem& p, float s, const LayoutConfig& cfg, in
                      e.w_pos * std::min(1.0, static_cast<double>(std::sqrt(dx * dx + dy * dy)) / dnorm);
       const bool blocked = obstacle_cells > 0 || outside > 0;
       if (blocked) score += p.penalty;
-      scan.cands.push_back({score, Eigen::Vector2f(xs[qi], ys[qj]), static_cast<int>(scan.cands.size()), blocked});
+      (blocked ? scan.blocked : scan.cands).push_back({score, Eigen::Vector2f(xs[qi], ys[qj]), order++, blocked});
     }
   }
   // Only the best few are usually needed: a partial selection (more is sorted when a walk needs it).
@@ -487,7 +490,6 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
       scan->sorted = cands.size();
     }
     const SpotScan::Cand& cd = cands[ci];
-    if (cd.blocked) break;  // all that follow are blocked too (their score includes the penalty)
     const bool taken = intersects_placed(cd.c);
     if (first_free) {
       // The best place on the map alone is covered by an element placed before: order matters.
@@ -501,9 +503,9 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
     offer(cd);
   }
   if (static_cast<int>(out.size()) < count) {
-    // Not enough free starts: the taken ones and the blocked ones (all candidates from ci on)
-    // in the order of their penalised scores.
-    deferred.insert(deferred.end(), cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end());
+    // Not enough free starts: the taken ones and the blocked ones in the order of their
+    // penalised scores.
+    deferred.insert(deferred.end(), scan->blocked.begin(), scan->blocked.end());
     std::sort(deferred.begin(), deferred.end(), cand_better);
     for (const SpotScan::Cand& cd : deferred) {
       if (static_cast<int>(out.size()) >= count) break;
