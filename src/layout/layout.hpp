@@ -57,7 +57,7 @@ struct LayoutConfig {
   double time_budget_ms = 5.0;      // milliseconds: hard limit for one update(); best-so-far when spent
   int evals_per_start = 40;         // NLopt evaluations for one local refinement
   int starts = 3;                   // local refinements per element (free spots + current pose)
-  double refine_margin = 0.02;      // cost units: a further start beginning more than this above the best refined one is not refined (not in the steady state)
+  double refine_margin = 0.01;      // cost units: a further start beginning more than this above the best refined one is not refined (not in the steady state)
   int steady_starts = 1;            // free spots refined per element in the steady state (besides its current pose)
   int orders = 2;                   // sequential passes in different orders (1 priority; 2 + reversed ties; 3 + largest first); best wins
   bool reorder_only_when_contested = true;  // further orders only when the first pass was contested (an element's best free spot taken by another, a line crossing, one shrunk or hidden)
