@@ -298,5 +298,74 @@ TEST(Layout, HysteresisKeepsItStillSmoothingMovesItGradually) {
   EXPECT_LT((r.elements[0].pose.centre() - r.elements[0].target.centre()).norm(), cfg.snap_distance);
 }
 
+TEST(Layout, TotalCostMatchesTheCostsTermByTerm) {
+  // total_cost (the layout's own scoring, with its cheap exclusions of far rectangles, lines and
+  // anchors) against the terms computed directly: element_costs + crossing_weight × (leader lines
+  // crossed + other anchors within anchor_radius of the line), and feasible = no overlap. Random
+  // sets of five elements packed into 20 cm, anchors placed at 0.5–1.5 anchor_radius from other
+  // lines on purpose, so the exclusions' boundaries are exercised. Exact equality is expected up
+  // to summation order (1e-9).
+  const auto g = grid();
+  cv::Mat1b P(g.rows, g.cols);
+  cv::randu(P, 0, 256);
+  const CostMap map(g, P, cv::Mat());
+  const CostConfig cc;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> U(-0.1f, 0.1f), A(-0.6f, 0.6f), S(0.6f, 1.0f), F(0.5f, 1.5f), T(0.0f, 1.0f);
+  int crossings_seen = 0, near_anchors_seen = 0, overlaps_seen = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<Element> es;
+    std::vector<ElementPose> poses;
+    for (int k = 0; k < 5; ++k) {
+      Element e = photo("e" + std::to_string(k), {U(rng), U(rng)});
+      e.width = 0.03f + 0.05f * T(rng);
+      e.height = 0.02f + 0.04f * T(rng);
+      ElementPose v{U(rng), U(rng), S(rng), A(rng)};
+      if (k >= 2 && trial % 2 == 0) {
+        // This anchor near the leader line of element k - 2, at 0.5–1.5 anchor_radius from it.
+        const Eigen::Vector2f a0 = es[static_cast<size_t>(k - 2)].anchor, c0 = poses[static_cast<size_t>(k - 2)].centre();
+        const Eigen::Vector2f d = c0 - a0;
+        if (d.norm() > 1e-3f) {
+          const Eigen::Vector2f nrm = Eigen::Vector2f(-d.y(), d.x()).normalized();
+          e.anchor = a0 + T(rng) * d + F(rng) * cc.anchor_radius * nrm;
+        }
+      }
+      es.push_back(e);
+      poses.push_back(v);
+    }
+    double expected = 0;
+    bool expected_feasible = true;
+    for (size_t i = 0; i < es.size(); ++i) {
+      const ElementCosts c = element_costs(map, es[i], poses[i], cc);
+      int crossings = 0;
+      for (size_t j = 0; j < i; ++j) {
+        if (overlap_area(element_rect(es[i], poses[i], 0.5f * cc.min_gap), element_rect(es[j], poses[j], 0.5f * cc.min_gap)) > 0) {
+          expected_feasible = false;
+          ++overlaps_seen;
+        }
+        if ((es[j].anchor - es[i].anchor).norm() > cc.anchor_radius && segments_cross(es[i].anchor, poses[i].centre(), es[j].anchor, poses[j].centre())) {
+          ++crossings;
+          ++crossings_seen;
+        }
+      }
+      for (size_t j = 0; j < es.size(); ++j)
+        if ((es[j].anchor - es[i].anchor).norm() > cc.anchor_radius && point_segment_distance(es[j].anchor, es[i].anchor, poses[i].centre()) < cc.anchor_radius) {
+          ++crossings;
+          ++near_anchors_seen;
+        }
+      if (!c.feasible()) expected_feasible = false;
+      expected += c.weighted + cc.crossing_weight * crossings;
+    }
+    bool feasible = true;
+    const double got = total_cost(map, es, poses, cc, &feasible);
+    ASSERT_NEAR(got, expected, 1e-9) << "trial " << trial;
+    ASSERT_EQ(feasible, expected_feasible) << "trial " << trial;
+  }
+  // The random sets did exercise every term.
+  EXPECT_GT(crossings_seen, 50);
+  EXPECT_GT(near_anchors_seen, 50);
+  EXPECT_GT(overlaps_seen, 50);
+}
+
 }  // namespace
 }  // namespace flowput::layout
