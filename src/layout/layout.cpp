@@ -331,14 +331,21 @@ struct SpotScan {
   struct Cand {
     double score;  // map score: w_P·c_P(box) + w_pos·c_pos, plus the penalty when on an obstacle or off the map
     Eigen::Vector2f c;
-    int order;     // position in the scan (ties)
+    int order;     // position in the full raster scan of the disc (ties)
     bool blocked;  // on an obstacle or off the map
   };
   float s = -1;                // scale the scan was made at (-1: not yet)
   float step = 0;
+  int n = 0;                   // the disc: i² + j² <= n² grid steps
+  int scanned = -1;            // candidates with i² + j² <= scanned² are in (scanned = n: all)
+  double unscanned_bound = 0;  // no candidate not yet scanned scores below this
   std::vector<Cand> cands;     // the free ones (clear of obstacles and on the map), sorted by (score, order) in [0, sorted)
   std::vector<Cand> blocked;   // the others (their score includes the penalty: all after every free one)
   size_t sorted = 0;
+  // Per scan column / row (index k + n): box bounds, clamped bounds, centres, offsets from the anchor.
+  std::vector<int> c0s, c1s, cc0s, cc1s, r0s, r1s, rr0s, rr1s, row_start;
+  std::vector<float> xs, ys, dxs, dys;
+  bool complete() const { return scanned >= n; }
 };
 struct SpotCache {
   std::vector<SpotScan> scans;  // one per scale asked for (the preferred scale, s_min)
@@ -348,8 +355,69 @@ bool cand_better(const SpotScan::Cand& x, const SpotScan::Cand& y) {
   return x.score < y.score || (x.score == y.score && x.order < y.order);
 }
 
-const SpotScan& spot_scan(const Problem& p, float s, const LayoutConfig& cfg, int count, SpotScan& scan) {
-  if (scan.s == s) return scan;
+int disc_half_width(int j, int n) {  // the largest i with i² + j² <= n²
+  int imax = 0;
+  while ((imax + 1) * (imax + 1) + j * j <= n * n) ++imax;
+  return imax;
+}
+
+// Adds the candidates with scanned² < i² + j² <= to² to the scan and selects the best few again.
+void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
+  const Element& e = *p.e;
+  const int n = scan.n;
+  to = std::min(to, n);
+  const int from = scan.scanned;
+  const cv::Mat1i& IP = p.map->integral_P();
+  const cv::Mat1i& IO = p.map->integral_obstacles();
+  const double dnorm = p.cfg->distance_norm;
+  for (int j = -to; j <= to; ++j) {
+    const size_t qj = static_cast<size_t>(j + n);
+    const int r0 = scan.r0s[qj], r1 = scan.r1s[qj], rr0 = scan.rr0s[qj], rr1 = scan.rr1s[qj];
+    const int* ip0 = IP[rr0];
+    const int* ip1 = IP[rr1];
+    const int* io0 = IO[rr0];
+    const int* io1 = IO[rr1];
+    const int imax = disc_half_width(j, to);
+    const int imax_full = disc_half_width(j, n);
+    const int iskip = from >= std::abs(j) ? disc_half_width(j, from) : -1;  // |i| <= iskip: scanned before
+    for (int i = -imax; i <= imax; ++i) {
+      if (std::abs(i) <= iskip) continue;
+      const size_t qi = static_cast<size_t>(i + n);
+      // CostMap::box(c0, r0, c1, r1), read directly.
+      const double cells = static_cast<double>(std::max(0, scan.c1s[qi] - scan.c0s[qi])) * std::max(0, r1 - r0);
+      if (cells <= 0) continue;
+      const int cc0 = scan.cc0s[qi], cc1 = scan.cc1s[qi];
+      const double inside = static_cast<double>(std::max(0, cc1 - cc0)) * std::max(0, rr1 - rr0);
+      const double outside = cells - inside;
+      double p_sum = 0, obstacle_cells = 0;
+      if (inside > 0) {
+        p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
+        obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
+      }
+      p_sum += 255.0 * outside;
+      const float dx = scan.dxs[qi], dy = scan.dys[qj];
+      double score = e.w_P * p_sum / (255.0 * cells) +
+                     e.w_pos * std::min(1.0, static_cast<double>(std::sqrt(dx * dx + dy * dy)) / dnorm);
+      const bool blocked = obstacle_cells > 0 || outside > 0;
+      if (blocked) score += p.penalty;
+      const int order = scan.row_start[qj] + (i + imax_full);
+      (blocked ? scan.blocked : scan.cands).push_back({score, Eigen::Vector2f(scan.xs[qi], scan.ys[qj]), order, blocked});
+    }
+  }
+  scan.scanned = to;
+  // A candidate outside the scanned disc is at least step·sqrt(to² + 1) from the anchor: its
+  // c_pos alone is at least this (less a margin far above the rounding of its offset).
+  scan.unscanned_bound = scan.complete() ? std::numeric_limits<double>::infinity()
+                                         : e.w_pos * std::min(1.0, 0.999 * scan.step * std::sqrt(to * to + 1.0) / dnorm);
+  // Only the best few are usually needed: a partial selection (more is sorted when a walk needs it).
+  const size_t keep = std::min(scan.cands.size(), static_cast<size_t>(16 * std::max(1, count)));
+  const auto kept = scan.cands.begin() + static_cast<std::ptrdiff_t>(keep);
+  if (keep < scan.cands.size()) std::nth_element(scan.cands.begin(), kept, scan.cands.end(), cand_better);
+  std::sort(scan.cands.begin(), kept, cand_better);
+  scan.sorted = keep;
+}
+
+void start_scan(const Problem& p, float s, const LayoutConfig& cfg, SpotScan& scan) {
   const Element& e = *p.e;
   const surface::TableGrid& g = p.map->grid();
   const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
@@ -360,74 +428,37 @@ const SpotScan& spot_scan(const Problem& p, float s, const LayoutConfig& cfg, in
   const int n = static_cast<int>(cfg.search_radius / step);
   scan.s = s;
   scan.step = step;
+  scan.n = n;
+  scan.scanned = -1;
   scan.cands.clear();
   scan.blocked.clear();
   scan.cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
-  int order = 0;
   // Box bounds per grid column and row of the scan (the same float expressions as a box per
   // candidate centre, computed once per column and row), clamped to the map, and the offsets
   // from the anchor for c_pos.
   const size_t m = static_cast<size_t>(2 * n + 1);
-  std::vector<int> c0s(m), c1s(m), cc0s(m), cc1s(m), r0s(m), r1s(m), rr0s(m), rr1s(m);
-  std::vector<float> xs(m), ys(m), dxs(m), dys(m);
+  for (auto* v : {&scan.c0s, &scan.c1s, &scan.cc0s, &scan.cc1s, &scan.r0s, &scan.r1s, &scan.rr0s, &scan.rr1s, &scan.row_start}) v->resize(m);
+  for (auto* v : {&scan.xs, &scan.ys, &scan.dxs, &scan.dys}) v->resize(m);
+  int count_before = 0;
   for (int k = -n; k <= n; ++k) {
     const size_t q = static_cast<size_t>(k + n);
     const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(k), static_cast<float>(k));
     const Eigen::Vector2f d = c - e.anchor;
-    xs[q] = c.x();
-    ys[q] = c.y();
-    dxs[q] = d.x();
-    dys[q] = d.y();
-    c0s[q] = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
-    c1s[q] = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
-    r0s[q] = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
-    r1s[q] = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
-    cc0s[q] = std::clamp(c0s[q], 0, g.cols);
-    cc1s[q] = std::clamp(c1s[q], 0, g.cols);
-    rr0s[q] = std::clamp(r0s[q], 0, g.rows);
-    rr1s[q] = std::clamp(r1s[q], 0, g.rows);
+    scan.xs[q] = c.x();
+    scan.ys[q] = c.y();
+    scan.dxs[q] = d.x();
+    scan.dys[q] = d.y();
+    scan.c0s[q] = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
+    scan.c1s[q] = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
+    scan.r0s[q] = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
+    scan.r1s[q] = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
+    scan.cc0s[q] = std::clamp(scan.c0s[q], 0, g.cols);
+    scan.cc1s[q] = std::clamp(scan.c1s[q], 0, g.cols);
+    scan.rr0s[q] = std::clamp(scan.r0s[q], 0, g.rows);
+    scan.rr1s[q] = std::clamp(scan.r1s[q], 0, g.rows);
+    scan.row_start[q] = count_before;  // raster position of row k's first cell in the disc
+    count_before += 2 * disc_half_width(k, n) + 1;
   }
-  const cv::Mat1i& IP = p.map->integral_P();
-  const cv::Mat1i& IO = p.map->integral_obstacles();
-  const double dnorm = p.cfg->distance_norm;
-  for (int j = -n; j <= n; ++j) {
-    const size_t qj = static_cast<size_t>(j + n);
-    const int r0 = r0s[qj], r1 = r1s[qj], rr0 = rr0s[qj], rr1 = rr1s[qj];
-    const int* ip0 = IP[rr0];
-    const int* ip1 = IP[rr1];
-    const int* io0 = IO[rr0];
-    const int* io1 = IO[rr1];
-    int imax = 0;  // the disc i² + j² <= n²
-    while ((imax + 1) * (imax + 1) + j * j <= n * n) ++imax;
-    for (int i = -imax; i <= imax; ++i) {
-      const size_t qi = static_cast<size_t>(i + n);
-      // CostMap::box(c0, r0, c1, r1), read directly.
-      const double cells = static_cast<double>(std::max(0, c1s[qi] - c0s[qi])) * std::max(0, r1 - r0);
-      if (cells <= 0) continue;
-      const int cc0 = cc0s[qi], cc1 = cc1s[qi];
-      const double inside = static_cast<double>(std::max(0, cc1 - cc0)) * std::max(0, rr1 - rr0);
-      const double outside = cells - inside;
-      double p_sum = 0, obstacle_cells = 0;
-      if (inside > 0) {
-        p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
-        obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
-      }
-      p_sum += 255.0 * outside;
-      const float dx = dxs[qi], dy = dys[qj];
-      double score = e.w_P * p_sum / (255.0 * cells) +
-                     e.w_pos * std::min(1.0, static_cast<double>(std::sqrt(dx * dx + dy * dy)) / dnorm);
-      const bool blocked = obstacle_cells > 0 || outside > 0;
-      if (blocked) score += p.penalty;
-      (blocked ? scan.blocked : scan.cands).push_back({score, Eigen::Vector2f(xs[qi], ys[qj]), order++, blocked});
-    }
-  }
-  // Only the best few are usually needed: a partial selection (more is sorted when a walk needs it).
-  const size_t keep = std::min(scan.cands.size(), static_cast<size_t>(16 * std::max(1, count)));
-  const auto kept = scan.cands.begin() + static_cast<std::ptrdiff_t>(keep);
-  if (keep < scan.cands.size()) std::nth_element(scan.cands.begin(), kept, scan.cands.end(), cand_better);
-  std::sort(scan.cands.begin(), kept, cand_better);
-  scan.sorted = keep;
-  return scan;
 }
 
 std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
@@ -442,7 +473,12 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
     }
     scan = &*it;
   }
-  spot_scan(p, s, cfg, count, *scan);
+  if (scan->s != s) {
+    start_scan(p, s, cfg, *scan);
+    // The inner half of the disc first: the best spots are usually near the anchor, and c_pos
+    // bounds the score of everything farther out (the walk below checks that bound).
+    extend_scan(p, *scan, (5 * scan->n) / 6, count);
+  }
   const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
   const float w = e.width * s, h = e.height * s;
   const float step = scan->step;
@@ -478,41 +514,56 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
       if (overlap_area(r, sh.grown) > 0) return;
     out.push_back(v);
   };
-  std::vector<SpotScan::Cand>& cands = scan->cands;
-  // Walk the free candidates in map-score order; those overlapping a placed element score above
-  // the penalty (deferred, with the blocked ones).
-  std::vector<SpotScan::Cand> deferred;
-  bool first_free = true;
-  size_t ci = 0;
-  for (; ci < cands.size() && static_cast<int>(out.size()) < count; ++ci) {
-    if (ci == scan->sorted) {  // rarely needed: sort the rest
-      std::sort(cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end(), cand_better);
-      scan->sorted = cands.size();
-    }
-    const SpotScan::Cand& cd = cands[ci];
-    const bool taken = intersects_placed(cd.c);
-    if (first_free) {
-      // The best place on the map alone is covered by an element placed before: order matters.
-      if (taken && p.contested) *p.contested = true;
-      first_free = false;
-    }
-    if (taken) {
-      deferred.push_back({cd.score + p.penalty, cd.c, cd.order, true});
-      continue;
-    }
-    offer(cd);
-  }
-  if (static_cast<int>(out.size()) < count) {
-    // Not enough free starts: the taken ones and the blocked ones in the order of their
-    // penalised scores.
-    deferred.insert(deferred.end(), scan->blocked.begin(), scan->blocked.end());
-    std::sort(deferred.begin(), deferred.end(), cand_better);
-    for (const SpotScan::Cand& cd : deferred) {
-      if (static_cast<int>(out.size()) >= count) break;
+  for (;;) {
+    std::vector<SpotScan::Cand>& cands = scan->cands;
+    out.clear();
+    // Walk the free candidates in map-score order; those overlapping a placed element score above
+    // the penalty (deferred, with the blocked ones).
+    std::vector<SpotScan::Cand> deferred;
+    bool first_free = true, first_taken = false;
+    double first_score = std::numeric_limits<double>::infinity(), last_score = 0;
+    size_t ci = 0;
+    for (; ci < cands.size() && static_cast<int>(out.size()) < count; ++ci) {
+      if (ci == scan->sorted) {  // rarely needed: sort the rest
+        std::sort(cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end(), cand_better);
+        scan->sorted = cands.size();
+      }
+      const SpotScan::Cand& cd = cands[ci];
+      if (cd.score >= scan->unscanned_bound) break;  // an unscanned candidate might come first
+      const bool taken = intersects_placed(cd.c);
+      if (first_free) {
+        first_taken = taken;
+        first_score = cd.score;
+        first_free = false;
+      }
+      last_score = cd.score;
+      if (taken) {
+        deferred.push_back({cd.score + p.penalty, cd.c, cd.order, true});
+        continue;
+      }
       offer(cd);
     }
+    // The walk is the one over the whole disc only if it found its starts (and the best free
+    // spot) below the bound of everything not yet scanned; else scan the rest and walk again.
+    if (!scan->complete() && !(static_cast<int>(out.size()) == count && first_score < scan->unscanned_bound &&
+                               last_score < scan->unscanned_bound)) {
+      extend_scan(p, *scan, scan->n, count);
+      continue;
+    }
+    // The best place on the map alone is covered by an element placed before: order matters.
+    if (first_taken && p.contested) *p.contested = true;
+    if (static_cast<int>(out.size()) < count) {
+      // Not enough free starts: the taken ones and the blocked ones in the order of their
+      // penalised scores.
+      deferred.insert(deferred.end(), scan->blocked.begin(), scan->blocked.end());
+      std::sort(deferred.begin(), deferred.end(), cand_better);
+      for (const SpotScan::Cand& cd : deferred) {
+        if (static_cast<int>(out.size()) >= count) break;
+        offer(cd);
+      }
+    }
+    return out;
   }
-  return out;
 }
 
 // The best pose for one element given the placed ones: local refinements from the current pose
