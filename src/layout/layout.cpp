@@ -326,7 +326,9 @@ std::pair<ElementPose, Scored> refine(Problem p, const ElementPose& start, const
 // lazily, walking the candidates from the best map score down until `count` starts are found.
 // The result is the same as scoring every candidate with its overlap penalty and sorting: a
 // candidate clear of obstacles and the map's edge and not overlapping a placed element scores
-// below the penalty, every other one above it.
+// below the penalty, every other one above it. The disc is scanned in two parts: its inner 5/6
+// first, the rest only when the walk does not find its starts below the lower bound that c_pos
+// puts on every candidate farther out — so again the same starts as the whole disc.
 struct SpotScan {
   struct Cand {
     double score;  // map score: w_P·c_P(box) + w_pos·c_pos, plus the penalty when on an obstacle or off the map

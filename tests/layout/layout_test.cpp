@@ -298,6 +298,23 @@ TEST(Layout, HysteresisKeepsItStillSmoothingMovesItGradually) {
   EXPECT_LT((r.elements[0].pose.centre() - r.elements[0].target.centre()).norm(), cfg.snap_distance);
 }
 
+TEST(Layout, FindsAFreeSpotAtTheEdgeOfTheSearchDisc) {
+  // The free-spot scan looks at the inner part of its disc first and at the rest only when the
+  // bound c_pos puts on the rest says it could hold better spots. Bad surface (P = 230)
+  // everywhere but a 12 × 10 cm patch centred 22 cm east of the anchor: inside search_radius
+  // (25 cm) but outside the inner part (5/6 of it, ≈ 19 cm for this element's 1.9 cm step). The
+  // element must end on the patch (mean P ≈ 0), which no refinement from the bad area would reach.
+  const auto g = grid();
+  cv::Mat1b P(g.rows, g.cols, std::uint8_t{230});
+  P(cells(g, 0.16f, -0.05f, 0.28f, 0.05f)) = 0;
+  const CostMap map(g, P, cv::Mat());
+  const std::vector<Element> es{photo("a", {0.0f, 0.0f})};
+  const LayoutResult r = place(map, es, roomy());
+  ASSERT_EQ(r.elements[0].status, ElementStatus::placed);
+  EXPECT_LT(r.elements[0].costs.coverage.mean_p, 10.0) << "x = " << r.elements[0].pose.x;
+  EXPECT_GT(r.elements[0].pose.x, 0.17f);
+}
+
 TEST(Layout, TotalCostMatchesTheCostsTermByTerm) {
   // total_cost (the layout's own scoring, with its cheap exclusions of far rectangles, lines and
   // anchors) against the terms computed directly: element_costs + crossing_weight × (leader lines
