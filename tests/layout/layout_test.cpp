@@ -300,19 +300,22 @@ TEST(Layout, HysteresisKeepsItStillSmoothingMovesItGradually) {
 
 TEST(Layout, FindsAFreeSpotAtTheEdgeOfTheSearchDisc) {
   // The free-spot scan looks at the inner part of its disc first and at the rest only when the
-  // bound c_pos puts on the rest says it could hold better spots. Bad surface (P = 230)
-  // everywhere but a 12 × 10 cm patch centred 22 cm east of the anchor: inside search_radius
-  // (25 cm) but outside the inner part (5/6 of it, ≈ 19 cm for this element's 1.9 cm step). The
-  // element must end on the patch (mean P ≈ 0), which no refinement from the bad area would reach.
+  // bound c_pos puts on the rest says it could hold better spots. Unusable surface (P = 255)
+  // everywhere but a 11.5 × 12 cm patch 23.5–35 cm east of the anchor. The element's scan step is
+  // 1.875 cm (a quarter of its 7.5 cm height), so the disc (25 cm) reaches 24.4 cm and its inner
+  // part (5/6) 18.75 cm: only candidates of the outer ring touch the patch (a box centred at
+  // 18.75 cm ends at 23.75 cm). Every inner start scores >= 1 (P alone); the best outer one
+  // ≈ 0.9. The element must end on the patch, which no refinement from the inner starts reaches
+  // (flat P: nothing to follow) — so this fails if the outer ring were never scanned.
   const auto g = grid();
-  cv::Mat1b P(g.rows, g.cols, std::uint8_t{230});
-  P(cells(g, 0.16f, -0.05f, 0.28f, 0.05f)) = 0;
+  cv::Mat1b P(g.rows, g.cols, std::uint8_t{255});
+  P(cells(g, 0.235f, -0.06f, 0.35f, 0.06f)) = 0;
   const CostMap map(g, P, cv::Mat());
   const std::vector<Element> es{photo("a", {0.0f, 0.0f})};
   const LayoutResult r = place(map, es, roomy());
   ASSERT_EQ(r.elements[0].status, ElementStatus::placed);
   EXPECT_LT(r.elements[0].costs.coverage.mean_p, 10.0) << "x = " << r.elements[0].pose.x;
-  EXPECT_GT(r.elements[0].pose.x, 0.17f);
+  EXPECT_GT(r.elements[0].pose.x, 0.23f);
 }
 
 TEST(Layout, TotalCostMatchesTheCostsTermByTerm) {
