@@ -112,6 +112,8 @@ struct Shown {
   Eigen::Vector2f anchor, centre;
 };
 
+struct SpotCache;  // below: free-spot scans kept for one update
+
 // Everything the objective of one element needs.
 struct Problem {
   const CostMap* map = nullptr;
@@ -124,6 +126,7 @@ struct Problem {
   int* evals = nullptr;
   bool* out_of_time = nullptr;
   bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
+  SpotCache* spots = nullptr;  // this element's free-spot scans in this update (shared by the orders)
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
   float s_fixed = 1;
@@ -145,12 +148,25 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   const Eigen::Vector2f c = v.centre();
   double overlap = 0;
   int crossings = 0;
+  // Cheap exclusions first (each skips only what the exact test would reject anyway, with a
+  // margin far above rounding): rectangles whose bounding circles are apart, leader lines whose
+  // bounding boxes are apart, anchors farther than anchor_radius from this line's bounding box.
+  const Eigen::Vector2f lo = e.anchor.cwiseMin(c), hi = e.anchor.cwiseMax(c);
+  const float rg = std::sqrt(grown.half_w * grown.half_w + grown.half_h * grown.half_h);
   for (const Shown& s : *p.placed) {
-    overlap += overlap_area(grown, s.grown);
-    if ((s.anchor - e.anchor).norm() > p.cfg->anchor_radius && segments_cross(e.anchor, c, s.anchor, s.centre)) ++crossings;
+    const float rs = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
+    const float rsum = 1.01f * (rg + rs) + 1e-6f;
+    if ((s.grown.centre - grown.centre).squaredNorm() < rsum * rsum) overlap += overlap_area(grown, s.grown);
+    const Eigen::Vector2f slo = s.anchor.cwiseMin(s.centre), shi = s.anchor.cwiseMax(s.centre);
+    const bool boxes_apart = slo.x() > hi.x() + 1e-6f || shi.x() < lo.x() - 1e-6f || slo.y() > hi.y() + 1e-6f || shi.y() < lo.y() - 1e-6f;
+    if (!boxes_apart && (s.anchor - e.anchor).norm() > p.cfg->anchor_radius && segments_cross(e.anchor, c, s.anchor, s.centre)) ++crossings;
   }
-  for (const Eigen::Vector2f& a : *p.anchors)
+  const float ar = 1.01f * p.cfg->anchor_radius + 1e-6f;
+  for (const Eigen::Vector2f& a : *p.anchors) {
+    const float dx = std::max({lo.x() - a.x(), 0.0f, a.x() - hi.x()}), dy = std::max({lo.y() - a.y(), 0.0f, a.y() - hi.y()});
+    if (dx * dx + dy * dy > ar * ar) continue;
     if ((a - e.anchor).norm() > p.cfg->anchor_radius && point_segment_distance(a, e.anchor, c) < p.cfg->anchor_radius) ++crossings;
+  }
   r.costs.overlap_m2 = overlap;
   r.costs.crossings = crossings;
   r.costs.weighted += p.cfg->crossing_weight * crossings;
@@ -301,8 +317,109 @@ std::pair<ElementPose, Scored> refine(Problem p, const ElementPose& start, const
 // Free spots near the anchor: a grid of candidate centres within search_radius, each scored in
 // O(1) by its axis-aligned box at the element's preferred scale and facing angle (integral
 // images), overlaps with placed elements tested exactly. Returns up to `count` starts, the best
-// first, at least two steps apart.
-std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
+// first, at least 2.5 steps apart.
+//
+// The scan's map part (box sums, c_pos, obstacle and off-map cells) depends only on the element
+// and its scale, not on which elements are already placed: it is computed once per element and
+// scale in an update() (SpotScan, kept in Problem::spots) and reused by every order and the
+// shrink retry. Only the overlap with the placed elements depends on the order, and it is tested
+// lazily, walking the candidates from the best map score down until `count` starts are found.
+// The result is the same as scoring every candidate with its overlap penalty and sorting: a
+// candidate clear of obstacles and the map's edge and not overlapping a placed element scores
+// below the penalty, every other one above it. The disc is scanned in two parts: its inner 5/6
+// first, the rest only when the walk does not find its starts below the lower bound that c_pos
+// puts on every candidate farther out — so again the same starts as the whole disc.
+struct SpotScan {
+  struct Cand {
+    double score;  // map score: w_P·c_P(box) + w_pos·c_pos, plus the penalty when on an obstacle or off the map
+    Eigen::Vector2f c;
+    int order;     // position in the full raster scan of the disc (ties)
+    bool blocked;  // on an obstacle or off the map
+  };
+  float s = -1;                // scale the scan was made at (-1: not yet)
+  float step = 0;
+  int n = 0;                   // the disc: i² + j² <= n² grid steps
+  int scanned = -1;            // candidates with i² + j² <= scanned² are in (scanned = n: all)
+  double unscanned_bound = 0;  // no candidate not yet scanned scores below this
+  std::vector<Cand> cands;     // the free ones (clear of obstacles and on the map), sorted by (score, order) in [0, sorted)
+  std::vector<Cand> blocked;   // the others (their score includes the penalty: all after every free one)
+  size_t sorted = 0;
+  // Per scan column / row (index k + n): box bounds, clamped bounds, centres, offsets from the anchor.
+  std::vector<int> c0s, c1s, cc0s, cc1s, r0s, r1s, rr0s, rr1s, row_start;
+  std::vector<float> xs, ys, dxs, dys;
+  bool complete() const { return scanned >= n; }
+};
+struct SpotCache {
+  std::vector<SpotScan> scans;  // one per scale asked for (the preferred scale, s_min)
+};
+
+bool cand_better(const SpotScan::Cand& x, const SpotScan::Cand& y) {
+  return x.score < y.score || (x.score == y.score && x.order < y.order);
+}
+
+int disc_half_width(int j, int n) {  // the largest i with i² + j² <= n²
+  int imax = 0;
+  while ((imax + 1) * (imax + 1) + j * j <= n * n) ++imax;
+  return imax;
+}
+
+// Adds the candidates with scanned² < i² + j² <= to² to the scan and selects the best few again.
+void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
+  const Element& e = *p.e;
+  const int n = scan.n;
+  to = std::min(to, n);
+  const int from = scan.scanned;
+  const cv::Mat1i& IP = p.map->integral_P();
+  const cv::Mat1i& IO = p.map->integral_obstacles();
+  const double dnorm = p.cfg->distance_norm;
+  for (int j = -to; j <= to; ++j) {
+    const size_t qj = static_cast<size_t>(j + n);
+    const int r0 = scan.r0s[qj], r1 = scan.r1s[qj], rr0 = scan.rr0s[qj], rr1 = scan.rr1s[qj];
+    const int* ip0 = IP[rr0];
+    const int* ip1 = IP[rr1];
+    const int* io0 = IO[rr0];
+    const int* io1 = IO[rr1];
+    const int imax = disc_half_width(j, to);
+    const int imax_full = disc_half_width(j, n);
+    const int iskip = from >= std::abs(j) ? disc_half_width(j, from) : -1;  // |i| <= iskip: scanned before
+    for (int i = -imax; i <= imax; ++i) {
+      if (std::abs(i) <= iskip) continue;
+      const size_t qi = static_cast<size_t>(i + n);
+      // CostMap::box(c0, r0, c1, r1), read directly.
+      const double cells = static_cast<double>(std::max(0, scan.c1s[qi] - scan.c0s[qi])) * std::max(0, r1 - r0);
+      if (cells <= 0) continue;
+      const int cc0 = scan.cc0s[qi], cc1 = scan.cc1s[qi];
+      const double inside = static_cast<double>(std::max(0, cc1 - cc0)) * std::max(0, rr1 - rr0);
+      const double outside = cells - inside;
+      double p_sum = 0, obstacle_cells = 0;
+      if (inside > 0) {
+        p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
+        obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
+      }
+      p_sum += 255.0 * outside;
+      const float dx = scan.dxs[qi], dy = scan.dys[qj];
+      double score = e.w_P * p_sum / (255.0 * cells) +
+                     e.w_pos * std::min(1.0, static_cast<double>(std::sqrt(dx * dx + dy * dy)) / dnorm);
+      const bool blocked = obstacle_cells > 0 || outside > 0;
+      if (blocked) score += p.penalty;
+      const int order = scan.row_start[qj] + (i + imax_full);
+      (blocked ? scan.blocked : scan.cands).push_back({score, Eigen::Vector2f(scan.xs[qi], scan.ys[qj]), order, blocked});
+    }
+  }
+  scan.scanned = to;
+  // A candidate outside the scanned disc is at least step·sqrt(to² + 1) from the anchor: its
+  // c_pos alone is at least this (less a margin far above the rounding of its offset).
+  scan.unscanned_bound = scan.complete() ? std::numeric_limits<double>::infinity()
+                                         : e.w_pos * std::min(1.0, 0.999 * scan.step * std::sqrt(to * to + 1.0) / dnorm);
+  // Only the best few are usually needed: a partial selection (more is sorted when a walk needs it).
+  const size_t keep = std::min(scan.cands.size(), static_cast<size_t>(16 * std::max(1, count)));
+  const auto kept = scan.cands.begin() + static_cast<std::ptrdiff_t>(keep);
+  if (keep < scan.cands.size()) std::nth_element(scan.cands.begin(), kept, scan.cands.end(), cand_better);
+  std::sort(scan.cands.begin(), kept, cand_better);
+  scan.sorted = keep;
+}
+
+void start_scan(const Problem& p, float s, const LayoutConfig& cfg, SpotScan& scan) {
   const Element& e = *p.e;
   const surface::TableGrid& g = p.map->grid();
   const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
@@ -311,84 +428,144 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
   const float by = 0.5f * (w * std::abs(std::sin(a)) + h * std::abs(std::cos(a)));
   const float step = std::max({cfg.search_step, 0.25f * std::min(w, h), g.cell});
   const int n = static_cast<int>(cfg.search_radius / step);
-  struct Cand {
-    double score;
-    Eigen::Vector2f c;
-    int order;
-  };
-  std::vector<Cand> cands;
-  cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  scan.s = s;
+  scan.step = step;
+  scan.n = n;
+  scan.scanned = -1;
+  scan.cands.clear();
+  scan.blocked.clear();
+  scan.cands.reserve(static_cast<size_t>((2 * n + 1) * (2 * n + 1)));
+  // Box bounds per grid column and row of the scan (the same float expressions as a box per
+  // candidate centre, computed once per column and row), clamped to the map, and the offsets
+  // from the anchor for c_pos.
+  const size_t m = static_cast<size_t>(2 * n + 1);
+  for (auto* v : {&scan.c0s, &scan.c1s, &scan.cc0s, &scan.cc1s, &scan.r0s, &scan.r1s, &scan.rr0s, &scan.rr1s, &scan.row_start}) v->resize(m);
+  for (auto* v : {&scan.xs, &scan.ys, &scan.dxs, &scan.dys}) v->resize(m);
+  int count_before = 0;
+  for (int k = -n; k <= n; ++k) {
+    const size_t q = static_cast<size_t>(k + n);
+    const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(k), static_cast<float>(k));
+    const Eigen::Vector2f d = c - e.anchor;
+    scan.xs[q] = c.x();
+    scan.ys[q] = c.y();
+    scan.dxs[q] = d.x();
+    scan.dys[q] = d.y();
+    scan.c0s[q] = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
+    scan.c1s[q] = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
+    scan.r0s[q] = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
+    scan.r1s[q] = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
+    scan.cc0s[q] = std::clamp(scan.c0s[q], 0, g.cols);
+    scan.cc1s[q] = std::clamp(scan.c1s[q], 0, g.cols);
+    scan.rr0s[q] = std::clamp(scan.r0s[q], 0, g.rows);
+    scan.rr1s[q] = std::clamp(scan.r1s[q], 0, g.rows);
+    scan.row_start[q] = count_before;  // raster position of row k's first cell in the disc
+    count_before += 2 * disc_half_width(k, n) + 1;
+  }
+}
+
+std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfig& cfg, int count) {
+  const Element& e = *p.e;
+  SpotScan local;
+  SpotScan* scan = &local;
+  if (p.spots) {
+    auto it = std::find_if(p.spots->scans.begin(), p.spots->scans.end(), [&](const SpotScan& x) { return x.s == s; });
+    if (it == p.spots->scans.end()) {
+      p.spots->scans.emplace_back();
+      it = p.spots->scans.end() - 1;
+    }
+    scan = &*it;
+  }
+  if (scan->s != s) {
+    start_scan(p, s, cfg, *scan);
+    // The inner half of the disc first: the best spots are usually near the anchor, and c_pos
+    // bounds the score of everything farther out (the walk below checks that bound).
+    extend_scan(p, *scan, (5 * scan->n) / 6, count);
+  }
+  const float a = std::clamp(e.facing, e.alpha_min, e.alpha_max);
+  const float w = e.width * s, h = e.height * s;
+  const float step = scan->step;
   // Only placed elements that can reach the scanned disc matter (most are far away).
   const float reach = cfg.search_radius + 0.5f * std::hypot(w, h) + p.cfg->min_gap;
-  std::vector<const Shown*> near_placed;
+  struct Near {
+    const Shown* sh;
+    float rs;  // bounding radius
+  };
+  std::vector<Near> near_placed;
   for (const Shown& sh : *p.placed) {
     const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
-    if ((sh.grown.centre - e.anchor).norm() < reach + rs) near_placed.push_back(&sh);
+    if ((sh.grown.centre - e.anchor).norm() < reach + rs) near_placed.push_back({&sh, rs});
   }
-  double best_free = std::numeric_limits<double>::infinity();  // best score on the map alone (placed ones ignored)
-  bool best_free_taken = false;                                // ... and whether a placed element covers it
-  for (int j = -n; j <= n; ++j)
-    for (int i = -n; i <= n; ++i) {
-      if (i * i + j * j > n * n) continue;
-      const Eigen::Vector2f c = e.anchor + step * Eigen::Vector2f(static_cast<float>(i), static_cast<float>(j));
-      const int c0 = static_cast<int>(std::floor((c.x() - bx - g.x_min) / g.cell));
-      const int c1 = static_cast<int>(std::ceil((c.x() + bx - g.x_min) / g.cell));
-      const int r0 = static_cast<int>(std::floor((g.y_max() - c.y() - by) / g.cell));
-      const int r1 = static_cast<int>(std::ceil((g.y_max() - c.y() + by) / g.cell));
-      const CostMap::BoxSums b = p.map->box(c0, r0, c1, r1);
-      if (b.cells <= 0) continue;
-      double score = e.w_P * b.p_sum / (255.0 * b.cells) +
-                     e.w_pos * std::min(1.0, static_cast<double>((c - e.anchor).norm()) / p.cfg->distance_norm);
-      if (b.obstacle_cells > 0 || b.outside_cells > 0) {
-        score += p.penalty;
-      } else {
-        const double map_score = score;
-        // Overlap with the placed elements (bounding circles first: most are far away).
-        const RotatedRect r{c, 0.5f * w + 0.5f * p.cfg->min_gap, 0.5f * h + 0.5f * p.cfg->min_gap, a};
-        const float rr = std::sqrt(r.half_w * r.half_w + r.half_h * r.half_h);
-        for (const Shown* shp : near_placed) {
-          const Shown& sh = *shp;
-          const float rs = std::sqrt(sh.grown.half_w * sh.grown.half_w + sh.grown.half_h * sh.grown.half_h);
-          if ((sh.grown.centre - c).squaredNorm() >= (rr + rs) * (rr + rs)) continue;
-          if (rects_intersect(r, sh.grown)) {
-            score += p.penalty;
-            break;
-          }
-        }
-        if (map_score < best_free) {
-          best_free = map_score;
-          best_free_taken = score > map_score;
-        }
-      }
-      cands.push_back({score, c, static_cast<int>(cands.size())});
+  const float hw = 0.5f * w + 0.5f * p.cfg->min_gap, hh = 0.5f * h + 0.5f * p.cfg->min_gap;
+  const float rr = std::sqrt(hw * hw + hh * hh);
+  auto intersects_placed = [&](const Eigen::Vector2f& c) {
+    const RotatedRect r{c, hw, hh, a};
+    for (const Near& nb : near_placed) {
+      if ((nb.sh->grown.centre - c).squaredNorm() >= (rr + nb.rs) * (rr + nb.rs)) continue;  // bounding circles first
+      if (rects_intersect(r, nb.sh->grown)) return true;
     }
-  if (best_free_taken && p.contested) *p.contested = true;
-  // Only the best few matter: a partial selection instead of a full sort (ties broken by position
-  // in the scan, so the choice is deterministic).
-  auto better = [](const Cand& x, const Cand& y) { return x.score < y.score || (x.score == y.score && x.order < y.order); };
-  const size_t keep = std::min(cands.size(), static_cast<size_t>(16 * std::max(1, count)));
-  std::partial_sort(cands.begin(), cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);
+    return false;
+  };
   std::vector<ElementPose> out;
-  for (size_t ci = 0; ci < cands.size(); ++ci) {
-    if (ci == keep) std::sort(cands.begin() + static_cast<std::ptrdiff_t>(keep), cands.end(), better);  // rarely needed
-    const Cand& cd = cands[ci];
-    if (static_cast<int>(out.size()) >= count) break;
-    bool near = false;
+  // Accepts a candidate as a start unless it is near an accepted one or overlaps a placed element.
+  auto offer = [&](const SpotScan::Cand& cd) {
     for (const ElementPose& o : out)
-      if ((o.centre() - cd.c).norm() < 2.5f * step) near = true;
-    if (near) continue;
+      if ((o.centre() - cd.c).norm() < 2.5f * step) return;
     const ElementPose v{cd.c.x(), cd.c.y(), s, a};
     const RotatedRect r = element_rect(e, v, 0.5f * p.cfg->min_gap);
-    bool overlaps = false;
     for (const Shown& sh : *p.placed)
-      if (overlap_area(r, sh.grown) > 0) {
-        overlaps = true;
-        break;
-      }
-    if (overlaps) continue;
+      if (overlap_area(r, sh.grown) > 0) return;
     out.push_back(v);
+  };
+  for (;;) {
+    std::vector<SpotScan::Cand>& cands = scan->cands;
+    out.clear();
+    // Walk the free candidates in map-score order; those overlapping a placed element score above
+    // the penalty (deferred, with the blocked ones).
+    std::vector<SpotScan::Cand> deferred;
+    bool first_free = true, first_taken = false;
+    double first_score = std::numeric_limits<double>::infinity(), last_score = 0;
+    size_t ci = 0;
+    for (; ci < cands.size() && static_cast<int>(out.size()) < count; ++ci) {
+      if (ci == scan->sorted) {  // rarely needed: sort the rest
+        std::sort(cands.begin() + static_cast<std::ptrdiff_t>(ci), cands.end(), cand_better);
+        scan->sorted = cands.size();
+      }
+      const SpotScan::Cand& cd = cands[ci];
+      if (cd.score >= scan->unscanned_bound) break;  // an unscanned candidate might come first
+      const bool taken = intersects_placed(cd.c);
+      if (first_free) {
+        first_taken = taken;
+        first_score = cd.score;
+        first_free = false;
+      }
+      last_score = cd.score;
+      if (taken) {
+        deferred.push_back({cd.score + p.penalty, cd.c, cd.order, true});
+        continue;
+      }
+      offer(cd);
+    }
+    // The walk is the one over the whole disc only if it found its starts (and the best free
+    // spot) below the bound of everything not yet scanned; else scan the rest and walk again.
+    if (!scan->complete() && !(static_cast<int>(out.size()) == count && first_score < scan->unscanned_bound &&
+                               last_score < scan->unscanned_bound)) {
+      extend_scan(p, *scan, scan->n, count);
+      continue;
+    }
+    // The best place on the map alone is covered by an element placed before: order matters.
+    if (first_taken && p.contested) *p.contested = true;
+    if (static_cast<int>(out.size()) < count) {
+      // Not enough free starts: the taken ones and the blocked ones in the order of their
+      // penalised scores.
+      deferred.insert(deferred.end(), scan->blocked.begin(), scan->blocked.end());
+      std::sort(deferred.begin(), deferred.end(), cand_better);
+      for (const SpotScan::Cand& cd : deferred) {
+        if (static_cast<int>(out.size()) >= count) break;
+        offer(cd);
+      }
+    }
+    return out;
   }
-  return out;
 }
 
 // The best pose for one element given the placed ones: local refinements from the current pose
@@ -508,6 +685,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   for (size_t i = 0; i < elements.size(); ++i) steady = steady && states[i]->has_pose && !states[i]->just_dragged;
   // One sequential pass in a given order, on copies of the states; returns the pass's score (the
   // total cost of its targets, plus a penalty per hidden element so that hiding fewer wins).
+  std::vector<SpotCache> spot_caches(elements.size());  // free-spot scans, shared by the passes
   auto run_pass = [&](const std::vector<size_t>& ord, std::vector<State>& sts, std::vector<PlacedElement>& outs) {
   std::vector<Shown> placed;
   for (size_t idx : ord) {
@@ -532,6 +710,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     p.evals = &result.evaluations;
     p.out_of_time = &out_of_time;
     p.contested = &contested;
+    p.spots = &spot_caches[idx];
 
     if (e.pinned && st.has_pose) {
       out.status = ElementStatus::pinned;
