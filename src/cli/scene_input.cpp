@@ -1,9 +1,14 @@
 #include "cli/scene_input.hpp"
 
+#include <cctype>
+#include <filesystem>
+
 #include "cli/commands.hpp"
 #include "core/depth_cloud.hpp"
 #include "core/error.hpp"
+#include "io/cloud_io.hpp"
 #include "io/mesh_io.hpp"
+#include "perception/cloud_model.hpp"
 #include "perception/table_plane.hpp"
 
 namespace flowput::cli {
@@ -30,6 +35,20 @@ perception::ModelDatabase load_models(std::vector<ModelArg> models, const BopSce
     if (db.find(m.name) >= 0) continue;
     MeshLoadOptions opt;
     opt.unit = parse_length_unit(m.unit);
+    // A PLY without faces is a point cloud (a scan, flowput scan): in its resting frame already.
+    std::string ext = std::filesystem::path(m.file).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".ply") {
+      PlyCloud cloud = load_ply_cloud(m.file, opt.unit);
+      if (cloud.faces == 0) {
+        try {
+          db.add(perception::model_from_cloud(m.name, std::move(cloud.points)));
+        } catch (const std::invalid_argument& e) {
+          throw InputError(m.file, e.what());
+        }
+        continue;
+      }
+    }
     db.add(perception::ObjectModel(m.name, load_mesh(m.file, opt)));
   }
   return db;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <vector>
 
 #include "core/error.hpp"
@@ -180,6 +181,38 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
   out.points.width = static_cast<int>(out.points.points.size());
   out.points.height = 1;
   return out;
+}
+
+void save_ply_cloud(const std::string& path, const PointSet& cloud, LengthUnit unit) {
+  if (cloud.points.empty()) throw std::invalid_argument("save_ply_cloud: empty point set for " + path);
+  const bool normals = cloud.has_normals();
+  if (normals && cloud.normals.size() != cloud.points.size())
+    throw std::invalid_argument("save_ply_cloud: " + std::to_string(cloud.normals.size()) + " normals for " + std::to_string(cloud.points.size()) +
+                                " points");
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw InputError(path, "cannot open the file for writing");
+  out << "ply\nformat binary_little_endian 1.0\ncomment FlowPut point cloud, unit " << to_string(unit) << "\nelement vertex "
+      << cloud.points.size() << "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (normals) out << "property float nx\nproperty float ny\nproperty float nz\n";
+  out << "end_header\n";
+  const float scale = static_cast<float>(1.0 / metres_per_unit(unit));
+  std::vector<float> row;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    row.clear();
+    for (int k = 0; k < 3; ++k) row.push_back(cloud.points[i][k] * scale);
+    if (normals)
+      for (int k = 0; k < 3; ++k) row.push_back(cloud.normals[i][k]);
+    if constexpr (std::endian::native != std::endian::little) {
+      for (float& f : row) {
+        std::uint32_t u;
+        std::memcpy(&u, &f, 4);
+        u = __builtin_bswap32(u);
+        std::memcpy(&f, &u, 4);
+      }
+    }
+    out.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size() * sizeof(float)));
+  }
+  if (!out) throw InputError(path, "writing the file failed");
 }
 
 }  // namespace flowput

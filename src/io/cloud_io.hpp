@@ -21,4 +21,10 @@ struct PlyCloud {
 
 PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit = LengthUnit::m);
 
+// Writes a binary little-endian point-cloud PLY: float x y z in `unit` (the set is in metres),
+// float nx ny nz when it has normals, no faces; load_ply_cloud(path, unit) reads it back (exactly,
+// for unit m). A scan (flowput scan) is stored this way. Throws InputError (where() = path) when
+// the file cannot be written, std::invalid_argument for an empty set or normals of the wrong size.
+void save_ply_cloud(const std::string& path, const PointSet& cloud, LengthUnit unit = LengthUnit::m);
+
 }  // namespace flowput

@@ -388,6 +388,21 @@ Scenario parse_scenario(const std::string& text, const std::string& where, const
       MapReader p(o.child("path"), where, o.key_path("path"));
       spec.path = parse_path(p);
     }
+    if (o.has("rests")) {
+      const YAML::Node rests = o.child("rests");
+      require(rests.IsSequence() && rests.size() > 0, o, o.key_path("rests") + ": expected a non-empty list");
+      require(!spec.path, o, o.key_path("rests") + ": an object has either a path or rests");
+      for (size_t i = 0; i < rests.size(); ++i) {
+        MapReader rr(rests[i], where, o.key_path("rests[" + std::to_string(i) + "]"));
+        RestSpec rest;
+        rr.get_vec<3>("pose", rest.pose);
+        rr.get_vec<2>("tilt_deg", rest.tilt_deg);
+        rr.get("duration", rest.duration);
+        require(rest.duration > 0, rr, rr.key_path("duration") + ": seconds, > 0");
+        rr.finish();
+        spec.rests.push_back(rest);
+      }
+    }
     s.objects.push_back(spec);
   });
   list("clutter", [&](MapReader& o) {

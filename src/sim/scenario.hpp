@@ -40,6 +40,16 @@ struct PathSpec {
   float yaw_offset_deg = 0.0f;             // object's heading relative to the direction of travel
 };
 
+// One still rest of an object (ObjectSpec::rests): where it lies and on which side.
+struct RestSpec {
+  Eigen::Vector3f pose = Eigen::Vector3f::Zero();     // x, y (metres), yaw (degrees)
+  // Roll about the object's x axis, then pitch about its y axis (degrees), applied before the
+  // yaw: [90, 0] lays an object on its side. The lowest point of the tilted model is put on the
+  // table (no physics: the scenario says which rests are stable).
+  Eigen::Vector2f tilt_deg = Eigen::Vector2f::Zero();
+  float duration = 1.0f;                              // seconds at this rest
+};
+
 struct ObjectSpec {
   std::string name;                 // unique in the scenario
   std::string model;                // a shipped shape name (sim --list-shapes) or a mesh file
@@ -47,6 +57,9 @@ struct ObjectSpec {
   Rgb8 color{235, 235, 228};        // white PLA
   Eigen::Vector3f pose = Eigen::Vector3f::Zero();  // x, y (metres), yaw (degrees) when static
   std::optional<PathSpec> path;
+  // Instead of `pose` and `path`: a sequence of rests from t = 0, one after the other, the last
+  // kept to the end (a user turning the object or laying it on another side, e.g. to scan it).
+  std::vector<RestSpec> rests;
   bool symmetric = false;
 };
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/error.hpp"
 #include "io/image_io.hpp"
@@ -147,6 +148,7 @@ struct Simulator::Impl {
   std::vector<Pose> T_table_clutter;
   std::vector<TriangleMesh> occluder_meshes;
   std::vector<Path> paths;                  // per object; empty path = static
+  std::vector<std::vector<Pose>> rest_poses;  // per object, per ObjectSpec::rests entry (tilted, lowest point on z = 0)
   std::vector<std::vector<ResolvedTouch>> touches;  // per hand
   ColorImage projector_image;
   RenderCamera shadow_camera;               // the projector at reduced resolution, for shadows
@@ -196,6 +198,19 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
     } else {
       impl_->paths.emplace_back();
     }
+    std::vector<Pose> rests;
+    for (const RestSpec& r : o.rests) {
+      const Eigen::Matrix3f tilt = (Eigen::AngleAxisf(r.tilt_deg.y() * kDeg, Eigen::Vector3f::UnitY()) *
+                                    Eigen::AngleAxisf(r.tilt_deg.x() * kDeg, Eigen::Vector3f::UnitX()))
+                                       .toRotationMatrix();
+      float lowest = std::numeric_limits<float>::infinity();
+      for (const auto& v : models_.back().vertices) lowest = std::min(lowest, (tilt * v).z());
+      Pose T_tilt = Pose::Identity();
+      T_tilt.linear() = tilt;
+      T_tilt.translation().z() = -lowest;
+      rests.push_back(planar_pose(r.pose.x(), r.pose.y(), 0, r.pose.z() * kDeg) * T_tilt);
+    }
+    impl_->rest_poses.push_back(std::move(rests));
   }
   for (const auto& c : scenario_.clutter) {
     TriangleMesh m = load_model(c.model, c.unit, scenario_.base_dir, where + ": clutter '" + c.model + "'");
@@ -340,7 +355,13 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
   for (size_t k = 0; k < scenario_.objects.size(); ++k) {
     const ObjectSpec& o = scenario_.objects[k];
     const Path& path = impl_->paths[k];
-    if (path.waypoints().empty()) {
+    if (!o.rests.empty()) {
+      size_t r = 0;
+      for (float until = o.rests[0].duration; r + 1 < o.rests.size() && t >= until; until += o.rests[++r].duration) {
+      }
+      st.T_table_object.push_back(impl_->rest_poses[k][r]);
+      st.object_moving.push_back(false);
+    } else if (path.waypoints().empty()) {
       st.T_table_object.push_back(planar_pose(o.pose.x(), o.pose.y(), 0, o.pose.z() * kDeg));
       st.object_moving.push_back(false);
     } else {

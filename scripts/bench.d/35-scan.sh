@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Scanning a tangible (§3): Chamfer distance of the scanned toy car to its mesh, views, time.
+# Prints its Markdown section; the picture goes to DOCS_DIR/img/.
+set -euo pipefail
+build=$1 work=$2 docs=$3
+mkdir -p "$docs/img"
+"$build/bench/scan/scan_bench" "$work" "$docs/img" >/dev/null
+cat "$work/scan.md"

@@ -1,0 +1,201 @@
+// flowput scan's Scanner (perception/scan.hpp) on the simulator: the toy car of
+// scenarios/scan_toy_car.yaml, turned and laid on its sides and roof, scanned and compared with
+// its true mesh; the scanned model then recognised and tracked in other scenes against their
+// ground truth; bad input (no object, empty frames, several objects, wrong sizes).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "core/depth_cloud.hpp"
+#include "core/error.hpp"
+#include "io/cloud_io.hpp"
+#include "perception/cloud_model.hpp"
+#include "perception/pipeline.hpp"
+#include "perception/scan.hpp"
+#include "perception/scene_recognition.hpp"
+#include "sim/simulator.hpp"
+
+namespace flowput::perception {
+namespace {
+
+struct Scanned {
+  ScanResult result;
+  std::vector<ScanFrameResult> frames;
+  std::vector<Pose> T_model_table_gt;  // per frame, from the ground truth
+  Pose T_mesh_rest;  // the scan's resting frame in the true mesh's frame (from the ground truth)
+  TriangleMesh mesh;
+};
+
+// One scan of scan_toy_car, shared by the tests (it takes a few seconds).
+const Scanned& toy_car_scan() {
+  static const Scanned s = [] {
+    Scanned out;
+    const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("scan_toy_car")));
+    Scanner scanner(sim.depth_camera(), sim.T_table_camera());
+    Pose T_table_object_first = Pose::Identity();
+    bool first = true;
+    for (int i = 0; i < sim.num_frames(); ++i) {
+      const BopFrame f = sim.frame(i);
+      out.frames.push_back(scanner.add_frame(f.depth));
+      const Pose T_table_object = sim.state_at(f.timestamp_s).T_table_object[0];
+      if (first && out.frames.back().fused()) {
+        T_table_object_first = T_table_object;
+        first = false;
+      }
+      out.T_model_table_gt.push_back(T_table_object_first * T_table_object.inverse());
+    }
+    out.result = scanner.finish();
+    // The model frame is the first fused view's table frame: the mesh sits there at the first
+    // frame's ground-truth pose.
+    out.T_mesh_rest = T_table_object_first.inverse() * out.result.T_rest_model.inverse();
+    out.mesh = sim.object_models()[0];
+    return out;
+  }();
+  return s;
+}
+
+TEST(Scan, ToyCarFromItsRestsMatchesTheTrueMeshWithin2mm) {
+  const Scanned& s = toy_car_scan();
+  int relocated = 0, skipped = 0;
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    const auto& f = s.frames[i];
+    if (f.status == ScanFrameStatus::tracked) continue;
+    std::printf("gt err %.2f mm %.2f deg | ", translation_distance(f.T_model_table, s.T_model_table_gt[i]) * 1e3,
+                rotation_distance(f.T_model_table, s.T_model_table_gt[i]) * 57.3);
+    relocated += f.status == ScanFrameStatus::relocated;
+    skipped += !f.fused();
+    std::printf("%-10s pts %5d overlap %.2f fs %.3f rms %.2f mm hyps %d %.1f ms %s\n", to_string(f.status), f.points, f.overlap, f.free_space,
+                f.rms * 1e3, f.hypotheses, f.time_ms, f.reason.c_str());
+  }
+  std::vector<Eigen::Vector3f> in_mesh;
+  for (const auto& p : s.result.cloud.points) in_mesh.push_back(s.T_mesh_rest * p);
+  const ScanComparison c = compare_scan(in_mesh, s.mesh, 0.0005f, 0.003f, -0.5f);
+  std::printf("views %d relocations %d cells %d removed %d points %zu\n", s.result.views, s.result.relocations, s.result.cells,
+              s.result.removed_outliers, s.result.cloud.size());
+  std::printf("accuracy %.2f mm (p95 %.2f) completeness %.2f mm chamfer %.2f mm coverage %.1f %%\n", c.accuracy * 1e3, c.accuracy_p95 * 1e3,
+              c.completeness * 1e3, c.chamfer * 1e3, c.coverage * 100);
+  EXPECT_LE(c.chamfer, 0.002f);
+}
+
+// The scan as a model (written to PLY and read back, as `flowput scan` and `--model` do):
+// recognised in the cluttered table (a new scene: other pose, clutter, other tangibles) at the
+// ground truth within the recognition tests' tolerance, 3 mm / 2°.
+TEST(Scan, ScannedModelIsRecognisedInANewSceneAtTheGroundTruth) {
+  const Scanned& s = toy_car_scan();
+  const std::string file = (std::filesystem::temp_directory_path() / "flowput_scan_test_car.ply").string();
+  save_ply_cloud(file, s.result.cloud);
+  const PlyCloud back = load_ply_cloud(file);
+  std::filesystem::remove(file);
+  ASSERT_EQ(back.faces, 0u);
+  ASSERT_EQ(back.points.size(), s.result.cloud.size());
+  ASSERT_TRUE(back.points.has_normals());
+  EXPECT_EQ(back.points.points[7], s.result.cloud.points[7]);  // float32 written and read: exact
+
+  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("cluttered_table")));
+  const BopFrame f = sim.frame(0);
+  const sim::SceneState gt = sim.state_at(f.timestamp_s);
+  PointSet cloud = depth_to_points(f.depth, sim.depth_camera());
+  cloud.width = f.depth.width, cloud.height = f.depth.height;
+  for (size_t i = 0; i < f.depth.size(); ++i)
+    if (!(f.depth.data[i] > 0)) cloud.points[i] = Eigen::Vector3f::Constant(NAN);
+  const CloudFrame frame = frame_from_cloud(cloud);
+  SceneSetupConfig cfg;
+  cfg.T_camera_table = sim.T_table_camera().inverse();
+  const SceneSetup setup = prepare_scene(frame, cfg);
+  ASSERT_TRUE(setup.ok) << setup.reason;
+  ModelDatabase db(setup.top_view);
+  // The other tangibles from their meshes, the car only from the scan.
+  size_t car = 0;
+  for (size_t k = 0; k < sim.object_models().size(); ++k) {
+    if (sim.scenario().objects[k].model == "toy_car") {
+      car = k;
+      db.add(model_from_cloud("scanned_car", back.points));
+    } else {
+      db.add(ObjectModel(sim.scenario().objects[k].name, sim.object_models()[k]));
+    }
+  }
+  const SceneRecognition rec = recognize_scene(frame, setup, db);
+  int found = 0;
+  for (const auto& o : rec.clusters) {
+    if (!o.recognition.found || db.model(static_cast<size_t>(o.recognition.model)).name() != "scanned_car") continue;
+    ++found;
+    // The scan's frame in the true mesh's frame is known from the scan's ground truth.
+    const Pose T_table_scan = sim.T_table_camera() * o.T_camera_object;
+    const Pose T_table_scan_gt = gt.T_table_object[car] * s.T_mesh_rest;
+    EXPECT_LT(translation_distance(T_table_scan, T_table_scan_gt), 0.003f);
+    EXPECT_LT(rotation_distance(T_table_scan, T_table_scan_gt), 0.035f);  // 2°
+  }
+  EXPECT_EQ(found, 1);
+}
+
+// The scan tracked by the pipeline through toy_car's first second: the still car touched on the
+// roof by a hand, within 3 mm / 2° of the ground truth in every frame it is reported in, and
+// reported (recognised or tracked) from the third frame on.
+TEST(Scan, ScannedModelIsTrackedAgainstTheGroundTruth) {
+  const Scanned& s = toy_car_scan();
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("toy_car"));
+  sc.objects.resize(1);  // the still car; the carried copy and its pusher go
+  sc.hands.resize(1);
+  sc.frames = 30;
+  const sim::Simulator sim(sc);
+  ModelDatabase db;
+  db.add(model_from_cloud("scanned_car", s.result.cloud));
+  Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+  int reported = 0;
+  for (int i = 0; i < sim.num_frames(); ++i) {
+    const BopFrame f = sim.frame(i);
+    const FrameResult r = perception.process(f.depth, f.timestamp_s);
+    const Pose T_gt = sim.state_at(f.timestamp_s).T_table_object[0] * s.T_mesh_rest;
+    bool here = false;
+    for (const auto& o : r.objects) {
+      if (o.status == TrackStatus::lost) continue;
+      here = true;
+      EXPECT_LT(translation_distance(o.T_table_object, T_gt), 0.003f) << "frame " << i;
+      EXPECT_LT(rotation_distance(o.T_table_object, T_gt), 0.035f) << "frame " << i;
+    }
+    reported += here;
+    if (i >= 2) {
+      EXPECT_TRUE(here) << "frame " << i;
+    }
+  }
+  EXPECT_GE(reported, sim.num_frames() - 2);
+}
+
+// Bad input: frames of the empty table (no object), empty (all-invalid) frames, two objects,
+// a depth image of the wrong size, too few views.
+TEST(Scan, BadInputGivesAStatusOrAClearError) {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("empty_table"));
+  const sim::Simulator empty(sc);
+  Scanner scanner(empty.depth_camera(), empty.T_table_camera());
+  const ScanFrameResult none = scanner.add_frame(empty.frame(0).depth);
+  EXPECT_EQ(none.status, ScanFrameStatus::no_object);
+  EXPECT_FALSE(none.fused());
+  EXPECT_NE(none.reason.find("no object"), std::string::npos) << none.reason;
+  const DepthImage invalid(empty.depth_camera().width, empty.depth_camera().height, 0.0f);
+  EXPECT_EQ(scanner.add_frame(invalid).status, ScanFrameStatus::no_object);
+  DepthImage nan_frame(empty.depth_camera().width, empty.depth_camera().height, NAN);
+  EXPECT_EQ(scanner.add_frame(nan_frame).status, ScanFrameStatus::no_object);
+  EXPECT_THROW(scanner.add_frame(DepthImage(10, 10, 1.0f)), InputError);
+  EXPECT_THROW(scanner.add_frame(DepthImage()), InputError);
+  try {
+    (void)scanner.finish();
+    ADD_FAILURE() << "finish() with no view must throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("too few views"), std::string::npos) << e.what();
+  }
+
+  // Two tangibles on the table: the frame is skipped as several objects.
+  const sim::Simulator two(sim::load_scenario(sim::resolve_scenario("cluttered_table")));
+  Scanner s2(two.depth_camera(), two.T_table_camera());
+  const ScanFrameResult several = s2.add_frame(two.frame(0).depth);
+  EXPECT_EQ(several.status, ScanFrameStatus::several_objects) << several.reason;
+
+  EXPECT_THROW(Scanner(CameraModel{}, Pose::Identity()), InputError);
+  ScanConfig bad;
+  bad.voxel = 0;
+  EXPECT_THROW(Scanner(empty.depth_camera(), empty.T_table_camera(), bad), InputError);
+}
+
+}  // namespace
+}  // namespace flowput::perception
