@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
       dist_mm.push_back(std::sqrt(best) * 1e3f);
     }
     cv::Mat img(820, 740, CV_8UC3, cv::Scalar(255, 255, 255));
-    draw(img, 0, in_mesh, &dist_mm, "scan (blue 0 mm .. red 3 mm from the mesh)");
+    draw(img, 0, in_mesh, &dist_mm, "scan: blue 0 .. red 3 mm off");
     draw(img, 370, truth.points, nullptr, "true mesh (samples)");
     cv::imwrite((img_dir / "scan_toy_car.png").string(), img);
   }

@@ -251,15 +251,18 @@ ScanFrameResult Scanner::add_frame(const DepthImage& depth) {
   const PreprocessResult pre = preprocess(depth, s.rays, s.T_table_camera, s.pre_cfg, s.scratch);
   std::vector<const Cluster*> objects;
   int bodies = 0;
+  int noise = 0;
   for (const auto& c : pre.clusters) {
     if (c.touches_border) ++bodies;
+    else if (static_cast<int>(c.points_table.size()) < s.cfg.min_object_points) ++noise;
     else objects.push_back(&c);
   }
   if (objects.empty()) {
     res.status = bodies ? ScanFrameStatus::on_border : ScanFrameStatus::no_object;
     res.reason = bodies ? "the only cluster" + std::string(bodies > 1 ? "s reach" : " reaches") +
                               " the image border (an arm, or the object partly out of view): keep the object inside the view, hands off"
-                        : "no object on the table (nothing above it)";
+                        : noise ? "no object on the table (only clusters below " + std::to_string(s.cfg.min_object_points) + " points: noise)"
+                                : "no object on the table (nothing above it)";
     return done(res);
   }
   // Steep edges and the parts of an object lying on its side (a wheel) can come out as small

@@ -50,6 +50,7 @@ struct ScanConfig {
   // with noise_sigma_m.
   std::optional<PreprocessConfig> preprocess;
   float noise_sigma_m = 0.00126f;          // metres, axial depth noise at the table (Kinect v2 at 0.95 m)
+  int min_object_points = 100;             // pixels: smaller clusters are noise, not the object (3 x 3 cm ≈ 130 at 0.95 m)
   // A cluster off the border with at least this share of the largest one's points is a second
   // object (the frame is skipped); smaller ones within part_distance of the largest are parts of
   // it (steep edges, a wheel of an object on its side), farther ones are dropped.
