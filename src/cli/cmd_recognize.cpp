@@ -24,7 +24,7 @@ namespace flowput::cli {
 namespace {
 
 const char* kUsage =
-    "usage: flowput recognize --scene SCENE --model NAME=FILE[:unit] ... [--up NAME=X,Y,Z|scene] [--noise-mm S]\n"
+    "usage: flowput recognize --scene SCENE --model NAME=FILE[:unit] ... [--up NAME=X,Y,Z|scene|rest] [--noise-mm S]\n"
     "                         [--out result.json]\n"
     "Finds the models in one frame and prints, as JSON, each found object's model, T_camera_object\n"
     "(4x4 row-major, metres, the model file's frame in the camera frame) and score, and why every\n"
@@ -36,7 +36,8 @@ const char* kUsage =
     "  --up NAME=...  the model's up direction in its file (default 0,0,1: FlowPut's convention, base\n"
     "                 on the table). 'scene' means the model is in this scene's camera frame (its\n"
     "                 points were cut from this capture or one from the same camera pose): up is the\n"
-    "                 table's normal.\n"
+    "                 table's normal. 'rest' means it is in FlowPut's resting frame already (z up, base on\n"
+    "                 z = 0, e.g. written by flowput scan): used as it is.\n"
     "  --noise-mm S   the depth noise sigma at the working depth; default: the table fit's RMS residual\n"
     "The table (or floor) plane is fitted to the frame unless the BOP scene stores it; thresholds\n"
     "are derived from the intrinsics and the noise (perception/sensor_scale.hpp).\n";
@@ -116,7 +117,7 @@ int run_recognize(const std::vector<std::string>& args) {
     } else if (a == "--up") {
       const std::string& u = value("--up");
       const auto eq = u.find('=');
-      if (eq == std::string::npos || eq == 0) throw UsageError("--up expects NAME=X,Y,Z or NAME=scene, got '" + u + "'");
+      if (eq == std::string::npos || eq == 0) throw UsageError("--up expects NAME=X,Y,Z, NAME=scene or NAME=rest, got '" + u + "'");
       ups[u.substr(0, eq)] = u.substr(eq + 1);
     } else if (a == "--noise-mm") noise = value("--noise-mm");
     else if (a == "--out") out = value("--out");
@@ -177,7 +178,10 @@ int run_recognize(const std::vector<std::string>& args) {
     const LengthUnit unit = parse_length_unit(m.unit);
     const std::string ext = lower_ext(m.file);
     const bool scene_up = m.up == "scene";
-    const Eigen::Vector3f up = scene_up ? Eigen::Vector3f(setup.T_camera_table.linear().col(2)) : parse_up(m.up, m.name);
+    // "rest": the file is in FlowPut's resting frame already (z up, base on z = 0), as flowput
+    // scan writes it; its base is open, so re-seating its lowest point would sink it.
+    const bool rest = m.up == "rest";
+    const Eigen::Vector3f up = scene_up ? Eigen::Vector3f(setup.T_camera_table.linear().col(2)) : rest ? Eigen::Vector3f::UnitZ() : parse_up(m.up, m.name);
     bool mesh_ply = false;
     PointSet cloud;
     std::optional<TriangleMesh> mesh;
@@ -197,7 +201,7 @@ int run_recognize(const std::vector<std::string>& args) {
         perception::CloudModelConfig cc;
         if (scene_up) cc.normals.viewpoint = Eigen::Vector3f::Zero();  // a capture: normals face the camera
         if (cloud.normals.size() != cloud.points.size()) perception::estimate_normals(cloud, cc.normals);
-        const Pose T = perception::resting_frame(cloud.points, up);
+        const Pose T = rest ? Pose::Identity() : perception::resting_frame(cloud.points, up);
         db.add(perception::model_from_cloud(m.name, transformed(cloud, T), cc));
         T_rest_file.push_back(T);
       }
