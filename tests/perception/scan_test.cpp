@@ -162,6 +162,20 @@ TEST(Scan, ScannedModelIsTrackedAgainstTheGroundTruth) {
   EXPECT_GE(reported, sim.num_frames() - 2);
 }
 
+// The sim's rests (the additive change this scan needs): the car laid on its side (rest 9,
+// tilt [90, 0]) stands on its lowest point, with its y axis pointing down, at the rest's x, y.
+TEST(Scan, SimulatorRestsLayTheObjectOnItsSide) {
+  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("scan_toy_car")));
+  const double t = 8 * 0.134 + 0.05;  // inside the ninth rest
+  const Pose T = sim.state_at(t).T_table_object[0];
+  float lowest = 1e9f;
+  for (const auto& v : sim.object_models()[0].vertices) lowest = std::min(lowest, (T * v).z());
+  EXPECT_NEAR(lowest, 0.0f, 1e-5f);  // float rounding of the seat
+  EXPECT_NEAR((T.linear() * Eigen::Vector3f::UnitY()).z(), 1.0f, 1e-5f);  // roll +90° about x turns +y up
+  EXPECT_NEAR(T.translation().x(), 0.30f, 1e-5f);
+  EXPECT_EQ(sim.state_at(0.0).T_table_object[0].linear(), Eigen::Matrix3f::Identity());
+}
+
 // Bad input: frames of the empty table (no object), empty (all-invalid) frames, two objects,
 // a depth image of the wrong size, too few views.
 TEST(Scan, BadInputGivesAStatusOrAClearError) {
