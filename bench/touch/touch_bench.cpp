@@ -36,6 +36,74 @@ struct Recorded {
   std::vector<perception::FrameResult> inputs;
 };
 
+// TOUCH_BENCH_DIAG=1: per frame near a contact, the tracked object's pose error against the
+// simulator's truth, each contact's clearance and touch point as found with the tracked pose and
+// with the true pose, and the true fingertip centre: where an error or a late down comes from.
+void diagnose(const sim::Simulator& sim, int i, const BopFrame& f, const perception::FrameResult& r, const touch::ContactResult& c,
+              const perception::ModelDatabase& db, const touch::ContactCamera& cam, const touch::ContactConfig& cfg) {
+  if (f.contacts.empty()) return;
+  const sim::SceneState st = sim.state_at(f.timestamp_s);
+  std::vector<perception::TrackedObject> truth = r.objects;
+  for (auto& o : truth) {
+    const Pose& T = st.T_table_object[static_cast<size_t>(o.model)];
+    const Eigen::Vector3f dt = (o.T_table_object.translation() - T.translation()) * 1e3f;
+    const Eigen::Matrix3f dR = T.linear().transpose() * o.T_table_object.linear();
+    std::fprintf(stderr, "diag %d: object %s pose error %+.1f %+.1f %+.1f mm, yaw %+.2f deg\n", i, o.model_name.c_str(), dt.x(), dt.y(), dt.z(),
+                 std::atan2(dR(1, 0), dR(0, 0)) * 57.2958f);
+    o.T_table_object = T;
+  }
+  const touch::ContactResult ct = touch::find_contacts(r.bodies, truth, db, cam, cfg);
+  // The body's points on the true fingertip (within 12 mm of its centre): how many, how far from
+  // the centre (a sphere of 8 mm), and how many lie within the explain band of a model surface.
+  {
+    const Eigen::Vector3f tc = st.hands[0] ? st.hands[0]->fingertip : Eigen::Vector3f::Zero();
+    int n = 0, expl = 0;
+    float dmin = 1;
+    for (const auto& b : r.bodies)
+      for (const auto& p : b.points_table) {
+        if ((p - tc).norm() > 0.016f) continue;
+        ++n;
+        float best = 1;
+        for (const auto& o : truth) {
+          const Eigen::Vector3f q = o.T_table_object.inverse() * p;
+          const perception::NearestResult nr = db.model(static_cast<size_t>(o.model)).nearest(q);
+          best = std::min(best, nr.distance);
+        }
+        dmin = std::min(dmin, best);
+        if (std::getenv("TOUCH_BENCH_POINTS"))
+          std::fprintf(stderr, "diag %d:     point off sphere %+.1f mm, to model %.1f mm, rel %+.1f %+.1f %+.1f\n", i, ((p - tc).norm() - 0.008f) * 1e3, best * 1e3,
+                       (p - tc).x() * 1e3, (p - tc).y() * 1e3, (p - tc).z() * 1e3);
+        expl += best < cfg.explain_sigmas * cfg.sigma((p - cam.position_table).norm()) * cfg.incidence_gain;
+      }
+    if (std::getenv("TOUCH_BENCH_POINTS")) {
+      const Pose T_cam_table = sim.T_table_camera().inverse();
+      for (float a : {0.0f, 0.35f, 0.7f})
+        for (float x : {-0.004f, 0.0f, 0.004f}) {
+          const Eigen::Vector3f q = tc + Eigen::Vector3f(x, 0.008f * std::cos(a), 0.008f * std::sin(a));
+          const auto uv = f.camera.project((T_cam_table * q).cast<double>());
+          if (!uv) continue;
+          const int u = static_cast<int>(std::lround(uv->x())), v = static_cast<int>(std::lround(uv->y()));
+          const float d = f.depth.at(u, v);
+          const Eigen::Vector3f back = sim.T_table_camera() * f.camera.unproject(u, v, d).cast<float>();
+          std::fprintf(stderr, "diag %d:     pixel %d %d at sphere front %+.1f %+.1f %+.1f: depth %.4f -> rel %+.1f %+.1f %+.1f\n", i, u, v, (q - tc).x() * 1e3,
+                       (q - tc).y() * 1e3, (q - tc).z() * 1e3, d, (back - tc).x() * 1e3, (back - tc).y() * 1e3, (back - tc).z() * 1e3);
+        }
+    }
+    std::fprintf(stderr, "diag %d: fingertip points %d, of them within the explain band %d, nearest to a model %.1f mm\n", i, n, expl, dmin * 1e3);
+  }
+  const TouchContactGt& g = f.contacts.front();
+  const Eigen::Vector3f tip = st.hands[static_cast<size_t>(g.hand)] ? st.hands[static_cast<size_t>(g.hand)]->fingertip : Eigen::Vector3f::Zero();
+  std::fprintf(stderr, "diag %d: gt %s dist %.1f mm point %.4f %.4f %.4f, true fingertip centre %.4f %.4f %.4f\n", i, g.touching ? "touching" : "near",
+               g.distance * 1e3, g.point_table.x(), g.point_table.y(), g.point_table.z(), tip.x(), tip.y(), tip.z());
+  for (int pass = 0; pass < 2; ++pass)
+    for (const auto& k : (pass ? ct : c).contacts) {
+      const Eigen::Vector3f e = (k.point_table - g.point_table) * 1e3f, ef = (k.fingertip_table - tip) * 1e3f;
+      std::fprintf(stderr, "diag %d:   %s pose, %s: curvature %.0f /m, clearance %.1f tip_height %.1f sigma %.1f, point err %+.1f %+.1f %+.1f, fingertip err %+.1f %+.1f %+.1f mm, area %d tip %d\n",
+                   i, pass ? "true" : "tracked", touch::to_string(k.surface), k.curvature, k.clearance * 1e3, k.tip_height * 1e3, k.sigma * 1e3, e.x(), e.y(), e.z(), ef.x(), ef.y(),
+                   ef.z(), k.area_points, k.tip_points);
+    }
+}
+
 // Runs the scenario's frames in the windows around each touch (plus frame 0 for recognition).
 Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool keep_inputs = false) {
   const sim::Simulator sim(sc);
@@ -74,6 +142,7 @@ Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool k
     if (std::getenv("TOUCH_BENCH_DEBUG"))
       std::fprintf(stderr, "frame %d: %.3f ms, %zu bodies, %d points, %d near, %d explained, %d candidates, %d areas\n", i, ms, r.bodies.size(),
                    c.stats.body_points, c.stats.near_points, c.stats.explained_points, c.stats.candidate_points, c.stats.areas);
+    if (std::getenv("TOUCH_BENCH_DIAG")) diagnose(sim, i, f, r, c, db, cam, cfg);
     Frame fr{i, f.timestamp_s, c.contacts, {}, f.contacts};
     for (const auto& b : r.bodies) {
       Eigen::Vector3f m = Eigen::Vector3f::Zero();
@@ -94,7 +163,7 @@ std::vector<touch::EventRecord> replay(const Recorded& rec, const touch::TouchTr
   for (const Frame& f : rec.frames) {
     if (f.index != last + 1) tracker = touch::TouchTracker(cfg);
     last = f.index;
-    for (const auto& e : tracker.update(f.contacts, f.bodies, f.time_s)) ev.push_back({f.index, e.touch_id, touch::to_string(e.phase), e.position_table});
+    for (const auto& e : tracker.update(f.contacts, f.bodies, f.time_s)) ev.push_back({f.index, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
   }
   return ev;
 }
@@ -102,7 +171,7 @@ std::vector<touch::EventRecord> replay(const Recorded& rec, const touch::TouchTr
 std::vector<touch::GtContactRecord> ground_truth(const Recorded& rec, const std::string& type) {
   std::vector<touch::GtContactRecord> gt;
   for (const Frame& f : rec.frames)
-    for (const auto& c : f.gt) gt.push_back({f.index, c.hand, c.touching, type, c.point_table});
+    for (const auto& c : f.gt) gt.push_back({f.index, c.hand, c.touching, type, c.point_table, c.region});
   return gt;
 }
 
@@ -215,6 +284,17 @@ int main(int argc, char** argv) {
     const Recorded r = record(two, 0.0, 0.0, true);
     std::printf("two hands, two objects: %.3f ms CPU in the frame loop, %.3f ms alone (medians)\n", median(r.touch_ms),
                 time_touch(two, r.inputs, std::getenv("TOUCH_BENCH_REPEATS") ? std::atoi(std::getenv("TOUCH_BENCH_REPEATS")) : 20));
+    return 0;
+  }
+  if (only == "diag") {  // TOUCH_BENCH_DIAG=1 touch_bench WORK diag SURFACE [TOUCHES]
+    const int s = argc > 3 ? std::atoi(argv[3]) : 2, n = argc > 4 ? std::atoi(argv[4]) : 15;
+    const Recorded rec = record(table4_scenario(s, n), 0.5, 0.5);
+    const touch::TouchEvalResult r = touch::evaluate_touches(ground_truth(rec, "s"), replay(rec, {}));
+    const touch::SurfaceScore& sc = r.surfaces.count("s") ? r.surfaces.at("s") : touch::SurfaceScore{};
+    std::printf("surface %d: %d of %d, latency down:", s, sc.detected, sc.touches);
+    for (int l : sc.latency_down) std::printf(" %d", l);
+    std::printf("\n");
+    for (const auto& e : sc.errors) std::printf("  error %+.1f %+.1f %+.1f mm\n", e.x() * 1e3, e.y() * 1e3, e.z() * 1e3);
     return 0;
   }
   const int n_touch = 15;

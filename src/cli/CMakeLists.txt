@@ -13,6 +13,10 @@ endforeach()
 add_executable(flowput ${sources})
 target_link_libraries(flowput PRIVATE ${cli_modules} nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads)
 target_compile_definitions(flowput PRIVATE FLOWPUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# flowput sim names the touch regions of its contact ground truth when touch is built.
+if(TARGET flowput_touch)
+  target_compile_definitions(flowput PRIVATE FLOWPUT_HAVE_TOUCH=1)
+endif()
 flowput_warnings(flowput)
 # flowput recognize reads PCD scenes and models when the PCD adapter is built.
 if(TARGET flowput_io_pcd)

@@ -10,6 +10,13 @@
 #include "io/mesh_io.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#ifdef FLOWPUT_HAVE_TOUCH
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "touch/touch_regions.hpp"
+#endif
 
 namespace flowput::cli {
 
@@ -66,7 +73,20 @@ int run_sim(const std::vector<std::string>& args) {
   sim::Scenario scenario = sim::load_scenario(sim::resolve_scenario(scenario_name), overrides);
   if (frames > 0) scenario.frames = frames;
   if (seed >= 0) scenario.seed = static_cast<std::uint64_t>(seed);
-  const sim::Simulator simulator(scenario);
+  sim::Simulator simulator(scenario);
+#ifdef FLOWPUT_HAVE_TOUCH
+  // Region names in the contact ground truth, from the objects' touch-region files (docs/TOUCH.md).
+  for (size_t k = 0; k < scenario.objects.size(); ++k) {
+    const std::filesystem::path file = sim::region_file(scenario, k);
+    if (file.empty()) continue;
+    std::ifstream in(file);
+    if (!in) throw InputError(file.string(), "cannot read the touch-region file of object '" + scenario.objects[k].name + "'");
+    std::ostringstream text;
+    text << in.rdbuf();
+    const touch::RegionSet regions = touch::parse_regions(text.str(), file.string());
+    simulator.set_region_namer(k, [regions](const Eigen::Vector3f& p, int triangle) { return regions.region_at(p, -1, triangle); });
+  }
+#endif
 
   const std::filesystem::path dir(out);
   BopSceneWriter writer(dir, simulator.scene_info());

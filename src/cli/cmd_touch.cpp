@@ -41,7 +41,9 @@ const char* kEvalUsage =
     "Scores touch events against the scene's contact ground truth (flowput_touch_gt.json): per\n"
     "surface type (table, object top, side (frontal), side (lateral)) the detection rate, latency\n"
     "in frames from contact to down and from lift-off to up, and the position error (mean and σ\n"
-    "per axis, table frame); false touches per minute of hand presence.\n";
+    "per axis, table frame); false touches per minute of hand presence; region naming: of the\n"
+    "detected touches whose contact lies in a touch region (the ground truth's region, from the\n"
+    "scenario's region files) or whose down event named one, how many named the right one.\n";
 
 const char* kRegionsUsage =
     "usage: flowput regions --model FILE[:unit] [--from REGIONS.json] [--box NAME=x0,y0,z0,x1,y1,z1 ...]\n"
@@ -169,7 +171,7 @@ int run_eval_touch(const std::vector<std::string>& args) {
     const bool hand = !f.hand_mask.empty() ? std::any_of(f.hand_mask.data.begin(), f.hand_mask.data.end(), [](auto v) { return v != 0; })
                                            : !f.contacts.empty();
     hand_frames += hand;
-    for (const auto& c : f.contacts) gt.push_back({f.image_id, c.hand, c.touching, surface_type(c), c.point_table});
+    for (const auto& c : f.contacts) gt.push_back({f.image_id, c.hand, c.touching, surface_type(c), c.point_table, c.region});
   }
   std::ifstream in(args[1]);
   if (!in) throw InputError(args[1], "cannot open the touches file");
@@ -183,22 +185,28 @@ int run_eval_touch(const std::vector<std::string>& args) {
     try {
       const nlohmann::json j = nlohmann::json::parse(text);
       events.push_back({j.at("frame").get<int>(), j.at("touch_id").get<int>(), j.at("phase").get<std::string>(),
-                        json_vec(j.at("position_table"), where)});
+                        json_vec(j.at("position_table"), where), j.value("region", std::string())});
     } catch (const nlohmann::json::exception& e) {
       throw InputError(where, std::string("malformed touches line: ") + e.what());
     }
   }
   const touch::TouchEvalResult r = touch::evaluate_touches(gt, events);
-  std::printf("%-16s %7s %8s %9s %9s %22s %22s\n", "surface", "touches", "detected", "down_med", "up_med", "mean error x/y/z mm",
-              "sigma x/y/z mm");
+  std::printf("%-16s %7s %8s %9s %9s %22s %22s %8s\n", "surface", "touches", "detected", "down_med", "up_med", "mean error x/y/z mm",
+              "sigma x/y/z mm", "regions");
   for (const auto& [type, s] : r.surfaces) {
     const Eigen::Vector3f m = s.mean_error() * 1e3f, sd = s.sigma() * 1e3f;
-    std::printf("%-16s %7d %8d %9.1f %9.1f %8.2f %6.2f %6.2f %8.2f %6.2f %6.2f\n", type.c_str(), s.touches, s.detected,
-                touch::median_of(s.latency_down), touch::median_of(s.latency_up), m.x(), m.y(), m.z(), sd.x(), sd.y(), sd.z());
+    const std::string reg = s.region_touches ? std::to_string(s.region_correct) + "/" + std::to_string(s.region_touches) : "-";
+    std::printf("%-16s %7d %8d %9.1f %9.1f %8.2f %6.2f %6.2f %8.2f %6.2f %6.2f %8s\n", type.c_str(), s.touches, s.detected,
+                touch::median_of(s.latency_down), touch::median_of(s.latency_up), m.x(), m.y(), m.z(), sd.x(), sd.y(), sd.z(), reg.c_str());
   }
   const double minutes = hand_frames / scene.info().frame_rate_hz / 60.0;
   std::printf("%d of %d touches detected; %d false touches in %.2f min of hand presence (%.1f per minute)\n", r.detected, r.touches,
               r.false_touches, minutes, minutes > 0 ? r.false_touches / minutes : 0.0);
+  if (r.region_touches)
+    std::printf("regions: %d of %d detected touches in or naming a region named right (%.0f %%)\n", r.region_correct, r.region_touches,
+                100.0 * r.region_correct / r.region_touches);
+  else
+    std::printf("regions: no detected touch in or naming a region (the ground truth names none: no region file for its models)\n");
   return 0;
 }
 

@@ -2,12 +2,14 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include "core/error.hpp"
+#include "sim/shapes.hpp"
 
 namespace flowput::sim {
 namespace {
@@ -384,6 +386,7 @@ Scenario parse_scenario(const std::string& text, const std::string& where, const
     spec.color = parse_color(o, "color", spec.color);
     o.get_vec<3>("pose", spec.pose);
     o.get("symmetric", spec.symmetric);
+    o.get("regions", spec.regions);
     if (o.has("path")) {
       MapReader p(o.child("path"), where, o.key_path("path"));
       spec.path = parse_path(p);
@@ -455,6 +458,19 @@ Scenario load_scenario(const std::filesystem::path& file, const std::vector<std:
 std::filesystem::path scenario_dir() {
   if (const char* env = std::getenv("FLOWPUT_SCENARIO_DIR")) return env;
   return std::filesystem::path(FLOWPUT_SOURCE_DIR) / "scenarios";
+}
+
+std::filesystem::path region_file(const Scenario& s, size_t k) {
+  const ObjectSpec& o = s.objects.at(k);
+  if (!o.regions.empty()) {
+    const std::filesystem::path p(o.regions);
+    return p.is_absolute() ? p : s.base_dir / p;
+  }
+  const std::vector<std::string> shapes = shape_names();
+  if (std::find(shapes.begin(), shapes.end(), o.model) == shapes.end()) return {};
+  const std::filesystem::path shipped = scenario_dir() / "regions" / (o.model + ".regions.json");
+  std::error_code ec;
+  return std::filesystem::exists(shipped, ec) ? shipped : std::filesystem::path();
 }
 
 std::vector<std::string> shipped_scenarios() {

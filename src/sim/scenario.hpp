@@ -48,6 +48,10 @@ struct ObjectSpec {
   Eigen::Vector3f pose = Eigen::Vector3f::Zero();  // x, y (metres), yaw (degrees) when static
   std::optional<PathSpec> path;
   bool symmetric = false;
+  // A touch-region file (docs/TOUCH.md) naming the regions of the contact ground truth on this
+  // object (relative to the scenario). "": the shipped scenarios/regions/<model>.regions.json
+  // when the model is a shipped shape that has one (region_file()).
+  std::string regions;
 };
 
 struct ClutterSpec {
@@ -114,6 +118,12 @@ struct Scenario {
 Scenario load_scenario(const std::filesystem::path& file, const std::vector<std::string>& overrides = {});
 Scenario parse_scenario(const std::string& yaml_text, const std::string& where,
                         const std::filesystem::path& base_dir = ".", const std::vector<std::string>& overrides = {});
+
+// The touch-region file of scenario object k: its `regions` resolved against the scenario's
+// folder, else the shipped scenario_dir()/regions/<model>.regions.json when that exists, else
+// empty. The simulator does not read it (the format is touch's): callers that want region names
+// in the contact ground truth parse it and hand the simulator a namer (Simulator::set_region_namer).
+std::filesystem::path region_file(const Scenario& s, size_t k);
 
 // The shipped scenarios (scenarios/*.yaml in the source tree, or FLOWPUT_SCENARIO_DIR).
 std::filesystem::path scenario_dir();

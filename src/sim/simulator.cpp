@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "core/error.hpp"
 #include "io/image_io.hpp"
@@ -151,6 +152,7 @@ struct Simulator::Impl {
   ColorImage projector_image;
   RenderCamera shadow_camera;               // the projector at reduced resolution, for shadows
   HandGeometry hand_geometry;
+  std::vector<Simulator::RegionNamer> region_namers;  // per object, empty = none
   // The static part (table, floor, clutter) rendered once for the depth camera and the projector,
   // and the table's albedo under each depth pixel: the cameras do not move.
   RenderTarget background, shadow_background;
@@ -300,6 +302,13 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
 
 Simulator::~Simulator() = default;
 
+void Simulator::set_region_namer(size_t k, RegionNamer namer) {
+  if (k >= scenario_.objects.size())
+    throw std::out_of_range("Simulator::set_region_namer: object " + std::to_string(k) + " of " + std::to_string(scenario_.objects.size()));
+  impl_->region_namers.resize(scenario_.objects.size());
+  impl_->region_namers[k] = std::move(namer);
+}
+
 void Simulator::set_projector_image(const ColorImage& image) {
   impl_->projector_image = image.empty() ? image : resized(image, projector_.model.width, projector_.model.height);
 }
@@ -391,6 +400,7 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
       c.instance_id = kInstanceObject + static_cast<int>(k);
       c.triangle = hit ? hit->triangle : -1;
       c.point_object = top;
+      if (k < impl_->region_namers.size() && impl_->region_namers[k]) c.region = impl_->region_namers[k](top, c.triangle);
       c.point_table = T * top;
       c.normal_table = T.linear() * (hit ? hit->normal : Eigen::Vector3f::UnitZ());
       st.contacts.push_back(c);
@@ -477,6 +487,9 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
         c.instance_id = touches[j].object < 0 ? 0 : kInstanceObject + touches[j].object;
         c.triangle = touches[j].triangle;
         c.point_object = touches[j].point;
+        const int obj = touches[j].object;
+        if (obj >= 0 && static_cast<size_t>(obj) < impl_->region_namers.size() && impl_->region_namers[static_cast<size_t>(obj)])
+          c.region = impl_->region_namers[static_cast<size_t>(obj)](c.point_object, c.triangle);
         c.point_table = g.point;
         c.normal_table = g.normal;
         st.contacts.push_back(c);

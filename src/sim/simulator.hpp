@@ -12,6 +12,7 @@
 //
 // Thread safety: frame() is const and may be called from several threads at once;
 // set_projector_image() must not run concurrently with frame().
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -73,6 +74,14 @@ class Simulator {
 
   // The scene description for a BOP writer; model files named models/obj_%06d.ply.
   BopSceneInfo scene_info() const;
+
+  // Region names for the contact ground truth on scenario object k: the namer gets the contact
+  // point (object frame, metres) and the touched triangle (-1 when unknown) and returns the
+  // region's name ("" = none). Without one, TouchContactGt::region stays empty. The simulator
+  // does not read region files (sim::region_file() says where a scenario's are; touch parses
+  // them). Throws std::out_of_range for k beyond the scenario's objects.
+  using RegionNamer = std::function<std::string(const Eigen::Vector3f& point_object, int triangle)>;
+  void set_region_namer(size_t k, RegionNamer namer);
 
   SceneState state_at(double time_s) const { return state_at(time_s, {}); }
   // With run-time overrides; keys out of range are std::out_of_range.

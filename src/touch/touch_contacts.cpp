@@ -104,6 +104,45 @@ float model_distance(const perception::ObjectModel& m, const Eigen::Vector3f& p,
   return plane >= 0 ? nr.distance : -nr.distance;
 }
 
+// The tracking-cloud sample under c along the view (v: unit, object frame, towards the camera):
+// among the samples facing the camera within `reach` of c, the one nearest to the line through c
+// along v. -1 when there is none.
+int sample_under(const perception::ObjectModel& m, const Eigen::Vector3f& c, const Eigen::Vector3f& v, float reach) {
+  const auto& pts = m.tracking().points;
+  const auto& nrm = m.tracking().normals;
+  const float reach2 = reach * reach;
+  int best = -1;
+  float best_cost = std::numeric_limits<float>::infinity();
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f d = pts[i] - c;
+    if (d.squaredNorm() > reach2 || nrm[i].dot(v) <= 0) continue;
+    const float along = d.dot(v);
+    const float cost = d.squaredNorm() - along * along;  // squared distance from the line
+    if (cost < best_cost) best_cost = cost, best = static_cast<int>(i);
+  }
+  return best;
+}
+
+// The surface's mean curvature (1/m; > 0 convex, < 0 concave) at sample q from the samples within
+// `radius` of it: the divergence of the normals over the tangent plane, (n_i − n_q)·t_i / |t_i|²
+// averaged with weight |t_i|² (t_i: the offset of sample i in q's tangent plane), halved.
+float mean_curvature(const perception::ObjectModel& m, int q, float radius) {
+  const auto& pts = m.tracking().points;
+  const auto& nrm = m.tracking().normals;
+  const Eigen::Vector3f& p0 = pts[static_cast<size_t>(q)];
+  const Eigen::Vector3f& n0 = nrm[static_cast<size_t>(q)];
+  const float r2 = radius * radius;
+  double num = 0, den = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f d = pts[i] - p0;
+    if (d.squaredNorm() > r2 || nrm[i].dot(n0) <= 0.3f) continue;
+    const Eigen::Vector3f t = d - d.dot(n0) * n0;
+    num += (nrm[i] - n0).dot(t);
+    den += t.squaredNorm();
+  }
+  return den > 0 ? static_cast<float>(0.5 * num / den) : 0.0f;
+}
+
 }  // namespace
 
 ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, const std::vector<perception::TrackedObject>& objects,
@@ -311,6 +350,19 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
           c.fingertip_table = m / static_cast<float>(std::max(k, 1)) - cfg.fingertip_radius * to_camera;
           f_obj = lo.T_object_table * c.fingertip_table;
           nr = lo.model->nearest(f_obj);
+        } else if (cfg.concave_under) {
+          // In a spot more concave than the fingertip (curvature radius below its radius: a
+          // valley it cannot reach the bottom of), the surface point nearest to its centre lies on
+          // a wall, and the walls' normals cross above the bottom, so that a millimetre of error
+          // in the centre moves the nearest point by several (§9.2's ambiguity). There the touch
+          // point is the surface under the fingertip's centre along the view: the centre's
+          // position across the view is measured well, its depth is not.
+          const Eigen::Vector3f v_obj = lo.T_object_table.linear() * to_camera;
+          const int k = sample_under(*lo.model, f_obj, v_obj, cfg.fingertip_radius + cfg.area_distance);
+          if (k >= 0) {
+            c.curvature = mean_curvature(*lo.model, k, cfg.fingertip_radius);
+            if (c.curvature * cfg.fingertip_radius < -cfg.concave_curvature) nr.index = k;
+          }
         }
         const Eigen::Vector3f& q = lo.model->tracking().points[static_cast<size_t>(nr.index)];
         const Eigen::Vector3f& nq = lo.model->tracking().normals[static_cast<size_t>(nr.index)];

@@ -61,6 +61,12 @@ struct ContactConfig {
   // A surface whose normal is within acos(side_view_cos) of perpendicular to the view is a side:
   // its touch point comes from the area's closest points instead of the fingertip's cap.
   float side_view_cos = 0.5f;
+  // On a top more concave than the fingertip (mean curvature below −concave_curvature /
+  // fingertip_radius: a valley narrower than the finger), the touch point is the surface under
+  // the fingertip's centre along the view instead of the surface point nearest to it (on a wall
+  // there). false: always the nearest point.
+  bool concave_under = true;
+  float concave_curvature = 0.1f;      // dimensionless: curvature × fingertip radius (0.1: a curvature radius below 10 fingertip radii)
   float attach_distance = 0.02f;       // metres from the area to the free part of its body
   // A table contact within this many metres (fingertip to fingertip) behind an object contact of
   // the same body (nearer the body's centroid, i.e. the arm) is dropped: when the index finger
@@ -91,6 +97,7 @@ struct TouchContact {
   Eigen::Vector3f fingertip_table = Eigen::Vector3f::Zero();  // estimated fingertip centre
   float clearance = 0;                  // metres between the area's lowest points and the surface
   float tip_height = 0;                 // metres from the surface to the estimated fingertip centre
+  float curvature = 0;                  // 1/m: mean curvature under the fingertip (object tops; > 0 convex, < 0 concave)
   float sigma = 0;                      // metres: σ of the depth noise on the fingertip (incidence_gain applied)
   float range = 0;                      // metres from the camera
   int area_points = 0, tip_points = 0;

@@ -32,10 +32,12 @@ struct Episode {
   int hand, first, last;
   std::string type;
   std::map<int, Eigen::Vector3f> points;  // frame → contact point
+  std::string region;                     // of the first frame
 };
 struct Tracked {
   int id = 0, down = -1, up = -1;
   std::map<int, Eigen::Vector3f> positions;
+  std::string region;  // the down's
   bool used = false;
 };
 }  // namespace
@@ -50,7 +52,7 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
     if (!episodes.empty() && episodes.back().hand == c.hand && episodes.back().last + 1 == c.frame && episodes.back().type == c.surface_type) {
       episodes.back().last = c.frame;
     } else {
-      episodes.push_back({c.hand, c.frame, c.frame, c.surface_type, {}});
+      episodes.push_back({c.hand, c.frame, c.frame, c.surface_type, {}, c.region});
     }
     episodes.back().points[c.frame] = c.point_table;
   }
@@ -58,7 +60,7 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
   for (const auto& e : events) {
     Tracked& t = tracked[e.touch_id];
     t.id = e.touch_id;
-    if (e.phase == "down" && t.down < 0) t.down = e.frame;
+    if (e.phase == "down" && t.down < 0) t.down = e.frame, t.region = e.region;
     if (e.phase == "up") t.up = e.frame;
     else t.positions[e.frame] = e.position_table;
   }
@@ -82,6 +84,13 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
     ++out.detected;
     s.latency_down.push_back(best->down - ep.first);
     if (best->up >= 0) s.latency_up.push_back(best->up - (ep.last + 1));
+    if (!ep.region.empty() || !best->region.empty()) {
+      ++s.region_touches;
+      ++out.region_touches;
+      const bool right = ep.region == best->region;
+      s.region_correct += right;
+      out.region_correct += right;
+    }
     Eigen::Vector3f sum = Eigen::Vector3f::Zero();
     int n = 0;
     for (const auto& [f, p] : ep.points) {

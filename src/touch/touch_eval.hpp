@@ -9,6 +9,8 @@
 //    `early_frames` before the contact and the contact's last frame, within match_radius of the
 //    contact point. Each tracked touch detects at most one ground-truth touch; tracked touches
 //    that detect none are false touches.
+//  - Region naming of a detected touch: the region its down event named against the region of
+//    the contact's first frame; scored where either is non-empty.
 //  - Position error of a detected touch: the mean over its frames in contact of reported − true
 //    (table frame); per surface type, the mean and the standard deviation of those over touches.
 // Pure computation.
@@ -26,6 +28,7 @@ struct GtContactRecord {
   bool touching = false;
   std::string surface_type;                 // what to group by: "table", "side (frontal)", "convex", ...
   Eigen::Vector3f point_table = Eigen::Vector3f::Zero();
+  std::string region;                       // the touch region the contact lies in, "" = none
 };
 
 struct EventRecord {
@@ -33,6 +36,7 @@ struct EventRecord {
   int touch_id = 0;
   std::string phase;                        // down, move, up
   Eigen::Vector3f position_table = Eigen::Vector3f::Zero();
+  std::string region;                       // the region the event named, "" = none
 };
 
 struct TouchEvalConfig {
@@ -44,6 +48,9 @@ struct SurfaceScore {
   int touches = 0, detected = 0;
   std::vector<int> latency_down, latency_up;   // frames, per detected touch (up: only where an up came)
   std::vector<Eigen::Vector3f> errors;         // metres, per detected touch (mean over its frames)
+  // Region naming: detected touches whose contact lies in a region or whose down event named
+  // one, and of those the ones whose down named the contact's region.
+  int region_touches = 0, region_correct = 0;
   Eigen::Vector3f mean_error() const;          // metres per axis
   Eigen::Vector3f sigma() const;               // metres per axis (sample standard deviation)
 };
@@ -51,6 +58,7 @@ struct SurfaceScore {
 struct TouchEvalResult {
   std::map<std::string, SurfaceScore> surfaces;
   int touches = 0, detected = 0, false_touches = 0, tracked_touches = 0;
+  int region_touches = 0, region_correct = 0;  // over all surfaces (SurfaceScore)
   std::vector<int> false_touch_frames;         // down frames of the false touches
 };
 

@@ -1,9 +1,11 @@
 // Touch detection on simulated frames, against the simulator's contact ground truth.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
 #include "touch/touch_contacts.hpp"
@@ -222,6 +224,53 @@ hands:
       EXPECT_EQ(regions.region_at(e.contact.point_object, e.contact.sample, e.contact.triangle), expected[t]);
     }
     EXPECT_EQ(downs, 1) << expected[t];
+  }
+}
+
+TEST(TouchSim, TheGroundTruthNamesTheRegionOfEachContact) {
+  // The relief map with its shipped region file (sim::region_file finds it for the shipped
+  // shape): a touch on the main peak, one on the second peak, one in the valley (no region), and
+  // one on the block (no region file: no name). The regions are boxes in model coordinates, so
+  // the names must follow the object's pose (placed off the origin and turned by 30°).
+  const std::string yaml = R"(
+frames: 1
+objects:
+  - {name: relief, model: relief_map, pose: [-0.10, 0.03, 30]}
+  - {name: block, model: box_10x6x3, pose: [0.14, 0.0, 0]}
+hands:
+  - name: right
+    offset: 0.06
+    touches:
+      - {target: relief, top: [-0.035, 0.012], start: 0.9, dwell: 0.3}
+      - {target: relief, top: [0.030, 0.022], start: 2.1, dwell: 0.3}
+      - {target: relief, top: [0.0, -0.012], start: 3.3, dwell: 0.3}
+      - {target: block, top: [0.0, 0.0], start: 4.5, dwell: 0.3}
+)";
+  const sim::Scenario sc = sim::parse_scenario(yaml, "regions.yaml");
+  const std::filesystem::path file = sim::region_file(sc, 0);
+  ASSERT_FALSE(file.empty()) << "scenarios/regions/relief_map.regions.json";
+  EXPECT_TRUE(sim::region_file(sc, 1).empty()) << "no region file for the block";
+  std::ifstream in(file);
+  ASSERT_TRUE(in) << file;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const RegionSet regions = parse_regions(ss.str(), file.string());
+  sim::Simulator plain(sc), named(sc);
+  named.set_region_namer(0, [&](const Eigen::Vector3f& p, int triangle) { return regions.region_at(p, -1, triangle); });
+  EXPECT_THROW(named.set_region_namer(2, {}), std::out_of_range);
+  const char* expected[] = {"peak", "second_peak", "", ""};
+  for (size_t t = 0; t < 4; ++t) {
+    const double when = sc.hands[0].touches[t].start + 0.1;
+    const sim::SceneState a = plain.state_at(when), b = named.state_at(when);
+    ASSERT_EQ(a.contacts.size(), 1u);
+    ASSERT_EQ(b.contacts.size(), 1u);
+    EXPECT_TRUE(b.contacts[0].touching);
+    EXPECT_EQ(a.contacts[0].region, "") << "without a namer the simulator names nothing";
+    EXPECT_EQ(b.contacts[0].region, expected[t]) << "touch " << t;
+    // The name is that of the contact point in the model frame (the namer sees the object frame).
+    if (t < 3) {
+      EXPECT_EQ(regions.region_at(b.contacts[0].point_object), expected[t]);
+    }
   }
 }
 

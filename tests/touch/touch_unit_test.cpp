@@ -299,16 +299,16 @@ TEST(TouchEval, CountsLatencyAndErrorExactly) {
   // Two ground-truth touches (frames 10–19 on the table, 40–49 on a side) and three tracked
   // touches: one 1 frame late and 1 mm off in x, one on time and 2 mm off in z, one false.
   std::vector<GtContactRecord> gt;
-  for (int f = 10; f < 20; ++f) gt.push_back({f, 0, true, "table", {0.1f, 0, 0}});
-  for (int f = 40; f < 50; ++f) gt.push_back({f, 0, true, "side", {0.2f, 0, 0.01f}});
+  for (int f = 10; f < 20; ++f) gt.push_back({f, 0, true, "table", {0.1f, 0, 0}, ""});
+  for (int f = 40; f < 50; ++f) gt.push_back({f, 0, true, "side", {0.2f, 0, 0.01f}, ""});
   std::vector<EventRecord> ev;
-  ev.push_back({11, 1, "down", {0.101f, 0, 0}});
-  for (int f = 12; f < 22; ++f) ev.push_back({f, 1, "move", {0.101f, 0, 0}});
-  ev.push_back({22, 1, "up", {0.101f, 0, 0}});
-  ev.push_back({40, 2, "down", {0.2f, 0, 0.012f}});
-  for (int f = 41; f < 50; ++f) ev.push_back({f, 2, "move", {0.2f, 0, 0.012f}});
-  ev.push_back({51, 2, "up", {0.2f, 0, 0.012f}});
-  ev.push_back({70, 3, "down", {0.5f, 0, 0}});
+  ev.push_back({11, 1, "down", {0.101f, 0, 0}, ""});
+  for (int f = 12; f < 22; ++f) ev.push_back({f, 1, "move", {0.101f, 0, 0}, ""});
+  ev.push_back({22, 1, "up", {0.101f, 0, 0}, ""});
+  ev.push_back({40, 2, "down", {0.2f, 0, 0.012f}, ""});
+  for (int f = 41; f < 50; ++f) ev.push_back({f, 2, "move", {0.2f, 0, 0.012f}, ""});
+  ev.push_back({51, 2, "up", {0.2f, 0, 0.012f}, ""});
+  ev.push_back({70, 3, "down", {0.5f, 0, 0}, ""});
   const TouchEvalResult r = evaluate_touches(gt, ev);
   EXPECT_EQ(r.touches, 2);
   EXPECT_EQ(r.detected, 2);
@@ -318,6 +318,31 @@ TEST(TouchEval, CountsLatencyAndErrorExactly) {
   EXPECT_NEAR(r.surfaces.at("table").mean_error().x(), 0.001f, 1e-6f);
   EXPECT_NEAR(r.surfaces.at("side").mean_error().z(), 0.002f, 1e-6f);
   EXPECT_EQ(r.surfaces.at("side").latency_down, std::vector<int>{0});
+}
+
+TEST(TouchEval, ScoresRegionNamesOfDetectedTouches) {
+  // Four ground-truth touches: on the roof, on a tire, on the roof again and on no region. The
+  // tracked touches name the roof (right), the roof (wrong: a tire), nothing (wrong: the roof)
+  // and nothing (not scored: neither side names a region). A false touch naming a region does not
+  // count (it detects nothing).
+  std::vector<GtContactRecord> gt;
+  const char* gt_region[] = {"roof", "tire", "roof", ""};
+  const char* ev_region[] = {"roof", "roof", "", ""};
+  std::vector<EventRecord> ev;
+  for (int t = 0; t < 4; ++t) {
+    const Eigen::Vector3f p(0.1f * static_cast<float>(t), 0, 0);
+    for (int f = 10 + 30 * t; f < 20 + 30 * t; ++f) gt.push_back({f, 0, true, "object", p, gt_region[t]});
+    ev.push_back({10 + 30 * t, t + 1, "down", p, ev_region[t]});
+    ev.push_back({21 + 30 * t, t + 1, "up", p, ev_region[t]});
+  }
+  ev.push_back({200, 9, "down", {0.9f, 0, 0}, "roof"});
+  const TouchEvalResult r = evaluate_touches(gt, ev);
+  EXPECT_EQ(r.detected, 4);
+  EXPECT_EQ(r.false_touches, 1);
+  EXPECT_EQ(r.region_touches, 3);
+  EXPECT_EQ(r.region_correct, 1);
+  EXPECT_EQ(r.surfaces.at("object").region_touches, 3);
+  EXPECT_EQ(r.surfaces.at("object").region_correct, 1);
 }
 
 }  // namespace
