@@ -105,39 +105,43 @@ float model_distance(const perception::ObjectModel& m, const Eigen::Vector3f& p,
 }
 
 // The tracking-cloud sample under c along the view (v: unit, object frame, towards the camera):
-// among the samples facing the camera within `reach` of c, the one nearest to the line through c
-// along v. -1 when there is none.
-int sample_under(const perception::ObjectModel& m, const Eigen::Vector3f& c, const Eigen::Vector3f& v, float reach) {
+// from the sample nearest to c, a few steps of "where the line through c along v meets this
+// sample's tangent plane, and the sample nearest to that" (nearest_fast: a grid walk each). -1
+// when the model has no samples.
+int sample_under(const perception::ObjectModel& m, const Eigen::Vector3f& c, const Eigen::Vector3f& v) {
   const auto& pts = m.tracking().points;
   const auto& nrm = m.tracking().normals;
-  const float reach2 = reach * reach;
-  int best = -1;
-  float best_cost = std::numeric_limits<float>::infinity();
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const Eigen::Vector3f d = pts[i] - c;
-    if (d.squaredNorm() > reach2 || nrm[i].dot(v) <= 0) continue;
-    const float along = d.dot(v);
-    const float cost = d.squaredNorm() - along * along;  // squared distance from the line
-    if (cost < best_cost) best_cost = cost, best = static_cast<int>(i);
+  int k = m.nearest_fast(c).index;
+  for (int it = 0; it < 4 && k >= 0; ++it) {
+    const Eigen::Vector3f& q = pts[static_cast<size_t>(k)];
+    const Eigen::Vector3f& n = nrm[static_cast<size_t>(k)];
+    const float vn = v.dot(n);
+    if (vn < 0.2f) break;  // a steep sample: the line runs along it
+    const Eigen::Vector3f hit = c - v * ((c - q).dot(n) / vn);
+    const int next = m.nearest_fast(hit).index;
+    if (next == k || next < 0) break;
+    k = next;
   }
-  return best;
+  return k;
 }
 
-// The surface's mean curvature (1/m; > 0 convex, < 0 concave) at sample q from the samples within
-// `radius` of it: the divergence of the normals over the tangent plane, (n_i − n_q)·t_i / |t_i|²
-// averaged with weight |t_i|² (t_i: the offset of sample i in q's tangent plane), halved.
+// The surface's mean curvature (1/m; > 0 convex, < 0 concave) at sample q, `radius` around it:
+// the divergence of the normals over the tangent plane from four probes at ±radius along two
+// tangent directions (the nearest sample to each), (n_i − n_q)·t_i / |t_i|² averaged with weight
+// |t_i|² (t_i: probe sample's offset in q's tangent plane), halved.
 float mean_curvature(const perception::ObjectModel& m, int q, float radius) {
   const auto& pts = m.tracking().points;
   const auto& nrm = m.tracking().normals;
   const Eigen::Vector3f& p0 = pts[static_cast<size_t>(q)];
   const Eigen::Vector3f& n0 = nrm[static_cast<size_t>(q)];
-  const float r2 = radius * radius;
+  const Eigen::Vector3f t1 = n0.unitOrthogonal(), t2 = n0.cross(t1);
   double num = 0, den = 0;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const Eigen::Vector3f d = pts[i] - p0;
-    if (d.squaredNorm() > r2 || nrm[i].dot(n0) <= 0.3f) continue;
+  for (const Eigen::Vector3f& dir : {t1, Eigen::Vector3f(-t1), t2, Eigen::Vector3f(-t2)}) {
+    const int k = m.nearest_fast(p0 + radius * dir).index;
+    if (k < 0 || nrm[static_cast<size_t>(k)].dot(n0) <= 0.3f) continue;
+    const Eigen::Vector3f d = pts[static_cast<size_t>(k)] - p0;
     const Eigen::Vector3f t = d - d.dot(n0) * n0;
-    num += (nrm[i] - n0).dot(t);
+    num += (nrm[static_cast<size_t>(k)] - n0).dot(t);
     den += t.squaredNorm();
   }
   return den > 0 ? static_cast<float>(0.5 * num / den) : 0.0f;
@@ -358,7 +362,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
           // point is the surface under the fingertip's centre along the view: the centre's
           // position across the view is measured well, its depth is not.
           const Eigen::Vector3f v_obj = lo.T_object_table.linear() * to_camera;
-          const int k = sample_under(*lo.model, f_obj, v_obj, cfg.fingertip_radius + cfg.area_distance);
+          const int k = sample_under(*lo.model, f_obj, v_obj);
           if (k >= 0) {
             c.curvature = mean_curvature(*lo.model, k, cfg.fingertip_radius);
             if (c.curvature * cfg.fingertip_radius < -cfg.concave_curvature) nr.index = k;
