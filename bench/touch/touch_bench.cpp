@@ -273,7 +273,10 @@ int downs(const std::vector<touch::EventRecord>& ev) {
 int main(int argc, char** argv) {
   const std::string work = argc > 1 ? argv[1] : ".";
   // Optional second argument for development: "time" runs only the two-hands timing, "table4"
-  // skips the hover scenarios (their rows stay empty).
+  // skips the hover scenarios (their rows stay empty), "diag SURFACE [TOUCHES]" runs one Table 4
+  // surface (0 frontal … 4 table) and prints its latencies and errors (with TOUCH_BENCH_DIAG=1
+  // the per-frame comparison against ground truth, diagnose(); TOUCH_BENCH_POINTS=1 adds the
+  // body's points on the true fingertip and the depth image there).
   const std::string only = argc > 2 ? argv[2] : "";
   if (only == "time") {
     sim::Scenario two = sim::parse_scenario(header() + "hands:\n"

@@ -22,7 +22,9 @@
 // centroid moved back by half a fingertip radius along the view ray (a hemisphere's surface
 // centroid lies r/2 from its centre), then projected onto the table or the model surface. On a
 // side seen edge-on the camera sees the finger's top, so there the fingertip's centre is a radius
-// below the area's closest points (within σ of its clearance), away from the camera.
+// below the area's closest points (within σ of its clearance), away from the camera. On a
+// concave top (a valley) it is the surface under the fingertip's centre along the view instead:
+// there the nearest surface point lies on a wall (ContactConfig::concave_under).
 //
 // Frames: table frame (z up, z = 0 the table top) unless a name says _object; metres.
 // Pure function; safe to call concurrently with the same database.
