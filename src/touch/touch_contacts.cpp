@@ -104,6 +104,49 @@ float model_distance(const perception::ObjectModel& m, const Eigen::Vector3f& p,
   return plane >= 0 ? nr.distance : -nr.distance;
 }
 
+// The tracking-cloud sample under c along the view (v: unit, object frame, towards the camera):
+// from the sample nearest to c, a few steps of "where the line through c along v meets this
+// sample's tangent plane, and the sample nearest to that" (nearest_fast: a grid walk each). -1
+// when the model has no samples.
+int sample_under(const perception::ObjectModel& m, const Eigen::Vector3f& c, const Eigen::Vector3f& v) {
+  const auto& pts = m.tracking().points;
+  const auto& nrm = m.tracking().normals;
+  int k = m.nearest_fast(c).index;
+  for (int it = 0; it < 4 && k >= 0; ++it) {
+    const Eigen::Vector3f& q = pts[static_cast<size_t>(k)];
+    const Eigen::Vector3f& n = nrm[static_cast<size_t>(k)];
+    const float vn = v.dot(n);
+    if (vn < 0.2f) break;  // a steep sample: the line runs along it
+    const Eigen::Vector3f hit = c - v * ((c - q).dot(n) / vn);
+    const int next = m.nearest_fast(hit).index;
+    if (next == k || next < 0) break;
+    k = next;
+  }
+  return k;
+}
+
+// The surface's mean curvature (1/m; > 0 convex, < 0 concave) at sample q, `radius` around it:
+// the divergence of the normals over the tangent plane from four probes at ±radius along two
+// tangent directions (the nearest sample to each), (n_i − n_q)·t_i / |t_i|² averaged with weight
+// |t_i|² (t_i: probe sample's offset in q's tangent plane), halved.
+float mean_curvature(const perception::ObjectModel& m, int q, float radius) {
+  const auto& pts = m.tracking().points;
+  const auto& nrm = m.tracking().normals;
+  const Eigen::Vector3f& p0 = pts[static_cast<size_t>(q)];
+  const Eigen::Vector3f& n0 = nrm[static_cast<size_t>(q)];
+  const Eigen::Vector3f t1 = n0.unitOrthogonal(), t2 = n0.cross(t1);
+  double num = 0, den = 0;
+  for (const Eigen::Vector3f& dir : {t1, Eigen::Vector3f(-t1), t2, Eigen::Vector3f(-t2)}) {
+    const int k = m.nearest_fast(p0 + radius * dir).index;
+    if (k < 0 || nrm[static_cast<size_t>(k)].dot(n0) <= 0.3f) continue;
+    const Eigen::Vector3f d = pts[static_cast<size_t>(k)] - p0;
+    const Eigen::Vector3f t = d - d.dot(n0) * n0;
+    num += (nrm[static_cast<size_t>(k)] - n0).dot(t);
+    den += t.squaredNorm();
+  }
+  return den > 0 ? static_cast<float>(0.5 * num / den) : 0.0f;
+}
+
 }  // namespace
 
 ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, const std::vector<perception::TrackedObject>& objects,
@@ -311,6 +354,19 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
           c.fingertip_table = m / static_cast<float>(std::max(k, 1)) - cfg.fingertip_radius * to_camera;
           f_obj = lo.T_object_table * c.fingertip_table;
           nr = lo.model->nearest(f_obj);
+        } else if (cfg.concave_under) {
+          // In a spot more concave than the fingertip (curvature radius below its radius: a
+          // valley it cannot reach the bottom of), the surface point nearest to its centre lies on
+          // a wall, and the walls' normals cross above the bottom, so that a millimetre of error
+          // in the centre moves the nearest point by several (§9.2's ambiguity). There the touch
+          // point is the surface under the fingertip's centre along the view: the centre's
+          // position across the view is measured well, its depth is not.
+          const Eigen::Vector3f v_obj = lo.T_object_table.linear() * to_camera;
+          const int k = sample_under(*lo.model, f_obj, v_obj);
+          if (k >= 0) {
+            c.curvature = mean_curvature(*lo.model, k, cfg.fingertip_radius);
+            if (c.curvature * cfg.fingertip_radius < -cfg.concave_curvature) nr.index = k;
+          }
         }
         const Eigen::Vector3f& q = lo.model->tracking().points[static_cast<size_t>(nr.index)];
         const Eigen::Vector3f& nq = lo.model->tracking().normals[static_cast<size_t>(nr.index)];
