@@ -135,11 +135,59 @@ float mean_distance(const std::vector<Eigen::Vector3f>& points, const ObjectMode
   return static_cast<float>(sum / static_cast<double>(points.size()));
 }
 
+// Mean point-to-point distance of the points (table frame) to the model's nearest sample at T,
+// each truncated at `cap`.
+float mean_point_distance(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object, float cap) {
+  if (points.empty()) return cap;
+  const Pose T_object_table = T_table_object.inverse();
+  double sum = 0;
+  for (const auto& p : points) {
+    const NearestResult nn = model.nearest(T_object_table * p);
+    sum += nn.index < 0 ? cap : std::min(nn.distance, cap);
+  }
+  return static_cast<float>(sum / static_cast<double>(points.size()));
+}
+
+// Pattern search over x, y and yaw (about the model's origin) minimising mean_point_distance.
+// Returns the refined pose; `cost` gets its cost.
+Pose refine_point_to_point(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T0, const RecognitionConfig& cfg,
+                           float& cost) {
+  Pose T = T0;
+  cost = mean_point_distance(points, model, T, cfg.distance_cap);
+  float yaw_step = cfg.refine_yaw_step, xy_step = cfg.refine_xy_step;
+  int evaluations = 1;
+  while (yaw_step >= cfg.refine_min_yaw_step && evaluations < cfg.refine_max_evaluations) {
+    bool improved = false;
+    for (int dof = 0; dof < 3 && evaluations < cfg.refine_max_evaluations; ++dof)
+      for (const float sign : {1.0f, -1.0f}) {
+        Pose D = Pose::Identity();
+        if (dof == 2) {
+          // Rotate about the object's own vertical axis (its origin), not the table's.
+          const Eigen::Vector3f c = T.translation();
+          D = planar_pose(0, 0, 0, sign * yaw_step);
+          D.translation() = c - D.linear() * c;
+        } else {
+          D.translation()[dof] = sign * xy_step;
+        }
+        const Pose Tn = D * T;
+        const float cn = mean_point_distance(points, model, Tn, cfg.distance_cap);
+        ++evaluations;
+        if (cn < cost) {
+          cost = cn, T = Tn, improved = true;
+          break;
+        }
+      }
+    if (!improved) yaw_step *= 0.5f, xy_step *= 0.5f;
+  }
+  return T;
+}
+
 struct Candidate {
   int model = -1;
   Pose T_table_object = Pose::Identity();
   float score = 0;
   float coverage = 0;
+  float point_cost = 0;  // mean point-to-point distance after refine_point_to_point (accepted model only)
 };
 
 std::string mm(float metres) {
@@ -326,6 +374,7 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     // smaller than its model, never larger).
     if (cl.extents.x() > mf.extents.x() + cfg.extent_tolerance || cl.extents.y() > mf.extents.y() + cfg.extent_tolerance ||
         cl.height > mf.height + cfg.height_tolerance || cl.cells < cfg.min_area_ratio * static_cast<float>(mf.cells) ||
+        cl.extents.x() < cfg.min_extent_ratio * mf.extents.x() || cl.extents.y() < cfg.min_extent_ratio * mf.extents.y() ||
         cl.cells > cfg.max_area_ratio * static_cast<float>(mf.cells))
       continue;
     ++gated_in;
@@ -399,6 +448,47 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
                  " (max " + mm(cfg.max_mean_distance) + "), coverage " + two_digits(near->coverage) + " (min " +
                  two_digits(cfg.min_coverage) + ")";
     return res;
+  }
+
+  // Refine the accepted model's accepted candidates point to point (the yaw of small objects)
+  // and take the one with the lowest point-to-point cost; it must still pass score and coverage.
+  if (cfg.refine_points > 0 && cfg.refine_max_evaluations > 1) {
+    const std::vector<Eigen::Vector3f> raw = thin(cluster_table, cfg.refine_points);
+    const ObjectModel& model = db.model(static_cast<size_t>(best->model));
+    const std::vector<Eigen::Vector3f>& vis = db.visible_points(static_cast<size_t>(best->model));
+    std::vector<Candidate*> refined;
+    bool best_refined = false;
+    const int best_model = best->model;
+    const float best_score = best->score;
+    for (Candidate& c : cands) {
+      if (c.model != best_model || !accepted(c) || c.score > best_score + 2 * cfg.ambiguity_margin) continue;
+      Candidate r = c;
+      r.T_table_object = refine_point_to_point(raw, model, c.T_table_object, cfg, r.point_cost);
+      r.score = mean_distance(fine, model, r.T_table_object, cfg.distance_cap);
+      int explained = 0;
+      for (const auto& q : vis)
+        if (lookup.any_within(r.T_table_object * q)) ++explained;
+      r.coverage = vis.empty() ? 0.0f : static_cast<float>(explained) / static_cast<float>(vis.size());
+      if (!accepted(r)) continue;
+      best_refined = best_refined || &c == best;
+      c = r;
+      refined.push_back(&c);
+    }
+    const Candidate* chosen = best_refined ? best : nullptr;
+    for (const Candidate* c : refined)
+      if (!chosen || c->point_cost < chosen->point_cost - (chosen == best ? cfg.refine_switch_margin : 0.0f)) chosen = c;
+    if (chosen) best = chosen;
+    // Outline check at the final pose.
+    int far = 0;
+    const Pose T_object_table = best->T_table_object.inverse();
+    for (const auto& p : raw)
+      if (model.nearest(T_object_table * p).distance > cfg.outlier_distance) ++far;
+    res.outlier_share = raw.empty() ? 0.0f : static_cast<float>(far) / static_cast<float>(raw.size());
+    if (res.outlier_share > cfg.max_outlier_share) {
+      res.reason = "no model fits; closest '" + model.name() + "': " + two_digits(res.outlier_share) + " of the points farther than " +
+                   mm(cfg.outlier_distance) + " from it (max " + two_digits(cfg.max_outlier_share) + ")";
+      return res;
+    }
   }
 
   res.found = true;

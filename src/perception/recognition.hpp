@@ -13,6 +13,9 @@
 //    points that the camera should see must have cluster points near them. The score keeps a
 //    small model from being accepted inside a bigger cluster; coverage keeps a big model from
 //    being accepted on a small cluster;
+//  - the accepted model's candidates are refined point to point (x, y, yaw), which uses the
+//    outline of a flat top that point-to-plane distances ignore (small objects' yaw), and the
+//    lowest point-to-point cost picks among them;
 //  - candidate yaws that score within a margin of the best are reported: the model is
 //    rotationally ambiguous (a square box has four equally good yaws).
 //
@@ -99,6 +102,10 @@ struct RecognitionConfig {
   // max_area_ratio times it, holds more than the model.
   float min_area_ratio = 0.6f;       // cluster / model occupied footprint cells
   float max_area_ratio = 1.4f;
+  // An unoccluded cluster is as wide as its model; coverage (below) allows a fifth of the model
+  // unseen, and so may its extents. Without this a 3 × 2 cm box passed for a 3 × 3 cm one
+  // (coverage 0.8: the 4 mm coverage radius covers half the missing centimetre).
+  float min_extent_ratio = 0.8f;     // cluster / model extent, along the major axis and across it
   int round_yaw_steps = 12;          // yaw candidates for a round footprint (every 30°)
   // Cluster downsampling (voxel centroids): coarse for the first ICP stages, fine for the last
   // stage and the score (§4.2 scores on a 1 cm model cloud; 5 mm on the cluster side keeps the
@@ -122,6 +129,27 @@ struct RecognitionConfig {
   // coverage_radius at the found pose.
   float coverage_radius = 0.004f;    // metres (the camera's pixel spacing on the table is ≈ 2.6 mm)
   float min_coverage = 0.8f;         // 0..1
+  // Point-to-point refinement of the accepted model's candidates (x, y, yaw; pattern search on
+  // the mean distance of the cluster's raw points to the nearest model sample, truncated at
+  // distance_cap). The point-to-plane ICP and score above let a top-face point slide past the
+  // edge of a flat top for free, so the yaw of a small box or blob rests on its few side
+  // points: a 3 × 3 × 1.5 cm box came out 4–7° off. The point-to-point distance grows for
+  // every point that leaves the model's outline. 0 steps: off.
+  int refine_points = 400;           // raw cluster points used (evenly strided), at most
+  float refine_yaw_step = 0.035f;    // radians (≈ 2°): first step, halved down to refine_min_yaw_step
+  float refine_min_yaw_step = 0.002f;  // radians
+  float refine_xy_step = 0.002f;     // metres: first step, halved with the yaw step
+  int refine_max_evaluations = 120;  // cost evaluations per candidate, at most
+  // Another yaw of the accepted model replaces the best-scoring one only when its point-to-point
+  // cost is lower by more than this (metres): the yaws of a symmetric model cost the same, and
+  // which of them is reported should not depend on noise.
+  float refine_switch_margin = 0.0001f;
+  // Outline: after the point-to-point refinement at most this share of the cluster's raw points
+  // may lie farther than outlier_distance from the model surface (a cluster that sticks out of
+  // the model: a 7 × 4 × 3 cm box passed for the rounded 6 × 4 × 3 one, its mean distance
+  // diluted by the many points that do fit). 5 mm ≈ 4 σ of the depth noise at 95 cm.
+  float outlier_distance = 0.005f;   // metres
+  float max_outlier_share = 0.03f;   // 0..1 (correct fits measured ≤ 0.016)
   // Ambiguity: other candidate yaws of the accepted model within this much of its score.
   float ambiguity_margin = 0.0003f;  // metres of mean distance
   float distinct_yaw = 0.17f;        // radians (≈ 10°): closer yaws count as one alternative
@@ -133,6 +161,7 @@ struct RecognitionResult {
   Pose T_table_object = Pose::Identity();
   float score = 0;                           // mean distance cluster → model, metres
   float coverage = 0;                        // 0..1, expected-visible model points explained
+  float outlier_share = 0;                   // 0..1, cluster points farther than outlier_distance from the model (refined pose)
   bool ambiguous = false;                    // another yaw scored within the margin: rotationally symmetric
   std::vector<float> yaw_alternatives;       // radians, table frame: the accepted yaw first, then the others within the margin
   int candidates = 0;                        // poses refined and scored (all models)

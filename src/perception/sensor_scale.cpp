@@ -39,6 +39,7 @@ RecognitionConfig scaled_recognition_config(const SensorScale& s, RecognitionCon
   c.extent_tolerance = std::max(c.extent_tolerance, 6.0f * px);
   c.height_tolerance = std::max(c.height_tolerance, 6.0f * sigma);
   c.distance_cap = std::max(c.distance_cap, 8.0f * sigma);
+  c.outlier_distance = std::max(c.outlier_distance, 4.0f * sigma);
   return c;
 }
 
