@@ -142,7 +142,9 @@ float mean_point_distance(const std::vector<Eigen::Vector3f>& points, const Obje
   const Pose T_object_table = T_table_object.inverse();
   double sum = 0;
   for (const auto& p : points) {
-    const NearestResult nn = model.nearest(T_object_table * p);
+    // The model's distance grid (exact or the sample next to it; off the grid the k-d tree):
+    // this runs up to refine_max_evaluations times per candidate.
+    const NearestResult nn = model.nearest_fast(T_object_table * p);
     sum += nn.index < 0 ? cap : std::min(nn.distance, cap);
   }
   return static_cast<float>(sum / static_cast<double>(points.size()));
