@@ -18,6 +18,7 @@ struct ObjectInfo {
   float confidence = 0;       // 0..1
   bool moving = false;
   bool ambiguous = false;
+  bool held = false;          // lifted by a hand (perception::TrackedObject::held)
   // Fitted over the last poses (render::MotionEstimator, 0.15 s): what the projector output
   // predicts with. Not in the events' proto.
   Eigen::Vector3f velocity = Eigen::Vector3f::Zero();  // m/s, table frame

@@ -218,6 +218,7 @@ void to_proto(const ObjectInfo& o, v1::ObjectState& out) {
   out.set_confidence(o.confidence);
   out.set_moving(o.moving);
   out.set_ambiguous(o.ambiguous);
+  out.set_held(o.held);
 }
 
 ObjectInfo from_proto(const v1::ObjectState& o) {
@@ -229,6 +230,7 @@ ObjectInfo from_proto(const v1::ObjectState& o) {
   out.confidence = o.confidence();
   out.moving = o.moving();
   out.ambiguous = o.ambiguous();
+  out.held = o.held();
   return out;
 }
 

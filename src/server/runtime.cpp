@@ -182,6 +182,7 @@ ObjectInfo Runtime::object_info(const perception::TrackedObject& o) const {
   i.confidence = o.confidence;
   i.moving = o.moving;
   i.ambiguous = o.ambiguous;
+  i.held = o.held;
   return i;
 }
 
@@ -294,7 +295,7 @@ std::vector<Event> Runtime::object_events(const perception::FrameResult& r, cons
       last_sent_[o.id] = info;
     } else if (translation_distance(last->second.T_table_object, info.T_table_object) > cfg_.move_threshold ||
                rotation_distance(last->second.T_table_object, info.T_table_object) > cfg_.move_threshold_angle ||
-               last->second.moving != info.moving) {
+               last->second.moving != info.moving || last->second.held != info.held) {
       event(EventKind::object_moved, info);
       last->second = info;
     }

@@ -163,6 +163,54 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
 }
 
 // The Simulation service moves the object; the event follows it.
+// §9.3 over the API: a hand lifts the tracked box (scenarios/held_box.yaml, everything 1.5 s later
+// so that the model is registered before the hand takes hold), carries it and puts it down.
+// ObjectMoved says `held` while it is in the air, at the simulator's height, and not after.
+TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("held_box"));
+  constexpr float kLater = 1.5f;
+  sc.frames += static_cast<int>(kLater * sc.fps);
+  sc.objects[0].path->start += kLater;
+  sc.hands[0].carry_start += kLater;
+  sc.hands[0].carry_end += kLater;
+  sc.hands[1].touches[0].start += kLater;
+  auto src = std::make_unique<sensor::SimSource>(sc, sensor::SimSourceConfig{});
+  const sim::Simulator& truth = src->simulator();
+  Served s(std::move(src));
+  Client client(s.options());
+  auto stream = client.subscribe();
+  TriangleMesh box = sim::make_shape("box_10x6x3");
+  const fs::path p = fs::temp_directory_path() / ("flowput_server_test_box_" + std::to_string(::getpid()) + ".ply");
+  save_ply(p.string(), box);
+  client.register_model_bytes("box", read_bytes(p), "ply");
+  fs::remove(p);
+  Event e;
+  int held_events = 0, lost = 0;
+  bool put_down = false;
+  float highest = 0;
+  while (stream->next(e)) {
+    lost += e.kind == EventKind::object_lost;
+    const float z_true = truth.state_at(e.time_s).T_table_object[0].translation().z();
+    if (e.object.held) {
+      ++held_events;
+      highest = std::max(highest, e.object.T_table_object.translation().z());
+      // In the air the reported height is the simulator's within 1 cm (held_object_test: 3.3 mm
+      // worst; a moving object's event is one frame of ICP noise and lag).
+      EXPECT_NEAR(e.object.T_table_object.translation().z(), z_true, 0.01f) << "t " << e.time_s;
+    }
+    if (held_events > 0 && !e.object.held && z_true == 0) {
+      put_down = true;
+      EXPECT_EQ(e.object.T_table_object.translation().z(), 0.0f) << "back on the table, snapped onto it";
+      break;
+    }
+    if (e.time_s > sc.frames / sc.fps) break;
+  }
+  EXPECT_EQ(lost, 0);
+  EXPECT_GE(held_events, 5) << (stream->error() ? stream->error()->what() : "");
+  EXPECT_GT(highest, 0.06f) << "lifted 7 cm";
+  EXPECT_TRUE(put_down);
+}
+
 TEST(Server, SimulationApiDrivesTheObject) {
   Served s(sim_source(false));
   Client client(s.options());
