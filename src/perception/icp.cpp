@@ -22,8 +22,14 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
   IcpResult res;
   Pose T = T_init;
   const PointSet& cloud = model.tracking();
+  const bool prior = cfg.planar && cfg.use_prior && cfg.prior_yaw_sigma > 0 && cfg.prior_translation_sigma > 0;
+  const double n2 = static_cast<double>(cfg.noise_sigma) * cfg.noise_sigma;
+  const double w_yaw = prior ? n2 / (static_cast<double>(cfg.prior_yaw_sigma) * cfg.prior_yaw_sigma) : 0.0;
+  const double w_t = prior ? n2 / (static_cast<double>(cfg.prior_translation_sigma) * cfg.prior_translation_sigma) : 0.0;
   for (size_t stage = 0; stage < cfg.cutoffs.size(); ++stage) {
     const float cutoff = cfg.cutoffs[stage];
+    const bool robust = cfg.tukey_scale > 0 && stage + 1 == cfg.cutoffs.size();
+    const double kernel = cfg.tukey_scale;
     bool converged = false;
     for (int it = 0; it < cfg.max_iterations_per_stage; ++it) {
       ++res.iterations;
@@ -40,11 +46,17 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
         const Eigen::Vector3d q = (T * cloud.points[static_cast<size_t>(nn.index)]).cast<double>();
         const Eigen::Vector3d n = (R * cloud.normals[static_cast<size_t>(nn.index)]).cast<double>();
         const double r = (p.cast<double>() - q).dot(n);
+        double w = 1;
+        if (robust) {
+          const double u = r / kernel;
+          if (u * u >= 1) continue;
+          w = (1 - u * u) * (1 - u * u);
+        }
         Eigen::Matrix<double, 6, 1> J;
         J.head<3>() = q.cross(n);
         J.tail<3>() = n;
-        A += J * J.transpose();
-        b += J * r;
+        A += w * J * J.transpose();
+        b += w * J * r;
         ++used;
       }
       if (used < 6) break;
@@ -55,6 +67,27 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
           A.col(k).setZero();
           A(k, k) = 1;
           b(k) = 0;
+        }
+        const Eigen::Matrix2d At = A.block<2, 2>(3, 3);
+        const Eigen::Vector2d c = A.block<2, 1>(3, 2);
+        res.yaw_information = static_cast<float>(A(2, 2) - c.dot(At.ldlt().solve(c)));
+        if (prior) {
+          // The update moves the object's origin o by ω_z ẑ × o + v and turns it by ω_z: rows
+          // of the prior's residuals in (ω_z, v_x, v_y), weighted noise² / σ² (A is Σ J Jᵀ
+          // without the 1 / noise² factor).
+          const Eigen::Vector3d o = T.translation().cast<double>();
+          const Eigen::Vector3d po = cfg.T_prior.translation().cast<double>();
+          const double dyaw = std::atan2(static_cast<double>((cfg.T_prior.linear() * R.transpose())(1, 0)),
+                                         static_cast<double>((cfg.T_prior.linear() * R.transpose())(0, 0)));
+          A(2, 2) += w_yaw;
+          b(2) += w_yaw * dyaw;
+          Eigen::Matrix<double, 6, 1> jx = Eigen::Matrix<double, 6, 1>::Zero(), jy = jx;
+          jx(2) = -o.y();
+          jx(3) = 1;
+          jy(2) = o.x();
+          jy(4) = 1;
+          A += w_t * (jx * jx.transpose() + jy * jy.transpose());
+          b += w_t * (jx * (po.x() - o.x()) + jy * (po.y() - o.y()));
         }
       }
       const Eigen::Matrix<double, 6, 1> delta = A.ldlt().solve(b);

@@ -20,6 +20,21 @@ struct IcpConfig {
   float converged_translation = 1e-4f;    // metres: stop a stage when an update is smaller...
   float converged_rotation = 1e-4f;       // radians: ...in both translation and rotation
   bool planar = false;                    // 3 DoF on the table (x, y, yaw) instead of 6
+  // Robust kernel on the point-to-plane residual in the last stage: Tukey's biweight with this
+  // scale (metres; 0 = off, plain least squares within the cut-off).
+  float tukey_scale = 0;
+
+  // Motion prior (planar only): a Gaussian around T_prior (the tracker's motion prediction),
+  // weighed against the points as information — the points' ΣJJᵀ / noise_sigma² against 1/σ² of
+  // the prior, i.e. a MAP estimate. Where the visible points pin the pose down (most frames) the
+  // prior moves it by a fraction of a millimetre; in the directions they leave weak (a small
+  // visible strip of an occluded object seen from straight above, the yaw of a square top) the
+  // pose stays near the prediction instead of drifting with the noise. No prior: sigmas ≤ 0.
+  bool use_prior = false;
+  Pose T_prior = Pose::Identity();
+  float prior_yaw_sigma = 0;              // radians
+  float prior_translation_sigma = 0;      // metres, of the object's origin in x and y
+  float noise_sigma = 0.0015f;            // metres: point-to-plane noise of one scene point
 };
 
 struct IcpResult {
@@ -29,6 +44,9 @@ struct IcpResult {
   int inliers = 0;          // scene points within the last cut-off at the final pose
   float inlier_rms = 0;     // metres, point-to-point distance of those inliers
   float inlier_share = 0;   // inliers / scene points
+  // Planar: the points' information on the yaw (ΣJJᵀ's Schur complement for ω_z, m²) at the last
+  // iteration, the prior left out: how well the visible points alone fix the yaw.
+  float yaw_information = 0;
 };
 
 IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene_table, const ObjectModel& model, const Pose& T_table_object_initial,

@@ -186,6 +186,11 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   IcpConfig icp;
   icp.planar = cfg.planar;
   icp.max_iterations_per_stage = cfg.max_iterations_per_stage;
+  icp.use_prior = cfg.motion_prior;
+  icp.T_prior = res.T_table_predicted;
+  icp.prior_yaw_sigma = cfg.prior_yaw_sigma;
+  icp.prior_translation_sigma = cfg.prior_translation_sigma;
+  icp.noise_sigma = cfg.prior_noise_sigma;
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
@@ -195,6 +200,7 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
     T = align_icp(coarse, model, T, icp).T_table_object;
   }
   icp.cutoffs = {cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back()};
+  icp.tukey_scale = cfg.tukey_scale;
   const size_t fine_cap = static_cast<size_t>(std::max(1, cfg.max_fine_points));
   res.icp = align_icp(strided(box, (box.size() + fine_cap - 1) / fine_cap), model, T, icp);
   // The confidence sees the whole scene: an occluder above the box still hides the model.

@@ -44,6 +44,22 @@ struct TrackerConfig {
   // 3 DoF (x, y, yaw) on the table instead of 6 (objects rest on the table); z and tilt stay
   // those of the previous pose. Measured in tracker_test: planar is at least as accurate.
   bool planar = true;
+  // Robust kernel of the last ICP stage (metres, 0 = off): Tukey's biweight on the point-to-plane
+  // residual. Flying pixels along depth edges (an occluder's rim above the object, the object's
+  // own silhouette) lie millimetres off the surface, inside the 1 cm cut-off; with 60 % of the
+  // relief map covered they swung the yaw by ±3° from frame to frame. Measured on those frames
+  // (ICP from the true pose): yaw RMS 1.45° plain, 0.46° at 6 mm, 0.51° at 8 mm, 0.57° at 2.5 mm.
+  float tukey_scale = 0.006f;
+  // Motion prior (planar only, see IcpConfig): ICP is a MAP estimate around the predicted pose,
+  // with these standard deviations of the prediction per frame. They bound how far the pose
+  // goes where the visible points do not constrain it. 1° and 2 mm: a turn at 50 cm/s on a
+  // 10 cm radius changes the yaw by 9.5° a frame, and the points hold it (the prior moves such
+  // a well-seen pose by ≪ 0.1 mm); ICP's own yaw on a 60 %-occluded relief map seen from
+  // straight above wanders by degrees.
+  bool motion_prior = true;
+  float prior_yaw_sigma = 0.0175f;          // radians
+  float prior_translation_sigma = 0.002f;   // metres
+  float prior_noise_sigma = 0.0015f;        // metres: point-to-plane noise of one scene point
 
   // Velocity (m/s) and yaw rate (rad/s): exponential smoothing of the frame-to-frame change of
   // the raw ICP pose, weight of the newest measurement (0..1].

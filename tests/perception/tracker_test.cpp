@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -182,6 +183,50 @@ TEST(Tracker, PoseAtRestIsSteadyAndUnbiased) {
   EXPECT_LE(t_s, t_r);  // the filter does smooth
   EXPECT_LT(translation_distance(state.T_table_object, truth), 0.002f);
   EXPECT_LT(rotation_distance(state.T_table_object, truth), 1 * kDeg);
+}
+
+// The 5 × 5 × 2 cm piece of the benchmark scene (cluttered_table: at rest, hands touching the
+// objects beside it), tracked from its true pose. Its top is a flat square: only the few wall
+// and rim pixels fix the yaw, and flying pixels along its silhouette sit millimetres off the
+// walls. Returns the median and max rotation error of the reported pose (radians).
+std::pair<float, float> piece_yaw_error(const TrackerConfig& base) {
+  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("cluttered_table")));
+  size_t k = 0;
+  while (sim.scenario().objects[k].name != "piece") ++k;
+  const ObjectModel model("piece", sim.object_models()[k]);
+  TrackerConfig cfg = base;
+  cfg.camera_position_table = sim.T_table_camera().translation();
+  ScenePoints scene_points;
+  BopFrame f;
+  sim.frame(0, f);
+  TrackState state = start_track(true_pose(f, k), f.timestamp_s);
+  std::vector<float> err;
+  for (int i = 1; i < sim.num_frames(); ++i) {
+    sim.frame(i, f);
+    const TrackResult r = track(state, scene_points(f), model, f.timestamp_s, cfg);
+    EXPECT_TRUE(r.reason.empty()) << i << ": " << r.reason;
+    state = r.state;
+    err.push_back(rotation_distance(state.T_table_object, true_pose(f, k)));
+  }
+  std::sort(err.begin(), err.end());
+  return {err[err.size() / 2], err.back()};
+}
+
+TEST(Tracker, SmallSquarePieceYawIsSteadyAtRest) {
+  const auto [median, max] = piece_yaw_error({});
+  TrackerConfig plain;  // the tracker before the robust kernel and the motion prior
+  plain.tukey_scale = 0;
+  plain.motion_prior = false;
+  const auto [median0, max0] = piece_yaw_error(plain);
+  std::printf("5 cm piece at rest: yaw error median %.2f max %.2f deg (plain ICP: %.2f / %.2f deg)\n", median / kDeg, max / kDeg,
+              median0 / kDeg, max0 / kDeg);
+  // Measured: 0.37° / 1.75° against plain ICP's 1.71° / 7.34° (the pipeline bench saw 1.33° /
+  // 4.99° for plain ICP from the recognised pose). The bounds leave room for the noise of other
+  // seeds and are far below what plain ICP does.
+  EXPECT_LT(median, 0.75f * kDeg);
+  EXPECT_LT(max, 3.0f * kDeg);
+  EXPECT_LT(median, 0.5f * median0);
+  EXPECT_LT(max, 0.5f * max0);
 }
 
 // The confidence of a pose as the tracker computes it, with ICP's inlier statistics at that pose
