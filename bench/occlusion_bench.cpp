@@ -33,6 +33,8 @@ struct Trial {
   float worst_mm = 0, worst_deg = 0;  // that frame's largest per-axis translation error and rotation error
   int frames = 0;
   bool lost = false;
+  int lost_frame = -1;
+  std::string reason;   // the tracker's reason for the last rejected frame before the loss
 };
 
 // --cache DIR: the scene points and the truth of every frame, kept per trial (rendering is most of
@@ -139,6 +141,8 @@ Trial trial(float share, float speed, std::uint64_t seed) {
     }
     if (r.lost) {
       t.lost = true;
+      t.lost_frame = i;
+      t.reason = r.reason;
       break;
     }
   }
@@ -202,8 +206,9 @@ int main(int argc, char** argv) {
         const Trial t = trial(shares[a], speeds[b], 100 + static_cast<std::uint64_t>(s));
         ok += t.success ? 1 : 0;
         if (verbose)
-          std::fprintf(stderr, "  share %.2f speed %.2f seed %d: %s worst %.2f of the limit at frame %d of %d (%.2f mm, %.2f°)%s\n", shares[a], speeds[b],
-                       100 + s, t.success ? "ok  " : "FAIL", t.worst, t.worst_frame, t.frames, t.worst_mm, t.worst_deg, t.lost ? ", lost" : "");
+          std::fprintf(stderr, "  share %.2f speed %.2f seed %d: %s worst %.2f of the limit at frame %d of %d (%.2f mm, %.2f°)%s%s\n", shares[a], speeds[b],
+                       100 + s, t.success ? "ok  " : "FAIL", t.worst, t.worst_frame, t.frames, t.worst_mm, t.worst_deg,
+                       t.lost ? (", lost at frame " + std::to_string(t.lost_frame) + ": ").c_str() : "", t.reason.c_str());
       }
       rate[a][b] = static_cast<float>(ok) / static_cast<float>(seeds);
       std::fprintf(stderr, "occlusion %2.0f %%, %2.0f cm/s: %d/%d\n", shares[a] * 100, speeds[b] * 100, ok, seeds);

@@ -1,7 +1,9 @@
 #include "perception/icp.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace flowput::perception {
 
@@ -106,15 +108,27 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
   const float cutoff = cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back();
   const Pose T_object_table = T.inverse();
   double sum2 = 0;
+  thread_local std::vector<float> d2;
+  d2.clear();
   for (const auto& p : scene) {
     const NearestResult nn = model.nearest_fast(T_object_table * p);
     if (nn.index >= 0 && nn.distance <= cutoff) {
       ++res.inliers;
+      d2.push_back(nn.distance * nn.distance);
       sum2 += static_cast<double>(nn.distance) * nn.distance;
     }
   }
   res.T_table_object = T;
   res.inlier_rms = res.inliers ? static_cast<float>(std::sqrt(sum2 / res.inliers)) : 0.0f;
+  if (!d2.empty()) {
+    // The closest 90 %: the flying pixels the simulated (and real) ToF sensor leaves along depth
+    // edges sit a few mm off every surface and dominate a plain RMS once most of an object is hidden.
+    const size_t keep = std::max<size_t>(1, d2.size() * 9 / 10);
+    std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(keep - 1), d2.end());
+    double s = 0;
+    for (size_t i = 0; i < keep; ++i) s += d2[i];
+    res.inlier_rms_trimmed = static_cast<float>(std::sqrt(s / static_cast<double>(keep)));
+  }
   res.inlier_share = scene.empty() ? 0.0f : static_cast<float>(res.inliers) / static_cast<float>(scene.size());
   return res;
 }

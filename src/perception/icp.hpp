@@ -43,6 +43,7 @@ struct IcpResult {
   int iterations = 0;       // in all stages
   int inliers = 0;          // scene points within the last cut-off at the final pose
   float inlier_rms = 0;     // metres, point-to-point distance of those inliers
+  float inlier_rms_trimmed = 0;  // metres, the same over the closest 90 % of them (flying pixels at depth edges left out)
   float inlier_share = 0;   // inliers / scene points
   // Planar: the points' information on the yaw (ΣJJᵀ's Schur complement for ω_z, m²) at the last
   // iteration, the prior left out: how well the visible points alone fix the yaw.

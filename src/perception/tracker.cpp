@@ -188,8 +188,9 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.max_iterations_per_stage = cfg.max_iterations_per_stage;
   icp.use_prior = cfg.motion_prior;
   icp.T_prior = res.T_table_predicted;
-  icp.prior_yaw_sigma = cfg.prior_yaw_sigma;
-  icp.prior_translation_sigma = cfg.prior_translation_sigma;
+  const float frames = std::max(1.0f, static_cast<float>(dt) / std::max(1e-3f, cfg.prior_frame_period));
+  icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
+  icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
@@ -204,7 +205,9 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   const size_t fine_cap = static_cast<size_t>(std::max(1, cfg.max_fine_points));
   res.icp = align_icp(strided(box, (box.size() + fine_cap - 1) / fine_cap), model, T, icp);
   // The confidence sees the whole scene: an occluder above the box still hides the model.
-  res.confidence = confidence_of(scene, model, res.icp.T_table_object, res.icp.inlier_rms, cfg);
+  // The residual term rates the closest 90 % of the inliers (IcpResult::inlier_rms_trimmed): with 80 %
+  // of an object hidden, the flying pixels along the occluder's rim alone doubled the plain RMS.
+  res.confidence = confidence_of(scene, model, res.icp.T_table_object, res.icp.inlier_rms_trimmed, cfg);
 
   TrackState& s = res.state;
   s = prev;

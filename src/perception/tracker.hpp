@@ -60,6 +60,10 @@ struct TrackerConfig {
   float prior_yaw_sigma = 0.0175f;          // radians
   float prior_translation_sigma = 0.002f;   // metres
   float prior_noise_sigma = 0.0015f;        // metres: point-to-plane noise of one scene point
+  // The sigmas above are for one frame of this period (seconds); after a longer gap (dropped frames,
+  // a camera that stalled) they grow with the number of frames missed, so a stale prediction does
+  // not hold the pose away from what the points say.
+  float prior_frame_period = 1.0f / 30;
 
   // Velocity (m/s) and yaw rate (rad/s): exponential smoothing of the frame-to-frame change of
   // the raw ICP pose, weight of the newest measurement (0..1].

@@ -132,6 +132,36 @@ sim::Scenario resting(float x) {
                              "rest.yaml");
 }
 
+TEST(Tracker, AStalePredictionAfterAGapDoesNotHoldThePose) {
+  // Frames stop for a second (a stalled camera, or a test that jumps ahead) while the state still
+  // has the velocity of a push: the prediction is 1.5 cm off (inside the crop margin). The motion prior's sigmas grow with the
+  // frames missed (TrackerConfig::prior_frame_period), so the points, not the stale prediction,
+  // decide the pose.
+  // The 10 × 6 × 3 cm block of the touch tests: few points, where the prior weighs most.
+  const sim::Simulator sim(sim::parse_scenario("frames: 40\nseed: 5\nobjects:\n  - {name: block, model: box_10x6x3, pose: [0.12, 0.0, 0]}\n",
+                                               "block.yaml"));
+  const ObjectModel model("block", sim.object_models()[0]);
+  TrackerConfig cfg = camera_config(sim);
+  ScenePoints scene_points;
+  BopFrame f;
+  sim.frame(0, f);
+  const Pose truth = true_pose(f);
+  TrackState state = start_track(truth, f.timestamp_s);
+  state.velocity = Eigen::Vector3f(0.015f, 0, 0);  // m/s: the last frames' push
+  sim.frame(30, f);                                // 1 s later
+  const TrackResult r = track(state, scene_points(f), model, f.timestamp_s, cfg);
+  ASSERT_TRUE(r.reason.empty()) << r.reason;
+  EXPECT_GT(translation_distance(r.T_table_predicted, truth), 0.012f) << "the prediction is stale";
+  // One frame from 1.5 cm off: within 2 mm (the block's few side points converge the rest over
+  // the next frames; TouchSim.FindsTouchesOnEverySurfaceTypeAtTheRightPlace, whose segments jump
+  // ahead in time, caught the stale prior holding it 2.7 cm off over a touch's frames).
+  EXPECT_LT(translation_distance(r.state.T_table_object_raw, truth), 0.002f);
+  // With the prior held at its one-frame sigmas (as before the fix) the pose stays off.
+  cfg.prior_frame_period = 1e9f;
+  const TrackResult held = track(state, scene_points(f), model, f.timestamp_s, cfg);
+  EXPECT_GT(translation_distance(held.state.T_table_object_raw, truth), translation_distance(r.state.T_table_object_raw, truth) + 0.0003f);
+}
+
 TEST(Tracker, PoseAtRestIsSteadyAndUnbiased) {
   const sim::Simulator sim(resting(0.05f));
   const ObjectModel model("relief", sim.object_models()[0]);
