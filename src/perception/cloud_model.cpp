@@ -3,20 +3,15 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <nanoflann.hpp>
 #include <stdexcept>
+
+#include "perception/point_tree.hpp"
 
 namespace flowput::perception {
 
 namespace {
-struct VecAdaptor {
-  const std::vector<Eigen::Vector3f>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t dim) const { return (*pts)[i][static_cast<int>(dim)]; }
-  template <class Bbox>
-  bool kdtree_get_bbox(Bbox&) const { return false; }
-};
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VecAdaptor>, VecAdaptor, 3>;
+using VecAdaptor = PointsAdaptor;
+using Tree = PointTree;
 }  // namespace
 
 float median_spacing(const std::vector<Eigen::Vector3f>& points) {

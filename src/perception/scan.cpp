@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <nanoflann.hpp>
 #include <numeric>
 #include <unordered_map>
 
@@ -14,20 +13,15 @@
 #include "core/error.hpp"
 #include "io/surface_sampling.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/point_tree.hpp"
 #include "perception/sensor_scale.hpp"
 
 namespace flowput::perception {
 
 namespace {
 
-struct VecAdaptor {
-  const std::vector<Eigen::Vector3f>* pts;
-  size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t dim) const { return (*pts)[i][static_cast<int>(dim)]; }
-  template <class Bbox>
-  bool kdtree_get_bbox(Bbox&) const { return false; }
-};
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VecAdaptor>, VecAdaptor, 3>;
+using VecAdaptor = PointsAdaptor;
+using Tree = PointTree;
 
 // Points with a k-d tree over them.
 struct Indexed {
