@@ -10,6 +10,7 @@
 #include <mutex>
 #include <thread>
 
+#include "test_wait.hpp"
 #include "flowput/v1/content.grpc.pb.h"
 #include "flowput/v1/elements.grpc.pb.h"
 #include "flowput/v1/surface.grpc.pb.h"
@@ -662,15 +663,7 @@ TEST(Elements, RegionColoursPaintTheirTriangles) {
 }
 
 namespace {
-template <typename F>
-bool eventually(F&& f, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return f();
-}
+using flowput::test::eventually;
 
 // Reads a stream on its own thread until cancelled; the events it got so far on request.
 struct Collector {

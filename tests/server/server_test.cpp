@@ -13,6 +13,7 @@
 #include <fstream>
 #include <thread>
 
+#include "test_wait.hpp"
 #include "core/error.hpp"
 #include "flowput/v1/elements.grpc.pb.h"
 #include "flowput/v1/events.grpc.pb.h"
@@ -87,15 +88,7 @@ std::unique_ptr<sensor::SimSource> sim_source(bool path, bool real_time = true) 
   return std::make_unique<sensor::SimSource>(car_scenario(path), c);
 }
 
-template <typename F>
-bool eventually(F&& f, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return f();
-}
+using flowput::test::eventually;
 
 }  // namespace
 

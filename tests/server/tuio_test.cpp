@@ -12,6 +12,7 @@
 #include <mutex>
 #include <thread>
 
+#include "test_wait.hpp"
 #include "core/error.hpp"
 #include "io/mesh_io.hpp"
 #include "sensor/sim_source.hpp"
@@ -88,15 +89,7 @@ class Receiver {
   std::vector<Bundle> bundles_;
 };
 
-template <typename F>
-bool eventually(F&& f, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return f();
-}
+using flowput::test::eventually;
 
 std::unique_ptr<sensor::SimSource> sim_table(const std::string& extra, bool real_time) {
   const std::string yaml = "name: tuio_test\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\n" + extra;
