@@ -5,6 +5,7 @@
 #include <cassert>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace flowput {
@@ -22,6 +23,21 @@ struct Image {
 
   Image() = default;
   Image(int w, int h, T fill = T{}) : width(w), height(h), data(static_cast<size_t>(w) * h, fill) {}
+  Image(const Image&) = default;
+  Image& operator=(const Image&) = default;
+  // A moved-from image is empty (0 × 0), not a size without pixels: contains() and at() on it
+  // must not claim pixels that are gone.
+  Image(Image&& o) noexcept : width(o.width), height(o.height), data(std::move(o.data)) { o.clear_size(); }
+  Image& operator=(Image&& o) noexcept {
+    if (this != &o) {
+      width = o.width;
+      height = o.height;
+      data = std::move(o.data);
+      o.clear_size();
+    }
+    return *this;
+  }
+  ~Image() = default;
 
   bool empty() const { return data.empty(); }
   size_t size() const { return data.size(); }
@@ -35,6 +51,13 @@ struct Image {
     return data[static_cast<size_t>(y) * width + x];
   }
   friend bool operator==(const Image&, const Image&) = default;
+
+ private:
+  void clear_size() {
+    width = 0;
+    height = 0;
+    data.clear();
+  }
 };
 
 using DepthImage = Image<float>;          // metres along the optical axis (z), 0 = invalid
