@@ -41,14 +41,6 @@ cv::Vec3b hypsometric(float h) {
 
 }  // namespace
 
-std::vector<Eigen::Vector2f> top_view_uv(const TriangleMesh& m) {
-  const Aabb b = m.bounds();
-  std::vector<Eigen::Vector2f> uv;
-  uv.reserve(m.vertices.size());
-  for (const auto& v : m.vertices) uv.push_back({(v.x() - b.min.x()) / b.size().x(), (b.max.y() - v.y()) / b.size().y()});
-  return uv;
-}
-
 render::ImagePtr relief_texture(const TriangleMesh& mesh, int width, float contour_m) {
   const Aabb b = mesh.bounds();
   const int w = std::max(8, width);

@@ -11,9 +11,6 @@
 
 namespace flowput::apps {
 
-// Per-vertex UVs over the mesh's top view: u along x, v = 0 at the largest y.
-std::vector<Eigen::Vector2f> top_view_uv(const TriangleMesh& mesh);
-
 // A hypsometric map of the mesh seen from above (`width` pixels across its x extent): green
 // lowlands, brown hills, white peaks, contour lines every `contour_m` metres of height, the lowest
 // tenth of the terrain blue (water). The texture the relief map is lit with.

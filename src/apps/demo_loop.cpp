@@ -9,6 +9,7 @@
 #include "apps/content.hpp"
 #include "core/error.hpp"
 #include "layout/picture.hpp"
+#include "render/uv.hpp"
 #include "touch/touch_contacts.hpp"
 #include "touch/touch_tracker.hpp"
 
@@ -312,7 +313,7 @@ const DemoFrame& DemoLoop::step() {
       if (m->second->uv.size() != m->second->vertices.size()) {
         const int key = db_.find(o.model);
         auto& uv = uv_cache_[key];
-        if (uv.empty()) uv = top_view_uv(*m->second);
+        if (uv.empty()) uv = render::top_view_uv(*m->second);
         ro.uv = uv;
       }
     }

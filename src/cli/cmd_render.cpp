@@ -18,6 +18,7 @@
 #include "perception/pipeline.hpp"
 #include "render/prediction.hpp"
 #include "render/renderer.hpp"
+#include "render/uv.hpp"
 #include "sim/simulator.hpp"
 
 namespace flowput::cli {
@@ -52,14 +53,6 @@ std::pair<std::string, std::string> name_value(const std::string& a, const std::
 }
 
 render::ImagePtr load_rgba(const std::string& file) { return std::make_shared<render::RgbaImage>(render::to_rgba(read_color(file))); }
-
-// Top-view UVs over the mesh's bounds: u along x, v = 0 at max y.
-std::vector<Eigen::Vector2f> top_view_uv(const TriangleMesh& m) {
-  const Aabb b = m.bounds();
-  std::vector<Eigen::Vector2f> uv;
-  for (const auto& v : m.vertices) uv.push_back({(v.x() - b.min.x()) / b.size().x(), (b.max.y() - v.y()) / b.size().y()});
-  return uv;
-}
 
 cv::Mat to_mat(const ColorImage& img) {
   cv::Mat rgb(img.height, img.width, CV_8UC3, const_cast<Rgb8*>(img.data.data())), bgr;
@@ -151,7 +144,7 @@ int run_render(const std::vector<std::string>& args) {
 
   const std::vector<TriangleMesh>& meshes = sim.object_models();
   std::vector<std::vector<Eigen::Vector2f>> uvs;
-  for (const auto& m : meshes) uvs.push_back(m.uv.size() == m.vertices.size() ? std::vector<Eigen::Vector2f>{} : top_view_uv(m));
+  for (const auto& m : meshes) uvs.push_back(m.uv.size() == m.vertices.size() ? std::vector<Eigen::Vector2f>{} : render::top_view_uv(m));
   perception::ModelDatabase db;
   std::unique_ptr<perception::Perception> perception;
   if (track) {

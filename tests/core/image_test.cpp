@@ -28,7 +28,8 @@ TEST(Image, MovedFromImageIsEmptyAndHasNoSize) {
   EXPECT_EQ(b.width, 0);  // NOLINT(bugprone-use-after-move)
   EXPECT_FALSE(b.contains(0, 0));
 
-  c = std::move(c);  // self-move keeps the image
+  DepthImage& same = c;
+  c = std::move(same);  // self-move keeps the image
   EXPECT_EQ(c.width, 4);
   EXPECT_EQ(c.size(), 12u);
 }
