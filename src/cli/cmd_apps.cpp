@@ -53,20 +53,16 @@ int run_demo(const std::vector<std::string>& args) {
   bool video = true, named = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--out") out = value("--out");
-    else if (a == "--frames") frames = parse_int(value("--frames"), "--frames", 1, 100000);
+    if (a == "--out") out = flag_value(args, i);
+    else if (a == "--frames") frames = parse_int(flag_value(args, i), "--frames", 1, 100000);
     else if (a == "--view") {
-      const std::string& v = value("--view");
+      const std::string& v = flag_value(args, i);
       const auto x = v.find('x');
       if (x == std::string::npos) throw UsageError("--view expects WxH, got '" + v + "'");
       vw = parse_int(v.substr(0, x), "--view width", 64, 4096);
       vh = parse_int(v.substr(x + 1), "--view height", 64, 4096);
     } else if (a == "--no-video") video = false;
-    else if (a == "--set") overrides.push_back(value("--set"));
+    else if (a == "--set") overrides.push_back(flag_value(args, i));
     else if (a == "-h" || a == "--help") {
       std::fputs(kDemoUsage, stdout);
       return 0;

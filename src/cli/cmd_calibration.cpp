@@ -184,18 +184,14 @@ int run_calibrate(const std::vector<std::string>& args) {
   bool check_sequence = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--source") sources.push_back(value("--source"));
-    else if (a == "--out") out = value("--out");
-    else if (a == "--report") report = value("--report");
-    else if (a == "--check") check = value("--check");
-    else if (a == "--record") record_dir = value("--record");
+    if (a == "--source") sources.push_back(flag_value(args, i));
+    else if (a == "--out") out = flag_value(args, i);
+    else if (a == "--report") report = flag_value(args, i);
+    else if (a == "--check") check = flag_value(args, i);
+    else if (a == "--record") record_dir = flag_value(args, i);
     else if (a == "--check-sequence") check_sequence = true;
-    else if (a == "--set") overrides.push_back(value("--set"));
-    else if (a == "--seed") seed = parse_int(value("--seed"), "--seed", 0, 2147483647);
+    else if (a == "--set") overrides.push_back(flag_value(args, i));
+    else if (a == "--seed") seed = parse_int(flag_value(args, i), "--seed", 0, 2147483647);
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;

@@ -160,17 +160,13 @@ int run_layout(const std::vector<std::string>& args) {
   float cell = 0.002f;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--scene") dir = value("--scene");
-    else if (a == "--frame") frame = parse_int(value("--frame"), "--frame", 0, 1 << 30);
-    else if (a == "--elements") elements_file = value("--elements");
-    else if (a == "--out") out = value("--out");
-    else if (a == "--png") png = value("--png");
-    else if (a == "--area") area = parse_floats(value("--area"), "--area", 4);
-    else if (a == "--cell") cell = parse_floats(value("--cell"), "--cell", 1)[0];
+    if (a == "--scene") dir = flag_value(args, i);
+    else if (a == "--frame") frame = parse_int(flag_value(args, i), "--frame", 0, 1 << 30);
+    else if (a == "--elements") elements_file = flag_value(args, i);
+    else if (a == "--out") out = flag_value(args, i);
+    else if (a == "--png") png = flag_value(args, i);
+    else if (a == "--area") area = parse_floats(flag_value(args, i), "--area", 4);
+    else if (a == "--cell") cell = parse_floats(flag_value(args, i), "--cell", 1)[0];
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;

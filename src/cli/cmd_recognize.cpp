@@ -98,13 +98,9 @@ int run_recognize(const std::vector<std::string>& args) {
   std::map<std::string, std::string> ups;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--scene") scene_arg = value("--scene");
+    if (a == "--scene") scene_arg = flag_value(args, i);
     else if (a == "--model") {
-      const std::string& m = value("--model");
+      const std::string& m = flag_value(args, i);
       const auto eq = m.find('=');
       if (eq == std::string::npos || eq == 0 || eq + 1 == m.size()) throw UsageError("--model expects NAME=FILE[:unit], got '" + m + "'");
       ModelSpec s{m.substr(0, eq), m.substr(eq + 1)};
@@ -115,12 +111,12 @@ int run_recognize(const std::vector<std::string>& args) {
       }
       models.push_back(s);
     } else if (a == "--up") {
-      const std::string& u = value("--up");
+      const std::string& u = flag_value(args, i);
       const auto eq = u.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError("--up expects NAME=X,Y,Z, NAME=scene or NAME=rest, got '" + u + "'");
       ups[u.substr(0, eq)] = u.substr(eq + 1);
-    } else if (a == "--noise-mm") noise = value("--noise-mm");
-    else if (a == "--out") out = value("--out");
+    } else if (a == "--noise-mm") noise = flag_value(args, i);
+    else if (a == "--out") out = flag_value(args, i);
     else if (a == "-h" || a == "--help") {
       std::fputs(kUsage, stdout);
       return 0;

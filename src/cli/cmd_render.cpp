@@ -85,25 +85,21 @@ int run_render(const std::vector<std::string>& args) {
   bool track = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--out") out = value("--out");
-    else if (a == "--projector-out") projector_out = value("--projector-out");
-    else if (a == "--set") overrides.push_back(value("--set"));
+    if (a == "--out") out = flag_value(args, i);
+    else if (a == "--projector-out") projector_out = flag_value(args, i);
+    else if (a == "--set") overrides.push_back(flag_value(args, i));
     else if (a == "--texture") {
-      const auto [n, f] = name_value(value("--texture"), "--texture");
+      const auto [n, f] = name_value(flag_value(args, i), "--texture");
       art[n].texture = load_rgba(f);
     } else if (a == "--label") {
-      const auto [n, f] = name_value(value("--label"), "--label");
+      const auto [n, f] = name_value(flag_value(args, i), "--label");
       art[n].label = load_rgba(f);
-    } else if (a == "--halo") art[value("--halo")].halo = true;
-    else if (a == "--frame") frame = parse_int(value("--frame"), "--frame", 0, 1000000);
-    else if (a == "--frames") frames = parse_int(value("--frames"), "--frames", 1, 1000000);
+    } else if (a == "--halo") art[flag_value(args, i)].halo = true;
+    else if (a == "--frame") frame = parse_int(flag_value(args, i), "--frame", 0, 1000000);
+    else if (a == "--frames") frames = parse_int(flag_value(args, i), "--frames", 1, 1000000);
     else if (a == "--track") track = true;
     else if (a == "--latency") {
-      const std::string& v = value("--latency");
+      const std::string& v = flag_value(args, i);
       try {
         cfg.latency_s = std::stod(v);
       } catch (const std::exception&) {
@@ -111,9 +107,9 @@ int run_render(const std::vector<std::string>& args) {
       }
       if (!(cfg.latency_s >= 0 && cfg.latency_s < 5)) throw UsageError("--latency must be in [0, 5) seconds");
     } else if (a == "--no-predict") cfg.predict = false;
-    else if (a == "--backend") cfg.backend = value("--backend");
-    else if (a == "--monitor") cfg.monitor = value("--monitor");
-    else if (a == "--device") cfg.egl_device = parse_int(value("--device"), "--device", 0, 1000);
+    else if (a == "--backend") cfg.backend = flag_value(args, i);
+    else if (a == "--monitor") cfg.monitor = flag_value(args, i);
+    else if (a == "--device") cfg.egl_device = parse_int(flag_value(args, i), "--device", 0, 1000);
     else if (a == "-h" || a == "--help") {
       std::fputs(kRenderUsage, stdout);
       return 0;

@@ -55,17 +55,13 @@ int run_scan(const std::vector<std::string>& args) {
   bool verbose = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--out") out = value("--out");
-    else if (a == "--frames") frames_arg = value("--frames");
+    if (a == "--out") out = flag_value(args, i);
+    else if (a == "--frames") frames_arg = flag_value(args, i);
     else if (a == "--voxel") {
-      const float mm = parse_float(value("--voxel"), "--voxel");
+      const float mm = parse_float(flag_value(args, i), "--voxel");
       if (!(mm >= 0.5f && mm <= 20.0f)) throw UsageError("--voxel: 0.5 to 20 mm");
       cfg.voxel = mm * 1e-3f;
-    } else if (a == "--min-views") cfg.min_views = parse_int(value("--min-views"), "--min-views", 1, 100000);
+    } else if (a == "--min-views") cfg.min_views = parse_int(flag_value(args, i), "--min-views", 1, 100000);
     else if (a == "--verbose" || a == "-v") verbose = true;
     else if (a == "-h" || a == "--help") {
       std::fputs(kScanUsage, stdout);

@@ -64,42 +64,38 @@ int run_serve(const std::vector<std::string>& args) {
   bool quiet = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--source") source = value("--source");
-    else if (a == "--listen") gcfg.listen = value("--listen");
-    else if (a == "--token") gcfg.token = value("--token");
-    else if (a == "--state") state = value("--state");
-    else if (a == "--config") config = value("--config");
-    else if (a == "--model") models.push_back(value("--model"));
+    if (a == "--source") source = flag_value(args, i);
+    else if (a == "--listen") gcfg.listen = flag_value(args, i);
+    else if (a == "--token") gcfg.token = flag_value(args, i);
+    else if (a == "--state") state = flag_value(args, i);
+    else if (a == "--config") config = flag_value(args, i);
+    else if (a == "--model") models.push_back(flag_value(args, i));
     else if (a == "--regions") {
-      const std::string& v = value("--regions");
+      const std::string& v = flag_value(args, i);
       const auto eq = v.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError("--regions expects NAME=FILE, got '" + v + "'");
       region_files[v.substr(0, eq)] = v.substr(eq + 1);
     }
-    else if (a == "--set") sopt.sim_overrides.push_back(value("--set"));
-    else if (a == "--port-file") port_file = value("--port-file");
-    else if (a == "--render") pcfg.target = value("--render");
+    else if (a == "--set") sopt.sim_overrides.push_back(flag_value(args, i));
+    else if (a == "--port-file") port_file = flag_value(args, i);
+    else if (a == "--render") pcfg.target = flag_value(args, i);
     else if (a == "--render-fps") {
-      const std::string& v = value("--render-fps");
+      const std::string& v = flag_value(args, i);
       try {
         pcfg.fps = std::stod(v);
       } catch (const std::exception&) {
         throw UsageError("--render-fps expects a number, got '" + v + "'");
       }
     } else if (a == "--latency") {
-      const std::string& v = value("--latency");
+      const std::string& v = flag_value(args, i);
       try {
         pcfg.latency_s = std::stod(v);
       } catch (const std::exception&) {
         throw UsageError("--latency expects seconds, got '" + v + "'");
       }
       if (!(pcfg.latency_s >= 0 && pcfg.latency_s <= 1)) throw UsageError("--latency must be 0..1 s, got '" + v + "'");
-    } else if (a == "--calibration") calibration_file = value("--calibration");
-    else if (a == "--tuio") tuio = value("--tuio");
+    } else if (a == "--calibration") calibration_file = flag_value(args, i);
+    else if (a == "--tuio") tuio = flag_value(args, i);
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;

@@ -36,10 +36,6 @@ int run_sim(const std::vector<std::string>& args) {
   std::vector<std::string> overrides;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
     if (a == "--list") {
       std::printf("Shipped scenarios (%s):\n", sim::scenario_dir().c_str());
       for (const auto& n : sim::shipped_scenarios()) {
@@ -51,13 +47,13 @@ int run_sim(const std::vector<std::string>& args) {
       std::printf("\n");
       return 0;
     } else if (a == "--out") {
-      out = value("--out");
+      out = flag_value(args, i);
     } else if (a == "--set") {
-      overrides.push_back(value("--set"));
+      overrides.push_back(flag_value(args, i));
     } else if (a == "--frames") {
-      frames = parse_int(value("--frames"), "--frames", 1, 1000000);
+      frames = parse_int(flag_value(args, i), "--frames", 1, 1000000);
     } else if (a == "--seed") {
-      seed = parse_int(value("--seed"), "--seed", 0, 2147483647);
+      seed = parse_int(flag_value(args, i), "--seed", 0, 2147483647);
     } else if (a == "-h" || a == "--help") {
       std::fputs(kSimUsage, stdout);
       return 0;

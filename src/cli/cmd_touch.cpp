@@ -83,17 +83,13 @@ int run_touches(const std::vector<std::string>& args) {
   std::vector<std::pair<std::string, std::string>> region_files;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--model") models.push_back(parse_model_arg(value("--model")));
+    if (a == "--model") models.push_back(parse_model_arg(flag_value(args, i)));
     else if (a == "--regions") {
-      const std::string& v = value("--regions");
+      const std::string& v = flag_value(args, i);
       const auto eq = v.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError("--regions expects NAME=FILE, got '" + v + "'");
       region_files.emplace_back(v.substr(0, eq), v.substr(eq + 1));
-    } else if (a == "--out") out = value("--out");
+    } else if (a == "--out") out = flag_value(args, i);
     else if (a == "-h" || a == "--help") {
       std::fputs(kTouchesUsage, stdout);
       return 0;
@@ -271,22 +267,18 @@ int run_regions(const std::vector<std::string>& args) {
   std::vector<std::pair<std::string, std::string>> boxes, spheres;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
     auto named = [&](const char* flag) {
-      const std::string& v = value(flag);
+      const std::string& v = flag_value(args, i);
       const auto eq = v.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError(std::string(flag) + " expects NAME=NUMBERS, got '" + v + "'");
       return std::make_pair(v.substr(0, eq), v.substr(eq + 1));
     };
-    if (a == "--model") model_file = value("--model");
-    else if (a == "--from") from = value("--from");
-    else if (a == "--out") out = value("--out");
-    else if (a == "--png") png = value("--png");
-    else if (a == "--name") name = value("--name");
-    else if (a == "--unit") unit = value("--unit");
+    if (a == "--model") model_file = flag_value(args, i);
+    else if (a == "--from") from = flag_value(args, i);
+    else if (a == "--out") out = flag_value(args, i);
+    else if (a == "--png") png = flag_value(args, i);
+    else if (a == "--name") name = flag_value(args, i);
+    else if (a == "--unit") unit = flag_value(args, i);
     else if (a == "--box") boxes.push_back(named("--box"));
     else if (a == "--sphere") spheres.push_back(named("--sphere"));
     else if (a == "-h" || a == "--help") {

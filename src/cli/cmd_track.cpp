@@ -49,12 +49,8 @@ int run_track(const std::vector<std::string>& args) {
   std::vector<ModelArg> models;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(std::string(flag) + " needs a value");
-      return args[++i];
-    };
-    if (a == "--model") models.push_back(parse_model_arg(value("--model")));
-    else if (a == "--out") out = value("--out");
+    if (a == "--model") models.push_back(parse_model_arg(flag_value(args, i)));
+    else if (a == "--out") out = flag_value(args, i);
     else if (a == "-h" || a == "--help") {
       std::fputs(kTrackUsage, stdout);
       return 0;

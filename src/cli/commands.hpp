@@ -21,6 +21,9 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The value after the flag args[i]: moves i onto it; throws UsageError("<flag> needs a value")
+// when the flag is last.
+const std::string& flag_value(const std::vector<std::string>& args, size_t& i);
 int parse_int(const std::string& text, const std::string& flag, long long lo, long long hi);
 // "a,b,c": exactly n comma-separated numbers for `flag`; throws UsageError naming the flag.
 std::vector<float> parse_floats(const std::string& text, const std::string& flag, size_t n);

@@ -27,6 +27,11 @@ bool register_command(Command c) {
 
 const std::vector<Command>& commands() { return registry(); }
 
+const std::string& flag_value(const std::vector<std::string>& args, size_t& i) {
+  if (i + 1 >= args.size()) throw UsageError(args[i] + " needs a value");
+  return args[++i];
+}
+
 int parse_int(const std::string& text, const std::string& flag, long long lo, long long hi) {
   size_t used = 0;
   long long v = 0;
