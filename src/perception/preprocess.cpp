@@ -12,6 +12,14 @@
 #include <emmintrin.h>
 #endif
 
+// The hot per-pixel lambdas must be inlined (GCC left some as calls, their SSE2 values passed
+// through memory).
+#if defined(__GNUC__)
+#define FLOWPUT_INLINE __attribute__((always_inline))
+#else
+#define FLOWPUT_INLINE
+#endif
+
 namespace flowput::perception {
 namespace {
 
@@ -19,9 +27,9 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
-// Padding after the per-pixel buffers: the SSE2 loads at the last pixels read up to 4 floats
-// (points) or 16 bytes (the above mask) past them; the extra lanes are masked out.
-constexpr size_t kPad = 4, kBytePad = 16;
+// Padding past a row (or past the end of the ray planes): SSE2 loads read up to 16 bytes or 4
+// floats beyond the last pixel they need.
+constexpr size_t kPad = 16;
 
 struct Offset {
   int dx, dy, d2;  // d2 = dx² + dy² (pixels²)
@@ -90,54 +98,102 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   const float ux = R(2, 0), uy = R(2, 1), uz = R(2, 2), up0 = t.z();
   const float threshold = cfg.height_threshold;
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  // Padding after the per-pixel buffers: the neighbour steps below read the row under a pixel
+  // and up to 16 bytes (4 floats) past it; what lies outside the image is masked out.
+  const size_t pad = static_cast<size_t>(w) + kPad;
   std::vector<std::uint8_t>& above = scratch.above;
-  above.resize(n + kBytePad);
+  above.resize(n + pad);
   std::fill(above.begin() + static_cast<std::ptrdiff_t>(n), above.end(), std::uint8_t{0});  // loads past the last pixel read zeros
   std::vector<std::int32_t>& above_list = scratch.above_list;
   if (above_list.size() < n) above_list.resize(n);  // never shrunk: refilling it would cost a pass
+  // Table-frame points of the pixels above the table, in three planes (x, y, z) so that the
+  // filter below reads four neighbours of a row with one load each.
+  std::vector<float>& X = scratch.point_x;
+  std::vector<float>& Y = scratch.point_y;
+  std::vector<float>& Z = scratch.point_z;
+  X.resize(n + pad), Y.resize(n + pad), Z.resize(n + pad);
   size_t n_above = 0;
   // up · ray per pixel depends only on the rays and the camera's pose, which a pipeline passes
   // unchanged every frame: it is kept in the scratch and recomputed when either changes (the
   // rays are compared with a copy, which costs less than the products). Same float expression,
-  // same order as computing it in the pass, so the heights are the same bits.
+  // same order as computing it in the pass, so the heights are the same bits. The rays are kept
+  // as x, y, z planes too, for the points four at a time.
   if (scratch.rays.size() != n || !(scratch.up == Eigen::Vector3f(ux, uy, uz)) ||
       std::memcmp(scratch.rays.data(), rays.data(), n * sizeof(Eigen::Vector3f)) != 0) {
     scratch.rays = rays;
     scratch.up = Eigen::Vector3f(ux, uy, uz);
     scratch.up_dot.resize(n);
-    for (size_t i = 0; i < n; ++i) scratch.up_dot[i] = ux * rays[i].x() + uy * rays[i].y() + uz * rays[i].z();
+    scratch.ray_x.resize(n + kPad), scratch.ray_y.resize(n + kPad), scratch.ray_z.resize(n + kPad);
+    for (size_t i = 0; i < n; ++i) {
+      scratch.up_dot[i] = ux * rays[i].x() + uy * rays[i].y() + uz * rays[i].z();
+      scratch.ray_x[i] = rays[i].x(), scratch.ray_y[i] = rays[i].y(), scratch.ray_z[i] = rays[i].z();
+    }
   }
+  float z_min = kInfinity;
   {
     float* H = cfg.images ? res.height.data.data() : nullptr;
     std::uint8_t* A = above.data();
     std::int32_t* L = above_list.data();
     const float* D = scratch.up_dot.data();
+    const float *RX = scratch.ray_x.data(), *RY = scratch.ray_y.data(), *RZ = scratch.ray_z.data();
+    float *Xo = X.data(), *Yo = Y.data(), *Zo = Z.data();
     size_t count = 0;
-    int table = 0;
+    int valid_pixels = 0;
     size_t i = 0;
 #if defined(__SSE2__)
-    // Four pixels at a time, the heights compared in lanes; the indices of the (few) pixels above
-    // go to the list from a bit mask.
+    // Sixteen pixels at a time: heights compared in lanes, the masks packed into the bytes of the
+    // above mask; the table-frame points of each group of four holding a pixel above (all four
+    // written, read only where above) and the indices of those pixels from the bit mask.
     const __m128 vup0 = _mm_set1_ps(up0);
     const __m128 vthr = _mm_set1_ps(threshold), vzero = _mm_setzero_ps(), vinf = _mm_set1_ps(kInfinity), vnan = _mm_set1_ps(kNaN);
-    for (; i + 4 <= n; i += 4) {
-      const __m128 z = _mm_loadu_ps(z_of + i);
-      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, _mm_loadu_ps(D + i)), vup0);
+    const __m128 r00 = _mm_set1_ps(R(0, 0)), r01 = _mm_set1_ps(R(0, 1)), r02 = _mm_set1_ps(R(0, 2)), tx = _mm_set1_ps(t.x());
+    const __m128 r10 = _mm_set1_ps(R(1, 0)), r11 = _mm_set1_ps(R(1, 1)), r12 = _mm_set1_ps(R(1, 2)), ty = _mm_set1_ps(t.y());
+    const __m128 r20 = _mm_set1_ps(R(2, 0)), r21 = _mm_set1_ps(R(2, 1)), r22 = _mm_set1_ps(R(2, 2)), tz = _mm_set1_ps(t.z());
+    const __m128i vone = _mm_set1_epi8(1);
+    __m128i vvalid = _mm_setzero_si128();  // valid pixels per lane
+    __m128 vzmin = vinf;
+    // Heights of pixels j … j + 3: `a` the lanes above the table.
+    auto heights4 = [&](size_t j, __m128& z, __m128& a) FLOWPUT_INLINE {
+      z = _mm_loadu_ps(z_of + j);
+      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, _mm_loadu_ps(D + j)), vup0);
       const __m128 valid = _mm_and_ps(_mm_cmpgt_ps(z, vzero), _mm_cmplt_ps(z, vinf));  // NaN compares false
-      const __m128 a = _mm_and_ps(valid, _mm_cmpgt_ps(ht, vthr));
-      if (H) _mm_storeu_ps(H + i, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
-      int mask = _mm_movemask_ps(a);
-      // Bit counts and bytes from a table: without -mpopcnt __builtin_popcount is a library call.
-      static constexpr std::uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
-      table += kBits[_mm_movemask_ps(valid)] - kBits[mask];
-      static constexpr std::uint32_t kBytes[16] = {0x00000000, 0x00000001, 0x00000100, 0x00000101, 0x00010000, 0x00010001,
-                                                   0x00010100, 0x00010101, 0x01000000, 0x01000001, 0x01000100, 0x01000101,
-                                                   0x01010000, 0x01010001, 0x01010100, 0x01010101};
-      std::memcpy(A + i, &kBytes[mask], 4);  // little-endian: byte k is bit k
+      a = _mm_and_ps(valid, _mm_cmpgt_ps(ht, vthr));
+      if (H) _mm_storeu_ps(H + j, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
+      vvalid = _mm_sub_epi32(vvalid, _mm_castps_si128(valid));
+    };
+    // R (z ray) + t for pixels j … j + 3, summed in the order Eigen's product sums (the same bits
+    // as the scalar expression below).
+    auto points4 = [&](size_t j, __m128 z, __m128 a) FLOWPUT_INLINE {
+      const __m128 px = _mm_mul_ps(z, _mm_loadu_ps(RX + j)), py = _mm_mul_ps(z, _mm_loadu_ps(RY + j)), pz = _mm_mul_ps(z, _mm_loadu_ps(RZ + j));
+      _mm_storeu_ps(Xo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r00, px), _mm_mul_ps(r01, py)), _mm_mul_ps(r02, pz)), tx));
+      _mm_storeu_ps(Yo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r10, px), _mm_mul_ps(r11, py)), _mm_mul_ps(r12, pz)), ty));
+      _mm_storeu_ps(Zo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r20, px), _mm_mul_ps(r21, py)), _mm_mul_ps(r22, pz)), tz));
+      vzmin = _mm_min_ps(vzmin, _mm_or_ps(_mm_and_ps(a, z), _mm_andnot_ps(a, vinf)));
+    };
+    for (; i + 16 <= n; i += 16) {
+      __m128 z0, z1, z2, z3, a0, a1, a2, a3;
+      heights4(i, z0, a0), heights4(i + 4, z1, a1), heights4(i + 8, z2, a2), heights4(i + 12, z3, a3);
+      const __m128i bytes = _mm_packs_epi16(_mm_packs_epi32(_mm_castps_si128(a0), _mm_castps_si128(a1)),
+                                            _mm_packs_epi32(_mm_castps_si128(a2), _mm_castps_si128(a3)));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(A + i), _mm_and_si128(bytes, vone));
+      unsigned mask = static_cast<unsigned>(_mm_movemask_epi8(bytes));
+      if (!mask) continue;
+      if (mask & 0x000f) points4(i, z0, a0);
+      if (mask & 0x00f0) points4(i + 4, z1, a1);
+      if (mask & 0x0f00) points4(i + 8, z2, a2);
+      if (mask & 0xf000) points4(i + 12, z3, a3);
       while (mask) {
-        L[count++] = static_cast<std::int32_t>(i) + __builtin_ctz(static_cast<unsigned>(mask));
+        L[count++] = static_cast<std::int32_t>(i + static_cast<size_t>(__builtin_ctz(mask)));
         mask &= mask - 1;
       }
+    }
+    {
+      alignas(16) std::int32_t lanes[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(lanes), vvalid);
+      valid_pixels = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+      alignas(16) float zl[4];
+      _mm_store_ps(zl, vzmin);
+      z_min = std::min({zl[0], zl[1], zl[2], zl[3]});
     }
 #endif
     for (; i < n; ++i) {
@@ -147,37 +203,27 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       const bool a = valid && ht > threshold;
       if (H) H[i] = valid ? ht : kNaN;
       A[i] = a;
-      L[count] = static_cast<std::int32_t>(i);
-      count += a;
-      table += valid && !a;
+      valid_pixels += valid;
+      if (!a) continue;
+      L[count++] = static_cast<std::int32_t>(i);
+      const float px = z * RX[i], py = z * RY[i], pz = z * RZ[i];
+      Xo[i] = R(0, 0) * px + R(0, 1) * py + R(0, 2) * pz + t.x();
+      Yo[i] = R(1, 0) * px + R(1, 1) * py + R(1, 2) * pz + t.y();
+      Zo[i] = R(2, 0) * px + R(2, 1) * py + R(2, 2) * pz + t.z();
+      z_min = std::min(z_min, z);
     }
     n_above = count;
-    res.table_pixels = table;
-  }
-  // Table-frame points of the pixels above the table, in three planes (x, y, z) so that the
-  // filter below reads three neighbours of a row with one load each. Padded by kPad floats: the
-  // fourth lane of a load at the last pixel of the image reads past it (and is masked out).
-  std::vector<float>& X = scratch.point_x;
-  std::vector<float>& Y = scratch.point_y;
-  std::vector<float>& Z = scratch.point_z;
-  X.resize(n + kPad), Y.resize(n + kPad), Z.resize(n + kPad);
-  float z_min = kInfinity;
-  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
-    const size_t i = static_cast<size_t>(pi);
-    // R (z ray) + t written out, in the order Eigen's product sums (the same bits).
-    const float z = z_of[i], px = z * rays[i].x(), py = z * rays[i].y(), pz = z * rays[i].z();
-    X[i] = R(0, 0) * px + R(0, 1) * py + R(0, 2) * pz + t.x();
-    Y[i] = R(1, 0) * px + R(1, 1) * py + R(1, 2) * pz + t.y();
-    Z[i] = R(2, 0) * px + R(2, 1) * py + R(2, 2) * pz + t.z();
-    z_min = std::min(z_min, z_of[i]);
+    res.table_pixels = valid_pixels - static_cast<int>(count);
   }
   res.time_ms_height = ms_since(t0);
 
   // 2. Isolated points (§4.1.2): min_neighbours others within neighbour_radius in 3D, looked for
   // in the image window that radius covers at this pixel's depth. Each pixel is settled by the
   // cheapest of three exact tests, in this order:
-  //   a) its eight neighbours (all inside the disk once its radius is 2 pixels or more), the three
-  //      of each row compared in one SSE2 step: on a surface that already finds min_neighbours;
+  //   a) its eight neighbours (all inside the disk once its radius is 2 pixels or more), from the
+  //      edge bits: each 8-neighbour pair's distance is computed once, by its upper (or left)
+  //      pixel, for four pixels of a row in one SSE2 step; on a surface that already finds
+  //      min_neighbours;
   //   b) the count of pixels above the table in its square window (sums of bytes, one SSE2 step
   //      a row): fewer than min_neighbours others there and it cannot have them within the disk
   //      (the disk lies in the square and a neighbour must be above the table) — most of the
@@ -187,7 +233,8 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   //
   // 3a. Components, in the same pass: a pixel that is kept joins its kept left and three upper
   // 8-neighbours closer than connect_distance (those are settled already: the list is in image
-  // order). The distances to them are the ones a) computed.
+  // order). The distances to them are the ones a) computed; a link that an earlier link implies
+  // (the two neighbours are linked to each other) needs no union.
   t0 = Clock::now();
   const float spacing = min_ray_spacing(rays, w, h);
   const int max_r = std::isfinite(z_min) ? window_radius(cfg.neighbour_radius, z_min, spacing, cfg.max_window_px) : 1;
@@ -206,13 +253,16 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   const float radius_over_spacing = cfg.neighbour_radius / spacing;
   // A kept pixel is marked 2 in `above` (still non-zero for the neighbour counts of this step).
   std::vector<std::int32_t>& kept_list = scratch.kept_list;
-  kept_list.clear();
+  if (kept_list.size() < n_above) kept_list.resize(n_above);  // a prefix is used, like above_list
+  std::int32_t* kept_out = kept_list.data();
+  size_t n_kept = 0;
   const std::uint8_t* K = above.data();  // K[j] == 2: kept
   const float* Xp = X.data();
   const float* Yp = Y.data();
   const float* Zp = Z.data();
   // Squared distance between the points of pixels i and j, in plain floats (the hot loops). The
-  // SSE2 lanes below compute the same expression in the same order, so both agree exactly.
+  // SSE2 lanes below compute the same expression in the same order, so both agree exactly; and
+  // the same for (j, i): a − b is exactly −(b − a), so each pair's distance can be computed once.
   auto dist2 = [Xp, Yp, Zp](size_t i, size_t j) {
     const float dx = Xp[j] - Xp[i], dy = Yp[j] - Yp[i], dz = Zp[j] - Zp[i];
     return dx * dx + dy * dy + dz * dz;
@@ -231,30 +281,80 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     a = find(a), b = find(b);
     if (a != b) par[std::max(a, b)] = std::min(a, b);  // the smaller index is the root
   };
-  // Bit counts from a table: without -mpopcnt __builtin_popcount is a library call.
-  static constexpr std::uint8_t kBits[8] = {0, 1, 1, 2, 1, 2, 2, 3};
+  // a) Edge bits (PreprocessScratch::edges): each pair of 8-neighbours is compared once, from
+  // its upper (or left) pixel, for four consecutive pixels at a time; a pixel's count is then
+  // its own four bits and one bit of each of its left and three upper neighbours.
+  std::vector<std::uint8_t>& edge_bits = scratch.edges;
+  edge_bits.resize(n + pad, 0);
+  std::uint8_t* E = edge_bits.data();
+  const std::ptrdiff_t forward[4] = {1, w - 1, w, w + 1};  // right, lower left, lower, lower right
+  // The edge bits of pixels j … j + 3 (rows past the image read the zero padding; a lane at the
+  // end of a row wraps into the next row: only pixels off the image's interior, which a) does
+  // not handle, could read those bits). Each above-table pixel's block is made when the list
+  // reaches it, before any pixel that reads it.
+  // Byte k of a 32-bit word: bit k of a 4-bit lane mask (little-endian).
+  static constexpr std::uint32_t kSpread[16] = {0x00000000, 0x00000001, 0x00000100, 0x00000101, 0x00010000, 0x00010001,
+                                                0x00010100, 0x00010101, 0x01000000, 0x01000001, 0x01000100, 0x01000101,
+                                                0x01010000, 0x01010001, 0x01010100, 0x01010101};
 #if defined(__SSE2__)
   const __m128 vr2 = _mm_set1_ps(r2), vc2 = _mm_set1_ps(c2);
   const __m128i vzero_i = _mm_setzero_si128(), vone_i = _mm_set1_epi8(1);
   // kFirstBytes + 16 - len: a mask of the first len bytes of 16.
   alignas(16) static constexpr std::uint8_t kFirstBytes[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
                                                                0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0};
-  // Bits 0–2: which of the bytes at p[0..2] are non-zero (above the table) and which are 2 (kept).
-  auto above_bits = [vzero_i](const std::uint8_t* p) {
+  // Bits 0–3: which of the bytes at p[0..3] are non-zero (above the table).
+  auto above4 = [vzero_i](const std::uint8_t* p) {
     std::uint32_t u;
     std::memcpy(&u, p, 4);
-    return ~_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(u)), vzero_i)) & 7;
+    return ~_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(u)), vzero_i)) & 15;
   };
-  const __m128i vtwo_i = _mm_set1_epi8(2);
-  auto kept_bits = [vtwo_i](const std::uint8_t* p) {
-    std::uint32_t u;
-    std::memcpy(&u, p, 4);
-    return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(u)), vtwo_i)) & 7;
+  auto edges4 = [&](size_t j) FLOWPUT_INLINE {
+    const int own = above4(K + j);
+    int nb[4];
+    for (int d = 0; d < 4; ++d) nb[d] = above4(K + j + static_cast<size_t>(forward[d])) & own;
+    // Table noise: a pixel above the table alone among its forward neighbours has no edges (its
+    // bits stay 0), which settles most such blocks without a distance.
+    if (!(nb[0] | nb[1] | nb[2] | nb[3])) return;
+    const __m128 cx = _mm_loadu_ps(Xp + j), cy = _mm_loadu_ps(Yp + j), cz = _mm_loadu_ps(Zp + j);
+    std::uint32_t word = 0;
+    for (int d = 0; d < 4; ++d) {
+      if (!nb[d]) continue;
+      const size_t o = j + static_cast<size_t>(forward[d]);
+      const __m128 dx = _mm_sub_ps(_mm_loadu_ps(Xp + o), cx), dy = _mm_sub_ps(_mm_loadu_ps(Yp + o), cy), dz = _mm_sub_ps(_mm_loadu_ps(Zp + o), cz);
+      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      word |= kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vr2)) & nb[d]] << d | kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vc2)) & nb[d]] << (d + 4);
+    }
+    std::memcpy(E + j, &word, 4);
+  };
+#else
+  auto edges4 = [&](size_t j) FLOWPUT_INLINE {
+    for (size_t l = j; l < j + 4; ++l) {
+      if (!K[l]) continue;
+      int bits = 0;
+      for (int d = 0; d < 4; ++d) {
+        const size_t o = l + static_cast<size_t>(forward[d]);
+        if (!K[o]) continue;
+        const float d2 = dist2(l, o);
+        bits |= (d2 < r2) << d | (d2 < c2) << (d + 4);
+      }
+      E[l] = static_cast<std::uint8_t>(bits);
+    }
   };
 #endif
+  (void)kSpread;
+  // Bit counts from a table: without -mpopcnt __builtin_popcount is a library call.
+  static constexpr std::uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+  size_t next_edges = 0;  // pixels before it have their edge bits
+  int image_row = 0;
+  std::int32_t row_start = 0;
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
-    const int x = pi % w, y = pi / w;
+    while (pi >= row_start + w) row_start += w, ++image_row;  // the list is in image order
+    const int x = pi - row_start, y = image_row;
+    if (i >= next_edges) {
+      edges4(i);
+      next_edges = i + 4;
+    }
     const float rf = radius_over_spacing / z_of[i];
     int r = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
     r = std::clamp(r + (static_cast<float>(r) < rf), 1, max_r);
@@ -262,27 +362,14 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     int count = 0;
     size_t k = 0;  // the next offset of the disk to look at
     bool kept = false;
-    int near_up = 0, near_left = 0;  // bits: the upper three / left neighbours closer than connect_distance
-    bool have_near = false;
-#if defined(__SSE2__)
-    if (r >= 2 && inside) {
-      // a) The 3 × 3 neighbourhood (rows y − 1, y, y + 1; lanes x − 1 … x + 2, the last unused).
-      const __m128 cx = _mm_set1_ps(Xp[i]), cy = _mm_set1_ps(Yp[i]), cz = _mm_set1_ps(Zp[i]);
-      auto row_d2 = [&](size_t j) {
-        const __m128 dx = _mm_sub_ps(_mm_loadu_ps(Xp + j), cx), dy = _mm_sub_ps(_mm_loadu_ps(Yp + j), cy), dz = _mm_sub_ps(_mm_loadu_ps(Zp + j), cz);
-        return _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-      };
-      const size_t up = i - static_cast<size_t>(w) - 1, mid = i - 1, down = i + static_cast<size_t>(w) - 1;
-      const __m128 d_up = row_d2(up), d_mid = row_d2(mid), d_down = row_d2(down);
-      const int in_up = _mm_movemask_ps(_mm_cmplt_ps(d_up, vr2)) & above_bits(K + up);
-      const int in_mid = _mm_movemask_ps(_mm_cmplt_ps(d_mid, vr2)) & above_bits(K + mid) & 5;
-      const int in_down = _mm_movemask_ps(_mm_cmplt_ps(d_down, vr2)) & above_bits(K + down);
-      count = kBits[in_up] + kBits[in_mid] + kBits[in_down];
+    const bool fast = r >= 2 && inside;  // the eight neighbours lie in the disk and have edge bits
+    const size_t iw = i - static_cast<size_t>(w);
+    if (fast) {
+      // a) The eight neighbours' count from the edge bits.
+      count = kBits[E[i] & 15] + (E[i - 1] & 1) + (E[iw + 1] >> 1 & 1) + (E[iw] >> 2 & 1) + (E[iw - 1] >> 3 & 1);
       k = 8;  // the first eight offsets (d² = 1 and 2) are these neighbours
-      near_up = _mm_movemask_ps(_mm_cmplt_ps(d_up, vc2)) & kept_bits(K + up);
-      near_left = _mm_movemask_ps(_mm_cmplt_ps(d_mid, vc2)) & kept_bits(K + mid) & 1;
-      have_near = true;
       kept = count >= min_nb;
+#if defined(__SSE2__)
       if (!kept && r <= 7) {
         // b) Pixels above the table in the square window, one row of bytes (0, 1 or 2) at a time.
         const __m128i first = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kFirstBytes + 16 - (2 * r + 1)));
@@ -295,8 +382,8 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
         const int in_square = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
         if (in_square - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
       }
-    }
 #endif
+    }
     if (!kept) {
       // c) The rest of the disk.
       const size_t end = offsets_within[static_cast<size_t>(r)];
@@ -320,20 +407,29 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       continue;
     }
     above[i] = 2;
-    kept_list.push_back(pi);
+    kept_out[n_kept++] = pi;
     par[i] = pi;
     // 3a. Join the kept upper and left neighbours closer than connect_distance. The pixel is a
     // set of its own until its first link, which therefore just hangs it under that neighbour's
     // root (smaller than pi: the smaller index stays the root).
-    if (have_near) {
-      const int links = near_up | near_left << 3;  // bits 0–2: up-left, up, up-right; 3: left
+    if (fast) {
+      // Links from the edge bits: bits 0–2 up-left, up, up-right, 3 left (kept, closer than
+      // connect_distance). Two of these neighbours that are linked to each other (their own
+      // edge bits say so; both kept) are in one set already: the later of them joined the
+      // earlier when it was kept. Such a link needs no union.
+      const std::uint8_t e_ul = E[iw - 1], e_up = E[iw];
+      const int links = (e_ul >> 7 & (K[iw - 1] == 2)) | (e_up >> 6 & (K[iw] == 2)) << 1 | (E[iw + 1] >> 5 & (K[iw + 1] == 2)) << 2 |
+                        (E[i - 1] >> 4 & (K[i - 1] == 2)) << 3;
       if (links) {
         static constexpr std::int8_t kLowest[16] = {-1, 0, 1, 0, 2, 0, 1, 0, 3, 0, 1, 0, 2, 0, 1, 0};
         auto neighbour = [&](int b) { return b < 3 ? pi - w - 1 + b : pi - 1; };
         const int first = kLowest[links];
         par[i] = find(neighbour(first));
-        for (int b = first + 1; b < 4; ++b)
-          if (links >> b & 1) unite(pi, neighbour(b));
+        // Links implied by an earlier one (the lower bits are handled first): up by up-left,
+        // up-right by up, left by up-left or up.
+        const int l0 = links & 1, l1 = links >> 1 & 1;
+        const int implied = (l0 & e_ul >> 4) << 1 | (l1 & e_up >> 4) << 2 | ((l0 & e_ul >> 6) | (l1 & e_up >> 5)) << 3;
+        for (int rest = links & ~implied & (links - 1); rest; rest &= rest - 1) unite(pi, neighbour(kLowest[rest]));
       }
     } else {
       if (x > 0 && K[i - 1] == 2 && dist2(i, i - 1) < c2) unite(pi, pi - 1);
@@ -345,6 +441,9 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       }
     }
   }
+  // Leave the edge bits all zero for the next call: only pixels above the table have any.
+  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) E[static_cast<size_t>(pi)] = 0;
+  const std::span<const std::int32_t> kept_pixels(kept_list.data(), n_kept);
   res.time_ms_filter = ms_since(t0);
 
   // 3. Clusters (§4.1.3): the components of 3a, merged and numbered.
@@ -357,21 +456,32 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   // tolerance projected at the pixel's depth, sampled every third of its radius. The sampling
   // can miss a part thinner than that stride (≈ 0.7 cm at 95 cm); an approximation that keeps
   // this step under a millisecond.
-  std::vector<std::int32_t>& root_of = scratch.root_of;  // valid where kept
-  root_of.resize(n);
-  std::vector<std::int32_t> roots;  // distinct component roots
-  for (const std::int32_t i : kept_list) {
-    root_of[static_cast<size_t>(i)] = find(i);
-    if (root_of[static_cast<size_t>(i)] == i) roots.push_back(i);
+  //
+  // a) The components, numbered in image order of their roots (a set's root is its smallest
+  // pixel, which the list reaches before the set's other pixels), with their sizes and bounds.
+  std::vector<std::int32_t>& comp_of = scratch.root_of;  // per kept pixel: its component's number
+  comp_of.resize(n);
+  std::int32_t* C = comp_of.data();
+  std::vector<std::int32_t> roots;  // per component: its root pixel
+  std::vector<std::int32_t> comp_size;
+  std::vector<Aabb> box;
+  for (const std::int32_t pi : kept_pixels) {
+    const size_t i = static_cast<size_t>(pi);
+    const std::int32_t root = find(pi);
+    if (root == pi) {
+      C[i] = static_cast<std::int32_t>(roots.size());
+      roots.push_back(pi);
+      comp_size.push_back(0);
+      box.emplace_back();
+    } else {
+      C[i] = C[static_cast<size_t>(root)];
+    }
+    const size_t c = static_cast<size_t>(C[i]);
+    ++comp_size[c];
+    box[c].extend(point(i));
   }
-  auto root_at = [&](size_t j) { return K[j] == 2 ? root_of[j] : -1; };
+  auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
-    std::vector<std::int32_t>& comp_of_root = scratch.comp_of_root;  // root pixel → component number
-    comp_of_root.resize(n);
-    for (size_t k = 0; k < roots.size(); ++k) comp_of_root[static_cast<size_t>(roots[k])] = static_cast<std::int32_t>(k);
-    std::vector<Aabb> box(roots.size());
-    for (const std::int32_t i : kept_list)
-      box[static_cast<size_t>(comp_of_root[static_cast<size_t>(root_of[static_cast<size_t>(i)])])].extend(point(static_cast<size_t>(i)));
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
     // For each component, the other components whose grown boxes overlap its box.
     std::vector<std::vector<std::int32_t>> near(roots.size());
@@ -383,17 +493,30 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
         }
     std::vector<Aabb> grown(roots.size());
     for (size_t a = 0; a < roots.size(); ++a) grown[a].min = box[a].min - grow, grown[a].max = box[a].max + grow;
+    // Where a component's pixels can be within the tolerance of another: the bounds of its box's
+    // overlaps with the others' grown boxes. A pixel outside it is in none of them (one test
+    // instead of one per other component).
+    std::vector<Aabb> reach(roots.size());
+    for (size_t a = 0; a < roots.size(); ++a)
+      for (const std::int32_t b : near[a]) {
+        const Aabb& g = grown[static_cast<size_t>(b)];
+        reach[a].min = reach[a].min.cwiseMin(g.min.cwiseMax(box[a].min));
+        reach[a].max = reach[a].max.cwiseMax(g.max.cwiseMin(box[a].max));
+      }
     const float t2 = cfg.cluster_tolerance * cfg.cluster_tolerance;
-    for (const std::int32_t pi : kept_list) {
+    for (const std::int32_t pi : kept_pixels) {
       const size_t i = static_cast<size_t>(pi);
-      const std::int32_t root = root_of[i];
-      const std::vector<std::int32_t>& others = near[static_cast<size_t>(comp_of_root[static_cast<size_t>(root)])];
+      const std::int32_t comp = C[i];
+      const std::vector<std::int32_t>& others = near[static_cast<size_t>(comp)];
       if (others.empty()) continue;
+      const std::int32_t root = roots[static_cast<size_t>(comp)];
       // Only pixels within the tolerance of another component's box can be that close to it, and
       // only components not merged with this one yet need looking for (a pixel within the
       // tolerance of component C lies in C's grown box, so C is among `others`: skipping the
       // pixel when every one of them is merged already changes no union's outcome).
       const Eigen::Vector3f p = point(i);
+      const Aabb& reach_c = reach[static_cast<size_t>(comp)];
+      if (!((reach_c.min.array() <= p.array()).all() && (p.array() <= reach_c.max.array()).all())) continue;
       bool close = false;
       for (const std::int32_t b : others) {
         const Aabb& g = grown[static_cast<size_t>(b)];
@@ -408,7 +531,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       for (int dy = -1; dy <= 1 && !edge; ++dy)
         for (int dx = -1; dx <= 1 && !edge; ++dx) {
           const int xx = x + dx, yy = y + dy;
-          edge = xx < 0 || yy < 0 || xx >= w || yy >= h || root_at(static_cast<size_t>(yy) * w + xx) != root;
+          edge = xx < 0 || yy < 0 || xx >= w || yy >= h || comp_at(static_cast<size_t>(yy) * w + xx) != comp;
         }
       if (!edge) continue;
       const int r = window_radius(cfg.cluster_tolerance, z_of[i], spacing, cfg.max_window_px);
@@ -418,58 +541,76 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
           const int xx = x + dx, yy = y + dy;
           if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
           const size_t j = static_cast<size_t>(yy) * w + xx;
-          const std::int32_t other = root_at(j);
-          if (other < 0 || other == root) continue;
-          if ((point(j) - p).squaredNorm() < t2) unite(root, other);
+          const std::int32_t other = comp_at(j);
+          if (other < 0 || other == comp) continue;
+          if ((point(j) - p).squaredNorm() < t2) unite(root, roots[static_cast<size_t>(other)]);
         }
     }
   }
 
-  // c) Number the clusters in image order (deterministic), drop the small ones.
-  std::vector<std::int32_t>& size_of = scratch.size_of;  // valid at roots
-  size_of.resize(n);
-  std::vector<std::int32_t>& cluster_of_root = scratch.cluster_of_root;  // valid at roots
-  cluster_of_root.resize(n);
-  // A set's root is its smallest pixel (unite keeps the smaller index), which the list (in image
-  // order) reaches first: one pass resets and counts.
-  for (const std::int32_t i : kept_list) {
-    const std::int32_t root = find(i);
-    root_of[static_cast<size_t>(i)] = root;
-    if (root == i) {
-      size_of[static_cast<size_t>(root)] = 0;
-      cluster_of_root[static_cast<size_t>(root)] = -1;
-    }
-    ++size_of[static_cast<size_t>(root)];
+  // c) Number the clusters in image order (deterministic), drop the small ones. A cluster is a
+  // set of components; its root is its smallest pixel and so the root of its first component
+  // (the head): sizes and bounds add up over the components, cluster numbers follow the heads.
+  const size_t n_comp = roots.size();
+  std::vector<std::int32_t> head(n_comp), cluster_of_comp(n_comp, -1);
+  std::vector<std::int32_t> cluster_size(n_comp, 0);
+  std::vector<Aabb> cluster_box(n_comp);
+  for (size_t k = 0; k < n_comp; ++k) {
+    const std::int32_t hk = C[static_cast<size_t>(find(roots[k]))];
+    head[k] = hk;
+    cluster_size[static_cast<size_t>(hk)] += comp_size[k];
+    Aabb& cb = cluster_box[static_cast<size_t>(hk)];
+    cb.min = cb.min.cwiseMin(box[k].min), cb.max = cb.max.cwiseMax(box[k].max);
   }
-  res.above_pixels.assign(kept_list.begin(), kept_list.end());
-  res.above_points_table.resize(kept_list.size());
-  res.above_cluster.assign(kept_list.size(), -1);
-  const int m = cfg.border_margin_px;
-  for (size_t q = 0; q < kept_list.size(); ++q) {
-    const std::int32_t pi = kept_list[q];
-    const size_t i = static_cast<size_t>(pi);
-    const std::int32_t root = root_of[i];
-    const Eigen::Vector3f p_table = point(i);
-    res.above_points_table[q] = p_table;
-    if (size_of[static_cast<size_t>(root)] < cfg.min_cluster_points) {
-      ++res.removed_small;
+  for (size_t k = 0; k < n_comp; ++k) {
+    if (head[k] != static_cast<std::int32_t>(k)) continue;
+    if (cluster_size[k] < cfg.min_cluster_points) {
+      res.removed_small += cluster_size[k];
       continue;
     }
-    std::int32_t& k = cluster_of_root[static_cast<size_t>(root)];
-    if (k < 0) {
-      k = static_cast<std::int32_t>(res.clusters.size());
-      res.clusters.emplace_back();
-      res.clusters.back().pixels.reserve(static_cast<size_t>(size_of[static_cast<size_t>(root)]));
-      res.clusters.back().points_table.reserve(static_cast<size_t>(size_of[static_cast<size_t>(root)]));
-    }
-    Cluster& c = res.clusters[static_cast<size_t>(k)];
-    c.pixels.push_back(pi);
-    c.points_table.push_back(p_table);
-    c.bounds_table.extend(p_table);
-    const int x = pi % w, y = pi / w;
-    if (x < m || y < m || x >= w - m || y >= h - m) c.touches_border = true;
+    cluster_of_comp[k] = static_cast<std::int32_t>(res.clusters.size());
+    Cluster& c = res.clusters.emplace_back();
+    c.pixels.resize(static_cast<size_t>(cluster_size[k]));
+    c.points_table.resize(static_cast<size_t>(cluster_size[k]));
+    c.bounds_table = cluster_box[k];
+  }
+  for (size_t k = 0; k < n_comp; ++k) cluster_of_comp[k] = cluster_of_comp[static_cast<size_t>(head[k])];
+  res.above_pixels.assign(kept_pixels.begin(), kept_pixels.end());
+  res.above_points_table.resize(n_kept);
+  res.above_cluster.resize(n_kept);
+  std::vector<std::int32_t> filled(res.clusters.size(), 0);
+  for (size_t q = 0; q < n_kept; ++q) {
+    const std::int32_t pi = kept_pixels[q];
+    const size_t i = static_cast<size_t>(pi);
+    const Eigen::Vector3f p_table = point(i);
+    res.above_points_table[q] = p_table;
+    const std::int32_t k = cluster_of_comp[static_cast<size_t>(C[i])];
     res.above_cluster[q] = k;
+    if (k < 0) continue;
+    Cluster& c = res.clusters[static_cast<size_t>(k)];
+    const size_t at = static_cast<size_t>(filled[static_cast<size_t>(k)]++);
+    c.pixels[at] = pi;
+    c.points_table[at] = p_table;
     if (cfg.images) res.labels.data[i] = k;
+  }
+  // Border clusters (bodies): any of their pixels within border_margin_px of the image border,
+  // looked for in those bands only.
+  const int m = std::min({cfg.border_margin_px, w, h});
+  if (m > 0 && !res.clusters.empty()) {
+    auto mark = [&](int x, int y) {
+      const size_t j = static_cast<size_t>(y) * w + x;
+      if (K[j] != 2) return;
+      const std::int32_t k = cluster_of_comp[static_cast<size_t>(C[j])];
+      if (k >= 0) res.clusters[static_cast<size_t>(k)].touches_border = true;
+    };
+    for (int y = 0; y < h; ++y) {
+      if (y < m || y >= h - m) {
+        for (int x = 0; x < w; ++x) mark(x, y);
+      } else {
+        for (int x = 0; x < m; ++x) mark(x, y);
+        for (int x = w - m; x < w; ++x) mark(x, y);
+      }
+    }
   }
   res.time_ms_cluster = ms_since(t0);
   return res;

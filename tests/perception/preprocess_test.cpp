@@ -521,6 +521,48 @@ TEST(Preprocess, ClustersMatchABreadthFirstSearchOnSimulatedFrames) {
   }
 }
 
+// One scratch over frames of different sizes (the full simulated frame, a crop of it with an odd
+// width, the full frame again) gives what a new scratch gives: the per-pixel work buffers
+// (edge bits, marks, points, the up · ray cache) carry nothing from one call into the next. A
+// leftover edge bit would add a neighbour (or a link) that is not there.
+TEST(Preprocess, AReusedScratchAcrossImageSizesGivesTheSameResult) {
+  const BopFrame f = cluttered().sim.frame(12);
+  const Pose T = f.T_camera_world.inverse();
+  const int w = f.depth.width, x0 = 37, y0 = 51, cw = 301, ch = 207;
+  DepthImage crop(cw, ch, 0.0f);
+  std::vector<Eigen::Vector3f> crop_rays(static_cast<size_t>(cw) * ch);
+  for (int y = 0; y < ch; ++y)
+    for (int x = 0; x < cw; ++x) {
+      crop.at(x, y) = f.depth.at(x0 + x, y0 + y);
+      crop_rays[static_cast<size_t>(y) * cw + x] = cluttered().rays[static_cast<size_t>(y0 + y) * w + x0 + x];
+    }
+  PreprocessScratch scratch;
+  PreprocessConfig cfg;
+  cfg.images = false;
+  for (int pass = 0; pass < 3; ++pass) {
+    SCOPED_TRACE("pass " + std::to_string(pass));
+    const bool full = pass != 1;
+    const DepthImage& d = full ? f.depth : crop;
+    const auto& rs = full ? cluttered().rays : crop_rays;
+    const PreprocessResult reused = preprocess(d, rs, T, cfg, scratch);
+    const PreprocessResult fresh = preprocess(d, rs, T, cfg);
+    EXPECT_GT(fresh.clusters.size(), 2u);
+    EXPECT_EQ(reused.above_pixels, fresh.above_pixels);
+    EXPECT_EQ(reused.above_points_table, fresh.above_points_table);
+    EXPECT_EQ(reused.above_cluster, fresh.above_cluster);
+    EXPECT_EQ(reused.table_pixels, fresh.table_pixels);
+    EXPECT_EQ(reused.removed_isolated, fresh.removed_isolated);
+    EXPECT_EQ(reused.removed_small, fresh.removed_small);
+    ASSERT_EQ(reused.clusters.size(), fresh.clusters.size());
+    for (size_t k = 0; k < fresh.clusters.size(); ++k) {
+      EXPECT_EQ(reused.clusters[k].pixels, fresh.clusters[k].pixels);
+      EXPECT_EQ(reused.clusters[k].touches_border, fresh.clusters[k].touches_border);
+      EXPECT_EQ(reused.clusters[k].bounds_table.min, fresh.clusters[k].bounds_table.min);
+      EXPECT_EQ(reused.clusters[k].bounds_table.max, fresh.clusters[k].bounds_table.max);
+    }
+  }
+}
+
 #if FLOWPUT_HAVE_PCD
 // Real Kinect v1 scenes (mOSD): labels 20+ are object parts. The table from fit_table_plane, the
 // intrinsics from the organised cloud itself (u = fx x/z + cx by least squares; the files carry

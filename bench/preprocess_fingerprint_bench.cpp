@@ -1,0 +1,100 @@
+// A fingerprint of everything preprocess() outputs over many simulated frames: every height and
+// label bit, every kept pixel, its table-frame point's bits and cluster, every cluster's pixels,
+// points, bounds and border flag, and the removed counts. A speed change that claims to leave
+// the outputs bit-identical is checked by running this before and after it: the printed hashes
+// must be equal.
+//
+//   preprocess_fingerprint_bench [FRAMES]     (default 30 frames of each scenario)
+//
+// Scenarios: cluttered_table, occlusion_path, touch_targets, toy_car (each with the default
+// config and with images off through one reused scratch, as the pipeline runs it), and
+// cluttered_table with wider radii (neighbour 1.2 cm, connect 1.5 cm: search windows past 7 px).
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "core/depth_cloud.hpp"
+#include "perception/preprocess.hpp"
+#include "sim/scenario.hpp"
+#include "sim/simulator.hpp"
+
+namespace {
+
+using namespace flowput;
+
+struct Hash {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  void bytes(const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
+  template <class T>
+  void value(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    value(v.size());
+    if (!v.empty()) bytes(v.data(), v.size() * sizeof(T));
+  }
+};
+
+void add(Hash& hs, const perception::PreprocessResult& r) {
+  hs.vec(r.height.data);
+  hs.vec(r.labels.data);
+  hs.vec(r.above_pixels);
+  for (const auto& p : r.above_points_table) hs.bytes(p.data(), 3 * sizeof(float));
+  hs.vec(r.above_cluster);
+  hs.value(r.clusters.size());
+  for (const auto& c : r.clusters) {
+    hs.vec(c.pixels);
+    for (const auto& p : c.points_table) hs.bytes(p.data(), 3 * sizeof(float));
+    hs.bytes(c.bounds_table.min.data(), 3 * sizeof(float));
+    hs.bytes(c.bounds_table.max.data(), 3 * sizeof(float));
+    hs.value(c.touches_border);
+  }
+  hs.value(r.table_pixels);
+  hs.value(r.removed_isolated);
+  hs.value(r.removed_small);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int frames = argc > 1 ? std::atoi(argv[1]) : 30;
+  struct Run {
+    const char* scenario;
+    bool wide;
+  };
+  const Run runs[] = {{"cluttered_table", false}, {"occlusion_path", false}, {"touch_targets", false}, {"toy_car", false}, {"cluttered_table", true}};
+  Hash all;
+  for (const Run& run : runs) {
+    const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario(run.scenario)));
+    const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
+    perception::PreprocessConfig cfg;
+    if (run.wide) cfg.neighbour_radius = 0.012f, cfg.connect_distance = 0.015f;
+    perception::PreprocessConfig lean = cfg;
+    lean.images = false;
+    perception::PreprocessScratch scratch;
+    Hash hs;
+    size_t kept = 0, clusters = 0;
+    BopFrame f;
+    for (int i = 0; i < frames; ++i) {
+      sim.frame(i, f);
+      const Pose T = f.T_camera_world.inverse();
+      const perception::PreprocessResult full = perception::preprocess(f.depth, rays, T, cfg);
+      const perception::PreprocessResult fast = perception::preprocess(f.depth, rays, T, lean, scratch);
+      add(hs, full);
+      add(hs, fast);
+      kept += full.above_pixels.size();
+      clusters += full.clusters.size();
+    }
+    std::printf("%-16s %s  frames %d  kept %zu  clusters %zu  %016" PRIx64 "\n", run.scenario, run.wide ? "wide" : "    ", frames, kept,
+                clusters, hs.h);
+    all.value(hs.h);
+  }
+  std::printf("all %016" PRIx64 "\n", all.h);
+  return 0;
+}
