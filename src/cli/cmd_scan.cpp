@@ -21,7 +21,7 @@ namespace flowput::cli {
 namespace {
 
 const char* kScanUsage =
-    "usage: flowput scan SOURCE --out model.ply [--frames A:B] [--voxel MM] [--min-views N] [--verbose]\n"
+    "usage: flowput scan SOURCE --out model.ply [--frames A:B] [--voxel MM] [--min-views N] [--global-rounds N] [--verbose]\n"
     "Scans one unknown object on an otherwise empty table while it is turned and laid down on\n"
     "other sides, and writes the fused point cloud with normals (binary PLY, metres, z up, base\n"
     "on z = 0) that recognize and track take as a model (--model NAME=model.ply).\n"
@@ -31,10 +31,13 @@ const char* kScanUsage =
     "  --frames A:B  frames A to B-1 only (default: all)\n"
     "  --voxel MM    cell of the fused cloud in millimetres (default 2)\n"
     "  --min-views N fused frames needed (default 3)\n"
+    "  --global-rounds N  re-align every rest to all the others N times before the final fusion\n"
+    "                (default 0: off; it did not help in the simulator, docs/SCAN.md)\n"
     "  --verbose     one line per frame on stderr: status, overlap, why skipped\n"
-    "Frames without exactly one object off the image border, or that no pose aligns to the model\n"
-    "so far, are skipped and counted. Keep hands out of the view while it records; place the\n"
-    "object away from the centre of the view so that the camera sees its sides (docs/SCAN.md).\n";
+    "Frames without exactly one object off the image border are skipped and counted; frames that no\n"
+    "pose aligns to the model so far are deferred and retried at the end against all other views.\n"
+    "Keep hands out of the view while it records; place the object away from the centre of the\n"
+    "view so that the camera sees its sides (docs/SCAN.md).\n";
 
 float parse_float(const std::string& text, const std::string& flag) {
   try {
@@ -66,6 +69,7 @@ int run_scan(const std::vector<std::string>& args) {
       if (!(mm >= 0.5f && mm <= 20.0f)) throw UsageError("--voxel: 0.5 to 20 mm");
       cfg.voxel = mm * 1e-3f;
     } else if (a == "--min-views") cfg.min_views = parse_int(value("--min-views"), "--min-views", 1, 100000);
+    else if (a == "--global-rounds") cfg.global_rounds = parse_int(value("--global-rounds"), "--global-rounds", 0, 20);
     else if (a == "--verbose" || a == "-v") verbose = true;
     else if (a == "-h" || a == "--help") {
       std::fputs(kScanUsage, stdout);
@@ -130,16 +134,20 @@ int run_scan(const std::vector<std::string>& args) {
   }
   for (const auto& [status, n] : skipped)
     std::fprintf(stderr, "scan: %d frame%s skipped as %s (%s)\n", n, n == 1 ? "" : "s", status.c_str(), example[status].c_str());
+  if (skipped.count("deferred") || cfg.global_rounds > 0) std::fprintf(stderr, "scan: retrying deferred views, re-aligning ...\n");
   const perception::ScanResult result = scanner.finish();  // InputError: too few views
+  if (result.deferred > 0)
+    std::fprintf(stderr, "scan: %d of %d deferred frames fused after all other views%s%s\n", result.deferred_fused, result.deferred,
+                 result.deferred_reason.empty() ? "" : "; left out: ", result.deferred_reason.c_str());
   save_ply_cloud(out, result.cloud);
   const Aabb box = [&] {
     Aabb b;
     for (const auto& p : result.cloud.points) b.extend(p);
     return b;
   }();
-  std::printf("scan: %d of %d frames fused (%d after a search), %zu points, %.1f x %.1f x %.1f cm, %d outlier cells removed, "
+  std::printf("scan: %d of %d frames fused (%d after a search) in %d rests, %zu points, %.1f x %.1f x %.1f cm, %d outlier cells removed, "
               "%.0f ms a frame; wrote %s\n",
-              result.views, result.frames, result.relocations, result.cloud.size(), box.size().x() * 100, box.size().y() * 100, box.size().z() * 100,
+              result.views, result.frames, result.relocations, result.rests, result.cloud.size(), box.size().x() * 100, box.size().y() * 100, box.size().z() * 100,
               result.removed_outliers, ms / std::max(1, result.frames), out.c_str());
   return 0;
 }

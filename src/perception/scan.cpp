@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -120,6 +121,51 @@ struct Cell {
   int last_frame = -1;
   Eigen::Vector3i index;
 };
+using CellMap = std::unordered_map<std::int64_t, Cell>;
+
+// A view's points (table frame) into the cells of the model frame at T (table → model).
+void add_to_cells(CellMap& cells, const PointSet& view, const Pose& T, int frame_id, float voxel) {
+  const Eigen::Matrix3f R = T.linear();
+  for (size_t i = 0; i < view.size(); ++i) {
+    const Eigen::Vector3f p = T * view.points[i];
+    const Eigen::Vector3i c = (p / voxel).array().floor().cast<int>();
+    Cell& cell = cells[CellKey::of(c)];
+    cell.index = c;
+    cell.sum_p += p.cast<double>();
+    cell.sum_n += (R * view.normals[i]).cast<double>();
+    ++cell.count;
+    if (cell.last_frame != frame_id) cell.last_frame = frame_id, ++cell.frames;
+  }
+}
+
+// The cells' means and normals, with a k-d tree over them.
+void cells_to_model(const CellMap& cells, Indexed& model) {
+  model.points.clear();
+  model.normals.clear();
+  for (const auto& [k, cell] : cells) {
+    model.points.push_back((cell.sum_p / cell.count).cast<float>());
+    const Eigen::Vector3d n = cell.sum_n.norm() > 1e-9 ? Eigen::Vector3d(cell.sum_n.normalized()) : Eigen::Vector3d::UnitZ();
+    model.normals.push_back(n.cast<float>());
+  }
+  model.build();
+}
+
+// The outcome of a hypothesis search for one view.
+struct Search {
+  bool ok = false;
+  Pose T = Pose::Identity();  // table → model
+  float overlap = 0, rms = 0, free_space = 0;
+  int hypotheses = 0;
+  float best_rejected_overlap = -1, best_rejected_fs = 0;  // the best pose the free-space test refused
+};
+
+// A fused view as finish() places it.
+struct PlacedView {
+  const PointSet* points;  // table frame
+  Pose T, T_sequential;    // table → model: now, and as first aligned
+  int frame, rest;
+  bool deferred;
+};
 
 }  // namespace
 
@@ -132,6 +178,7 @@ const char* to_string(ScanFrameStatus s) {
     case ScanFrameStatus::on_border: return "on_border";
     case ScanFrameStatus::several_objects: return "several_objects";
     case ScanFrameStatus::not_aligned: return "not_aligned";
+    case ScanFrameStatus::deferred: return "deferred";
   }
   return "?";
 }
@@ -143,34 +190,39 @@ struct Scanner::Impl {
   PreprocessConfig pre_cfg;
   std::vector<Eigen::Vector3f> rays;
   PreprocessScratch scratch;
-  std::unordered_map<std::int64_t, Cell> cells;
+  CellMap cells;
   Indexed model;               // cell means and normals, rebuilt after each fused frame
   Pose T_last = Pose::Identity();  // table → model of the last fused frame
   int frames = 0, views = 0, relocations = 0;
   std::map<ScanFrameStatus, int> skipped;
 
-  Eigen::Vector3i cell_of(const Eigen::Vector3f& p) const { return (p / cfg.voxel).array().floor().cast<int>(); }
+  // Every fused frame (table frame points and normals, its pose and rest) and the depth image
+  // of each rest's first frame (the global pass's free-space test).
+  struct View {
+    PointSet points;
+    Pose T = Pose::Identity();
+    int frame = 0, rest = 0;
+  };
+  std::vector<View> fused_views;
+  std::vector<DepthImage> rest_depth;
+  // Deferred frames: points, depth image, frame, deferred rest.
+  struct Deferred {
+    PointSet points;
+    DepthImage depth;
+    int frame = 0, rest = 0;
+    std::string reason;
+  };
+  std::vector<Deferred> deferred;
+  int deferred_rests = 0, deferred_total = 0;
+  // The previous frame's view (table frame), to tell whether the object moved, and what became of it.
+  Indexed prev_view;
+  enum class Last { none, fused, deferred } last = Last::none;
 
-  void fuse(const PointSet& view, const Pose& T) {
-    const Eigen::Matrix3f R = T.linear();
-    for (size_t i = 0; i < view.size(); ++i) {
-      const Eigen::Vector3f p = T * view.points[i];
-      const Eigen::Vector3i c = cell_of(p);
-      Cell& cell = cells[CellKey::of(c)];
-      cell.index = c;
-      cell.sum_p += p.cast<double>();
-      cell.sum_n += (R * view.normals[i]).cast<double>();
-      ++cell.count;
-      if (cell.last_frame != frames) cell.last_frame = frames, ++cell.frames;
-    }
-    model.points.clear();
-    model.normals.clear();
-    for (const auto& [k, cell] : cells) {
-      model.points.push_back((cell.sum_p / cell.count).cast<float>());
-      const Eigen::Vector3d n = cell.sum_n.norm() > 1e-9 ? Eigen::Vector3d(cell.sum_n.normalized()) : Eigen::Vector3d::UnitZ();
-      model.normals.push_back(n.cast<float>());
-    }
-    model.build();
+  void fuse(const PointSet& view, const Pose& T, const DepthImage& depth, bool new_rest) {
+    add_to_cells(cells, view, T, frames, cfg.voxel);
+    cells_to_model(cells, model);
+    if (new_rest || rest_depth.empty()) rest_depth.push_back(depth);
+    fused_views.push_back({view, T, frames, static_cast<int>(rest_depth.size()) - 1});
   }
 
   // Share of the model's points (at T_table_model) that the camera should have seen in front of
@@ -201,8 +253,150 @@ struct Scanner::Impl {
     }
     return in_view ? static_cast<float>(violations) / static_cast<float>(in_view) : 0.0f;
   }
-};
 
+  // The search over hypotheses (the model turned about the vertical and laid on each side of its
+  // principal frame, seated on the table), the best refined; `T_alt` (the last pose's alignment)
+  // competes too. ok when a pose passes the free-space test with at least `min_overlap`.
+  Search search(const PointSet& view, const std::vector<Eigen::Vector3f>& icp_pts, const DepthImage& depth, const Indexed& m,
+                const std::vector<Eigen::Vector3f>& model_sub, const Pose& T_alt, float min_overlap) const {
+    struct Hyp {
+      Pose T;  // table → model
+      float score;
+    };
+    std::vector<Hyp> hyps;
+    // The model's principal yaw (top view).
+    Eigen::Vector2f mean = Eigen::Vector2f::Zero();
+    for (const auto& p : model_sub) mean += p.head<2>();
+    mean /= static_cast<float>(model_sub.size());
+    Eigen::Matrix2f C = Eigen::Matrix2f::Zero();
+    for (const auto& p : model_sub) {
+      const Eigen::Vector2f d = p.head<2>() - mean;
+      C += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2f> es(C);
+    const Eigen::Vector2f major = es.eigenvectors().col(1);
+    const float theta = std::atan2(major.y(), major.x());
+    const Eigen::Matrix3f Rp = Eigen::AngleAxisf(theta, Eigen::Vector3f::UnitZ()).toRotationMatrix();
+    std::vector<Eigen::Matrix3f> sides = {Eigen::Matrix3f::Identity()};
+    if (cfg.search_sides) {
+      const float h = static_cast<float>(M_PI / 2);
+      for (const auto& aa : {Eigen::AngleAxisf(h, Eigen::Vector3f::UnitX()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitX()),
+                             Eigen::AngleAxisf(h, Eigen::Vector3f::UnitY()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitY()),
+                             Eigen::AngleAxisf(2 * h, Eigen::Vector3f::UnitX())})
+        sides.push_back(Rp * aa.toRotationMatrix() * Rp.transpose());
+    }
+    Eigen::Vector2f vmin = Eigen::Vector2f::Constant(1e9f), vmax = -vmin;
+    for (const auto& p : view.points) vmin = vmin.cwiseMin(p.head<2>()), vmax = vmax.cwiseMax(p.head<2>());
+    const Eigen::Vector2f vcentre = (vmin + vmax) / 2;
+    const std::vector<Eigen::Vector3f> coarse = strided(view.points, cfg.search_points);
+    const int steps = std::max(1, cfg.yaw_steps);
+    for (const auto& S : sides) {
+      for (int k = 0; k < steps; ++k) {
+        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * M_PI * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
+        // Seat the turned model on the table, its top-view box centred on the view's.
+        Eigen::Vector3f mn = Eigen::Vector3f::Constant(1e9f), mx = -mn;
+        std::vector<float> zs;
+        for (const auto& p : model_sub) {
+          const Eigen::Vector3f q = R * p;
+          mn = mn.cwiseMin(q), mx = mx.cwiseMax(q);
+          zs.push_back(q.z());
+        }
+        std::nth_element(zs.begin(), zs.begin() + static_cast<std::ptrdiff_t>(zs.size() / 100), zs.end());
+        Pose T_table_model = Pose::Identity();
+        T_table_model.linear() = R;
+        T_table_model.translation() << vcentre - (mn.head<2>() + mx.head<2>()) / 2, -zs[zs.size() / 100];
+        Pose Th = T_table_model.inverse();
+        icp(coarse, m, Th, cfg.search_cutoffs, cfg.search_iterations);
+        hyps.push_back({Th, overlap(coarse, m, Th, cfg.search_cutoffs.empty() ? 0.008f : cfg.search_cutoffs.back()).first});
+      }
+    }
+    Search out;
+    out.hypotheses = static_cast<int>(hyps.size()) + 1;
+    std::sort(hyps.begin(), hyps.end(), [](const Hyp& a, const Hyp& b) { return a.score > b.score; });
+    hyps.resize(std::min(hyps.size(), static_cast<size_t>(std::max(1, cfg.refine_best))));
+    hyps.push_back({T_alt, 0});
+    float best = -1e9f;
+    for (auto& h : hyps) {
+      Pose Th = h.T;
+      icp(icp_pts, m, Th, cfg.track_cutoffs, cfg.track_iterations);
+      const auto [sh, r] = overlap(icp_pts, m, Th, cfg.inlier_distance);
+      const float fs = free_space(depth, Th.inverse(), model_sub);
+      if (fs > cfg.max_free_space) {
+        if (sh > out.best_rejected_overlap) out.best_rejected_overlap = sh, out.best_rejected_fs = fs;
+        continue;
+      }
+      const float score = sh - 2 * fs;
+      if (score > best) best = score, out.T = Th, out.overlap = sh, out.rms = r, out.free_space = fs;
+    }
+    out.ok = best > -1e8f && out.overlap >= min_overlap;
+    return out;
+  }
+
+  std::string search_failure(const Search& r, float min_overlap) const {
+    char buf[240];
+    if (r.best_rejected_overlap >= 0 && r.overlap <= 0)
+      std::snprintf(buf, sizeof buf,
+                    "no pose explains the view: the best overlap, %.0f %%, puts %.0f %% of the model where the camera saw free space",
+                    100.0 * std::max(0.0f, r.best_rejected_overlap), 100.0 * r.best_rejected_fs);
+    else
+      std::snprintf(buf, sizeof buf, "no pose explains the view: best overlap %.0f %% (need %.0f %%)", 100.0 * std::max(0.0f, r.overlap),
+                    100.0 * min_overlap);
+    return buf;
+  }
+
+  // The global re-alignment: rounds in which each rest (but the first, which defines the model
+  // frame) is aligned, all its frames together, to the model fused from all other rests; a
+  // correction is kept when it is a refinement (at most global_max_rotation_deg and
+  // global_max_shift at the rest's centroid), does not lower the rest's overlap with the others by
+  // more than 2 points, and passes the free-space test against the rest's first depth image.
+  // Returns the number of corrections kept.
+  int global_pass(std::vector<PlacedView>& vs, const std::vector<const DepthImage*>& rest_depths) const {
+    const int nrest = static_cast<int>(rest_depths.size());
+    if (nrest < 2 || cfg.global_rounds <= 0) return 0;
+    const float max_rot = cfg.global_max_rotation_deg * static_cast<float>(M_PI / 180);
+    int kept = 0;
+    for (int round = 0; round < cfg.global_rounds; ++round) {
+      float largest = 0;  // metres, the largest move of a rest's points this round (rotation at 5 cm and shift)
+      for (int r = 1; r < nrest; ++r) {
+        CellMap others;
+        int members = 0;
+        for (const auto& v : vs) {
+          if (v.rest != r) add_to_cells(others, *v.points, v.T, v.frame, cfg.voxel);
+          else ++members;
+        }
+        if (!members || others.size() < 16) continue;
+        Indexed m;
+        cells_to_model(others, m);
+        std::vector<Eigen::Vector3f> q;  // the rest's points in the model frame
+        Pose T_first = Pose::Identity();
+        bool have_first = false;
+        const int per = std::max(1, cfg.max_icp_points / members);
+        for (const auto& v : vs) {
+          if (v.rest != r) continue;
+          if (!have_first) T_first = v.T, have_first = true;
+          for (const auto& p : strided(v.points->points, per)) q.push_back(v.T * p);
+        }
+        Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+        for (const auto& p : q) centroid += p;
+        centroid /= static_cast<float>(q.size());
+        const float before = overlap(q, m, Pose::Identity(), cfg.inlier_distance).first;
+        Pose D = Pose::Identity();
+        icp(q, m, D, cfg.global_cutoffs, cfg.global_iterations);
+        const float rot = Eigen::AngleAxisf(D.linear()).angle();
+        const float shift = (D * centroid - centroid).norm();
+        if (rot > max_rot || shift > cfg.global_max_shift) continue;
+        if (overlap(q, m, D, cfg.inlier_distance).first < before - 0.02f) continue;
+        if (free_space(*rest_depths[static_cast<size_t>(r)], (D * T_first).inverse(), strided(m.points, 3000)) > cfg.max_free_space) continue;
+        for (auto& v : vs)
+          if (v.rest == r) v.T = D * v.T;
+        ++kept;
+        largest = std::max(largest, shift + 0.05f * rot);
+      }
+      if (largest < 1e-4f) break;  // under 0.1 mm: converged
+    }
+    return kept;
+  }
+};
 Scanner::Scanner(const CameraModel& camera, const Pose& T_table_camera, ScanConfig cfg) : impl_(std::make_unique<Impl>()) {
   if (camera.width <= 0 || camera.height <= 0) throw InputError("Scanner", "the camera has no pixels");
   if (!(cfg.voxel > 0)) throw InputError("Scanner", "voxel size must be > 0, got " + std::to_string(cfg.voxel));
@@ -303,15 +497,48 @@ ScanFrameResult Scanner::add_frame(const DepthImage& depth) {
     return done(res);
   }
 
-  if (s.views == 0) {
-    s.T_last = Pose::Identity();
-    res.status = ScanFrameStatus::first;
-    res.overlap = 1;
-    res.T_model_table = s.T_last;
-    s.fuse(view, s.T_last);
+  // Did the object move since the previous view? Both in the table frame, no alignment: the same
+  // rest when they coincide.
+  const Impl::Last last = s.last;
+  bool still = false;
+  if (last != Impl::Last::none && !s.prev_view.points.empty())
+    still = overlap(strided(view.points, s.cfg.search_points), s.prev_view, Pose::Identity(), s.cfg.inlier_distance).first >= s.cfg.still_share;
+  s.prev_view.points = view.points;
+  s.prev_view.build();
+
+  auto fused = [&](ScanFrameStatus status, const Pose& T, bool new_rest) {
+    res.status = status;
+    res.T_model_table = T;
+    s.T_last = T;
+    s.fuse(view, T, depth, new_rest);
     ++s.views;
+    s.last = Impl::Last::fused;
     return done(res);
+  };
+  // No pose explains the view (yet): deferred to finish(), or skipped when deferral is off or full.
+  auto defer = [&](const std::string& why, bool new_rest) {
+    if (!s.cfg.defer || static_cast<int>(s.deferred.size()) >= s.cfg.max_deferred_frames) {
+      res.status = ScanFrameStatus::not_aligned;
+      res.reason = why + (s.cfg.defer ? " (and " + std::to_string(s.cfg.max_deferred_frames) + " frames are deferred already)" : "") +
+                   "; turn the object less between views";
+      s.last = Impl::Last::none;
+      return done(res);
+    }
+    res.status = ScanFrameStatus::deferred;
+    res.reason = why + "; deferred: retried at the end against the model of all other views";
+    if (new_rest) ++s.deferred_rests;
+    s.deferred.push_back({view, depth, s.frames, s.deferred_rests - 1, why});
+    ++s.deferred_total;
+    s.last = Impl::Last::deferred;
+    return done(res);
+  };
+
+  if (s.views == 0) {
+    res.overlap = 1;
+    return fused(ScanFrameStatus::first, Pose::Identity(), true);
   }
+  // The object lies as in the deferred frame before: deferred with it, no search.
+  if (last == Impl::Last::deferred && still) return defer(s.deferred.back().reason, false);
 
   const std::vector<Eigen::Vector3f> icp_pts = strided(view.points, s.cfg.max_icp_points);
   // 1. From the last pose.
@@ -322,106 +549,39 @@ ScanFrameResult Scanner::add_frame(const DepthImage& depth) {
   if (share >= s.cfg.keep_share) {
     res.free_space = s.free_space(depth, T.inverse(), model_sub);
     if (res.free_space <= s.cfg.max_free_space) {
-      res.status = ScanFrameStatus::tracked;
-      res.overlap = share, res.rms = rms, res.T_model_table = T;
-      s.T_last = T;
-      s.fuse(view, T);
-      ++s.views;
-      return done(res);
+      res.overlap = share, res.rms = rms;
+      return fused(ScanFrameStatus::tracked, T, !(still && last == Impl::Last::fused));
     }
   }
 
   // 2. Search: the model turned about the vertical and laid on each side of its principal frame.
-  struct Hyp {
-    Pose T;       // table → model
-    float score;
-  };
-  std::vector<Hyp> hyps;
-  {
-    // The model's principal yaw (top view).
-    Eigen::Vector2f mean = Eigen::Vector2f::Zero();
-    for (const auto& p : model_sub) mean += p.head<2>();
-    mean /= static_cast<float>(model_sub.size());
-    Eigen::Matrix2f C = Eigen::Matrix2f::Zero();
-    for (const auto& p : model_sub) {
-      const Eigen::Vector2f d = p.head<2>() - mean;
-      C += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2f> es(C);
-    const Eigen::Vector2f major = es.eigenvectors().col(1);
-    const float theta = std::atan2(major.y(), major.x());
-    const Eigen::Matrix3f Rp = Eigen::AngleAxisf(theta, Eigen::Vector3f::UnitZ()).toRotationMatrix();
-    std::vector<Eigen::Matrix3f> sides = {Eigen::Matrix3f::Identity()};
-    if (s.cfg.search_sides) {
-      const float h = static_cast<float>(M_PI / 2);
-      for (const auto& aa : {Eigen::AngleAxisf(h, Eigen::Vector3f::UnitX()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitX()),
-                             Eigen::AngleAxisf(h, Eigen::Vector3f::UnitY()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitY()),
-                             Eigen::AngleAxisf(2 * h, Eigen::Vector3f::UnitX())})
-        sides.push_back(Rp * aa.toRotationMatrix() * Rp.transpose());
-    }
-    Eigen::Vector2f vmin = Eigen::Vector2f::Constant(1e9f), vmax = -vmin;
-    for (const auto& p : view.points) vmin = vmin.cwiseMin(p.head<2>()), vmax = vmax.cwiseMax(p.head<2>());
-    const Eigen::Vector2f vcentre = (vmin + vmax) / 2;
-    const std::vector<Eigen::Vector3f> coarse = strided(view.points, s.cfg.search_points);
-    const int steps = std::max(1, s.cfg.yaw_steps);
-    for (const auto& S : sides) {
-      for (int k = 0; k < steps; ++k) {
-        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * M_PI * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
-        // Seat the turned model on the table, its top-view box centred on the view's.
-        Eigen::Vector3f mn = Eigen::Vector3f::Constant(1e9f), mx = -mn;
-        std::vector<float> zs;
-        for (const auto& p : model_sub) {
-          const Eigen::Vector3f q = R * p;
-          mn = mn.cwiseMin(q), mx = mx.cwiseMax(q);
-          zs.push_back(q.z());
-        }
-        std::nth_element(zs.begin(), zs.begin() + static_cast<std::ptrdiff_t>(zs.size() / 100), zs.end());
-        Pose T_table_model = Pose::Identity();
-        T_table_model.linear() = R;
-        T_table_model.translation() << vcentre - (mn.head<2>() + mx.head<2>()) / 2, -zs[zs.size() / 100];
-        Pose Th = T_table_model.inverse();
-        icp(coarse, s.model, Th, s.cfg.search_cutoffs, s.cfg.search_iterations);
-        hyps.push_back({Th, overlap(coarse, s.model, Th, s.cfg.search_cutoffs.empty() ? 0.008f : s.cfg.search_cutoffs.back()).first});
-      }
-    }
-  }
-  res.hypotheses = static_cast<int>(hyps.size()) + 1;
-  std::sort(hyps.begin(), hyps.end(), [](const Hyp& a, const Hyp& b) { return a.score > b.score; });
-  hyps.resize(std::min(hyps.size(), static_cast<size_t>(std::max(1, s.cfg.refine_best))));
-  hyps.push_back({T, 0});  // the last pose's alignment competes too
-  float best = -1e9f, best_rejected_overlap = -1, best_rejected_fs = 0;
-  for (auto& h : hyps) {
-    Pose Th = h.T;
-    icp(icp_pts, s.model, Th, s.cfg.track_cutoffs, s.cfg.track_iterations);
-    const auto [sh, r] = overlap(icp_pts, s.model, Th, s.cfg.inlier_distance);
-    const float fs = s.free_space(depth, Th.inverse(), model_sub);
-    if (fs > s.cfg.max_free_space) {
-      if (sh > best_rejected_overlap) best_rejected_overlap = sh, best_rejected_fs = fs;
-      continue;
-    }
-    const float score = sh - 2 * fs;
-    if (score > best) best = score, res.T_model_table = Th, res.overlap = sh, res.rms = r, res.free_space = fs;
-  }
-  if (best < -1e8f || res.overlap < s.cfg.min_overlap) {
-    res.status = ScanFrameStatus::not_aligned;
-    char buf[200];
-    if (best < -1e8f)
-      std::snprintf(buf, sizeof buf,
-                    "no pose explains the view: the best overlap, %.0f %%, puts %.0f %% of the model where the camera saw free space; "
-                    "turn the object less between views",
-                    100.0 * std::max(0.0f, best_rejected_overlap), 100.0 * best_rejected_fs);
-    else
-      std::snprintf(buf, sizeof buf, "no pose explains the view: best overlap %.0f %% (need %.0f %%); turn the object less between views",
-                    100.0 * std::max(0.0f, res.overlap), 100.0 * s.cfg.min_overlap);
-    res.reason = buf;
-    return done(res);
-  }
-  res.status = ScanFrameStatus::relocated;
-  s.T_last = res.T_model_table;
-  s.fuse(view, s.T_last);
-  ++s.views;
+  const Search r = s.search(view, icp_pts, depth, s.model, model_sub, T, s.cfg.min_overlap);
+  res.hypotheses = r.hypotheses;
+  res.overlap = r.overlap, res.rms = r.rms, res.free_space = r.free_space;
+  if (!r.ok) return defer(s.search_failure(r, s.cfg.min_overlap), true);
   ++s.relocations;
-  return done(res);
+  return fused(ScanFrameStatus::relocated, r.T, true);
+}
+
+ScanFrameResult Scanner::evaluate(const DepthImage& depth, const Pose& T_model_table, bool refine) const {
+  const Impl& s = *impl_;
+  ScanFrameResult res;
+  res.T_model_table = T_model_table;
+  if (s.views == 0 || depth.width != s.camera.width || depth.height != s.camera.height) return res;
+  PreprocessScratch scratch;
+  const PreprocessResult pre = preprocess(depth, s.rays, s.T_table_camera, s.pre_cfg, scratch);
+  const Cluster* best = nullptr;
+  for (const auto& c : pre.clusters)
+    if (!c.touches_border && (!best || c.points_table.size() > best->points_table.size())) best = &c;
+  if (!best) return res;
+  const std::vector<Eigen::Vector3f> pts = strided(best->points_table, s.cfg.max_icp_points);
+  res.points = static_cast<int>(best->points_table.size());
+  Pose T = T_model_table;
+  if (refine) icp(pts, s.model, T, s.cfg.track_cutoffs, s.cfg.track_iterations);
+  const auto [sh, r] = overlap(pts, s.model, T, s.cfg.inlier_distance);
+  res.overlap = sh, res.rms = r, res.T_model_table = T;
+  res.free_space = s.free_space(depth, T.inverse(), strided(s.model.points, 3000));
+  return res;
 }
 
 ScanResult Scanner::finish() const {
@@ -433,13 +593,66 @@ ScanResult Scanner::finish() const {
                                  std::to_string(s.cfg.min_views) + (why.empty() ? "" : " (skipped: " + why + ")"));
   }
   ScanResult out;
-  out.views = s.views;
   out.relocations = s.relocations;
   out.frames = s.frames;
-  out.cells = static_cast<int>(s.cells.size());
+  out.deferred = s.deferred_total;
+  std::vector<PlacedView> vs;
+  for (const auto& v : s.fused_views) vs.push_back({&v.points, v.T, v.T, v.frame, v.rest, false});
+  std::vector<const DepthImage*> rest_depths;
+  for (const auto& d : s.rest_depth) rest_depths.push_back(&d);
+
+  // 5. Global re-alignment.
+  out.global_corrections = s.global_pass(vs, rest_depths);
+
+  // 6. The deferred rests against the model of all views so far.
+  if (!s.deferred.empty()) {
+    CellMap cells;
+    for (const auto& v : vs) add_to_cells(cells, *v.points, v.T, v.frame, s.cfg.voxel);
+    Indexed m;
+    cells_to_model(cells, m);
+    for (size_t k = 0; k < s.deferred.size();) {
+      size_t e = k;
+      while (e < s.deferred.size() && s.deferred[e].rest == s.deferred[k].rest) ++e;
+      const auto& d = s.deferred[k];
+      const std::vector<Eigen::Vector3f> model_sub = strided(m.points, 3000);
+      const Search r = s.search(d.points, strided(d.points.points, s.cfg.max_icp_points), d.depth, m, model_sub, vs.back().T, s.cfg.retry_min_overlap);
+      if (!r.ok) {
+        out.deferred_reason += (out.deferred_reason.empty() ? "" : "; ") + std::string("frame ") + std::to_string(d.frame) + " (and " +
+                               std::to_string(e - k - 1) + " like it): " + s.search_failure(r, s.cfg.retry_min_overlap);
+        k = e;
+        continue;
+      }
+      const int rest = static_cast<int>(rest_depths.size());
+      rest_depths.push_back(&d.depth);
+      ++out.relocations;
+      for (size_t i = k; i < e; ++i) {
+        Pose T = r.T;
+        const std::vector<Eigen::Vector3f> pts = strided(s.deferred[i].points.points, s.cfg.max_icp_points);
+        if (i > k) {
+          icp(pts, m, T, s.cfg.track_cutoffs, s.cfg.track_iterations);
+          if (overlap(pts, m, T, s.cfg.inlier_distance).first < s.cfg.retry_min_overlap) continue;
+        }
+        vs.push_back({&s.deferred[i].points, T, T, s.deferred[i].frame, rest, true});
+        add_to_cells(cells, s.deferred[i].points, T, s.deferred[i].frame, s.cfg.voxel);
+        ++out.deferred_fused;
+      }
+      cells_to_model(cells, m);
+      k = e;
+    }
+    if (out.deferred_fused) out.global_corrections += s.global_pass(vs, rest_depths);
+  }
+  out.views = static_cast<int>(vs.size());
+  out.rests = static_cast<int>(rest_depths.size());
+  std::sort(vs.begin(), vs.end(), [](const PlacedView& a, const PlacedView& b) { return a.frame < b.frame; });
+  for (const auto& v : vs) out.view_poses.push_back({v.frame, v.rest, v.deferred, v.T_sequential, v.T});
+
+  // 7. The final fusion at the re-aligned poses.
+  CellMap all;
+  for (const auto& v : vs) add_to_cells(all, *v.points, v.T, v.frame, s.cfg.voxel);
+  out.cells = static_cast<int>(all.size());
   // Outliers: cells seen in too few frames, then cells with too few occupied neighbours.
   std::unordered_map<std::int64_t, const Cell*> kept;
-  for (const auto& [k, c] : s.cells)
+  for (const auto& [k, c] : all)
     if (c.frames >= s.cfg.min_voxel_frames) kept.emplace(k, &c);
   std::vector<const Cell*> cells;
   for (const auto& [k, c] : kept) {

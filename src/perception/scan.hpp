@@ -3,7 +3,7 @@
 // scanned ad hoc"): depth frames of one unknown object on the table, which the user turns and
 // lays down on other sides, fused into one point-cloud model with normals.
 //
-// Per frame:
+// Per frame (add_frame):
 //   1. preprocess (§4.1.2–4.1.3) against the table plane; the object is the one cluster off the
 //      image border (clusters reaching the border are bodies: the user's arm). None, several, or
 //      only a border cluster: the frame is skipped with a status saying which;
@@ -19,12 +19,23 @@
 //      free-space test (model points the camera should have seen in front of what it saw
 //      disprove a pose, so a side is not laid onto the top);
 //   4. fusion: every view point goes into a voxel cell of the model frame (mean position,
-//      summed normals, frames that saw it).
-// finish(): cells seen in fewer than min_voxel_frames frames or with fewer than
-// min_voxel_neighbours occupied neighbours are outliers and go; the rest is one point per cell
-// with a normal re-estimated over its neighbours and oriented as the views saw it. Nothing is
-// filled in: where no view saw the object (the underside, unless it was laid on another side),
-// the cloud is open.
+//      summed normals, frames that saw it). Consecutive frames in which the object did not move
+//      (their views coincide in the table frame) form one *rest*.
+//   A view that no hypothesis explains (the object laid on its roof: its underside shares little
+//   with the model so far) is *deferred*: kept with its depth image for finish().
+// finish() (const: it works on copies, the Scanner can go on):
+//   5. global re-alignment: a few rounds in which each rest's frames, together, are aligned by ICP
+//      to the model fused from all *other* rests (the first rest fixed: it defines the frame);
+//      a correction is kept when it passes the free-space test against the rest's own depth image
+//      and stays a refinement (global_max_rotation_deg, global_max_shift);
+//   6. the deferred rests, in order, searched again against the whole model (now with every other
+//      view) and fused when a pose explains at least retry_min_overlap of the view and passes the
+//      free-space test; then the global rounds again, with them;
+//   7. the final fusion at the re-aligned poses: cells seen in fewer than min_voxel_frames frames
+//      or with fewer than min_voxel_neighbours occupied neighbours are outliers and go; the rest
+//      is one point per cell with a normal re-estimated over its neighbours and oriented as the
+//      views saw it. Nothing is filled in: where no view saw the object (the underside, unless it
+//      was laid on its roof or sides), the cloud is open.
 //
 // Frames: the model frame is the first fused view's table frame (z up, z = 0 the table); the
 // result is in its resting frame: that, shifted so that the cloud's top-view centroid is at
@@ -75,6 +86,23 @@ struct ScanConfig {
   int min_voxel_frames = 2;                // frames that must have seen a cell (flying pixels, one-off noise)
   int min_voxel_neighbours = 3;            // of a cell's 26 neighbours occupied, else isolated
   int final_neighbours = 16;               // k nearest cells of the output normals
+  // Rests: a frame whose view lies within inlier_distance of the previous view (both in the table
+  // frame) for at least this share shows the object where it was (same rest).
+  float still_share = 0.8f;                // 0..1 (measured: 0.90–0.99 for two frames of one rest, ≤ 0.6 after a 45° turn)
+  // Global re-alignment in finish(). Off by default: on scan_toy_car it moved the views *away*
+  // from the ground truth (median 0.50 → 0.68°, the view laid on its +y side 5.4 → 6.6°; Chamfer
+  // 1.02 → 1.05 mm): ICP started at that view's true pose runs to 3.7–4.9° off itself, so the
+  // fault is in the shared data (sides seen only at ≥ 71° incidence), which re-aligning cannot mend.
+  int global_rounds = 0;                   // passes over all rests (3 is plenty; 0: off)
+  std::vector<float> global_cutoffs = {0.01f, 0.005f, 0.003f};  // metres, ICP stages of a rest against the others
+  int global_iterations = 12;              // per stage
+  float global_max_rotation_deg = 10;      // degrees: a larger correction is not a refinement (kept as it was)
+  float global_max_shift = 0.01f;          // metres, the same for the shift of the rest's centroid
+  // Deferred views: kept when no pose explains them yet, retried in finish() against the model of
+  // all other views.
+  bool defer = true;
+  int max_deferred_frames = 30;            // frames kept (each keeps its depth image: ≈ 0.9 MB at 512 x 424)
+  float retry_min_overlap = 0.3f;          // 0..1: least overlap to fuse a deferred view
 };
 
 enum class ScanFrameStatus {
@@ -85,6 +113,7 @@ enum class ScanFrameStatus {
   on_border,        // skipped: the only clusters reach the image border (an arm, or the object is cut off)
   several_objects,  // skipped: more than one cluster off the border
   not_aligned,      // skipped: no pose explains the view well enough
+  deferred,         // not aligned yet: kept and retried by finish() against the model of all other views
 };
 const char* to_string(ScanFrameStatus s);
 
@@ -101,11 +130,26 @@ struct ScanFrameResult {
   double time_ms = 0;
 };
 
+// A fused frame as finish() placed it.
+struct ScanView {
+  int frame = 0;                           // index among the frames given to add_frame (from 0)
+  int rest = 0;                            // its rest (frames in which the object did not move), from 0 in order of fusion
+  bool deferred = false;                   // deferred by add_frame, fused by finish()'s retry
+  Pose T_model_table_sequential = Pose::Identity();  // as first aligned (add_frame, or the retry)
+  Pose T_model_table = Pose::Identity();   // after the global re-alignment: the pose it was fused at
+};
+
 struct ScanResult {
   PointSet cloud;                          // resting frame, normals outwards
   Pose T_rest_model = Pose::Identity();    // model frame (first view's table frame) → resting frame
-  int views = 0;                           // frames fused
+  int views = 0;                           // frames fused (deferred ones included)
   int relocations = 0;                     // of them, aligned after a search
+  int rests = 0;                           // groups of fused frames in which the object did not move
+  int deferred = 0;                        // frames deferred by add_frame
+  int deferred_fused = 0;                  // of them, fused by finish()
+  std::string deferred_reason;             // why the others were not (empty when all were or none was deferred)
+  int global_corrections = 0;              // rest alignments changed by the global re-alignment (all rounds)
+  std::vector<ScanView> view_poses;        // every fused frame, in frame order
   int frames = 0;                          // frames given
   int cells = 0;                           // occupied cells before outlier removal
   int removed_outliers = 0;                // cells removed as outliers
@@ -124,8 +168,13 @@ class Scanner {
   ScanFrameResult add_frame(const DepthImage& depth);
   int views() const;
   int frames() const;
-  // The fused model. Throws InputError when fewer than min_views frames were fused (saying how
-  // many and why the others were skipped).
+  // Diagnostic: how well a pose (this frame's table frame → model frame, e.g. from a simulator's
+  // ground truth) explains the frame against the model so far — overlap, free space, rms — and,
+  // with `refine`, where ICP (track_cutoffs) takes it from there (T_model_table). Fuses nothing.
+  ScanFrameResult evaluate(const DepthImage& depth, const Pose& T_model_table, bool refine = false) const;
+  // The fused model, globally re-aligned, deferred views retried (see above; a few seconds for a
+  // few dozen views). Throws InputError when fewer than min_views frames were fused by add_frame
+  // (saying how many and why the others were skipped).
   ScanResult finish() const;
 
  private:
