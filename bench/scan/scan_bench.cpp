@@ -59,7 +59,8 @@ struct Run {
   // vertices), before (as first aligned) and after the global re-alignment.
   std::vector<float> rot_before, rot_after, disp_before, disp_after;
   std::vector<int> view_frames;
-  float true_overlap = -1, true_refined_deg = -1, true_refined_fs = -1;  // the last deferred frame at its true pose
+  // The deferred frames at their true pose: overlap (min, max), and where ICP from there takes them (max rotation off, max free space).
+  float true_overlap_min = 1, true_overlap_max = 0, true_refined_deg = 0, true_refined_fs = 0;
 };
 
 std::pair<float, float> median_max(std::vector<float> v) {
@@ -84,8 +85,11 @@ Run run(const sim::Simulator& sim, const perception::ScanConfig& cfg, bool verbo
     perception::ScanFrameResult at, from;
     if (!first) at = scanner.evaluate(f.depth, T_gt), from = scanner.evaluate(f.depth, T_gt, true);
     const perception::ScanFrameResult r = scanner.add_frame(f.depth);
-    if (r.status == perception::ScanFrameStatus::deferred)
-      out.true_overlap = at.overlap, out.true_refined_deg = rotation_distance(from.T_model_table, T_gt) * 57.2958f, out.true_refined_fs = from.free_space;
+    if (r.status == perception::ScanFrameStatus::deferred) {
+      out.true_overlap_min = std::min(out.true_overlap_min, at.overlap), out.true_overlap_max = std::max(out.true_overlap_max, at.overlap);
+      out.true_refined_deg = std::max(out.true_refined_deg, rotation_distance(from.T_model_table, T_gt) * 57.2958f);
+      out.true_refined_fs = std::max(out.true_refined_fs, from.free_space);
+    }
     out.frames.push_back(r);
     ms.push_back(r.time_ms);
     if (first && r.fused()) T_first = T_table_object.back(), first = false;
@@ -206,8 +210,9 @@ int main(int argc, char** argv) {
                 "(`--verbose`): what it shares with the other views (the sides and ends, seen only at ≥ 71° incidence) leans, and "
                 "re-aligning to it cannot mend that.\n\n"
                 "**The underside** (`scan_toy_car_underside`: the same, then on its roof): the %d roof frames are deferred, retried "
-                "after all other views and left out (%d fused): at its true pose only %.0f %% of the roof view lies within 3 mm of the "
-                "model (the laid views: 90–94 %%), and ICP started there runs %.1f° off with %.0f %% of the model in seen free space. "
+                "after all other views and left out (%d fused): at their true pose only %.0f–%.0f %% of a roof view lies within 3 mm of "
+                "the model (the laid views: 90–94 %%; the retry needs 30 %%), and ICP started there runs up to %.1f° off with up to "
+                "%.0f %% of the model in seen free space. "
                 "The best-overlap pose (73 %%) is the car upright, 180° off, which the free-space test refuses. Chamfer %.2f mm, "
                 "mesh within 3 mm %.1f %% (%.1f %% with the underside).\n\n",
                 c.chamfer * 1e3, c.chamfer <= 0.002f ? "yes" : "no", c.accuracy * 1e3, c.accuracy_p95 * 1e3, c.completeness * 1e3, c.coverage * 100,
@@ -215,7 +220,7 @@ int main(int argc, char** argv) {
                 max_in(base, base.rot_before, 33, 37), max_in(base, base.rot_before, 37, 40), res.cloud.size(), res.removed_outliers, base.median_ms,
                 base.max_ms, base.finish_s, base.total_s, grb, gra, grbm, gram, gdb, gda, gdbm, gdam, max_in(global, global.rot_before, 37, 40),
                 max_in(global, global.rot_after, 37, 40), global.c.chamfer * 1e3, global.finish_s, roof_deferred, roof.res.deferred_fused,
-                roof.true_overlap * 100, roof.true_refined_deg, roof.true_refined_fs * 100, roof.c.chamfer * 1e3, roof.c.coverage * 100,
+                roof.true_overlap_min * 100, roof.true_overlap_max * 100, roof.true_refined_deg, roof.true_refined_fs * 100, roof.c.chamfer * 1e3, roof.c.coverage * 100,
                 roof.all.coverage * 100);
   md << buf;
   std::fputs(buf, stdout);

@@ -133,8 +133,10 @@ int run_scan(const std::vector<std::string>& args) {
     progress.update(i + 1 - first);
   }
   for (const auto& [status, n] : skipped)
-    std::fprintf(stderr, "scan: %d frame%s skipped as %s (%s)\n", n, n == 1 ? "" : "s", status.c_str(), example[status].c_str());
-  if (skipped.count("deferred") || cfg.global_rounds > 0) std::fprintf(stderr, "scan: retrying deferred views, re-aligning ...\n");
+    std::fprintf(stderr, "scan: %d frame%s %s%s (%s)\n", n, n == 1 ? "" : "s", status == "deferred" ? "" : "skipped as ", status.c_str(),
+                 example[status].c_str());
+  if (skipped.count("deferred") || cfg.global_rounds > 0)
+    std::fprintf(stderr, "scan: %s ...\n", cfg.global_rounds > 0 ? "re-aligning the rests, retrying deferred views" : "retrying deferred views");
   const perception::ScanResult result = scanner.finish();  // InputError: too few views
   if (result.deferred > 0)
     std::fprintf(stderr, "scan: %d of %d deferred frames fused after all other views%s%s\n", result.deferred_fused, result.deferred,

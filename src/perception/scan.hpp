@@ -90,7 +90,7 @@ struct ScanConfig {
   // frame) for at least this share shows the object where it was (same rest).
   float still_share = 0.8f;                // 0..1 (measured: 0.90–0.99 for two frames of one rest, ≤ 0.6 after a 45° turn)
   // Global re-alignment in finish(). Off by default: on scan_toy_car it moved the views *away*
-  // from the ground truth (median 0.50 → 0.68°, the view laid on its +y side 5.4 → 6.6°; Chamfer
+  // from the ground truth (median 0.50 → 0.76°, the view laid on its +y side 5.4 → 6.5°; Chamfer
   // 1.02 → 1.05 mm): ICP started at that view's true pose runs to 3.7–4.9° off itself, so the
   // fault is in the shared data (sides seen only at ≥ 71° incidence), which re-aligning cannot mend.
   int global_rounds = 0;                   // passes over all rests (3 is plenty; 0: off)
