@@ -10,6 +10,10 @@
 //     received. A
 //     simulated hand touches the table beside the car's loop six times meanwhile: the same for
 //     its touch events (the pipeline then is perception + touch detection).
+//     Delivery (grpc_server.cpp): the publishing thread starts each idle stream's write, each
+//     stream's OnWriteDone its next; the clients are 20 threads of this process, each with its
+//     own Client and a blocking EventStream::next() (as 20 separate applications would read),
+//     their channels sharing one loopback TCP connection (gRPC's subchannel pool).
 //  2. Throughput: events published straight onto the bus as fast as twenty clients take them
 //     without any being dropped (queues large enough); events/s to each client.
 // Prints a Markdown section on stdout (scripts/bench.d/90-server.sh).
@@ -182,12 +186,15 @@ int main() {
               touch_frames_ms.size(), touch_ms, touch_ms <= 0.3 ? "yes" : "no");
   std::printf("| touch events above the pipeline: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
               median(all_touch_step), median(all_touch_delivery), touch_above_ms, touch_above_ms <= 1.0 ? "yes" : "no");
+  std::printf("| the frame thread's events step, starting every idle client's write included (`events_ms`, median of the last 100 frames) | — | %.3f ms | — | — |\n",
+              st.median.events_ms);
   std::printf("| events/s sustained to each of %d clients, none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
               static_cast<unsigned long long>(dropped));
   std::printf("Above the pipeline is measured per event received: the client's receive time minus `ready_unix_ns`, when the "
               "frame thread was done with perception and touch detection for that frame (both system clock, one machine); the "
-              "median over every event at every client. The events step (ready → published) and publish → client are the medians "
-              "of the two parts on their own (they need not add up to the median of the whole).\n\n");
+              "median over every event at every client; the clients are %d threads of the bench's process, each with its own `Client` reading with a "
+              "blocking `EventStream::next()`, their channels on one loopback TCP connection. The events step (ready → published) and publish → client are the medians "
+              "of the two parts on their own (they need not add up to the median of the whole).\n\n", kClients);
   std::printf("Frame arrival → event includes waiting for the frame thread when it is still busy with the previous frame (frames "
               "are never queued: the newest replaces a waiting one, %lld skipped of %lld).\n",
               static_cast<long long>(st.frames_skipped), static_cast<long long>(st.frames_processed + st.frames_skipped));

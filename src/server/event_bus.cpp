@@ -43,6 +43,29 @@ Subscription::State Subscription::wait(std::vector<EventPtr>& out, std::chrono::
   return state_;
 }
 
+Subscription::State Subscription::take(std::vector<EventPtr>& out) {
+  std::lock_guard lock(mutex_);
+  if (state_ == State::dropped) return state_;  // as in wait(): nothing after a gap
+  out.insert(out.end(), std::make_move_iterator(queue_.begin()), std::make_move_iterator(queue_.end()));
+  queue_.clear();
+  return state_;
+}
+
+void Subscription::set_listener(std::function<void()> listener) {
+  std::lock_guard lock(mutex_);
+  listener_ = listener ? std::make_shared<const std::function<void()>>(std::move(listener)) : nullptr;
+}
+
+void Subscription::notify() {
+  std::shared_ptr<const std::function<void()>> l;
+  {
+    std::lock_guard lock(mutex_);
+    l = listener_;
+  }
+  cv_.notify_all();
+  if (l) (*l)();
+}
+
 Subscription::State Subscription::wait(std::vector<Event>& out, std::chrono::milliseconds timeout) {
   std::vector<EventPtr> got;
   const State st = wait(got, timeout);
@@ -79,11 +102,13 @@ bool Subscription::push(const std::vector<EventPtr>& events) {
 }
 
 void Subscription::end(State s, std::string reason) {
-  std::lock_guard lock(mutex_);
-  if (state_ != State::open) return;
-  state_ = s;
-  reason_ = std::move(reason);
-  cv_.notify_all();
+  {
+    std::lock_guard lock(mutex_);
+    if (state_ != State::open) return;
+    state_ = s;
+    reason_ = std::move(reason);
+  }
+  notify();
 }
 
 std::shared_ptr<Subscription> EventBus::subscribe(const std::vector<Event>& initial) {
@@ -133,9 +158,12 @@ void EventBus::publish(std::vector<Event> events) {
 }
 
 void EventBus::close_all(const std::string& reason) {
-  std::lock_guard lock(mutex_);
-  for (auto& s : subs_) s->end(Subscription::State::closed, reason);
-  subs_.clear();
+  std::vector<std::shared_ptr<Subscription>> subs;
+  {
+    std::lock_guard lock(mutex_);
+    subs.swap(subs_);
+  }
+  for (auto& s : subs) s->end(Subscription::State::closed, reason);  // their listeners run outside the bus' lock
 }
 
 size_t EventBus::subscribers() const {

@@ -52,6 +52,14 @@ class Subscription {
   // the state: events already queued are delivered before dropped/closed is returned.
   State wait(std::vector<EventPtr>& out, std::chrono::milliseconds timeout);
   State wait(std::vector<Event>& out, std::chrono::milliseconds timeout);  // copies of the events
+  // wait() without waiting: moves the events queued now (none once dropped) and returns the state.
+  State take(std::vector<EventPtr>& out);
+  // Called, outside every lock, each time events are queued here and when the subscription ends
+  // (dropped or closed), on the thread that published or ended it: a consumer that does not wait
+  // in wait() (grpc_server.cpp's stream reactors) hears of new events this way. It must be quick
+  // and must not block (it runs on the publisher's thread: the frame thread). Set it once, before
+  // the first take(); an empty function removes it.
+  void set_listener(std::function<void()> listener);
   State state() const;
   std::string reason() const;  // why dropped or closed
   size_t queued() const;
@@ -62,7 +70,7 @@ class Subscription {
   // Queues the events (no wake-up: the bus notifies after queueing for every subscriber); false:
   // the queue was full, now dropped.
   bool push(const std::vector<EventPtr>& events);
-  void notify() { cv_.notify_all(); }
+  void notify();
   void end(State s, std::string reason);
 
   const size_t max_queue_;
@@ -71,6 +79,7 @@ class Subscription {
   std::deque<EventPtr> queue_;
   State state_ = State::open;
   std::string reason_;
+  std::shared_ptr<const std::function<void()>> listener_;  // under mutex_; called outside it
 };
 
 class EventBus {

@@ -8,8 +8,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <deque>
 #include <functional>
-#include <list>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
 #include <set>
 
 #include "core/error.hpp"
@@ -66,7 +71,7 @@ Status to_status(const RequestError& e) {
 
 // Runs a handler body: the token check first, RequestError → its status, anything else INTERNAL.
 template <typename F>
-Status guarded(const std::string& token, ServerContext* ctx, F&& body) {
+Status guarded(const std::string& token, grpc::ServerContextBase* ctx, F&& body) {
   if (!token.empty()) {
     const auto& md = ctx->client_metadata();
     const auto it = md.find("authorization");
@@ -121,83 +126,219 @@ class ModelsService final : public v1::Models::Service {
   std::string token_;
 };
 
-// Streams still blocked in a write after their subscriber was dropped get cancelled (a client
-// that stopped reading altogether would otherwise hold its handler thread forever).
-struct StreamWatch {
-  std::mutex mutex;
-  struct Entry {
-    ServerContext* ctx;
-    std::shared_ptr<Subscription> sub;
-    std::optional<std::chrono::steady_clock::time_point> dropped_at;
-  };
-  std::list<Entry> entries;
-};
-
-// Events.Subscribe, registered by hand with grpc::ByteBuffer as its response type (the handler
-// the generated Events::Service registers, with the raw type, as generated raw methods do): each
+// Events/Subscribe with gRPC's callback API: no thread waits per client. Each stream is a
+// SubscribeStream (a ServerWriteReactor) with at most one write in flight. The publishing thread
+// starts the write of every idle stream itself (its subscription's listener, after every queue
+// has the events: StartWrite queues the message in gRPC and returns, it never waits for a
+// client), and each stream's OnWriteDone (on a gRPC thread) starts its next write. No thread is
+// woken to deliver an event: on a loaded 2-core machine every wake-up waits for a core. Registered
+// by hand with grpc::ByteBuffer as the response type (as a generated raw method would): each
 // event is serialised to protobuf once (PublishedEvent::wire, by the first stream that sends it)
-// and the same bytes are written to every subscriber. The wire format is flowput.v1.Event's.
-class EventsService final : public grpc::Service {
+// into one ByteBuffer whose slices every stream's write refers to (no copy per client). The wire
+// format is flowput.v1.Event's.
+class SubscribeStream;
+
+// The streams, and one thread that cancels a dropped client's stream still stuck in a write after
+// `cancel_after` (a client that stopped reading altogether would hold its call forever).
+class Delivery {
  public:
-  EventsService(Runtime& rt, std::string token, StreamWatch& watch) : rt_(rt), token_(std::move(token)), watch_(watch) {
-    AddMethod(new grpc::internal::RpcServiceMethod(
-        "/flowput.v1.Events/Subscribe", grpc::internal::RpcMethod::SERVER_STREAMING,
-        new grpc::internal::ServerStreamingHandler<EventsService, v1::SubscribeRequest, grpc::ByteBuffer>(
-            [](EventsService* s, ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<grpc::ByteBuffer>* w) {
-              return s->Subscribe(ctx, req, w);
-            },
-            this)));
+  explicit Delivery(double cancel_after_s)
+      : cancel_after_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(cancel_after_s))) {
+    thread_ = std::thread([this] { run(); });
   }
-  Status Subscribe(ServerContext* ctx, const v1::SubscribeRequest* req, grpc::ServerWriter<grpc::ByteBuffer>* writer) {
-    return guarded(token_, ctx, [&]() -> Status {
-      if (!req->objects() && !req->touches() && !req->layout())
-        return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches, layout or several");
-      const auto sub = rt_.subscribe(req->initial_state());
-      std::list<StreamWatch::Entry>::iterator entry;
-      {
-        std::lock_guard lock(watch_.mutex);
-        entry = watch_.entries.insert(watch_.entries.end(), {ctx, sub, std::nullopt});
-      }
-      const Status st = stream(ctx, *sub, writer, *req);
-      rt_.unsubscribe(sub);
-      std::lock_guard lock(watch_.mutex);
-      watch_.entries.erase(entry);
-      return st;
-    });
+  ~Delivery() { stop(); }
+  void add(std::shared_ptr<SubscribeStream> s) {
+    std::lock_guard lock(mutex_);
+    streams_.push_back(std::move(s));
+  }
+  void remove(const SubscribeStream* s) {
+    std::lock_guard lock(mutex_);
+    std::erase_if(streams_, [&](const std::shared_ptr<SubscribeStream>& p) { return p.get() == s; });
+    if (streams_.empty()) cv_.notify_all();
+  }
+  // Waits until every stream is done (OnDone), at most `timeout`; false if some are left.
+  bool wait_empty(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(mutex_);
+    return cv_.wait_for(lock, timeout, [&] { return streams_.empty(); });
+  }
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
   }
 
  private:
-  static std::shared_ptr<const std::string> serialise(const Event& e) {
+  void run();
+  const std::chrono::steady_clock::duration cancel_after_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+  std::vector<std::shared_ptr<SubscribeStream>> streams_;
+  std::thread thread_;
+};
+
+class SubscribeStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
+ public:
+  SubscribeStream(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest& req, Runtime& rt, Delivery& delivery)
+      : ctx_(ctx), objects_(req.objects()), touches_(req.touches()), layout_(req.layout()), rt_(rt), delivery_(delivery) {}
+
+  // Subscribes and starts streaming; `self` is this stream, kept alive until OnDone.
+  void start(const std::shared_ptr<SubscribeStream>& self, bool initial_state) {
+    self_ = self;
+    sub_ = rt_.subscribe(initial_state);
+    delivery_.add(self);
+    sub_->set_listener([w = std::weak_ptr<SubscribeStream>(self)] {
+      if (const auto s = w.lock()) s->pump();
+    });
+    pump();  // the initial state and whatever came before the listener
+  }
+
+  // Starts the next write if none is in flight, or finishes the stream when it has ended. Any thread.
+  void pump() {
+    const grpc::ByteBuffer* next = nullptr;
+    std::optional<Status> end;
+    {
+      std::lock_guard lock(mutex_);
+      if (writing_ || finished_) return;
+      if (pending_.empty() && !cancelled_) {
+        std::vector<EventPtr> got;
+        state_ = sub_->take(got);
+        for (EventPtr& p : got)
+          if (wanted(p->event.kind)) pending_.push_back(std::move(p));
+      }
+      if (cancelled_) {
+        end = Status(StatusCode::CANCELLED, "the client went away");
+      } else if (!pending_.empty()) {
+        current_ = std::move(pending_.front());
+        pending_.pop_front();
+        next = current_->wire<grpc::ByteBuffer>(serialise).get();
+        writing_ = true;
+      } else if (state_ == Subscription::State::dropped) {
+        end = Status(StatusCode::RESOURCE_EXHAUSTED, sub_->reason());
+      } else if (state_ == Subscription::State::closed) {
+        end = Status(StatusCode::UNAVAILABLE, sub_->reason());
+      }
+      if (end) finished_ = true;
+    }
+    // Outside the lock: the reactions these lead to may run on other threads at once.
+    if (next) StartWrite(next);
+    else if (end) Finish(*end);
+  }
+
+  // A dropped subscriber whose write has not completed for `after`: its client stopped reading.
+  void cancel_if_stuck(std::chrono::steady_clock::time_point now, std::chrono::steady_clock::duration after) {
+    std::lock_guard lock(mutex_);
+    if (finished_ || !writing_ || sub_->state() != Subscription::State::dropped) return;
+    if (!dropped_seen_) dropped_seen_ = now;
+    else if (now - *dropped_seen_ > after) ctx_->TryCancel();  // not finished: the call and its context are alive
+  }
+
+  void OnWriteDone(bool ok) override {
+    {
+      std::lock_guard lock(mutex_);
+      writing_ = false;
+      current_.reset();
+      if (!ok) cancelled_ = true;
+    }
+    pump();
+  }
+  void OnCancel() override {
+    {
+      std::lock_guard lock(mutex_);
+      cancelled_ = true;
+    }
+    pump();  // finishes now, or when the write in flight fails
+  }
+  void OnDone() override {
+    if (sub_) {
+      sub_->set_listener({});
+      rt_.unsubscribe(sub_);
+    }
+    delivery_.remove(this);
+    const std::shared_ptr<SubscribeStream> last = std::move(self_);  // may be the last owner: nothing after this
+  }
+
+ private:
+  bool wanted(EventKind k) const { return is_touch(k) ? touches_ : is_layout(k) ? layout_ : objects_; }
+  static std::shared_ptr<const grpc::ByteBuffer> serialise(const Event& e) {
     v1::Event msg;
     to_proto(e, msg);
-    auto bytes = std::make_shared<std::string>();
-    msg.SerializeToString(bytes.get());
-    return bytes;
+    std::string bytes;
+    msg.SerializeToString(&bytes);
+    grpc::Slice slice(bytes);
+    return std::make_shared<const grpc::ByteBuffer>(&slice, 1);
   }
-  // The events of the kinds asked for (the bus carries all; a subscriber's queue holds them all).
-  Status stream(ServerContext* ctx, Subscription& sub, grpc::ServerWriter<grpc::ByteBuffer>* writer, const v1::SubscribeRequest& req) {
-    std::vector<EventPtr> batch;
-    while (true) {
-      if (ctx->IsCancelled()) return Status(StatusCode::CANCELLED, "the client went away");
-      batch.clear();
-      const Subscription::State st = sub.wait(batch, std::chrono::milliseconds(100));
-      for (const EventPtr& p : batch) {
-        const EventKind k = p->event.kind;
-        if (!(is_touch(k) ? req.touches() : is_layout(k) ? req.layout() : req.objects())) continue;
-        const auto bytes = p->wire<std::string>(serialise);
-        grpc::Slice slice(*bytes);
-        const grpc::ByteBuffer buffer(&slice, 1);
-        // (WriteOptions::set_buffer_hint for all but the last of a batch left the batch unsent
-        // in gRPC 1.51 here; one Write per event it is.)
-        if (!writer->Write(buffer)) return Status(StatusCode::CANCELLED, "the client went away");
-      }
-      if (st == Subscription::State::dropped) return Status(StatusCode::RESOURCE_EXHAUSTED, sub.reason());
-      if (st == Subscription::State::closed) return Status(StatusCode::UNAVAILABLE, sub.reason());
-    }
+
+  grpc::CallbackServerContext* const ctx_;
+  const bool objects_, touches_, layout_;
+  Runtime& rt_;
+  Delivery& delivery_;
+  std::shared_ptr<SubscribeStream> self_;
+  std::shared_ptr<Subscription> sub_;
+  std::mutex mutex_;
+  std::deque<EventPtr> pending_;  // taken from the subscription, of the kinds asked for, not yet written
+  EventPtr current_;              // the event being written (it holds the ByteBuffer the write uses)
+  Subscription::State state_ = Subscription::State::open;
+  bool writing_ = false, finished_ = false, cancelled_ = false;
+  std::optional<std::chrono::steady_clock::time_point> dropped_seen_;
+};
+
+void Delivery::run() {
+  std::vector<std::shared_ptr<SubscribeStream>> streams;
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    cv_.wait_for(lock, std::chrono::milliseconds(250), [&] { return stopping_; });
+    if (stopping_) break;
+    streams = streams_;
+    lock.unlock();
+    const auto now = std::chrono::steady_clock::now();
+    for (const auto& s : streams) s->cancel_if_stuck(now, cancel_after_);
+    streams.clear();  // outside every lock: a stream done meanwhile is freed here
+    lock.lock();
+  }
+}
+
+// A stream refused before it starts (the token, an empty subscription).
+class RefusedStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
+ public:
+  explicit RefusedStream(const Status& s) { Finish(s); }
+  void OnDone() override { delete this; }
+};
+
+class EventsService final : public grpc::Service {
+ public:
+  EventsService(Runtime& rt, std::string token, double cancel_dropped_after_s)
+      : rt_(rt), token_(std::move(token)), delivery_(cancel_dropped_after_s) {
+    AddMethod(new grpc::internal::RpcServiceMethod("/flowput.v1.Events/Subscribe", grpc::internal::RpcMethod::SERVER_STREAMING, nullptr));
+    MarkMethodCallback(0, new grpc::internal::CallbackServerStreamingHandler<v1::SubscribeRequest, grpc::ByteBuffer>(
+                              [this](grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) { return subscribe(ctx, req); }));
+  }
+  // Waits for every stream to be done (after the server's Shutdown cancelled them), then ends the thread.
+  void stop() {
+    if (!delivery_.wait_empty(std::chrono::seconds(5))) std::fprintf(stderr, "flowput serve: event streams still open at shutdown\n");
+    delivery_.stop();
+  }
+
+ private:
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* subscribe(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) {
+    SubscribeStream* made = nullptr;
+    const Status st = guarded(token_, ctx, [&]() -> Status {
+      if (!req->objects() && !req->touches() && !req->layout())
+        return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches, layout or several");
+      auto s = std::make_shared<SubscribeStream>(ctx, *req, rt_, delivery_);
+      s->start(s, req->initial_state());
+      made = s.get();
+      return Status::OK;
+    });
+    if (made) return made;
+    return new RefusedStream(st);
   }
   Runtime& rt_;
   std::string token_;
-  StreamWatch& watch_;
+  Delivery delivery_;
 };
 
 class StatusService final : public v1::Status::Service {
@@ -520,7 +661,6 @@ class SurfaceService final : public v1::Surface::Service {
 struct GrpcServer::Impl {
   Runtime& rt;
   GrpcServerConfig cfg;
-  StreamWatch watch;
   ModelsService models;
   EventsService events;
   StatusService status;
@@ -531,34 +671,18 @@ struct GrpcServer::Impl {
   std::unique_ptr<grpc::Server> server;
   int port = 0;
   std::mutex mutex;
-  std::condition_variable cv;
   bool stopping = false;
-  std::thread watchdog;
 
   Impl(Runtime& r, GrpcServerConfig c)
       : rt(r),
         cfg(std::move(c)),
         models(r, cfg.token),
-        events(r, cfg.token, watch),
+        events(r, cfg.token, cfg.cancel_dropped_after_s),
         status(r, cfg.token),
         simulation(r, cfg.token),
         elements(r, cfg.token),
         content(r, cfg.token),
         surface(r, cfg.token) {}
-
-  void watch_streams() {
-    std::unique_lock lock(mutex);
-    while (!stopping) {
-      cv.wait_for(lock, std::chrono::milliseconds(250));
-      const auto now = std::chrono::steady_clock::now();
-      std::lock_guard wl(watch.mutex);
-      for (auto& e : watch.entries) {
-        if (e.sub->state() != Subscription::State::dropped) continue;
-        if (!e.dropped_at) e.dropped_at = now;
-        else if (now - *e.dropped_at > std::chrono::duration<double>(cfg.cancel_dropped_after_s)) e.ctx->TryCancel();
-      }
-    }
-  }
 };
 
 GrpcServer::GrpcServer(Runtime& runtime, GrpcServerConfig cfg) {
@@ -578,7 +702,6 @@ GrpcServer::GrpcServer(Runtime& runtime, GrpcServerConfig cfg) {
   impl_->server = b.BuildAndStart();
   if (!impl_->server || impl_->port == 0)
     throw InputError("--listen " + impl_->cfg.listen, "cannot listen there (address in use, or not an address of this machine)");
-  impl_->watchdog = std::thread([this] { impl_->watch_streams(); });
 }
 
 GrpcServer::~GrpcServer() { shutdown(); }
@@ -597,11 +720,10 @@ void GrpcServer::shutdown() {
     if (impl_->stopping) return;
     impl_->stopping = true;
   }
-  impl_->cv.notify_all();
-  impl_->watchdog.join();
   // Streams end when their subscription closes; calls still running after the deadline are cancelled.
   impl_->rt.bus().close_all("the server is shutting down");
   impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+  impl_->events.stop();
 }
 
 void GrpcServer::wait() {

@@ -81,3 +81,42 @@ TEST(EventBus, EventsAreSharedAndTheirWireFormMadeOnce) {
   EXPECT_EQ(wa.get(), wb.get());
   EXPECT_EQ(*wa, "seq 1");
 }
+
+// The listener (how grpc_server.cpp's stream reactors hear of events without a thread waiting
+// per subscriber): called once per publish after the events are queued, and when the
+// subscription is dropped or closed; take() hands over what is queued without waiting.
+TEST(EventBus, ListenerHearsEachPublishAndTheEnd) {
+  EventBus bus({.max_queue = 4});
+  auto a = bus.subscribe(), b = bus.subscribe();
+  int heard_a = 0, heard_b = 0;
+  size_t queued_when_heard = 0;
+  a->set_listener([&] {
+    ++heard_a;
+    queued_when_heard = a->queued();
+  });
+  b->set_listener([&] { ++heard_b; });
+  bus.publish(events(2));
+  EXPECT_EQ(heard_a, 1);
+  EXPECT_EQ(queued_when_heard, 2u) << "the listener ran before its events were queued";
+  std::vector<EventPtr> got;
+  EXPECT_EQ(a->take(got), Subscription::State::open);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0]->event.sequence, 1u);
+  EXPECT_EQ(got[1]->event.sequence, 2u);
+  got.clear();
+  EXPECT_EQ(a->take(got), Subscription::State::open);
+  EXPECT_TRUE(got.empty());
+  // b never takes: three more overflow its 4 and drop it; the listener hears that too.
+  bus.publish(events(3));
+  EXPECT_EQ(heard_b, 2);
+  EXPECT_EQ(b->state(), Subscription::State::dropped);
+  EXPECT_EQ(b->take(got), Subscription::State::dropped);
+  EXPECT_TRUE(got.empty()) << "a dropped subscriber gets nothing after the gap";
+  // Closing ends a with its listener called; a removed listener is not called.
+  b->set_listener({});
+  bus.close_all("bye");
+  EXPECT_EQ(heard_a, 3);
+  EXPECT_EQ(heard_b, 2);
+  EXPECT_EQ(a->take(got), Subscription::State::closed);
+  EXPECT_EQ(got.size(), 3u) << "events queued before the close are still handed over";
+}

@@ -448,6 +448,34 @@ TEST(Server, SlowClientIsDroppedOthersKeepEveryEventInOrder) {
   for (auto& t : readers) t.join();
 }
 
+// Delivery holds no thread per subscriber (gRPC's callback API, docs/API.md "Threads"): twenty
+// open streams add no twenty server threads, and each still gets what is published. (The sync
+// API held one gRPC thread per stream, blocked in Write: +20 here.) The clients' streams are
+// opened from this one thread, so the client side adds no thread per stream either.
+TEST(Server, TwentyStreamsHoldNoThreadEach) {
+  Served s(sim_source(false, true));
+  const auto threads = [] { return std::distance(fs::directory_iterator("/proc/self/task"), fs::directory_iterator()); };
+  Client client(s.options());
+  auto warm = client.subscribe();  // the first stream starts what gRPC starts once
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == 1; }, 10));
+  Event e;
+  e.kind = EventKind::object_moved;
+  s.rt->bus().publish({e});
+  ASSERT_TRUE(warm->next(e));
+  const auto before = threads();
+  constexpr int kStreams = 20;
+  std::vector<std::unique_ptr<EventStream>> streams;
+  for (int k = 0; k < kStreams; ++k) streams.push_back(client.subscribe());
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == kStreams + 1; }, 10));
+  for (int round = 0; round < 3; ++round) {
+    s.rt->bus().publish({e});
+    for (auto& st : streams) ASSERT_TRUE(st->next(e));
+  }
+  const auto after = threads();
+  // A few threads may come and go in gRPC's own pools; one per stream would be +20.
+  EXPECT_LT(after - before, kStreams / 2) << before << " threads before the twenty streams, " << after << " with them";
+}
+
 // A client process killed with SIGKILL mid-stream: the server notices, forgets it, serves on.
 TEST(Server, ClientKilledMidStream) {
   Served s(sim_source(false, true));
