@@ -64,21 +64,27 @@ class GrpcEventStream final : public EventStream {
     req.set_touches(touches);
     req.set_layout(layout);
     req.set_initial_state(initial_state);
-    reader_ = stub.Subscribe(&ctx_, req);
+    reader_ = stub.SubscribeBatches(&ctx_, req);  // several events of a frame in one message
   }
   ~GrpcEventStream() override {
     if (!finished_) {
       ctx_.TryCancel();
-      v1::Event drain;
+      v1::EventBatch drain;
       while (reader_->Read(&drain)) {
       }
       reader_->Finish();
     }
   }
   bool next(Event& out) override {
+    if (next_ < msg_.events_size()) {
+      out = from_proto(msg_.events(next_++));
+      return true;
+    }
     if (finished_) return false;
-    if (reader_->Read(&msg_)) {
-      out = from_proto(msg_);
+    while (reader_->Read(&msg_)) {
+      next_ = 0;
+      if (msg_.events_size() == 0) continue;  // the server never sends an empty batch; tolerate one
+      out = from_proto(msg_.events(next_++));
       return true;
     }
     const grpc::Status s = reader_->Finish();
@@ -91,8 +97,9 @@ class GrpcEventStream final : public EventStream {
 
  private:
   grpc::ClientContext ctx_;
-  std::unique_ptr<grpc::ClientReader<v1::Event>> reader_;
-  v1::Event msg_;
+  std::unique_ptr<grpc::ClientReader<v1::EventBatch>> reader_;
+  v1::EventBatch msg_;  // the batch being handed out, event by event
+  int next_ = 0;
   bool finished_ = false;
   std::optional<ClientError> error_;
 };

@@ -135,7 +135,10 @@ class ModelsService final : public v1::Models::Service {
 // by hand with grpc::ByteBuffer as the response type (as a generated raw method would): each
 // event is serialised to protobuf once (PublishedEvent::wire, by the first stream that sends it)
 // into one ByteBuffer whose slices every stream's write refers to (no copy per client). The wire
-// format is flowput.v1.Event's.
+// format is flowput.v1.Event's. SubscribeBatches (`batched`) writes every event taken since the
+// last write as one flowput.v1.EventBatch, built from the same per-event bytes: a batch is each
+// event's bytes behind its field header (repeated field 1, length-delimited), so nothing is
+// serialised twice and the event slices are shared, not copied.
 class SubscribeStream;
 
 // The streams, and one thread that cancels a dropped client's stream still stuck in a write after
@@ -182,8 +185,8 @@ class Delivery {
 
 class SubscribeStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
  public:
-  SubscribeStream(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest& req, Runtime& rt, Delivery& delivery)
-      : ctx_(ctx), objects_(req.objects()), touches_(req.touches()), layout_(req.layout()), rt_(rt), delivery_(delivery) {}
+  SubscribeStream(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest& req, bool batched, Runtime& rt, Delivery& delivery)
+      : ctx_(ctx), objects_(req.objects()), touches_(req.touches()), layout_(req.layout()), batched_(batched), rt_(rt), delivery_(delivery) {}
 
   // Subscribes and starts streaming; `self` is this stream, kept alive until OnDone.
   void start(const std::shared_ptr<SubscribeStream>& self, bool initial_state) {
@@ -211,10 +214,16 @@ class SubscribeStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> 
       }
       if (cancelled_) {
         end = Status(StatusCode::CANCELLED, "the client went away");
+      } else if (!pending_.empty() && batched_) {
+        current_.assign(std::make_move_iterator(pending_.begin()), std::make_move_iterator(pending_.end()));
+        pending_.clear();
+        batch_ = batch_of(current_);
+        next = &batch_;
+        writing_ = true;
       } else if (!pending_.empty()) {
-        current_ = std::move(pending_.front());
+        current_.assign(1, std::move(pending_.front()));
         pending_.pop_front();
-        next = current_->wire<grpc::ByteBuffer>(serialise).get();
+        next = current_.front()->wire<grpc::ByteBuffer>(serialise).get();
         writing_ = true;
       } else if (state_ == Subscription::State::dropped) {
         end = Status(StatusCode::RESOURCE_EXHAUSTED, sub_->reason());
@@ -240,7 +249,8 @@ class SubscribeStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> 
     {
       std::lock_guard lock(mutex_);
       writing_ = false;
-      current_.reset();
+      current_.clear();
+      batch_.Clear();
       if (!ok) cancelled_ = true;
     }
     pump();
@@ -271,16 +281,43 @@ class SubscribeStream final : public grpc::ServerWriteReactor<grpc::ByteBuffer> 
     grpc::Slice slice(bytes);
     return std::make_shared<const grpc::ByteBuffer>(&slice, 1);
   }
+  // flowput.v1.EventBatch of `events`: per event the header of field 1 (wire type 2) and the
+  // event's length as a varint, then the event's own bytes.
+  static grpc::ByteBuffer batch_of(const std::vector<EventPtr>& events) {
+    std::vector<grpc::Slice> slices;
+    slices.reserve(events.size() * 2);
+    std::vector<grpc::Slice> parts;
+    for (const EventPtr& e : events) {
+      const auto& wire = e->wire<grpc::ByteBuffer>(serialise);
+      parts.clear();
+      (void)wire->Dump(&parts);  // references to the shared slices, no copy
+      std::uint8_t header[11];
+      size_t n = 0;
+      header[n++] = 0x0A;  // field 1, length-delimited
+      for (size_t len = wire->Length(); ; len >>= 7) {
+        const auto byte = static_cast<std::uint8_t>(len & 0x7F);
+        if (len < 0x80) {
+          header[n++] = byte;
+          break;
+        }
+        header[n++] = byte | 0x80;
+      }
+      slices.emplace_back(header, n);
+      for (grpc::Slice& p : parts) slices.push_back(std::move(p));
+    }
+    return grpc::ByteBuffer(slices.data(), slices.size());
+  }
 
   grpc::CallbackServerContext* const ctx_;
-  const bool objects_, touches_, layout_;
+  const bool objects_, touches_, layout_, batched_;
   Runtime& rt_;
   Delivery& delivery_;
   std::shared_ptr<SubscribeStream> self_;
   std::shared_ptr<Subscription> sub_;
   std::mutex mutex_;
   std::deque<EventPtr> pending_;  // taken from the subscription, of the kinds asked for, not yet written
-  EventPtr current_;              // the event being written (it holds the ByteBuffer the write uses)
+  std::vector<EventPtr> current_;  // the events being written (they hold the bytes the write uses)
+  grpc::ByteBuffer batch_;          // the EventBatch being written (batched streams)
   Subscription::State state_ = Subscription::State::open;
   bool writing_ = false, finished_ = false, cancelled_ = false;
   std::optional<std::chrono::steady_clock::time_point> dropped_seen_;
@@ -314,7 +351,10 @@ class EventsService final : public grpc::Service {
       : rt_(rt), token_(std::move(token)), delivery_(cancel_dropped_after_s) {
     AddMethod(new grpc::internal::RpcServiceMethod("/flowput.v1.Events/Subscribe", grpc::internal::RpcMethod::SERVER_STREAMING, nullptr));
     MarkMethodCallback(0, new grpc::internal::CallbackServerStreamingHandler<v1::SubscribeRequest, grpc::ByteBuffer>(
-                              [this](grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) { return subscribe(ctx, req); }));
+                              [this](grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) { return subscribe(ctx, req, false); }));
+    AddMethod(new grpc::internal::RpcServiceMethod("/flowput.v1.Events/SubscribeBatches", grpc::internal::RpcMethod::SERVER_STREAMING, nullptr));
+    MarkMethodCallback(1, new grpc::internal::CallbackServerStreamingHandler<v1::SubscribeRequest, grpc::ByteBuffer>(
+                              [this](grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) { return subscribe(ctx, req, true); }));
   }
   // Waits for every stream to be done (after the server's Shutdown cancelled them), then ends the thread.
   void stop() {
@@ -323,12 +363,12 @@ class EventsService final : public grpc::Service {
   }
 
  private:
-  grpc::ServerWriteReactor<grpc::ByteBuffer>* subscribe(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req) {
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* subscribe(grpc::CallbackServerContext* ctx, const v1::SubscribeRequest* req, bool batched) {
     SubscribeStream* made = nullptr;
     const Status st = guarded(token_, ctx, [&]() -> Status {
       if (!req->objects() && !req->touches() && !req->layout())
         return Status(StatusCode::INVALID_ARGUMENT, "subscribe to something: set objects, touches, layout or several");
-      auto s = std::make_shared<SubscribeStream>(ctx, *req, rt_, delivery_);
+      auto s = std::make_shared<SubscribeStream>(ctx, *req, batched, rt_, delivery_);
       s->start(s, req->initial_state());
       made = s.get();
       return Status::OK;

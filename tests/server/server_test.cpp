@@ -159,6 +159,51 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
 // §9.3 over the API: a hand lifts the tracked box (scenarios/held_box.yaml, everything 1.5 s later
 // so that the model is registered before the hand takes hold), carries it and puts it down.
 // ObjectMoved says `held` while it is in the air, at the simulator's height, and not after.
+// SubscribeBatches (what the C++ client reads) carries exactly Subscribe's events, in the same
+// order, only several to a message: two raw streams side by side while the car drives; over the
+// sequence numbers both saw, the lists are equal, and no batch is empty.
+TEST(Server, BatchedStreamCarriesTheSameEventsInOrder) {
+  Served s(sim_source(true));
+  auto channel = grpc::CreateChannel(s.address, grpc::InsecureChannelCredentials());
+  auto stub = v1::Events::NewStub(channel);
+  v1::SubscribeRequest req;
+  req.set_objects(true);
+  req.set_initial_state(true);
+  grpc::ClientContext plain_ctx, batched_ctx;
+  auto plain = stub->Subscribe(&plain_ctx, req);
+  auto batched = stub->SubscribeBatches(&batched_ctx, req);
+  Client(s.options()).register_model_bytes("car", car_ply(), "ply");
+  constexpr size_t kEvents = 40;
+  std::vector<std::uint64_t> a, b;
+  int empty_batches = 0;
+  std::thread read_plain([&] {
+    v1::Event e;
+    while (a.size() < kEvents + 10 && plain->Read(&e)) a.push_back(e.sequence());
+  });
+  v1::EventBatch batch;
+  while (b.size() < kEvents && batched->Read(&batch)) {
+    empty_batches += batch.events_size() == 0;
+    for (const v1::Event& e : batch.events()) b.push_back(e.sequence());
+  }
+  read_plain.join();
+  plain_ctx.TryCancel();
+  batched_ctx.TryCancel();
+  ASSERT_GE(b.size(), kEvents);
+  ASSERT_GE(a.size(), kEvents);
+  EXPECT_EQ(empty_batches, 0);
+  EXPECT_TRUE(std::is_sorted(b.begin(), b.end()) && std::adjacent_find(b.begin(), b.end()) == b.end()) << "increasing";
+  const std::uint64_t lo = std::max(a.front(), b.front()), hi = std::min(a.back(), b.back());
+  ASSERT_LT(lo, hi) << "the streams overlap";
+  auto within = [&](const std::vector<std::uint64_t>& v) {
+    std::vector<std::uint64_t> w;
+    for (auto q : v)
+      if (q >= lo && q <= hi) w.push_back(q);
+    return w;
+  };
+  EXPECT_EQ(within(a), within(b));
+  EXPECT_GE(within(b).size(), kEvents / 2);
+}
+
 TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("held_box"));
   constexpr float kLater = 1.5f;
