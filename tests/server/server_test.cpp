@@ -159,6 +159,51 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
 // §9.3 over the API: a hand lifts the tracked box (scenarios/held_box.yaml, everything 1.5 s later
 // so that the model is registered before the hand takes hold), carries it and puts it down.
 // ObjectMoved says `held` while it is in the air, at the simulator's height, and not after.
+// SubscribeBatches (what the C++ client reads) carries exactly Subscribe's events, in the same
+// order, only several to a message: two raw streams side by side while the car drives; over the
+// sequence numbers both saw, the lists are equal, and no batch is empty.
+TEST(Server, BatchedStreamCarriesTheSameEventsInOrder) {
+  Served s(sim_source(true));
+  auto channel = grpc::CreateChannel(s.address, grpc::InsecureChannelCredentials());
+  auto stub = v1::Events::NewStub(channel);
+  v1::SubscribeRequest req;
+  req.set_objects(true);
+  req.set_initial_state(true);
+  grpc::ClientContext plain_ctx, batched_ctx;
+  auto plain = stub->Subscribe(&plain_ctx, req);
+  auto batched = stub->SubscribeBatches(&batched_ctx, req);
+  Client(s.options()).register_model_bytes("car", car_ply(), "ply");
+  constexpr size_t kEvents = 40;
+  std::vector<std::uint64_t> a, b;
+  int empty_batches = 0;
+  std::thread read_plain([&] {
+    v1::Event e;
+    while (a.size() < kEvents + 10 && plain->Read(&e)) a.push_back(e.sequence());
+  });
+  v1::EventBatch batch;
+  while (b.size() < kEvents && batched->Read(&batch)) {
+    empty_batches += batch.events_size() == 0;
+    for (const v1::Event& e : batch.events()) b.push_back(e.sequence());
+  }
+  read_plain.join();
+  plain_ctx.TryCancel();
+  batched_ctx.TryCancel();
+  ASSERT_GE(b.size(), kEvents);
+  ASSERT_GE(a.size(), kEvents);
+  EXPECT_EQ(empty_batches, 0);
+  EXPECT_TRUE(std::is_sorted(b.begin(), b.end()) && std::adjacent_find(b.begin(), b.end()) == b.end()) << "increasing";
+  const std::uint64_t lo = std::max(a.front(), b.front()), hi = std::min(a.back(), b.back());
+  ASSERT_LT(lo, hi) << "the streams overlap";
+  auto within = [&](const std::vector<std::uint64_t>& v) {
+    std::vector<std::uint64_t> w;
+    for (auto q : v)
+      if (q >= lo && q <= hi) w.push_back(q);
+    return w;
+  };
+  EXPECT_EQ(within(a), within(b));
+  EXPECT_GE(within(b).size(), kEvents / 2);
+}
+
 TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("held_box"));
   constexpr float kLater = 1.5f;
@@ -446,6 +491,34 @@ TEST(Server, SlowClientIsDroppedOthersKeepEveryEventInOrder) {
   done = true;
   s.rt->bus().publish(batch);
   for (auto& t : readers) t.join();
+}
+
+// Delivery holds no thread per subscriber (gRPC's callback API, docs/API.md "Threads"): twenty
+// open streams add no twenty server threads, and each still gets what is published. (The sync
+// API held one gRPC thread per stream, blocked in Write: +20 here.) The clients' streams are
+// opened from this one thread, so the client side adds no thread per stream either.
+TEST(Server, TwentyStreamsHoldNoThreadEach) {
+  Served s(sim_source(false, true));
+  const auto threads = [] { return std::distance(fs::directory_iterator("/proc/self/task"), fs::directory_iterator()); };
+  Client client(s.options());
+  auto warm = client.subscribe();  // the first stream starts what gRPC starts once
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == 1; }, 10));
+  Event e;
+  e.kind = EventKind::object_moved;
+  s.rt->bus().publish({e});
+  ASSERT_TRUE(warm->next(e));
+  const auto before = threads();
+  constexpr int kStreams = 20;
+  std::vector<std::unique_ptr<EventStream>> streams;
+  for (int k = 0; k < kStreams; ++k) streams.push_back(client.subscribe());
+  ASSERT_TRUE(eventually([&] { return s.rt->bus().subscribers() == kStreams + 1; }, 10));
+  for (int round = 0; round < 3; ++round) {
+    s.rt->bus().publish({e});
+    for (auto& st : streams) ASSERT_TRUE(st->next(e));
+  }
+  const auto after = threads();
+  // A few threads may come and go in gRPC's own pools; one per stream would be +20.
+  EXPECT_LT(after - before, kStreams / 2) << before << " threads before the twenty streams, " << after << " with them";
 }
 
 // A client process killed with SIGKILL mid-stream: the server notices, forgets it, serves on.
