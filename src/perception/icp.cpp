@@ -36,6 +36,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
     const float cutoff = cfg.cutoffs[stage];
     const bool robust = cfg.tukey_scale > 0 && stage + 1 == cfg.cutoffs.size();
     const float inv_kernel = robust ? 1.0f / cfg.tukey_scale : 0.0f;
+    const bool p2p = cfg.planar && cfg.point_to_point_last && stage + 1 == cfg.cutoffs.size();
     bool converged = false;
     for (int it = 0; it < cfg.max_iterations_per_stage; ++it) {
       ++res.iterations;
@@ -53,6 +54,27 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
         if (nn.index < 0 || nn.distance > cutoff) continue;
         const Eigen::Vector3f q = T * cloud.points[static_cast<size_t>(nn.index)];
         const Eigen::Vector3f n = R * cloud.normals[static_cast<size_t>(nn.index)];
+        if (p2p) {
+          // Rows x and y of p − q' with q' = o + R_z(ω)(q − o) + v: ∂/∂ω = ẑ × (q − o).
+          const float ex = p.x() - q.x(), ey = p.y() - q.y();
+          float w = 1;
+          if (robust) {
+            const float u2 = (ex * ex + ey * ey) * inv_kernel * inv_kernel;
+            if (u2 >= 1) continue;
+            w = (1 - u2) * (1 - u2);
+          }
+          ++used;
+          const double lx = q.x() - o.x(), ly = q.y() - o.y();
+          a[0] += w * (lx * lx + ly * ly);
+          a[1] += w * -ly;
+          a[2] += w * lx;
+          a[3] += w;
+          a[5] += w;
+          bb[0] += w * (-ly * ex + lx * ey);
+          bb[1] += static_cast<double>(w) * ex;
+          bb[2] += static_cast<double>(w) * ey;
+          continue;
+        }
         const float r = (p - q).dot(n);
         float w = 1;
         if (robust) {

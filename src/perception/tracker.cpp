@@ -211,6 +211,11 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   thread_local std::vector<Eigen::Vector3f> fine;
   strided(box, (box.size() + fine_cap - 1) / fine_cap, fine);
   res.icp = align_icp(fine, model, T, icp);
+  const Eigen::Vector3f extent = model.bounds().size();
+  if (cfg.planar && std::max(extent.x(), extent.y()) < cfg.small_object_size) {
+    icp.point_to_point_last = true;
+    res.icp = align_icp(fine, model, res.icp.T_table_object, icp);
+  }
   // The confidence sees the whole scene: an occluder above the box still hides the model.
   // The residual term rates the closest 90 % of the inliers (IcpResult::inlier_rms_trimmed): with 80 %
   // of an object hidden, the flying pixels along the occluder's rim alone doubled the plain RMS.
