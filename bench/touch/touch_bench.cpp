@@ -11,6 +11,8 @@
 #include <sstream>
 #include <ctime>
 
+#include "core/depth_cloud.hpp"
+#include "perception/preprocess.hpp"
 #include "sim/random.hpp"
 #include "sim/simulator.hpp"
 #include "touch/touch_contacts.hpp"
@@ -91,6 +93,42 @@ void diagnose(const sim::Simulator& sim, int i, const BopFrame& f, const percept
     }
     std::fprintf(stderr, "diag %d: fingertip points %d, of them within the explain band %d, nearest to a model %.1f mm\n", i, n, expl, dmin * 1e3);
   }
+  // TOUCH_BENCH_PIXELS=1: the simulator's hand pixels on the true fingertip (their point within
+  // 14 mm of its centre) and what preprocess made of each: below the height threshold, dropped
+  // by the isolated-point filter, in a cluster too small, in a body cluster or in another one.
+  if (std::getenv("TOUCH_BENCH_PIXELS") && st.hands[0] && !f.hand_mask.data.empty()) {
+    const Eigen::Vector3f tc = st.hands[0]->fingertip;
+    static const std::vector<Eigen::Vector3f> rays = pixel_rays(f.camera);
+    const perception::PreprocessResult pre = perception::preprocess(f.depth, rays, sim.T_table_camera());
+    std::vector<int> kept_cluster(f.depth.size(), -2);  // -2 dropped by the filter (or table), -1 small
+    for (size_t q = 0; q < pre.above_pixels.size(); ++q) kept_cluster[static_cast<size_t>(pre.above_pixels[q])] = pre.above_cluster[q];
+    std::vector<bool> in_body(f.depth.size(), false);  // the pipeline's bodies, rim pixels given back included
+    for (const auto& b : r.bodies)
+      for (int p : b.pixels) in_body[static_cast<size_t>(p)] = true;
+    int counts[6] = {0, 0, 0, 0, 0, 0};  // table, isolated, small, body, other, given back
+    for (int v = 0; v < f.depth.height; ++v)
+      for (int u = 0; u < f.depth.width; ++u) {
+        const size_t pi = static_cast<size_t>(v) * f.depth.width + u;
+        if (!(f.depth.data[pi] > 0) || !(f.hand_mask.data[pi] || in_body[pi])) continue;
+        const Eigen::Vector3f p = sim.T_table_camera() * (rays[pi] * f.depth.data[pi]);
+        if ((p - tc).norm() > 0.014f) continue;
+        const int k = kept_cluster[pi];
+        const float ht = p.z();
+        int what = k >= 0 ? (pre.clusters[static_cast<size_t>(k)].touches_border ? 3 : 4) : k == -1 ? 2 : ht <= 0.0025f ? 0 : 1;
+        if (what != 3 && in_body[pi]) what = 5;
+        if (!f.hand_mask.data[pi]) {  // a body pixel the simulator did not render on the hand: a flying pixel
+          std::fprintf(stderr, "diag %d:     px %d %d NOT-HAND %s off sphere %+.1f mm rel %+.1f %+.1f %+.1f\n", i, u, v, what == 5 ? "given back" : "body",
+                       ((p - tc).norm() - 0.008f) * 1e3, (p - tc).x() * 1e3, (p - tc).y() * 1e3, (p - tc).z() * 1e3);
+          continue;
+        }
+        ++counts[what];
+        static const char* names[] = {"table", "ISOLATED", "small", "body", "OTHER", "given back"};
+        std::fprintf(stderr, "diag %d:     px %d %d %s off sphere %+.1f mm rel %+.1f %+.1f %+.1f\n", i, u, v, names[what], ((p - tc).norm() - 0.008f) * 1e3,
+                     (p - tc).x() * 1e3, (p - tc).y() * 1e3, (p - tc).z() * 1e3);
+      }
+    std::fprintf(stderr, "diag %d: fingertip pixels: table %d, isolated %d, small %d, body %d, other cluster %d, given back to the body %d\n", i,
+                 counts[0], counts[1], counts[2], counts[3], counts[4], counts[5]);
+  }
   const TouchContactGt& g = f.contacts.front();
   const Eigen::Vector3f tip = st.hands[static_cast<size_t>(g.hand)] ? st.hands[static_cast<size_t>(g.hand)]->fingertip : Eigen::Vector3f::Zero();
   std::fprintf(stderr, "diag %d: gt %s dist %.1f mm point %.4f %.4f %.4f, true fingertip centre %.4f %.4f %.4f\n", i, g.touching ? "touching" : "near",
@@ -109,10 +147,16 @@ Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool k
   const sim::Simulator sim(sc);
   perception::ModelDatabase db;
   for (size_t k = 0; k < sim.object_models().size(); ++k) db.add(perception::ObjectModel(sc.objects[k].name, sim.object_models()[k]));
-  perception::Perception per(db, sim.depth_camera(), sim.T_table_camera());
+  perception::PipelineConfig pcfg;
+  if (std::getenv("TOUCH_BENCH_EDGE_RINGS")) pcfg.body_edges.rings = std::atoi(std::getenv("TOUCH_BENCH_EDGE_RINGS"));
+  if (std::getenv("TOUCH_BENCH_EDGE_NB")) pcfg.body_edges.min_body_neighbours = std::atoi(std::getenv("TOUCH_BENCH_EDGE_NB"));
+  if (std::getenv("TOUCH_BENCH_EDGE_DIST")) pcfg.body_edges.max_distance = std::stof(std::getenv("TOUCH_BENCH_EDGE_DIST"));
+  perception::Perception per(db, sim.depth_camera(), sim.T_table_camera(), pcfg);
   const touch::ContactCamera cam = touch::ContactCamera::from(sim.depth_camera(), sim.T_table_camera());
   touch::ContactConfig cfg;
   cfg.sigma.samples = axial_sigma_table(sc.camera.noise);
+  if (std::getenv("TOUCH_BENCH_RANK")) cfg.clearance_rank = std::atoi(std::getenv("TOUCH_BENCH_RANK"));
+  if (std::getenv("TOUCH_BENCH_CONCAVE")) cfg.concave_curvature = std::stof(std::getenv("TOUCH_BENCH_CONCAVE"));
   std::vector<bool> wanted(static_cast<size_t>(sc.frames), false);
   wanted[0] = true;
   for (const auto& h : sc.hands)
@@ -290,8 +334,15 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (only == "diag") {  // TOUCH_BENCH_DIAG=1 touch_bench WORK diag SURFACE [TOUCHES]
-    const int s = argc > 3 ? std::atoi(argv[3]) : 2, n = argc > 4 ? std::atoi(argv[4]) : 15;
-    const Recorded rec = record(table4_scenario(s, n), 0.5, 0.5);
+    // SURFACE "h10": the hover scenario at 10 mm instead (its false touches are its downs).
+    const bool hover = argc > 3 && argv[3][0] == 'h';
+    const int s = argc > 3 ? std::atoi(argv[3] + (hover ? 1 : 0)) : 2, n = argc > 4 ? std::atoi(argv[4]) : (hover ? 12 : 15);
+    const Recorded rec = record(hover ? hover_scenario(static_cast<float>(s) * 1e-3f, n) : table4_scenario(s, n), 0.5, 0.5);
+    if (hover) {
+      for (const auto& e : replay(rec, {}))
+        if (e.phase == "down") std::printf("hover %d mm: down at frame %d, touch %d\n", s, e.frame, e.touch_id);
+      return 0;
+    }
     const touch::TouchEvalResult r = touch::evaluate_touches(ground_truth(rec, "s"), replay(rec, {}));
     const touch::SurfaceScore& sc = r.surfaces.count("s") ? r.surfaces.at("s") : touch::SurfaceScore{};
     std::printf("surface %d: %d of %d, latency down:", s, sc.detected, sc.touches);

@@ -240,6 +240,29 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   lost_.erase(std::remove_if(lost_.begin(), lost_.end(), [&](const LostTrack& l) { return time_s - l.time_s > cfg_.forget_lost_after_s; }),
               lost_.end());
   out.timings.recognition_ms = ms_since(t0);
+  // 4. The bodies' rim pixels the isolated-point filter dropped (a fingertip's lowest visible
+  //    points, body_edges.hpp), after tracking and recognition, which keep preprocess's clusters.
+  t0 = std::chrono::steady_clock::now();
+  {
+    std::vector<std::pair<const ObjectModel*, Pose>> live;  // the tracked objects, T_object_table
+    for (const TrackedObject& o : out.objects)
+      if (o.status != TrackStatus::lost) live.emplace_back(&db_.model(static_cast<size_t>(o.model)), o.T_table_object.inverse());
+    const float band = cfg_.body_edges.object_band;
+    ObjectPointTest object_point;
+    if (!live.empty() && band > 0)
+      object_point = [&live, band](const Eigen::Vector3f& p) {
+        for (const auto& [model, T_object_table] : live) {
+          const Eigen::Vector3f q = T_object_table * p;
+          const Aabb& b = model->bounds();
+          if ((q.array() < b.min.array() - band).any() || (q.array() > b.max.array() + band).any()) continue;
+          if (model->nearest_fast(q).distance < band) return true;
+        }
+        return false;
+      };
+    attach_body_edges(depth, rays_, T_table_camera_, cfg_.preprocess.height_threshold, pre.above_pixels, out.bodies, cfg_.body_edges, edge_scratch_,
+                      object_point);
+  }
+  out.timings.preprocess_ms += ms_since(t0);
   out.timings.total_ms = ms_since(t_frame);
   return out;
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/camera_model.hpp"
+#include "perception/body_edges.hpp"
 #include "perception/preprocess.hpp"
 #include "perception/recognition.hpp"
 #include "perception/tracker.hpp"
@@ -46,6 +47,9 @@ struct PipelineConfig {
   float rest_lift = 0.003f;            // metres
   float rest_tilt_deg = 2.0f;          // degrees
   float held_refit_rms = 1.5f;         // planar fit RMS above this many noise_rms: try 6 DoF (with a body in the box)
+  // The bodies handed on (FrameResult::bodies) get back their rim pixels that the isolated-point
+  // filter dropped (body_edges.hpp: a fingertip's lowest visible points); rings = 0: off.
+  BodyEdgeConfig body_edges;
 };
 
 enum class TrackStatus { recognised, tracked, lost };
@@ -114,6 +118,7 @@ class Perception {
   std::vector<LostTrack> lost_;
   std::vector<Rejected> rejected_;
   PreprocessScratch scratch_;
+  BodyEdgeScratch edge_scratch_;
   int next_id_ = 1;
 };
 

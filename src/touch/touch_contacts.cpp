@@ -308,6 +308,14 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         ++out.stats.rejected_large;
         continue;
       }
+      // ... and fingertip-sized in extent: two fingers' areas joined by a few points between them
+      // (flying pixels under a palm) have a fingertip's area, not its extent.
+      float extent2 = 0;
+      for (int i : tip) extent2 = std::max(extent2, (local_pts[static_cast<size_t>(i)] - tip_centroid).squaredNorm());
+      if (extent2 > cfg.max_tip_extent * cfg.max_tip_extent) {
+        ++out.stats.rejected_large;
+        continue;
+      }
       // 4. Attached to the rest of the body?
       bool attached = false;
       for (int i : area) {

@@ -60,6 +60,10 @@ struct ContactConfig {
   // 50 × (2.25 mm)² of surface seen from above), turned into points at each area's range.
   float min_tip_area = 2.5e-5f;        // m²
   float max_tip_area = 4.0e-4f;        // m² (a 16 mm finger end seen slanted: about 16 × 22 mm)
+  // Metres from the tip's centroid to its farthest point: a slanted finger end reaches ≈ 14 mm
+  // (half its 16 × 22 mm diagonal), a tip of two fingers' areas joined by a few points between
+  // them (the rim pixels under a palm holding an object, perception/body_edges.hpp) 3 cm and more.
+  float max_tip_extent = 0.025f;
   // A surface whose normal is within acos(side_view_cos) of perpendicular to the view is a side:
   // its touch point comes from the area's closest points instead of the fingertip's cap.
   float side_view_cos = 0.5f;
