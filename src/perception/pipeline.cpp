@@ -136,6 +136,47 @@ int Perception::reuse_lost_id(int model, const Pose& T, double time_s) {
   return id;
 }
 
+// A body with points in a tracked object's box holds (or touches) that object: not searched.
+bool Perception::holds_track(const Cluster& body) const {
+  for (const Track& t : tracks_)
+    if (points_in_model_box(body.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin).size() >=
+        static_cast<size_t>(cfg_.preprocess.min_cluster_points))
+      return true;
+  return false;
+}
+
+// A known object in a body (body_split.hpp): confirmed by held_confirmations finds in a row, it
+// becomes a track, held (6 DoF), moving at the velocity between the last two finds. Returns
+// whether the search ran.
+bool Perception::find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out) {
+  if (static_cast<int>(body.points_table.size()) < cfg_.body_split.min_body_points || holds_track(body)) return false;
+  const BodySplitResult r = find_object_in_body(body, width, height, cfg_.preprocess.border_margin_px, db_, cfg_.tracker, time_s, cfg_.body_split);
+  if (!r.found) return true;
+  HeldCandidate* last = nullptr;
+  for (HeldCandidate& h : held_candidates_)
+    if (h.model == r.model && translation_distance(h.T_table_object, r.T_table_object) <=
+                                  cfg_.held_confirm_distance + cfg_.held_confirm_speed * static_cast<float>(time_s - h.time_s))
+      last = &h;
+  if (!last) {
+    held_candidates_.push_back({r.model, r.T_table_object, time_s, 0});
+    last = &held_candidates_.back();
+  }
+  const Eigen::Vector3f velocity = time_s > last->time_s ? Eigen::Vector3f((r.T_table_object.translation() - last->T_table_object.translation()) /
+                                                                          static_cast<float>(time_s - last->time_s))
+                                                         : Eigen::Vector3f::Zero();
+  last->T_table_object = r.T_table_object, last->time_s = time_s;
+  if (++last->finds < cfg_.held_confirmations) return true;
+  held_candidates_.erase(held_candidates_.begin() + (last - held_candidates_.data()));
+  Track t{reuse_lost_id(r.model, r.T_table_object, time_s), r.model, start_track(r.T_table_object, time_s), false, true};
+  t.state.velocity = velocity;
+  t.state.moving = true;
+  t.state.confidence = r.confidence.value;
+  tracks_.push_back(t);
+  out.objects.push_back({t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), TrackStatus::recognised, r.T_table_object,
+                         r.confidence.value, true, false, true});
+  return true;
+}
+
 FrameResult Perception::process(const DepthImage& depth, double time_s) {
   const auto t_frame = std::chrono::steady_clock::now();
   FrameResult out;
@@ -214,8 +255,14 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   rejected_.erase(std::remove_if(rejected_.begin(), rejected_.end(),
                                  [&](const Rejected& r) { return time_s - r.time_s > cfg_.retry_rejected_after_s; }),
                   rejected_.end());
+  // Objects carried in by a hand (PipelineConfig::body_split), searched every few frames.
+  held_candidates_.erase(std::remove_if(held_candidates_.begin(), held_candidates_.end(),
+                                        [&](const HeldCandidate& h) { return time_s - h.time_s > 2.5 * cfg_.body_split.every_frames * cfg_.tracker.prior_frame_period; }),
+                         held_candidates_.end());
+  const bool split_due = cfg_.body_split.enabled && db_.size() > 0 && ++frames_since_split_ >= cfg_.body_split.every_frames;
   for (Cluster& c : pre.clusters) {
     if (c.touches_border) {
+      if (split_due && find_held(c, depth.width, depth.height, time_s, out)) frames_since_split_ = 0;
       out.bodies.push_back(std::move(c));
       continue;
     }

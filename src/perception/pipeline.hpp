@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/camera_model.hpp"
+#include "perception/body_split.hpp"
 #include "perception/preprocess.hpp"
 #include "perception/recognition.hpp"
 #include "perception/tracker.hpp"
@@ -46,6 +47,14 @@ struct PipelineConfig {
   float rest_lift = 0.003f;            // metres
   float rest_tilt_deg = 2.0f;          // degrees
   float held_refit_rms = 1.5f;         // planar fit RMS above this many noise_rms: try 6 DoF (with a body in the box)
+  // Objects that arrive in a hand (§9.3): a body cluster holding no tracked object is searched
+  // for the known models (body_split.hpp) every body_split.every_frames frames; a model found
+  // there in `held_confirmations` searches in a row, each within held_confirm_distance plus
+  // held_confirm_speed × the time between them of the last, becomes a held track.
+  BodySplitConfig body_split;
+  int held_confirmations = 2;
+  float held_confirm_distance = 0.01f; // metres
+  float held_confirm_speed = 0.5f;     // m/s: a hand carrying an object moves it at most this fast
 };
 
 enum class TrackStatus { recognised, tracked, lost };
@@ -96,6 +105,12 @@ class Perception {
     Pose T_table_object;
     double time_s;
   };
+  struct HeldCandidate {  // an object found in a body, not yet confirmed (PipelineConfig::held_confirmations)
+    int model;
+    Pose T_table_object;
+    double time_s;
+    int finds;
+  };
   struct Rejected {
     Eigen::Vector3f centre;
     int points;
@@ -105,6 +120,8 @@ class Perception {
   std::optional<TrackResult> lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
                                               const std::vector<std::uint8_t>& in_body, const ObjectModel& model, double time_s) const;
   int reuse_lost_id(int model, const Pose& T_table_object, double time_s);
+  bool holds_track(const Cluster& body) const;
+  bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
 
   const ModelDatabase& db_;
   std::vector<Eigen::Vector3f> rays_;
@@ -113,6 +130,8 @@ class Perception {
   std::vector<Track> tracks_;
   std::vector<LostTrack> lost_;
   std::vector<Rejected> rejected_;
+  std::vector<HeldCandidate> held_candidates_;
+  int frames_since_split_ = 0;
   PreprocessScratch scratch_;
   int next_id_ = 1;
 };

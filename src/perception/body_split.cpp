@@ -1,0 +1,205 @@
+#include "perception/body_split.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace flowput::perception {
+
+namespace {
+
+constexpr float kPi = static_cast<float>(M_PI);
+
+// The body points that the model explains at T_table_object: within `tolerance` of its surface
+// (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point) and inside
+// its box grown by `margin`.
+std::vector<Eigen::Vector3f> explained_points(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object,
+                                              float margin, float tolerance) {
+  std::vector<Eigen::Vector3f> out;
+  const Pose T_object_table = T_table_object.inverse();
+  const Eigen::Vector3f lo = model.bounds().min.array() - margin, hi = model.bounds().max.array() + margin;
+  for (const Eigen::Vector3f& p : points) {
+    const Eigen::Vector3f q = T_object_table * p;
+    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;
+    const NearestResult nr = model.nearest_fast(q);
+    if (nr.index < 0) continue;
+    const Eigen::Vector3f& s = model.tracking().points[static_cast<size_t>(nr.index)];
+    const Eigen::Vector3f& n = model.tracking().normals[static_cast<size_t>(nr.index)];
+    const float d = nr.distance < 0.004f ? std::abs((q - s).dot(n)) : nr.distance;
+    if (d <= tolerance) out.push_back(p);
+  }
+  return out;
+}
+
+// Where the body is in the table plane: it enters at `entry` (the mean of its points on the image
+// border) and runs along `dir` (unit, top view) to its far end, `far` metres from the entry.
+struct BodyAxis {
+  Eigen::Vector2f entry = Eigen::Vector2f::Zero(), dir = Eigen::Vector2f::UnitX();
+  float far = 0;
+  bool valid = false;
+};
+
+BodyAxis body_axis(const Cluster& body, int width, int height, int margin) {
+  BodyAxis a;
+  Eigen::Vector2f sum = Eigen::Vector2f::Zero();
+  int n = 0;
+  for (size_t i = 0; i < body.pixels.size(); ++i) {
+    const int x = body.pixels[i] % width, y = body.pixels[i] / width;
+    if (x < margin || y < margin || x >= width - margin || y >= height - margin) {
+      sum += body.points_table[i].head<2>();
+      ++n;
+    }
+  }
+  if (n == 0) return a;
+  a.entry = sum / static_cast<float>(n);
+  // The far end: the 99th percentile of the distances from the entry (flying pixels left out),
+  // its direction that of the mean of the points beyond the 95th.
+  std::vector<float> d(body.points_table.size());
+  for (size_t i = 0; i < d.size(); ++i) d[i] = (body.points_table[i].head<2>() - a.entry).norm();
+  std::vector<float> sorted = d;
+  const size_t k99 = sorted.size() * 99 / 100, k95 = sorted.size() * 95 / 100;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k95), sorted.end());
+  const float d95 = sorted[k95];
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k99), sorted.end());
+  a.far = sorted[k99];
+  Eigen::Vector2f tip = Eigen::Vector2f::Zero();
+  int m = 0;
+  for (size_t i = 0; i < d.size(); ++i)
+    if (d[i] >= d95) tip += body.points_table[i].head<2>(), ++m;
+  if (m == 0) return a;
+  const Eigen::Vector2f dir = tip / static_cast<float>(m) - a.entry;
+  if (dir.norm() < 1e-3f) return a;
+  a.dir = dir.normalized();
+  a.valid = true;
+  return a;
+}
+
+Pose seed_pose(float yaw, const Eigen::Vector2f& footprint_centre_table, const Footprint& fp, float z) {
+  const Eigen::Vector2f c = Eigen::Rotation2Df(yaw) * fp.center;
+  return planar_pose(footprint_centre_table.x() - c.x(), footprint_centre_table.y() - c.y(), z, yaw);
+}
+
+
+// One seed: 6 DoF on the body's points around it, hand included (the cut-offs reach the object
+// from the seed's error), then polished on the points the model explains there.
+struct SeedFit {
+  TrackResult r;
+  int own = 0;
+  bool ok = false;
+};
+
+SeedFit align_seed(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& seed, const TrackerConfig& tracker, double time_s,
+                   const BodySplitConfig& cfg) {
+  TrackerConfig six = tracker;
+  six.planar = false;
+  six.motion_prior = false;
+  six.box_margin = cfg.box_margin;
+  six.cutoffs = cfg.cutoffs;
+  TrackerConfig polish = six;
+  polish.cutoffs = {tracker.cutoffs.empty() ? 0.01f : tracker.cutoffs.back()};
+  SeedFit f;
+  const TrackResult first = track(start_track(seed, time_s), points, points, model, time_s, six);
+  if (first.icp.inliers < 6) return f;
+  const std::vector<Eigen::Vector3f> own = explained_points(points, model, first.icp.T_table_object, cfg.box_margin, cfg.explained_distance);
+  if (own.size() < 6) return f;
+  f.r = track(start_track(first.icp.T_table_object, time_s), own, points, model, time_s, polish);
+  f.own = static_cast<int>(own.size());
+  f.ok = f.r.icp.inliers >= 6;
+  return f;
+}
+
+// Keeps the fit in `res` when it is more confident than what is there.
+void consider(const SeedFit& f, int model, BodySplitResult& res) {
+  if (!f.ok || (res.model >= 0 && f.r.confidence.value <= res.confidence.value)) return;
+  res.model = model;
+  res.T_table_object = f.r.icp.T_table_object;
+  res.confidence = f.r.confidence;
+  res.rms = f.r.icp.inlier_rms_trimmed;
+  res.object_points = f.own;
+}
+
+// The checks of BodySplitConfig on the best fit: found, or the reason why not.
+void accept(BodySplitResult& res, const BodySplitConfig& cfg) {
+  if (res.model < 0) {
+    res.reason = "no model fits at the body's far end (" + std::to_string(res.hypotheses) + " seeds)";
+    return;
+  }
+  const Confidence& c = res.confidence;
+  const float unoccluded =
+      c.visible_cells + c.occluded_cells > 0 ? static_cast<float>(c.visible_cells) / static_cast<float>(c.visible_cells + c.occluded_cells) : 0;
+  if (c.value < cfg.min_confidence)
+    res.reason = "best fit's confidence " + std::to_string(c.value);
+  else if (c.explained < cfg.min_explained)
+    res.reason = "best fit explains " + std::to_string(c.explained) + " of the visible model";
+  else if (c.free_space < cfg.min_free_space)
+    res.reason = "best fit's free space " + std::to_string(c.free_space);
+  else if (res.rms > cfg.max_rms)
+    res.reason = "best fit's RMS " + std::to_string(res.rms * 1e3f) + " mm";
+  else if (unoccluded < cfg.min_unoccluded)
+    res.reason = "best fit mostly hidden (" + std::to_string(unoccluded) + " of its cells in view)";
+  res.found = res.reason.empty();
+}
+
+}  // namespace
+
+BodySplitResult find_object_in_body(const Cluster& body, int width, int height, int border_margin_px, const ModelDatabase& db,
+                                    const TrackerConfig& tracker, double time_s, const BodySplitConfig& cfg) {
+  BodySplitResult res;
+  if (static_cast<int>(body.points_table.size()) < cfg.min_body_points) {
+    res.reason = "body too small (" + std::to_string(body.points_table.size()) + " points)";
+    return res;
+  }
+  const BodyAxis axis = body_axis(body, width, height, border_margin_px);
+  if (!axis.valid) {
+    res.reason = "no border entry or no extent";
+    return res;
+  }
+  const Eigen::Vector2f u = axis.dir, v(-u.y(), u.x());
+  const float along_angle = std::atan2(u.y(), u.x());
+  // Each point's position along the body and across it, from the entry.
+  std::vector<float> s(body.points_table.size()), w(body.points_table.size());
+  for (size_t i = 0; i < s.size(); ++i) {
+    const Eigen::Vector2f q = body.points_table[i].head<2>() - axis.entry;
+    s[i] = q.dot(u), w[i] = q.dot(v);
+  }
+  std::vector<float> sorted = s;
+  const size_t k99 = sorted.size() * 99 / 100;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k99), sorted.end());
+  const float s_far = sorted[k99];
+
+  for (size_t m = 0; m < db.size(); ++m) {
+    const ObjectModel& model = db.model(m);
+    const Footprint& fp = db.footprint(m);
+    // Yaws: the footprint's major axis along the body and across it, both ways (a round
+    // footprint: every 30°, its extent the mean of the two).
+    std::vector<float> yaws;
+    if (fp.shape == FootprintShape::round)
+      for (int k = 0; k < 12; ++k) yaws.push_back(along_angle - fp.angle + static_cast<float>(k) * kPi / 6);
+    else
+      for (int k = 0; k < 4; ++k) yaws.push_back(along_angle - fp.angle + static_cast<float>(k) * kPi / 2);
+    for (size_t k = 0; k < yaws.size(); ++k) {
+      const float extent = fp.shape == FootprintShape::round ? 0.5f * (fp.extents.x() + fp.extents.y())
+                                                             : (k % 2 == 0 ? fp.extents.x() : fp.extents.y());
+      // Its centre half its extent behind the far end, across the body at the mean of the
+      // points there; its top at the median height of the front quarter.
+      const float s_lo = s_far - extent - cfg.front_inset, s_front = s_far - 0.25f * extent - cfg.front_inset;
+      double w_sum = 0;
+      int n = 0;
+      std::vector<float> tops;
+      for (size_t i = 0; i < s.size(); ++i) {
+        if (s[i] < s_lo || s[i] > s_far) continue;
+        w_sum += w[i], ++n;
+        if (s[i] >= s_front) tops.push_back(body.points_table[i].z());
+      }
+      if (n < 10 || tops.empty()) continue;
+      std::nth_element(tops.begin(), tops.begin() + static_cast<std::ptrdiff_t>(tops.size() / 2), tops.end());
+      const float z = std::max(0.0f, tops[tops.size() / 2] - model.bounds().max.z());
+      const Eigen::Vector2f centre = axis.entry + u * (s_far - cfg.front_inset - 0.5f * extent) + v * static_cast<float>(w_sum / n);
+      ++res.hypotheses;
+      consider(align_seed(body.points_table, model, seed_pose(yaws[k], centre, fp, z), tracker, time_s, cfg), static_cast<int>(m), res);
+    }
+  }
+  accept(res, cfg);
+  return res;
+}
+
+}  // namespace flowput::perception
