@@ -80,40 +80,55 @@ Pose seed_pose(float yaw, const Eigen::Vector2f& footprint_centre_table, const F
 
 
 // One seed: 6 DoF on the body's points around it, hand included (the cut-offs reach the object
-// from the seed's error), then polished on the points the model explains there.
+// from the seed's error), then polished on the points the model explains there. A fit that runs
+// away from its seed (a flat patch of arm leaves 6-DoF ICP unconstrained) is dropped before the
+// confidence is computed: the ray grid of a pose far off would span most of the view.
 struct SeedFit {
-  TrackResult r;
+  IcpResult icp;
+  Confidence confidence;
   int own = 0;
   bool ok = false;
 };
 
-SeedFit align_seed(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& seed, const TrackerConfig& tracker, double time_s,
+bool near_seed(const Pose& T, const Pose& seed) {
+  return T.matrix().allFinite() && translation_distance(T, seed) <= 0.05f && rotation_distance(T, seed) <= 0.6f;
+}
+
+SeedFit align_seed(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& seed, const TrackerConfig& tracker,
                    const BodySplitConfig& cfg) {
-  TrackerConfig six = tracker;
-  six.planar = false;
-  six.motion_prior = false;
-  six.box_margin = cfg.box_margin;
-  six.cutoffs = cfg.cutoffs;
-  TrackerConfig polish = six;
-  polish.cutoffs = {tracker.cutoffs.empty() ? 0.01f : tracker.cutoffs.back()};
   SeedFit f;
-  const TrackResult first = track(start_track(seed, time_s), points, points, model, time_s, six);
-  if (first.icp.inliers < 6) return f;
-  const std::vector<Eigen::Vector3f> own = explained_points(points, model, first.icp.T_table_object, cfg.box_margin, cfg.explained_distance);
-  if (own.size() < 6) return f;
-  f.r = track(start_track(first.icp.T_table_object, time_s), own, points, model, time_s, polish);
+  const std::vector<Eigen::Vector3f> crop = points_in_model_box(points, model, seed, cfg.box_margin);
+  if (crop.size() < 50) return f;
+  auto strided = [&](const std::vector<Eigen::Vector3f>& v) {
+    const size_t cap = static_cast<size_t>(std::max(1, tracker.max_fine_points)), step = std::max<size_t>(1, (v.size() + cap - 1) / cap);
+    std::vector<Eigen::Vector3f> out;
+    for (size_t i = 0; i < v.size(); i += step) out.push_back(v[i]);
+    return out;
+  };
+  IcpConfig icp;
+  icp.cutoffs = cfg.cutoffs;
+  icp.max_iterations_per_stage = tracker.max_iterations_per_stage;
+  icp.tukey_scale = tracker.tukey_scale;
+  const IcpResult first = align_icp(strided(crop), model, seed, icp);
+  if (first.inliers < 6 || !near_seed(first.T_table_object, seed)) return f;
+  const std::vector<Eigen::Vector3f> own = explained_points(points, model, first.T_table_object, cfg.box_margin, cfg.explained_distance);
+  if (own.size() < 30) return f;
+  icp.cutoffs = {tracker.cutoffs.empty() ? 0.01f : tracker.cutoffs.back()};
+  f.icp = align_icp(strided(own), model, first.T_table_object, icp);
+  if (f.icp.inliers < 6 || !near_seed(f.icp.T_table_object, seed)) return f;
+  f.confidence = confidence_of(points, model, f.icp.T_table_object, f.icp.inlier_rms_trimmed, tracker);
   f.own = static_cast<int>(own.size());
-  f.ok = f.r.icp.inliers >= 6;
+  f.ok = true;
   return f;
 }
 
 // Keeps the fit in `res` when it is more confident than what is there.
 void consider(const SeedFit& f, int model, BodySplitResult& res) {
-  if (!f.ok || (res.model >= 0 && f.r.confidence.value <= res.confidence.value)) return;
+  if (!f.ok || (res.model >= 0 && f.confidence.value <= res.confidence.value)) return;
   res.model = model;
-  res.T_table_object = f.r.icp.T_table_object;
-  res.confidence = f.r.confidence;
-  res.rms = f.r.icp.inlier_rms_trimmed;
+  res.T_table_object = f.icp.T_table_object;
+  res.confidence = f.confidence;
+  res.rms = f.icp.inlier_rms_trimmed;
   res.object_points = f.own;
 }
 
@@ -142,7 +157,7 @@ void accept(BodySplitResult& res, const BodySplitConfig& cfg) {
 }  // namespace
 
 BodySplitResult find_object_in_body(const Cluster& body, int width, int height, int border_margin_px, const ModelDatabase& db,
-                                    const TrackerConfig& tracker, double time_s, const BodySplitConfig& cfg) {
+                                    const TrackerConfig& tracker, const BodySplitConfig& cfg) {
   BodySplitResult res;
   if (static_cast<int>(body.points_table.size()) < cfg.min_body_points) {
     res.reason = "body too small (" + std::to_string(body.points_table.size()) + " points)";
@@ -195,7 +210,7 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
       const float z = std::max(0.0f, tops[tops.size() / 2] - model.bounds().max.z());
       const Eigen::Vector2f centre = axis.entry + u * (s_far - cfg.front_inset - 0.5f * extent) + v * static_cast<float>(w_sum / n);
       ++res.hypotheses;
-      consider(align_seed(body.points_table, model, seed_pose(yaws[k], centre, fp, z), tracker, time_s, cfg), static_cast<int>(m), res);
+      consider(align_seed(body.points_table, model, seed_pose(yaws[k], centre, fp, z), tracker, cfg), static_cast<int>(m), res);
     }
   }
   accept(res, cfg);

@@ -72,6 +72,6 @@ struct BodySplitResult {
 // PreprocessConfig. `tracker` supplies the ICP schedule and the confidence's settings (camera
 // position, noise). Returns the best-fitting model when it passes every check of `cfg`.
 BodySplitResult find_object_in_body(const Cluster& body, int image_width, int image_height, int border_margin_px, const ModelDatabase& db,
-                                    const TrackerConfig& tracker, double time_s, const BodySplitConfig& cfg = {});
+                                    const TrackerConfig& tracker, const BodySplitConfig& cfg = {});
 
 }  // namespace flowput::perception

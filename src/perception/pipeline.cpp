@@ -150,7 +150,7 @@ bool Perception::holds_track(const Cluster& body) const {
 // whether the search ran.
 bool Perception::find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out) {
   if (static_cast<int>(body.points_table.size()) < cfg_.body_split.min_body_points || holds_track(body)) return false;
-  const BodySplitResult r = find_object_in_body(body, width, height, cfg_.preprocess.border_margin_px, db_, cfg_.tracker, time_s, cfg_.body_split);
+  const BodySplitResult r = find_object_in_body(body, width, height, cfg_.preprocess.border_margin_px, db_, cfg_.tracker, cfg_.body_split);
   if (!r.found) return true;
   HeldCandidate* last = nullptr;
   for (HeldCandidate& h : held_candidates_)

@@ -224,7 +224,7 @@ TEST(BodySplit, EmptyOrSmallBodiesGiveAReasonNotAnObject) {
   ModelDatabase db;
   db.add(ObjectModel("box", sim.object_models()[0]));
   const Cluster empty;
-  BodySplitResult r = find_object_in_body(empty, 512, 424, 3, db, {}, 0);
+  BodySplitResult r = find_object_in_body(empty, 512, 424, 3, db, {});
   EXPECT_FALSE(r.found);
   EXPECT_NE(r.reason.find("too small"), std::string::npos) << r.reason;
   // Enough points but none on the image border: no entry, nothing to search from.
@@ -233,13 +233,13 @@ TEST(BodySplit, EmptyOrSmallBodiesGiveAReasonNotAnObject) {
     floating.pixels.push_back((100 + k / 30) * 512 + 200 + k % 30);
     floating.points_table.emplace_back(0.003f * static_cast<float>(k % 30), 0.003f * static_cast<float>(k / 30), 0.05f);
   }
-  r = find_object_in_body(floating, 512, 424, 3, db, {}, 0);
+  r = find_object_in_body(floating, 512, 424, 3, db, {});
   EXPECT_FALSE(r.found);
   EXPECT_FALSE(r.reason.empty());
   // An empty database: nothing to find, said so.
   for (int& p : floating.pixels) p -= 200;  // now on the left border
   const ModelDatabase none;
-  r = find_object_in_body(floating, 512, 424, 3, none, {}, 0);
+  r = find_object_in_body(floating, 512, 424, 3, none, {});
   EXPECT_FALSE(r.found);
   EXPECT_NE(r.reason.find("no model"), std::string::npos) << r.reason;
 }

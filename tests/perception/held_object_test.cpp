@@ -97,6 +97,7 @@ TEST(HeldObject, WithoutTheHeldModeTheLiftedBoxIsLost) {
   PipelineConfig cfg;
   cfg.held_lift = 1e9f;
   cfg.held_tilt_deg = 1e9f;
+  cfg.body_split.enabled = false;  // it would find the lifted box in the hand's body and hand it to the held mode
   const HeldRun r = run(cfg);
   ASSERT_EQ(r.eval.size(), 1u);
   std::printf("held mode off: %d of %d frames within, %d lost\n", r.eval[0].frames_within, r.eval[0].frames_counted, r.eval[0].frames_lost);
