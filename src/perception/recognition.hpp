@@ -160,7 +160,10 @@ struct RecognitionConfig {
   // Coverage: share of the model's expected-visible points with a cluster point within
   // coverage_radius at the found pose.
   float coverage_radius = 0.004f;    // metres (the camera's pixel spacing on the table is ≈ 2.6 mm)
-  float min_coverage = 0.8f;         // 0..1
+  // 0.85 (was 0.8): the 3 × 2 × 1.5 cm box passed 0.8 as the 3 × 3 × 1.5 cm model once its ICP
+  // no longer diverged (placements, 30 trials: 6 of 11 → 0 of 11 as that model, recognition rate
+  // unchanged at 119 of 120; correct unoccluded fits measured 0.98–1.00).
+  float min_coverage = 0.85f;        // 0..1
   // Point-to-point refinement of the accepted model's candidates (x, y, yaw; pattern search on
   // the mean distance of the cluster's raw points to the nearest model sample, truncated at
   // distance_cap). The point-to-plane ICP and score above let a top-face point slide past the
