@@ -48,12 +48,16 @@ Options parse(const std::vector<std::string>& args) {
   Options o;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
+      return args[++i];
+    };
     if (a == "--out") {
-      o.out = flag_value(args, i);
+      o.out = value();
     } else if (a == "--video") {
-      o.video = flag_value(args, i);
+      o.video = value();
     } else if (a == "--every") {
-      const std::string& v = flag_value(args, i);
+      const std::string& v = value();
       try {
         size_t used = 0;
         o.every = std::stoi(v, &used);

@@ -10,7 +10,7 @@ function(flowput_cli_test name status match)
   set_tests_properties(cli_${name} PROPERTIES LABELS cli TIMEOUT 90)
 endfunction()
 
-flowput_cli_test(help 0 "flowput track" --help)
+flowput_cli_test(help 0 "track DIR" --help)
 flowput_cli_test(unknown_command 2 "unknown command 'frobnicate'" frobnicate)
 # A flag given last, without its value, is named in the message (cli::flag_value).
 flowput_cli_test(track_flag_without_value 2 "flowput track: --out needs a value" track --out)
