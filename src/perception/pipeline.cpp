@@ -26,23 +26,33 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 Eigen::Vector3f centre_of(const Cluster& c) { return c.bounds_table.center(); }
 
-// The scene for one object's ICP: every point except the body points in its predicted box
-// (grown by `margin`) farther than `tolerance` from its model surface (point-to-plane at the
-// nearest sample when that is within 4 mm, else point-to-point).
+// The scene for one object's ICP: the points in its predicted box (grown by `margin`: the crop
+// track() takes with the same pose and margin, so the result is the same as handing it every
+// point), less the body points there farther than `tolerance` from its model surface
+// (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point). Cropping
+// here spares copying the whole frame's points once per track.
 void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
                                const Pose& T_table_object, float margin, float tolerance, std::vector<Eigen::Vector3f>& out) {
   out.clear();
-  out.reserve(points.size());
+  const Aabb& bounds = model.bounds();
+  if (!bounds.valid()) return;
   const Pose T_object_table = T_table_object.inverse();
-  const Eigen::Vector3f lo = model.bounds().min.array() - margin, hi = model.bounds().max.array() + margin;
+  const Eigen::Vector3f lo = bounds.min.array() - margin, hi = bounds.max.array() + margin;
+  // The same two tests as points_in_box: the box's table-frame bounds first, then the box itself.
+  Aabb outer;
+  for (int c = 0; c < 8; ++c)
+    outer.extend(T_table_object * Eigen::Vector3f(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z()));
   for (size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3f& p = points[i];
+    if (p.x() < outer.min.x() || p.x() > outer.max.x() || p.y() < outer.min.y() || p.y() > outer.max.y() || p.z() < outer.min.z() ||
+        p.z() > outer.max.z())
+      continue;
+    const Eigen::Vector3f q = T_object_table * p;
+    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;  // outside the crop
     if (!in_body[i]) {
       out.push_back(p);
       continue;
     }
-    const Eigen::Vector3f q = T_object_table * p;
-    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;  // outside the crop anyway
     const NearestResult nr = model.nearest_fast(q);
     if (nr.index < 0) continue;
     const Eigen::Vector3f& s = model.tracking().points[static_cast<size_t>(nr.index)];
