@@ -30,7 +30,7 @@
 namespace flowput::perception {
 
 struct BodySplitConfig {
-  bool enabled = true;
+  bool enabled = false;  // opt-in: a search costs ≈ 35 M instructions (about a frame and a half), every `every_frames` frames while a body holds no track
   // Cost bounds: a body is searched at most every n-th frame, and only when it has this many
   // points (an object of the smallest supported size, 3 × 3 cm, is ≈ 130 pixels at 95 cm; an
   // arm reaching in alone is several hundred more).

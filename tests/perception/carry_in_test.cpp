@@ -52,6 +52,13 @@ std::pair<float, float> pose_error(const Pose& est, const Pose& truth, bool half
   return {t, r};
 }
 
+// The body search is opt-in (BodySplitConfig::enabled): these tests switch it on.
+PipelineConfig with_search() {
+  PipelineConfig cfg;
+  cfg.body_split.enabled = true;
+  return cfg;
+}
+
 CarryRun run(PipelineConfig cfg, const std::vector<std::string>& overrides = {}, bool half_turn_symmetric = true) {
   const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("carry_in"), overrides);
   const sim::Simulator sim(sc);
@@ -102,7 +109,7 @@ std::string describe(const CarryRun& r) {
 }
 
 TEST(CarryIn, ABoxCarriedInIsRecognisedWhileHeldAndKeepsItsIdThroughThePutDown) {
-  const CarryRun r = run({});
+  const CarryRun r = run(with_search());
   const std::string what = describe(r);
   std::printf("carry_in: %s\n", what.c_str());
   ASSERT_GE(r.in_view_frame, 0) << what;
@@ -131,7 +138,7 @@ TEST(CarryIn, ABoxCarriedInIsRecognisedWhileHeldAndKeepsItsIdThroughThePutDown) 
 
 TEST(CarryIn, TheToyCarCarriedInFromTheSouthToo) {
   // Another model (not symmetric, no flat top) and another arm: from the user's edge, at 5 cm.
-  const CarryRun r = run({}, {"objects[0].model=toy_car", "hands[0].side=south",
+  const CarryRun r = run(with_search(), {"objects[0].model=toy_car", "hands[0].side=south",
                               "objects[0].path.waypoints=[[0.05, -0.65, 0.05, 0], [0.05, 0.0, 0.05, 0], [0.05, 0.0, 0.0, 0]]"},
                        false);
   const std::string what = describe(r);
@@ -186,7 +193,7 @@ hands:
   ModelDatabase db;
   for (const char* name : {"box_10x6x3", "box_5x5x2", "toy_car", "relief_map", "blob_medium"})
     db.add(ObjectModel(name, sim::make_shape(name)));
-  Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+  Perception perception(db, sim.depth_camera(), sim.T_table_camera(), with_search());
   int objects = 0, bodies = 0;
   BopFrame f;
   for (int i = 0; i < sc.frames; ++i) {
@@ -208,7 +215,7 @@ TEST(CarryIn, TouchTargetsGiveNoNewObjects) {
   const sim::Simulator sim(sc);
   ModelDatabase db;
   for (size_t k = 0; k < sim.object_models().size(); ++k) db.add(ObjectModel(sc.objects[k].name, sim.object_models()[k]));
-  Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+  Perception perception(db, sim.depth_camera(), sim.T_table_camera(), with_search());
   std::set<int> ids;
   BopFrame f;
   for (int i = 0; i < sc.frames; i += 1) {
