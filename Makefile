@@ -37,8 +37,9 @@ test: build
 	@ctest --preset $(PRESET)
 
 # Benchmarks write docs/BENCHMARKS.md from the numbers measured in this run.
+# make bench OCCLUSION=full: the whole occlusion x speed grid of Fig. 8, five seeds (~45 min the first time).
 bench: build
-	@scripts/run-bench $(BUILD) docs/BENCHMARKS.md
+	@OCCLUSION=$(OCCLUSION) scripts/run-bench $(BUILD) docs/BENCHMARKS.md
 
 clean:
 	rm -rf $(BUILD) $(OUT)
