@@ -125,6 +125,25 @@ int sample_under(const perception::ObjectModel& m, const Eigen::Vector3f& c, con
   return k;
 }
 
+}  // namespace
+
+int sample_normal_through(const perception::ObjectModel& m, const Eigen::Vector3f& c, int iterations) {
+  const auto& pts = m.tracking().points;
+  const auto& nrm = m.tracking().normals;
+  int k = m.nearest_fast(c).index;
+  for (int it = 0; it < iterations && k >= 0; ++it) {
+    const Eigen::Vector3f& q = pts[static_cast<size_t>(k)];
+    const Eigen::Vector3f& n = nrm[static_cast<size_t>(k)];
+    const Eigen::Vector3f foot = c - (c - q).dot(n) * n;  // c's foot on this sample's tangent plane
+    const int next = m.nearest_fast(foot).index;
+    if (next == k || next < 0) break;
+    k = next;
+  }
+  return k;
+}
+
+namespace {
+
 // The surface's mean curvature (1/m; > 0 convex, < 0 concave) at sample q, `radius` around it:
 // the divergence of the normals over the tangent plane from four probes at ±radius along two
 // tangent directions (the nearest sample to each), (n_i − n_q)·t_i / |t_i|² averaged with weight
@@ -148,6 +167,66 @@ float mean_curvature(const perception::ObjectModel& m, int q, float radius) {
 }
 
 }  // namespace
+
+FingertipFit fit_fingertip(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& start, const Eigen::Vector3f& dir, float radius,
+                           int iterations, float huber, float max_shift, bool fit_radius) {
+  FingertipFit fit;
+  fit.centre = start;
+  fit.points = static_cast<int>(points.size());
+  if (points.size() < 6) return fit;
+  const Eigen::Vector3f d = dir.normalized();
+  Eigen::Vector3f c = start;
+  // The vector from the capsule's axis (the centre for points beyond it along d) to p.
+  auto offset = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& centre, bool* cap) {
+    const Eigen::Vector3f q = p - centre;
+    const float s = q.dot(d);
+    *cap = s > 0;
+    return *cap ? q : Eigen::Vector3f(q - s * d);
+  };
+  float r = radius;
+  for (int it = 0; it < iterations; ++it) {
+    // Parameters: the centre, and the radius when fit_radius (d residual / d radius = −1).
+    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d g = Eigen::Vector4d::Zero();
+    for (const Eigen::Vector3f& p : points) {
+      bool cap = false;
+      const Eigen::Vector3f u = offset(p, c, &cap);
+      const float n = u.norm();
+      if (n < 1e-6f) continue;
+      const float e = n - r;
+      const float w = std::abs(e) <= huber ? 1.0f : huber / std::abs(e);
+      Eigen::Vector4d J;
+      J << -(u / n).cast<double>(), -1.0;  // d(distance − radius)/d(centre, radius)
+      H += w * J * J.transpose();
+      g += w * J * e;
+    }
+    if (!fit_radius) H.row(3).setZero(), H.col(3).setZero(), g(3) = 0, H(3, 3) = 1;
+    // A little damping: without cap points nothing fixes the centre along the finger.
+    H += 1e-3 * (H.trace() / 4 + 1e-9) * Eigen::Matrix4d::Identity();
+    const Eigen::LDLT<Eigen::Matrix4d> ldlt(H);
+    if (ldlt.info() != Eigen::Success) return fit;
+    const Eigen::Vector4d step = ldlt.solve(-g);
+    if (!step.allFinite()) return fit;
+    c += step.head<3>().cast<float>();
+    r += static_cast<float>(step(3));
+    if (step.norm() < 1e-5) break;
+  }
+  if ((c - start).norm() > max_shift || r < 0.5f * radius || r > 1.5f * radius) return fit;
+  double ss = 0;
+  int cap_points = 0;
+  for (const Eigen::Vector3f& p : points) {
+    bool cap = false;
+    const float e = offset(p, c, &cap).norm() - r;
+    ss += static_cast<double>(e) * e;
+    cap_points += cap;
+  }
+  fit.centre = c;
+  fit.rms = static_cast<float>(std::sqrt(ss / static_cast<double>(points.size())));
+  fit.cap_points = cap_points;
+  fit.radius = r;
+  fit.ok = true;
+  return fit;
+}
 
 ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, const std::vector<perception::TrackedObject>& objects,
                             const perception::ModelDatabase& db, const ContactCamera& camera, const ContactConfig& cfg) {
@@ -327,6 +406,36 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         continue;
       }
       // 5. The touch point: the surface point closest to the fingertip's centre.
+      // The hand's points near the tip (the object's own points set aside): the finger's direction
+      // from their principal axis, then the capsule end fitted to them (fit_fingertip).
+      auto fit_capsule = [&](const ContactConfig& cf, const Eigen::Vector3f& centroid, const Eigen::Vector3f& start, float sigma,
+                             FingertipFit* fit) {
+        thread_local std::vector<Eigen::Vector3f> hand, fit_pts;
+        hand.clear();
+        fit_pts.clear();
+        const float fl2 = cf.finger_length * cf.finger_length, fr2 = cf.capsule_points_radius * cf.capsule_points_radius;
+        for (int li = 0; li < n_near; ++li) {
+          if (cls[static_cast<size_t>(li)].kind == PointClass::explained) continue;
+          const Eigen::Vector3f& p = local_pts[static_cast<size_t>(li)];
+          const float d2 = (p - centroid).squaredNorm();
+          if (d2 <= fl2) hand.push_back(p);
+          if (d2 <= fr2) fit_pts.push_back(p);
+        }
+        if (hand.size() < 10) return false;
+        Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+        for (const auto& p : hand) mean += p;
+        mean /= static_cast<float>(hand.size());
+        Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+        for (const auto& p : hand) cov += (p - mean) * (p - mean).transpose();
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es(cov);
+        const float l1 = std::max(es.eigenvalues()(2), 0.0f), l2 = std::max(es.eigenvalues()(1), 1e-12f);
+        if (std::sqrt(l1 / l2) < cf.min_finger_elongation) return false;
+        Eigen::Vector3f dir = es.eigenvectors().col(2);
+        if (dir.dot(centroid - mean) < 0) dir = -dir;
+        *fit = fit_fingertip(fit_pts, start, dir, cf.capsule_radius > 0 ? cf.capsule_radius : cf.fingertip_radius, cf.capsule_iterations, sigma, cf.capsule_max_shift,
+                             cf.capsule_fit_radius);
+        return fit->ok;
+      };
       TouchContact c;
       c.body = static_cast<int>(bi);
       c.clearance = clearance;
@@ -362,6 +471,22 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
           c.fingertip_table = m / static_cast<float>(std::max(k, 1)) - cfg.fingertip_radius * to_camera;
           f_obj = lo.T_object_table * c.fingertip_table;
           nr = lo.model->nearest(f_obj);
+        } else if (FingertipFit fit; cfg.capsule_fit && fit_capsule(cfg, tip_centroid, c.fingertip_table, c.sigma, &fit)) {
+          // A top, the fingertip's centre fitted: the surface point nearest to that sphere is where
+          // it rests — on a valley's wall too, where the point under the centre is not.
+          c.fingertip_table = fit.centre;
+          f_obj = lo.T_object_table * c.fingertip_table;
+          nr = lo.model->nearest(f_obj);
+          if (cfg.capsule_normal_foot) {
+            const int kn = sample_normal_through(*lo.model, f_obj);
+            if (kn >= 0) nr.index = kn;
+          }
+          const Eigen::Vector3f v_obj = lo.T_object_table.linear() * to_camera;
+          const int k = sample_under(*lo.model, f_obj, v_obj);
+          if (k >= 0) {
+            c.curvature = mean_curvature(*lo.model, k, cfg.fingertip_radius);
+            if (cfg.concave_under && c.curvature * cfg.fingertip_radius < -cfg.concave_curvature) nr.index = k;
+          }
         } else if (cfg.concave_under) {
           // In a spot more concave than the fingertip (curvature radius below its radius: a
           // valley it cannot reach the bottom of), the surface point nearest to its centre lies on

@@ -73,6 +73,19 @@ struct ContactConfig {
   // there). false: always the nearest point.
   bool concave_under = true;
   float concave_curvature = 0.1f;      // dimensionless: curvature × fingertip radius (0.1: a curvature radius below 10 fingertip radii)
+  // Object tops: the fingertip's centre from a fit of a capsule end (a sphere of fingertip_radius
+  // and a shaft along the measured finger direction) to the hand's points near the tip, a few
+  // Gauss-Newton steps (fit_fingertip); the touch point is then the model surface point nearest to
+  // that sphere — where a resting fingertip touches, on a valley's wall too. Where no finger
+  // direction is measured, or the fit fails, the tip's centroid moved back by r/2 along the view
+  // (and concave_under) as before. false: never.
+  bool capsule_fit = true;
+  float capsule_points_radius = 0.025f;  // metres around the tip's centroid: the hand's points the fit uses
+  bool capsule_normal_foot = true;
+  bool capsule_fit_radius = true;      // fit the radius too (from 0.5 to 1.5 × the configured one)
+  float capsule_radius = 0;            // metres: the fitted capsule's radius; 0 = fingertip_radius
+  int capsule_iterations = 6;
+  float capsule_max_shift = 0.01f;     // metres the fit may move the centre from its start; farther: failed
   float attach_distance = 0.02f;       // metres from the area to the free part of its body
   // A table contact within this many metres (fingertip to fingertip) behind an object contact of
   // the same body (nearer the body's centroid, i.e. the arm) is dropped: when the index finger
@@ -131,6 +144,32 @@ struct ContactCamera {
   float focal_px = 366.0f;
   static ContactCamera from(const CameraModel& camera, const Pose& T_table_camera);
 };
+
+// The centre of a fingertip seen as the end of a capsule: a sphere of `radius` on a shaft of the
+// same radius running back from it along -dir (dir: unit, base → tip). Gauss-Newton on the
+// centre (dir and radius fixed) from `start`, minimising Σ w (distance to the capsule's axis
+// part − radius)² over `points` (a half-line behind the centre, the centre itself beyond it),
+// Huber weights at `huber` metres. Every point constrains the centre across the finger; only
+// those on the cap (beyond the centre along dir) along it — without them it stays where it
+// started along the finger (a little damping). `ok` is false with fewer than 6 points, a
+// singular system or a centre more than max_shift from the start; `centre` is then `start`.
+struct FingertipFit {
+  Eigen::Vector3f centre = Eigen::Vector3f::Zero();
+  float radius = 0;  // metres: the radius (fitted with fit_radius, else the one given)
+  float rms = 0;    // metres: RMS residual of the points at the end
+  int points = 0;
+  int cap_points = 0;  // points on the sphere's side of the centre (beyond it along dir)
+  bool ok = false;
+};
+FingertipFit fit_fingertip(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3f& start, const Eigen::Vector3f& dir, float radius,
+                           int iterations = 6, float huber = 0.0025f, float max_shift = 0.01f, bool fit_radius = false);
+
+// The tracking-cloud sample whose normal line passes through c (object frame): from the sample
+// nearest to c, a few steps of "the sample nearest to c's foot on this sample's tangent plane".
+// Where a sphere around c rests on the surface it is the nearest sample; where the sphere would
+// reach into a concave surface's other wall it is still the sample the sphere sits on along its
+// normal. -1 when the model has no samples.
+int sample_normal_through(const perception::ObjectModel& m, const Eigen::Vector3f& c, int iterations = 5);
 
 // `objects` with status lost are ignored. An empty body or one far from everything gives no
 // contacts. Throws std::invalid_argument for an object whose model index is not in `db`.

@@ -57,6 +57,9 @@ class SimRunner {
   }
   int frame_of(double t) const { return static_cast<int>(std::lround(t * sim_.scenario().fps)); }
   const sim::Simulator& sim() const { return sim_; }
+  const perception::ModelDatabase& db() const { return db_; }
+  const ContactCamera& camera() const { return camera_; }
+  const ContactConfig& contact_config() const { return cfg_; }
 
  private:
   sim::Simulator sim_;
@@ -250,6 +253,76 @@ hands:
   // flying pixels mixed into the background, with one body neighbour or none).
   EXPECT_GT(in_body, in_preprocess_body + on_tip / 40) << in_body << " vs " << in_preprocess_body << " of " << on_tip;
   EXPECT_GT(in_body, on_tip * 85 / 100) << in_body << " of " << on_tip;
+}
+
+TEST(TouchSim, AFingertipInTheValleyIsFittedAndTouchesWhereItRests) {
+  // The relief's river valley is about as wide as the fingertip: its walls hide the finger's
+  // lower half, and the tip's centroid moved back r/2 along the view put the fingertip's centre
+  // 3-4 mm too high (touch_bench diag 3). The capsule end fitted to the hand's points
+  // (ContactConfig::capsule_fit) finds it within 2.5 mm over a touch. Three touches from different directions
+  // (the arm's side, ±20° around it), each frame in contact compared with the simulator's
+  // fingertip centre and contact point; the same bodies with the fit switched off as reference.
+  const std::string yaml = R"(
+frames: 1
+seed: 4
+objects:
+  - {name: block, model: box_10x6x3, pose: [0.12, 0.0, 0]}
+  - {name: relief, model: relief_map, pose: [-0.12, 0.02, 0]}
+hands:
+  - name: right
+    offset: 0.06
+    touches:
+      - {target: relief, top: [0.0, -0.012], start: 1.0, dwell: 0.4}
+      - {target: relief, top: [0.001, -0.011], start: 2.3, dwell: 0.4, approach: [-0.2, 0.62, -0.76]}
+      - {target: relief, top: [-0.001, -0.013], start: 3.6, dwell: 0.4, approach: [0.2, 0.62, -0.76]}
+)";
+  sim::Scenario sc = sim::parse_scenario(yaml, "concave.yaml");
+  sc.frames = 130;
+  SimRunner runner(sc, {}, true);
+  ContactConfig old_cfg = runner.contact_config();
+  old_cfg.capsule_fit = false;
+  double frame_err = 0, old_frame_err = 0;  // mean over frames of |centre − true centre|
+  int frames = 0;
+  for (const auto& spec : sc.hands[0].touches) {
+    const int contact = runner.frame_of(spec.start);
+    const SegmentRun run = runner.segment(contact + 1, contact + 10);
+    int downs = 0;
+    for (const TouchEvent& e : run.events) downs += e.phase == TouchPhase::down;
+    EXPECT_EQ(downs, 1) << "touch at " << spec.start << " s";
+    Eigen::Vector3f centre_err = Eigen::Vector3f::Zero(), point_err = Eigen::Vector3f::Zero();
+    int n = 0;
+    for (size_t k = 0; k < run.frames.size(); ++k) {
+      const TouchContactGt* gt = touching(run.frames[k]);
+      const sim::SceneState st = runner.sim().state_at(run.frames[k].timestamp_s);
+      if (!gt || !st.hands[0]) continue;
+      const ContactResult old_c = find_contacts(run.bodies[k], run.objects[k], runner.db(), runner.camera(), old_cfg);
+      for (const TouchContact& c : run.contacts[k]) {
+        if (c.surface != SurfaceKind::object || c.model_name != "relief") continue;
+        const Eigen::Vector3f ec = c.fingertip_table - st.hands[0]->fingertip;
+        centre_err += ec;
+        point_err += c.point_table - gt->point_table;
+        frame_err += ec.norm();
+        ++n;
+        ++frames;
+        for (const TouchContact& o : old_c.contacts)
+          if (o.surface == SurfaceKind::object && o.model_name == "relief") old_frame_err += (o.fingertip_table - st.hands[0]->fingertip).norm();
+        if (std::getenv("TOUCH_TEST_DEBUG"))
+          std::fprintf(stderr, "touch %.1f frame %zu: centre err %+.1f %+.1f %+.1f mm\n", spec.start, k, ec.x() * 1e3, ec.y() * 1e3, ec.z() * 1e3);
+      }
+    }
+    ASSERT_GT(n, 6) << "touch at " << spec.start << " s";
+    centre_err /= static_cast<float>(n);
+    point_err /= static_cast<float>(n);
+    // Per frame the fitted centre wobbles by 2-4 mm along the finger (the cap's front faces
+    // down and away: its forward-most visible pixels come and go); over a touch's frames — what
+    // Table 4 scores — it is within 2.5 mm (measured: 2.4, 0.8, 0.7 mm).
+    EXPECT_LT(centre_err.norm(), 0.003f) << "touch at " << spec.start << " s: " << centre_err.transpose();
+    // The touch point, averaged likewise: within 4.5 mm on every axis (the bench's worst of 15
+    // concave touches: 4.1 mm; Table 4's 3 mm target is on the mean over 15 touches).
+    EXPECT_LT(point_err.cwiseAbs().maxCoeff(), 0.0045f) << "touch at " << spec.start << " s: " << point_err.transpose();
+  }
+  // Per frame, against the old estimate on the same bodies (measured: 3.3 against 4.0 mm).
+  EXPECT_LT(frame_err, old_frame_err) << frame_err / frames << " vs " << old_frame_err / frames;
 }
 
 TEST(TouchSim, AHandAwayFromTheObjectsTouchesOnlyTheTable) {

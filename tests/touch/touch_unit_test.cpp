@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 
@@ -123,6 +124,60 @@ TEST(TouchContacts, ObjectPointsOnItsSurfaceAreSetAsideAndTouchesOnItCount) {
   // A model index outside the database is a programming error.
   obj.model = 3;
   EXPECT_THROW(find_contacts({body}, {obj}, db, ContactCamera{}), std::invalid_argument);
+}
+
+// What a camera above sees of a finger's end: the points of a capsule (a sphere of radius r at
+// `centre` and a shaft of radius r back along -dir, 4 cm long) whose outward normal faces up,
+// on a 1.5 mm grid of the sphere's angles and the shaft's length, with Gaussian noise `noise`.
+std::vector<Eigen::Vector3f> capsule_end_points(const Eigen::Vector3f& centre, const Eigen::Vector3f& dir, float r, float noise) {
+  std::mt19937 rng(7);
+  std::normal_distribution<float> gauss(0.0f, noise);
+  const Eigen::Vector3f d = dir.normalized(), a = d.unitOrthogonal(), b = d.cross(a);
+  std::vector<Eigen::Vector3f> out;
+  auto add = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& n) {
+    if (n.z() > 0.05f) out.push_back(p + Eigen::Vector3f(gauss(rng), gauss(rng), gauss(rng)));
+  };
+  const float step = 0.0015f / r;  // radians for 1.5 mm on the surface
+  for (float th = 0; th < 1.5708f; th += step)  // the cap: th from the finger's axis
+    for (float ph = 0; ph < 6.2832f; ph += step / std::max(std::sin(th), step)) {
+      const Eigen::Vector3f n = std::cos(th) * d + std::sin(th) * (std::cos(ph) * a + std::sin(ph) * b);
+      add(centre + r * n, n);
+    }
+  for (float s = 0.0015f; s < 0.04f; s += 0.0015f)
+    for (float ph = 0; ph < 6.2832f; ph += step) {
+      const Eigen::Vector3f n = std::cos(ph) * a + std::sin(ph) * b;
+      add(centre - s * d + r * n, n);
+    }
+  return out;
+}
+
+TEST(TouchContacts, AFittedCapsuleEndRecoversTheFingertipCentre) {
+  // A finger 50° down towards +y, its 8 mm tip's centre at c; 0.5 mm noise per point (the
+  // simulator's Kinect at 1 m: ≈ 1.3 mm along the view, less across). Started 3-5 mm off.
+  const Eigen::Vector3f c(0.02f, -0.01f, 0.0165f), dir(0.0f, std::cos(0.87f), -std::sin(0.87f));
+  const std::vector<Eigen::Vector3f> pts = capsule_end_points(c, dir, 0.008f, 0.0005f);
+  ASSERT_GT(pts.size(), 200u);
+  const Eigen::Vector3f start = c + Eigen::Vector3f(0.003f, -0.002f, 0.004f);
+  // Radius known: a least-squares fit of a few hundred points with 0.5 mm noise has a centre
+  // error of ≈ 0.05 mm; 0.3 mm leaves room for the cap's uneven sampling, and is 10× below the
+  // 3-5 mm the start is off.
+  const FingertipFit known = fit_fingertip(pts, start, dir, 0.008f);
+  ASSERT_TRUE(known.ok);
+  EXPECT_LT((known.centre - c).norm(), 3e-4f) << known.centre.transpose();
+  EXPECT_LT(known.rms, 8e-4f);  // the noise's 0.5 mm × √3 components' share along the normal (≈ 0.5 mm)
+  EXPECT_GT(known.cap_points, 20);
+  // Radius fitted from a wrong 9 mm: only the upper half is seen, so radius and the centre's
+  // height trade off a little; still within 0.5 mm, and the radius within 0.3 mm.
+  const FingertipFit free = fit_fingertip(pts, start, dir, 0.009f, 10, 0.0025f, 0.01f, true);
+  ASSERT_TRUE(free.ok);
+  EXPECT_LT((free.centre - c).norm(), 5e-4f) << free.centre.transpose();
+  EXPECT_NEAR(free.radius, 0.008f, 3e-4f);
+  // Too few points, or a start farther than max_shift: not ok, the centre stays at the start.
+  const FingertipFit few = fit_fingertip({pts.begin(), pts.begin() + 5}, start, dir, 0.008f);
+  EXPECT_FALSE(few.ok);
+  EXPECT_EQ(few.centre, start);
+  const FingertipFit far = fit_fingertip(pts, c + Eigen::Vector3f(0.02f, 0, 0), dir, 0.008f, 6, 0.0025f, 0.01f);
+  EXPECT_FALSE(far.ok);
 }
 
 TEST(DepthSigma, TheTableFollowsTheNoiseModel) {
