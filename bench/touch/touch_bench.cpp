@@ -29,6 +29,7 @@ struct Frame {
   std::vector<touch::TouchContact> contacts;
   std::vector<perception::Cluster> bodies;  // one point each: the centroid (all the tracker uses)
   std::vector<TouchContactGt> gt;
+  std::vector<touch::TouchContact> contacts_true;                // the same bodies with the objects at their true poses
   std::vector<Pose> true_poses;                                 // the simulator's, by model index
   std::vector<std::pair<int, Pose>> tracked_poses;              // perception's: (model index, pose)
 };
@@ -237,7 +238,10 @@ Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool k
       std::fprintf(stderr, "frame %d: %.3f ms, %zu bodies, %d points, %d near, %d explained, %d candidates, %d areas\n", i, ms, r.bodies.size(),
                    c.stats.body_points, c.stats.near_points, c.stats.explained_points, c.stats.candidate_points, c.stats.areas);
     if (std::getenv("TOUCH_BENCH_DIAG")) diagnose(sim, i, f, r, c, db, cam, cfg);
-    Frame fr{i, f.timestamp_s, c.contacts, {}, f.contacts, sim.state_at(f.timestamp_s).T_table_object, {}};
+    const sim::SceneState st = sim.state_at(f.timestamp_s);
+    std::vector<perception::TrackedObject> truth = r.objects;
+    for (auto& o : truth) o.T_table_object = st.T_table_object[static_cast<size_t>(o.model)];
+    Frame fr{i, f.timestamp_s, c.contacts, {}, f.contacts, touch::find_contacts(r.bodies, truth, db, cam, cfg).contacts, st.T_table_object, {}};
     for (const auto& o : r.objects) fr.tracked_poses.emplace_back(o.model, o.T_table_object);
     for (const auto& b : r.bodies) {
       Eigen::Vector3f m = Eigen::Vector3f::Zero();
@@ -250,15 +254,16 @@ Recorded record(const sim::Scenario& sc, double before_s, double after_s, bool k
   return out;
 }
 
-// The tracker over recorded contacts; gaps between windows reset it.
-std::vector<touch::EventRecord> replay(const Recorded& rec, const touch::TouchTrackerConfig& cfg) {
+// The tracker over recorded contacts; gaps between windows reset it. true_pose: the contacts
+// found with the objects at the simulator's poses (the touch's error without the tracker's).
+std::vector<touch::EventRecord> replay(const Recorded& rec, const touch::TouchTrackerConfig& cfg, bool true_pose = false) {
   std::vector<touch::EventRecord> ev;
   touch::TouchTracker tracker(cfg);
   int last = -10;
   for (const Frame& f : rec.frames) {
     if (f.index != last + 1) tracker = touch::TouchTracker(cfg);
     last = f.index;
-    for (const auto& e : tracker.update(f.contacts, f.bodies, f.time_s)) ev.push_back({f.index, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
+    for (const auto& e : tracker.update(true_pose ? f.contacts_true : f.contacts, f.bodies, f.time_s)) ev.push_back({f.index, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
   }
   return ev;
 }
@@ -439,6 +444,12 @@ int main(int argc, char** argv) {
     std::printf("\n");
     const touch::TouchEvalResult rm = touch::evaluate_touches(ground_truth(rec, "s"), model_frame_events(rec, {}));
     const touch::SurfaceScore& sm = rm.surfaces.count("s") ? rm.surfaces.at("s") : touch::SurfaceScore{};
+    const touch::TouchEvalResult rtp = touch::evaluate_touches(ground_truth(rec, "s"), replay(rec, {}, true));
+    if (rtp.surfaces.count("s")) {
+      const touch::SurfaceScore& stp = rtp.surfaces.at("s");
+      const Eigen::Vector3f a = stp.sigma() * 1e3f, b = stp.mean_error() * 1e3f;
+      std::printf("with the true pose: sigma %.2f %.2f %.2f mean %+.2f %+.2f %+.2f (%d of %d)\n", a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), stp.detected, stp.touches);
+    }
     for (size_t k = 0; k < sc.errors.size(); ++k) {
       const Eigen::Vector3f& e = sc.errors[k];
       const Eigen::Vector3f em = k < sm.errors.size() ? sm.errors[k] : Eigen::Vector3f::Constant(NAN);
@@ -471,23 +482,27 @@ int main(int argc, char** argv) {
      << "Each touch lands a little elsewhere (±2–20 mm) from a slightly different direction. The paper measured the spread "
         "of the reported coordinates (repeatability); with ground truth, the error of each touch (its mean over the frames in "
         "contact, table axes) gives accuracy: its mean (bias) and σ per axis.\n\n"
-     << "Two columns of accuracy: *on the model* places each touch's reported model coordinates through the simulator's true "
-        "pose (the touch's own error: what the paper's object coordinates measured; for the symmetric block, through the "
-        "symmetry of the true pose nearest the tracked one), *table frame* is the reported table-frame point (the touch's "
-        "error plus the tracked pose's). The target is checked on the model; the table frame's is given beside it.\n\n"
-     << "| surface | detected (paper) | paper σ x/y/z [mm] | our σ x/y/z on the model [mm] | our mean error x/y/z on the model [mm] | "
-        "table frame: σ x/y/z / mean x/y/z [mm] | target: all detected, σ ≤ 2, \\|mean\\| ≤ 3 |\n"
-     << "|---|---:|---|---|---|---|---|\n";
+     << "Three views of the same touches: *table frame* is what the system reports (the touch's error plus the tracked pose's; "
+        "the target is checked here); *on the model* places each touch's reported model coordinates through the simulator's true "
+        "pose (the paper's Table 4 coordinates are object coordinates; for the symmetric block through the symmetry of the true "
+        "pose nearest the tracked one); *with the true pose* finds the touches on the same frames with the objects at the "
+        "simulator's poses — the touch's own error, without the tracker's.\n\n"
+     << "| surface | detected (paper) | paper σ x/y/z [mm] | our σ x/y/z [mm] | our mean error x/y/z [mm] | "
+        "on the model: σ x/y/z / mean x/y/z [mm] | with the true pose: σ x/y/z / mean x/y/z [mm] | target: all detected, σ ≤ 2, \\|mean\\| ≤ 3 |\n"
+     << "|---|---:|---|---|---|---|---|---|\n";
   std::vector<int> lat_down, lat_up;
-  char buf[512];
+  char buf[1024];
   for (int s = 0; s < 5; ++s) {
-    const touch::TouchEvalResult rt = touch::evaluate_touches(ground_truth(t4[s], names[s]), replay(t4[s], def));
-    const touch::SurfaceScore& st = rt.surfaces.count(names[s]) ? rt.surfaces.at(names[s]) : touch::SurfaceScore{};
-    const Eigen::Vector3f sdt = st.sigma() * 1e3f, mt = st.mean_error() * 1e3f;
-    const bool met_table = st.detected == st.touches && sdt.maxCoeff() <= 2 && mt.cwiseAbs().maxCoeff() <= 3;
-    const touch::TouchEvalResult r = touch::evaluate_touches(ground_truth(t4[s], names[s]), model_frame_events(t4[s], def));
+    const touch::TouchEvalResult r = touch::evaluate_touches(ground_truth(t4[s], names[s]), replay(t4[s], def));
     const touch::SurfaceScore& sc = r.surfaces.count(names[s]) ? r.surfaces.at(names[s]) : touch::SurfaceScore{};
     const Eigen::Vector3f sd = sc.sigma() * 1e3f, m = sc.mean_error() * 1e3f;
+    const touch::TouchEvalResult rm = touch::evaluate_touches(ground_truth(t4[s], names[s]), model_frame_events(t4[s], def));
+    const touch::SurfaceScore& sm = rm.surfaces.count(names[s]) ? rm.surfaces.at(names[s]) : touch::SurfaceScore{};
+    const Eigen::Vector3f sdm = sm.sigma() * 1e3f, mm = sm.mean_error() * 1e3f;
+    const touch::TouchEvalResult rp = touch::evaluate_touches(ground_truth(t4[s], names[s]), replay(t4[s], def, true));
+    const touch::SurfaceScore& sp = rp.surfaces.count(names[s]) ? rp.surfaces.at(names[s]) : touch::SurfaceScore{};
+    const Eigen::Vector3f sdp = sp.sigma() * 1e3f, mp = sp.mean_error() * 1e3f;
+    const bool met_true = sp.detected == sp.touches && sdp.maxCoeff() <= 2 && mp.cwiseAbs().maxCoeff() <= 3;
     if (std::getenv("TOUCH_BENCH_DEBUG")) {
       std::fprintf(stderr, "%s: latency down", names[s]);
       for (int l : sc.latency_down) std::fprintf(stderr, " %d", l);
@@ -501,9 +516,11 @@ int main(int argc, char** argv) {
     lat_up.insert(lat_up.end(), sc.latency_up.begin(), sc.latency_up.end());
     const bool met = sc.detected == sc.touches && sd.maxCoeff() <= 2 && m.cwiseAbs().maxCoeff() <= 3;
     std::snprintf(buf, sizeof buf,
-                  "| %s | %d of %d (%d) | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | %+.2f / %+.2f / %+.2f | %.2f / %.2f / %.2f / %+.2f / %+.2f / %+.2f | %s%s%s |\n",
+                  "| %s | %d of %d (%d) | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | %+.2f / %+.2f / %+.2f | %.2f / %.2f / %.2f / %+.2f / %+.2f / %+.2f | "
+                  "%.2f / %.2f / %.2f / %+.2f / %+.2f / %+.2f | %s%s%s |\n",
                   names[s], sc.detected, sc.touches, paper_detected[s], paper[s][0], paper[s][1], paper[s][2], sd.x(), sd.y(), sd.z(), m.x(), m.y(), m.z(),
-                  sdt.x(), sdt.y(), sdt.z(), mt.x(), mt.y(), mt.z(), met ? "met" : "NOT met", met_table ? "" : " (table frame: not met)",
+                  sdm.x(), sdm.y(), sdm.z(), mm.x(), mm.y(), mm.z(), sdp.x(), sdp.y(), sdp.z(), mp.x(), mp.y(), mp.z(), met ? "met" : "NOT met",
+                  met || !met_true ? "" : " (met with the true pose: the tracked pose's error)",
                   r.false_touches ? (", " + std::to_string(r.false_touches) + " false touch(es) elsewhere").c_str() : "");
     md << buf;
     touch_ms.insert(touch_ms.end(), t4[s].touch_ms.begin(), t4[s].touch_ms.end());
@@ -511,7 +528,8 @@ int main(int argc, char** argv) {
   md << "\nOn the block's sides the table-frame error includes the tracked pose itself. Touch by touch (`touch_bench WORK diag 0` "
         "with TOUCH_BENCH_DIAG=1), the frontal side's table-frame y error (±2.5 mm, bimodal) is the tracked block's y error in the "
         "same frames, already there before the hand arrives; with the true pose the same touches are 0.0 mm off in y. The block's "
-        "±y faces are out of the camera's view, so ICP has little to pin its y with (perception's to fix).\n\n";
+        "±y faces are out of the camera's view, so ICP has little to pin its y with (perception's to fix). The same error is in "
+        "the lateral side's model coordinates (on the model, y across that face), where the table frame does not see it.\n\n";
 
   // Hover.
   const float gaps[] = {0.005f, 0.010f, 0.015f, 0.020f};

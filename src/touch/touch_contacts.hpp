@@ -22,9 +22,12 @@
 // centroid moved back by half a fingertip radius along the view ray (a hemisphere's surface
 // centroid lies r/2 from its centre), then projected onto the table or the model surface. On a
 // side seen edge-on the camera sees the finger's top, so there the fingertip's centre is a radius
-// below the area's closest points (within σ of its clearance), away from the camera. On a
-// concave top (a valley) it is the surface under the fingertip's centre along the view instead:
-// there the nearest surface point lies on a wall (ContactConfig::concave_under).
+// below the area's closest points (within σ of its clearance), away from the camera. On an
+// object's top the centre is fitted instead: a capsule end (sphere and shaft along the finger's
+// measured direction) to the hand's points near the tip (fit_fingertip, ContactConfig::
+// capsule_fit), and the touch point is the sample whose normal passes through it. On a concave
+// top (a valley) it is the surface under the fingertip's centre along the view instead: there
+// the nearest surface point lies on a wall (ContactConfig::concave_under).
 //
 // Frames: table frame (z up, z = 0 the table top) unless a name says _object; metres.
 // Pure function; safe to call concurrently with the same database.
