@@ -11,17 +11,23 @@
 //     simulated hand touches the table beside the car's loop six times meanwhile: the same for
 //     its touch events (the pipeline then is perception + touch detection).
 //     Delivery (grpc_server.cpp): the publishing thread starts each idle stream's write, each
-//     stream's OnWriteDone its next; the clients are 20 threads of this process, each with its
-//     own Client and a blocking EventStream::next() (as 20 separate applications would read),
-//     their channels sharing one loopback TCP connection (gRPC's subchannel pool).
-//  2. Throughput: events published straight onto the bus as fast as twenty clients take them
-//     without any being dropped (queues large enough); events/s to each client.
+//     stream's OnWriteDone its next. Measured twice, 13 s each, with the two ways the C++ client
+//     reads (both 20 clients in this process, each with its own Client, their channels sharing
+//     one loopback TCP connection: gRPC's subchannel pool):
+//       a. callback readers (Client::subscribe_callback, a ClientReadReactor): each event is
+//          handed to the client's function on the gRPC thread that read it (the issue's number);
+//       b. blocking readers: 20 threads, each in its own EventStream::next().
+//  2. Throughput: events published straight onto the bus as fast as twenty clients (the blocking
+//     readers) take them without any being dropped (queues large enough); events/s to each client.
 // Prints a Markdown section on stdout (scripts/bench.d/90-server.sh).
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <thread>
 
 #include "io/mesh_io.hpp"
@@ -53,23 +59,73 @@ std::string car_ply() {
 }
 
 constexpr int kClients = 20;
+constexpr int kSeconds = 13;  // each latency phase
+
+// One client's receive times of one phase (ms).
+struct Samples {
+  std::vector<double> total, delivery, above, step, touch_total, touch_delivery, touch_above, touch_step;
+  void add(const Event& e, std::int64_t now) {
+    const auto ms = [](std::int64_t d) { return static_cast<double>(d) * 1e-6; };
+    if (e.sequence > 0 && e.kind == EventKind::object_moved) {
+      total.push_back(ms(now - e.frame_arrival_unix_ns));
+      delivery.push_back(ms(now - e.publish_unix_ns));
+      above.push_back(ms(now - e.ready_unix_ns));
+      step.push_back(ms(e.publish_unix_ns - e.ready_unix_ns));
+    }
+    if (e.kind == EventKind::touch) {
+      touch_total.push_back(ms(now - e.frame_arrival_unix_ns));
+      touch_delivery.push_back(ms(now - e.publish_unix_ns));
+      touch_above.push_back(ms(now - e.ready_unix_ns));
+      touch_step.push_back(ms(e.publish_unix_ns - e.ready_unix_ns));
+    }
+  }
+  void append(const Samples& o) {
+    const auto cat = [](std::vector<double>& a, const std::vector<double>& b) { a.insert(a.end(), b.begin(), b.end()); };
+    cat(total, o.total), cat(delivery, o.delivery), cat(above, o.above), cat(step, o.step);
+    cat(touch_total, o.touch_total), cat(touch_delivery, o.touch_delivery), cat(touch_above, o.touch_above), cat(touch_step, o.touch_step);
+  }
+};
+
+// touch_ms of the frames with the hand at the table while `measuring` (the simulator's contact
+// ground truth has an entry while the fingertip is near its target): the status' median covers
+// handless frames too.
+std::thread touch_poller(Runtime& rt, std::atomic<bool>& measuring, std::vector<double>& out) {
+  return std::thread([&rt, &measuring, &out] {
+    std::int64_t last_frame = -1;
+    while (measuring) {
+      const RuntimeStatus ps = rt.status();
+      if (ps.frames_processed != last_frame && !rt.sim_source()->last_frame_truth().contacts.empty()) out.push_back(ps.last.touch_ms);
+      last_frame = ps.frames_processed;
+      std::this_thread::sleep_for(5ms);
+    }
+  });
+}
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  int background_nice = LayoutWorkerConfig{}.nice;  // --background-nice N: to compare against 0
+  int sim_nice = ServerConfig{}.sim_capture_nice;    // --sim-nice N: likewise
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (std::string(argv[i]) == "--background-nice") background_nice = std::atoi(argv[i + 1]);
+    if (std::string(argv[i]) == "--sim-nice") sim_nice = std::atoi(argv[i + 1]);
+  }
+  // The hand touches the table beside the car's loop every 2 s, through both latency phases.
+  std::string touches;
+  for (int k = 0; k < 15; ++k) {
+    char line[128];
+    std::snprintf(line, sizeof line, "      - {target: table, top: [%.1f, %.2f], start: %.1f, dwell: 1.0}\n", 0.1 * (k % 3 - 1), k % 2 ? -0.3 : -0.25, 1.5 + 2.0 * k);
+    touches += line;
+  }
   const std::string yaml =
       "name: server_bench\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n"
       "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n"
-      "hands:\n  - name: right\n    side: south\n    touches:\n"
-      "      - {target: table, top: [0.0, -0.25], start: 1.5, dwell: 1.0}\n"
-      "      - {target: table, top: [0.1, -0.25], start: 3.5, dwell: 1.0}\n"
-      "      - {target: table, top: [-0.1, -0.25], start: 5.5, dwell: 1.0}\n"
-      "      - {target: table, top: [0.0, -0.3], start: 7.5, dwell: 1.0}\n"
-      "      - {target: table, top: [0.1, -0.3], start: 9.5, dwell: 1.0}\n"
-      "      - {target: table, top: [-0.1, -0.3], start: 11.5, dwell: 1.0}\n";
+      "hands:\n  - name: right\n    side: south\n    touches:\n" + touches;
   auto src = std::make_unique<sensor::SimSource>(sim::parse_scenario(yaml, "server_bench.yaml", "."));
   ServerConfig cfg;
   cfg.events.max_queue = 1 << 20;
+  cfg.background.nice = background_nice;
+  cfg.sim_capture_nice = sim_nice;
   Runtime rt(std::move(src), cfg);
   rt.start();
   GrpcServerConfig g;
@@ -78,9 +134,37 @@ int main() {
   const ClientOptions copt{grpc.address(), "", 30};
   Client(copt).register_model_bytes("car", car_ply(), "ply");
 
-  // 1. Latency with the pipeline running.
-  std::vector<std::vector<double>> total(kClients), delivery(kClients), touch_total(kClients), touch_delivery(kClients);
-  std::vector<std::vector<double>> above(kClients), touch_above(kClients), step(kClients), touch_step(kClients);
+  // 1a. Latency with the pipeline running, callback readers.
+  Samples cb;
+  std::vector<double> touch_frames_ms;
+  {
+    std::vector<Samples> per(kClients);
+    std::atomic<bool> measuring{true};
+    std::vector<std::unique_ptr<Client>> clients;
+    std::vector<std::unique_ptr<EventCallbackStream>> streams;
+    for (int c = 0; c < kClients; ++c) {
+      clients.push_back(std::make_unique<Client>(copt));
+      streams.push_back(clients.back()->subscribe_callback(
+          [&, c](const Event& e) {
+            const std::int64_t now = unix_now_ns();
+            if (measuring) per[c].add(e, now);
+          },
+          false, true, true));
+    }
+    while (rt.bus().subscribers() < kClients) std::this_thread::sleep_for(10ms);
+    std::thread poller = touch_poller(rt, measuring, touch_frames_ms);
+    std::this_thread::sleep_for(std::chrono::seconds(kSeconds));
+    measuring = false;
+    poller.join();
+    streams.clear();  // cancels them and waits until gRPC is done with each
+    for (const Samples& s : per) cb.append(s);
+    while (rt.bus().subscribers() > 0) std::this_thread::sleep_for(10ms);
+  }
+  const RuntimeStatus st_cb = rt.status();
+
+  // 1b. The same with blocking readers: a thread per client in EventStream::next().
+  Samples bl;
+  std::vector<Samples> per(kClients);
   std::vector<std::atomic<std::uint64_t>> received(kClients);
   std::atomic<bool> measuring{true};
   std::vector<std::thread> readers;
@@ -91,52 +175,17 @@ int main() {
       Event e;
       while (stream->next(e)) {
         const std::int64_t now = unix_now_ns();
-        if (measuring && e.sequence > 0 && e.kind == EventKind::object_moved) {
-          total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
-          delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
-          above[c].push_back(static_cast<double>(now - e.ready_unix_ns) * 1e-6);
-          step[c].push_back(static_cast<double>(e.publish_unix_ns - e.ready_unix_ns) * 1e-6);
-        }
-        if (measuring && e.kind == EventKind::touch) {
-          touch_total[c].push_back(static_cast<double>(now - e.frame_arrival_unix_ns) * 1e-6);
-          touch_delivery[c].push_back(static_cast<double>(now - e.publish_unix_ns) * 1e-6);
-          touch_above[c].push_back(static_cast<double>(now - e.ready_unix_ns) * 1e-6);
-          touch_step[c].push_back(static_cast<double>(e.publish_unix_ns - e.ready_unix_ns) * 1e-6);
-        }
+        if (measuring) per[c].add(e, now);
         received[c] = e.sequence;
       }
     });
   while (rt.bus().subscribers() < kClients) std::this_thread::sleep_for(10ms);
-  // touch_ms of the frames with the hand at the table (the simulator's contact ground truth has
-  // an entry while the fingertip is near its target): the status' median covers handless frames too.
-  std::vector<double> touch_frames_ms;
-  std::thread poller([&] {
-    std::int64_t last_frame = -1;
-    while (measuring) {
-      const RuntimeStatus ps = rt.status();
-      if (ps.frames_processed != last_frame && !rt.sim_source()->last_frame_truth().contacts.empty()) touch_frames_ms.push_back(ps.last.touch_ms);
-      last_frame = ps.frames_processed;
-      std::this_thread::sleep_for(5ms);
-    }
-  });
-  std::this_thread::sleep_for(std::chrono::seconds(13));
+  std::this_thread::sleep_for(std::chrono::seconds(kSeconds));
   measuring = false;
-  poller.join();
   std::this_thread::sleep_for(200ms);  // readers finish the event they hold
-  const RuntimeStatus st = rt.status();
-  std::vector<double> all_total, all_delivery, all_touch_total, all_touch_delivery, all_above, all_touch_above, all_step, all_touch_step;
-  for (int c = 0; c < kClients; ++c) {
-    all_above.insert(all_above.end(), above[c].begin(), above[c].end());
-    all_touch_above.insert(all_touch_above.end(), touch_above[c].begin(), touch_above[c].end());
-    all_step.insert(all_step.end(), step[c].begin(), step[c].end());
-    all_touch_step.insert(all_touch_step.end(), touch_step[c].begin(), touch_step[c].end());
-    all_total.insert(all_total.end(), total[c].begin(), total[c].end());
-    all_delivery.insert(all_delivery.end(), delivery[c].begin(), delivery[c].end());
-    all_touch_total.insert(all_touch_total.end(), touch_total[c].begin(), touch_total[c].end());
-    all_touch_delivery.insert(all_touch_delivery.end(), touch_delivery[c].begin(), touch_delivery[c].end());
-  }
-  const double pipeline = st.median.total_ms, touch_ms = median(touch_frames_ms);
-  const double above_ms = median(all_above), touch_above_ms = median(all_touch_above);
+  for (const Samples& s : per) bl.append(s);
+  const RuntimeStatus st_bl = rt.status();
+  const double touch_ms = median(touch_frames_ms);
 
   // 2. Throughput: stop the source's events (no more frames matter), publish as fast as the
   // clients drain, with at most 2000 events in flight per client so nothing is dropped.
@@ -145,7 +194,6 @@ int main() {
     e.kind = EventKind::object_moved;
     e.object.model_name = "car";
   }
-  const std::uint64_t start_seq = rt.bus().published();
   const std::uint64_t n = 30000;
   const auto t0 = std::chrono::steady_clock::now();
   std::uint64_t sent = 0;
@@ -160,7 +208,6 @@ int main() {
     sent += batch.size();
   }
   const std::uint64_t target = rt.bus().published();
-  (void)start_seq;
   for (auto& r : received)
     while (r < target) std::this_thread::sleep_for(1ms);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -171,32 +218,44 @@ int main() {
   rt.stop();
   for (auto& t : readers) t.join();
 
+  const auto yes = [](double v) { return v <= 1.0 ? "yes" : "no"; };
   std::printf("## Server: event delivery over gRPC (loopback, %d clients)\n\n", kClients);
   std::printf("`server_bench`: `sim:` toy car driving a 1.6 m loop at 10 cm/s in real time, %d clients subscribed on loopback, "
-              "%zu move events received over 13 s; a simulated hand touches the table six times meanwhile, %zu touch events "
-              "received. The machine was shared with other builds: times are noisy.\n\n",
-              kClients, all_total.size(), all_touch_total.size());
+              "a simulated hand touching the table beside it every 2 s; %d s with the clients reading by callback (%zu move and %zu touch "
+              "events received), then %d s with them reading by blocking calls (%zu and %zu). The machine was shared with other builds: "
+              "times are noisy.\n\n",
+              kClients, kSeconds, cb.total.size(), cb.touch_total.size(), kSeconds, bl.total.size(), bl.touch_total.size());
   std::printf("| quantity | paper | ours (median) | target | met |\n|---|---|---|---|---|\n");
-  std::printf("| frame arrival → event at a client | — | %.2f ms | — | — |\n", median(all_total));
-  std::printf("| the pipeline's own time (perception) | 19.9 ms (§8.1) | %.2f ms | — | — |\n", pipeline);
-  std::printf("| above the pipeline: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
-              median(all_step), median(all_delivery), above_ms, above_ms <= 1.0 ? "yes" : "no");
-  std::printf("| frame arrival → touch event at a client | — | %.2f ms | — | — |\n", median(all_touch_total));
+  std::printf("| frame arrival → event at a client (callback readers; blocking readers) | — | %.2f ms; %.2f ms | — | — |\n", median(cb.total),
+              median(bl.total));
+  std::printf("| the pipeline's own time (perception) | 19.9 ms (§8.1) | %.2f ms | — | — |\n", st_cb.median.total_ms);
+  std::printf("| **above the pipeline, object moves, callback readers**: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(cb.step), median(cb.delivery), median(cb.above), yes(median(cb.above)));
+  std::printf("| above the pipeline, object moves, blocking readers (events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(bl.step), median(bl.delivery), median(bl.above), yes(median(bl.above)));
+  std::printf("| frame arrival → touch event at a client (callback; blocking) | — | %.2f ms; %.2f ms | — | — |\n", median(cb.touch_total),
+              median(bl.touch_total));
   std::printf("| touch detection + tracking + regions (`touch_ms`, after perception; %zu frames with the hand at the table) | 0.3 ms (§8.1) | %.2f ms | ≤ 0.3 ms (issue 4) | %s |\n",
               touch_frames_ms.size(), touch_ms, touch_ms <= 0.3 ? "yes" : "no");
-  std::printf("| touch events above the pipeline: pipeline done → event at a client (of it: events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
-              median(all_touch_step), median(all_touch_delivery), touch_above_ms, touch_above_ms <= 1.0 ? "yes" : "no");
-  std::printf("| the frame thread's events step, starting every idle client's write included (`events_ms`, median of the last 100 frames) | — | %.3f ms | — | — |\n",
-              st.median.events_ms);
-  std::printf("| events/s sustained to each of %d clients, none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
+  std::printf("| **touch events above the pipeline, callback readers** (events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(cb.touch_step), median(cb.touch_delivery), median(cb.touch_above), yes(median(cb.touch_above)));
+  std::printf("| touch events above the pipeline, blocking readers (events step %.3f ms, publish → client %.3f ms) | — | %.3f ms | ≤ 1 ms | %s |\n",
+              median(bl.touch_step), median(bl.touch_delivery), median(bl.touch_above), yes(median(bl.touch_above)));
+  std::printf("| the frame thread's events step, starting every idle client's write included (`events_ms`, median of the last 100 frames: callback; blocking) | — | %.3f ms; %.3f ms | — | — |\n",
+              st_cb.median.events_ms, st_bl.median.events_ms);
+  std::printf("| events/s sustained to each of %d clients (blocking readers), none dropped | — | %.0f (%llu dropped) | — | — |\n\n", kClients, per_client,
               static_cast<unsigned long long>(dropped));
   std::printf("Above the pipeline is measured per event received: the client's receive time minus `ready_unix_ns`, when the "
               "frame thread was done with perception and touch detection for that frame (both system clock, one machine); the "
-              "median over every event at every client; the clients are %d threads of the bench's process, each with its own `Client` reading with a "
-              "blocking `EventStream::next()`, their channels on one loopback TCP connection. The events step (ready → published) and publish → client are the medians "
-              "of the two parts on their own (they need not add up to the median of the whole).\n\n", kClients);
+              "median over every event at every client. The clients are %d `Client`s of the bench's process, their channels on one "
+              "loopback TCP connection. Callback readers (`Client::subscribe_callback`, gRPC's `ClientReadReactor`: the issue's number) "
+              "take each event in a function called on the gRPC thread that read it; blocking readers are %d threads, each "
+              "in its own `EventStream::next()`. The events step (ready → published) and publish → client are the medians "
+              "of the two parts on their own (they need not add up to the median of the whole). The background thread runs at "
+              "niceness %d (`background.nice`), the simulator's capture thread (rendering each frame, a camera's work) at %d "
+              "(`sim_capture_nice`).\n\n", kClients, kClients, cfg.background.nice, cfg.sim_capture_nice);
   std::printf("Frame arrival → event includes waiting for the frame thread when it is still busy with the previous frame (frames "
               "are never queued: the newest replaces a waiting one, %lld skipped of %lld).\n",
-              static_cast<long long>(st.frames_skipped), static_cast<long long>(st.frames_processed + st.frames_skipped));
+              static_cast<long long>(st_bl.frames_skipped), static_cast<long long>(st_bl.frames_processed + st_bl.frames_skipped));
   return 0;
 }

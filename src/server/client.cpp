@@ -4,6 +4,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <condition_variable>
+#include <mutex>
+
 #include "flowput/v1/content.grpc.pb.h"
 #include "flowput/v1/elements.grpc.pb.h"
 #include "flowput/v1/events.grpc.pb.h"
@@ -104,6 +107,71 @@ class GrpcEventStream final : public EventStream {
   std::optional<ClientError> error_;
 };
 
+// EventCallbackStream: SubscribeBatches read by a ClientReadReactor. The first read is started
+// before the call, each OnReadDone hands the batch's events to the handler and starts the next
+// read; OnDone (the last reaction) records the status and wakes wait().
+class CallbackEventStream final : public EventCallbackStream, public grpc::ClientReadReactor<v1::EventBatch> {
+ public:
+  CallbackEventStream(v1::Events::Stub& stub, const std::string& token, EventHandler handler, bool initial_state, bool objects, bool touches,
+                      bool layout)
+      : handler_(std::move(handler)) {
+    if (!token.empty()) ctx_.AddMetadata("authorization", "Bearer " + token);
+    req_.set_objects(objects);
+    req_.set_touches(touches);
+    req_.set_layout(layout);
+    req_.set_initial_state(initial_state);
+    stub.async()->SubscribeBatches(&ctx_, &req_, this);
+    StartRead(&msg_);
+    StartCall();
+  }
+  ~CallbackEventStream() override {
+    ctx_.TryCancel();
+    std::unique_lock lock(mutex_);
+    cv_.wait(lock, [&] { return done_; });
+  }
+  void cancel() override { ctx_.TryCancel(); }
+  bool wait(std::chrono::milliseconds timeout) override {
+    std::unique_lock lock(mutex_);
+    return cv_.wait_for(lock, timeout, [&] { return done_; });
+  }
+  std::optional<ClientError> error() override {
+    std::lock_guard lock(mutex_);
+    return error_;
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) return;  // the stream ended: OnDone follows
+    try {
+      for (const v1::Event& e : msg_.events()) handler_(from_proto(e));
+    } catch (const std::exception& e) {
+      {
+        std::lock_guard lock(mutex_);
+        handler_error_ = ClientError(grpc::UNKNOWN, "UNKNOWN", std::string("the event handler threw: ") + e.what());
+      }
+      ctx_.TryCancel();  // no more reads: OnDone follows
+      return;
+    }
+    StartRead(&msg_);
+  }
+  void OnDone(const grpc::Status& s) override {
+    std::lock_guard lock(mutex_);
+    if (handler_error_) error_ = handler_error_;
+    else if (!s.ok()) error_ = error_of(s);
+    done_ = true;
+    cv_.notify_all();  // under the lock: the destructor may free this as soon as it sees done_
+  }
+
+ private:
+  EventHandler handler_;
+  grpc::ClientContext ctx_;
+  v1::SubscribeRequest req_;
+  v1::EventBatch msg_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::optional<ClientError> error_, handler_error_;
+};
+
 }  // namespace
 
 struct Client::Impl {
@@ -182,6 +250,11 @@ std::vector<ModelInfo> Client::list_models() {
 
 std::unique_ptr<EventStream> Client::subscribe(bool initial_state, bool objects, bool touches, bool layout) {
   return std::make_unique<GrpcEventStream>(*impl_->events, impl_->opt.token, initial_state, objects, touches, layout);
+}
+
+std::unique_ptr<EventCallbackStream> Client::subscribe_callback(EventHandler on_event, bool initial_state, bool objects, bool touches, bool layout) {
+  if (!on_event) throw ClientError(grpc::INVALID_ARGUMENT, "INVALID_ARGUMENT", "subscribe_callback: the event handler is empty");
+  return std::make_unique<CallbackEventStream>(*impl_->events, impl_->opt.token, std::move(on_event), initial_state, objects, touches, layout);
 }
 
 RuntimeStatus Client::status() {

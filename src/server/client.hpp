@@ -7,7 +7,10 @@
 // (INVALID_ARGUMENT "model 'x': the mesh does not load: ...").
 //
 // Thread safety: one Client may be used from several threads (gRPC channels and stubs are
-// thread-safe); an EventStream belongs to one thread.
+// thread-safe); an EventStream belongs to one thread; an EventCallbackStream's handler runs on
+// gRPC's threads.
+#include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -51,6 +54,25 @@ class EventStream {
   virtual std::optional<ClientError> error() = 0;
 };
 
+// A server stream of events handed to a function as they arrive (gRPC's callback API, a
+// ClientReadReactor): the handler runs on one of gRPC's own threads, the one that read the
+// message, so no thread of the application waits per stream and none is woken per event. The
+// handler must be quick and must not block (it holds up this stream's next read, and may hold up
+// other streams on the same connection); it is never called concurrently for one stream, and in
+// the stream's order. If it throws, the stream is cancelled and error() is that exception's text
+// (UNKNOWN). Destroying the stream cancels it and waits until gRPC is done with it (no handler
+// call after the destructor): do not destroy it from inside its own handler.
+class EventCallbackStream {
+ public:
+  virtual ~EventCallbackStream() = default;
+  virtual void cancel() = 0;
+  // Waits up to `timeout` for the stream to end; true when it has (error() then says how, as
+  // EventStream::error(); after cancel(), CANCELLED).
+  virtual bool wait(std::chrono::milliseconds timeout) = 0;
+  virtual std::optional<ClientError> error() = 0;
+};
+using EventHandler = std::function<void(const Event&)>;
+
 class Client {
  public:
   explicit Client(ClientOptions options = {});
@@ -66,6 +88,9 @@ class Client {
   // Object events and/or touch events (EventKind::touch, Event::touch) and/or layout events
   // (EventKind::element_layout, Event::layout: an element's new place, docs/API.md "Events").
   std::unique_ptr<EventStream> subscribe(bool initial_state = false, bool objects = true, bool touches = false, bool layout = false);
+  // The same events pushed to `on_event` on gRPC's threads (EventCallbackStream above).
+  std::unique_ptr<EventCallbackStream> subscribe_callback(EventHandler on_event, bool initial_state = false, bool objects = true,
+                                                          bool touches = false, bool layout = false);
 
   RuntimeStatus status();
   std::vector<std::string> not_served();

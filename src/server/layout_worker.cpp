@@ -1,4 +1,5 @@
 #include "server/layout_worker.hpp"
+#include "server/thread_priority.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -95,6 +96,7 @@ bool LayoutWorker::wait_for_updates(std::uint64_t n, double timeout_s) const {
 void LayoutWorker::loop() {
   BackgroundReport idle;
   idle.running = true;
+  if (const std::string why = set_this_thread_nice(cfg_.nice); !why.empty()) idle.error = "the background thread's niceness: " + why;
   scene_.set_background(idle);
   auto last_update = Clock::now() - std::chrono::hours(1);
   std::shared_ptr<const FrameSnapshot> current;

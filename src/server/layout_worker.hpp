@@ -63,6 +63,7 @@ struct LayoutWorkerConfig {
   float body_margin = 0.02f;         // metres: the cells under and behind (from the camera) a hand or arm, grown by this, keep their P
   double hold_touched_s = 0.5;       // seconds: an element touched this recently stays where it is
   int max_footprint_vertices = 4000; // model vertices used for a footprint (evenly subsampled beyond)
+  int nice = 10;                     // niceness of the background thread (0..19; 0 = the frame thread's): not latency-critical (thread_priority.hpp)
 };
 
 // What the frame thread hands over.

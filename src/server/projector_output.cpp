@@ -1,4 +1,5 @@
 #include "server/projector_output.hpp"
+#include "server/thread_priority.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -42,6 +43,7 @@ ProjectorOutput::ProjectorOutput(Runtime& rt, const CameraModel& projector, cons
   std::promise<std::string> ready;
   auto started = ready.get_future();
   thread_ = std::thread([this, projector, T_table_projector, p = std::move(ready)]() mutable {
+    (void)set_this_thread_nice(cfg_.nice);  // best effort: without it the thread runs as the others
     render::RendererConfig rc;
     const bool window = cfg_.target.rfind("window:", 0) == 0;
     rc.backend = window ? "window" : cfg_.backend;

@@ -29,6 +29,7 @@ struct ProjectorOutputConfig {
   std::string backend = "egl";   // for files and directories: "egl" or "egl_device" (headless)
   bool feed_sim = true;          // sim: the frame is the projector's light
   double latency_s = 0.155;      // seconds the renderer predicts objects ahead (§8.1: sensor exposure to light on the table); 0: no prediction
+  int nice = 5;                  // niceness of the render thread (0..19): below the frame thread and event delivery (thread_priority.hpp)
 };
 
 class ProjectorOutput {

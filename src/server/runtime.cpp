@@ -1,4 +1,5 @@
 #include "server/runtime.hpp"
+#include "server/thread_priority.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -87,6 +88,7 @@ void Runtime::restart_source() {
 }
 
 void Runtime::capture_loop() {
+  if (sim_) (void)set_this_thread_nice(cfg_.sim_capture_nice);  // best effort (it can only fail for a value outside 0..19)
   sensor::SensorFrame f;
   Clock::time_point last_retry = Clock::now();
   while (!stop_) {
@@ -121,6 +123,11 @@ void Runtime::capture_loop() {
       std::unique_lock lock(slot_->mutex);
       slot_->cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return slot_->restart_requested || stop_.load(); });
       continue;
+    }
+    if (cfg_.lockstep) {
+      std::unique_lock lock(slot_->mutex);
+      slot_->cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return !slot_->full || slot_->restart_requested || stop_.load(); });
+      if (slot_->full) continue;  // a restart or stop first, or still busy: look again
     }
     bool got = false;
     try {
@@ -169,6 +176,7 @@ void Runtime::frame_loop() {
       arrival_ns = slot_->arrival_unix_ns;
       arrival = slot_->arrival;
     }
+    if (cfg_.lockstep) slot_->cv.notify_all();  // the capture thread may get the next frame
     process(f, arrival_ns, arrival);
   }
 }

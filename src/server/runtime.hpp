@@ -50,6 +50,15 @@ struct ServerConfig {
   double stall_after_s = 1.0;           // seconds without a frame from a running source: reported as stalled
   double retry_failed_s = 2.0;          // seconds between attempts to reopen a failed source
   LayoutWorkerConfig background;        // the background thread: table map, projectability, layout
+  // Niceness (0..19) of the capture thread when the source is the simulator: it renders every
+  // frame there (as much CPU as perception), work a camera does in its own hardware, so it yields
+  // the cores to the frame thread and event delivery (thread_priority.hpp). 0: as the others.
+  int sim_capture_nice = 10;
+  // The capture thread waits until the frame thread has taken a frame before it gets the next:
+  // no frame is ever skipped, so a source that is not paced in real time (sim with real_time
+  // off, `serve --fast`) gives the same frames whatever the machine's load (tests). Off for a
+  // live source: a waiting camera frame is replaced by a newer one.
+  bool lockstep = false;
   SceneLimits scene;                    // elements, images, content
   // TUIO output (tuio_output.hpp) when set: the config file's `tuio` key; `serve --tuio` sets or
   // overrides it. The Runtime itself does not use it (the serve command starts the output).

@@ -52,11 +52,13 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
   }
   ServerConfig c;
   if (root.IsNull()) return c;
-  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "models", "pipeline", "touch", "tuio"});
+  r.keys(root, "", {"events", "move_threshold", "move_threshold_angle", "stall_after_s", "retry_failed_s", "background_nice", "sim_capture_nice", "models", "pipeline", "touch", "tuio"});
   r.get(root, "move_threshold", c.move_threshold, 0, 1, "");
   r.get(root, "move_threshold_angle", c.move_threshold_angle, 0, 3.15, "");
   r.get(root, "stall_after_s", c.stall_after_s, 0.01, 3600, "");
   r.get(root, "retry_failed_s", c.retry_failed_s, 0.01, 3600, "");
+  r.get(root, "background_nice", c.background.nice, 0, 19, "");
+  r.get(root, "sim_capture_nice", c.sim_capture_nice, 0, 19, "");
   if (const YAML::Node e = root["events"]) {
     r.keys(e, "events", {"max_queue"});
     r.get(e, "max_queue", c.events.max_queue, 1, 1e7, "events.");

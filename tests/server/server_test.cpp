@@ -11,6 +11,10 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "test_wait.hpp"
@@ -26,6 +30,7 @@
 #include "server/client.hpp"
 #include "server/grpc_server.hpp"
 #include "server/runtime.hpp"
+#include "server/thread_priority.hpp"
 #include "sim/shapes.hpp"
 
 namespace fs = std::filesystem;
@@ -68,9 +73,12 @@ struct Served {
   std::unique_ptr<Runtime> rt;
   std::unique_ptr<GrpcServer> grpc;
   std::string address;
-  Served(std::unique_ptr<sensor::FrameSource> src, ServerConfig cfg = {}, GrpcServerConfig g = {}, fs::path state = {}) {
+  // before_start: runs on the Runtime before its threads start (e.g. to register a model before the first frame).
+  Served(std::unique_ptr<sensor::FrameSource> src, ServerConfig cfg = {}, GrpcServerConfig g = {}, fs::path state = {},
+         const std::function<void(Runtime&)>& before_start = {}) {
     g.listen = "127.0.0.1:0";
     rt = std::make_unique<Runtime>(std::move(src), cfg, state);
+    if (before_start) before_start(*rt);
     rt->start();
     grpc = std::make_unique<GrpcServer>(*rt, g);
     address = grpc->address();
@@ -156,9 +164,6 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
 }
 
 // The Simulation service moves the object; the event follows it.
-// §9.3 over the API: a hand lifts the tracked box (scenarios/held_box.yaml, everything 1.5 s later
-// so that the model is registered before the hand takes hold), carries it and puts it down.
-// ObjectMoved says `held` while it is in the air, at the simulator's height, and not after.
 // SubscribeBatches (what the C++ client reads) carries exactly Subscribe's events, in the same
 // order, only several to a message: two raw streams side by side while the car drives; over the
 // sequence numbers both saw, the lists are equal, and no batch is empty.
@@ -204,6 +209,9 @@ TEST(Server, BatchedStreamCarriesTheSameEventsInOrder) {
   EXPECT_GE(within(b).size(), kEvents / 2);
 }
 
+// §9.3 over the API: a hand lifts the tracked box (scenarios/held_box.yaml, everything 1.5 s
+// later), carries it and puts it down. ObjectMoved says `held` while it is in the air, at the
+// simulator's height, and not after.
 TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("held_box"));
   constexpr float kLater = 1.5f;
@@ -212,16 +220,28 @@ TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   sc.hands[0].carry_start += kLater;
   sc.hands[0].carry_end += kLater;
   sc.hands[1].touches[0].start += kLater;
-  auto src = std::make_unique<sensor::SimSource>(sc, sensor::SimSourceConfig{});
+  // Deterministic whatever the machine's load: the simulator is not paced in real time and the
+  // runtime takes every frame in turn (lockstep: none skipped, so the carried box never jumps
+  // further between two processed frames than the scenario moves it in one), and the model is
+  // registered before the first frame.
+  sensor::SimSourceConfig sc_cfg;
+  sc_cfg.real_time = false;
+  auto src = std::make_unique<sensor::SimSource>(sc, sc_cfg);
   const sim::Simulator& truth = src->simulator();
-  Served s(std::move(src));
-  Client client(s.options());
-  auto stream = client.subscribe();
+  ServerConfig cfg;
+  cfg.lockstep = true;
+  cfg.events.max_queue = 1 << 16;  // the client reads while frames come as fast as the pipeline goes: never dropped
   TriangleMesh box = sim::make_shape("box_10x6x3");
   const fs::path p = fs::temp_directory_path() / ("flowput_server_test_box_" + std::to_string(::getpid()) + ".ply");
   save_ply(p.string(), box);
-  client.register_model_bytes("box", read_bytes(p), "ply");
+  ModelRequest box_request;
+  box_request.name = "box";
+  box_request.mesh_data = read_bytes(p);
+  box_request.format = "ply";
   fs::remove(p);
+  Served s(std::move(src), cfg, {}, {}, [&](Runtime& rt) { rt.register_model(box_request); });
+  Client client(s.options());
+  auto stream = client.subscribe();
   Event e;
   int held_events = 0, lost = 0;
   bool put_down = false;
@@ -247,6 +267,7 @@ TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   EXPECT_GE(held_events, 5) << (stream->error() ? stream->error()->what() : "");
   EXPECT_GT(highest, 0.06f) << "lifted 7 cm";
   EXPECT_TRUE(put_down);
+  EXPECT_EQ(s.rt->status().frames_skipped, 0) << "lockstep: every frame processed";
 }
 
 TEST(Server, SimulationApiDrivesTheObject) {
@@ -519,6 +540,107 @@ TEST(Server, TwentyStreamsHoldNoThreadEach) {
   const auto after = threads();
   // A few threads may come and go in gRPC's own pools; one per stream would be +20.
   EXPECT_LT(after - before, kStreams / 2) << before << " threads before the twenty streams, " << after << " with them";
+}
+
+// The callback client (Client::subscribe_callback, a ClientReadReactor) hears what the blocking
+// one hears: side by side while the car drives, over the sequence numbers both saw, the same
+// events in the same order; cancel() ends it with CANCELLED and the handler is not called after
+// the stream is destroyed; a handler that throws ends its stream with the exception's text.
+TEST(Server, CallbackStreamCarriesTheBlockingStreamsEvents) {
+  Served s(sim_source(true));
+  Client client(s.options());
+  auto blocking = client.subscribe(true);
+  std::mutex m;
+  std::vector<std::uint64_t> cb;
+  std::atomic<int> calls_after{0};
+  std::atomic<bool> destroyed{false};
+  auto stream = client.subscribe_callback(
+      [&](const Event& e) {
+        if (destroyed) ++calls_after;
+        std::lock_guard lock(m);
+        cb.push_back(e.sequence);
+      },
+      true);
+  auto thrower = client.subscribe_callback([](const Event&) { throw std::runtime_error("the app's widget broke"); }, true);
+  client.register_model_bytes("car", car_ply(), "ply");
+  constexpr size_t kEvents = 40;
+  std::vector<std::uint64_t> bl;
+  Event e;
+  while (bl.size() < kEvents && blocking->next(e)) bl.push_back(e.sequence);
+  ASSERT_TRUE(eventually([&] { std::lock_guard lock(m); return !cb.empty() && cb.back() >= bl.back(); }, 10));
+  stream->cancel();
+  ASSERT_TRUE(stream->wait(5000ms)) << "cancel ends the stream";
+  ASSERT_TRUE(stream->error());
+  EXPECT_EQ(stream->error()->code_name(), "CANCELLED");
+  stream.reset();
+  destroyed = true;
+  ASSERT_TRUE(thrower->wait(5000ms)) << "a throwing handler ends its stream";
+  ASSERT_TRUE(thrower->error());
+  EXPECT_EQ(thrower->error()->code_name(), "UNKNOWN");
+  EXPECT_NE(thrower->error()->message().find("the app's widget broke"), std::string::npos) << thrower->error()->what();
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(calls_after, 0);
+  std::lock_guard lock(m);
+  EXPECT_TRUE(std::is_sorted(cb.begin(), cb.end()) && std::adjacent_find(cb.begin(), cb.end()) == cb.end()) << "increasing";
+  const std::uint64_t hi = bl.back();
+  std::vector<std::uint64_t> cb_upto;
+  for (auto q : cb)
+    if (q >= bl.front() && q <= hi) cb_upto.push_back(q);
+  EXPECT_EQ(cb_upto, bl) << "the same events as the blocking stream, in order";
+  EXPECT_THROW(client.subscribe_callback({}), ClientError) << "an empty handler";
+}
+
+// Niceness is per thread (Linux) and only ever raised; out of range is refused with the reason.
+TEST(ThreadPriority, NicenessIsPerThreadAndOnlyRaised) {
+  const int main_nice = this_thread_nice();
+  int set = -1, after_lower = -1;
+  std::string bad;
+  std::thread t([&] {
+    EXPECT_EQ(set_this_thread_nice(std::min(19, main_nice + 7)), "");
+    set = this_thread_nice();
+    EXPECT_EQ(set_this_thread_nice(main_nice), "") << "asking for less is no error";
+    after_lower = this_thread_nice();
+    bad = set_this_thread_nice(25);
+  });
+  t.join();
+  EXPECT_EQ(set, std::min(19, main_nice + 7));
+  EXPECT_EQ(after_lower, set) << "never raised back";
+  EXPECT_NE(bad.find("outside 0..19"), std::string::npos) << bad;
+  EXPECT_EQ(this_thread_nice(), main_nice) << "the other threads keep theirs";
+}
+
+// The background thread (projectability, layout) and the simulator's capture thread run at
+// their configured niceness, every other thread of the server as it started: counted over
+// /proc/self/task (field 19 of each thread's stat is its nice value).
+TEST(Server, BackgroundAndSimulatorThreadsYieldTheCores) {
+  const auto nice_of_threads = [] {
+    std::map<int, int> count;
+    for (const auto& d : fs::directory_iterator("/proc/self/task")) {
+      std::ifstream in(d.path() / "stat");
+      std::string stat((std::istreambuf_iterator<char>(in)), {});
+      const size_t close = stat.rfind(')');  // the name may hold spaces; fields from state on follow
+      if (close == std::string::npos) continue;
+      std::istringstream rest(stat.substr(close + 2));
+      std::string field;
+      for (int k = 3; k <= 19 && rest >> field; ++k)
+        if (k == 19) ++count[std::stoi(field)];
+    }
+    return count;
+  };
+  const int base = this_thread_nice();
+  ServerConfig cfg;
+  cfg.background.nice = std::min(19, base + 6);
+  cfg.sim_capture_nice = std::min(19, base + 9);
+  Served s(sim_source(false), cfg);
+  ASSERT_TRUE(eventually([&] { return s.rt->status().frames_processed > 2; }, 20));
+  const std::map<int, int> n = nice_of_threads();
+  const auto at = [&](int v) { return n.count(v) ? n.at(v) : 0; };
+  // At least one each (a thread either of them starts inherits its niceness: OpenCV's pool, if it makes one there).
+  if (base + 9 <= 19) {
+    EXPECT_GE(at(base + 6), 1) << "the background thread";
+    EXPECT_GE(at(base + 9), 1) << "the capture thread";
+  }
+  EXPECT_GE(at(base), 2) << "the frame thread and this one, at least, as they were";
 }
 
 // A client process killed with SIGKILL mid-stream: the server notices, forgets it, serves on.
