@@ -666,6 +666,9 @@ class SurfaceService final : public v1::Surface::Service {
   }
   Status GetMap(ServerContext* c, const v1::GetMapRequest* req, v1::GetMapResponse* resp) override {
     return guarded(token_, c, [&] {
+      // A bad request is refused as such whatever the state (before "no map yet").
+      if (req->encoding() != v1::Image::RAW_GRAY8 && req->encoding() != v1::Image::PNG && req->encoding() != v1::Image::ENCODING_UNSPECIFIED)
+        throw RequestError(RequestError::Code::invalid_argument, "encoding: the map comes as PNG or RAW_GRAY8");
       const cv::Mat1b P = rt_.scene().map();
       if (P.empty())
         throw RequestError(RequestError::Code::failed_precondition, "no projectability map yet: the background thread has not had a frame");
