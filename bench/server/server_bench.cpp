@@ -110,7 +110,8 @@ int main(int argc, char** argv) {
     if (std::string(argv[i]) == "--background-nice") background_nice = std::atoi(argv[i + 1]);
     if (std::string(argv[i]) == "--sim-nice") sim_nice = std::atoi(argv[i + 1]);
   }
-  // The hand touches the table beside the car's loop every 2 s, through both latency phases.
+  // The car drives its 1.6 m loop twice (32 s) and the hand touches the table beside it every
+  // 2 s: through both latency phases.
   std::string touches;
   for (int k = 0; k < 15; ++k) {
     char line[128];
@@ -119,7 +120,7 @@ int main(int argc, char** argv) {
   }
   const std::string yaml =
       "name: server_bench\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n"
-      "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n"
+      "  - {name: car, model: toy_car, path: {waypoints: [[-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0], [0.3, 0.0], [0.3, 0.2], [-0.3, 0.2], [-0.3, 0.0]], speed: 0.1, start: 0.5}}\n"
       "hands:\n  - name: right\n    side: south\n    touches:\n" + touches;
   auto src = std::make_unique<sensor::SimSource>(sim::parse_scenario(yaml, "server_bench.yaml", "."));
   ServerConfig cfg;
@@ -220,7 +221,7 @@ int main(int argc, char** argv) {
 
   const auto yes = [](double v) { return v <= 1.0 ? "yes" : "no"; };
   std::printf("## Server: event delivery over gRPC (loopback, %d clients)\n\n", kClients);
-  std::printf("`server_bench`: `sim:` toy car driving a 1.6 m loop at 10 cm/s in real time, %d clients subscribed on loopback, "
+  std::printf("`server_bench`: `sim:` toy car driving a 1.6 m loop (twice) at 10 cm/s in real time, %d clients subscribed on loopback, "
               "a simulated hand touching the table beside it every 2 s; %d s with the clients reading by callback (%zu move and %zu touch "
               "events received), then %d s with them reading by blocking calls (%zu and %zu). The machine was shared with other builds: "
               "times are noisy.\n\n",
