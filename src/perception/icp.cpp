@@ -20,6 +20,10 @@ Pose exp_se3(const Eigen::Matrix<double, 6, 1>& d) {
 }
 }  // namespace
 
+// The planar update (ω about the table's z axis through the object's origin o, then a shift v in
+// x, y) and the 6-DoF one (ω, v applied on the left in the table frame) share the loop below; the
+// normal equations are summed as the upper triangle of AᵀA in plain doubles (Eigen's 6 × 6
+// outer product per point cost more than the nearest-sample look-up itself).
 IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel& model, const Pose& T_init, const IcpConfig& cfg) {
   IcpResult res;
   Pose T = T_init;
@@ -31,73 +35,125 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
   for (size_t stage = 0; stage < cfg.cutoffs.size(); ++stage) {
     const float cutoff = cfg.cutoffs[stage];
     const bool robust = cfg.tukey_scale > 0 && stage + 1 == cfg.cutoffs.size();
-    const double kernel = cfg.tukey_scale;
+    const float inv_kernel = robust ? 1.0f / cfg.tukey_scale : 0.0f;
+    const bool p2p = cfg.planar && cfg.point_to_point_last && stage + 1 == cfg.cutoffs.size();
     bool converged = false;
     for (int it = 0; it < cfg.max_iterations_per_stage; ++it) {
       ++res.iterations;
       const Pose T_object_table = T.inverse();
       const Eigen::Matrix3f R = T.linear();
-      // Normal equations of the linearised point-to-plane error with the update applied on the
-      // left, in the table frame: q' = q + ω × q + v, residual (p − q')·n.
-      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+      const Eigen::Vector3f o = T.translation();
+      // Linearised point-to-plane error, residual r = (p − q')·n with q' the moved model point.
+      // Planar: q' = o + R_z(ω)(q − o) + v, J = ((q − o) × n)_z, n_x, n_y (3 unknowns).
+      // 6 DoF: q' = q + ω × q + v, J = (q × n, n).
+      double a[21] = {0};  // upper triangle, row by row
+      double bb[6] = {0};
       int used = 0;
       for (const auto& p : scene) {
         const NearestResult nn = model.nearest_fast(T_object_table * p);
         if (nn.index < 0 || nn.distance > cutoff) continue;
-        const Eigen::Vector3d q = (T * cloud.points[static_cast<size_t>(nn.index)]).cast<double>();
-        const Eigen::Vector3d n = (R * cloud.normals[static_cast<size_t>(nn.index)]).cast<double>();
-        const double r = (p.cast<double>() - q).dot(n);
-        double w = 1;
+        const Eigen::Vector3f q = T * cloud.points[static_cast<size_t>(nn.index)];
+        const Eigen::Vector3f n = R * cloud.normals[static_cast<size_t>(nn.index)];
+        if (p2p) {
+          // Rows x and y of p − q' with q' = o + R_z(ω)(q − o) + v: ∂/∂ω = ẑ × (q − o).
+          const float ex = p.x() - q.x(), ey = p.y() - q.y();
+          float w = 1;
+          if (robust) {
+            const float u2 = (ex * ex + ey * ey) * inv_kernel * inv_kernel;
+            if (u2 >= 1) continue;
+            w = (1 - u2) * (1 - u2);
+          }
+          ++used;
+          const double lx = q.x() - o.x(), ly = q.y() - o.y();
+          a[0] += w * (lx * lx + ly * ly);
+          a[1] += w * -ly;
+          a[2] += w * lx;
+          a[3] += w;
+          a[5] += w;
+          bb[0] += w * (-ly * ex + lx * ey);
+          bb[1] += static_cast<double>(w) * ex;
+          bb[2] += static_cast<double>(w) * ey;
+          continue;
+        }
+        const float r = (p - q).dot(n);
+        float w = 1;
         if (robust) {
-          const double u = r / kernel;
+          const float u = r * inv_kernel;
           if (u * u >= 1) continue;
           w = (1 - u * u) * (1 - u * u);
         }
-        Eigen::Matrix<double, 6, 1> J;
-        J.head<3>() = q.cross(n);
-        J.tail<3>() = n;
-        A += w * J * J.transpose();
-        b += w * J * r;
         ++used;
+        const double wr = static_cast<double>(w) * r;
+        if (cfg.planar) {
+          const double j0 = static_cast<double>((q.x() - o.x()) * n.y() - (q.y() - o.y()) * n.x());
+          const double j1 = n.x(), j2 = n.y();
+          const double wj0 = w * j0, wj1 = w * j1;
+          a[0] += wj0 * j0;
+          a[1] += wj0 * j1;
+          a[2] += wj0 * j2;
+          a[3] += wj1 * j1;
+          a[4] += wj1 * j2;
+          a[5] += static_cast<double>(w) * j2 * j2;
+          bb[0] += wr * j0;
+          bb[1] += wr * j1;
+          bb[2] += wr * j2;
+        } else {
+          const Eigen::Vector3f c = q.cross(n);
+          const double J[6] = {c.x(), c.y(), c.z(), n.x(), n.y(), n.z()};
+          int k = 0;
+          for (int i = 0; i < 6; ++i) {
+            const double wji = w * J[i];
+            bb[i] += wr * J[i];
+            for (int j = i; j < 6; ++j) a[k++] += wji * J[j];
+          }
+        }
       }
       if (used < 6) break;
       if (cfg.planar) {
-        // Keep ω_z, v_x, v_y (indices 2, 3, 4): fix the others to zero.
-        for (int k : {0, 1, 5}) {
-          A.row(k).setZero();
-          A.col(k).setZero();
-          A(k, k) = 1;
-          b(k) = 0;
-        }
-        const Eigen::Matrix2d At = A.block<2, 2>(3, 3);
-        const Eigen::Vector2d c = A.block<2, 1>(3, 2);
-        res.yaw_information = static_cast<float>(A(2, 2) - c.dot(At.ldlt().solve(c)));
+        Eigen::Matrix3d A;
+        A << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
+        Eigen::Vector3d b(bb[0], bb[1], bb[2]);
+        // The points' information on the yaw with the translation free (the Schur complement; it
+        // does not depend on the point the rotation is taken about).
+        const Eigen::Matrix2d At = A.block<2, 2>(1, 1);
+        const Eigen::Vector2d c = A.block<2, 1>(1, 0);
+        res.yaw_information = static_cast<float>(A(0, 0) - c.dot(At.ldlt().solve(c)));
         if (prior) {
-          // The update moves the object's origin o by ω_z ẑ × o + v and turns it by ω_z: rows
-          // of the prior's residuals in (ω_z, v_x, v_y), weighted noise² / σ² (A is Σ J Jᵀ
-          // without the 1 / noise² factor).
-          const Eigen::Vector3d o = T.translation().cast<double>();
-          const Eigen::Vector3d po = cfg.T_prior.translation().cast<double>();
-          const double dyaw = std::atan2(static_cast<double>((cfg.T_prior.linear() * R.transpose())(1, 0)),
-                                         static_cast<double>((cfg.T_prior.linear() * R.transpose())(0, 0)));
-          A(2, 2) += w_yaw;
-          b(2) += w_yaw * dyaw;
-          Eigen::Matrix<double, 6, 1> jx = Eigen::Matrix<double, 6, 1>::Zero(), jy = jx;
-          jx(2) = -o.y();
-          jx(3) = 1;
-          jy(2) = o.x();
-          jy(4) = 1;
-          A += w_t * (jx * jx.transpose() + jy * jy.transpose());
-          b += w_t * (jx * (po.x() - o.x()) + jy * (po.y() - o.y()));
+          // Gaussian around T_prior, weighted noise² / σ² (A is Σ J Jᵀ without the 1 / noise² factor):
+          // the yaw turns by ω, the origin moves by v.
+          const Eigen::Matrix3f Rd = cfg.T_prior.linear() * R.transpose();
+          const double dyaw = std::atan2(static_cast<double>(Rd(1, 0)), static_cast<double>(Rd(0, 0)));
+          A(0, 0) += w_yaw;
+          b(0) += w_yaw * dyaw;
+          A(1, 1) += w_t;
+          A(2, 2) += w_t;
+          b(1) += w_t * static_cast<double>(cfg.T_prior.translation().x() - o.x());
+          b(2) += w_t * static_cast<double>(cfg.T_prior.translation().y() - o.y());
         }
-      }
-      const Eigen::Matrix<double, 6, 1> delta = A.ldlt().solve(b);
-      if (!delta.allFinite()) break;
-      T = exp_se3(delta) * T;
-      if (delta.tail<3>().norm() < cfg.converged_translation && delta.head<3>().norm() < cfg.converged_rotation) {
-        converged = true;
-        break;
+        const Eigen::Vector3d d = A.ldlt().solve(b);
+        if (!d.allFinite()) break;
+        const float cz = static_cast<float>(std::cos(d(0))), sz = static_cast<float>(std::sin(d(0)));
+        Eigen::Matrix3f Rz;
+        Rz << cz, -sz, 0, sz, cz, 0, 0, 0, 1;
+        T.linear() = Rz * R;
+        T.translation() = o + Eigen::Vector3f(static_cast<float>(d(1)), static_cast<float>(d(2)), 0.0f);
+        if (std::hypot(d(1), d(2)) < cfg.converged_translation && std::abs(d(0)) < cfg.converged_rotation) {
+          converged = true;
+          break;
+        }
+      } else {
+        Eigen::Matrix<double, 6, 6> A;
+        int k = 0;
+        for (int i = 0; i < 6; ++i)
+          for (int j = i; j < 6; ++j) A(i, j) = A(j, i) = a[k++];
+        const Eigen::Matrix<double, 6, 1> b = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(bb);
+        const Eigen::Matrix<double, 6, 1> delta = A.ldlt().solve(b);
+        if (!delta.allFinite()) break;
+        T = exp_se3(delta) * T;
+        if (delta.tail<3>().norm() < cfg.converged_translation && delta.head<3>().norm() < cfg.converged_rotation) {
+          converged = true;
+          break;
+        }
       }
     }
     res.converged = converged;

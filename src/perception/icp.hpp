@@ -23,6 +23,11 @@ struct IcpConfig {
   // Robust kernel on the point-to-plane residual in the last stage: Tukey's biweight with this
   // scale (metres; 0 = off, plain least squares within the cut-off).
   float tukey_scale = 0;
+  // Planar only: the last stage minimises the point-to-point distance in the table plane instead
+  // of the point-to-plane one (with the kernel above on that distance when it is on). A flat top
+  // constrains only z point-to-plane; point-to-point, the scene points beyond the model's outline
+  // pull it back, so the footprint's edges fix x, y and the yaw of a small object.
+  bool point_to_point_last = false;
 
   // Motion prior (planar only): a Gaussian around T_prior (the tracker's motion prediction),
   // weighed against the points as information — the points' ΣJJᵀ / noise_sigma² against 1/σ² of

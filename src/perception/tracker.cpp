@@ -55,12 +55,13 @@ struct RayGrid {
 };
 
 // Every step-th point (all for step ≤ 1), spread evenly over the crop, which is in image order.
-std::vector<Eigen::Vector3f> strided(const std::vector<Eigen::Vector3f>& points, size_t step) {
-  if (step <= 1) return points;
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(points.size() / step + 1);
+void strided(const std::vector<Eigen::Vector3f>& points, size_t step, std::vector<Eigen::Vector3f>& out) {
+  out.clear();
+  if (step <= 1) {
+    out.assign(points.begin(), points.end());
+    return;
+  }
   for (size_t i = step / 2; i < points.size(); i += step) out.push_back(points[i]);
-  return out;
 }
 
 }  // namespace
@@ -84,30 +85,30 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
   const PointSet& cloud = model.tracking();
   const Eigen::Vector3f& cam = cfg.camera_position_table;
 
-  // Model points the camera faces (normal towards the camera, not grazing), in the table frame.
-  std::vector<Eigen::Vector3f> facing;
+  // Model points the camera faces (normal towards the camera, not grazing: n·(c − p) > 0.15 |c − p|,
+  // squared to spare the root), as (u, v, depth) on the grid's rays. Buffers reused between calls.
+  thread_local std::vector<Eigen::Vector3f> facing;
+  facing.clear();
   facing.reserve(cloud.size());
+  const Eigen::Matrix3f R = T.linear();
+  float umin = std::numeric_limits<float>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
   for (size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f p = T * cloud.points[i];
-    const Eigen::Vector3f n = T.linear() * cloud.normals[i];
-    const Eigen::Vector3f to_cam = cam - p;
-    if (n.dot(to_cam) > 0.15f * to_cam.norm()) facing.push_back(p);
+    const Eigen::Vector3f d = T * cloud.points[i] - cam;
+    const float nd = -(R * cloud.normals[i]).dot(d);
+    const float depth = -d.z();
+    if (nd <= 0 || nd * nd <= 0.0225f * d.squaredNorm() || depth <= 1e-3f) continue;
+    const float u = d.x() / depth, v = d.y() / depth;
+    facing.emplace_back(u, v, depth);
+    umin = std::min(umin, u);
+    umax = std::max(umax, u);
+    vmin = std::min(vmin, v);
+    vmax = std::max(vmax, v);
   }
-  if (facing.empty()) return c;
+  if (facing.empty() || !(umin <= umax)) return c;
 
   RayGrid grid;
   grid.centre = cam;
   grid.cell = cfg.visibility_cell;
-  float umin = std::numeric_limits<float>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
-  for (const auto& p : facing) {
-    const Eigen::Vector3f d = p - cam;
-    if (-d.z() <= 1e-3f) continue;
-    umin = std::min(umin, d.x() / -d.z());
-    umax = std::max(umax, d.x() / -d.z());
-    vmin = std::min(vmin, d.y() / -d.z());
-    vmax = std::max(vmax, d.y() / -d.z());
-  }
-  if (!(umin <= umax)) return c;
   grid.u0 = umin;
   grid.v0 = vmin;
   grid.nu = static_cast<int>((umax - umin) / grid.cell) + 1;
@@ -115,15 +116,19 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
 
   // Z-buffer of the model: the nearest facing point per cell (hides self-occluded surface).
   constexpr float kNone = std::numeric_limits<float>::infinity();
-  std::vector<float> model_depth(static_cast<size_t>(grid.nu) * grid.nv, kNone);
-  for (const auto& p : facing) {
-    int k = 0;
-    float depth = 0;
-    if (grid.project(p, k, depth)) model_depth[static_cast<size_t>(k)] = std::min(model_depth[static_cast<size_t>(k)], depth);
+  thread_local std::vector<float> model_depth;
+  model_depth.assign(static_cast<size_t>(grid.nu) * grid.nv, kNone);
+  for (const auto& f : facing) {
+    const int iu = static_cast<int>(std::floor((f.x() - grid.u0) / grid.cell));
+    const int iv = static_cast<int>(std::floor((f.y() - grid.v0) / grid.cell));
+    if (iu < 0 || iv < 0 || iu >= grid.nu || iv >= grid.nv) continue;
+    float& m = model_depth[static_cast<size_t>(iv * grid.nu + iu)];
+    m = std::min(m, f.z());
   }
   // What the scene shows in each model cell: at the model's range, in front of it, behind it.
   enum : std::uint8_t { kAt = 1, kFront = 2, kBehind = 4 };
-  std::vector<std::uint8_t> seen(model_depth.size(), 0);
+  thread_local std::vector<std::uint8_t> seen;
+  seen.assign(model_depth.size(), 0);
   // Only scene points on rays through the grid can fall in a cell: the grid's cone, tested with
   // multiplications (one cell of slack for rounding; project() decides exactly), rejects the
   // rest of the frame — most of it — without a division.
@@ -195,15 +200,22 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
-    const std::vector<Eigen::Vector3f> coarse = strided(box, std::max(static_cast<size_t>(std::max(1, cfg.coarse_subsample)),
-                                                                      (box.size() + cap - 1) / cap));
+    thread_local std::vector<Eigen::Vector3f> coarse;
+    strided(box, std::max(static_cast<size_t>(std::max(1, cfg.coarse_subsample)), (box.size() + cap - 1) / cap), coarse);
     icp.cutoffs.assign(cfg.cutoffs.begin(), cfg.cutoffs.end() - 1);
     T = align_icp(coarse, model, T, icp).T_table_object;
   }
   icp.cutoffs = {cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back()};
   icp.tukey_scale = cfg.tukey_scale;
   const size_t fine_cap = static_cast<size_t>(std::max(1, cfg.max_fine_points));
-  res.icp = align_icp(strided(box, (box.size() + fine_cap - 1) / fine_cap), model, T, icp);
+  thread_local std::vector<Eigen::Vector3f> fine;
+  strided(box, (box.size() + fine_cap - 1) / fine_cap, fine);
+  res.icp = align_icp(fine, model, T, icp);
+  const Eigen::Vector3f extent = model.bounds().size();
+  if (cfg.planar && std::max(extent.x(), extent.y()) < cfg.small_object_size) {
+    icp.point_to_point_last = true;
+    res.icp = align_icp(fine, model, res.icp.T_table_object, icp);
+  }
   // The confidence sees the whole scene: an occluder above the box still hides the model.
   // The residual term rates the closest 90 % of the inliers (IcpResult::inlier_rms_trimmed): with 80 %
   // of an object hidden, the flying pixels along the occluder's rim alone doubled the plain RMS.

@@ -50,6 +50,13 @@ struct TrackerConfig {
   // relief map covered they swung the yaw by ±3° from frame to frame. Measured on those frames
   // (ICP from the true pose): yaw RMS 1.45° plain, 0.46° at 6 mm, 0.51° at 8 mm, 0.57° at 2.5 mm.
   float tukey_scale = 0.006f;
+  // Small objects (the larger side of the top view below this, metres): after the fine stage, one
+  // more planar stage at the same cut-off on the point-to-point distance in the table plane
+  // (IcpConfig::point_to_point_last). The flat 3 cm top of a 3 × 3 × 1.5 cm box fixes nothing but
+  // z point-to-plane, its yaw rests on ≈ 20 side pixels, and the motion prior carried the yaw rate
+  // of that noise on: 8–15° of drift over the minimum-size bench's slide. The scene points past
+  // the model's outline pin the yaw. 0 = off. Objects from 4.5 cm up are unchanged.
+  float small_object_size = 0.045f;
   // Motion prior (planar only, see IcpConfig): ICP is a MAP estimate around the predicted pose,
   // with these standard deviations of the prediction per frame. They bound how far the pose
   // goes where the visible points do not constrain it. 1° and 2 mm: a turn at 50 cm/s on a

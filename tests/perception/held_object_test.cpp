@@ -40,7 +40,12 @@ HeldRun run(PipelineConfig cfg) {
     if (height > 0.01f) ++out.frames_lifted;
     if (height == 0 && out.put_down_frame < 0 && i > sc.fps * 2) out.put_down_frame = i;
     for (const auto& o : r.objects) {
-      est.push_back({i, o.model_name, o.id, o.T_table_object, o.status != TrackStatus::lost});
+      // The box looks the same after a half turn about its vertical axis, and which of its two yaws
+      // recognition reports is a matter of noise: score the estimate modulo that symmetry (the one
+      // of the two equivalent poses nearer to the truth).
+      const Pose T_turned = o.T_table_object * Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ());
+      const Pose& T_est = rotation_distance(T_turned, T_true) < rotation_distance(o.T_table_object, T_true) ? T_turned : o.T_table_object;
+      est.push_back({i, o.model_name, o.id, T_est, o.status != TrackStatus::lost});
       if (o.held) {
         ++out.frames_held;
         out.last_held_frame = i;
