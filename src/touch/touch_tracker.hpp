@@ -31,7 +31,12 @@ struct TouchTrackerConfig {
   float up_sigmas = 3.5f;              // released above fingertip_clearance + this many σ
   int frames_to_down = 2;              // consecutive pressed frames before down
   int frames_to_up = 2;                // consecutive frames without a pressed contact before up
-  float match_distance = 0.04f;        // metres a touch may move between frames (about 1.2 m/s at 30 Hz)
+  // Gate (metres): a live touch continues only with a contact of its own body within this distance
+  // of its last seen contact — how far a finger moves in a frame (1.2 m/s, a fast swipe, at 30 Hz).
+  // A touch whose contact is missing keeps its id and place for frames_to_up − 1 frames and is
+  // never moved to a farther contact (another finger of the same hand: that one starts a touch of
+  // its own).
+  float match_distance = 0.04f;
   float body_match_distance = 0.20f;   // metres a body's centroid may move between frames
   // One-Euro filter: cut-off (Hz) = min_cutoff + beta × speed (m/s).
   float min_cutoff_hz = 1.0f;

@@ -1,8 +1,10 @@
 // Touch detection on simulated frames, against the simulator's contact ground truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "core/depth_cloud.hpp"
@@ -331,7 +333,17 @@ TEST(TouchSim, ATouchOnAHeldObjectCounts) {
     // Within a fingertip's radius (8 mm) in both frames: the held pose is within ≈ 3.5 mm of the
     // truth (perception's held_object_test), the touch point's own error is ≈ 2-3 mm (Table 4).
     EXPECT_LT((e.position_table - gt->point_table).norm(), 0.008f) << e.position_table.transpose() << " vs " << gt->point_table.transpose();
-    EXPECT_LT((e.position_object - gt->point_object).norm(), 0.008f) << e.position_object.transpose() << " vs " << gt->point_object.transpose();
+    // The box is the same after a half turn about its vertical axis (perception reports it
+    // ambiguous), so its object frame is known only up to that turn: which of the two yaws
+    // recognition picks is a matter of noise (on this branch the other one: the touch on the
+    // north side at y = +3 cm is reported at y = −3 cm, 6.3 cm from the truth, with the table-frame
+    // point right). The nearer of the true point and its half-turn image.
+    const Eigen::Vector3f gt_turned(-gt->point_object.x(), -gt->point_object.y(), gt->point_object.z());
+    const bool ambiguous = std::any_of(run.objects.back().begin(), run.objects.back().end(),
+                                       [](const perception::TrackedObject& o) { return o.model_name == "box" && o.ambiguous; });
+    const float object_err = std::min((e.position_object - gt->point_object).norm(),
+                                      ambiguous ? (e.position_object - gt_turned).norm() : std::numeric_limits<float>::infinity());
+    EXPECT_LT(object_err, 0.008f) << e.position_object.transpose() << " vs " << gt->point_object.transpose() << (ambiguous ? " (or its half turn)" : "");
     // In the air: the touch point is on the box's side, 7 cm up plus half its 3 cm height.
     EXPECT_GT(e.position_table.z(), 0.07f);
   }

@@ -223,6 +223,44 @@ TEST(TouchTracker, OneNoisyFrameNeitherStartsNorEndsATouch) {
   EXPECT_EQ(downs, 1);
 }
 
+TEST(TouchTracker, ATouchWhoseContactMissesAFrameKeepsItsIdAndDoesNotJumpToAnotherFinger) {
+  // One hand: its index finger touches at the origin; a second finger of the same hand comes
+  // down 6 cm away (farther than a finger moves in a frame: TouchTrackerConfig::match_distance)
+  // in the one frame the index finger's contact is missing (a dropped frame of its fingertip).
+  // The index finger's touch survives that frame (frames_to_up = 2) and keeps its id and its
+  // place; the other finger becomes a touch of its own.
+  TouchTracker tracker;
+  ASSERT_LT(tracker.config().match_distance, 0.06f);
+  const auto body = bodies_at({{0.03f, -0.3f, 0.2f}});
+  const Eigen::Vector3f index(0, 0, 0), other(0.06f, 0, 0);
+  std::vector<TouchEvent> all;
+  auto step = [&](const std::vector<TouchContact>& c, int i) {
+    for (const auto& e : tracker.update(c, body, i / 30.0)) all.push_back(e);
+  };
+  for (int i = 0; i < 4; ++i) step({contact_at(index, 0.008f)}, i);
+  ASSERT_EQ(all.size(), 3u) << "down at the 2nd pressed frame, then moves";
+  const int id = all.front().touch_id;
+  all.clear();
+  step({contact_at(other, 0.008f)}, 4);  // the index finger's contact is missing here
+  for (int i = 5; i < 9; ++i) step({contact_at(index, 0.008f), contact_at(other, 0.008f)}, i);
+  int index_events = 0, other_downs = 0;
+  for (const auto& e : all) {
+    EXPECT_NE(e.phase, TouchPhase::up) << "no touch ends: one missing frame is not a lift-off";
+    if (e.touch_id == id) {
+      ++index_events;
+      EXPECT_EQ(e.phase, TouchPhase::move);
+      // The reported point stays where the finger is (smoothed: exactly the same input each frame).
+      EXPECT_LT((e.position_table - index).norm(), 1e-6f) << "touch " << id << " moved towards the other finger";
+    } else {
+      other_downs += e.phase == TouchPhase::down;
+      EXPECT_LT((e.position_table - other).norm(), 1e-6f);
+    }
+  }
+  EXPECT_EQ(index_events, 4) << "the index finger's touch moves on in each frame it is seen again";
+  EXPECT_EQ(other_downs, 1) << "the second finger is a touch of its own";
+  EXPECT_EQ(tracker.active_touches(), 2);
+}
+
 TEST(TouchTracker, TwoHandsKeepTheirTouchesApart) {
   // Two fingers of two hands 3 cm apart (within one touch's matching distance): each touch stays
   // with its own body.
