@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "sim/shapes.hpp"
 
 namespace flowput::perception {
@@ -46,6 +48,38 @@ TEST(Icp, PlanarModeKeepsTheObjectOnTheTable) {
   // Planar: z and the tilt never change.
   EXPECT_NEAR(r.T_table_object.translation().z(), 0.0f, 1e-6);
   EXPECT_NEAR(r.T_table_object.linear()(2, 2), 1.0f, 1e-6);
+}
+
+TEST(Icp, SixDofLeavesWhatTheTopDoesNotConstrainWhereItWas) {
+  // A held box seen only by its flat top (its sides hidden by the hands), 6 cm up, a quarter of a
+  // metre from the table's origin (carry_in): the top fixes the height and the tilt, nothing fixes
+  // x, y and the turn about the vertical. Those must stay at the start, not take a step from the
+  // rounding noise of a singular system (it stepped 33 cm in carry_in before
+  // IcpConfig::degenerate_ratio).
+  const ObjectModel model("box", sim::box(0.1f, 0.06f, 0.03f));
+  Pose truth = planar_pose(-0.25f, 0.05f, 0.06f, 0.3f);
+  std::vector<Eigen::Vector3f> top;  // 1 cm inside the top's edges, 2 mm apart: no side sample is nearest
+  for (float x = -0.04f; x <= 0.04f; x += 0.002f)
+    for (float y = -0.02f; y <= 0.02f; y += 0.002f) top.push_back(truth * Eigen::Vector3f(x, y, 0.03f));
+  // Start 3 mm low, tilted by 1°, and 4 mm / 2° off in what the top cannot see.
+  Pose start = truth * Eigen::AngleAxisf(0.0175f, Eigen::Vector3f::UnitX());
+  start.translation() += Eigen::Vector3f(0.004f, -0.004f, -0.003f);
+  start.linear() = Eigen::AngleAxisf(0.035f, Eigen::Vector3f::UnitZ()).toRotationMatrix() * start.linear();
+  IcpConfig cfg;
+  cfg.cutoffs = {0.05f, 0.025f, 0.01f};
+  const IcpResult r = align_icp(top, model, start, cfg);
+  const Pose& T = r.T_table_object;
+  // What the top fixes comes back: its plane (height of the top's centre, normal) to a tenth of a
+  // millimetre and a hundredth of a radian (exact points; the 2 mm model sampling leaves a bias).
+  const Eigen::Vector3f n_true = truth.linear().col(2), n = T.linear().col(2);
+  EXPECT_LT(std::acos(std::min(1.0f, n.dot(n_true))), 0.01f);
+  EXPECT_NEAR(n_true.dot(T * Eigen::Vector3f(0, 0, 0.03f) - truth * Eigen::Vector3f(0, 0, 0.03f)), 0.0f, 1e-4f);
+  // The rest stays within a millimetre and a degree of the start (a step of the tilt about the
+  // box's origin moves its origin sideways by ≈ 3 cm × 1° = 0.5 mm).
+  EXPECT_LT((T.translation() - start.translation()).head<2>().norm(), 0.001f) << T.translation().transpose();
+  const float yaw = std::atan2(T.linear()(1, 0), T.linear()(0, 0)), yaw0 = std::atan2(start.linear()(1, 0), start.linear()(0, 0));
+  EXPECT_LT(std::abs(yaw - yaw0), 0.0175f);
+  EXPECT_GT(r.inlier_share, 0.99f);
 }
 
 TEST(Icp, OutliersBeyondTheCutoffDoNotPullThePose) {
