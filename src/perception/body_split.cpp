@@ -135,7 +135,8 @@ void consider(const SeedFit& f, int model, BodySplitResult& res) {
 // The checks of BodySplitConfig on the best fit: found, or the reason why not.
 void accept(BodySplitResult& res, const BodySplitConfig& cfg) {
   if (res.model < 0) {
-    res.reason = "no model fits at the body's far end (" + std::to_string(res.hypotheses) + " seeds)";
+    res.reason = "no model fits at the body's far end (" + std::to_string(res.hypotheses) + " seeds aligned, " + std::to_string(res.narrow) +
+                 " too narrow)";
     return;
   }
   const Confidence& c = res.confidence;
@@ -180,6 +181,13 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
   const size_t k99 = sorted.size() * 99 / 100;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k99), sorted.end());
   const float s_far = sorted[k99];
+  // The points a seed can reach: within the longest model's extent behind the far end (the
+  // loops below run once per seed; an arm has thousands of points behind).
+  float reach = 0;
+  for (size_t m = 0; m < db.size(); ++m) reach = std::max(reach, db.footprint(m).extents.maxCoeff());
+  std::vector<size_t> front_points;
+  for (size_t i = 0; i < s.size(); ++i)
+    if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) front_points.push_back(i);
 
   for (size_t m = 0; m < db.size(); ++m) {
     const ObjectModel& model = db.model(m);
@@ -200,12 +208,39 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
       double w_sum = 0;
       int n = 0;
       std::vector<float> tops;
-      for (size_t i = 0; i < s.size(); ++i) {
-        if (s[i] < s_lo || s[i] > s_far) continue;
+      for (const size_t i : front_points) {
+        if (s[i] < s_lo) continue;
         w_sum += w[i], ++n;
         if (s[i] >= s_front) tops.push_back(body.points_table[i].z());
       }
       if (n < 10 || tops.empty()) continue;
+      // The cheap test before any ICP: the body's front must be as wide as the model across the
+      // body. A hand holds what it carries behind or over the object's front, never narrowing
+      // it in the top view; a pointing hand's front is one finger (16 mm), which no model's
+      // footprint is.
+      if (cfg.min_front_width > 0) {
+        const float other = fp.shape == FootprintShape::round ? extent : (k % 2 == 0 ? fp.extents.y() : fp.extents.x());
+        const float b_lo = s_far - std::min(cfg.front_band.y() * extent, cfg.front_band_max), b_hi = s_far - cfg.front_band.x() * extent;
+        std::vector<float> band;
+        for (const size_t i : front_points)
+          if (s[i] >= b_lo && s[i] <= b_hi) band.push_back(w[i]);
+        // The longest run of occupied 5 mm bins across the body (two points each): an object is
+        // one piece; a finger and a thumb beside it are two.
+        float front = 0;
+        if (band.size() >= 10) {
+          const auto [lo_it, hi_it] = std::minmax_element(band.begin(), band.end());
+          const float bin = 0.005f;
+          std::vector<int> counts(static_cast<size_t>((*hi_it - *lo_it) / bin) + 1, 0);
+          for (float x : band) ++counts[static_cast<size_t>((x - *lo_it) / bin)];
+          int run = 0, best = 0;
+          for (int c : counts) best = std::max(best, run = c >= 2 ? run + 1 : 0);
+          front = static_cast<float>(best) * bin;
+        }
+        if (front < cfg.min_front_width * other) {
+          ++res.narrow;
+          continue;
+        }
+      }
       std::nth_element(tops.begin(), tops.begin() + static_cast<std::ptrdiff_t>(tops.size() / 2), tops.end());
       const float z = std::max(0.0f, tops[tops.size() / 2] - model.bounds().max.z());
       const Eigen::Vector2f centre = axis.entry + u * (s_far - cfg.front_inset - 0.5f * extent) + v * static_cast<float>(w_sum / n);

@@ -30,7 +30,7 @@
 namespace flowput::perception {
 
 struct BodySplitConfig {
-  bool enabled = false;  // opt-in: a search costs ≈ 35 M instructions (about a frame and a half), every `every_frames` frames while a body holds no track
+  bool enabled = true;  // on by default: on cluttered_table (two bare hands) a search costs ≈ 1.2 M instructions a body, no ICP (min_front_width)
   // Cost bounds: a body is searched at most every n-th frame, and only when it has this many
   // points (an object of the smallest supported size, 3 × 3 cm, is ≈ 130 pixels at 95 cm; an
   // arm reaching in alone is several hundred more).
@@ -39,6 +39,15 @@ struct BodySplitConfig {
   // Seeds: the model's front this far behind the body's far end (metres; the far end is the
   // 99th percentile of the distances from the border entry, a few pixels inside the real end).
   float front_inset = 0.0f;
+  // The cheap rejection before any ICP: a seed is aligned only when the body's front band — from
+  // front_band.x() to front_band.y() of the model's extent along the body behind the far end (at
+  // most front_band_max) —
+  // is at least min_front_width × the model's extent across the body wide (5th–95th percentile
+  // of the points across it). 0: off. A pointing finger's front is 16 mm; the smallest supported
+  // object (3 cm) needs 1.8 cm.
+  float min_front_width = 0.6f;                          // 0..1 of the model's extent across the body
+  Eigen::Vector2f front_band = Eigen::Vector2f(0.05f, 0.3f);  // 0..1 of the model's extent along the body
+  float front_band_max = 0.03f;  // metres: the band's depth at most (a long model's 30 % would reach a pointing hand's knuckles)
   // Metres: crop around a seed, and for the polish. Within ObjectModelConfig::fast_margin (1.2 cm),
   // so that every point's nearest sample comes from the model's grid: with the tracker's 2 cm
   // the points beyond fell back to the k-d tree, and the search cost 4× as much.
@@ -64,6 +73,7 @@ struct BodySplitResult {
   float rms = 0;                          // metres, trimmed inlier RMS of that pose
   int object_points = 0;                  // body points the model explains there (the object's; the rest is the arm)
   int hypotheses = 0;                     // seeds aligned (all models)
+  int narrow = 0;                         // seeds skipped before ICP: the body's front narrower than the model (min_front_width)
   std::string reason;                     // why nothing was found (empty when found)
 };
 

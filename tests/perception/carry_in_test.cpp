@@ -52,10 +52,10 @@ std::pair<float, float> pose_error(const Pose& est, const Pose& truth, bool half
   return {t, r};
 }
 
-// The body search is opt-in (BodySplitConfig::enabled): these tests switch it on.
+// The body search is on by default (BodySplitConfig::enabled): these tests run the defaults.
 PipelineConfig with_search() {
   PipelineConfig cfg;
-  cfg.body_split.enabled = true;
+  EXPECT_TRUE(cfg.body_split.enabled) << "the body search is on by default";
   return cfg;
 }
 
@@ -223,6 +223,46 @@ TEST(CarryIn, TouchTargetsGiveNoNewObjects) {
     for (const auto& o : perception.process(f.depth, f.timestamp_s).objects) ids.insert(o.id);
   }
   EXPECT_EQ(ids.size(), 2u);
+}
+
+TEST(BodySplit, BareHandsAreRejectedBeforeAnyFitAndACarriedBoxIsNot) {
+  // The cheap test before ICP (BodySplitConfig::min_front_width), which lets the search be on by
+  // default: cluttered_table's two pointing hands (three models in the database) align no seed at
+  // all, while the box carried in is still found, from the seeds that pass.
+  int width = 0, height = 0;
+  auto bodies_of = [&width, &height](const char* scenario, int frame, ModelDatabase& db, TrackerConfig& tracker) {
+    const sim::Scenario sc = sim::load_scenario(sim::resolve_scenario(scenario));
+    const sim::Simulator sim(sc);
+    for (size_t k = 0; k < sim.object_models().size(); ++k) db.add(ObjectModel(sc.objects[k].name, sim.object_models()[k]));
+    tracker.camera_position_table = sim.T_table_camera().translation();
+    const BopFrame f = sim.frame(frame);
+    width = f.depth.width, height = f.depth.height;
+    std::vector<Cluster> bodies;
+    for (Cluster& c : preprocess(f.depth, pixel_rays(sim.depth_camera()), sim.T_table_camera()).clusters)
+      if (c.touches_border && c.points_table.size() >= 500) bodies.push_back(std::move(c));
+    return bodies;
+  };
+  const BodySplitConfig cfg;
+  int searched = 0;
+  for (int frame : {2, 6, 11}) {
+    ModelDatabase db;
+    TrackerConfig tracker;
+    for (const Cluster& b : bodies_of("cluttered_table", frame, db, tracker)) {
+      const BodySplitResult r = find_object_in_body(b, width, height, PreprocessConfig{}.border_margin_px, db, tracker, cfg);
+      ++searched;
+      EXPECT_FALSE(r.found) << "frame " << frame;
+      EXPECT_EQ(r.hypotheses, 0) << "frame " << frame << ": " << r.reason;
+      EXPECT_GT(r.narrow, 0) << "frame " << frame;
+    }
+  }
+  EXPECT_GE(searched, 5) << "both arms in view";
+  ModelDatabase db;
+  TrackerConfig tracker;
+  const std::vector<Cluster> carried = bodies_of("carry_in", 30, db, tracker);
+  ASSERT_EQ(carried.size(), 1u);
+  const BodySplitResult r = find_object_in_body(carried[0], width, height, PreprocessConfig{}.border_margin_px, db, tracker, cfg);
+  EXPECT_TRUE(r.found) << r.reason;
+  EXPECT_GE(r.hypotheses, 1);
 }
 
 TEST(BodySplit, EmptyOrSmallBodiesGiveAReasonNotAnObject) {
