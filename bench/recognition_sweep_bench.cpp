@@ -6,6 +6,7 @@
 // simulator's ground truth. Prints Markdown on stdout.
 //
 // usage: recognition_sweep_bench size|placements|probe [--trials N] [--only LABEL] [--verbose]
+//        placements also [--min-coverage C] [--min-width-ratio R] (RecognitionConfig overrides)
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //
 //   size:       boxes 2–5 cm side × 1–2 cm high and blobs 2–5 cm (half as high), N trials each
@@ -232,7 +233,7 @@ struct Item {
   float radius = 0;   // metres: half the top-view diagonal
 };
 
-int run_placements(int trials, bool verbose) {
+int run_placements(int trials, bool verbose, const PipelineConfig& pcfg) {
   TempDir tmp;
   const auto file = [&](const std::string& name, const TriangleMesh& m) {
     const std::string p = (tmp.path / (name + ".ply")).string();
@@ -331,7 +332,7 @@ int run_placements(int trials, bool verbose) {
       ++distractor_placed[items[i]->name];
     }
     const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_sweep_bench"));
-    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+    Perception perception(db, sim.depth_camera(), sim.T_table_camera(), pcfg);
     // Placed tangibles, in scenario order.
     std::vector<size_t> placed;
     for (size_t i = 0; i < kPerTrial; ++i)
@@ -498,16 +499,19 @@ int main(int argc, char** argv) {
   int trials = mode == "size" ? 4 : mode == "probe" ? 3 : 30;
   bool verbose = false;
   std::string only;
+  PipelineConfig pcfg;  // placements: --min-coverage, --min-width-ratio override the recognition defaults
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--trials" && i + 1 < argc) trials = std::max(1, std::atoi(argv[++i]));
     else if (a == "--verbose") verbose = true;
     else if (a == "--only" && i + 1 < argc) only = argv[++i];
+    else if (a == "--min-coverage" && i + 1 < argc) pcfg.recognition.min_coverage = std::stof(argv[++i]);
+    else if (a == "--min-width-ratio" && i + 1 < argc) pcfg.recognition.min_aligned_extent_ratio = std::stof(argv[++i]);
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
     }
   }
   if (mode == "probe") return run_probe(trials);
-  return mode == "size" ? run_size(trials, verbose, only) : run_placements(trials, verbose);
+  return mode == "size" ? run_size(trials, verbose, only) : run_placements(trials, verbose, pcfg);
 }

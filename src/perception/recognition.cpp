@@ -150,6 +150,75 @@ float mean_point_distance(const std::vector<Eigen::Vector3f>& points, const Obje
   return static_cast<float>(sum / static_cast<double>(points.size()));
 }
 
+// Mean truncated squared point-to-plane distance (metres²) of the points (table frame) to the
+// model at T: min(d², cap²) with d to the tangent plane of the nearest sample within 4 mm, else to
+// the sample. A squared cost tells the yaws of a nearly symmetric object apart better than a mean
+// distance: its differences (bumps a millimetre high on part of the surface) add up over all
+// points instead of drowning in the noise's |d|.
+float mean_squared_distance(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object, float cap) {
+  if (points.empty()) return cap * cap;
+  const Pose T_object_table = T_table_object.inverse();
+  double sum = 0;
+  for (const auto& p : points) {
+    const Eigen::Vector3f o = T_object_table * p;
+    const NearestResult nn = model.nearest_fast(o);
+    float d = cap;
+    if (nn.index >= 0) {
+      const auto i = static_cast<size_t>(nn.index);
+      d = nn.distance <= 0.004f ? std::abs((o - model.tracking().points[i]).dot(model.tracking().normals[i])) : nn.distance;
+    }
+    d = std::min(d, cap);
+    sum += static_cast<double>(d) * d;
+  }
+  return static_cast<float>(sum / static_cast<double>(points.size()));
+}
+
+// Mean point-to-plane distance of the model's own tracking points, turned by `angle` about the
+// vertical axis through `centre` (object frame), to the model: ≈ 0 when the turn maps the model
+// onto itself. At most ~600 points (evenly strided).
+float turned_distance(const ObjectModel& model, const Eigen::Vector2f& centre, float angle) {
+  const PointSet& t = model.tracking();
+  if (t.size() == 0) return 0;
+  const size_t step = std::max<size_t>(1, t.size() / 600);
+  const Eigen::Matrix2f R = rot2(angle);
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < t.size(); i += step) {
+    Eigen::Vector3f q = t.points[i];
+    q.head<2>() = centre + R * (q.head<2>() - centre);
+    const NearestResult nn = model.nearest(q);
+    if (nn.index < 0) continue;
+    const auto k = static_cast<size_t>(nn.index);
+    sum += nn.distance <= 0.004f ? std::abs((q - t.points[k]).dot(t.normals[k])) : nn.distance;
+    ++n;
+  }
+  return n ? static_cast<float>(sum / n) : 0.0f;
+}
+
+// Width (metres) of the values' 2nd to 98th percentile; 0 for fewer than 5 values.
+float trimmed_width(std::vector<float>& v) {
+  if (v.size() < 5) return 0;
+  const auto lo = v.begin() + static_cast<std::ptrdiff_t>(0.02 * static_cast<double>(v.size() - 1));
+  const auto hi = v.begin() + static_cast<std::ptrdiff_t>(0.98 * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), lo, v.end());
+  const float a = *lo;
+  std::nth_element(v.begin(), hi, v.end());
+  return *hi - a;
+}
+
+// Widths along the object frame's directions `angle` and `angle` + π/2 of the points (object
+// frame) at or above `min_z`.
+Eigen::Vector2f upper_widths_of(const std::vector<Eigen::Vector3f>& points_object, float angle, float min_z) {
+  const Eigen::Vector2f d0(std::cos(angle), std::sin(angle)), d1(-d0.y(), d0.x());
+  std::vector<float> a, b;
+  for (const auto& p : points_object)
+    if (p.z() >= min_z) {
+      a.push_back(p.head<2>().dot(d0));
+      b.push_back(p.head<2>().dot(d1));
+    }
+  return {trimmed_width(a), trimmed_width(b)};
+}
+
 // Pattern search over x, y and yaw (about the model's origin) minimising mean_point_distance.
 // Returns the refined pose; `cost` gets its cost.
 Pose refine_point_to_point(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T0, const RecognitionConfig& cfg,
@@ -190,6 +259,7 @@ struct Candidate {
   float score = 0;
   float coverage = 0;
   float point_cost = 0;  // mean point-to-point distance after refine_point_to_point (accepted model only)
+  float squared_cost = 0;  // mean_squared_distance over the cluster's raw points (accepted model only)
 };
 
 std::string mm(float metres) {
@@ -287,6 +357,9 @@ struct ModelDatabase::Entry {
   Footprint footprint;
   std::vector<float> yaws;
   std::vector<Eigen::Vector3f> visible;
+  bool symmetric = false;   // any turn about the vertical axis maps it onto itself
+  int symmetry_order = 1;   // turns by 2π / order map it onto itself (4: a square box, 2: a rectangular one, 1: none)
+  Eigen::Vector2f upper_widths = Eigen::Vector2f::Zero();
 };
 
 ModelDatabase::ModelDatabase(const TopViewConfig& cfg) : cfg_(cfg) {}
@@ -300,27 +373,47 @@ int ModelDatabase::add(ObjectModel model) {
   const ObjectModel& m = e->model;
   e->footprint = compute_footprint(m.tracking().points, cfg_);
 
+  // Rotational symmetry about the vertical axis through the top view's centre.
+  const Eigen::Vector2f c = e->footprint.center;
+  const float tol = cfg_.symmetry_tolerance;
+  e->symmetric = std::max({turned_distance(m, c, 20 * kPi / 180), turned_distance(m, c, kPi / 4), turned_distance(m, c, kPi / 2),
+                           turned_distance(m, c, 160 * kPi / 180)}) <= tol;
+  if (e->symmetric) e->symmetry_order = 0;
+  else if (turned_distance(m, c, kPi / 2) <= tol && turned_distance(m, c, kPi) <= tol) e->symmetry_order = 4;
+  else if (turned_distance(m, c, kPi) <= tol) e->symmetry_order = 2;
+
   switch (e->footprint.shape) {
     case FootprintShape::rectangular: e->yaws = {0, kPi}; break;  // §4.2: α and α + 180°
-    case FootprintShape::square: e->yaws = {0, kPi / 2, kPi, 3 * kPi / 2}; break;
-    case FootprintShape::round: break;  // recognize() scans RecognitionConfig::round_yaw_steps
+    case FootprintShape::square:
+      // A square box: its four yaws. A near-square footprint without the 4-fold symmetry (a
+      // small blob): its least-width axis is noise; recognize() scans the yaw as for a round one.
+      if (e->symmetry_order == 4) e->yaws = {0, kPi / 2, kPi, 3 * kPi / 2};
+      break;
+    case FootprintShape::round: break;  // recognize() scans RecognitionConfig::round_yaw_steps (one yaw if symmetric)
   }
 
   // Surface the camera should see: facing up, above the table cut, and with no other part of the
   // model above it (walk straight up and look for the model's surface; start 6 mm up so the
   // point's own surface, sloping at most 45°, is more than two samples away).
+  // The same walk over every upward-facing point of the upper half gives the outline a camera
+  // above sees (upper_widths): sampled by area seen from above, as a cluster's pixels are.
   const PointSet& surf = m.tracking();
   const float top = e->footprint.height;
-  std::vector<Eigen::Vector3f> up;
+  std::vector<Eigen::Vector3f> up, outline;
   for (size_t i = 0; i < surf.size(); ++i) {
     const Eigen::Vector3f& p = surf.points[i];
-    if (surf.normals[i].z() < cfg_.visible_normal_z || p.z() < cfg_.min_height + 0.002f) continue;
+    const bool facing = surf.normals[i].z() >= cfg_.visible_normal_z && p.z() >= cfg_.min_height + 0.002f;
+    const bool upper = surf.normals[i].z() > 0 && p.z() >= 0.5f * top;
+    if (!facing && !upper) continue;
     bool covered = false;
     for (float h = 0.006f; p.z() + h <= top + 0.002f && !covered; h += 0.002f)
       covered = m.nearest(p + Eigen::Vector3f(0, 0, h)).distance < 0.0025f;
-    if (!covered) up.push_back(p);
+    if (covered) continue;
+    if (facing) up.push_back(p);
+    if (upper) outline.push_back(p);
   }
   e->visible = voxel_downsample(up, cfg_.visible_spacing);
+  e->upper_widths = upper_widths_of(outline, e->footprint.angle, 0.5f * top);
   entries_.push_back(std::move(e));
   return static_cast<int>(entries_.size()) - 1;
 }
@@ -329,6 +422,9 @@ const ObjectModel& ModelDatabase::model(size_t i) const { return entries_.at(i)-
 const Footprint& ModelDatabase::footprint(size_t i) const { return entries_.at(i)->footprint; }
 const std::vector<float>& ModelDatabase::candidate_yaws(size_t i) const { return entries_.at(i)->yaws; }
 const std::vector<Eigen::Vector3f>& ModelDatabase::visible_points(size_t i) const { return entries_.at(i)->visible; }
+bool ModelDatabase::rotationally_symmetric(size_t i) const { return entries_.at(i)->symmetric; }
+const Eigen::Vector2f& ModelDatabase::upper_widths(size_t i) const { return entries_.at(i)->upper_widths; }
+int ModelDatabase::symmetry_order(size_t i) const { return entries_.at(i)->symmetry_order; }
 
 int ModelDatabase::find(const std::string& name) const {
   for (size_t i = 0; i < entries_.size(); ++i)
@@ -356,8 +452,17 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     return res;
   }
   const RadiusLookup lookup(cluster_table, cfg.coverage_radius);
-  const std::vector<Eigen::Vector3f> coarse_icp_points = thin(coarse, cfg.max_icp_points);
-  const std::vector<Eigen::Vector3f> fine_icp_points = thin(fine, cfg.max_icp_points);
+  // ICP runs in a frame centred on the cluster (a shift in x, y): align_icp turns about its
+  // frame's origin and applies the translation as it is, so a large turn step — which the normal
+  // equations allow where they are (nearly) singular, about a round object's own axis — moved an
+  // object 30 cm from the table's origin by centimetres (a sphere's candidates ended 13 cm off).
+  // About the cluster's own centre that turn is harmless.
+  const Eigen::Vector3f shift(cl.center.x(), cl.center.y(), 0);
+  const Pose to_local{Eigen::Translation3f(-shift)}, from_local{Eigen::Translation3f(shift)};
+  std::vector<Eigen::Vector3f> coarse_icp_points = thin(coarse, cfg.max_icp_points);
+  std::vector<Eigen::Vector3f> fine_icp_points = thin(fine, cfg.max_icp_points);
+  for (auto& p : coarse_icp_points) p -= shift;
+  for (auto& p : fine_icp_points) p -= shift;
 
   IcpConfig coarse_icp, fine_icp;
   coarse_icp.planar = fine_icp.planar = true;
@@ -367,6 +472,11 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
   coarse_icp.converged_rotation = cfg.coarse_converged / 0.1f;
   coarse_icp.cutoffs = cfg.coarse_cutoffs;
   fine_icp.cutoffs = cfg.fine_cutoffs;
+  if (cfg.icp_prior_yaw_sigma > 0 && cfg.icp_prior_translation_sigma > 0) {
+    coarse_icp.use_prior = fine_icp.use_prior = true;
+    coarse_icp.prior_yaw_sigma = fine_icp.prior_yaw_sigma = cfg.icp_prior_yaw_sigma;
+    coarse_icp.prior_translation_sigma = fine_icp.prior_translation_sigma = cfg.icp_prior_translation_sigma;
+  }
 
   std::vector<Candidate> cands;
   int gated_in = 0;  // models whose footprint matches the cluster's
@@ -383,7 +493,9 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     const ObjectModel& model = db.model(i);
     std::vector<float> yaws = db.candidate_yaws(i);
     float base = 0;
-    if (mf.shape == FootprintShape::round) {
+    if (db.rotationally_symmetric(i)) {
+      yaws = {0};  // every yaw is the same fit
+    } else if (yaws.empty()) {
       for (int k = 0; k < cfg.round_yaw_steps; ++k) yaws.push_back(2 * kPi * static_cast<float>(k) / static_cast<float>(cfg.round_yaw_steps));
     } else {
       // The cluster's axis measured the same way as the model's: the principal axis, or the
@@ -408,9 +520,11 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       // Centre on centre, object base on the table (§4.2: centres of mass to the origin).
       const Eigen::Vector2f t = cl.center - rot2(yaw) * mf.center;
       Pose T = planar_pose(t.x(), t.y(), 0, yaw);
+      T = to_local * T;
+      coarse_icp.T_prior = fine_icp.T_prior = T;
       const IcpResult rough = align_icp(coarse_icp_points, model, T, coarse_icp);
       if (rough.inlier_share < cfg.min_coarse_inliers) continue;
-      T = align_icp(fine_icp_points, model, rough.T_table_object, fine_icp).T_table_object;
+      T = from_local * align_icp(fine_icp_points, model, rough.T_table_object, fine_icp).T_table_object;
       Candidate c;
       c.model = static_cast<int>(i);
       c.T_table_object = T;
@@ -477,8 +591,21 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       refined.push_back(&c);
     }
     const Candidate* chosen = best_refined ? best : nullptr;
-    for (const Candidate* c : refined)
-      if (!chosen || c->point_cost < chosen->point_cost - (chosen == best ? cfg.refine_switch_margin : 0.0f)) chosen = c;
+    if (db.symmetry_order(static_cast<size_t>(best_model)) == 1) {
+      // No yaw of this model is equivalent to another (a blob, a car): the candidates are
+      // different answers, and the one that fits best over all the cluster's points wins, by
+      // the squared cost, which tells a half-turned small blob from the right one (its bumps
+      // are ≈ 1 mm, the size of the depth noise).
+      const std::vector<Eigen::Vector3f> all = thin(cluster_table, cfg.discriminate_points);
+      chosen = nullptr;
+      for (Candidate* c : refined) {
+        c->squared_cost = mean_squared_distance(all, model, c->T_table_object, cfg.discriminate_cap);
+        if (!chosen || c->squared_cost < chosen->squared_cost) chosen = c;
+      }
+    } else {
+      for (const Candidate* c : refined)
+        if (!chosen || c->point_cost < chosen->point_cost - (chosen == best ? cfg.refine_switch_margin : 0.0f)) chosen = c;
+    }
     if (chosen) best = chosen;
     // Outline check at the final pose.
     int far = 0;
@@ -493,6 +620,28 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     }
   }
 
+  // Aligned widths: the cluster's outline at the found pose against the model's.
+  {
+    const size_t bi = static_cast<size_t>(best->model);
+    const Footprint& mf = db.footprint(bi);
+    const Pose T_object_table = best->T_table_object.inverse();
+    std::vector<Eigen::Vector3f> in_object;
+    in_object.reserve(cluster_table.size());
+    // Only points on the model's surface: flying pixels along the rim (mixed depths, off every
+    // surface) widened a 3 × 2 cm box's cluster to 0.84 of the 3 × 3 cm model's width.
+    const ObjectModel& bm = db.model(bi);
+    for (const auto& p : cluster_table) {
+      const Eigen::Vector3f o = T_object_table * p;
+      if (bm.nearest_fast(o).distance <= cfg.aligned_surface_distance) in_object.push_back(o);
+    }
+    const Eigen::Vector2f w = upper_widths_of(in_object, mf.angle, 0.5f * mf.height), mw = db.upper_widths(bi);
+    res.extent_ratio = std::min(mw.x() > 0 ? w.x() / mw.x() : 1.0f, mw.y() > 0 ? w.y() / mw.y() : 1.0f);
+    if (res.extent_ratio < cfg.min_aligned_extent_ratio) {
+      res.reason = "no model fits; closest '" + db.model(bi).name() + "': the cluster is " + two_digits(res.extent_ratio) +
+                   " of its width at the found pose (min " + two_digits(cfg.min_aligned_extent_ratio) + ")";
+      return res;
+    }
+  }
   res.found = true;
   res.model = best->model;
   res.T_table_object = best->T_table_object;
@@ -506,7 +655,8 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
                                       [&](float y) { return std::abs(wrap_angle(yaw - y)) > cfg.distinct_yaw; });
     if (distinct) res.yaw_alternatives.push_back(yaw);
   }
-  res.ambiguous = res.yaw_alternatives.size() > 1;
+  res.symmetric = db.rotationally_symmetric(static_cast<size_t>(best->model));
+  res.ambiguous = res.symmetric || res.yaw_alternatives.size() > 1;
   return res;
 }
 

@@ -42,6 +42,7 @@ struct TopViewConfig {
   float round_ratio = 0.85f;         // min / max width over all directions at or above which it is round (yaw scan)
   float visible_normal_z = 0.7f;     // model surface whose normal has z below this is not expected in view (≈ 45°)
   float visible_spacing = 0.004f;    // metres between the model's expected-visible points (coverage check)
+  float symmetry_tolerance = 0.0003f;  // metres: mean point-to-plane distance of the turned model to itself (rotational symmetry)
 };
 
 enum class FootprintShape { rectangular, square, round };
@@ -76,13 +77,26 @@ class ModelDatabase {
   size_t size() const { return entries_.size(); }
   const ObjectModel& model(size_t i) const;
   const Footprint& footprint(size_t i) const;
-  // Yaw offsets (radians) tried on top of the principal-axis alignment: {0, π}, {0, π/2, π, 3π/2},
-  // or a dense scan for round footprints.
+  // Yaw offsets (radians) tried on top of the principal-axis alignment: {0, π}, {0, π/2, π, 3π/2}
+  // for a square model with the 4-fold symmetry, or empty: a round or near-square footprint
+  // without it, whose yaw recognize() scans (one yaw for a rotationally symmetric model).
   const std::vector<float>& candidate_yaws(size_t i) const;
   // Points of model(i)'s surface (object frame, visible_spacing apart) that a camera above
   // should see: facing up (normal z ≥ visible_normal_z), above the table cut and not under
   // another part of the model.
   const std::vector<Eigen::Vector3f>& visible_points(size_t i) const;
+  // The model turned about its vertical axis (through its top-view centre) by any angle is
+  // itself (a cylinder, a sphere, a cone): its yaw is undetermined, recognition tries one yaw and
+  // reports the object as ambiguous (RecognitionResult::symmetric). Measured at add(): the model
+  // turned by 20°, 45°, 90° and 160° lies within TopViewConfig::symmetry_tolerance of itself.
+  bool rotationally_symmetric(size_t i) const;
+  // Turns by 2π / order about that axis that map the model onto itself: 0 = any (symmetric),
+  // 4 = a square box, 2 = a rectangular one, 1 = none (a blob, a car).
+  int symmetry_order(size_t i) const;
+  // The model's widths (metres) along its top view's major and minor axis, 2nd to 98th
+  // percentile of its surface points in the upper half of its height (what a camera above sees
+  // of its outline). RecognitionConfig::min_aligned_extent_ratio compares clusters with them.
+  const Eigen::Vector2f& upper_widths(size_t i) const;
   // -1 when no model has that name.
   int find(const std::string& name) const;
   const TopViewConfig& top_view_config() const { return cfg_; }
@@ -106,7 +120,25 @@ struct RecognitionConfig {
   // unseen, and so may its extents. Without this a 3 × 2 cm box passed for a 3 × 3 cm one
   // (coverage 0.8: the 4 mm coverage radius covers half the missing centimetre).
   float min_extent_ratio = 0.8f;     // cluster / model extent, along the major axis and across it
-  int round_yaw_steps = 12;          // yaw candidates for a round footprint (every 30°)
+  // Yaw candidates for a round or near-square footprint of a model that is not rotationally
+  // symmetric (a blob): the principal axis of so round an outline is noise, so the yaw is
+  // scanned instead (every 30°) and the candidates scored against each other.
+  int round_yaw_steps = 12;
+  // After the refinement, the cluster's widths along the model's major and minor axis at the
+  // found pose (2nd–98th percentile of its points in the upper half of the model's height) must
+  // be at least this share of the model's (ModelDatabase::upper_widths). The footprint gate
+  // above measures on 4 mm cells, which flying pixels at the rim widen by a cell or two: a
+  // 3 × 2 × 1.5 cm box passed it (and coverage, 0.75–0.8) as the 3 × 3 × 1.5 cm model.
+  float min_aligned_extent_ratio = 0.84f;
+  float aligned_surface_distance = 0.003f;  // metres: only cluster points this near the model count for those widths
+  // Planar ICP's normal equations are singular in the turn about a round object's own axis
+  // (and nearly so for a near-round blob), and align_icp turns about its frame's origin: the
+  // candidates of a sphere 28 cm from the table's origin ended 13 cm away (coarse inliers 0.00).
+  // recognize() now runs ICP in a frame centred on the cluster, and a weak prior around each
+  // candidate's start (a MAP term, IcpConfig::use_prior) bounds the step along the null space;
+  // it moves a well-determined pose by ≪ 0.1 mm. Sigmas ≤ 0: no prior.
+  float icp_prior_yaw_sigma = 0.5f;          // radians
+  float icp_prior_translation_sigma = 0.05f; // metres
   // Cluster downsampling (voxel centroids): coarse for the first ICP stages, fine for the last
   // stage and the score (§4.2 scores on a 1 cm model cloud; 5 mm on the cluster side keeps the
   // noise of single pixels out of the score).
@@ -128,7 +160,10 @@ struct RecognitionConfig {
   // Coverage: share of the model's expected-visible points with a cluster point within
   // coverage_radius at the found pose.
   float coverage_radius = 0.004f;    // metres (the camera's pixel spacing on the table is ≈ 2.6 mm)
-  float min_coverage = 0.8f;         // 0..1
+  // 0.85 (was 0.8): the 3 × 2 × 1.5 cm box passed 0.8 as the 3 × 3 × 1.5 cm model once its ICP
+  // no longer diverged (placements, 30 trials: 6 of 11 → 0 of 11 as that model, recognition rate
+  // unchanged at 119 of 120; correct unoccluded fits measured 0.98–1.00).
+  float min_coverage = 0.85f;        // 0..1
   // Point-to-point refinement of the accepted model's candidates (x, y, yaw; pattern search on
   // the mean distance of the cluster's raw points to the nearest model sample, truncated at
   // distance_cap). The point-to-plane ICP and score above let a top-face point slide past the
@@ -144,6 +179,12 @@ struct RecognitionConfig {
   // cost is lower by more than this (metres): the yaws of a symmetric model cost the same, and
   // which of them is reported should not depend on noise.
   float refine_switch_margin = 0.0001f;
+  // A model without rotational symmetry (ModelDatabase::symmetry_order 1): its refined
+  // candidates are told apart by the mean truncated squared point-to-plane distance over up to
+  // this many raw cluster points, truncated at discriminate_cap, the lowest winning (no margin:
+  // no two of its yaws are the same answer).
+  int discriminate_points = 1500;
+  float discriminate_cap = 0.004f;   // metres
   // Outline: after the point-to-point refinement at most this share of the cluster's raw points
   // may lie farther than outlier_distance from the model surface (a cluster that sticks out of
   // the model: a 7 × 4 × 3 cm box passed for the rounded 6 × 4 × 3 one, its mean distance
@@ -162,7 +203,9 @@ struct RecognitionResult {
   float score = 0;                           // mean distance cluster → model, metres
   float coverage = 0;                        // 0..1, expected-visible model points explained
   float outlier_share = 0;                   // 0..1, cluster points farther than outlier_distance from the model (refined pose)
-  bool ambiguous = false;                    // another yaw scored within the margin: rotationally symmetric
+  bool ambiguous = false;                    // another yaw scored within the margin (or symmetric): rotationally ambiguous
+  bool symmetric = false;                    // the model is rotationally symmetric: every yaw fits (T_table_object's yaw is arbitrary)
+  float extent_ratio = 0;                    // cluster / model width at the found pose, the smaller of the two axes
   std::vector<float> yaw_alternatives;       // radians, table frame: the accepted yaw first, then the others within the margin
   int candidates = 0;                        // poses refined and scored (all models)
   std::string reason;                        // why not found (empty when found)
