@@ -260,6 +260,7 @@ struct Candidate {
   float coverage = 0;
   float point_cost = 0;  // mean point-to-point distance after refine_point_to_point (accepted model only)
   float squared_cost = 0;  // mean_squared_distance over the cluster's raw points (accepted model only)
+  float base_yaw = 0;      // radians, table frame: the model's first candidate yaw (principal axes aligned, offset 0)
 };
 
 std::string mm(float metres) {
@@ -360,6 +361,7 @@ struct ModelDatabase::Entry {
   bool symmetric = false;   // any turn about the vertical axis maps it onto itself
   int symmetry_order = 1;   // turns by 2π / order map it onto itself (4: a square box, 2: a rectangular one, 1: none)
   Eigen::Vector2f upper_widths = Eigen::Vector2f::Zero();
+  Eigen::Vector2f axis = Eigen::Vector2f::Zero();  // object frame: the vertical symmetry axis (centroid of the tracking samples' x, y)
 };
 
 ModelDatabase::ModelDatabase(const TopViewConfig& cfg) : cfg_(cfg) {}
@@ -378,6 +380,8 @@ int ModelDatabase::add(ObjectModel model) {
   const float tol = cfg_.symmetry_tolerance;
   e->symmetric = std::max({turned_distance(m, c, 20 * kPi / 180), turned_distance(m, c, kPi / 4), turned_distance(m, c, kPi / 2),
                            turned_distance(m, c, 160 * kPi / 180)}) <= tol;
+  for (const auto& p : m.tracking().points) e->axis += p.head<2>();
+  if (m.tracking().size() > 0) e->axis /= static_cast<float>(m.tracking().size());
   if (e->symmetric) e->symmetry_order = 0;
   else if (turned_distance(m, c, kPi / 2) <= tol && turned_distance(m, c, kPi) <= tol) e->symmetry_order = 4;
   else if (turned_distance(m, c, kPi) <= tol) e->symmetry_order = 2;
@@ -425,6 +429,27 @@ const std::vector<Eigen::Vector3f>& ModelDatabase::visible_points(size_t i) cons
 bool ModelDatabase::rotationally_symmetric(size_t i) const { return entries_.at(i)->symmetric; }
 const Eigen::Vector2f& ModelDatabase::upper_widths(size_t i) const { return entries_.at(i)->upper_widths; }
 int ModelDatabase::symmetry_order(size_t i) const { return entries_.at(i)->symmetry_order; }
+const Eigen::Vector2f& ModelDatabase::symmetry_axis(size_t i) const { return entries_.at(i)->axis; }
+
+namespace {
+// A model with n-fold rotational symmetry (symmetry_order n ≥ 2: a box) has n equally good yaws;
+// which one recognition's candidates end on is noise (the centred-frame ICP moved it: the held
+// box of held_box came out half-turned, 180° from the scenario's truth, where main had reported
+// the other). Report the one nearest the reference yaw — the model's first candidate, its
+// principal axes on the cluster's, whose angle lies in (-90°, 90°] — turned about the model's
+// symmetry axis, so that the same object at the same place always gets the same pose.
+Pose canonical_yaw(const ModelDatabase& db, size_t model, const Pose& T_table_object, float reference_yaw) {
+  const int order = db.symmetry_order(model);
+  if (order < 2) return T_table_object;
+  const float step = 2 * kPi / static_cast<float>(order);
+  const float yaw = yaw_of(T_table_object);
+  const float k = std::round(wrap_angle(reference_yaw - yaw) / step);
+  if (k == 0) return T_table_object;
+  const Eigen::Vector3f axis(db.symmetry_axis(model).x(), db.symmetry_axis(model).y(), 0);
+  const Pose turn = Eigen::Translation3f(axis) * Eigen::AngleAxisf(k * step, Eigen::Vector3f::UnitZ()) * Eigen::Translation3f(-axis);
+  return T_table_object * turn;
+}
+}  // namespace
 
 int ModelDatabase::find(const std::string& name) const {
   for (size_t i = 0; i < entries_.size(); ++i)
@@ -527,6 +552,7 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       T = from_local * align_icp(fine_icp_points, model, rough.T_table_object, fine_icp).T_table_object;
       Candidate c;
       c.model = static_cast<int>(i);
+      c.base_yaw = wrap_angle(base);
       c.T_table_object = T;
       c.score = mean_distance(fine, model, T, cfg.distance_cap);
       const std::vector<Eigen::Vector3f>& vis = db.visible_points(i);
@@ -644,10 +670,10 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
   }
   res.found = true;
   res.model = best->model;
-  res.T_table_object = best->T_table_object;
+  res.T_table_object = canonical_yaw(db, static_cast<size_t>(best->model), best->T_table_object, best->base_yaw);
   res.score = best->score;
   res.coverage = best->coverage;
-  res.yaw_alternatives.push_back(yaw_of(best->T_table_object));
+  res.yaw_alternatives.push_back(yaw_of(res.T_table_object));
   for (const auto& c : cands) {
     if (c.model != best->model || !accepted(c) || c.score > best->score + cfg.ambiguity_margin) continue;
     const float yaw = yaw_of(c.T_table_object);

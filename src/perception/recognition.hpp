@@ -97,6 +97,9 @@ class ModelDatabase {
   // percentile of its surface points in the upper half of its height (what a camera above sees
   // of its outline). RecognitionConfig::min_aligned_extent_ratio compares clusters with them.
   const Eigen::Vector2f& upper_widths(size_t i) const;
+  // Object frame: where the vertical axis of that symmetry crosses the table (the centroid of
+  // the model's tracking samples' x, y); a symmetric model's yaw is turned about it.
+  const Eigen::Vector2f& symmetry_axis(size_t i) const;
   // -1 when no model has that name.
   int find(const std::string& name) const;
   const TopViewConfig& top_view_config() const { return cfg_; }
