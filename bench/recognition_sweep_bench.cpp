@@ -6,7 +6,7 @@
 // simulator's ground truth. Prints Markdown on stdout.
 //
 // usage: recognition_sweep_bench size|placements|probe [--trials N] [--only LABEL] [--verbose]
-//        placements also [--min-coverage C] [--min-width-ratio R] (RecognitionConfig overrides)
+//        placements also [--min-coverage C] [--min-width-ratio R] [--max-mean-distance M] (RecognitionConfig overrides)
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //
 //   size:       boxes 2–5 cm side × 1–2 cm high and blobs 2–5 cm (half as high), N trials each
@@ -31,7 +31,9 @@
 #include <unistd.h>
 
 #include "io/mesh_io.hpp"
+#include "core/depth_cloud.hpp"
 #include "perception/pipeline.hpp"
+#include "perception/preprocess.hpp"
 #include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
@@ -363,7 +365,25 @@ int run_placements(int trials, bool verbose, const PipelineConfig& pcfg) {
           const float d = (poses[i].head<2>() - at).norm();
           if (d < best) best = d, best_item = static_cast<int>(i), best_obj = -1;
         }
-        const std::string where = "trial " + std::to_string(t) + " frame " + std::to_string(fi) + ": '" + o.model_name + "' ";
+        std::string where = "trial " + std::to_string(t) + " frame " + std::to_string(fi) + ": '" + o.model_name + "' ";
+        const bool is_false = best_obj < 0 || best_item < 0 || items[static_cast<size_t>(best_item)]->name != o.model_name;
+        if (verbose && (is_false || first[static_cast<size_t>(best_obj)] < 0)) {
+          // The false report's own numbers: recognise the cluster under it again, alone.
+          const PreprocessResult pre = preprocess(f.depth, pixel_rays(sim.depth_camera()), sim.T_table_camera(), pcfg.preprocess);
+          for (const Cluster& c : pre.clusters) {
+            if (c.touches_border || c.points_table.empty()) continue;
+            Eigen::Vector2f mean = Eigen::Vector2f::Zero();
+            for (const auto& q : c.points_table) mean += q.head<2>();
+            mean /= static_cast<float>(c.points_table.size());
+            if ((mean - at).norm() > 0.02f) continue;
+            const RecognitionResult rr = recognize(c.points_table, db, pcfg.recognition);
+            where += "(alone: " + (rr.found ? db.model(static_cast<size_t>(rr.model)).name() : "- " + rr.reason) +
+                     fmt(", score %.2f mm", static_cast<double>(rr.score) * 1e3) + fmt(", coverage %.2f", static_cast<double>(rr.coverage)) +
+                     fmt(", outliers %.3f", static_cast<double>(rr.outlier_share)) + fmt(", widths %.2f", static_cast<double>(rr.extent_ratio)) +
+                     fmt(", widths max %.2f", static_cast<double>(rr.extent_ratio_max)) + fmt(", %.0f points) ", static_cast<double>(c.points_table.size()));
+          }
+          if (!is_false) std::fprintf(stderr, "true: %s\n", where.c_str());
+        }
         if (best_item < 0 || best > items[static_cast<size_t>(best_item)]->radius + 0.02f) {
           ++phantom;
           events.push_back(where + "where nothing is");
@@ -478,9 +498,10 @@ int run_probe(int trials) {
         }
       const RecognitionResult r = recognize(cluster, db);
       const Pose truth = planar_pose(x, y, 0, yaw * kDeg);
-      std::printf("%-14s %d: %-14s score %.2f cov %.2f out %.3f err %.2f mm %.1f deg %s\n", things[k].first.c_str(), t,
+      std::printf("%-14s %d: %-14s score %.2f cov %.2f out %.3f widths %.2f / %.2f err %.2f mm %.1f deg %s\n", things[k].first.c_str(), t,
                   r.found ? db.model(static_cast<size_t>(r.model)).name().c_str() : "-", static_cast<double>(r.score) * 1e3,
-                  static_cast<double>(r.coverage), static_cast<double>(r.outlier_share),
+                  static_cast<double>(r.coverage), static_cast<double>(r.outlier_share), static_cast<double>(r.extent_ratio),
+                  static_cast<double>(r.extent_ratio_max),
                   r.found ? static_cast<double>(axis_error(r.T_table_object, truth)) * 1e3 : 0.0,
                   r.found ? static_cast<double>(rotation_error(r.T_table_object, truth, 1) / kDeg) : 0.0, r.reason.c_str());
     }
@@ -507,6 +528,7 @@ int main(int argc, char** argv) {
     else if (a == "--only" && i + 1 < argc) only = argv[++i];
     else if (a == "--min-coverage" && i + 1 < argc) pcfg.recognition.min_coverage = std::stof(argv[++i]);
     else if (a == "--min-width-ratio" && i + 1 < argc) pcfg.recognition.min_aligned_extent_ratio = std::stof(argv[++i]);
+    else if (a == "--max-mean-distance" && i + 1 < argc) pcfg.recognition.max_mean_distance = std::stof(argv[++i]);
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;

@@ -656,12 +656,17 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     // Only points on the model's surface: flying pixels along the rim (mixed depths, off every
     // surface) widened a 3 × 2 cm box's cluster to 0.84 of the 3 × 3 cm model's width.
     const ObjectModel& bm = db.model(bi);
+    std::vector<Eigen::Vector3f> all_object;
+    all_object.reserve(cluster_table.size());
     for (const auto& p : cluster_table) {
       const Eigen::Vector3f o = T_object_table * p;
+      all_object.push_back(o);
       if (bm.nearest_fast(o).distance <= cfg.aligned_surface_distance) in_object.push_back(o);
     }
     const Eigen::Vector2f w = upper_widths_of(in_object, mf.angle, 0.5f * mf.height), mw = db.upper_widths(bi);
+    const Eigen::Vector2f wa = upper_widths_of(all_object, mf.angle, 0.5f * mf.height);
     res.extent_ratio = std::min(mw.x() > 0 ? w.x() / mw.x() : 1.0f, mw.y() > 0 ? w.y() / mw.y() : 1.0f);
+    res.extent_ratio_max = std::max(mw.x() > 0 ? wa.x() / mw.x() : 1.0f, mw.y() > 0 ? wa.y() / mw.y() : 1.0f);
     if (res.extent_ratio < cfg.min_aligned_extent_ratio) {
       res.reason = "no model fits; closest '" + db.model(bi).name() + "': the cluster is " + two_digits(res.extent_ratio) +
                    " of its width at the found pose (min " + two_digits(cfg.min_aligned_extent_ratio) + ")";

@@ -159,7 +159,11 @@ struct RecognitionConfig {
   // Score: mean distance of the cluster's (fine) points to the model surface (point-to-plane
   // near the surface, point-to-point beyond 2 samples), each truncated at distance_cap.
   float distance_cap = 0.01f;        // metres
-  float max_mean_distance = 0.002f;  // metres (§4.2: 2 mm)
+  // 1.5 mm (§4.2: 2 mm). The placements sweep's two remaining false recognitions (the 3 × 2 × 1.5
+  // cm box as the 3 × 3 × 1.5 cm blob) passed coverage, outline and widths and scored 1.56 and
+  // 1.72 mm; the first reports of all 119 correctly recognised placements scored ≤ 1.44 mm
+  // (Kinect v2 at 0.95 m). sensor_scale raises it with the sensor's noise (1.19 σ_z).
+  float max_mean_distance = 0.0015f; // metres
   // Coverage: share of the model's expected-visible points with a cluster point within
   // coverage_radius at the found pose.
   float coverage_radius = 0.004f;    // metres (the camera's pixel spacing on the table is ≈ 2.6 mm)
@@ -209,6 +213,7 @@ struct RecognitionResult {
   bool ambiguous = false;                    // another yaw scored within the margin (or symmetric): rotationally ambiguous
   bool symmetric = false;                    // the model is rotationally symmetric: every yaw fits (T_table_object's yaw is arbitrary)
   float extent_ratio = 0;                    // cluster / model width at the found pose, the smaller of the two axes
+  float extent_ratio_max = 0;                // cluster / model width at the found pose, all its upper points, the larger of the two axes
   std::vector<float> yaw_alternatives;       // radians, table frame: the accepted yaw first, then the others within the margin
   int candidates = 0;                        // poses refined and scored (all models)
   std::string reason;                        // why not found (empty when found)

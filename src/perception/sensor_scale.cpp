@@ -31,7 +31,7 @@ TopViewConfig scaled_top_view_config(const SensorScale& s, TopViewConfig c) {
 
 RecognitionConfig scaled_recognition_config(const SensorScale& s, RecognitionConfig c) {
   const float px = s.pixel_m, sigma = s.noise_sigma_m;
-  c.max_mean_distance = std::max(c.max_mean_distance, 1.58f * sigma);
+  c.max_mean_distance = std::max(c.max_mean_distance, 1.19f * sigma);
   c.coverage_radius = std::max({c.coverage_radius, 1.5f * px, 3.0f * sigma});
   c.score_voxel = std::max(c.score_voxel, 2.0f * px);
   c.coarse_voxel = std::max(c.coarse_voxel, 4.0f * px);

@@ -9,7 +9,7 @@
 //     neighbours differ by √2 σ_z in depth; 4 σ_z keeps ≈ 95 % of the true neighbours);
 //   - connected pixels 1 cm ≈ 3.8 pixels or 5 σ_z; clusters merged across 2 cm ≈ 7.7 pixels;
 //   - smallest cluster 30 pixels at 2.6 mm (2 cm²): the same area in this sensor's pixels;
-//   - recognition: mean distance 2 mm ≈ 1.6 σ_z (the mean |N(0, σ)| is 0.8 σ: half of it from the
+//   - recognition: mean distance 1.5 mm ≈ 1.2 σ_z (the paper: 2 mm; the mean |N(0, σ)| is 0.8 σ, half of it from the
 //     cluster, half from a scanned model); coverage radius 4 mm ≈ 1.5 pixels or 3 σ_z; voxels
 //     5 mm / 1 cm ≈ 2 / 4 pixels; last ICP cut-off 6 mm ≈ 4.5 σ_z;
 //   - tracking: expected residual 1.5 mm ≈ 1.2 σ_z, range tolerance 6 mm ≈ 4.5 σ_z, visibility

@@ -134,7 +134,7 @@ TEST(SensorScale, ReferenceSensorKeepsThePapersValuesAndANoisierOneWidensThem) {
   const PreprocessConfig p = scaled_preprocess_config(v1);
   EXPECT_NEAR(p.height_threshold, 1.98f * 0.0034990f, 1e-6f);
   EXPECT_NEAR(p.neighbour_radius, 4 * 0.0034990f, 1e-6f);
-  EXPECT_GT(scaled_recognition_config(v1).max_mean_distance, 0.005f);
+  EXPECT_NEAR(scaled_recognition_config(v1).max_mean_distance, 1.19f * 0.0034990f, 1e-6f);  // 1.19 σ_z (1.5 mm at the reference)
 }
 
 }  // namespace

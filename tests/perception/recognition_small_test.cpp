@@ -241,3 +241,52 @@ TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeByThreeModel) {
 
 }  // namespace
 }  // namespace flowput::perception
+
+namespace flowput::perception {
+namespace {
+
+// The two false recognitions left in the placements sweep (30 trials, with min_coverage 0.85 and
+// the aligned widths): the 3 × 2 × 1.5 cm box taken for the 3 × 3 × 1.5 cm blob. Coverage
+// (0.98–1.00), outliers (0–0.019) and widths (0.89–0.92) all pass; only the mean distance tells
+// them apart: 1.56 and 1.72 mm against ≤ 1.44 mm for the first report of every one of the 119
+// correctly recognised placements (RecognitionConfig::max_mean_distance, 1.5 mm). The box at
+// several poses beside the blob, 10 frames each (a rejected cluster is tried again after 0.5 s
+// with new noise): never reported; the blob is, at the same place (what the tighter threshold
+// must not lose).
+TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeCentimetreBlob) {
+  TempDir tmp;
+  const std::string model_file = (tmp.path / "blob_3x3x1.5.ply").string(), d_file = (tmp.path / "d_3x2x1.5.ply").string();
+  save_ply(model_file, sized_blob(0.03f, 0.03f, 0.015f, 3));
+  save_ply(d_file, sim::box(0.03f, 0.02f, 0.015f));
+  ModelDatabase db;
+  db.add(ObjectModel("blob_3x3x1.5", load_mesh(model_file)));
+  const Eigen::Vector3f distractor[] = {{0.05f, -0.12f, 60}, {-0.2f, 0.15f, -35}, {0.25f, 0.05f, 170}, {-0.1f, -0.2f, 10}, {0.0f, 0.1f, 100}};
+  int model_seen = 0;
+  for (size_t k = 0; k < std::size(distractor); ++k) {
+    const Eigen::Vector3f& d = distractor[k];
+    const Eigen::Vector3f m(d.x() > 0 ? d.x() - 0.12f : d.x() + 0.12f, d.y(), d.z() + 25);
+    SCOPED_TRACE("3 x 2 box at " + pose_yaml(d.x(), d.y(), d.z()));
+    const std::string yaml = "frames: 10\nseed: " + std::to_string(70 + k) + "\nobjects:\n  - {model: " + model_file +
+                             ", pose: " + pose_yaml(m.x(), m.y(), m.z()) + "}\nclutter:\n  - {model: " + d_file + ", pose: " +
+                             pose_yaml(d.x(), d.y(), d.z()) + "}\n";
+    const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_small_test"));
+    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+    bool seen = false;
+    for (int i = 0; i < sim.num_frames(); ++i) {
+      const BopFrame f = sim.frame(i);
+      const FrameResult r = perception.process(f.depth, f.timestamp_s);
+      for (const auto& o : r.objects) {
+        // 1.5 cm: the two are 12 cm apart; a report nearer the blob than that is the blob.
+        const float to_model = (o.T_table_object.translation().head<2>() - m.head<2>()).norm();
+        EXPECT_LT(to_model, 0.015f) << "frame " << i << ": reported at (" << o.T_table_object.translation().x() << ", "
+                                    << o.T_table_object.translation().y() << "), the 3 x 2 box is at (" << d.x() << ", " << d.y() << ")";
+        seen = seen || to_model < 0.015f;
+      }
+    }
+    model_seen += seen;
+  }
+  EXPECT_EQ(model_seen, static_cast<int>(std::size(distractor)));
+}
+
+}  // namespace
+}  // namespace flowput::perception
