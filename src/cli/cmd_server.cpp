@@ -36,7 +36,7 @@ const char* kServeUsage =
     "  --model NAME=FILE[:unit]  register a model at start (kept in the state like any other)\n"
     "  --regions NAME=FILE the touch regions of --model NAME (a region file, docs/TOUCH.md)\n"
     "  --set KEY=VALUE     sim: a scenario override, e.g. objects[0].path.speed=0.2 (repeatable)\n"
-    "  --fast              sim, replay: frames as fast as the pipeline takes them, not in real time\n"
+    "  --fast              sim, replay: frames as fast as the pipeline takes them, not in real time (none skipped)\n"
     "  --loop              replay, .oni files: start over after the last frame\n"
     "  --stop-at-end       sim: end (like a recording) after the scenario's frames\n"
     "  --port-file F       write the bound port to F once serving (for scripts and tests)\n"
@@ -110,7 +110,10 @@ int run_serve(const std::vector<std::string>& args) {
   if (!server::is_loopback(gcfg.listen) && gcfg.token.empty())
     throw UsageError("--listen " + gcfg.listen + " is reachable from other machines: give a --token that every call must carry");
 
-  const server::ServerConfig cfg = config.empty() ? server::ServerConfig{} : server::load_server_config(config);
+  server::ServerConfig cfg = config.empty() ? server::ServerConfig{} : server::load_server_config(config);
+  // Not paced in real time, the source could outrun the frame thread: take every frame instead of
+  // replacing a waiting one, so --fast gives the same frames whatever the machine's load.
+  if (!sopt.real_time) cfg.lockstep = true;
   server::Runtime runtime(sensor::make_source(source, sopt), cfg, state);
   for (const std::string& m : models) {
     const auto eq = m.find('=');
