@@ -7,6 +7,7 @@
 //
 // usage: recognition_sweep_bench size|placements|probe [--trials N] [--only LABEL] [--verbose]
 //        placements also [--min-coverage C] [--min-width-ratio R] [--max-mean-distance M] (RecognitionConfig overrides)
+//        size and placements: [--small-object-size S] (metres: TrackerConfig's point-to-point stage below it; 0 off)
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //
 //   size:       boxes 2–5 cm side × 1–2 cm high and blobs 2–5 cm (half as high), N trials each
@@ -101,7 +102,7 @@ struct SizeTrial {
   std::string note;
 };
 
-SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t seed) {
+SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t seed, const PipelineConfig& pcfg) {
   std::mt19937 rng(static_cast<std::uint32_t>(seed * 7919 + 17));
   std::uniform_real_distribution<float> ux(-0.25f, 0.25f), uy(-0.15f, 0.15f), ua(-kPi, kPi), uyaw(0, 360);
   const float x = ux(rng), y = uy(rng), dir = ua(rng), yaw = uyaw(rng);
@@ -115,7 +116,7 @@ SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t 
                 static_cast<double>(x + len * std::cos(dir)), static_cast<double>(y + len * std::sin(dir)), kRest / 30.0,
                 static_cast<double>(yaw));
   const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_sweep_bench"));
-  Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+  Perception perception(db, sim.depth_camera(), sim.T_table_camera(), pcfg);
   SizeTrial t;
   int id = -1;
   bool broken = false;
@@ -148,7 +149,7 @@ SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t 
   return t;
 }
 
-int run_size(int trials, bool verbose, const std::string& only) {
+int run_size(int trials, bool verbose, const std::string& only, const PipelineConfig& pcfg) {
   TempDir tmp;
   std::vector<SizeShape> shapes;
   for (const float side : {0.02f, 0.025f, 0.03f, 0.04f, 0.05f})
@@ -189,7 +190,7 @@ int run_size(int trials, bool verbose, const std::string& only) {
     std::vector<int> lat;
     float wa = 0, wr = 0;
     for (int k = 0; k < trials; ++k) {
-      const SizeTrial t = size_trial(s, db, 100 + static_cast<std::uint64_t>(k));
+      const SizeTrial t = size_trial(s, db, 100 + static_cast<std::uint64_t>(k), pcfg);
       rec += t.recognised;
       tracked += t.tracked;
       if (t.recognised) {
@@ -529,11 +530,12 @@ int main(int argc, char** argv) {
     else if (a == "--min-coverage" && i + 1 < argc) pcfg.recognition.min_coverage = std::stof(argv[++i]);
     else if (a == "--min-width-ratio" && i + 1 < argc) pcfg.recognition.min_aligned_extent_ratio = std::stof(argv[++i]);
     else if (a == "--max-mean-distance" && i + 1 < argc) pcfg.recognition.max_mean_distance = std::stof(argv[++i]);
+    else if (a == "--small-object-size" && i + 1 < argc) pcfg.tracker.small_object_size = std::stof(argv[++i]);
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
     }
   }
   if (mode == "probe") return run_probe(trials);
-  return mode == "size" ? run_size(trials, verbose, only) : run_placements(trials, verbose, pcfg);
+  return mode == "size" ? run_size(trials, verbose, only, pcfg) : run_placements(trials, verbose, pcfg);
 }
