@@ -199,27 +199,26 @@ TEST(RecognitionSmall, LookAlikeDistractorsAreNeverTakenForModels) {
 namespace flowput::perception {
 namespace {
 
-// The one false recognition of the placements sweep: a 3 × 2 × 1.5 cm box (an unknown thing)
-// taken for the 3 × 3 × 1.5 cm model. Alone on the table at poses around the one that failed in
-// the look-alike scene above ((0.05, -0.12, 60°)) and at others, with the true 3 × 3 × 1.5 box
-// beside it: the small box is never reported, the model is (its recognition is what the fix must
-// not lose). 10 frames: a rejected cluster is tried again after 0.5 s, each time with new noise.
-TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeByThreeModel) {
+// The 3 × 2 × 1.5 cm box at each of `distractor`'s poses (x, y in metres, yaw in degrees) with the
+// model 12 cm beside it, 10 frames each (a rejected cluster is tried again after 0.5 s, each time
+// with new noise): nothing is ever reported nearer the box than the model, and the model is found
+// at every one of them (what a tighter test must not lose). Seeds seed_base + k.
+void expect_box_never_taken_for(const std::string& name, const TriangleMesh& model_mesh,
+                                const std::vector<Eigen::Vector3f>& distractor, int seed_base) {
   TempDir tmp;
-  const std::string model_file = (tmp.path / "box_3x3x1.5.ply").string(), d_file = (tmp.path / "d_3x2x1.5.ply").string();
-  save_ply(model_file, sim::box(0.03f, 0.03f, 0.015f));
+  const std::string model_file = (tmp.path / (name + ".ply")).string(), d_file = (tmp.path / "d_3x2x1.5.ply").string();
+  save_ply(model_file, model_mesh);
   save_ply(d_file, sim::box(0.03f, 0.02f, 0.015f));
   ModelDatabase db;
-  db.add(ObjectModel("box_3x3x1.5", load_mesh(model_file)));
-  const Eigen::Vector3f distractor[] = {{0.05f, -0.12f, 60}, {0.05f, -0.12f, 0}, {-0.22f, 0.1f, 135}, {0.3f, 0.2f, -20}, {0.0f, 0.0f, 90}};
+  db.add(ObjectModel(name, load_mesh(model_file)));
   int model_seen = 0;
-  for (size_t k = 0; k < std::size(distractor); ++k) {
+  for (size_t k = 0; k < distractor.size(); ++k) {
     const Eigen::Vector3f& d = distractor[k];
     const Eigen::Vector3f m(d.x() > 0 ? d.x() - 0.12f : d.x() + 0.12f, d.y(), d.z() + 25);
     SCOPED_TRACE("3 x 2 box at " + pose_yaml(d.x(), d.y(), d.z()));
-    const std::string yaml = "frames: 10\nseed: " + std::to_string(40 + k) + "\nobjects:\n  - {model: " + model_file +
-                             ", pose: " + pose_yaml(m.x(), m.y(), m.z()) + "}\nclutter:\n  - {model: " + d_file + ", pose: " +
-                             pose_yaml(d.x(), d.y(), d.z()) + "}\n";
+    const std::string yaml = "frames: 10\nseed: " + std::to_string(seed_base + static_cast<int>(k)) + "\nobjects:\n  - {model: " +
+                             model_file + ", pose: " + pose_yaml(m.x(), m.y(), m.z()) + "}\nclutter:\n  - {model: " + d_file +
+                             ", pose: " + pose_yaml(d.x(), d.y(), d.z()) + "}\n";
     const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_small_test"));
     Perception perception(db, sim.depth_camera(), sim.T_table_camera());
     bool seen = false;
@@ -236,7 +235,17 @@ TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeByThreeModel) {
     }
     model_seen += seen;
   }
-  EXPECT_EQ(model_seen, static_cast<int>(std::size(distractor)));
+  EXPECT_EQ(model_seen, static_cast<int>(distractor.size()));
+}
+
+// The one false recognition of the placements sweep: a 3 × 2 × 1.5 cm box (an unknown thing)
+// taken for the 3 × 3 × 1.5 cm model. Alone on the table at poses around the one that failed in
+// the look-alike scene above ((0.05, -0.12, 60°)) and at others, with the true 3 × 3 × 1.5 box
+// beside it: the small box is never reported, the model is (its recognition is what the fix must
+// not lose). 10 frames: a rejected cluster is tried again after 0.5 s, each time with new noise.
+TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeByThreeModel) {
+  expect_box_never_taken_for("box_3x3x1.5", sim::box(0.03f, 0.03f, 0.015f),
+                             {{0.05f, -0.12f, 60}, {0.05f, -0.12f, 0}, {-0.22f, 0.1f, 135}, {0.3f, 0.2f, -20}, {0.0f, 0.0f, 90}}, 40);
 }
 
 }  // namespace
@@ -254,38 +263,8 @@ namespace {
 // with new noise): never reported; the blob is, at the same place (what the tighter threshold
 // must not lose).
 TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeCentimetreBlob) {
-  TempDir tmp;
-  const std::string model_file = (tmp.path / "blob_3x3x1.5.ply").string(), d_file = (tmp.path / "d_3x2x1.5.ply").string();
-  save_ply(model_file, sized_blob(0.03f, 0.03f, 0.015f, 3));
-  save_ply(d_file, sim::box(0.03f, 0.02f, 0.015f));
-  ModelDatabase db;
-  db.add(ObjectModel("blob_3x3x1.5", load_mesh(model_file)));
-  const Eigen::Vector3f distractor[] = {{0.05f, -0.12f, 60}, {-0.2f, 0.15f, -35}, {0.25f, 0.05f, 170}, {-0.1f, -0.2f, 10}, {0.0f, 0.1f, 100}};
-  int model_seen = 0;
-  for (size_t k = 0; k < std::size(distractor); ++k) {
-    const Eigen::Vector3f& d = distractor[k];
-    const Eigen::Vector3f m(d.x() > 0 ? d.x() - 0.12f : d.x() + 0.12f, d.y(), d.z() + 25);
-    SCOPED_TRACE("3 x 2 box at " + pose_yaml(d.x(), d.y(), d.z()));
-    const std::string yaml = "frames: 10\nseed: " + std::to_string(70 + k) + "\nobjects:\n  - {model: " + model_file +
-                             ", pose: " + pose_yaml(m.x(), m.y(), m.z()) + "}\nclutter:\n  - {model: " + d_file + ", pose: " +
-                             pose_yaml(d.x(), d.y(), d.z()) + "}\n";
-    const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_small_test"));
-    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
-    bool seen = false;
-    for (int i = 0; i < sim.num_frames(); ++i) {
-      const BopFrame f = sim.frame(i);
-      const FrameResult r = perception.process(f.depth, f.timestamp_s);
-      for (const auto& o : r.objects) {
-        // 1.5 cm: the two are 12 cm apart; a report nearer the blob than that is the blob.
-        const float to_model = (o.T_table_object.translation().head<2>() - m.head<2>()).norm();
-        EXPECT_LT(to_model, 0.015f) << "frame " << i << ": reported at (" << o.T_table_object.translation().x() << ", "
-                                    << o.T_table_object.translation().y() << "), the 3 x 2 box is at (" << d.x() << ", " << d.y() << ")";
-        seen = seen || to_model < 0.015f;
-      }
-    }
-    model_seen += seen;
-  }
-  EXPECT_EQ(model_seen, static_cast<int>(std::size(distractor)));
+  expect_box_never_taken_for("blob_3x3x1.5", sized_blob(0.03f, 0.03f, 0.015f, 3),
+                             {{0.05f, -0.12f, 60}, {-0.2f, 0.15f, -35}, {0.25f, 0.05f, 170}, {-0.1f, -0.2f, 10}, {0.0f, 0.1f, 100}}, 70);
 }
 
 }  // namespace
