@@ -1,4 +1,5 @@
 #include "perception/body_split.hpp"
+#include "perception/surface_distance.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -21,11 +22,7 @@ std::vector<Eigen::Vector3f> explained_points(const std::vector<Eigen::Vector3f>
     const Eigen::Vector3f q = T_object_table * p;
     if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;
     const NearestResult nr = model.nearest_fast(q);
-    if (nr.index < 0) continue;
-    const Eigen::Vector3f& s = model.tracking().points[static_cast<size_t>(nr.index)];
-    const Eigen::Vector3f& n = model.tracking().normals[static_cast<size_t>(nr.index)];
-    const float d = nr.distance < 0.004f ? std::abs((q - s).dot(n)) : nr.distance;
-    if (d <= tolerance) out.push_back(p);
+    if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
   }
   return out;
 }

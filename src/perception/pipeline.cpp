@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/depth_cloud.hpp"
+#include "perception/surface_distance.hpp"
 
 namespace flowput::perception {
 
@@ -54,11 +55,7 @@ void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const
       continue;
     }
     const NearestResult nr = model.nearest_fast(q);
-    if (nr.index < 0) continue;
-    const Eigen::Vector3f& s = model.tracking().points[static_cast<size_t>(nr.index)];
-    const Eigen::Vector3f& n = model.tracking().normals[static_cast<size_t>(nr.index)];
-    const float d = nr.distance < 0.004f ? std::abs((q - s).dot(n)) : nr.distance;
-    if (d <= tolerance) out.push_back(p);
+    if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
   }
 }
 // Any body point inside the model's box (grown by `margin`) at T_table_object.

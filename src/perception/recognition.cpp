@@ -1,4 +1,5 @@
 #include "perception/recognition.hpp"
+#include "perception/surface_distance.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -120,17 +121,11 @@ float width_along(const std::vector<Eigen::Vector2f>& cells, float a, float cell
 float mean_distance(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object, float cap) {
   if (points.empty()) return cap;
   const Pose T_object_table = T_table_object.inverse();
-  const float near = 0.004f;
   double sum = 0;
   for (const auto& p : points) {
     const Eigen::Vector3f o = T_object_table * p;
     const NearestResult nn = model.nearest(o);
-    float d = cap;
-    if (nn.index >= 0) {
-      const auto i = static_cast<size_t>(nn.index);
-      d = nn.distance <= near ? std::abs((o - model.tracking().points[i]).dot(model.tracking().normals[i])) : nn.distance;
-    }
-    sum += std::min(d, cap);
+    sum += nn.index >= 0 ? std::min(surface_distance(model, o, nn), cap) : cap;
   }
   return static_cast<float>(sum / static_cast<double>(points.size()));
 }
@@ -162,12 +157,7 @@ float mean_squared_distance(const std::vector<Eigen::Vector3f>& points, const Ob
   for (const auto& p : points) {
     const Eigen::Vector3f o = T_object_table * p;
     const NearestResult nn = model.nearest_fast(o);
-    float d = cap;
-    if (nn.index >= 0) {
-      const auto i = static_cast<size_t>(nn.index);
-      d = nn.distance <= 0.004f ? std::abs((o - model.tracking().points[i]).dot(model.tracking().normals[i])) : nn.distance;
-    }
-    d = std::min(d, cap);
+    const float d = nn.index >= 0 ? std::min(surface_distance(model, o, nn), cap) : cap;
     sum += static_cast<double>(d) * d;
   }
   return static_cast<float>(sum / static_cast<double>(points.size()));
@@ -188,8 +178,7 @@ float turned_distance(const ObjectModel& model, const Eigen::Vector2f& centre, f
     q.head<2>() = centre + R * (q.head<2>() - centre);
     const NearestResult nn = model.nearest(q);
     if (nn.index < 0) continue;
-    const auto k = static_cast<size_t>(nn.index);
-    sum += nn.distance <= 0.004f ? std::abs((q - t.points[k]).dot(t.normals[k])) : nn.distance;
+    sum += surface_distance(model, q, nn);
     ++n;
   }
   return n ? static_cast<float>(sum / n) : 0.0f;
