@@ -55,8 +55,12 @@ struct TrackerConfig {
   // (IcpConfig::point_to_point_last). The flat 3 cm top of a 3 × 3 × 1.5 cm box fixes nothing but
   // z point-to-plane, its yaw rests on ≈ 20 side pixels, and the motion prior carried the yaw rate
   // of that noise on: 8–15° of drift over the minimum-size bench's slide. The scene points past
-  // the model's outline pin the yaw. 0 = off. Objects from 4.5 cm up are unchanged.
-  float small_object_size = 0.045f;
+  // the model's outline were meant to pin the yaw. 0 = off, the default: since the constrained
+  // 6-DoF solve and the motion prior landed, the stage hurts. Over 8 trials a shape, the 16 shapes
+  // under 4.5 cm of the minimum-size bench tracked 61 of 128 trials without it and 33 with it
+  // (0.045), better or equal on every shape (`recognition_sweep_bench size --trials 8
+  // --small-object-size S`). Kept as an option for sensors whose small objects show more side.
+  float small_object_size = 0.0f;
   // Motion prior (planar only, see IcpConfig): ICP is a MAP estimate around the predicted pose,
   // with these standard deviations of the prediction per frame. They bound how far the pose
   // goes where the visible points do not constrain it. 1° and 2 mm: a turn at 50 cm/s on a
