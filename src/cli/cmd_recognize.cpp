@@ -1,6 +1,7 @@
 // flowput recognize: the known models in a single cloud or frame (perception/scene_recognition.hpp).
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,7 +14,9 @@
 #include "io/bop_scene.hpp"
 #include "io/cloud_io.hpp"
 #include "io/mesh_io.hpp"
+#include "io/surface_sampling.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/recognition_pose6.hpp"
 #include "perception/scene_recognition.hpp"
 #ifdef FLOWPUT_HAVE_PCD
 #include "io/pcd_io.hpp"
@@ -24,7 +27,7 @@ namespace flowput::cli {
 namespace {
 
 const char* kUsage =
-    "usage: flowput recognize --scene SCENE --model NAME=FILE[:unit] ... [--up NAME=X,Y,Z|scene|rest] [--noise-mm S]\n"
+    "usage: flowput recognize --scene SCENE --model NAME=FILE[:unit] ... [--up NAME=X,Y,Z|scene|rest|search] [--noise-mm S]\n"
     "                         [--out result.json]\n"
     "Finds the models in one frame and prints, as JSON, each found object's model, T_camera_object\n"
     "(4x4 row-major, metres, the model file's frame in the camera frame) and score, and why every\n"
@@ -37,7 +40,11 @@ const char* kUsage =
     "                 on the table). 'scene' means the model is in this scene's camera frame (its\n"
     "                 points were cut from this capture or one from the same camera pose): up is the\n"
     "                 table's normal. 'rest' means it is in FlowPut's resting frame already (z up, base on\n"
-    "                 z = 0, e.g. written by flowput scan): used as it is.\n"
+    "                 z = 0, e.g. written by flowput scan): used as it is. 'search' means the up is\n"
+    "                 unknown (a scan or a one-view cloud in a frame of its own): the model is rested\n"
+    "                 on each candidate face (± its principal axes, ± its large planar faces' normals),\n"
+    "                 aligned in x, y, yaw and then in 6 DoF, and scored as a partial model\n"
+    "                 (perception/recognition_pose6.hpp); tried on the clusters no other model took.\n"
     "  --noise-mm S   the depth noise sigma at the working depth; default: the table fit's RMS residual\n"
     "The table (or floor) plane is fitted to the frame unless the BOP scene stores it; thresholds\n"
     "are derived from the intrinsics and the noise (perception/sensor_scale.hpp).\n";
@@ -86,7 +93,8 @@ Eigen::Vector3f parse_up(const std::string& text, const std::string& name) {
   Eigen::Vector3f v;
   char c1 = 0, c2 = 0;
   s >> v.x() >> c1 >> v.y() >> c2 >> v.z();
-  if (!s || c1 != ',' || c2 != ',' || !(v.norm() > 0)) throw UsageError("--up " + name + "=" + text + ": expected X,Y,Z or 'scene'");
+  if (!s || c1 != ',' || c2 != ',' || !(v.norm() > 0))
+    throw UsageError("--up " + name + "=" + text + ": expected X,Y,Z, 'scene', 'rest' or 'search'");
   return v;
 }
 
@@ -113,7 +121,8 @@ int run_recognize(const std::vector<std::string>& args) {
     } else if (a == "--up") {
       const std::string& u = flag_value(args, i);
       const auto eq = u.find('=');
-      if (eq == std::string::npos || eq == 0) throw UsageError("--up expects NAME=X,Y,Z, NAME=scene or NAME=rest, got '" + u + "'");
+      if (eq == std::string::npos || eq == 0)
+        throw UsageError("--up expects NAME=X,Y,Z, NAME=scene, NAME=rest or NAME=search, got '" + u + "'");
       ups[u.substr(0, eq)] = u.substr(eq + 1);
     } else if (a == "--noise-mm") noise = flag_value(args, i);
     else if (a == "--out") out = flag_value(args, i);
@@ -170,9 +179,31 @@ int run_recognize(const std::vector<std::string>& args) {
   // poses in the file's own frame.
   perception::ModelDatabase db(setup.top_view);
   std::vector<Pose> T_rest_file;
+  // Models whose up is unknown ('search'): not in the planar database, searched in 6 DoF.
+  const perception::UnknownUpConfig search_cfg = perception::scaled_unknown_up_config(setup);
+  std::vector<perception::UnknownUpModel> searched;
   for (const auto& m : models) {
     const LengthUnit unit = parse_length_unit(m.unit);
     const std::string ext = lower_ext(m.file);
+    if (m.up == "search") {
+      bool is_mesh = false;
+      PointSet cloud;
+      if (ext == ".pcd" || ext == ".ply") cloud = load_cloud_file(m.file, unit, is_mesh);
+      try {
+        if (is_mesh || (ext != ".pcd" && ext != ".ply")) {
+          // A mesh: its surface samples with their outward normals.
+          SurfaceSamplingConfig ss;
+          ss.spacing = search_cfg.model_spacing;
+          cloud = sample_surface(load_mesh(m.file, {unit}), ss);
+        } else if (cloud.normals.size() != cloud.points.size()) {
+          perception::estimate_normals(cloud);  // its camera unknown: away from the centroid
+        }
+        searched.emplace_back(m.name, cloud, search_cfg);
+      } catch (const std::invalid_argument& e) {
+        throw InputError(m.file, e.what());
+      }
+      continue;
+    }
     const bool scene_up = m.up == "scene";
     // "rest": the file is in FlowPut's resting frame already (z up, base on z = 0), as flowput
     // scan writes it; its base is open, so re-seating its lowest point would sink it.
@@ -207,6 +238,12 @@ int run_recognize(const std::vector<std::string>& args) {
   }
 
   const perception::SceneRecognition rec = perception::recognize_scene(frame, setup, db);
+  std::vector<perception::UnknownUpObject> search_results;
+  const auto t_search = std::chrono::steady_clock::now();
+  if (!searched.empty()) search_results = perception::recognize_scene_unknown_up(rec, setup, searched, search_cfg);
+  const double search_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_search).count();
+  std::map<int, const perception::UnknownUpObject*> by_cluster;
+  for (const auto& u : search_results) by_cluster[u.cluster] = &u;
   nlohmann::json j;
   j["scene"] = scene_arg;
   j["camera"] = {{"width", frame.camera.width}, {"height", frame.camera.height}, {"fx", frame.camera.fx}, {"fy", frame.camera.fy},
@@ -227,13 +264,24 @@ int run_recognize(const std::vector<std::string>& args) {
                               {"coverage", o.recognition.coverage},
                               {"ambiguous", o.recognition.ambiguous},
                               {"cluster_points", c.points_table.size()}});
+    } else if (const auto it = by_cluster.find(o.cluster); it != by_cluster.end() && it->second->result.found) {
+      const perception::UnknownUpObject& u = *it->second;
+      j["objects"].push_back({{"model", searched[static_cast<size_t>(u.model)].name()},
+                              {"T_camera_object", row_major(u.T_camera_file)},
+                              {"score_m", u.result.score},
+                              {"coverage", u.result.coverage},
+                              {"overlap", u.result.overlap},
+                              {"up", "search"},
+                              {"cluster_points", c.points_table.size()}});
     } else {
+      std::string reason = o.recognition.reason;
+      if (it != by_cluster.end()) reason = (db.size() ? reason + "; " : std::string()) + it->second->result.reason;
       j["not_recognised"].push_back({{"cluster_points", c.points_table.size()},
                                      {"centre_camera", {centre.x(), centre.y(), centre.z()}},
-                                     {"reason", o.recognition.reason}});
+                                     {"reason", reason}});
     }
   }
-  j["timings_ms"] = {{"preprocess", rec.preprocess_ms}, {"recognition", rec.recognition_ms}};
+  j["timings_ms"] = {{"preprocess", rec.preprocess_ms}, {"recognition", rec.recognition_ms}, {"search", search_ms}};
   const std::string text = j.dump(2);
   if (out.empty()) {
     std::printf("%s\n", text.c_str());

@@ -2,10 +2,17 @@
 // threshold derived from the frame (perception/scene_recognition.hpp), none tuned for the data.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
+#include "core/depth_cloud.hpp"
+#include "io/surface_sampling.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/recognition_pose6.hpp"
 #include "perception/scene_recognition.hpp"
+#include "sim/shapes.hpp"
+#include "sim/simulator.hpp"
 #ifdef FLOWPUT_HAVE_PCD
 #include "io/pcd_io.hpp"
 #endif
@@ -65,5 +72,166 @@ TEST(RealRecognition, MilkCartonCutFromTheSceneIsFoundAtTheIdentity) {
 #endif
 }
 
+#ifdef FLOWPUT_HAVE_PCD
+// Mean over `a` of the distance to the nearest point of `b`, brute force (the reference: no
+// search structure of the code under test).
+double mean_nearest(const std::vector<Eigen::Vector3f>& a, const std::vector<Eigen::Vector3f>& b) {
+  double sum = 0;
+  for (const auto& p : a) {
+    float best = std::numeric_limits<float>::infinity();
+    for (const auto& q : b) best = std::min(best, (q - p).squaredNorm());
+    sum += std::sqrt(best);
+  }
+  return a.empty() ? 0.0 : sum / static_cast<double>(a.size());
+}
+
+Eigen::Vector3f centroid(const std::vector<Eigen::Vector3f>& pts) {
+  Eigen::Vector3f c = Eigen::Vector3f::Zero();
+  for (const auto& p : pts) c += p;
+  return pts.empty() ? c : Eigen::Vector3f(c / static_cast<float>(pts.size()));
+}
+#endif
+
+// pcl_milk with milk_tutorial_model.pcd as the only model: a one-view cloud of the carton in a
+// frame of its own (its up unknown). The 6-DoF resting-pose search (recognition_pose6.hpp) must
+// find the carton exactly once, where the cut-out (milk_cropped_from_scene.pcd, the carton's
+// points of this capture in its camera frame) says it is, and take neither bottle for it.
+TEST(RealRecognition, MilkCartonFromTheTutorialModelWithUnknownUpIsFoundOnTheCutOut) {
+#ifndef FLOWPUT_HAVE_PCD
+  GTEST_SKIP() << "built without PCL: the PCD reader (io_pcd) is absent, so shared/data's PCD files cannot be read";
+#else
+  const auto scene_file = kData / "pcl_milk/milk_cartoon_all_small_clorox.pcd";
+  const auto model_file = kData / "pcl_milk/milk_tutorial_model.pcd";
+  const auto cut_file = kData / "pcl_milk/milk_cropped_from_scene.pcd";
+  if (!std::filesystem::exists(scene_file) || !std::filesystem::exists(model_file))
+    GTEST_SKIP() << "real data not present at " << scene_file.parent_path() << " (shared/data is absent)";
+  const CloudFrame frame = frame_from_cloud(load_pcd(scene_file.string()));
+  const SceneSetup setup = prepare_scene(frame);
+  ASSERT_TRUE(setup.ok) << setup.reason;
+
+  // The model: its file's frame, no up given; normals away from its centroid (its own camera is
+  // unknown), which is outward for the carton's convex corner.
+  PointSet model_cloud = load_pcd(model_file.string());
+  estimate_normals(model_cloud);
+  const UnknownUpConfig cfg = scaled_unknown_up_config(setup);
+  std::vector<UnknownUpModel> models;
+  models.emplace_back("milk", model_cloud, cfg);
+  // ± 3 principal axes and ± the large faces' normals, the duplicates merged.
+  EXPECT_GE(models[0].ups().size(), 6u);
+
+  const ModelDatabase empty(setup.top_view);  // no planar models: only the search
+  const SceneRecognition rec = recognize_scene(frame, setup, empty);
+  const std::vector<UnknownUpObject> objs = recognize_scene_unknown_up(rec, setup, models, cfg);
+  ASSERT_FALSE(objs.empty());
+
+  const std::vector<Eigen::Vector3f> cut = load_pcd(cut_file.string()).points;
+  const Eigen::Vector3f cut_centre = centroid(cut);
+  int found = 0;
+  for (const UnknownUpObject& o : objs) {
+    if (!o.result.found) continue;
+    ++found;
+    // Where the carton is: the cluster it was found on is the cut-out's (the detergent and the
+    // Clorox bottle, 25 and 30 cm away, are other clusters). 2 cm: the cluster loses the bottom
+    // few millimetres to the floor cut and the cut-out's crop is its own.
+    const Cluster& c = rec.pre.clusters[static_cast<size_t>(o.cluster)];
+    EXPECT_LT((setup.T_camera_table * centroid(c.points_table) - cut_centre).norm(), 0.02f);
+    // The part of the posed model the camera faces (normals towards the camera, 1 in 10 points):
+    // it must lie on the cut-out. 5 mm: about four times the Kinect v1's σ_z at 0.8 m (1.3 mm)
+    // and three pixels (1.5 mm each) — a model off by more than that hangs over the carton's
+    // edges; measured 0.4 mm (this tutorial model is, by its numbers, this capture's own points:
+    // p99 of its distance to the cut-out 1.3 mm).
+    std::vector<Eigen::Vector3f> facing;
+    for (size_t i = 0; i < model_cloud.size(); i += 10) {
+      const Eigen::Vector3f p = o.T_camera_file * model_cloud.points[i];
+      if ((o.T_camera_file.linear() * model_cloud.normals[i]).dot(-p.normalized()) > 0.17f) facing.push_back(p);
+    }
+    ASSERT_GT(facing.size(), 200u);
+    EXPECT_LT(mean_nearest(facing, cut), 0.005);
+    // Centroids of what the two clouds share at the found pose (the posed model's points within
+    // 1 cm of the cut-out, and the cut-out's within 1 cm of the posed model): the crops differ
+    // (13,704 against 12,575 points; the whole facing part's centroid is 8.7 mm from the whole
+    // cut-out's), the shared parts do not. 1 cm: a pose off by that along a face leaves the mean
+    // distance above small but moves these centroids apart by about as much; measured 2.9 mm (the shared strips' ends differ).
+    std::vector<Eigen::Vector3f> posed, shared_model, shared_cut;
+    for (size_t i = 0; i < model_cloud.size(); i += 10) posed.push_back(o.T_camera_file * model_cloud.points[i]);
+    const auto near_any = [](const Eigen::Vector3f& p, const std::vector<Eigen::Vector3f>& set) {
+      return std::any_of(set.begin(), set.end(), [&](const Eigen::Vector3f& q) { return (q - p).squaredNorm() < 1e-4f; });
+    };
+    for (const auto& p : posed)
+      if (near_any(p, cut)) shared_model.push_back(p);
+    for (size_t i = 0; i < cut.size(); i += 10)
+      if (near_any(cut[i], posed)) shared_cut.push_back(cut[i]);
+    ASSERT_GT(shared_model.size(), 200u);
+    ASSERT_GT(shared_cut.size(), 200u);
+    EXPECT_LT((centroid(shared_model) - centroid(shared_cut)).norm(), 0.01f)
+        << centroid(shared_model).transpose() << " vs " << centroid(shared_cut).transpose();
+    EXPECT_LE(o.result.score, cfg.max_mean_distance);
+    EXPECT_GE(o.result.coverage, cfg.min_coverage);
+  }
+  EXPECT_EQ(found, 1);
+  // Every other cluster (the bottles, clutter on the floor) says why it is not the carton.
+  for (const UnknownUpObject& o : objs)
+    if (!o.result.found) {
+      EXPECT_FALSE(o.result.reason.empty());
+    }
+#endif
+}
+
+// The simulator: a shipped model (the toy car, not symmetric) given as a cloud in a random 3-D
+// orientation, its up unknown, recognised on the table at its true pose by the same search.
+TEST(RecognitionUnknownUp, ShippedModelInARandomOrientationIsFoundAtItsTruePose) {
+  const std::string yaml = "frames: 1\nobjects:\n  - {model: toy_car, pose: [0.08, -0.05, 37.0]}\n";
+  const sim::Simulator sim(sim::parse_scenario(yaml, "unknown_up_test", "."));
+  const BopFrame f = sim.frame(0);
+  const sim::SceneState gt = sim.state_at(f.timestamp_s);
+  PointSet cloud = depth_to_points(f.depth, sim.depth_camera());
+  cloud.width = f.depth.width, cloud.height = f.depth.height;
+  for (size_t i = 0; i < f.depth.size(); ++i)
+    if (!(f.depth.data[i] > 0)) cloud.points[i] = Eigen::Vector3f::Constant(NAN);
+  const CloudFrame frame = frame_from_cloud(cloud);
+  SceneSetupConfig sc;
+  sc.T_camera_table = sim.T_table_camera().inverse();
+  const SceneSetup setup = prepare_scene(frame, sc);
+  ASSERT_TRUE(setup.ok) << setup.reason;
+
+  // The model file: the car's surface (3 mm samples with their normals), turned by a rotation no
+  // up-finding heuristic is aligned with.
+  SurfaceSamplingConfig ss;
+  ss.spacing = 0.003;
+  const PointSet object = sample_surface(sim::make_shape("toy_car"), ss);
+  const Pose T_file_object = make_pose(Eigen::AngleAxisf(2.1f, Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized()).toRotationMatrix(),
+                                       Eigen::Vector3f(0.4f, -0.2f, 0.1f));
+  std::vector<UnknownUpModel> models;
+  const UnknownUpConfig cfg = scaled_unknown_up_config(setup);
+  models.emplace_back("toy_car", transformed(object, T_file_object), cfg);
+
+  const ModelDatabase empty(setup.top_view);
+  const SceneRecognition rec = recognize_scene(frame, setup, empty);
+  const std::vector<UnknownUpObject> objs = recognize_scene_unknown_up(rec, setup, models, cfg);
+  int found = 0;
+  for (const UnknownUpObject& o : objs) {
+    if (!o.result.found) continue;
+    ++found;
+    const Pose T_table_object = o.result.T_table_file * T_file_object;
+    // The paper's success criterion (§8.2): 3 mm and 5°; measured 0.5 mm, 0.4° (Kinect v2 noise
+    // at 0.95 m).
+    EXPECT_LT(translation_distance(T_table_object, gt.T_table_object[0]), 0.003f) << T_table_object.matrix();
+    EXPECT_LT(rotation_distance(T_table_object, gt.T_table_object[0]), 5.0f * static_cast<float>(M_PI) / 180) << T_table_object.matrix();
+  }
+  EXPECT_EQ(found, 1);
+}
+
+// Bad input: a cloud without normals, or too small, is refused with what is wrong.
+TEST(RecognitionUnknownUp, CloudWithoutNormalsIsRefused) {
+  PointSet p;
+  for (int i = 0; i < 50; ++i) p.points.emplace_back(0.001f * static_cast<float>(i), 0, 0);
+  EXPECT_THROW(UnknownUpModel("x", p), std::invalid_argument);
+  PointSet q;
+  q.points = {Eigen::Vector3f::Zero(), Eigen::Vector3f::UnitX()};
+  q.normals = {Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitZ()};
+  EXPECT_THROW(candidate_up_directions(q), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace flowput::perception
+
