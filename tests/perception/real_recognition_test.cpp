@@ -177,13 +177,16 @@ TEST(RealRecognition, MilkCartonFromTheTutorialModelWithUnknownUpIsFoundOnTheCut
 #endif
 }
 
-// The simulator: a shipped model (the toy car, not symmetric) given as a cloud in a random 3-D
-// orientation, its up unknown, recognised on the table at its true pose by the same search.
-TEST(RecognitionUnknownUp, ShippedModelInARandomOrientationIsFoundAtItsTruePose) {
-  const std::string yaml = "frames: 1\nobjects:\n  - {model: toy_car, pose: [0.08, -0.05, 37.0]}\n";
+// The simulator's frame of `yaml` searched with `shape`'s surface samples (3 mm, with their
+// normals) moved into a file frame by T_file_object, as the only model, its up unknown.
+struct SimSearch {
+  std::vector<UnknownUpObject> objects;
+  std::vector<Pose> T_table_object_gt;
+  size_t ups = 0;
+};
+SimSearch search_in_simulator(const std::string& yaml, const std::string& shape, const Pose& T_file_object) {
   const sim::Simulator sim(sim::parse_scenario(yaml, "unknown_up_test", "."));
   const BopFrame f = sim.frame(0);
-  const sim::SceneState gt = sim.state_at(f.timestamp_s);
   PointSet cloud = depth_to_points(f.depth, sim.depth_camera());
   cloud.width = f.depth.width, cloud.height = f.depth.height;
   for (size_t i = 0; i < f.depth.size(); ++i)
@@ -192,33 +195,67 @@ TEST(RecognitionUnknownUp, ShippedModelInARandomOrientationIsFoundAtItsTruePose)
   SceneSetupConfig sc;
   sc.T_camera_table = sim.T_table_camera().inverse();
   const SceneSetup setup = prepare_scene(frame, sc);
-  ASSERT_TRUE(setup.ok) << setup.reason;
-
-  // The model file: the car's surface (3 mm samples with their normals), turned by a rotation no
-  // up-finding heuristic is aligned with.
+  SimSearch out;
+  EXPECT_TRUE(setup.ok) << setup.reason;
+  if (!setup.ok) return out;
   SurfaceSamplingConfig ss;
   ss.spacing = 0.003;
-  const PointSet object = sample_surface(sim::make_shape("toy_car"), ss);
-  const Pose T_file_object = make_pose(Eigen::AngleAxisf(2.1f, Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized()).toRotationMatrix(),
-                                       Eigen::Vector3f(0.4f, -0.2f, 0.1f));
-  std::vector<UnknownUpModel> models;
+  const PointSet object = sample_surface(sim::make_shape(shape), ss);
   const UnknownUpConfig cfg = scaled_unknown_up_config(setup);
-  models.emplace_back("toy_car", transformed(object, T_file_object), cfg);
-
+  std::vector<UnknownUpModel> models;
+  models.emplace_back(shape, transformed(object, T_file_object), cfg);
+  out.ups = models[0].ups().size();
   const ModelDatabase empty(setup.top_view);
   const SceneRecognition rec = recognize_scene(frame, setup, empty);
-  const std::vector<UnknownUpObject> objs = recognize_scene_unknown_up(rec, setup, models, cfg);
-  int found = 0;
-  for (const UnknownUpObject& o : objs) {
-    if (!o.result.found) continue;
-    ++found;
-    const Pose T_table_object = o.result.T_table_file * T_file_object;
-    // The paper's success criterion (§8.2): 3 mm and 5°; measured 0.5 mm, 0.4° (Kinect v2 noise
-    // at 0.95 m).
-    EXPECT_LT(translation_distance(T_table_object, gt.T_table_object[0]), 0.003f) << T_table_object.matrix();
-    EXPECT_LT(rotation_distance(T_table_object, gt.T_table_object[0]), 5.0f * static_cast<float>(M_PI) / 180) << T_table_object.matrix();
+  out.objects = recognize_scene_unknown_up(rec, setup, models, cfg);
+  out.T_table_object_gt = sim.state_at(f.timestamp_s).T_table_object;
+  return out;
+}
+
+// The simulator: a shipped model (the toy car, not symmetric) given as a cloud in a random 3-D
+// orientation, its up unknown, recognised on the table at its true pose by the same search; the
+// relief map likewise.
+TEST(RecognitionUnknownUp, ShippedModelInARandomOrientationIsFoundAtItsTruePose) {
+  struct Case {
+    const char* shape;
+    const char* pose;
+    Pose T_file_object;
+  };
+  const Case cases[] = {
+      {"toy_car", "[0.08, -0.05, 37.0]",
+       make_pose(Eigen::AngleAxisf(2.1f, Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized()).toRotationMatrix(), {0.4f, -0.2f, 0.1f})},
+      {"relief_map", "[-0.1, 0.12, -120.0]",
+       make_pose(Eigen::AngleAxisf(-1.3f, Eigen::Vector3f(-0.7f, 0.2f, 0.4f).normalized()).toRotationMatrix(), {-0.3f, 0.5f, 1.0f})},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.shape);
+    const SimSearch r =
+        search_in_simulator(std::string("frames: 1\nobjects:\n  - {model: ") + c.shape + ", pose: " + c.pose + "}\n", c.shape, c.T_file_object);
+    ASSERT_EQ(r.T_table_object_gt.size(), 1u);
+    int found = 0;
+    for (const UnknownUpObject& o : r.objects) {
+      if (!o.result.found) continue;
+      ++found;
+      const Pose T_table_object = o.result.T_table_file * c.T_file_object;
+      // The paper's success criterion (§8.2): 3 mm and 5°; measured 0.5 mm, 0.4° for the car
+      // (Kinect v2 noise at 0.95 m).
+      EXPECT_LT(translation_distance(T_table_object, r.T_table_object_gt[0]), 0.003f) << T_table_object.matrix();
+      EXPECT_LT(rotation_distance(T_table_object, r.T_table_object_gt[0]), 5.0f * static_cast<float>(M_PI) / 180) << T_table_object.matrix();
+    }
+    EXPECT_EQ(found, 1);
   }
-  EXPECT_EQ(found, 1);
+}
+
+// Another object is not taken for the model: a 10 x 6 x 3 cm box searched with the car (14 x 9 x
+// 3 cm, about as high, so it passes the height gate and is aligned and scored).
+TEST(RecognitionUnknownUp, AnotherShippedShapeIsNotTakenForTheModel) {
+  const SimSearch r = search_in_simulator("frames: 1\nobjects:\n  - {model: box_10x6x3, pose: [0.05, 0.02, 20.0]}\n", "toy_car",
+                                          make_pose(Eigen::AngleAxisf(0.7f, Eigen::Vector3f::UnitX()).toRotationMatrix(), {0, 0, 0}));
+  ASSERT_FALSE(r.objects.empty());
+  for (const UnknownUpObject& o : r.objects) {
+    EXPECT_FALSE(o.result.found) << o.result.score << " " << o.result.coverage << " " << o.result.overlap;
+    EXPECT_FALSE(o.result.reason.empty());
+  }
 }
 
 // Bad input: a cloud without normals, or too small, is refused with what is wrong.
