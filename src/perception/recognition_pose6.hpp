@@ -6,12 +6,13 @@
 // one-view model in an unknown frame passes neither.
 //
 // Here:
-//  1. Candidate up directions of the model (file frame): ± its three principal axes and ± the
-//     normals of its large planar faces (a carton rests on a face; a face seen from the side is
-//     perpendicular to the table, its normal is a candidate for the face it rests on only when it
-//     is the bottom or top). Directions within distinct_up of one another count once.
-//  2. For each up and each of yaw_steps yaws: the model rested on the table (up → +z, its lowest
-//     point on z = 0, its top-view centroid on the cluster's), a few planar ICP steps (x, y, yaw).
+//  1. Candidate up directions of the model: ± the normals of its large planar faces (a carton
+//     rests on a face, and its top is one) and ± its three principal axes (the long axis of a
+//     standing object). Directions within distinct_up of one another count once.
+//  2. For each up whose rested model (up → +z, its lowest point on z = 0) is about as high as the
+//     cluster, and each of yaw_steps yaws: the centroid of what the camera would see of the model
+//     put on the cluster's (a partial model's own centroid lies towards the faces its camera saw),
+//     a few planar ICP steps (x, y, yaw).
 //  3. The best few candidates (by the partial-model score below): 6-DoF ICP, on the cluster points
 //     the model can explain (inside its silhouette), twice, with shrinking cut-offs.
 //  4. Score, made for a PARTIAL model: what the model shows of itself must be in the scene, and
@@ -30,7 +31,10 @@
 //     (1 − coverage) wins.
 //
 // Frames: the cluster in the table frame (z up, z = 0 the table); the model cloud in its file's
-// frame; T_camera_table places the camera (the visibility test needs it). Metres, radians.
+// frame, the ObjectModel in the cloud's principal frame (UnknownUpModel::T_model_file);
+// T_camera_table places the camera (the visibility test needs it). Metres, radians.
+// distance_cap must not exceed ObjectModelConfig::fast_margin (12 mm): points off the model's
+// distance grid are counted at the cap without a search.
 // Thread safety: recognize_unknown_up() and the const methods may run concurrently.
 #include <memory>
 #include <string>

@@ -20,3 +20,5 @@ flowput_cli_test(bad_number_list 2 "--area expects 4 comma-separated numbers" la
 flowput_cli_test(unexpected_argument 2 "unexpected argument --nope" projectability --nope)
 # A scene directory that does not exist: an input error naming it.
 flowput_cli_test(missing_scene 1 "no-such-scene" track ${CMAKE_CURRENT_BINARY_DIR}/no-such-scene --model box=${PROJECT_SOURCE_DIR}/no-such-model.ply)
+# recognize --up without NAME=: the message lists every form, 'search' (unknown up) included.
+flowput_cli_test(recognize_up_without_name 2 "--up expects NAME=X,Y,Z, NAME=scene, NAME=rest or NAME=search" recognize --up milk)
