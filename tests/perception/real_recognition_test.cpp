@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <random>
 #include <cmath>
 #include <filesystem>
 
@@ -110,70 +111,86 @@ TEST(RealRecognition, MilkCartonFromTheTutorialModelWithUnknownUpIsFoundOnTheCut
   ASSERT_TRUE(setup.ok) << setup.reason;
 
   // The model: its file's frame, no up given; normals away from its centroid (its own camera is
-  // unknown), which is outward for the carton's convex corner.
-  PointSet model_cloud = load_pcd(model_file.string());
-  estimate_normals(model_cloud);
-  const UnknownUpConfig cfg = scaled_unknown_up_config(setup);
-  std::vector<UnknownUpModel> models;
-  models.emplace_back("milk", model_cloud, cfg);
-  // ± 3 principal axes and ± the large faces' normals, the duplicates merged.
-  EXPECT_GE(models[0].ups().size(), 6u);
-
-  const ModelDatabase empty(setup.top_view);  // no planar models: only the search
-  const SceneRecognition rec = recognize_scene(frame, setup, empty);
-  const std::vector<UnknownUpObject> objs = recognize_scene_unknown_up(rec, setup, models, cfg);
-  ASSERT_FALSE(objs.empty());
-
-  const std::vector<Eigen::Vector3f> cut = load_pcd(cut_file.string()).points;
-  const Eigen::Vector3f cut_centre = centroid(cut);
-  int found = 0;
-  for (const UnknownUpObject& o : objs) {
-    if (!o.result.found) continue;
-    ++found;
-    // Where the carton is: the cluster it was found on is the cut-out's (the detergent and the
-    // Clorox bottle, 25 and 30 cm away, are other clusters). 2 cm: the cluster loses the bottom
-    // few millimetres to the floor cut and the cut-out's crop is its own.
-    const Cluster& c = rec.pre.clusters[static_cast<size_t>(o.cluster)];
-    EXPECT_LT((setup.T_camera_table * centroid(c.points_table) - cut_centre).norm(), 0.02f);
-    // The part of the posed model the camera faces (normals towards the camera, 1 in 10 points):
-    // it must lie on the cut-out. 5 mm: about four times the Kinect v1's σ_z at 0.8 m (1.3 mm)
-    // and three pixels (1.5 mm each) — a model off by more than that hangs over the carton's
-    // edges; measured 0.4 mm (this tutorial model is, by its numbers, this capture's own points:
-    // p99 of its distance to the cut-out 1.3 mm).
-    std::vector<Eigen::Vector3f> facing;
-    for (size_t i = 0; i < model_cloud.size(); i += 10) {
-      const Eigen::Vector3f p = o.T_camera_file * model_cloud.points[i];
-      if ((o.T_camera_file.linear() * model_cloud.normals[i]).dot(-p.normalized()) > 0.17f) facing.push_back(p);
+  // unknown), which is outward for the carton's convex corner. Twice: as recorded, and — since
+  // this tutorial model turns out to be this capture's own points (see docs/PERCEPTION.md) — made
+  // into a stand-in for a second recording: every other point, each moved by Gaussian noise of
+  // 1.5 mm per axis (the Kinect v1's σ_z at 0.8 m is 1.3 mm).
+  for (const bool resampled : {false, true}) {
+    SCOPED_TRACE(resampled ? "every other point, 1.5 mm noise" : "as recorded");
+    PointSet model_cloud = load_pcd(model_file.string());
+    if (resampled) {
+      std::mt19937 rng(7);
+      std::normal_distribution<float> noise(0.0f, 0.0015f);
+      PointSet q;
+      for (size_t i = 0; i < model_cloud.size(); i += 2)
+        q.points.push_back(model_cloud.points[i] + Eigen::Vector3f(noise(rng), noise(rng), noise(rng)));
+      q.width = static_cast<int>(q.points.size()), q.height = 1;
+      model_cloud = std::move(q);
     }
-    ASSERT_GT(facing.size(), 200u);
-    EXPECT_LT(mean_nearest(facing, cut), 0.005);
-    // Centroids of what the two clouds share at the found pose (the posed model's points within
-    // 1 cm of the cut-out, and the cut-out's within 1 cm of the posed model): the crops differ
-    // (13,704 against 12,575 points; the whole facing part's centroid is 8.7 mm from the whole
-    // cut-out's), the shared parts do not. 1 cm: a pose off by that along a face leaves the mean
-    // distance above small but moves these centroids apart by about as much; measured 2.9 mm (the shared strips' ends differ).
-    std::vector<Eigen::Vector3f> posed, shared_model, shared_cut;
-    for (size_t i = 0; i < model_cloud.size(); i += 10) posed.push_back(o.T_camera_file * model_cloud.points[i]);
-    const auto near_any = [](const Eigen::Vector3f& p, const std::vector<Eigen::Vector3f>& set) {
-      return std::any_of(set.begin(), set.end(), [&](const Eigen::Vector3f& q) { return (q - p).squaredNorm() < 1e-4f; });
-    };
-    for (const auto& p : posed)
-      if (near_any(p, cut)) shared_model.push_back(p);
-    for (size_t i = 0; i < cut.size(); i += 10)
-      if (near_any(cut[i], posed)) shared_cut.push_back(cut[i]);
-    ASSERT_GT(shared_model.size(), 200u);
-    ASSERT_GT(shared_cut.size(), 200u);
-    EXPECT_LT((centroid(shared_model) - centroid(shared_cut)).norm(), 0.01f)
-        << centroid(shared_model).transpose() << " vs " << centroid(shared_cut).transpose();
-    EXPECT_LE(o.result.score, cfg.max_mean_distance);
-    EXPECT_GE(o.result.coverage, cfg.min_coverage);
+    estimate_normals(model_cloud);
+    const UnknownUpConfig cfg = scaled_unknown_up_config(setup);
+    std::vector<UnknownUpModel> models;
+    models.emplace_back("milk", model_cloud, cfg);
+    // ± 3 principal axes and ± the large faces' normals, the duplicates merged.
+    EXPECT_GE(models[0].ups().size(), 6u);
+
+    const ModelDatabase empty(setup.top_view);  // no planar models: only the search
+    const SceneRecognition rec = recognize_scene(frame, setup, empty);
+    const std::vector<UnknownUpObject> objs = recognize_scene_unknown_up(rec, setup, models, cfg);
+    ASSERT_FALSE(objs.empty());
+
+    const std::vector<Eigen::Vector3f> cut = load_pcd(cut_file.string()).points;
+    const Eigen::Vector3f cut_centre = centroid(cut);
+    int found = 0;
+    for (const UnknownUpObject& o : objs) {
+      if (!o.result.found) continue;
+      ++found;
+      // Where the carton is: the cluster it was found on is the cut-out's (the detergent and the
+      // Clorox bottle, 25 and 30 cm away, are other clusters). 2 cm: the cluster loses the bottom
+      // few millimetres to the floor cut and the cut-out's crop is its own.
+      const Cluster& c = rec.pre.clusters[static_cast<size_t>(o.cluster)];
+      EXPECT_LT((setup.T_camera_table * centroid(c.points_table) - cut_centre).norm(), 0.02f);
+      // The part of the posed model the camera faces (normals towards the camera, 1 in 10 points):
+      // it must lie on the cut-out. 5 mm: about four times the Kinect v1's σ_z at 0.8 m (1.3 mm)
+      // and three pixels (1.5 mm each) — a model off by more than that hangs over the carton's
+      // edges; measured 0.4 mm as recorded, 1.0 mm resampled (this tutorial model is, by its
+      // numbers, this capture's own points: p99 of its distance to the cut-out 1.3 mm).
+      std::vector<Eigen::Vector3f> facing;
+      for (size_t i = 0; i < model_cloud.size(); i += 10) {
+        const Eigen::Vector3f p = o.T_camera_file * model_cloud.points[i];
+        if ((o.T_camera_file.linear() * model_cloud.normals[i]).dot(-p.normalized()) > 0.17f) facing.push_back(p);
+      }
+      ASSERT_GT(facing.size(), 200u);
+      EXPECT_LT(mean_nearest(facing, cut), 0.005);
+      // Centroids of what the two clouds share at the found pose (the posed model's points within
+      // 1 cm of the cut-out, and the cut-out's within 1 cm of the posed model): the crops differ
+      // (13,704 against 12,575 points; the whole facing part's centroid is 8.7 mm from the whole
+      // cut-out's), the shared parts do not. 1 cm: a pose off by that along a face leaves the mean
+      // distance above small but moves these centroids apart by about as much; measured 2.9 mm as
+      // recorded, 3.3 mm resampled (the shared strips' ends differ).
+      std::vector<Eigen::Vector3f> posed, shared_model, shared_cut;
+      for (size_t i = 0; i < model_cloud.size(); i += 10) posed.push_back(o.T_camera_file * model_cloud.points[i]);
+      const auto near_any = [](const Eigen::Vector3f& p, const std::vector<Eigen::Vector3f>& set) {
+        return std::any_of(set.begin(), set.end(), [&](const Eigen::Vector3f& q) { return (q - p).squaredNorm() < 1e-4f; });
+      };
+      for (const auto& p : posed)
+        if (near_any(p, cut)) shared_model.push_back(p);
+      for (size_t i = 0; i < cut.size(); i += 10)
+        if (near_any(cut[i], posed)) shared_cut.push_back(cut[i]);
+      ASSERT_GT(shared_model.size(), 200u);
+      ASSERT_GT(shared_cut.size(), 200u);
+      EXPECT_LT((centroid(shared_model) - centroid(shared_cut)).norm(), 0.01f)
+          << centroid(shared_model).transpose() << " vs " << centroid(shared_cut).transpose();
+      EXPECT_LE(o.result.score, cfg.max_mean_distance);
+      EXPECT_GE(o.result.coverage, cfg.min_coverage);
+    }
+    EXPECT_EQ(found, 1);
+    // Every other cluster (the bottles, clutter on the floor) says why it is not the carton.
+    for (const UnknownUpObject& o : objs)
+      if (!o.result.found) {
+        EXPECT_FALSE(o.result.reason.empty());
+      }
   }
-  EXPECT_EQ(found, 1);
-  // Every other cluster (the bottles, clutter on the floor) says why it is not the carton.
-  for (const UnknownUpObject& o : objs)
-    if (!o.result.found) {
-      EXPECT_FALSE(o.result.reason.empty());
-    }
 #endif
 }
 
