@@ -5,9 +5,11 @@
 // frames (camera 95 cm above the table, the simulator's default noise) and scores it against the
 // simulator's ground truth. Prints Markdown on stdout.
 //
-// usage: recognition_sweep_bench size|placements|probe [--trials N] [--only LABEL] [--verbose]
+// usage: recognition_sweep_bench size|placements|probe|probe-yaw [--trials N] [--only LABEL] [--verbose]
 //        placements also [--min-coverage C] [--min-width-ratio R] [--max-mean-distance M] (RecognitionConfig overrides)
+//        size also [--frames] (every frame's signed error, confidence and moving flag on stderr; implies --verbose)
 //        size and placements: [--small-object-size S] (metres: TrackerConfig's point-to-point stage below it; 0 off)
+//                             [--no-yaw-rate-observability] (TrackerConfig::yaw_rate_observability off: the tracker before 15 Dec 2026)
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //
 //   size:       boxes 2–5 cm side × 1–2 cm high and blobs 2–5 cm (half as high), N trials each
@@ -16,6 +18,10 @@
 //               recognition from the first frame; tracked: from recognition on, never lost and
 //               every frame within 3 mm along each axis and 5° (modulo the shape's rotational
 //               symmetry: a quarter turn for a square box, a half turn for a rectangular one).
+//   probe-yaw:  the 3 and 5 cm box and blob at N still places: how far a turn moves the shape's
+//               visible surface, the points' yaw information and σ from one frame, where the
+//               tracker's last ICP stage ends from the true pose turned by ±4–12°, and the mean
+//               and spread of its yaw over 8 frames (bias against noise).
 //   placements: N trials, each with four tangibles (every shipped one in turn) and three
 //               distractors (mug, keyboard, pen, unknown boxes) at random non-overlapping places
 //               and yaws, documents on the table; 20 still frames each.
@@ -102,7 +108,19 @@ struct SizeTrial {
   std::string note;
 };
 
-SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t seed, const PipelineConfig& pcfg) {
+// Signed yaw error (radians) of `est` against `truth` about the table's z axis, reduced modulo
+// `order`-fold symmetry to (−π / order, π / order] (order ≤ 1: to (−π, π]).
+float signed_yaw_error(const Pose& est, const Pose& truth, int order) {
+  const Eigen::Matrix3f R = est.linear() * truth.linear().transpose();
+  float e = std::atan2(R(1, 0), R(0, 0));
+  if (order > 1) {
+    const float period = 2 * kPi / static_cast<float>(order);
+    e -= period * std::round(e / period);
+  }
+  return e;
+}
+
+SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t seed, const PipelineConfig& pcfg, bool frames = false) {
   std::mt19937 rng(static_cast<std::uint32_t>(seed * 7919 + 17));
   std::uniform_real_distribution<float> ux(-0.25f, 0.25f), uy(-0.15f, 0.15f), ua(-kPi, kPi), uyaw(0, 360);
   const float x = ux(rng), y = uy(rng), dir = ua(rng), yaw = uyaw(rng);
@@ -141,6 +159,13 @@ SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t 
     }
     const float ea = axis_error(o->T_table_object, truth), er = rotation_error(o->T_table_object, truth, s.symmetry);
     if (i == t.latency) t.first_axis = ea, t.first_rot = er;
+    if (frames)
+      std::fprintf(stderr, "  seed %llu frame %2d %-10s dx %+6.2f dy %+6.2f mm yaw %+6.2f deg conf %.2f%s%s\n",
+                   static_cast<unsigned long long>(seed), i, o->status == TrackStatus::recognised ? "recognised" : "tracked",
+                   static_cast<double>(o->T_table_object.translation().x() - truth.translation().x()) * 1e3,
+                   static_cast<double>(o->T_table_object.translation().y() - truth.translation().y()) * 1e3,
+                   static_cast<double>(signed_yaw_error(o->T_table_object, truth, s.symmetry) / kDeg), static_cast<double>(o->confidence),
+                   o->moving ? " moving" : "", o->ambiguous ? " ambiguous" : "");
     (i < kRest ? t.rest_rot : t.slide_rot) = std::max(i < kRest ? t.rest_rot : t.slide_rot, er);
     t.worst_axis = std::max(t.worst_axis, ea);
     t.worst_rot = std::max(t.worst_rot, er);
@@ -149,7 +174,7 @@ SizeTrial size_trial(const SizeShape& s, const ModelDatabase& db, std::uint64_t 
   return t;
 }
 
-int run_size(int trials, bool verbose, const std::string& only, const PipelineConfig& pcfg) {
+int run_size(int trials, bool verbose, bool frames, const std::string& only, const PipelineConfig& pcfg) {
   TempDir tmp;
   std::vector<SizeShape> shapes;
   for (const float side : {0.02f, 0.025f, 0.03f, 0.04f, 0.05f})
@@ -186,11 +211,12 @@ int run_size(int trials, bool verbose, const std::string& only, const PipelineCo
     if (!only.empty() && s.label.find(only) == std::string::npos) continue;
     ModelDatabase db;
     db.add(ObjectModel("obj", load_mesh(s.file)));
+    if (verbose) std::fprintf(stderr, "%s: the database's symmetry order %d (scored modulo %d)\n", s.label.c_str(), db.symmetry_order(0), s.symmetry);
     int rec = 0, tracked = 0;
     std::vector<int> lat;
     float wa = 0, wr = 0;
     for (int k = 0; k < trials; ++k) {
-      const SizeTrial t = size_trial(s, db, 100 + static_cast<std::uint64_t>(k), pcfg);
+      const SizeTrial t = size_trial(s, db, 100 + static_cast<std::uint64_t>(k), pcfg, frames);
       rec += t.recognised;
       tracked += t.tracked;
       if (t.recognised) {
@@ -510,32 +536,125 @@ int run_probe(int trials) {
   return 0;
 }
 
+
+// Diagnostics for the size sweep's yaw: a shape at rest at `trials` random places; for each, the
+// tracker's last ICP stage (1 cm cut-off, Tukey, no motion prior) started from the true pose
+// turned by a yaw offset, and where it ends; the points' yaw information and what share of a
+// frame's update it would get against the tracker's 1° motion prior.
+int run_probe_yaw(int trials, const std::string& only) {
+  TempDir tmp;
+  std::vector<std::pair<std::string, TriangleMesh>> shapes = {
+      {"box 3 × 3 × 1.5", sim::box(0.03f, 0.03f, 0.015f)}, {"blob 3 × 3 × 1.5", sized_blob(0.03f, 0.03f, 0.015f, 3)},
+      {"box 5 × 5 × 2", sim::box(0.05f, 0.05f, 0.02f)},    {"blob 5 × 5 × 2.5", sized_blob(0.05f, 0.05f, 0.025f, 3)}};
+  const TrackerConfig tc;
+  for (auto& [label, mesh] : shapes) {
+    if (!only.empty() && label.find(only) == std::string::npos) continue;
+    const std::string file = (tmp.path / "shape.ply").string();
+    save_ply(file, mesh);
+    const ObjectModel model("obj", load_mesh(file));
+    // How much of the shape a turn moves: the samples a camera above sees (normal up, z > 0.3)
+    // turned about the top view's centre, their mean point-to-plane distance to the model.
+    {
+      const PointSet& cloud = model.tracking();
+      Eigen::Vector2f c = Eigen::Vector2f::Zero();
+      for (const auto& q : cloud.points) c += q.head<2>();
+      c /= static_cast<float>(cloud.size());
+      std::printf("%-17s turned by:", label.c_str());
+      for (const float deg : {2.0f, 5.0f, 10.0f, 20.0f, 45.0f, 90.0f, 180.0f}) {
+        const Eigen::Matrix3f Rz = Eigen::AngleAxisf(deg * kDeg, Eigen::Vector3f::UnitZ()).toRotationMatrix();
+        double sum = 0;
+        int n = 0;
+        for (size_t i = 0; i < cloud.size(); ++i) {
+          if (cloud.normals[i].z() < 0.3f) continue;
+          Eigen::Vector3f q = cloud.points[i];
+          q.head<2>() -= c;
+          q = Rz * q;
+          q.head<2>() += c;
+          const NearestResult nn = model.nearest(q);
+          sum += std::abs((q - cloud.points[static_cast<size_t>(nn.index)]).dot(cloud.normals[static_cast<size_t>(nn.index)]));
+          ++n;
+        }
+        std::printf(" %g° %.3f mm", static_cast<double>(deg), 1e3 * sum / std::max(1, n));
+      }
+      std::printf(" (mean distance to itself of the up-facing surface)\n");
+    }
+    for (int t = 0; t < trials; ++t) {
+      std::mt19937 rng(static_cast<std::uint32_t>(77 + t));
+      std::uniform_real_distribution<float> ux(-0.25f, 0.25f), uy(-0.15f, 0.15f), uyaw(-180, 180);
+      const float x = ux(rng), y = uy(rng), yaw = uyaw(rng);
+      const std::string yaml = "frames: 1\nseed: " + std::to_string(t + 1) + "\nobjects:\n  - {model: " + file + ", pose: [" + fmt("%.4f", x) +
+                               ", " + fmt("%.4f", y) + ", " + fmt("%.1f", yaw) + "]}\n";
+      const sim::Simulator sim(sim::parse_scenario(yaml, "probe"));
+      const BopFrame f = sim.frame(0);
+      const PreprocessResult pre = preprocess(f.depth, pixel_rays(sim.depth_camera()), sim.T_table_camera(), PreprocessConfig{});
+      const Pose truth = sim.state_at(f.timestamp_s).T_table_object[0];
+      const std::vector<Eigen::Vector3f> box = points_in_model_box(pre.above_points_table, model, truth, tc.box_margin);
+      IcpConfig icp;
+      icp.planar = true;
+      icp.cutoffs = {tc.cutoffs.back()};
+      icp.tukey_scale = tc.tukey_scale;
+      icp.max_iterations_per_stage = 50;
+      const IcpResult at = align_icp(box, model, truth, icp);
+      const double info = at.yaw_information;
+      const double w_prior = std::pow(tc.prior_noise_sigma / tc.prior_yaw_sigma, 2.0f);
+      std::printf("%-17s place %d: %zu box points, yaw information %.2e m² (points alone: σ %.2f°; share against the 1° prior %.2f); from offset:",
+                  label.c_str(), t, box.size(), info, std::sqrt(tc.prior_noise_sigma * tc.prior_noise_sigma / std::max(1e-12, info)) / kDeg,
+                  info / (info + w_prior));
+      for (const float off : {-12.0f, -8.0f, -4.0f, 0.0f, 4.0f, 8.0f, 12.0f}) {
+        Pose start = truth;
+        start.linear() = Eigen::AngleAxisf(off * kDeg, Eigen::Vector3f::UnitZ()).toRotationMatrix() * truth.linear();
+        const IcpResult r = align_icp(box, model, start, icp);
+        std::printf(" %+.0f→%+.1f", static_cast<double>(off),
+                    static_cast<double>(signed_yaw_error(r.T_table_object, truth, label.rfind("box", 0) == 0 ? 4 : 1) / kDeg));
+      }
+      // The same from the true pose on 8 more frames of the still scene (new noise each): the
+      // frame-to-frame spread (noise, averages out at rest) against the mean (bias, does not).
+      const std::string yaml8 = "frames: 8\nseed: " + std::to_string(t + 1) + "\nobjects:\n  - {model: " + file + ", pose: [" + fmt("%.4f", x) +
+                                ", " + fmt("%.4f", y) + ", " + fmt("%.1f", yaw) + "]}\n";
+      const sim::Simulator sim8(sim::parse_scenario(yaml8, "probe"));
+      double sum = 0, sum2 = 0;
+      for (int k = 0; k < 8; ++k) {
+        const BopFrame fk = sim8.frame(k);
+        const PreprocessResult pk = preprocess(fk.depth, pixel_rays(sim8.depth_camera()), sim8.T_table_camera(), PreprocessConfig{});
+        const IcpResult r = align_icp(points_in_model_box(pk.above_points_table, model, truth, tc.box_margin), model, truth, icp);
+        const double e = signed_yaw_error(r.T_table_object, truth, label.rfind("box", 0) == 0 ? 4 : 1) / kDeg;
+        sum += e, sum2 += e * e;
+      }
+      const double mean = sum / 8;
+      std::printf("; 8 frames from the truth: mean %+.2f° sd %.2f°\n", mean, std::sqrt(std::max(0.0, sum2 / 8 - mean * mean)));
+    }
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || (std::string(argv[1]) != "size" && std::string(argv[1]) != "placements" && std::string(argv[1]) != "probe")) {
-    std::fprintf(stderr, "usage: recognition_sweep_bench size|placements|probe [--trials N] [--only LABEL] [--verbose]\n");
+  if (argc < 2 || (std::string(argv[1]) != "size" && std::string(argv[1]) != "placements" && std::string(argv[1]) != "probe" && std::string(argv[1]) != "probe-yaw")) {
+    std::fprintf(stderr, "usage: recognition_sweep_bench size|placements|probe|probe-yaw [--trials N] [--only LABEL] [--verbose]\n");
     return 2;
   }
   const std::string mode = argv[1];
   int trials = mode == "size" ? 4 : mode == "probe" ? 3 : 30;
-  bool verbose = false;
+  bool verbose = false, frames = false;
   std::string only;
   PipelineConfig pcfg;  // placements: --min-coverage, --min-width-ratio override the recognition defaults
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--trials" && i + 1 < argc) trials = std::max(1, std::atoi(argv[++i]));
     else if (a == "--verbose") verbose = true;
+    else if (a == "--frames") verbose = frames = true;
     else if (a == "--only" && i + 1 < argc) only = argv[++i];
     else if (a == "--min-coverage" && i + 1 < argc) pcfg.recognition.min_coverage = std::stof(argv[++i]);
     else if (a == "--min-width-ratio" && i + 1 < argc) pcfg.recognition.min_aligned_extent_ratio = std::stof(argv[++i]);
     else if (a == "--max-mean-distance" && i + 1 < argc) pcfg.recognition.max_mean_distance = std::stof(argv[++i]);
     else if (a == "--small-object-size" && i + 1 < argc) pcfg.tracker.small_object_size = std::stof(argv[++i]);
+    else if (a == "--no-yaw-rate-observability") pcfg.tracker.yaw_rate_observability = false;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
     }
   }
   if (mode == "probe") return run_probe(trials);
-  return mode == "size" ? run_size(trials, verbose, only, pcfg) : run_placements(trials, verbose, pcfg);
+  if (mode == "probe-yaw") return run_probe_yaw(trials, only);
+  return mode == "size" ? run_size(trials, verbose, frames, only, pcfg) : run_placements(trials, verbose, pcfg);
 }

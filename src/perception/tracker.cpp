@@ -66,6 +66,20 @@ void strided(const std::vector<Eigen::Vector3f>& points, size_t step, std::vecto
 
 }  // namespace
 
+float yaw_observability(float yaw_information, const IcpConfig& icp) {
+  // The prior is planar only (IcpConfig); 6-DoF ICP (a held object) has no yaw information either.
+  if (!icp.planar || !icp.use_prior || !(icp.prior_yaw_sigma > 0)) return 1.0f;
+  const double info = std::max(0.0, static_cast<double>(yaw_information));
+  const double prior = static_cast<double>(icp.noise_sigma) * icp.noise_sigma / (static_cast<double>(icp.prior_yaw_sigma) * icp.prior_yaw_sigma);
+  return info + prior > 0 ? static_cast<float>(info / (info + prior)) : 1.0f;
+}
+
+float yaw_rate_gain(float yaw_information, const IcpConfig& icp, const TrackerConfig& cfg) {
+  if (!cfg.yaw_rate_observability) return 1.0f;
+  const float a = yaw_observability(yaw_information, icp);
+  return a * a;
+}
+
 TrackState start_track(const Pose& T_table_object, double time_s) {
   TrackState s;
   s.T_table_object = T_table_object;
@@ -244,9 +258,12 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   if (dt > 0) {
     const float g = cfg.velocity_gain;
     const Eigen::Vector3f v = (raw.translation() - prev.T_table_object_raw.translation()) / static_cast<float>(dt);
-    const float w = yaw_change(prev.T_table_object_raw, raw) / static_cast<float>(dt);
     s.velocity = g * v + (1 - g) * prev.velocity;
-    s.yaw_rate = g * w + (1 - g) * prev.yaw_rate;
+    // The yaw rate learns from this frame's yaw innovation (ICP's yaw minus the predicted one) by
+    // g × α², α the share of that innovation the points carried against the motion prior
+    // (TrackerConfig::yaw_rate_observability): an alpha-beta filter whose beta follows its alpha.
+    const float innovation = yaw_change(res.T_table_predicted, raw);
+    s.yaw_rate = prev.yaw_rate + g * yaw_rate_gain(res.icp.yaw_information, icp, cfg) * innovation / static_cast<float>(dt);
   }
   // Movement detection (§4.3): smoothing only at rest, so the pose is steady there and does not
   // lag behind a moving object.

@@ -79,6 +79,16 @@ struct TrackerConfig {
   // Velocity (m/s) and yaw rate (rad/s): exponential smoothing of the frame-to-frame change of
   // the raw ICP pose, weight of the newest measurement (0..1].
   float velocity_gain = 0.6f;
+  // The yaw rate learns from a frame by velocity_gain × α² instead of velocity_gain, α the share
+  // of the frame's yaw innovation the points carried against the motion prior (yaw_observability():
+  // the points' yaw information against the prior's, ≈ 1 for a well-seen object). Without it the
+  // prior and the rate fed each other on objects whose yaw the points hardly fix (a 3 cm box:
+  // α ≈ 0.1–0.2, σ of its yaw from one frame's points 2–3°; a 3 cm blob: α ≈ 0.01–0.02, σ 8–9°):
+  // a rate taken from noise turned the prediction, the prior held ICP near it, and the change
+  // measured was the rate again — a random walk of the rate, so the yaw drifted 5–14° over the
+  // minimum-size bench's 5 cm slide. β = g α² is an alpha-beta filter's beta scaled as its alpha
+  // (the steady-state optimum β ≈ α²/2 for small α), and is g itself when the points fix the yaw.
+  bool yaw_rate_observability = true;
   // Movement detection (§4.3): moving when the raw pose is farther than these from the reported
   // one (a slow push), or the smoothed speed or yaw rate exceeds the rates below (the rates of
   // ICP jitter at rest are ≈ 5 mm/s and 0.07 rad/s, so these stay clear of it).
@@ -154,6 +164,13 @@ TrackResult track(const TrackState& previous, const std::vector<Eigen::Vector3f>
 TrackResult track(const TrackState& previous, const std::vector<Eigen::Vector3f>& icp_points_table,
                   const std::vector<Eigen::Vector3f>& scene_points_table, const ObjectModel& model, double time_s,
                   const TrackerConfig& cfg = {});
+
+// The share (0..1) of a frame's yaw innovation ICP takes from the points rather than from its
+// motion prior: I / (I + noise² / σ_yaw²), I = IcpResult::yaw_information; 1 without a prior
+// (and for 6-DoF ICP, which has none).
+float yaw_observability(float yaw_information, const IcpConfig& icp);
+// What the yaw rate's gain is multiplied by (TrackerConfig::yaw_rate_observability): α², or 1.
+float yaw_rate_gain(float yaw_information, const IcpConfig& icp, const TrackerConfig& cfg);
 
 // Where `state` predicts the object at time_s (constant velocity and yaw rate from its last
 // accepted pose): the pose track() starts ICP from.
