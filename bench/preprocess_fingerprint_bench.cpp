@@ -2,7 +2,8 @@
 // label bit, every kept pixel, its table-frame point's bits and cluster, every cluster's pixels,
 // points, bounds and border flag, and the removed counts. A speed change that claims to leave
 // the outputs bit-identical is checked by running this before and after it: the printed hashes
-// must be equal.
+// must be equal. A second hash per scenario covers attach_body_edges (body_edges.hpp) on the
+// border clusters of the lean run, as the pipeline calls it: the bodies' pixels, points, bounds.
 //
 //   preprocess_fingerprint_bench [FRAMES]     (default 30 frames of each scenario)
 //
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "core/depth_cloud.hpp"
+#include "perception/body_edges.hpp"
 #include "perception/preprocess.hpp"
 #include "sim/scenario.hpp"
 #include "sim/simulator.hpp"
@@ -60,6 +62,18 @@ void add(Hash& hs, const perception::PreprocessResult& r) {
   hs.value(r.removed_small);
 }
 
+// The bodies after attach_body_edges (their pixels, points, bounds) and the pixels it added.
+void add_bodies(Hash& hs, const std::vector<perception::Cluster>& bodies, int added) {
+  hs.value(added);
+  hs.value(bodies.size());
+  for (const auto& c : bodies) {
+    hs.vec(c.pixels);
+    for (const auto& p : c.points_table) hs.bytes(p.data(), 3 * sizeof(float));
+    hs.bytes(c.bounds_table.min.data(), 3 * sizeof(float));
+    hs.bytes(c.bounds_table.max.data(), 3 * sizeof(float));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -69,7 +83,7 @@ int main(int argc, char** argv) {
     bool wide;
   };
   const Run runs[] = {{"cluttered_table", false}, {"occlusion_path", false}, {"touch_targets", false}, {"toy_car", false}, {"cluttered_table", true}};
-  Hash all;
+  Hash all, all_edges;
   for (const Run& run : runs) {
     const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario(run.scenario)));
     const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
@@ -78,8 +92,9 @@ int main(int argc, char** argv) {
     perception::PreprocessConfig lean = cfg;
     lean.images = false;
     perception::PreprocessScratch scratch;
-    Hash hs;
-    size_t kept = 0, clusters = 0;
+    Hash hs, he;
+    perception::BodyEdgeScratch edge_scratch;
+    size_t kept = 0, clusters = 0, edge_pixels = 0;
     BopFrame f;
     for (int i = 0; i < frames; ++i) {
       sim.frame(i, f);
@@ -88,13 +103,23 @@ int main(int argc, char** argv) {
       const perception::PreprocessResult fast = perception::preprocess(f.depth, rays, T, lean, scratch);
       add(hs, full);
       add(hs, fast);
+      // The pipeline's step 4: the border clusters get their dropped rim pixels back.
+      std::vector<perception::Cluster> bodies;
+      for (const auto& c : fast.clusters)
+        if (c.touches_border) bodies.push_back(c);
+      const int added = perception::attach_body_edges(f.depth, rays, T, cfg.height_threshold, fast.above_pixels, bodies, {}, edge_scratch);
+      add_bodies(he, bodies, added);
+      edge_pixels += static_cast<size_t>(added);
       kept += full.above_pixels.size();
       clusters += full.clusters.size();
     }
     std::printf("%-16s %s  frames %d  kept %zu  clusters %zu  %016" PRIx64 "\n", run.scenario, run.wide ? "wide" : "    ", frames, kept,
                 clusters, hs.h);
     all.value(hs.h);
+    std::printf("%-16s %s  body edges  added %zu  %016" PRIx64 "\n", run.scenario, run.wide ? "wide" : "    ", edge_pixels, he.h);
+    all_edges.value(he.h);
   }
   std::printf("all %016" PRIx64 "\n", all.h);
+  std::printf("body edges %016" PRIx64 "\n", all_edges.h);
   return 0;
 }

@@ -6,6 +6,11 @@
 #include <string>
 
 namespace flowput::perception {
+namespace {
+// The eight neighbours in row-major order (the order pixels are given back in).
+constexpr int kRingDx[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
+constexpr int kRingDy[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
+}  // namespace
 
 int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera, float height_threshold,
                       const std::vector<int>& kept_pixels, std::vector<Cluster>& bodies, const BodyEdgeConfig& cfg, BodyEdgeScratch& scratch,
@@ -39,36 +44,38 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
       for (const std::int32_t k : frontier) {
         const int pi = body.pixels[static_cast<size_t>(k)];
         const int x = pi % w, y = pi / w;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int xx = x + dx, yy = y + dy;
-            if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-            const size_t j = static_cast<size_t>(yy) * w + xx;
-            if (state[j] != 0) continue;
-            state[j] = 1;  // settled here, either way
-            const float z = depth.data[j];
-            if (!(z > 0.0f) || !(z < std::numeric_limits<float>::infinity())) continue;
-            const Eigen::Vector3f q = point(j);
-            if (!(q.z() > height_threshold)) continue;  // the table, as preprocess's step 1 says
-            // Its body neighbours (of the rings before) within max_distance.
-            int near = 0;
-            for (int ey = -1; ey <= 1 && near < cfg.min_body_neighbours; ++ey)
-              for (int ex = -1; ex <= 1 && near < cfg.min_body_neighbours; ++ex) {
-                const int ux = xx + ex, uy = yy + ey;
-                if ((ex == 0 && ey == 0) || ux < 0 || uy < 0 || ux >= w || uy >= h) continue;
-                const size_t u = static_cast<size_t>(uy) * w + ux;
-                if (state[u] != 2) continue;
-                const Eigen::Vector3f pu = point(u);
-                near += (pu - q).squaredNorm() < max2 && !(object_point && object_point(pu));
-              }
-            if (near < cfg.min_body_neighbours) continue;
-            state[j] = 3;
-            next.push_back(static_cast<std::int32_t>(body.pixels.size()));
-            body.pixels.push_back(static_cast<int>(j));
-            body.points_table.push_back(q);
-            body.bounds_table.extend(q);
-            ++added;
-          }
+        // Most body pixels have no neighbour left to look at: off the image border, their eight
+        // neighbours' states are read without bounds tests (same order as with them).
+        const bool interior = x > 0 && y > 0 && x + 1 < w && y + 1 < h;
+        for (int d = 0; d < 8; ++d) {
+          const int xx = x + kRingDx[d], yy = y + kRingDy[d];
+          if (!interior && (xx < 0 || yy < 0 || xx >= w || yy >= h)) continue;
+          const size_t j = static_cast<size_t>(pi + kRingDy[d] * w + kRingDx[d]);
+          if (state[j] != 0) continue;
+          state[j] = 1;  // settled here, either way
+          const float z = depth.data[j];
+          if (!(z > 0.0f) || !(z < std::numeric_limits<float>::infinity())) continue;
+          const Eigen::Vector3f q = point(j);
+          if (!(q.z() > height_threshold)) continue;  // the table, as preprocess's step 1 says
+          // Its body neighbours (of the rings before) within max_distance.
+          int near = 0;
+          for (int ey = -1; ey <= 1 && near < cfg.min_body_neighbours; ++ey)
+            for (int ex = -1; ex <= 1 && near < cfg.min_body_neighbours; ++ex) {
+              const int ux = xx + ex, uy = yy + ey;
+              if ((ex == 0 && ey == 0) || ux < 0 || uy < 0 || ux >= w || uy >= h) continue;
+              const size_t u = static_cast<size_t>(uy) * w + ux;
+              if (state[u] != 2) continue;
+              const Eigen::Vector3f pu = point(u);
+              near += (pu - q).squaredNorm() < max2 && !(object_point && object_point(pu));
+            }
+          if (near < cfg.min_body_neighbours) continue;
+          state[j] = 3;
+          next.push_back(static_cast<std::int32_t>(body.pixels.size()));
+          body.pixels.push_back(static_cast<int>(j));
+          body.points_table.push_back(q);
+          body.bounds_table.extend(q);
+          ++added;
+        }
       }
       for (size_t k = first_new; k < body.pixels.size(); ++k) state[static_cast<size_t>(body.pixels[k])] = 2;
       std::swap(frontier, next);

@@ -287,11 +287,26 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   std::vector<std::uint8_t>& edge_bits = scratch.edges;
   edge_bits.resize(n + pad, 0);
   std::uint8_t* E = edge_bits.data();
+  // Neighbours within neighbour_radius per pixel, counted as each pair is compared: both of its
+  // pixels get one (PreprocessScratch::near_count, all zero between calls).
+  std::vector<std::uint8_t>& near_count = scratch.near_count;
+  near_count.resize(n + pad + 8, 0);
+  std::uint8_t* N = near_count.data();
+  // Adds `v` to the eight counts at p (little-endian: byte k to p[k]); a count is at most 8, so
+  // no byte carries into the next.
+  auto add8 = [](std::uint8_t* p, std::uint64_t v) FLOWPUT_INLINE {
+    std::uint64_t u;
+    std::memcpy(&u, p, 8);
+    u += v;
+    std::memcpy(p, &u, 8);
+  };
   const std::ptrdiff_t forward[4] = {1, w - 1, w, w + 1};  // right, lower left, lower, lower right
-  // The edge bits of pixels j … j + 3 (rows past the image read the zero padding; a lane at the
-  // end of a row wraps into the next row: only pixels off the image's interior, which a) does
-  // not handle, could read those bits). Each above-table pixel's block is made when the list
-  // reaches it, before any pixel that reads it.
+  // The edge bits and counts of pixels j … j + 3 (rows past the image read the zero padding; a
+  // lane at the end of a row wraps into the next row, and lower left of a row's first pixel is
+  // the row's last: only pixels off the image's interior, which a) does not handle, could read
+  // those bits and counts). Each above-table pixel's block is made when the list reaches it,
+  // before any pixel that reads it; its count is complete then (its left and upper neighbours'
+  // blocks came earlier, and its own block holds its right and lower pairs).
   // Byte k of a 32-bit word: bit k of a 4-bit lane mask (little-endian).
   static constexpr std::uint32_t kSpread[16] = {0x00000000, 0x00000001, 0x00000100, 0x00000101, 0x00010000, 0x00010001,
                                                 0x00010100, 0x00010101, 0x01000000, 0x01000001, 0x01000100, 0x01000101,
@@ -317,14 +332,20 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     if (!(nb[0] | nb[1] | nb[2] | nb[3])) return;
     const __m128 cx = _mm_loadu_ps(Xp + j), cy = _mm_loadu_ps(Yp + j), cz = _mm_loadu_ps(Zp + j);
     std::uint32_t word = 0;
+    std::uint64_t near[4];  // per direction: a byte per lane, 1 within neighbour_radius
     for (int d = 0; d < 4; ++d) {
+      near[d] = 0;
       if (!nb[d]) continue;
       const size_t o = j + static_cast<size_t>(forward[d]);
       const __m128 dx = _mm_sub_ps(_mm_loadu_ps(Xp + o), cx), dy = _mm_sub_ps(_mm_loadu_ps(Yp + o), cy), dz = _mm_sub_ps(_mm_loadu_ps(Zp + o), cz);
       const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-      word |= kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vr2)) & nb[d]] << d | kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vc2)) & nb[d]] << (d + 4);
+      near[d] = kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vr2)) & nb[d]];
+      word |= kSpread[_mm_movemask_ps(_mm_cmplt_ps(d2, vc2)) & nb[d]] << (d + 4);
     }
     std::memcpy(E + j, &word, 4);
+    // Pixel j + l's pairs: with j + l + 1 (right), j + l + w − 1, j + l + w, j + l + w + 1.
+    add8(N + j, near[0] + near[1] + near[2] + near[3] + (near[0] << 8));
+    add8(N + j + static_cast<size_t>(w) - 1, near[1] + (near[2] << 8) + (near[3] << 16));
   };
 #else
   auto edges4 = [&](size_t j) FLOWPUT_INLINE {
@@ -335,15 +356,15 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
         const size_t o = l + static_cast<size_t>(forward[d]);
         if (!K[o]) continue;
         const float d2 = dist2(l, o);
-        bits |= (d2 < r2) << d | (d2 < c2) << (d + 4);
+        bits |= (d2 < c2) << (d + 4);
+        if (d2 < r2) ++N[l], ++N[o];
       }
       E[l] = static_cast<std::uint8_t>(bits);
     }
   };
 #endif
   (void)kSpread;
-  // Bit counts from a table: without -mpopcnt __builtin_popcount is a library call.
-  static constexpr std::uint8_t kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+  (void)add8;
   size_t next_edges = 0;  // pixels before it have their edge bits
   int image_row = 0;
   std::int32_t row_start = 0;
@@ -355,20 +376,34 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       edges4(i);
       next_edges = i + 4;
     }
+    // The disk's radius r = ceil(rf) clamped to [1, max_r], worked out only when a) does not keep
+    // the pixel: r ≥ 2 exactly when rf > 1 (and max_r ≥ 2), and a pixel max_r or more from the
+    // border is inside any window.
     const float rf = radius_over_spacing / z_of[i];
-    int r = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
-    r = std::clamp(r + (static_cast<float>(r) < rf), 1, max_r);
-    const bool inside = x >= r && y >= r && x < w - r && y < h - r;
+    auto radius = [rf, max_r] {
+      const int c = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
+      return std::clamp(c + (static_cast<float>(c) < rf), 1, max_r);
+    };
+    int r = 0;
+    bool inside = x >= max_r && y >= max_r && x < w - max_r && y < h - max_r;
+    bool fast;  // r ≥ 2 and inside: the eight neighbours lie in the disk and have edge bits
+    if (inside) {
+      fast = rf > 1.0f && max_r >= 2;
+    } else {
+      r = radius();
+      inside = x >= r && y >= r && x < w - r && y < h - r;
+      fast = r >= 2 && inside;
+    }
     int count = 0;
     size_t k = 0;  // the next offset of the disk to look at
     bool kept = false;
-    const bool fast = r >= 2 && inside;  // the eight neighbours lie in the disk and have edge bits
     const size_t iw = i - static_cast<size_t>(w);
     if (fast) {
-      // a) The eight neighbours' count from the edge bits.
-      count = kBits[E[i] & 15] + (E[i - 1] & 1) + (E[iw + 1] >> 1 & 1) + (E[iw] >> 2 & 1) + (E[iw - 1] >> 3 & 1);
+      // a) The eight neighbours' count.
+      count = N[i];
       k = 8;  // the first eight offsets (d² = 1 and 2) are these neighbours
       kept = count >= min_nb;
+      if (!kept && r == 0) r = radius();
 #if defined(__SSE2__)
       if (!kept && r <= 7) {
         // b) Pixels above the table in the square window, one row of bytes (0, 1 or 2) at a time.
@@ -386,6 +421,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     }
     if (!kept) {
       // c) The rest of the disk.
+      if (r == 0) r = radius();
       const size_t end = offsets_within[static_cast<size_t>(r)];
       if (inside) {
         for (; k < end && count < min_nb; ++k) {
@@ -442,7 +478,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     }
   }
   // Leave the edge bits all zero for the next call: only pixels above the table have any.
-  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) E[static_cast<size_t>(pi)] = 0;
+  for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) E[static_cast<size_t>(pi)] = 0, N[static_cast<size_t>(pi)] = 0;
   const std::span<const std::int32_t> kept_pixels(kept_list.data(), n_kept);
   res.time_ms_filter = ms_since(t0);
 
@@ -467,7 +503,10 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   std::vector<Aabb> box;
   for (const std::int32_t pi : kept_pixels) {
     const size_t i = static_cast<size_t>(pi);
-    const std::int32_t root = find(pi);
+    // A parent is a smaller kept pixel, which this loop (in image order) has pointed straight at
+    // its root already: one step finds the root, and the sets are flat from here on.
+    std::int32_t root = par[i];
+    if (root != pi) root = par[i] = par[static_cast<size_t>(root)];
     if (root == pi) {
       C[i] = static_cast<std::int32_t>(roots.size());
       roots.push_back(pi);

@@ -74,12 +74,13 @@ struct PreprocessResult {
 struct PreprocessScratch {
   std::vector<std::uint8_t> above;                    // per pixel (+ padding): 0 table or invalid, 1 above, 2 kept
   std::vector<std::int32_t> above_list, kept_list;   // the pixels above the table, and those kept (prefixes)
-  std::vector<std::int32_t> parent, root_of, comp_of_root, size_of, cluster_of_root;  // per pixel
+  std::vector<std::int32_t> parent, root_of;  // per pixel: disjoint sets, component numbers
   std::vector<float> point_x, point_y, point_z;       // per pixel (+ padding), table frame; valid where above
   // Per pixel (+ padding): which of its right, lower-left, lower and lower-right neighbours are
-  // above the table and within neighbour_radius (bits 0–3) and connect_distance (bits 4–7) of
-  // it; 0 for pixels not above. All zero between calls.
-  std::vector<std::uint8_t> edges;
+  // above the table and within connect_distance of it (bits 4–7); 0 for pixels not above. And
+  // how many of its eight neighbours are above the table and within neighbour_radius (counted
+  // as each pair is compared). Both all zero between calls.
+  std::vector<std::uint8_t> edges, near_count;
   // up · ray per pixel for the heights, the rays as x, y, z planes for the points, and the rays
   // and table normal (camera frame) they were computed from: recomputed when those change.
   std::vector<Eigen::Vector3f> rays;
