@@ -1,6 +1,8 @@
 #include "perception/body_edges.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -23,7 +25,7 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
   // 0: not looked at yet, 1: kept by preprocess, of no use (no depth, the table) or looked at and
   // left out, 2: a body's, 3: a body's, given back in the current ring (counts from the next).
   std::vector<std::uint8_t>& state = scratch.state;
-  state.assign(n, 0);
+  state.assign(n + 4, 0);  // + 4: the 4-byte reads of a neighbourhood's rows below
   for (const int p : kept_pixels)
     if (p >= 0 && static_cast<size_t>(p) < n) state[static_cast<size_t>(p)] = 1;
   for (const Cluster& b : bodies)
@@ -31,6 +33,19 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
   const int w = depth.width, h = depth.height;
   const float max2 = cfg.max_distance * cfg.max_distance;
   auto point = [&](size_t j) { return Eigen::Vector3f(T_table_camera * (rays[j] * depth.data[j])); };
+  // Whether any of the 3 × 3 pixels around interior pixel i is still 0 (not looked at): the
+  // three bytes of each row in one 4-byte word, a zero byte found by the usual word trick
+  // (exact: states are below 0x80). Inside a body, none is: skipped with three loads.
+  const std::uint8_t* S = state.data();
+  auto any_unlooked = [S, w](size_t i) {
+    auto zero_byte = [](const std::uint8_t* p) {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      v |= 0xff000000u;  // the fourth byte is not a neighbour
+      return (v - 0x01010101u) & ~v & 0x80808080u;
+    };
+    return (zero_byte(S + i - static_cast<size_t>(w) - 1) | zero_byte(S + i - 1) | zero_byte(S + i + static_cast<size_t>(w) - 1)) != 0;
+  };
   int added = 0;
   for (Cluster& body : bodies) {
     // Frontier: indices into the body's pixels whose neighbours are looked at in this ring.
@@ -47,6 +62,7 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
         // Most body pixels have no neighbour left to look at: off the image border, their eight
         // neighbours' states are read without bounds tests (same order as with them).
         const bool interior = x > 0 && y > 0 && x + 1 < w && y + 1 < h;
+        if (interior && !any_unlooked(static_cast<size_t>(pi))) continue;
         for (int d = 0; d < 8; ++d) {
           const int xx = x + kRingDx[d], yy = y + kRingDy[d];
           if (!interior && (xx < 0 || yy < 0 || xx >= w || yy >= h)) continue;

@@ -368,9 +368,16 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   size_t next_edges = 0;  // pixels before it have their edge bits
   int image_row = 0;
   std::int32_t row_start = 0;
+  // image_row is at least max_r from the top and the bottom, and a row has room for x in [max_r, w − max_r).
+  auto inside_row = [max_r, w, h](int row) { return row >= max_r && row < h - max_r && w > 2 * max_r; };
+  bool row_inside = inside_row(0);
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) {
     const size_t i = static_cast<size_t>(pi);
-    while (pi >= row_start + w) row_start += w, ++image_row;  // the list is in image order
+    if (pi >= row_start + w) {  // the list is in image order
+      do row_start += w, ++image_row;
+      while (pi >= row_start + w);
+      row_inside = inside_row(image_row);
+    }
     const int x = pi - row_start, y = image_row;
     if (i >= next_edges) {
       edges4(i);
@@ -385,7 +392,7 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       return std::clamp(c + (static_cast<float>(c) < rf), 1, max_r);
     };
     int r = 0;
-    bool inside = x >= max_r && y >= max_r && x < w - max_r && y < h - max_r;
+    bool inside = row_inside && static_cast<unsigned>(x - max_r) < static_cast<unsigned>(w - 2 * max_r);  // max_r ≤ x < w − max_r
     bool fast;  // r ≥ 2 and inside: the eight neighbours lie in the disk and have edge bits
     if (inside) {
       fast = rf > 1.0f && max_r >= 2;
