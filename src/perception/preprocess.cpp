@@ -524,7 +524,13 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     }
     const size_t c = static_cast<size_t>(C[i]);
     ++comp_size[c];
-    box[c].extend(point(i));
+    // Aabb::extend, written out: GCC left that a call per pixel. std::min(m, p) is Eigen's
+    // cwiseMin element by element (same argument order), so the same bits.
+    float* lo = box[c].min.data();
+    float* hi = box[c].max.data();
+    const float px = Xp[i], py = Yp[i], pz = Zp[i];
+    lo[0] = std::min(lo[0], px), lo[1] = std::min(lo[1], py), lo[2] = std::min(lo[2], pz);
+    hi[0] = std::max(hi[0], px), hi[1] = std::max(hi[1], py), hi[2] = std::max(hi[2], pz);
   }
   auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
