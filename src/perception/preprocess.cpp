@@ -220,10 +220,10 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   // 2. Isolated points (§4.1.2): min_neighbours others within neighbour_radius in 3D, looked for
   // in the image window that radius covers at this pixel's depth. Each pixel is settled by the
   // cheapest of three exact tests, in this order:
-  //   a) its eight neighbours (all inside the disk once its radius is 2 pixels or more), from the
-  //      edge bits: each 8-neighbour pair's distance is computed once, by its upper (or left)
-  //      pixel, for four pixels of a row in one SSE2 step; on a surface that already finds
-  //      min_neighbours;
+  //   a) its eight neighbours (all inside the disk once its radius is 2 pixels or more): each
+  //      8-neighbour pair's distance is computed once, by its upper (or left) pixel, for four
+  //      pixels of a row in one SSE2 step, and counted for both pixels of the pair (and kept as
+  //      edge bits for the links); on a surface that already finds min_neighbours;
   //   b) the count of pixels above the table in its square window (sums of bytes, one SSE2 step
   //      a row): fewer than min_neighbours others there and it cannot have them within the disk
   //      (the disk lies in the square and a neighbour must be above the table) — most of the
