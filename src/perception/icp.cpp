@@ -68,9 +68,23 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
       double a[21] = {0};  // upper triangle, row by row
       double bb[6] = {0};
       int used = 0;
+      const bool grid_only = cfg.grid_correspondences && !p2p;
+      const float cutoff2 = cutoff * cutoff;
       for (const auto& p : scene) {
-        const NearestResult nn = model.nearest_fast(T_object_table * p);
-        if (nn.index < 0 || nn.distance > cutoff) continue;
+        const Eigen::Vector3f p_object = T_object_table * p;
+        NearestResult nn;
+        if (grid_only) {
+          nn.index = model.grid_sample(p_object);
+          if (nn.index < 0) {
+            nn = model.nearest_fast(p_object);  // off the grid: farther than its margin, the k-d tree
+            if (nn.index < 0 || nn.distance > cutoff) continue;
+          } else if ((cloud.points[static_cast<size_t>(nn.index)] - p_object).squaredNorm() > cutoff2) {
+            continue;
+          }
+        } else {
+          nn = model.nearest_fast(p_object);
+          if (nn.index < 0 || nn.distance > cutoff) continue;
+        }
         const Eigen::Vector3f q = T * cloud.points[static_cast<size_t>(nn.index)];
         const Eigen::Vector3f n = R * cloud.normals[static_cast<size_t>(nn.index)];
         if (p2p) {

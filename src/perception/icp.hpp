@@ -35,6 +35,15 @@ struct IcpConfig {
   // rounding noise into a 33 cm step. 1e-6: a direction 1000× less certain (in σ) than the best
   // is noise; genuinely weak ones (a few side points, ≈ 1e-3 of the best) are still solved.
   float degenerate_ratio = 1e-6f;
+  // Correspondences of the iterations (not of the final statistics, which always use
+  // ObjectModel::nearest_fast): false, the nearest tracking sample (nearest_fast: the grid's sample
+  // and a walk to the nearest); true, the grid's sample alone (ObjectModel::grid_sample: the
+  // sample nearest to the centre of the point's 2 mm cell, a k-d tree query off the grid).
+  // Point-to-plane, any sample of the face beside the point gives the same residual, and the grid's
+  // sample is one (it can be another face's within a cell of an edge); the walk cost ≈ 3/4 of a
+  // tracking frame's ICP (docs/PERCEPTION.md, "Tracking speed"). The point-to-point stage
+  // (point_to_point_last) always walks: its residual is to the sample itself.
+  bool grid_correspondences = false;
 
   // Motion prior (planar only): a Gaussian around T_prior (the tracker's motion prediction),
   // weighed against the points as information — the points' ΣJJᵀ / noise_sigma² against 1/σ² of

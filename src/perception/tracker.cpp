@@ -90,14 +90,19 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
   thread_local std::vector<Eigen::Vector3f> facing;
   facing.clear();
   facing.reserve(cloud.size());
+  // In the object frame (the camera moved there once): e = p − c' is d = p_table − c turned back,
+  // so n·d, |d| need no transform per point, and d's rows only for the facing points.
   const Eigen::Matrix3f R = T.linear();
+  const Eigen::Vector3f cam_object = R.transpose() * (cam - T.translation());
+  const Eigen::Vector3f r0 = R.row(0).transpose(), r1 = R.row(1).transpose(), r2 = R.row(2).transpose();
   float umin = std::numeric_limits<float>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
   for (size_t i = 0; i < cloud.size(); ++i) {
-    const Eigen::Vector3f d = T * cloud.points[i] - cam;
-    const float nd = -(R * cloud.normals[i]).dot(d);
-    const float depth = -d.z();
-    if (nd <= 0 || nd * nd <= 0.0225f * d.squaredNorm() || depth <= 1e-3f) continue;
-    const float u = d.x() / depth, v = d.y() / depth;
+    const Eigen::Vector3f e = cloud.points[i] - cam_object;
+    const float nd = -cloud.normals[i].dot(e);
+    if (nd <= 0 || nd * nd <= 0.0225f * e.squaredNorm()) continue;
+    const float depth = -r2.dot(e);
+    if (depth <= 1e-3f) continue;
+    const float u = r0.dot(e) / depth, v = r1.dot(e) / depth;
     facing.emplace_back(u, v, depth);
     umin = std::min(umin, u);
     umax = std::max(umax, u);
@@ -197,6 +202,16 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
   icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
+  // Speed (docs/PERCEPTION.md, "Tracking speed"): the grid's sample as the correspondence (no walk
+  // to the exact nearest sample), and a turn counts as converged by how far it moves the
+  // footprint's rim, as a shift does (1e-4 rad is 5 µm on a 10 cm object's rim: iterations spent
+  // below the noise).
+  icp.grid_correspondences = true;
+  {
+    const Eigen::Vector3f size = model.bounds().size();
+    const float rim = std::max(0.01f, 0.5f * std::max(size.x(), size.y()));
+    icp.converged_rotation = std::max(icp.converged_rotation, icp.converged_translation / rim);
+  }
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
