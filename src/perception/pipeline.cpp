@@ -31,12 +31,14 @@ Eigen::Vector3f centre_of(const Cluster& c) { return c.bounds_table.center(); }
 // track() takes with the same pose and margin, so the result is the same as handing it every
 // point), less the body points there farther than `tolerance` from its model surface
 // (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point). Cropping
-// here spares copying the whole frame's points once per track.
-void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+// here spares copying the whole frame's points once per track. Returns whether any body point is
+// in the crop (whether a hand is at the object: a second pass over the frame saved).
+bool without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
                                const Pose& T_table_object, float margin, float tolerance, std::vector<Eigen::Vector3f>& out) {
   out.clear();
   const Aabb& bounds = model.bounds();
-  if (!bounds.valid()) return;
+  if (!bounds.valid()) return false;
+  bool body = false;
   const Pose T_object_table = T_table_object.inverse();
   const Eigen::Vector3f lo = bounds.min.array() - margin, hi = bounds.max.array() + margin;
   // The same two tests as points_in_box: the box's table-frame bounds first, then the box itself.
@@ -54,21 +56,25 @@ void without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const
       out.push_back(p);
       continue;
     }
+    body = true;
     const NearestResult nr = model.nearest_fast(q);
     if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
   }
+  return body;
 }
-// Any body point inside the model's box (grown by `margin`) at T_table_object.
-bool body_in_box(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
-                 const Pose& T_table_object, float margin) {
-  const Pose T_object_table = T_table_object.inverse();
-  const Eigen::Vector3f lo = model.bounds().min.array() - margin, hi = model.bounds().max.array() + margin;
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (!in_body[i]) continue;
-    const Eigen::Vector3f q = T_object_table * points[i];
-    if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) return true;
-  }
-  return false;
+
+// Whether the model's box (grown by `margin`) at T_table_object can hold any point of a cluster
+// whose table-frame bounds are `cluster_bounds`: the box's own table-frame bounds overlap them.
+// A cheap test before points_in_model_box, which walks and copies the cluster's points.
+bool box_overlaps(const Aabb& cluster_bounds, const ObjectModel& model, const Pose& T_table_object, float margin) {
+  const Aabb& b = model.bounds();
+  if (!b.valid() || !cluster_bounds.valid()) return true;  // nothing known: let the exact test decide
+  const Eigen::Vector3f lo = b.min.array() - margin, hi = b.max.array() + margin;
+  Aabb outer;
+  for (int c = 0; c < 8; ++c)
+    outer.extend(T_table_object * Eigen::Vector3f(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z()));
+  const float slack = 1e-4f;  // metres: rounding of the two transforms
+  return (outer.min.array() - slack <= cluster_bounds.max.array()).all() && (cluster_bounds.min.array() <= outer.max.array() + slack).all();
 }
 
 constexpr float kDegToRad = static_cast<float>(M_PI / 180);
@@ -123,6 +129,7 @@ Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const
 
 bool Perception::claimed(const Cluster& c) const {
   for (const Track& t : tracks_) {
+    if (!box_overlaps(c.bounds_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin)) continue;
     const auto inside = points_in_model_box(c.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin);
     if (static_cast<float>(inside.size()) >= cfg_.claim_share * static_cast<float>(c.points_table.size())) return true;
   }
@@ -146,7 +153,8 @@ int Perception::reuse_lost_id(int model, const Pose& T, double time_s) {
 // A body with points in a tracked object's box holds (or touches) that object: not searched.
 bool Perception::holds_track(const Cluster& body) const {
   for (const Track& t : tracks_)
-    if (points_in_model_box(body.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin).size() >=
+    if (box_overlaps(body.bounds_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin) &&
+        points_in_model_box(body.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin).size() >=
         static_cast<size_t>(cfg_.preprocess.min_cluster_points))
       return true;
   return false;
@@ -215,18 +223,19 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   for (Track& t : tracks_) {
     const ObjectModel& model = db_.model(static_cast<size_t>(t.model));
     const std::vector<Eigen::Vector3f>* icp_points = &pre.above_points_table;
+    bool body_in_crop = false;  // a body point in the ICP crop at the predicted pose
     if (!in_body.empty()) {
       const Eigen::Vector3f size = model.bounds().size();
       const float speed = t.state.velocity.norm() + std::abs(t.state.yaw_rate) * 0.5f * std::max(size.x(), size.y());
       const float tolerance = cfg_.body_exclude_distance + speed * static_cast<float>(std::max(0.0, time_s - t.state.time_s));
-      without_loose_body_points(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin, tolerance,
-                                icp_scene);
+      body_in_crop = without_loose_body_points(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin,
+                                               tolerance, icp_scene);
       icp_points = &icp_scene;
     }
     TrackerConfig tracker_cfg = cfg_.tracker;
     tracker_cfg.planar = !t.held;
     TrackResult r = track(t.state, *icp_points, pre.above_points_table, model, time_s, tracker_cfg);
-    if (!t.held && !in_body.empty() && body_in_box(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin) &&
+    if (!t.held && body_in_crop &&
         (!r.reason.empty() || r.icp.inlier_rms > cfg_.held_refit_rms * cfg_.tracker.noise_rms)) {
       // A hand at the object and a poor table-bound fit: has it been lifted? (PipelineConfig::held_lift)
       if (std::optional<TrackResult> lifted = lifted_alignment(t.state, pre.above_points_table, in_body, model, time_s); lifted) {
