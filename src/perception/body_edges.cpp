@@ -39,6 +39,14 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
       for (const std::int32_t k : frontier) {
         const int pi = body.pixels[static_cast<size_t>(k)];
         const int x = pi % w, y = pi / w;
+        // Inside the image with no neighbour left to look at (most of a body: its interior), the
+        // loop below would skip all eight: skip them at once.
+        if (x > 0 && y > 0 && x < w - 1 && y < h - 1) {
+          const std::uint8_t* up = &state[static_cast<size_t>(pi - w - 1)];
+          const std::uint8_t* row = &state[static_cast<size_t>(pi - 1)];
+          const std::uint8_t* down = &state[static_cast<size_t>(pi + w - 1)];
+          if (up[0] && up[1] && up[2] && row[0] && row[2] && down[0] && down[1] && down[2]) continue;
+        }
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
             const int xx = x + dx, yy = y + dy;

@@ -185,6 +185,17 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
   std::vector<size_t> front_points;
   for (size_t i = 0; i < s.size(); ++i)
     if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) front_points.push_back(i);
+  // In the order of s, with the running sum of w from the far end: each seed below reads a range
+  // of them (its front, its top quarter, its band) instead of walking all of them, per model and
+  // yaw. The sets, and so every seed, are the same as a walk over all of them would give.
+  std::sort(front_points.begin(), front_points.end(), [&](size_t a, size_t b) { return s[a] < s[b]; });
+  std::vector<float> front_s(front_points.size());
+  std::vector<double> w_suffix(front_points.size() + 1, 0.0);  // w_suffix[j]: sum of w over front_points[j..]
+  for (size_t j = front_points.size(); j-- > 0;) {
+    front_s[j] = s[front_points[j]];
+    w_suffix[j] = w_suffix[j + 1] + w[front_points[j]];
+  }
+  auto first_at_least = [&](float at) { return static_cast<size_t>(std::lower_bound(front_s.begin(), front_s.end(), at) - front_s.begin()); };
 
   for (size_t m = 0; m < db.size(); ++m) {
     const ObjectModel& model = db.model(m);
@@ -202,14 +213,11 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
       // Its centre half its extent behind the far end, across the body at the mean of the
       // points there; its top at the median height of the front quarter.
       const float s_lo = s_far - extent - cfg.front_inset, s_front = s_far - 0.25f * extent - cfg.front_inset;
-      double w_sum = 0;
-      int n = 0;
+      const size_t j_lo = first_at_least(s_lo), j_front = first_at_least(s_front);
+      const double w_sum = w_suffix[j_lo];
+      const int n = static_cast<int>(front_points.size() - j_lo);
       std::vector<float> tops;
-      for (const size_t i : front_points) {
-        if (s[i] < s_lo) continue;
-        w_sum += w[i], ++n;
-        if (s[i] >= s_front) tops.push_back(body.points_table[i].z());
-      }
+      for (size_t j = std::max(j_lo, j_front); j < front_points.size(); ++j) tops.push_back(body.points_table[front_points[j]].z());
       if (n < 10 || tops.empty()) continue;
       // The cheap test before any ICP: the body's front must be as wide as the model across the
       // body. A hand holds what it carries behind or over the object's front, never narrowing
@@ -219,8 +227,7 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
         const float other = fp.shape == FootprintShape::round ? extent : (k % 2 == 0 ? fp.extents.y() : fp.extents.x());
         const float b_lo = s_far - std::min(cfg.front_band.y() * extent, cfg.front_band_max), b_hi = s_far - cfg.front_band.x() * extent;
         std::vector<float> band;
-        for (const size_t i : front_points)
-          if (s[i] >= b_lo && s[i] <= b_hi) band.push_back(w[i]);
+        for (size_t j = first_at_least(b_lo); j < front_points.size() && front_s[j] <= b_hi; ++j) band.push_back(w[front_points[j]]);
         // The longest run of occupied 5 mm bins across the body (two points each): an object is
         // one piece; a finger and a thumb beside it are two.
         float front = 0;
