@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "sim/shapes.hpp"
 
@@ -95,6 +96,41 @@ TEST(Icp, OutliersBeyondTheCutoffDoNotPullThePose) {
   const IcpResult r = align_icp(scene, model, planar_pose(0.005f, 0.004f, 0, 0.25f), cfg);
   EXPECT_LT(translation_distance(r.T_table_object, truth), 0.001f);
   EXPECT_NEAR(r.inlier_share, 0.5f, 0.02f);  // the blob is all outliers
+}
+
+TEST(Icp, GridCorrespondencesFindThePoseTheExactNearestSampleFinds) {
+  // IcpConfig::grid_correspondences (tracking's ICP): the grid cell's sample instead of the walk to
+  // the nearest one. Noisy points (1.5 mm along z, Kinect v2 at 1 m), a perturbed start, planar and
+  // 6 DoF, two shapes with many edges: both ways must land on the truth, and on each other well
+  // within the noise's effect on the pose (the two differ only for points within a cell of an
+  // edge, where the cell's sample can be another face's).
+  for (const bool planar : {true, false}) {
+    for (const char* shape : {"relief", "car"}) {
+      SCOPED_TRACE(std::string(shape) + (planar ? " planar" : " 6 DoF"));
+      const ObjectModel model(shape, std::string(shape) == "relief" ? sim::relief_map() : sim::toy_car());
+      const Pose truth = planar_pose(0.1f, -0.05f, 0, 0.4f);
+      auto scene = visible_points(model, truth);
+      for (size_t i = 0; i < scene.size(); ++i) scene[i].z() += 0.0015f * std::sin(static_cast<float>(i) * 12.9898f) * 1.41f;
+      const Pose start = planar_pose(0.1f + 0.008f, -0.05f - 0.006f, 0.0f, 0.4f + 0.07f);  // 1 cm, 4°
+      IcpConfig cfg;
+      cfg.planar = planar;
+      cfg.cutoffs = {0.05f, 0.025f, 0.01f};
+      const IcpResult exact = align_icp(scene, model, start, cfg);
+      cfg.grid_correspondences = true;
+      const IcpResult grid = align_icp(scene, model, start, cfg);
+      // Both on the truth within half a millimetre and 0.2° (≈ 2000 points of 1.5 mm noise move
+      // the pose by hundredths of a millimetre; the rest is the 2 mm sampling's bias).
+      EXPECT_LT(translation_distance(exact.T_table_object, truth), 0.0005f);
+      EXPECT_LT(translation_distance(grid.T_table_object, truth), 0.0005f);
+      EXPECT_LT(rotation_distance(grid.T_table_object, truth), 0.0035f);
+      // And on each other within a fifth of a millimetre and 0.1°.
+      EXPECT_LT(translation_distance(grid.T_table_object, exact.T_table_object), 0.0002f);
+      EXPECT_LT(rotation_distance(grid.T_table_object, exact.T_table_object), 0.00175f);
+      // The final statistics walk to the nearest sample in both: the same within noise.
+      EXPECT_NEAR(grid.inlier_share, exact.inlier_share, 0.01f);
+      EXPECT_NEAR(grid.inlier_rms, exact.inlier_rms, 0.0001f);
+    }
+  }
 }
 
 TEST(Icp, TooFewPointsLeavesThePoseAndSaysSo) {
