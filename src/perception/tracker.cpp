@@ -202,16 +202,11 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
   icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
-  // Speed (docs/PERCEPTION.md, "Tracking speed"): the grid's sample as the correspondence (no walk
-  // to the exact nearest sample), and a turn counts as converged by how far it moves the
-  // footprint's rim, as a shift does (1e-4 rad is 5 µm on a 10 cm object's rim: iterations spent
-  // below the noise).
-  icp.grid_correspondences = true;
-  {
-    const Eigen::Vector3f size = model.bounds().size();
-    const float rim = std::max(0.01f, 0.5f * std::max(size.x(), size.y()));
-    icp.converged_rotation = std::max(icp.converged_rotation, icp.converged_translation / rim);
-  }
+  // Not set here (docs/PERCEPTION.md, "Tracking speed (15 Dec 2026)"): icp.grid_correspondences
+  // and a rim-relative converged_rotation took tracking's ICP from 7.1 M to 3.2 M instructions a
+  // frame but failed five accuracy tests by small margins (held box 127 of 150 frames within
+  // 3 mm / 5°, was 146; two copies' poses 3.02 mm against 3 mm); which of the two did it is not
+  // yet measured.
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
