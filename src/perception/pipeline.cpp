@@ -27,6 +27,38 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 Eigen::Vector3f centre_of(const Cluster& c) { return c.bounds_table.center(); }
 
+// Whether at least `need` of the cluster's points lie in the model's box (grown by `margin`) at
+// T_table_object: the count points_in_model_box would give, without building the list and
+// stopping as soon as the answer is known. Most clusters are nowhere near most tracks: the
+// cluster's bounds against the box's table-frame bounds settle them without a point.
+bool box_holds(const Cluster& c, const ObjectModel& model, const Pose& T_table_object, float margin, size_t need) {
+  if (need == 0) return true;
+  const Aabb& box = model.bounds();
+  if (!box.valid() || c.points_table.size() < need) return false;
+  const Eigen::Vector3f lo = box.min.array() - margin, hi = box.max.array() + margin;
+  Aabb outer;
+  for (int k = 0; k < 8; ++k)
+    outer.extend(T_table_object * Eigen::Vector3f(k & 1 ? hi.x() : lo.x(), k & 2 ? hi.y() : lo.y(), k & 4 ? hi.z() : lo.z()));
+  const Aabb& cb = c.bounds_table;
+  if (cb.valid() && ((cb.max.array() < outer.min.array()).any() || (cb.min.array() > outer.max.array()).any())) return false;
+  const Pose T_object_table = T_table_object.inverse();
+  size_t inside = 0, left = c.points_table.size();
+  for (const auto& p : c.points_table) {
+    --left;
+    if ((p.array() < outer.min.array()).any() || (p.array() > outer.max.array()).any()) {
+      if (inside + left < need) return false;
+      continue;
+    }
+    const Eigen::Vector3f q = T_object_table * p;
+    if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) {
+      if (++inside >= need) return true;
+    } else if (inside + left < need) {
+      return false;
+    }
+  }
+  return false;
+}
+
 // The scene for one object's ICP: the points in its predicted box (grown by `margin`: the crop
 // track() takes with the same pose and margin, so the result is the same as handing it every
 // point), less the body points there farther than `tolerance` from its model surface
@@ -119,13 +151,16 @@ Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const
     : db_(db), rays_(pixel_rays(camera)), T_table_camera_(T_table_camera), cfg_(std::move(cfg)) {
   // The tracker's confidence follows the camera's rays: it needs to know where the camera is.
   cfg_.tracker.camera_position_table = T_table_camera.translation();
+  // The models' distance grids now, not when the first object is put down (frame 0 of
+  // cluttered_table spent 92 % of its recognition building them).
+  db_.warm_up();
 }
 
 bool Perception::claimed(const Cluster& c) const {
-  for (const Track& t : tracks_) {
-    const auto inside = points_in_model_box(c.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin);
-    if (static_cast<float>(inside.size()) >= cfg_.claim_share * static_cast<float>(c.points_table.size())) return true;
-  }
+  // inside ≥ claim_share · n, as a count: the smallest integer at or above the share.
+  const size_t need = static_cast<size_t>(std::ceil(cfg_.claim_share * static_cast<float>(c.points_table.size())));
+  for (const Track& t : tracks_)
+    if (box_holds(c, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin, need)) return true;
   return false;
 }
 
@@ -146,8 +181,8 @@ int Perception::reuse_lost_id(int model, const Pose& T, double time_s) {
 // A body with points in a tracked object's box holds (or touches) that object: not searched.
 bool Perception::holds_track(const Cluster& body) const {
   for (const Track& t : tracks_)
-    if (points_in_model_box(body.points_table, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin).size() >=
-        static_cast<size_t>(cfg_.preprocess.min_cluster_points))
+    if (box_holds(body, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin,
+                  static_cast<size_t>(std::max(0, cfg_.preprocess.min_cluster_points))))
       return true;
   return false;
 }

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 #include <unordered_map>
 #include <unordered_set>
@@ -26,23 +27,26 @@ std::uint64_t cell_key(int x, int y, int z = 0) {
 
 int cell_of(float v, float cell) { return static_cast<int>(std::floor(v / cell)); }
 
-// Voxel-grid centroids.
+// Voxel-grid centroids. Sorted by cell instead of hashed (no allocation per cell): a stable sort
+// keeps each cell's points in input order, so the sums, and the centroids, are the same floats
+// a hash map's accumulation gave.
 std::vector<Eigen::Vector3f> voxel_downsample(const std::vector<Eigen::Vector3f>& points, float voxel) {
-  struct Acc {
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i];
+    keyed[i] = {cell_key(cell_of(p.x(), voxel), cell_of(p.y(), voxel), cell_of(p.z(), voxel)), static_cast<std::uint32_t>(i)};
+  }
+  std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Eigen::Vector3f> out;
+  for (size_t i = 0; i < keyed.size();) {
     Eigen::Vector3f sum = Eigen::Vector3f::Zero();
     int n = 0;
-  };
-  std::unordered_map<std::uint64_t, Acc> cells;
-  cells.reserve(points.size());
-  for (const auto& p : points) {
-    Acc& a = cells[cell_key(cell_of(p.x(), voxel), cell_of(p.y(), voxel), cell_of(p.z(), voxel))];
-    a.sum += p;
-    ++a.n;
+    size_t j = i;
+    for (; j < keyed.size() && keyed[j].first == keyed[i].first; ++j, ++n) sum += points[keyed[j].second];
+    out.push_back(sum / static_cast<float>(n));
+    i = j;
   }
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(cells.size());
-  for (const auto& [key, a] : cells) out.push_back(a.sum / static_cast<float>(a.n));
-  // Deterministic order (hash-map iteration order is not): results must not depend on it.
+  // Deterministic order by position (as before; results must not depend on the cell keys).
   std::sort(out.begin(), out.end(), [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
     return a.x() != b.x() ? a.x() < b.x() : a.y() != b.y() ? a.y() < b.y() : a.z() < b.z();
   });
@@ -59,19 +63,51 @@ std::vector<Eigen::Vector3f> thin(const std::vector<Eigen::Vector3f>& points, in
   return out;
 }
 
-// Points bucketed in cubes of the query radius: a radius query looks at 27 buckets.
+// Points bucketed in cubes of the query radius: a radius query looks at 27 buckets. The buckets
+// are a dense grid over the points' bounds (offsets into one index array, built by counting: no
+// allocation per bucket), or a hash map when that grid would be large (a cluster spanning the
+// table).
 class RadiusLookup {
  public:
   RadiusLookup(const std::vector<Eigen::Vector3f>& points, float radius) : points_(points), radius_(radius) {
-    for (size_t i = 0; i < points.size(); ++i) buckets_[key(points[i])].push_back(static_cast<int>(i));
+    if (points.empty()) return;
+    Eigen::Vector3i lo = Eigen::Vector3i::Constant(std::numeric_limits<int>::max()), hi = -lo;
+    std::vector<Eigen::Vector3i> cells(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      cells[i] = cell3(points[i]);
+      lo = lo.cwiseMin(cells[i]), hi = hi.cwiseMax(cells[i]);
+    }
+    const Eigen::Vector3i dims = hi - lo + Eigen::Vector3i::Ones();
+    const double total = static_cast<double>(dims.x()) * dims.y() * dims.z();
+    if (total > 4.0 * static_cast<double>(points.size()) + 65536.0) {
+      for (size_t i = 0; i < points.size(); ++i) buckets_[cell_key(cells[i].x(), cells[i].y(), cells[i].z())].push_back(static_cast<int>(i));
+      return;
+    }
+    dense_ = true;
+    lo_ = lo, dims_ = dims;
+    start_.assign(static_cast<size_t>(total) + 1, 0);
+    for (const auto& c : cells) ++start_[flat(c) + 1];
+    for (size_t k = 1; k < start_.size(); ++k) start_[k] += start_[k - 1];
+    index_.resize(points.size());
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < points.size(); ++i) index_[static_cast<size_t>(fill[flat(cells[i])]++)] = static_cast<int>(i);
   }
   bool any_within(const Eigen::Vector3f& q) const {
-    const int cx = cell_of(q.x(), radius_), cy = cell_of(q.y(), radius_), cz = cell_of(q.z(), radius_);
+    const Eigen::Vector3i c = cell3(q);
     const float r2 = radius_ * radius_;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = buckets_.find(cell_key(cx + dx, cy + dy, cz + dz));
+          const Eigen::Vector3i b = c + Eigen::Vector3i(dx, dy, dz);
+          if (dense_) {
+            const Eigen::Vector3i r = b - lo_;
+            if ((r.array() < 0).any() || (r.array() >= dims_.array()).any()) continue;
+            const size_t f = flat(b);
+            for (int k = start_[f]; k < start_[f + 1]; ++k)
+              if ((points_[static_cast<size_t>(index_[static_cast<size_t>(k)])] - q).squaredNorm() <= r2) return true;
+            continue;
+          }
+          const auto it = buckets_.find(cell_key(b.x(), b.y(), b.z()));
           if (it == buckets_.end()) continue;
           for (const int i : it->second)
             if ((points_[static_cast<size_t>(i)] - q).squaredNorm() <= r2) return true;
@@ -80,11 +116,17 @@ class RadiusLookup {
   }
 
  private:
-  std::uint64_t key(const Eigen::Vector3f& p) const {
-    return cell_key(cell_of(p.x(), radius_), cell_of(p.y(), radius_), cell_of(p.z(), radius_));
+  Eigen::Vector3i cell3(const Eigen::Vector3f& p) const { return {cell_of(p.x(), radius_), cell_of(p.y(), radius_), cell_of(p.z(), radius_)}; }
+  size_t flat(const Eigen::Vector3i& c) const {
+    const Eigen::Vector3i r = c - lo_;
+    return (static_cast<size_t>(r.z()) * static_cast<size_t>(dims_.y()) + static_cast<size_t>(r.y())) * static_cast<size_t>(dims_.x()) +
+           static_cast<size_t>(r.x());
   }
   const std::vector<Eigen::Vector3f>& points_;
   float radius_;
+  bool dense_ = false;
+  Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), dims_ = Eigen::Vector3i::Zero();
+  std::vector<int> start_, index_;  // dense: bucket f holds index_[start_[f] .. start_[f + 1])
   std::unordered_map<std::uint64_t, std::vector<int>> buckets_;
 };
 
@@ -132,15 +174,21 @@ float mean_distance(const std::vector<Eigen::Vector3f>& points, const ObjectMode
 
 // Mean point-to-point distance of the points (table frame) to the model's nearest sample at T,
 // each truncated at `cap`.
-float mean_point_distance(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object, float cap) {
+// With `beat` (the cost to beat): stops as soon as the sum shows the mean cannot be below it and
+// returns a value ≥ beat — the terms are ≥ 0, so the full mean would not be below it either, and
+// the pattern search, which only asks "lower than the current cost?", decides the same.
+float mean_point_distance(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T_table_object, float cap,
+                          float beat = std::numeric_limits<float>::infinity()) {
   if (points.empty()) return cap;
   const Pose T_object_table = T_table_object.inverse();
+  const double limit = static_cast<double>(beat) * static_cast<double>(points.size());
   double sum = 0;
   for (const auto& p : points) {
     // The model's distance grid (exact or the sample next to it; off the grid the k-d tree):
     // this runs up to refine_max_evaluations times per candidate.
     const NearestResult nn = model.nearest_fast(T_object_table * p);
     sum += nn.index < 0 ? cap : std::min(nn.distance, cap);
+    if (sum >= limit) break;
   }
   return static_cast<float>(sum / static_cast<double>(points.size()));
 }
@@ -230,7 +278,7 @@ Pose refine_point_to_point(const std::vector<Eigen::Vector3f>& points, const Obj
           D.translation()[dof] = sign * xy_step;
         }
         const Pose Tn = D * T;
-        const float cn = mean_point_distance(points, model, Tn, cfg.distance_cap);
+        const float cn = mean_point_distance(points, model, Tn, cfg.distance_cap, cost);
         ++evaluations;
         if (cn < cost) {
           cost = cn, T = Tn, improved = true;
@@ -446,6 +494,10 @@ int ModelDatabase::find(const std::string& name) const {
   return -1;
 }
 
+void ModelDatabase::warm_up() const {
+  for (const auto& e : entries_) (void)e->model.nearest_fast(Eigen::Vector3f::Zero());
+}
+
 // ---- recognition ----
 
 RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, const ModelDatabase& db, const RecognitionConfig& cfg) {
@@ -492,6 +544,9 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     coarse_icp.prior_translation_sigma = fine_icp.prior_translation_sigma = cfg.icp_prior_translation_sigma;
   }
 
+  // The cluster's footprint with the least-width axis forced (for square models) and with the
+  // principal axis forced (for rectangular ones): computed once, for the first model that needs it.
+  std::optional<float> least_width_angle, principal_angle;
   std::vector<Candidate> cands;
   int gated_in = 0;  // models whose footprint matches the cluster's
   for (size_t i = 0; i < db.size(); ++i) {
@@ -517,15 +572,21 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       const Footprint& c = cl;
       float cluster_angle = c.angle;
       if (mf.shape == FootprintShape::square && c.shape != FootprintShape::square) {
-        TopViewConfig sq = db.top_view_config();
-        sq.square_ratio = 0;  // force the least-width axis
-        sq.round_ratio = 2;
-        cluster_angle = compute_footprint(cluster_table, sq).angle;
+        if (!least_width_angle) {
+          TopViewConfig sq = db.top_view_config();
+          sq.square_ratio = 0;  // force the least-width axis
+          sq.round_ratio = 2;
+          least_width_angle = compute_footprint(cluster_table, sq).angle;
+        }
+        cluster_angle = *least_width_angle;
       } else if (mf.shape == FootprintShape::rectangular && c.shape == FootprintShape::square) {
-        TopViewConfig rect = db.top_view_config();
-        rect.square_ratio = 2;  // force the principal axis
-        rect.round_ratio = 2;
-        cluster_angle = compute_footprint(cluster_table, rect).angle;
+        if (!principal_angle) {
+          TopViewConfig rect = db.top_view_config();
+          rect.square_ratio = 2;  // force the principal axis
+          rect.round_ratio = 2;
+          principal_angle = compute_footprint(cluster_table, rect).angle;
+        }
+        cluster_angle = *principal_angle;
       }
       base = cluster_angle - mf.angle;
     }
@@ -543,12 +604,15 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       c.model = static_cast<int>(i);
       c.base_yaw = wrap_angle(base);
       c.T_table_object = T;
-      c.score = mean_distance(fine, model, T, cfg.distance_cap);
+      // Coverage first (a few hundred radius queries): a candidate below min_coverage is never
+      // accepted and its score is never looked at (the near-miss reason ranks such candidates by
+      // coverage), so the score's k-d tree queries are spent on the well-covered ones only.
       const std::vector<Eigen::Vector3f>& vis = db.visible_points(i);
       int explained = 0;
       for (const auto& q : vis)
         if (lookup.any_within(T * q)) ++explained;
       c.coverage = vis.empty() ? 0.0f : static_cast<float>(explained) / static_cast<float>(vis.size());
+      c.score = c.coverage >= cfg.min_coverage ? mean_distance(fine, model, T, cfg.distance_cap) : cfg.distance_cap;
       cands.push_back(c);
     }
   }
@@ -575,7 +639,11 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
           ((c.coverage >= cfg.min_coverage) == (near->coverage >= cfg.min_coverage) &&
            (c.coverage >= cfg.min_coverage ? c.score < near->score : c.coverage > near->coverage)))
         near = &c;
-    res.reason = "no model fits; closest '" + db.model(static_cast<size_t>(near->model)).name() + "': mean distance " + mm(near->score) +
+    // A candidate below min_coverage was not scored (above): score it for the message.
+    const float near_score = near->coverage >= cfg.min_coverage
+                                 ? near->score
+                                 : mean_distance(fine, db.model(static_cast<size_t>(near->model)), near->T_table_object, cfg.distance_cap);
+    res.reason = "no model fits; closest '" + db.model(static_cast<size_t>(near->model)).name() + "': mean distance " + mm(near_score) +
                  " (max " + mm(cfg.max_mean_distance) + "), coverage " + two_digits(near->coverage) + " (min " +
                  two_digits(cfg.min_coverage) + ")";
     return res;
@@ -595,11 +663,12 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       if (c.model != best_model || !accepted(c) || c.score > best_score + 2 * cfg.ambiguity_margin) continue;
       Candidate r = c;
       r.T_table_object = refine_point_to_point(raw, model, c.T_table_object, cfg, r.point_cost);
-      r.score = mean_distance(fine, model, r.T_table_object, cfg.distance_cap);
       int explained = 0;
       for (const auto& q : vis)
         if (lookup.any_within(r.T_table_object * q)) ++explained;
       r.coverage = vis.empty() ? 0.0f : static_cast<float>(explained) / static_cast<float>(vis.size());
+      if (r.coverage < cfg.min_coverage) continue;  // not accepted, whatever its score
+      r.score = mean_distance(fine, model, r.T_table_object, cfg.distance_cap);
       if (!accepted(r)) continue;
       best_refined = best_refined || &c == best;
       c = r;

@@ -102,6 +102,11 @@ class ModelDatabase {
   const Eigen::Vector2f& symmetry_axis(size_t i) const;
   // -1 when no model has that name.
   int find(const std::string& name) const;
+  // Builds now what the models otherwise build on first use (ObjectModel::nearest_fast's
+  // distance grid, ≈ 0.1–0.3 s a tangible), so that the first recognition or track of each does
+  // not pay for it. Perception calls it on construction; a single-frame recognize_scene() does
+  // not (it would build grids of models its clusters never reach). Safe to call concurrently.
+  void warm_up() const;
   const TopViewConfig& top_view_config() const { return cfg_; }
 
  private:
