@@ -511,13 +511,15 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     return res;
   }
   const Footprint cl = compute_footprint(cluster_table, db.top_view_config());
-  const std::vector<Eigen::Vector3f> coarse = voxel_downsample(cluster_table, cfg.coarse_voxel);
   const std::vector<Eigen::Vector3f> fine = voxel_downsample(cluster_table, cfg.score_voxel);
   if (cl.cells < 3 || fine.size() < 10) {
     res.reason = "too few points above the table (" + std::to_string(fine.size()) + " voxels of " + mm(cfg.score_voxel) + ")";
     return res;
   }
-  const RadiusLookup lookup(cluster_table, cfg.coverage_radius);
+  // What only candidates need (the coarse cloud, the ICP points, the coverage lookup) is built
+  // when the first model passes the footprint gate: most clusters that match no model (a
+  // keyboard, a pen, a hand's leftovers) are settled by their footprint alone.
+  std::optional<RadiusLookup> lookup;
   // ICP runs in a frame centred on the cluster (a shift in x, y): align_icp turns about its
   // frame's origin and applies the translation as it is, so a large turn step — which the normal
   // equations allow where they are (nearly) singular, about a round object's own axis — moved an
@@ -525,10 +527,15 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
   // About the cluster's own centre that turn is harmless.
   const Eigen::Vector3f shift(cl.center.x(), cl.center.y(), 0);
   const Pose to_local{Eigen::Translation3f(-shift)}, from_local{Eigen::Translation3f(shift)};
-  std::vector<Eigen::Vector3f> coarse_icp_points = thin(coarse, cfg.max_icp_points);
-  std::vector<Eigen::Vector3f> fine_icp_points = thin(fine, cfg.max_icp_points);
-  for (auto& p : coarse_icp_points) p -= shift;
-  for (auto& p : fine_icp_points) p -= shift;
+  std::vector<Eigen::Vector3f> coarse_icp_points, fine_icp_points;
+  const auto prepare_candidates = [&] {
+    if (lookup) return;
+    lookup.emplace(cluster_table, cfg.coverage_radius);
+    coarse_icp_points = thin(voxel_downsample(cluster_table, cfg.coarse_voxel), cfg.max_icp_points);
+    fine_icp_points = thin(fine, cfg.max_icp_points);
+    for (auto& p : coarse_icp_points) p -= shift;
+    for (auto& p : fine_icp_points) p -= shift;
+  };
 
   IcpConfig coarse_icp, fine_icp;
   coarse_icp.planar = fine_icp.planar = true;
@@ -559,6 +566,7 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
         cl.cells > cfg.max_area_ratio * static_cast<float>(mf.cells))
       continue;
     ++gated_in;
+    prepare_candidates();
     const ObjectModel& model = db.model(i);
     std::vector<float> yaws = db.candidate_yaws(i);
     float base = 0;
@@ -610,7 +618,7 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       const std::vector<Eigen::Vector3f>& vis = db.visible_points(i);
       int explained = 0;
       for (const auto& q : vis)
-        if (lookup.any_within(T * q)) ++explained;
+        if (lookup->any_within(T * q)) ++explained;
       c.coverage = vis.empty() ? 0.0f : static_cast<float>(explained) / static_cast<float>(vis.size());
       c.score = c.coverage >= cfg.min_coverage ? mean_distance(fine, model, T, cfg.distance_cap) : cfg.distance_cap;
       cands.push_back(c);
@@ -665,7 +673,7 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
       r.T_table_object = refine_point_to_point(raw, model, c.T_table_object, cfg, r.point_cost);
       int explained = 0;
       for (const auto& q : vis)
-        if (lookup.any_within(r.T_table_object * q)) ++explained;
+        if (lookup->any_within(r.T_table_object * q)) ++explained;
       r.coverage = vis.empty() ? 0.0f : static_cast<float>(explained) / static_cast<float>(vis.size());
       if (r.coverage < cfg.min_coverage) continue;  // not accepted, whatever its score
       r.score = mean_distance(fine, model, r.T_table_object, cfg.distance_cap);
