@@ -261,7 +261,13 @@ class PclPipeline {
     return false;
   }
 
-  bool recognise(const Cloud::Ptr& cloud, const pcl::PointIndices& c) {
+ public:
+  int attempts() const { return attempts_; }
+
+  // One recognition attempt on a cluster: the model found (-1: none) and its pose. The pipeline's
+  // recognition stage calls it for every unclaimed, not recently rejected cluster; the bench's
+  // per-attempt comparison calls it on FlowPut's clusters.
+  int recognise_cluster(const Cloud::Ptr& cloud, const pcl::PointIndices& c, Pose& best_T) const {
     pcl::PCA<pcl::PointXYZ> pca;
     pca.setInputCloud(cloud);
     pcl::IndicesPtr idx(new pcl::Indices(c.indices));
@@ -288,7 +294,6 @@ class PclPipeline {
     }
     int best_model = -1;
     double best_score = 0.002;  // §4.2: accepted under 2 mm mean distance
-    Pose best_T;
     for (size_t mi = 0; mi < models_.size(); ++mi) {
       const PclModel& m = models_[mi];
       const Eigen::Vector3f ext = m.box_max - m.box_min;
@@ -323,8 +328,16 @@ class PclPipeline {
         }
       }
     }
-    if (best_model < 0) return false;
-    tracks_.push_back({best_model, best_T});
+    return best_model;
+  }
+
+ private:
+  bool recognise(const Cloud::Ptr& cloud, const pcl::PointIndices& c) {
+    ++attempts_;
+    Pose T;
+    const int model = recognise_cluster(cloud, c, T);
+    if (model < 0) return false;
+    tracks_.push_back({model, T});
     return true;
   }
 
@@ -335,6 +348,7 @@ class PclPipeline {
   std::vector<PclTrack> tracks_;
   std::vector<PclTrack> lost_;
   std::vector<Rejected> rejected_;
+  int attempts_ = 0;
 };
 
 #ifdef FLOWPUT_HAVE_PCD
@@ -471,6 +485,9 @@ int main(int argc, char** argv) {
     return 2;
 #endif
   }
+  // Profiling: FlowPut's Perception alone over the frames (for callgrind), no PCL, no output.
+  const bool flowput_only = argc > 1 && std::string(argv[1]) == "--flowput-only";
+  if (flowput_only) ++argv, --argc;
   const std::string scenario = argc > 1 ? argv[1] : "cluttered_table";
   sim::Simulator sim{sim::load_scenario(sim::resolve_scenario(scenario))};
   const int frames = argc > 2 ? std::stoi(argv[2]) : sim.num_frames();
@@ -480,8 +497,19 @@ int main(int argc, char** argv) {
   for (size_t i = 0; i < db.size(); ++i) square[i] = db.candidate_yaws(i).size() == 4;
 
   perception::Perception flowput(db, sim.depth_camera(), sim.T_table_camera());
+  if (flowput_only) {
+    BopFrame f;
+    int attempts = 0;
+    for (int i = 0; i < frames; ++i) {
+      sim.frame(i, f);
+      attempts += flowput.process(f.depth, f.timestamp_s).recognition_attempts;
+    }
+    std::printf("%d frames, %d recognition attempts\n", frames, attempts);
+    return 0;
+  }
   PclPipeline pcl_pipe(db, sim.depth_camera(), sim.T_table_camera());
   StageMs fp_ms, pcl_ms;
+  int fp_attempts = 0;
   std::vector<Accuracy> fp_acc(db.size()), pcl_acc(db.size());
   BopFrame f;
   for (int i = 0; i < frames; ++i) {
@@ -499,6 +527,7 @@ int main(int argc, char** argv) {
     }
     fp_ms.pre.push_back(r.timings.preprocess_ms), fp_ms.trk.push_back(r.timings.tracking_ms);
     fp_ms.rec.push_back(r.timings.recognition_ms), fp_ms.total.push_back(r.timings.total_ms);
+    fp_attempts += r.recognition_attempts;
     for (size_t k = 0; k < db.size(); ++k) {
       ++fp_acc[k].frames_expected, ++pcl_acc[k].frames_expected;
       for (const auto& o : r.objects)
@@ -535,8 +564,99 @@ int main(int argc, char** argv) {
   row("recognition", "1.2 ms", pcl_ms.rec, fp_ms.rec);
   row("**whole frame**", "19.9 ms", pcl_ms.total, fp_ms.total);
   // Recognition happens in the first frames only; its cost there is what a new object costs.
-  std::snprintf(buf, sizeof buf, "\nFrame 0 (everything recognised from scratch): PCL %.1f ms, FlowPut %.1f ms of recognition.\n", pcl_ms.rec[0],
-                fp_ms.rec[0]);
+  // Frame 0 again on fresh pipelines (the same models and databases, whose search structures —
+  // PCL's k-d trees, FlowPut's distance grids — are built before the first frame on both sides),
+  // three times each, alternating which runs first.
+  std::vector<double> pcl_scratch{pcl_ms.rec[0]}, fp_scratch{fp_ms.rec[0]};
+  {
+    sim.frame(0, f);
+    for (int rep = 0; rep < 2; ++rep) {
+      StageMs a;
+      perception::FrameResult r;
+      PclPipeline pp(db, sim.depth_camera(), sim.T_table_camera());
+      perception::Perception fp(db, sim.depth_camera(), sim.T_table_camera());
+      if (rep % 2 == 0) {
+        r = fp.process(f.depth, f.timestamp_s);
+        (void)pp.process(f.depth, f.timestamp_s, a);
+      } else {
+        (void)pp.process(f.depth, f.timestamp_s, a);
+        r = fp.process(f.depth, f.timestamp_s);
+      }
+      pcl_scratch.push_back(a.rec[0]), fp_scratch.push_back(r.timings.recognition_ms);
+    }
+  }
+  row("recognition from scratch (frame 0, 3 runs)", "–", pcl_scratch, fp_scratch);
+  // Per attempt, like with like: the same clusters (FlowPut's preprocessing of frame 0, those off
+  // the border) given to each pipeline's recognition of one cluster, three times each.
+  struct Attempt {
+    int points;
+    double pcl_ms, fp_ms;
+    int pcl_model, fp_model;
+    double pcl_t_mm, fp_t_mm;
+  };
+  std::vector<Attempt> attempts;
+  {
+    sim.frame(0, f);
+    const sim::SceneState gt = sim.state_at(f.timestamp_s);
+    const perception::PreprocessResult pre = perception::preprocess(f.depth, pixel_rays(sim.depth_camera()), sim.T_table_camera(), {});
+    const PclPipeline pp(db, sim.depth_camera(), sim.T_table_camera());
+    const perception::RecognitionConfig rc;
+    const auto truth_error = [&](int model, const Pose& T) {
+      return model < 0 ? 0.0 : 1e3 * static_cast<double>(translation_distance(T, gt.T_table_object[static_cast<size_t>(model)]));
+    };
+    for (const perception::Cluster& c : pre.clusters) {
+      if (c.touches_border) continue;
+      Cloud::Ptr cloud(new Cloud);
+      pcl::PointIndices all;
+      for (const auto& p : c.points_table) {
+        all.indices.push_back(static_cast<int>(cloud->size()));
+        cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+      }
+      std::vector<double> tp, tf;
+      Attempt a{static_cast<int>(c.points_table.size()), 0, 0, -1, -1, 0, 0};
+      for (int rep = 0; rep < 3; ++rep) {
+        Pose T;
+        auto t0 = std::chrono::steady_clock::now();
+        a.pcl_model = pp.recognise_cluster(cloud, all, T);
+        tp.push_back(ms_since(t0));
+        a.pcl_t_mm = truth_error(a.pcl_model, T);
+        t0 = std::chrono::steady_clock::now();
+        const perception::RecognitionResult rr = perception::recognize(c.points_table, db, rc);
+        tf.push_back(ms_since(t0));
+        a.fp_model = rr.found ? rr.model : -1;
+        a.fp_t_mm = truth_error(a.fp_model, rr.T_table_object);
+      }
+      a.pcl_ms = median(tp), a.fp_ms = median(tf);
+      attempts.push_back(a);
+    }
+  }
+  {
+    std::vector<double> p, q;
+    for (const auto& a : attempts) p.push_back(a.pcl_ms), q.push_back(a.fp_ms);
+    row("recognition per cluster attempt (same clusters)", "–", p, q);
+  }
+  std::snprintf(buf, sizeof buf,
+                "\nRecognition attempts over the %d frames (clusters neither claimed by a track nor rejected in the last 0.5 s): PCL %d, "
+                "FlowPut %d.\n",
+                frames, pcl_pipe.attempts(), fp_attempts);
+  md << buf;
+  md << "\nPer attempt, frame 0's clusters off the border (FlowPut's preprocessing), each recognised by both (medians of 3 runs; "
+        "the translation error of what was found against the truth):\n\n"
+        "| cluster | points | PCL: found | PCL ms | FlowPut: found | FlowPut ms | PCL / FlowPut |\n|---|---|---|---|---|---|---|\n";
+  for (size_t k = 0; k < attempts.size(); ++k) {
+    const Attempt& a = attempts[k];
+    const auto found = [&](int model, double t_mm) {
+      if (model < 0) return std::string("nothing");
+      char b[128];
+      std::snprintf(b, sizeof b, "%s (%.2f mm)", db.model(static_cast<size_t>(model)).name().c_str(), t_mm);
+      return std::string(b);
+    };
+    std::snprintf(buf, sizeof buf, "| %zu | %d | %s | %.2f | %s | %.2f | %.1f× |\n", k, a.points, found(a.pcl_model, a.pcl_t_mm).c_str(), a.pcl_ms,
+                  found(a.fp_model, a.fp_t_mm).c_str(), a.fp_ms, a.fp_ms > 0 ? a.pcl_ms / a.fp_ms : 0.0);
+    md << buf;
+  }
+  std::snprintf(buf, sizeof buf, "\nFrame 0 of the run (everything recognised from scratch): PCL %.1f ms, FlowPut %.1f ms of recognition.\n",
+                pcl_ms.rec[0], fp_ms.rec[0]);
   md << buf;
   md << "\n| object | pipeline | recognised in frame | frames tracked | translation median / max | rotation median / max |\n"
         "|---|---|---|---|---|---|\n";

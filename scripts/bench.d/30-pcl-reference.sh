@@ -25,6 +25,12 @@ of each unclaimed cluster vs the model (yaw, yaw + π), ICP from both, mean dist
 medians over the frames; the machine was shared with other jobs, so absolute times are noisy,
 the ratio less so. Accuracy is against the simulator's ground truth (for the square piece,
 rotations by 90° count as equal).
+*Recognition from scratch* runs frame 0 on fresh pipelines (three runs; on both sides the models'
+search structures, PCL's k-d trees and FlowPut's distance grids, are built before the first
+frame). *Per cluster attempt* gives the same clusters (FlowPut's preprocessing of frame 0, those
+off the border) to each side's recognition of one cluster: like with like, whatever each
+pipeline's clustering and claim rules would have attempted; the steady-state *recognition* row is
+mostly bookkeeping (claim tests; FlowPut's also holds the search for objects carried in a hand).
 
 TXT
 cat "$work/pcl_reference.md"
