@@ -12,7 +12,7 @@ if [ ! -x "$exe" ]; then
   echo "Not run: $exe was not built."
   exit 0
 fi
-"$exe" --benchmark_repetitions=5 --benchmark_format=json >"$work/nearest.json" 2>"$work/nearest.log"
+"$exe" --benchmark_repetitions=${NEAREST_REPETITIONS:-5} --benchmark_format=json >"$work/nearest.json" 2>"$work/nearest.log"
 python3 - "$work/nearest.json" <<'PY'
 import json, statistics, sys
 runs = json.load(open(sys.argv[1]))["benchmarks"]
@@ -20,10 +20,11 @@ per = {}
 for r in runs:
     if r.get("run_type") != "iteration":
         continue
-    per.setdefault(r["run_name"], []).append(r)
+    per.setdefault(r["run_name"].split("/")[0], []).append(r)
 def med(name, key):
     v = [r[key] for r in per.get(name, []) if key in r]
-    return statistics.median(v) if v else float("nan")
+    m = statistics.median(v) if v else float("nan")
+    return m * 1e9 if key == "ns_per_query" else m  # the counter is a rate inverted: seconds a query
 print("`bench/nearest_bench`: the nearest tracking sample (2 mm cloud) of 4000 query points per model on "
       "`cluttered_table`'s three tangibles, as ICP sees them (on the surface with 1.5 mm of noise along the "
       "normal, a fifth 3–10 mm off); one core, medians of 5 repetitions. *Residual difference*: the "

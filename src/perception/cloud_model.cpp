@@ -81,17 +81,22 @@ void estimate_normals(PointSet& cloud, const NormalEstimationConfig& cfg) {
   cloud.height = 1;
 }
 
-Pose resting_frame(const std::vector<Eigen::Vector3f>& points_file, const Eigen::Vector3f& up_file) {
-  if (!(up_file.norm() > 0)) throw std::invalid_argument("resting_frame: the up direction has zero length");
+Eigen::Matrix3f rest_rotation(const Eigen::Vector3f& up_file) {
   const Eigen::Vector3f z = up_file.normalized();
   // x: the file's x axis projected off the up direction (its y axis when x is (nearly) up).
   Eigen::Vector3f x = Eigen::Vector3f::UnitX() - z.x() * z;
   if (x.norm() < 0.1f) x = Eigen::Vector3f::UnitY() - z.y() * z;
   x.normalize();
-  Eigen::Matrix3f R_rest_file;
-  R_rest_file.row(0) = x.transpose();
-  R_rest_file.row(1) = z.cross(x).transpose();
-  R_rest_file.row(2) = z.transpose();
+  Eigen::Matrix3f R;
+  R.row(0) = x.transpose();
+  R.row(1) = z.cross(x).transpose();
+  R.row(2) = z.transpose();
+  return R;
+}
+
+Pose resting_frame(const std::vector<Eigen::Vector3f>& points_file, const Eigen::Vector3f& up_file) {
+  if (!(up_file.norm() > 0)) throw std::invalid_argument("resting_frame: the up direction has zero length");
+  const Eigen::Matrix3f R_rest_file = rest_rotation(up_file);
   std::vector<float> heights;
   Eigen::Vector2d c = Eigen::Vector2d::Zero();
   size_t n = 0;

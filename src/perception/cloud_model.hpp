@@ -43,6 +43,10 @@ void estimate_normals(PointSet& cloud, const NormalEstimationConfig& cfg = {});
 // percentile height, robust to a stray point) on z = 0.
 Pose resting_frame(const std::vector<Eigen::Vector3f>& points_file, const Eigen::Vector3f& up_file);
 
+// The rotation of resting_frame alone: rows x, y, z of the resting frame in the file frame, z the
+// unit `up_file` (non-zero), x the file's x axis projected off it (its y axis when x is nearly up).
+Eigen::Matrix3f rest_rotation(const Eigen::Vector3f& up_file);
+
 // One triangle per point (circumradius `radius` metres, in the plane normal to the point's
 // normal, wound so that its face normal is the point's normal). Needs cloud.normals.
 TriangleMesh surfel_mesh(const PointSet& cloud, float radius);

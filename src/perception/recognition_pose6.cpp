@@ -12,6 +12,7 @@
 
 #include "perception/cloud_model.hpp"
 #include "perception/icp.hpp"
+#include "perception/point_sampling.hpp"
 #include "perception/point_tree.hpp"
 #include "perception/surface_distance.hpp"
 
@@ -21,55 +22,7 @@ namespace {
 
 constexpr float kPi = std::numbers::pi_v<float>;
 
-std::uint64_t key3(int x, int y, int z) {
-  constexpr std::int64_t kOffset = 1 << 20;
-  const auto u = [](int v) { return static_cast<std::uint64_t>(v + kOffset) & 0x1fffff; };
-  return u(x) | (u(y) << 21) | (u(z) << 42);
-}
-std::uint64_t key2(int x, int y) { return key3(x, y, 0); }
-int cell_of(float v, float cell) { return static_cast<int>(std::floor(v / cell)); }
-
-// Voxel-grid centroids in a deterministic order.
-std::vector<Eigen::Vector3f> voxel_centroids(const std::vector<Eigen::Vector3f>& points, float voxel) {
-  std::unordered_map<std::uint64_t, std::pair<Eigen::Vector3f, int>> cells;
-  cells.reserve(points.size());
-  for (const auto& p : points) {
-    auto& a = cells.try_emplace(key3(cell_of(p.x(), voxel), cell_of(p.y(), voxel), cell_of(p.z(), voxel)), Eigen::Vector3f::Zero(), 0)
-                  .first->second;
-    a.first += p;
-    ++a.second;
-  }
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(cells.size());
-  for (const auto& [k, a] : cells) out.push_back(a.first / static_cast<float>(a.second));
-  std::sort(out.begin(), out.end(), [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-    return a.x() != b.x() ? a.x() < b.x() : a.y() != b.y() ? a.y() < b.y() : a.z() < b.z();
-  });
-  return out;
-}
-
-std::vector<Eigen::Vector3f> thin(const std::vector<Eigen::Vector3f>& points, int n) {
-  if (n <= 0 || points.size() <= static_cast<size_t>(n)) return points;
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(static_cast<size_t>(n));
-  const double step = static_cast<double>(points.size()) / n;
-  for (int i = 0; i < n; ++i) out.push_back(points[static_cast<size_t>(i * step)]);
-  return out;
-}
-
-// Rotation taking `up` onto +z (rows: x, y, z of the resting frame), keeping the x axis as far as
-// it can (cloud_model.hpp's resting_frame convention).
-Eigen::Matrix3f rest_rotation(const Eigen::Vector3f& up) {
-  const Eigen::Vector3f z = up.normalized();
-  Eigen::Vector3f x = Eigen::Vector3f::UnitX() - z.x() * z;
-  if (x.norm() < 0.1f) x = Eigen::Vector3f::UnitY() - z.y() * z;
-  x.normalize();
-  Eigen::Matrix3f R;
-  R.row(0) = x.transpose();
-  R.row(1) = z.cross(x).transpose();
-  R.row(2) = z.transpose();
-  return R;
-}
+std::uint64_t key2(int x, int y) { return cell_key(x, y, 0); }
 
 bool distinct(const std::vector<Eigen::Vector3f>& have, const Eigen::Vector3f& d, float min_angle) {
   const float c = std::cos(min_angle);
@@ -105,7 +58,7 @@ std::uint64_t bin_of(const Eigen::Vector3f& p_camera, float a) {
 ClusterView make_view(const std::vector<Eigen::Vector3f>& cluster_table, const Pose& T_camera_table, const UnknownUpConfig& cfg) {
   ClusterView v;
   v.raw = cluster_table;
-  v.fine = voxel_centroids(cluster_table, cfg.voxel);
+  v.fine = voxel_downsample(cluster_table, cfg.voxel);
   v.T_camera_table = T_camera_table;
   std::vector<float> z;
   z.reserve(v.fine.size());

@@ -1,4 +1,5 @@
 #include "perception/scan.hpp"
+#include "perception/point_sampling.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -96,14 +97,6 @@ std::pair<float, float> overlap(const std::vector<Eigen::Vector3f>& view, const 
     if (d2 <= dist * dist) ++in, sum2 += d2;
   }
   return {static_cast<float>(in) / static_cast<float>(view.size()), in ? static_cast<float>(std::sqrt(sum2 / in)) : 0.0f};
-}
-
-std::vector<Eigen::Vector3f> strided(const std::vector<Eigen::Vector3f>& pts, int max_points) {
-  if (max_points <= 0 || pts.size() <= static_cast<size_t>(max_points)) return pts;
-  std::vector<Eigen::Vector3f> out;
-  const double step = static_cast<double>(pts.size()) / max_points;
-  for (int k = 0; k < max_points; ++k) out.push_back(pts[static_cast<size_t>(k * step)]);
-  return out;
 }
 
 struct CellKey {
@@ -288,7 +281,7 @@ struct Scanner::Impl {
     Eigen::Vector2f vmin = Eigen::Vector2f::Constant(1e9f), vmax = -vmin;
     for (const auto& p : view.points) vmin = vmin.cwiseMin(p.head<2>()), vmax = vmax.cwiseMax(p.head<2>());
     const Eigen::Vector2f vcentre = (vmin + vmax) / 2;
-    const std::vector<Eigen::Vector3f> coarse = strided(view.points, cfg.search_points);
+    const std::vector<Eigen::Vector3f> coarse = thin(view.points, cfg.search_points);
     const int steps = std::max(1, cfg.yaw_steps);
     for (const auto& S : sides) {
       for (int k = 0; k < steps; ++k) {
@@ -374,7 +367,7 @@ struct Scanner::Impl {
         for (const auto& v : vs) {
           if (v.rest != r) continue;
           if (!have_first) T_first = v.T, have_first = true;
-          for (const auto& p : strided(v.points->points, per)) q.push_back(v.T * p);
+          for (const auto& p : thin(v.points->points, per)) q.push_back(v.T * p);
         }
         Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
         for (const auto& p : q) centroid += p;
@@ -386,7 +379,7 @@ struct Scanner::Impl {
         const float shift = (D * centroid - centroid).norm();
         if (rot > max_rot || shift > cfg.global_max_shift) continue;
         if (overlap(q, m, D, cfg.inlier_distance).first < before - 0.02f) continue;
-        if (free_space(*rest_depths[static_cast<size_t>(r)], (D * T_first).inverse(), strided(m.points, 3000)) > cfg.max_free_space) continue;
+        if (free_space(*rest_depths[static_cast<size_t>(r)], (D * T_first).inverse(), thin(m.points, 3000)) > cfg.max_free_space) continue;
         for (auto& v : vs)
           if (v.rest == r) v.T = D * v.T;
         ++kept;
@@ -502,7 +495,7 @@ ScanFrameResult Scanner::add_frame(const DepthImage& depth) {
   const Impl::Last last = s.last;
   bool still = false;
   if (last != Impl::Last::none && !s.prev_view.points.empty())
-    still = overlap(strided(view.points, s.cfg.search_points), s.prev_view, Pose::Identity(), s.cfg.inlier_distance).first >= s.cfg.still_share;
+    still = overlap(thin(view.points, s.cfg.search_points), s.prev_view, Pose::Identity(), s.cfg.inlier_distance).first >= s.cfg.still_share;
   s.prev_view.points = view.points;
   s.prev_view.build();
 
@@ -540,12 +533,12 @@ ScanFrameResult Scanner::add_frame(const DepthImage& depth) {
   // The object lies as in the deferred frame before: deferred with it, no search.
   if (last == Impl::Last::deferred && still) return defer(s.deferred.back().reason, false);
 
-  const std::vector<Eigen::Vector3f> icp_pts = strided(view.points, s.cfg.max_icp_points);
+  const std::vector<Eigen::Vector3f> icp_pts = thin(view.points, s.cfg.max_icp_points);
   // 1. From the last pose.
   Pose T = s.T_last;
   icp(icp_pts, s.model, T, s.cfg.track_cutoffs, s.cfg.track_iterations);
   auto [share, rms] = overlap(icp_pts, s.model, T, s.cfg.inlier_distance);
-  const std::vector<Eigen::Vector3f> model_sub = strided(s.model.points, 3000);
+  const std::vector<Eigen::Vector3f> model_sub = thin(s.model.points, 3000);
   if (share >= s.cfg.keep_share) {
     res.free_space = s.free_space(depth, T.inverse(), model_sub);
     if (res.free_space <= s.cfg.max_free_space) {
@@ -574,13 +567,13 @@ ScanFrameResult Scanner::evaluate(const DepthImage& depth, const Pose& T_model_t
   for (const auto& c : pre.clusters)
     if (!c.touches_border && (!best || c.points_table.size() > best->points_table.size())) best = &c;
   if (!best) return res;
-  const std::vector<Eigen::Vector3f> pts = strided(best->points_table, s.cfg.max_icp_points);
+  const std::vector<Eigen::Vector3f> pts = thin(best->points_table, s.cfg.max_icp_points);
   res.points = static_cast<int>(best->points_table.size());
   Pose T = T_model_table;
   if (refine) icp(pts, s.model, T, s.cfg.track_cutoffs, s.cfg.track_iterations);
   const auto [sh, r] = overlap(pts, s.model, T, s.cfg.inlier_distance);
   res.overlap = sh, res.rms = r, res.T_model_table = T;
-  res.free_space = s.free_space(depth, T.inverse(), strided(s.model.points, 3000));
+  res.free_space = s.free_space(depth, T.inverse(), thin(s.model.points, 3000));
   return res;
 }
 
@@ -614,8 +607,8 @@ ScanResult Scanner::finish() const {
       size_t e = k;
       while (e < s.deferred.size() && s.deferred[e].rest == s.deferred[k].rest) ++e;
       const auto& d = s.deferred[k];
-      const std::vector<Eigen::Vector3f> model_sub = strided(m.points, 3000);
-      const Search r = s.search(d.points, strided(d.points.points, s.cfg.max_icp_points), d.depth, m, model_sub, vs.back().T, s.cfg.retry_min_overlap);
+      const std::vector<Eigen::Vector3f> model_sub = thin(m.points, 3000);
+      const Search r = s.search(d.points, thin(d.points.points, s.cfg.max_icp_points), d.depth, m, model_sub, vs.back().T, s.cfg.retry_min_overlap);
       if (!r.ok) {
         out.deferred_reason += (out.deferred_reason.empty() ? "" : "; ") + std::string("frame ") + std::to_string(d.frame) + " (and " +
                                std::to_string(e - k - 1) + " like it): " + s.search_failure(r, s.cfg.retry_min_overlap);
@@ -627,7 +620,7 @@ ScanResult Scanner::finish() const {
       ++out.relocations;
       for (size_t i = k; i < e; ++i) {
         Pose T = r.T;
-        const std::vector<Eigen::Vector3f> pts = strided(s.deferred[i].points.points, s.cfg.max_icp_points);
+        const std::vector<Eigen::Vector3f> pts = thin(s.deferred[i].points.points, s.cfg.max_icp_points);
         if (i > k) {
           icp(pts, m, T, s.cfg.track_cutoffs, s.cfg.track_iterations);
           if (overlap(pts, m, T, s.cfg.inlier_distance).first < s.cfg.retry_min_overlap) continue;
