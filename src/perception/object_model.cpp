@@ -24,8 +24,10 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 struct ObjectModel::Index {
   CloudAdaptor adaptor;
   KdTree tree;
-  // The nearest-sample grid of nearest_fast(), built on first use (recognition alone never needs
-  // it): per cell, the tracking sample nearest to the cell's centre, -1 beyond grid_margin.
+  // The nearest-sample grid of nearest_fast(), built on first use or by ModelDatabase::warm_up()
+  // (Perception's constructor: recognition's and tracking's ICP both query it; a single-frame
+  // recognize_scene builds only the grids of models its clusters reach): per cell, the tracking
+  // sample nearest to the cell's centre, -1 beyond grid_margin.
   std::once_flag grid_once;
   std::vector<std::int32_t> grid;
   static constexpr int kNeighbours = 8;
