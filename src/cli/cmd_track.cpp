@@ -42,6 +42,14 @@ Pose from_row_major(const nlohmann::json& j, const std::string& where) {
   return T;
 }
 
+const char* kEvalUsage =
+    "usage: flowput eval track DIR poses.jsonl [--model NAME=FILE[:unit] ...]\n"
+    "Scores the poses `flowput track` wrote against the ground truth of the BOP scene in DIR with\n"
+    "the paper's criterion (§8.2): never lost after recognition, within 3 mm on every axis and 5 deg.\n"
+    "A model's rotational symmetry (a square box's quarter turn, a cylinder's any turn) is not an\n"
+    "error; it is measured from the models: the scene's own (models/) or those given with --model,\n"
+    "as for track.\n";
+
 }  // namespace
 
 int run_track(const std::vector<std::string>& args) {
@@ -104,8 +112,31 @@ int run_track(const std::vector<std::string>& args) {
 }
 
 int run_eval_track(const std::vector<std::string>& args) {
-  if (args.size() != 2) throw UsageError("usage: flowput eval track DIR poses.jsonl");
-  const BopScene scene = BopScene::open(args[0]);
+  std::vector<std::string> positional;
+  std::vector<ModelArg> models;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--model") models.push_back(parse_model_arg(flag_value(args, i)));
+    else if (a == "-h" || a == "--help") {
+      std::fputs(kEvalUsage, stdout);
+      return 0;
+    } else if (!a.empty() && a[0] == '-') throw UsageError("unknown option " + a + "\n" + kEvalUsage);
+    else positional.push_back(a);
+  }
+  if (positional.size() != 2) throw UsageError(kEvalUsage);
+  const std::string& poses_file = positional[1];
+  const BopScene scene = BopScene::open(positional[0]);
+  // The models' rotational symmetry, as recognition measures it: a square box reported a quarter
+  // turn from the truth is not wrong.
+  perception::TrackEvalCriteria criteria;
+  const bool scene_has_models = std::any_of(scene.info().objects.begin(), scene.info().objects.end(),
+                                            [](const BopObjectModel& m) { return !m.model_file.empty(); });
+  if (!models.empty() || scene_has_models) {
+    const perception::ModelDatabase db = load_models(models, scene);
+    for (size_t i = 0; i < db.size(); ++i) criteria.symmetry[db.model(i).name()] = {db.symmetry_order(i), db.symmetry_axis(i)};
+  } else {
+    std::fprintf(stderr, "eval track: the scene names no models (give them with --model): scored without their symmetry\n");
+  }
   const Pose T_table_camera = camera_table(scene).inverse();
   std::vector<perception::GtPose> gt;
   for (size_t i = 0; i < scene.num_frames(); ++i) {
@@ -117,15 +148,15 @@ int run_eval_track(const std::vector<std::string>& args) {
       gt.push_back({f.image_id, name, T_table_camera * f.gt[k].T_camera_object, visib});
     }
   }
-  std::ifstream in(args[1]);
-  if (!in) throw InputError(args[1], "cannot open the poses file");
+  std::ifstream in(poses_file);
+  if (!in) throw InputError(poses_file, "cannot open the poses file");
   std::vector<perception::EstimatedPose> est;
   std::string text;
   int line_no = 0;
   while (std::getline(in, text)) {
     ++line_no;
     if (text.empty()) continue;
-    const std::string where = args[1] + ":" + std::to_string(line_no);
+    const std::string where = poses_file + ":" + std::to_string(line_no);
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(text);
@@ -136,21 +167,24 @@ int run_eval_track(const std::vector<std::string>& args) {
       throw InputError(where, std::string("malformed poses line: ") + e.what());
     }
   }
-  const auto results = perception::evaluate_tracking(gt, est);
-  std::printf("%-14s %9s %8s %8s %6s %9s %9s %9s %9s  %s\n", "model", "latency", "frames", "within", "lost", "t_med_mm", "t_max_mm",
-              "r_med_deg", "r_max_deg", "success (3 mm / 5 deg, never lost)");
+  const auto results = perception::evaluate_tracking(gt, est, criteria);
+  std::printf("%-14s %9s %8s %8s %6s %9s %9s %9s %9s %9s  %s\n", "model", "latency", "frames", "within", "lost", "t_med_mm", "t_max_mm",
+              "r_med_deg", "r_max_deg", "symmetry", "success (3 mm / 5 deg, never lost)");
   int ok = 0;
   for (const auto& r : results) {
     ok += r.success;
-    std::printf("%-14s %9d %8d %8d %6d %9.2f %9.2f %9.2f %9.2f  %s\n", r.model.c_str(), r.latency_frames(), r.frames_counted,
+    const auto sym = criteria.symmetry.find(r.model);
+    const int order = sym == criteria.symmetry.end() ? 1 : sym->second.order;
+    const std::string symmetry = order == 0 ? "any yaw" : order == 1 ? "none" : std::to_string(360 / order) + " deg";
+    std::printf("%-14s %9d %8d %8d %6d %9.2f %9.2f %9.2f %9.2f %9s  %s\n", r.model.c_str(), r.latency_frames(), r.frames_counted,
                 r.frames_within, r.frames_lost, r.translation_median * 1e3, r.translation_max * 1e3, r.rotation_median * 180 / M_PI,
-                r.rotation_max * 180 / M_PI, r.success ? "yes" : "no");
+                r.rotation_max * 180 / M_PI, symmetry.c_str(), r.success ? "yes" : "no");
   }
   std::printf("%d of %zu objects tracked successfully\n", ok, results.size());
   return 0;
 }
 
 FLOWPUT_COMMAND(track, "track", "track DIR [--model NAME=FILE[:unit]] [--out F]", "recognise and track objects in a scene", 40, run_track);
-FLOWPUT_COMMAND(eval_track, "eval track", "eval track DIR poses.jsonl", "score tracking against the ground truth", 41, run_eval_track);
+FLOWPUT_COMMAND(eval_track, "eval track", "eval track DIR poses.jsonl [--model NAME=FILE[:unit]]", "score tracking against the ground truth", 41, run_eval_track);
 
 }  // namespace flowput::cli

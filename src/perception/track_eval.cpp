@@ -1,7 +1,10 @@
 #include "perception/track_eval.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
+#include <stdexcept>
+#include <string>
 
 namespace flowput::perception {
 
@@ -13,11 +16,38 @@ float quantile(std::vector<float> v, double q) {
   return v[k];
 }
 
+// The model turned by `angle` about its symmetry axis, in its own frame.
+Pose turn_about_axis(const Eigen::Vector2f& axis, float angle) {
+  const Eigen::Vector3f a(axis.x(), axis.y(), 0);
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisf(angle, Eigen::Vector3f::UnitZ()).toRotationMatrix();
+  T.translation() = a - T.linear() * a;
+  return T;
+}
+
 bool within(const Pose& est, const Pose& truth, const TrackEvalCriteria& c) {
   const Eigen::Vector3f d = (est.translation() - truth.translation()).cwiseAbs();
   return d.maxCoeff() <= c.max_translation_axis && rotation_distance(est, truth) <= c.max_rotation;
 }
 }  // namespace
+
+Pose nearest_symmetric_pose(const Pose& estimate, const Pose& truth, const ModelSymmetry& s) {
+  if (s.order < 0) throw std::invalid_argument("nearest_symmetric_pose: symmetry order " + std::to_string(s.order) + " is negative");
+  if (s.order == 1) return truth;
+  // The estimate in the truth's object frame; its turn about the object's z axis.
+  const Eigen::Matrix3f R = truth.linear().transpose() * estimate.linear();
+  const float yaw = std::atan2(R(1, 0), R(0, 0));
+  if (s.order == 0) return truth * turn_about_axis(s.axis, yaw);
+  // Each of the order copies; the one nearest in rotation (then in position).
+  Pose best = truth;
+  float best_r = rotation_distance(estimate, truth), best_t = translation_distance(estimate, truth);
+  for (int k = 1; k < s.order; ++k) {
+    const Pose copy = truth * turn_about_axis(s.axis, 2.0f * static_cast<float>(M_PI) * static_cast<float>(k) / static_cast<float>(s.order));
+    const float r = rotation_distance(estimate, copy), t = translation_distance(estimate, copy);
+    if (r < best_r - 1e-6f || (r <= best_r + 1e-6f && t < best_t)) best = copy, best_r = r, best_t = t;
+  }
+  return best;
+}
 
 std::vector<ObjectTrackEval> evaluate_tracking(const std::vector<GtPose>& gt, const std::vector<EstimatedPose>& estimates,
                                                const TrackEvalCriteria& c) {
@@ -57,7 +87,11 @@ std::vector<ObjectTrackEval> evaluate_tracking(const std::vector<GtPose>& gt, co
         const float d = translation_distance(e->T_table_object, g->T_table_object);
         if (d < best_d) best_d = d, best = e;
       }
-      const bool ok = best && within(best->T_table_object, g->T_table_object, c);
+      // Against the symmetric copy of the truth nearest the estimate.
+      const auto sym = c.symmetry.find(g->model);
+      const Pose truth = best && sym != c.symmetry.end() ? nearest_symmetric_pose(best->T_table_object, g->T_table_object, sym->second)
+                                                         : g->T_table_object;
+      const bool ok = best && within(best->T_table_object, truth, c);
       if (ev.recognised_frame < 0) {
         if (!ok) continue;
         ev.recognised_frame = frame;
@@ -68,8 +102,8 @@ std::vector<ObjectTrackEval> evaluate_tracking(const std::vector<GtPose>& gt, co
         continue;
       }
       ev.frames_within += ok;
-      terr[static_cast<size_t>(slot)].push_back(translation_distance(best->T_table_object, g->T_table_object));
-      rerr[static_cast<size_t>(slot)].push_back(rotation_distance(best->T_table_object, g->T_table_object));
+      terr[static_cast<size_t>(slot)].push_back(translation_distance(best->T_table_object, truth));
+      rerr[static_cast<size_t>(slot)].push_back(rotation_distance(best->T_table_object, truth));
     }
   }
   for (size_t i = 0; i < out.size(); ++i) {

@@ -2,7 +2,10 @@
 // Scoring tracked poses against ground truth with the paper's success criterion (§8.2): a trial
 // succeeds when tracking is never lost after the object was first recognised and the pose never
 // differs from the truth by more than 3 mm along any axis or 5° (here: the angle of the relative
-// rotation, which bounds every per-axis angle).
+// rotation, which bounds every per-axis angle). A model that is its own image under a turn about
+// its vertical axis (a square box under 90°, a cylinder under any angle) is scored against the
+// symmetric copy of the truth nearest the estimate: such a turn is not an error.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -10,11 +13,24 @@
 
 namespace flowput::perception {
 
+// A model's rotational symmetry about its vertical (object z) axis, as recognition measures it
+// (ModelDatabase::symmetry_order, symmetry_axis).
+struct ModelSymmetry {
+  int order = 1;                                    // turns by 2π / order map it onto itself; 0: any turn; 1: none
+  Eigen::Vector2f axis = Eigen::Vector2f::Zero();   // object frame: where that axis crosses z = 0
+};
+
 struct TrackEvalCriteria {
   float max_translation_axis = 0.003f;  // metres, along each axis of the table frame (§8.2: 3 mm)
   float max_rotation = 0.0873f;         // radians (§8.2: 5°)
   float min_visible_share = 0.3f;       // frames where less of the object is visible do not count
+  std::map<std::string, ModelSymmetry> symmetry;  // by model name; a model not listed has none
 };
+
+// The truth turned about the model's symmetry axis into the copy nearest `estimate` (the least
+// rotation between them; for order 0 the turn that cancels the relative yaw). `truth` itself when
+// the model has no symmetry. Throws std::invalid_argument for a negative order.
+Pose nearest_symmetric_pose(const Pose& estimate, const Pose& truth, const ModelSymmetry& symmetry);
 
 // One object's truth in one frame.
 struct GtPose {

@@ -22,3 +22,6 @@ flowput_cli_test(unexpected_argument 2 "unexpected argument --nope" projectabili
 flowput_cli_test(missing_scene 1 "no-such-scene" track ${CMAKE_CURRENT_BINARY_DIR}/no-such-scene --model box=${PROJECT_SOURCE_DIR}/no-such-model.ply)
 # recognize --up without NAME=: the message lists every form, 'search' (unknown up) included.
 flowput_cli_test(recognize_up_without_name 2 "--up expects NAME=X,Y,Z, NAME=scene, NAME=rest or NAME=search" recognize --up milk)
+# eval track: two positional arguments, --model as for track; a wrong count names the usage.
+flowput_cli_test(eval_track_usage 2 "usage: flowput eval track DIR poses.jsonl \\[--model" eval track only-one-argument)
+flowput_cli_test(eval_track_unknown_option 2 "unknown option --symmetry" eval track a b --symmetry)
