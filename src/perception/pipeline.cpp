@@ -21,6 +21,18 @@ const char* to_string(TrackStatus s) {
   return "?";
 }
 
+// Which of a frame's above-table points are a body's (of a cluster touching the image border):
+// looked up through the point's cluster, so that no per-point flag is written for the frame.
+struct BodyPoints {
+  const std::vector<std::int32_t>* cluster = nullptr;  // PreprocessResult::above_cluster
+  std::vector<std::uint8_t> body;                     // per cluster: 1 when it touches the border
+  bool operator()(size_t i) const {
+    if (i >= cluster->size()) return false;
+    const std::int32_t k = (*cluster)[i];
+    return k >= 0 && body[static_cast<size_t>(k)];
+  }
+};
+
 namespace {
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -62,39 +74,35 @@ bool box_holds(const Cluster& c, const ObjectModel& model, const Pose& T_table_o
 // The scene for one object's ICP: the points in its predicted box (grown by `margin`: the crop
 // track() takes with the same pose and margin, so the result is the same as handing it every
 // point), less the body points there farther than `tolerance` from its model surface
-// (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point). Cropping
-// here spares copying the whole frame's points once per track. Returns whether any body point is
-// in the crop (whether a hand is at the object: a second pass over the frame saved).
-bool without_loose_body_points(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+// (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point). Only the
+// pixels under the box are visited (scene_pixels.hpp: the same points in the same order as a pass
+// over the frame). Returns whether any body point is in the crop (whether a hand is at the
+// object: a second pass over the frame saved).
+bool without_loose_body_points(const ScenePixels& scene, const BodyPoints& in_body, const ObjectModel& model,
                                const Pose& T_table_object, float margin, float tolerance, std::vector<Eigen::Vector3f>& out) {
   out.clear();
-  const Aabb& bounds = model.bounds();
-  if (!bounds.valid()) return false;
+  const PosedBoxTest box(model.bounds(), T_table_object, margin);  // points_in_box's two tests
+  if (!box.valid) return false;
   bool body = false;
-  const Pose T_object_table = T_table_object.inverse();
-  const Eigen::Vector3f lo = bounds.min.array() - margin, hi = bounds.max.array() + margin;
-  // The same two tests as points_in_box: the box's table-frame bounds first, then the box itself.
-  Aabb outer;
-  for (int c = 0; c < 8; ++c)
-    outer.extend(T_table_object * Eigen::Vector3f(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z()));
-  for (size_t i = 0; i < points.size(); ++i) {
+  const std::vector<Eigen::Vector3f>& points = *scene.points;
+  auto visit = [&](size_t i) {
     const Eigen::Vector3f& p = points[i];
-    if (p.x() < outer.min.x() || p.x() > outer.max.x() || p.y() < outer.min.y() || p.y() > outer.max.y() || p.z() < outer.min.z() ||
-        p.z() > outer.max.z())
-      continue;
-    const Eigen::Vector3f q = T_object_table * p;
-    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) continue;  // outside the crop
-    if (!in_body[i]) {
+    if (!box.contains(p)) return;  // outside the crop
+    if (!in_body(i)) {
       out.push_back(p);
-      continue;
+      return;
     }
     body = true;
+    const Eigen::Vector3f q = box.T_object_table * p;
     const NearestResult nr = model.nearest_fast(q);
     if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
-  }
+  };
+  if (scene.usable())
+    scene.for_each_in(scene.rays->rect_of_box(model.bounds(), T_table_object, margin), visit);
+  else
+    for (size_t i = 0; i < points.size(); ++i) visit(i);
   return body;
 }
-
 
 constexpr float kDegToRad = static_cast<float>(M_PI / 180);
 
@@ -112,16 +120,20 @@ std::pair<float, float> off_table(const Pose& T_table_object) {
 // last keeps most of the hand out), then again on the points the model explains at that pose
 // (PipelineConfig::body_exclude_distance) so that the fingers around it do not pull it. Accepted
 // when the result is confident and off the table by held_lift or held_tilt_deg.
-std::optional<TrackResult> Perception::lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
-                                                        const std::vector<std::uint8_t>& in_body, const ObjectModel& model,
+std::optional<TrackResult> Perception::lifted_alignment(const TrackState& state, const ScenePixels& scene,
+                                                        const BodyPoints& in_body, const ObjectModel& model,
                                                         double time_s) const {
   TrackerConfig six = cfg_.tracker;
   six.planar = false;
-  TrackResult first = track(state, points, points, model, time_s, six);
+  six.scene_pixels = &scene;
+  const std::vector<Eigen::Vector3f>& points = *scene.points;
+  std::vector<Eigen::Vector3f> crop;  // track()'s crop at the prediction, from the pixels under the box
+  points_in_box(scene, model.bounds(), predicted_pose(state, time_s), six.box_margin, crop);
+  TrackResult first = track(state, crop, points, model, time_s, six);
   if (!first.reason.empty()) return std::nullopt;
   // Refine from the first result on the points the model explains there.
   std::vector<Eigen::Vector3f> explained;
-  without_loose_body_points(points, in_body, model, first.icp.T_table_object, six.box_margin, cfg_.body_exclude_distance * 2, explained);
+  without_loose_body_points(scene, in_body, model, first.icp.T_table_object, six.box_margin, cfg_.body_exclude_distance * 2, explained);
   TrackState from = state;
   from.T_table_object_raw = first.icp.T_table_object;
   from.velocity = Eigen::Vector3f::Zero();
@@ -141,7 +153,11 @@ std::optional<TrackResult> Perception::lifted_alignment(const TrackState& state,
 }
 
 Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const Pose& T_table_camera, PipelineConfig cfg)
-    : db_(db), rays_(pixel_rays(camera)), T_table_camera_(T_table_camera), cfg_(std::move(cfg)) {
+    : db_(db),
+      rays_(pixel_rays(camera)),
+      ray_bounds_(rays_, camera.width, camera.height, T_table_camera),
+      T_table_camera_(T_table_camera),
+      cfg_(std::move(cfg)) {
   // The tracker's confidence follows the camera's rays: it needs to know where the camera is.
   cfg_.tracker.camera_position_table = T_table_camera.translation();
   // The models' distance grids now, not when the first object is put down (frame 0 of
@@ -230,35 +246,35 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   t0 = std::chrono::steady_clock::now();
   std::vector<Track> kept;
   // Which surviving points are a body's (cfg_.body_exclude_distance).
-  std::vector<std::uint8_t> in_body;
-  if (cfg_.body_exclude_distance > 0 && !tracks_.empty() &&
-      std::any_of(pre.clusters.begin(), pre.clusters.end(), [](const Cluster& c) { return c.touches_border; })) {
-    in_body.assign(pre.above_points_table.size(), 0);
-    for (size_t i = 0; i < pre.above_cluster.size() && i < in_body.size(); ++i) {
-      const std::int32_t k = pre.above_cluster[i];
-      in_body[i] = k >= 0 && pre.clusters[static_cast<size_t>(k)].touches_border;
-    }
-  }
+  BodyPoints in_body{&pre.above_cluster, {}};
+  const bool bodies = cfg_.body_exclude_distance > 0 && !tracks_.empty() &&
+                      std::any_of(pre.clusters.begin(), pre.clusters.end(), [](const Cluster& c) { return c.touches_border; });
+  if (bodies)
+    for (const Cluster& c : pre.clusters) in_body.body.push_back(c.touches_border);
+  // Each track's passes visit the pixels under its box (scene_pixels.hpp), not the whole frame.
+  const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &ray_bounds_};
   std::vector<Eigen::Vector3f> icp_scene;
   for (Track& t : tracks_) {
     const ObjectModel& model = db_.model(static_cast<size_t>(t.model));
-    const std::vector<Eigen::Vector3f>* icp_points = &pre.above_points_table;
+    const Pose T_predicted = predicted_pose(t.state, time_s);
     bool body_in_crop = false;  // a body point in the ICP crop at the predicted pose
-    if (!in_body.empty()) {
+    if (!bodies) {
+      // track()'s own crop (the same pose and margin: the same points, in the same order).
+      points_in_box(scene, model.bounds(), T_predicted, cfg_.tracker.box_margin, icp_scene);
+    } else {
       const Eigen::Vector3f size = model.bounds().size();
       const float speed = t.state.velocity.norm() + std::abs(t.state.yaw_rate) * 0.5f * std::max(size.x(), size.y());
       const float tolerance = cfg_.body_exclude_distance + speed * static_cast<float>(std::max(0.0, time_s - t.state.time_s));
-      body_in_crop = without_loose_body_points(pre.above_points_table, in_body, model, predicted_pose(t.state, time_s), cfg_.tracker.box_margin,
-                                               tolerance, icp_scene);
-      icp_points = &icp_scene;
+      body_in_crop = without_loose_body_points(scene, in_body, model, T_predicted, cfg_.tracker.box_margin, tolerance, icp_scene);
     }
     TrackerConfig tracker_cfg = cfg_.tracker;
     tracker_cfg.planar = !t.held;
-    TrackResult r = track(t.state, *icp_points, pre.above_points_table, model, time_s, tracker_cfg);
+    tracker_cfg.scene_pixels = &scene;
+    TrackResult r = track(t.state, icp_scene, pre.above_points_table, model, time_s, tracker_cfg);
     if (!t.held && body_in_crop &&
         (!r.reason.empty() || r.icp.inlier_rms > cfg_.held_refit_rms * cfg_.tracker.noise_rms)) {
       // A hand at the object and a poor table-bound fit: has it been lifted? (PipelineConfig::held_lift)
-      if (std::optional<TrackResult> lifted = lifted_alignment(t.state, pre.above_points_table, in_body, model, time_s); lifted) {
+      if (std::optional<TrackResult> lifted = lifted_alignment(t.state, scene, in_body, model, time_s); lifted) {
         r = std::move(*lifted);
         t.held = true;
       }

@@ -15,6 +15,7 @@
 #include "perception/body_split.hpp"
 #include "perception/preprocess.hpp"
 #include "perception/recognition.hpp"
+#include "perception/scene_pixels.hpp"
 #include "perception/tracker.hpp"
 
 namespace flowput::perception {
@@ -60,6 +61,8 @@ struct PipelineConfig {
   float held_confirm_distance = 0.01f; // metres
   float held_confirm_speed = 0.5f;     // m/s: a hand carrying an object moves it at most this fast
 };
+
+struct BodyPoints;  // pipeline.cpp
 
 enum class TrackStatus { recognised, tracked, lost };
 const char* to_string(TrackStatus s);
@@ -121,14 +124,15 @@ class Perception {
     double time_s;
   };
   bool claimed(const Cluster& c) const;
-  std::optional<TrackResult> lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
-                                              const std::vector<std::uint8_t>& in_body, const ObjectModel& model, double time_s) const;
+  std::optional<TrackResult> lifted_alignment(const TrackState& state, const ScenePixels& scene,
+                                              const BodyPoints& in_body, const ObjectModel& model, double time_s) const;
   int reuse_lost_id(int model, const Pose& T_table_object, double time_s);
   bool holds_track(const Cluster& body) const;
   bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
 
   const ModelDatabase& db_;
   std::vector<Eigen::Vector3f> rays_;
+  RayBounds ray_bounds_;  // rays_ condensed: which pixels a track's box can reach
   Pose T_table_camera_;
   PipelineConfig cfg_;
   std::vector<Track> tracks_;

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "perception/preprocess.hpp"
+#include "perception/scene_pixels.hpp"
 
 namespace flowput::perception {
 
@@ -153,17 +154,27 @@ Confidence confidence_of(const std::vector<Eigen::Vector3f>& scene, const Object
   // rest of the frame — most of it — without a division.
   const float cu0 = grid.u0 - grid.cell, cu1 = grid.u0 + static_cast<float>(grid.nu + 1) * grid.cell;
   const float cv0 = grid.v0 - grid.cell, cv1 = grid.v0 + static_cast<float>(grid.nv + 1) * grid.cell;
-  for (const auto& p : scene) {
+  auto look = [&](const Eigen::Vector3f& p) {
     const Eigen::Vector3f d = p - cam;
     const float dz = -d.z();
-    if (d.x() < cu0 * dz || d.x() > cu1 * dz || d.y() < cv0 * dz || d.y() > cv1 * dz) continue;
+    if (d.x() < cu0 * dz || d.x() > cu1 * dz || d.y() < cv0 * dz || d.y() > cv1 * dz) return;
     int k = 0;
     float depth = 0;
-    if (!grid.project(p, k, depth)) continue;
+    if (!grid.project(p, k, depth)) return;
     const float m = model_depth[static_cast<size_t>(k)];
-    if (m == kNone) continue;
+    if (m == kNone) return;
     const float diff = depth - m;
     seen[static_cast<size_t>(k)] |= std::abs(diff) <= cfg.range_tolerance ? kAt : diff < 0 ? kFront : kBehind;
+  };
+  // The scene's points lie on their pixels' rays from the camera: those in the cone lie on the
+  // pixels whose rays enter it (scene_pixels.hpp), and only those are looked at. The cells OR
+  // together, so the order does not matter either.
+  const ScenePixels* sp = cfg.scene_pixels;
+  if (sp && sp->usable() && sp->points == &scene && sp->rays->camera_position_table() == cam) {
+    const Eigen::Vector3f edges[4] = {{cu0, cv0, -1.0f}, {cu1, cv0, -1.0f}, {cu0, cv1, -1.0f}, {cu1, cv1, -1.0f}};
+    sp->for_each_in(sp->rays->rect_of_cone(edges, 4), [&](size_t i) { look(scene[i]); });
+  } else {
+    for (const auto& p : scene) look(p);
   }
   int explained = 0, behind = 0, missing = 0;
   for (size_t k = 0; k < seen.size(); ++k) {

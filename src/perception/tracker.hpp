@@ -22,6 +22,8 @@
 
 namespace flowput::perception {
 
+struct ScenePixels;  // scene_pixels.hpp
+
 struct TrackerConfig {
   // Crop: scene points inside the model's bounding box grown by this much (metres, object frame
   // at the predicted pose). Must exceed the prediction error; 2 cm covers 25 cm/s at 30 Hz with
@@ -109,6 +111,12 @@ struct TrackerConfig {
   int min_visible_cells = 20;       // fewer unoccluded model cells: nothing to confirm, confidence 0
   float min_confidence = 0.5f;      // below: this frame's alignment is rejected
   int frames_to_lose = 2;           // consecutive rejected frames before the track is lost
+  // Not a setting but this call's input, optional: the scene's points by pixel (scene_pixels.hpp).
+  // When it describes the very vector confidence_of rates against and the camera is where
+  // camera_position_table says, the confidence visits only the pixels on its grid's rays instead
+  // of the whole frame: the same points pass its tests, the same result. The pipeline sets it per
+  // frame; it must outlive the call.
+  const ScenePixels* scene_pixels = nullptr;
 };
 
 struct TrackState {

@@ -7,6 +7,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/depth_cloud.hpp"
+#include "perception/preprocess.hpp"
+#include "perception/scene_pixels.hpp"
+#include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
 
@@ -310,6 +314,53 @@ TEST(Tracker, ConfidenceDropsOnWrongPosesAndTheWrongModel) {
     EXPECT_LT(w.value, cfg.min_confidence) << c.name;
     EXPECT_LT(w.value, 0.6f * right.value) << c.name;
   }
+}
+
+TEST(Tracker, ConfidenceOnThePixelsUnderItsRaysIsTheWholeFrames) {
+  // TrackerConfig::scene_pixels: the confidence then looks only at the points on the pixels whose
+  // rays enter its grid's cone. Against the pass over the whole frame, on cluttered_table (hands,
+  // a mug and a keyboard over and beside the tangibles: occluders above a box are what the cone
+  // must keep), at the true poses and at wrong ones: every field equal, exactly — the same points
+  // pass the same tests, and the cells do not depend on the order.
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
+  const sim::Simulator sim(sc);
+  const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
+  const RayBounds bounds(rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera());
+  std::vector<ObjectModel> models;
+  for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
+  const TrackerConfig whole = camera_config(sim);
+  int compared = 0, occluded = 0, rated = 0;
+  for (int i : {0, 12, 25, 37}) {
+    const BopFrame f = sim.frame(i);
+    const PreprocessResult pre = preprocess(f.depth, rays, sim.T_table_camera());
+    const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &bounds};
+    TrackerConfig windowed = whole;
+    windowed.scene_pixels = &scene;
+    const sim::SceneState st = sim.state_at(f.timestamp_s);
+    for (size_t k = 0; k < models.size(); ++k) {
+      const Pose truth = st.T_table_object[k];
+      const Pose poses[] = {truth, Pose(Eigen::Translation3f(0.01f, 0, 0)) * truth, Pose(Eigen::Translation3f(0, -0.03f, 0.005f)) * truth,
+                            truth * Eigen::AngleAxisf(20 * kDeg, Eigen::Vector3f::UnitZ()),
+                            truth * Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ())};
+      for (const Pose& T : poses) {
+        const Confidence a = confidence_of(pre.above_points_table, models[k], T, 0.0012f, whole);
+        const Confidence b = confidence_of(pre.above_points_table, models[k], T, 0.0012f, windowed);
+        EXPECT_EQ(a.value, b.value) << sc.objects[k].name << " frame " << i;
+        EXPECT_EQ(a.explained, b.explained);
+        EXPECT_EQ(a.free_space, b.free_space);
+        EXPECT_EQ(a.residual, b.residual);
+        EXPECT_EQ(a.visible_cells, b.visible_cells);
+        EXPECT_EQ(a.occluded_cells, b.occluded_cells);
+        ++compared;
+        occluded += a.occluded_cells > 0;
+        rated += a.visible_cells >= whole.min_visible_cells;
+      }
+    }
+  }
+  // Meaningful only with occluders in front of some models and most poses rated.
+  EXPECT_EQ(compared, 60);
+  EXPECT_GT(occluded, 5);
+  EXPECT_GT(rated, 50);
 }
 
 TEST(Tracker, LossIsReportedWithinTwoFramesWhenTheObjectIsGone) {
