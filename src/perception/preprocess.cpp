@@ -11,6 +11,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define FLOWPUT_HEIGHTS_AVX2 1
+#endif
 
 // The hot per-pixel lambdas must be inlined (GCC left some as calls, their SSE2 values passed
 // through memory).
@@ -65,6 +69,90 @@ int window_radius(float metres, float z, float spacing, int cap) {
 }
 
 
+#if FLOWPUT_HEIGHTS_AVX2
+// The heights pass (step 1 below) 32 pixels at a time in AVX2, for CPUs that have it (chosen at
+// run time: the build stays baseline x86-64). The same float operations in the same order as the
+// SSE2 and scalar passes (a multiply and an add, never fused: no FMA is enabled here), so the same
+// bits. Handles pixels [0, n rounded down to 32) and returns where it stopped.
+struct HeightsPass {
+  const float *z, *up_dot, *ray_x, *ray_y, *ray_z;
+  const Eigen::Matrix3f* R;
+  const Eigen::Vector3f* t;
+  float threshold;
+  float* height;  // nullptr: no height image
+  std::uint8_t* above;
+  std::int32_t* list;
+  float *px, *py, *pz;
+  size_t count = 0;
+  int valid = 0;
+  float z_min = std::numeric_limits<float>::infinity();
+};
+
+bool have_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+}
+
+__attribute__((target("avx2"))) size_t heights_avx2(HeightsPass& a, size_t n) {
+  const Eigen::Matrix3f& R = *a.R;
+  const Eigen::Vector3f& t = *a.t;
+  const __m256 vup0 = _mm256_set1_ps(t.z()), vthr = _mm256_set1_ps(a.threshold), vzero = _mm256_setzero_ps();
+  const __m256 vinf = _mm256_set1_ps(std::numeric_limits<float>::infinity()), vnan = _mm256_set1_ps(std::numeric_limits<float>::quiet_NaN());
+  const __m256 r00 = _mm256_set1_ps(R(0, 0)), r01 = _mm256_set1_ps(R(0, 1)), r02 = _mm256_set1_ps(R(0, 2)), tx = _mm256_set1_ps(t.x());
+  const __m256 r10 = _mm256_set1_ps(R(1, 0)), r11 = _mm256_set1_ps(R(1, 1)), r12 = _mm256_set1_ps(R(1, 2)), ty = _mm256_set1_ps(t.y());
+  const __m256 r20 = _mm256_set1_ps(R(2, 0)), r21 = _mm256_set1_ps(R(2, 1)), r22 = _mm256_set1_ps(R(2, 2)), tz = _mm256_set1_ps(t.z());
+  const __m256i vone = _mm256_set1_epi8(1);
+  // packs work within 128-bit halves: this puts the four groups' bytes back in pixel order.
+  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  __m256i vvalid = _mm256_setzero_si256();
+  __m256 vzmin = vinf;
+  const float *Z = a.z, *D = a.up_dot;
+  float* H = a.height;
+  size_t count = a.count;
+  size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    __m256 z[4], above[4];
+    for (int g = 0; g < 4; ++g) {
+      const size_t j = i + 8 * static_cast<size_t>(g);
+      z[g] = _mm256_loadu_ps(Z + j);
+      const __m256 ht = _mm256_add_ps(_mm256_mul_ps(z[g], _mm256_loadu_ps(D + j)), vup0);
+      const __m256 valid = _mm256_and_ps(_mm256_cmp_ps(z[g], vzero, _CMP_GT_OQ), _mm256_cmp_ps(z[g], vinf, _CMP_LT_OQ));  // NaN: false
+      above[g] = _mm256_and_ps(valid, _mm256_cmp_ps(ht, vthr, _CMP_GT_OQ));
+      if (H) _mm256_storeu_ps(H + j, _mm256_or_ps(_mm256_and_ps(valid, ht), _mm256_andnot_ps(valid, vnan)));
+      vvalid = _mm256_sub_epi32(vvalid, _mm256_castps_si256(valid));
+    }
+    const __m256i bytes = _mm256_permutevar8x32_epi32(
+        _mm256_packs_epi16(_mm256_packs_epi32(_mm256_castps_si256(above[0]), _mm256_castps_si256(above[1])),
+                           _mm256_packs_epi32(_mm256_castps_si256(above[2]), _mm256_castps_si256(above[3]))),
+        order);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(a.above + i), _mm256_and_si256(bytes, vone));
+    unsigned mask = static_cast<unsigned>(_mm256_movemask_epi8(bytes));
+    if (!mask) continue;
+    for (int g = 0; g < 4; ++g) {
+      if (!(mask >> (8 * g) & 0xff)) continue;
+      const size_t j = i + 8 * static_cast<size_t>(g);
+      const __m256 px = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_x + j)), py = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_y + j)),
+                   pz = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_z + j));
+      _mm256_storeu_ps(a.px + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r00, px), _mm256_mul_ps(r01, py)), _mm256_mul_ps(r02, pz)), tx));
+      _mm256_storeu_ps(a.py + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r10, px), _mm256_mul_ps(r11, py)), _mm256_mul_ps(r12, pz)), ty));
+      _mm256_storeu_ps(a.pz + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r20, px), _mm256_mul_ps(r21, py)), _mm256_mul_ps(r22, pz)), tz));
+      vzmin = _mm256_min_ps(vzmin, _mm256_or_ps(_mm256_and_ps(above[g], z[g]), _mm256_andnot_ps(above[g], vinf)));
+    }
+    while (mask) {
+      a.list[count++] = static_cast<std::int32_t>(i + static_cast<size_t>(__builtin_ctz(mask)));
+      mask &= mask - 1;
+    }
+  }
+  alignas(32) std::int32_t lanes[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), vvalid);
+  alignas(32) float zl[8];
+  _mm256_store_ps(zl, vzmin);
+  for (int l = 0; l < 8; ++l) a.valid += lanes[l], a.z_min = std::min(a.z_min, zl[l]);
+  a.count = count;
+  return i;
+}
+#endif
+
 }  // namespace
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
@@ -73,8 +161,16 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   return preprocess(depth, rays, T_table_camera, cfg, scratch);
 }
 
-PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
-                            const PreprocessConfig& cfg, PreprocessScratch& scratch) {
+namespace {
+// preprocess() below. Compiled twice (preprocess_avx2, preprocess_baseline; the first is taken
+// when the CPU has AVX2 and the scratch allows it): the same SSE2 intrinsics get the
+// three-operand VEX forms there (no register copies, unaligned loads folded into the
+// operations). Only the encoding changes: the same float operations in the same order (AVX2
+// does not enable FMA, so no multiply and add are fused), so the same bits.
+FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
+                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch,
+                                                       bool avx2) {
+  (void)avx2;  // used where AVX2 code is built
   const int w = depth.width, h = depth.height;
   const size_t n = depth.size();
   if (rays.size() != n)
@@ -140,6 +236,13 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     size_t count = 0;
     int valid_pixels = 0;
     size_t i = 0;
+#if FLOWPUT_HEIGHTS_AVX2
+    if (avx2) {
+      HeightsPass pass{z_of, D, RX, RY, RZ, &R, &t, threshold, H, A, L, Xo, Yo, Zo};
+      i = heights_avx2(pass, n);
+      count = pass.count, valid_pixels = pass.valid, z_min = pass.z_min;
+    }
+#endif
 #if defined(__SSE2__)
     // Sixteen pixels at a time: heights compared in lanes, the masks packed into the bytes of the
     // above mask; the table-frame points of each group of four holding a pixel above (all four
@@ -190,10 +293,10 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     {
       alignas(16) std::int32_t lanes[4];
       _mm_store_si128(reinterpret_cast<__m128i*>(lanes), vvalid);
-      valid_pixels = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+      valid_pixels += lanes[0] + lanes[1] + lanes[2] + lanes[3];
       alignas(16) float zl[4];
       _mm_store_ps(zl, vzmin);
-      z_min = std::min({zl[0], zl[1], zl[2], zl[3]});
+      z_min = std::min({z_min, zl[0], zl[1], zl[2], zl[3]});
     }
 #endif
     for (; i < n; ++i) {
@@ -446,6 +549,9 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
       kept = count >= min_nb;
     }
     if (!kept) {
+      // Its edge bits go: a set bit of a settled pixel then means it was kept, and the links
+      // below read one bit per neighbour instead of the bit and the neighbour's state.
+      E[i] = 0;
       ++res.removed_isolated;
       continue;
     }
@@ -456,13 +562,13 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
     // set of its own until its first link, which therefore just hangs it under that neighbour's
     // root (smaller than pi: the smaller index stays the root).
     if (fast) {
-      // Links from the edge bits: bits 0–2 up-left, up, up-right, 3 left (kept, closer than
-      // connect_distance). Two of these neighbours that are linked to each other (their own
-      // edge bits say so; both kept) are in one set already: the later of them joined the
-      // earlier when it was kept. Such a link needs no union.
+      // Links from the edge bits: bits 0–2 up-left, up, up-right, 3 left (kept — a dropped
+      // pixel's bits were cleared — and closer than connect_distance). Two of these neighbours
+      // that are linked to each other (their own edge bits say so; both kept) are in one set
+      // already: the later of them joined the earlier when it was kept. Such a link needs no
+      // union.
       const std::uint8_t e_ul = E[iw - 1], e_up = E[iw];
-      const int links = (e_ul >> 7 & (K[iw - 1] == 2)) | (e_up >> 6 & (K[iw] == 2)) << 1 | (E[iw + 1] >> 5 & (K[iw + 1] == 2)) << 2 |
-                        (E[i - 1] >> 4 & (K[i - 1] == 2)) << 3;
+      const int links = (e_ul >> 7) | (e_up >> 5 & 2) | (E[iw + 1] >> 3 & 4) | (E[i - 1] >> 1 & 8);
       if (links) {
         static constexpr std::int8_t kLowest[16] = {-1, 0, 1, 0, 2, 0, 1, 0, 3, 0, 1, 0, 2, 0, 1, 0};
         auto neighbour = [&](int b) { return b < 3 ? pi - w - 1 + b : pi - 1; };
@@ -508,30 +614,50 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   std::vector<std::int32_t> roots;  // per component: its root pixel
   std::vector<std::int32_t> comp_size;
   std::vector<Aabb> box;
+  // The current component's size and box are kept in registers while the pixels (in image order)
+  // stay in it — a row of a surface — and written back when it changes: std::min(m, p) over the
+  // same pixels in the same order as Aabb::extend's cwiseMin, so the same bits.
+  size_t cur = 0;
+  bool have_cur = false;  // whether the registers hold component `cur`
+  std::int32_t cur_size = 0;
+  float lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0;
+  auto flush = [&] {
+    if (!have_cur) return;
+    comp_size[cur] = cur_size;
+    float* lo = box[cur].min.data();
+    float* hi = box[cur].max.data();
+    lo[0] = lo0, lo[1] = lo1, lo[2] = lo2, hi[0] = hi0, hi[1] = hi1, hi[2] = hi2;
+  };
   for (const std::int32_t pi : kept_pixels) {
     const size_t i = static_cast<size_t>(pi);
     // A parent is a smaller kept pixel, which this loop (in image order) has pointed straight at
     // its root already: one step finds the root, and the sets are flat from here on.
     std::int32_t root = par[i];
     if (root != pi) root = par[i] = par[static_cast<size_t>(root)];
+    std::int32_t c;
     if (root == pi) {
-      C[i] = static_cast<std::int32_t>(roots.size());
+      c = static_cast<std::int32_t>(roots.size());
       roots.push_back(pi);
       comp_size.push_back(0);
       box.emplace_back();
     } else {
-      C[i] = C[static_cast<size_t>(root)];
+      c = C[static_cast<size_t>(root)];
     }
-    const size_t c = static_cast<size_t>(C[i]);
-    ++comp_size[c];
-    // Aabb::extend, written out: GCC left that a call per pixel. std::min(m, p) is Eigen's
-    // cwiseMin element by element (same argument order), so the same bits.
-    float* lo = box[c].min.data();
-    float* hi = box[c].max.data();
+    C[i] = c;
+    if (static_cast<size_t>(c) != cur || !have_cur) {
+      flush();
+      cur = static_cast<size_t>(c), have_cur = true;
+      cur_size = comp_size[cur];
+      const float* lo = box[cur].min.data();
+      const float* hi = box[cur].max.data();
+      lo0 = lo[0], lo1 = lo[1], lo2 = lo[2], hi0 = hi[0], hi1 = hi[1], hi2 = hi[2];
+    }
+    ++cur_size;
     const float px = Xp[i], py = Yp[i], pz = Zp[i];
-    lo[0] = std::min(lo[0], px), lo[1] = std::min(lo[1], py), lo[2] = std::min(lo[2], pz);
-    hi[0] = std::max(hi[0], px), hi[1] = std::max(hi[1], py), hi[2] = std::max(hi[2], pz);
+    lo0 = std::min(lo0, px), lo1 = std::min(lo1, py), lo2 = std::min(lo2, pz);
+    hi0 = std::max(hi0, px), hi1 = std::max(hi1, py), hi2 = std::max(hi2, pz);
   }
+  flush();
   auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
@@ -630,20 +756,25 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   res.above_pixels.assign(kept_pixels.begin(), kept_pixels.end());
   res.above_points_table.resize(n_kept);
   res.above_cluster.resize(n_kept);
-  std::vector<std::int32_t> filled(res.clusters.size(), 0);
+  // Where each cluster's next pixel and point go (its vectors are sized already).
+  std::vector<int*> next_pixel(res.clusters.size());
+  std::vector<Eigen::Vector3f*> next_point(res.clusters.size());
+  for (size_t k = 0; k < res.clusters.size(); ++k) next_pixel[k] = res.clusters[k].pixels.data(), next_point[k] = res.clusters[k].points_table.data();
+  const std::int32_t* cluster_of = cluster_of_comp.data();
+  std::int32_t* labels_out = cfg.images ? res.labels.data.data() : nullptr;
+  Eigen::Vector3f* points_out = res.above_points_table.data();
+  std::int32_t* cluster_out = res.above_cluster.data();
   for (size_t q = 0; q < n_kept; ++q) {
     const std::int32_t pi = kept_pixels[q];
     const size_t i = static_cast<size_t>(pi);
     const Eigen::Vector3f p_table = point(i);
-    res.above_points_table[q] = p_table;
-    const std::int32_t k = cluster_of_comp[static_cast<size_t>(C[i])];
-    res.above_cluster[q] = k;
+    points_out[q] = p_table;
+    const std::int32_t k = cluster_of[static_cast<size_t>(C[i])];
+    cluster_out[q] = k;
     if (k < 0) continue;
-    Cluster& c = res.clusters[static_cast<size_t>(k)];
-    const size_t at = static_cast<size_t>(filled[static_cast<size_t>(k)]++);
-    c.pixels[at] = pi;
-    c.points_table[at] = p_table;
-    if (cfg.images) res.labels.data[i] = k;
+    *next_pixel[static_cast<size_t>(k)]++ = pi;
+    *next_point[static_cast<size_t>(k)]++ = p_table;
+    if (labels_out) labels_out[i] = k;
   }
   // Border clusters (bodies): any of their pixels within border_margin_px of the image border,
   // looked for in those bands only.
@@ -666,6 +797,29 @@ PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Ve
   }
   res.time_ms_cluster = ms_since(t0);
   return res;
+}
+
+PreprocessResult preprocess_baseline(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
+                                     const PreprocessConfig& cfg, PreprocessScratch& scratch) {
+  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, false);
+}
+
+#if FLOWPUT_HEIGHTS_AVX2
+__attribute__((target("avx2"))) PreprocessResult preprocess_avx2(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
+                                                                 const Pose& T_table_camera, const PreprocessConfig& cfg,
+                                                                 PreprocessScratch& scratch) {
+  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, true);
+}
+#endif
+
+}  // namespace
+
+PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
+                            const PreprocessConfig& cfg, PreprocessScratch& scratch) {
+#if FLOWPUT_HEIGHTS_AVX2
+  if (scratch.avx2 && have_avx2()) return preprocess_avx2(depth, rays, T_table_camera, cfg, scratch);
+#endif
+  return preprocess_baseline(depth, rays, T_table_camera, cfg, scratch);
 }
 
 std::vector<Eigen::Vector3f> points_in_box(const std::vector<Eigen::Vector3f>& points_table, const Aabb& box_object,

@@ -86,6 +86,9 @@ struct PreprocessScratch {
   std::vector<Eigen::Vector3f> rays;
   Eigen::Vector3f up = Eigen::Vector3f::Zero();
   std::vector<float> up_dot, ray_x, ray_y, ray_z;
+  // Use the AVX2 code (the heights 32 pixels a pass, the rest VEX-encoded) when the CPU has it.
+  // The output is the same bits either way; false runs the baseline x86-64 code (for tests).
+  bool avx2 = true;
 };
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,

@@ -563,6 +563,137 @@ TEST(Preprocess, AReusedScratchAcrossImageSizesGivesTheSameResult) {
   }
 }
 
+// The isolated-point filter on simulated frames at the radii the pipeline meets (windows of 3–7
+// pixels, and past 7 with the wider radius), against its definition with none of the shortcuts:
+// a pixel above the table is kept when at least min_neighbours other pixels above the table lie
+// within neighbour_radius of it in the image disk of radius r = ceil(radius / (z · spacing))
+// (clamped to [1, the radius at the nearest point]). Exact: the points are computed in the same
+// float expression as preprocess's (checked against its output), so no distance is near a
+// rounding difference; a wrong skip, a missing row of the window or a bit mask off by one pixel
+// changes the kept set. Both code paths (AVX2, where the CPU has it, and baseline x86-64).
+TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
+  const auto& rays = cluttered().rays;
+  for (const bool wide : {false, true})
+    for (const int frame : {0, 33}) {
+      SCOPED_TRACE((wide ? "wide, frame " : "frame ") + std::to_string(frame));
+      const BopFrame f = cluttered().sim.frame(frame);
+      const Pose T = f.T_camera_world.inverse();
+      PreprocessConfig cfg;
+      if (wide) cfg.neighbour_radius = 0.012f, cfg.connect_distance = 0.015f;
+      const int w = f.depth.width, h = f.depth.height;
+      const size_t n = f.depth.size();
+      std::vector<Eigen::Vector3f> p(n);
+      std::vector<char> above(n, 0);
+      float z_min = std::numeric_limits<float>::infinity();
+      for (size_t i = 0; i < n; ++i) {
+        const float z = f.depth.data[i];
+        if (!(z > 0.0f) || !std::isfinite(z)) continue;
+        const Eigen::Vector3f ray = rays[i];
+        const float up_dot = T.linear()(2, 0) * ray.x() + T.linear()(2, 1) * ray.y() + T.linear()(2, 2) * ray.z();
+        above[i] = z * up_dot + T.translation().z() > cfg.height_threshold;  // preprocess's height expression
+        if (!above[i]) continue;
+        p[i] = T * (ray * z);
+        z_min = std::min(z_min, z);
+      }
+      float spacing = std::numeric_limits<float>::infinity();  // as preprocess: every 8th pixel
+      for (int y = 0; y + 1 < h; y += 8)
+        for (int x = 0; x + 1 < w; x += 8) {
+          const size_t i = static_cast<size_t>(y) * w + x;
+          spacing = std::min({spacing, (rays[i + 1] - rays[i]).norm(), (rays[i + w] - rays[i]).norm()});
+        }
+      const int max_r = std::clamp(static_cast<int>(std::ceil(cfg.neighbour_radius / (z_min * spacing))), 1, cfg.max_window_px);
+      const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
+      std::vector<char> expect_kept(n, 0);
+      int expect_removed = 0, windows_past_7 = 0, windows_3_to_7 = 0;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const size_t i = static_cast<size_t>(y) * w + x;
+          if (!above[i]) continue;
+          const float rf = (cfg.neighbour_radius / spacing) / f.depth.data[i];
+          const int r = std::clamp(static_cast<int>(std::ceil(rf)), 1, max_r);
+          windows_past_7 += r > 7;
+          windows_3_to_7 += r >= 3 && r <= 7;
+          int count = 0;
+          for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx) {
+              const int xx = x + dx, yy = y + dy;
+              if ((dx == 0 && dy == 0) || dx * dx + dy * dy > r * r || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+              const size_t j = static_cast<size_t>(yy) * w + xx;
+              if (!above[j]) continue;
+              const float ex = p[j].x() - p[i].x(), ey = p[j].y() - p[i].y(), ez = p[j].z() - p[i].z();
+              count += ex * ex + ey * ey + ez * ez < r2;
+            }
+          expect_kept[i] = count >= cfg.min_neighbours;
+          expect_removed += !expect_kept[i];
+        }
+      // Both window paths are exercised: the byte-row counts (3–7 px) and, wider, the plain walk.
+      EXPECT_GT(windows_3_to_7, 10000);
+      if (wide) {
+        EXPECT_GT(windows_past_7, 0);
+      }
+      std::cout << (wide ? "wide " : "") << "frame " << frame << ": windows of 3-7 px " << windows_3_to_7 << ", past 7 px " << windows_past_7
+                << ", removed " << expect_removed << "\n";
+      for (const bool avx2 : {true, false}) {
+        SCOPED_TRACE(avx2 ? "AVX2 allowed" : "baseline");
+        PreprocessScratch scratch;
+        scratch.avx2 = avx2;
+        const PreprocessResult r = preprocess(f.depth, rays, T, cfg, scratch);
+        std::vector<char> kept(n, 0);
+        for (size_t q = 0; q < r.above_pixels.size(); ++q) {
+          const size_t i = static_cast<size_t>(r.above_pixels[q]);
+          kept[i] = 1;
+          ASSERT_EQ(r.above_points_table[q], p[i]) << "pixel " << i;  // the same bits: the distances above are preprocess's
+        }
+        size_t wrong = 0;
+        for (size_t i = 0; i < n; ++i) wrong += kept[i] != expect_kept[i];
+        EXPECT_EQ(wrong, 0u);
+        EXPECT_EQ(r.removed_isolated, expect_removed);
+        EXPECT_GT(r.above_pixels.size(), 15000u);
+      }
+    }
+}
+
+// The AVX2 code (32 pixels a pass for the heights; the rest the same source VEX-encoded) and the
+// baseline x86-64 code give the same bits: every height, label, kept pixel, point, cluster and
+// count, over frames of two scenarios, with the images on and off. On a CPU without AVX2 both
+// runs take the baseline code.
+TEST(Preprocess, Avx2AndBaselineCodeGiveTheSameBits) {
+  const sim::Simulator toy(sim::load_scenario(sim::resolve_scenario("toy_car")));
+  const std::vector<Eigen::Vector3f> toy_rays = pixel_rays(toy.depth_camera());
+  for (const bool images : {true, false})
+    for (int s = 0; s < 2; ++s)
+      for (const int frame : {0, 7, 21}) {
+        SCOPED_TRACE(std::string(s ? "toy_car" : "cluttered_table") + " frame " + std::to_string(frame) + (images ? "" : ", no images"));
+        const sim::Simulator& sim = s ? toy : cluttered().sim;
+        const auto& rays = s ? toy_rays : cluttered().rays;
+        const BopFrame f = sim.frame(frame);
+        PreprocessConfig cfg;
+        cfg.images = images;
+        PreprocessScratch fast, base;
+        base.avx2 = false;
+        const PreprocessResult a = preprocess(f.depth, rays, f.T_camera_world.inverse(), cfg, fast);
+        const PreprocessResult b = preprocess(f.depth, rays, f.T_camera_world.inverse(), cfg, base);
+        ASSERT_EQ(a.height.data.size(), b.height.data.size());
+        EXPECT_EQ(std::memcmp(a.height.data.data(), b.height.data.data(), a.height.data.size() * sizeof(float)), 0);  // NaNs too
+        EXPECT_EQ(a.labels.data, b.labels.data);
+        EXPECT_EQ(a.above_pixels, b.above_pixels);
+        EXPECT_EQ(a.above_points_table, b.above_points_table);
+        EXPECT_EQ(a.above_cluster, b.above_cluster);
+        EXPECT_EQ(a.table_pixels, b.table_pixels);
+        EXPECT_EQ(a.removed_isolated, b.removed_isolated);
+        EXPECT_EQ(a.removed_small, b.removed_small);
+        ASSERT_EQ(a.clusters.size(), b.clusters.size());
+        for (size_t k = 0; k < a.clusters.size(); ++k) {
+          EXPECT_EQ(a.clusters[k].pixels, b.clusters[k].pixels);
+          EXPECT_EQ(a.clusters[k].points_table, b.clusters[k].points_table);
+          EXPECT_EQ(a.clusters[k].bounds_table.min, b.clusters[k].bounds_table.min);
+          EXPECT_EQ(a.clusters[k].bounds_table.max, b.clusters[k].bounds_table.max);
+          EXPECT_EQ(a.clusters[k].touches_border, b.clusters[k].touches_border);
+        }
+        EXPECT_GT(a.above_pixels.size(), 1000u);
+      }
+}
+
 #if FLOWPUT_HAVE_PCD
 // Real Kinect v1 scenes (mOSD): labels 20+ are object parts. The table from fit_table_plane, the
 // intrinsics from the organised cloud itself (u = fx x/z + cx by least squares; the files carry
