@@ -564,13 +564,13 @@ TEST(Preprocess, AReusedScratchAcrossImageSizesGivesTheSameResult) {
 }
 
 // The isolated-point filter on simulated frames at the radii the pipeline meets (windows of 3–7
-// pixels, and past 7 with the wider radius), against its definition with none of the shortcuts:
-// a pixel above the table is kept when at least min_neighbours other pixels above the table lie
-// within neighbour_radius of it in the image disk of radius r = ceil(radius / (z · spacing))
-// (clamped to [1, the radius at the nearest point]). Exact: the points are computed in the same
-// float expression as preprocess's (checked against its output), so no distance is near a
-// rounding difference; a wrong skip, a missing row of the window or a bit mask off by one pixel
-// changes the kept set. Both code paths (AVX2, where the CPU has it, and baseline x86-64).
+// pixels: the byte-row counts) and at 2 cm (windows past 7 pixels: the plain disk walk), against
+// its definition with none of the shortcuts: a pixel above the table is kept when at least
+// min_neighbours other pixels above the table lie within neighbour_radius of it in the image
+// disk of radius r = ceil(radius / (z · spacing)), clamped to [1, the radius at the nearest
+// point]. Exact, no tolerance: the points are computed with preprocess's float expression (and
+// checked equal to its output), so every distance compared is the same float as preprocess's.
+// Both code paths (AVX2, where the CPU has it, and baseline x86-64).
 TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
   const auto& rays = cluttered().rays;
   for (const bool wide : {false, true})
@@ -579,7 +579,7 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
       const BopFrame f = cluttered().sim.frame(frame);
       const Pose T = f.T_camera_world.inverse();
       PreprocessConfig cfg;
-      if (wide) cfg.neighbour_radius = 0.012f, cfg.connect_distance = 0.015f;
+      if (wide) cfg.neighbour_radius = 0.02f, cfg.connect_distance = 0.02f;  // ≈ 8 px at 95 cm
       const int w = f.depth.width, h = f.depth.height;
       const size_t n = f.depth.size();
       std::vector<Eigen::Vector3f> p(n);
@@ -627,10 +627,7 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
           expect_removed += !expect_kept[i];
         }
       // Both window paths are exercised: the byte-row counts (3–7 px) and, wider, the plain walk.
-      EXPECT_GT(windows_3_to_7, 10000);
-      if (wide) {
-        EXPECT_GT(windows_past_7, 0);
-      }
+      EXPECT_GT(wide ? windows_past_7 : windows_3_to_7, 10000);
       std::cout << (wide ? "wide " : "") << "frame " << frame << ": windows of 3-7 px " << windows_3_to_7 << ", past 7 px " << windows_past_7
                 << ", removed " << expect_removed << "\n";
       for (const bool avx2 : {true, false}) {
