@@ -1,6 +1,10 @@
 #include "perception/object_model.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <atomic>
+#include <cstdint>
 #include <mutex>
 #include <nanoflann.hpp>
 #include <stdexcept>
@@ -47,7 +51,19 @@ struct ObjectModel::Index {
     tree.findNeighbors(result, p, nanoflann::SearchParams(10));
     return {idx, d2};
   }
-  void build_grid(const Aabb& bounds, float spacing, float margin) {
+  // Exact candidate lists (cells within exact_shell of the surface): every sample that is the
+  // nearest one for some point of the cell, the one nearest to the cell's centre first
+  // (grid_sample's answer), each with its coordinates (one 16-byte load a candidate, no look-up in
+  // the tracking cloud). grid[c] <= -2 holds -2 − (offset << kCountBits | count).
+  struct Candidate {
+    float x, y, z;
+    std::int32_t index;
+  };
+  static constexpr int kCountBits = 6;
+  std::vector<Candidate> cand;
+  std::atomic<bool> grid_built{false};
+
+  void build_grid(const Aabb& bounds, float spacing, float margin, float exact_shell) {
     cell = spacing;
     inv_cell = 1.0f / cell;
     grid_min = bounds.min.array() - margin;
@@ -56,27 +72,145 @@ struct ObjectModel::Index {
     ny = static_cast<int>(std::ceil(extent.y() * inv_cell));
     nz = static_cast<int>(std::ceil(extent.z() * inv_cell));
     grid.assign(static_cast<size_t>(nx) * ny * nz, -1);
-    const size_t n = adaptor.set->points.size();
+    const auto& pts = adaptor.set->points;
+    const size_t n = pts.size();
     neighbours.assign(n * kNeighbours, 0);
     for (size_t i = 0; i < n; ++i) {
       size_t idx[kNeighbours + 1];
       float d2[kNeighbours + 1];
       nanoflann::KNNResultSet<float> result(kNeighbours + 1);
       result.init(idx, d2);
-      tree.findNeighbors(result, adaptor.set->points[i].data(), nanoflann::SearchParams(10));
+      tree.findNeighbors(result, pts[i].data(), nanoflann::SearchParams(10));
       const size_t found = result.size();
       for (int k = 0; k < kNeighbours; ++k)  // idx[0] is the sample itself
         neighbours[i * kNeighbours + static_cast<size_t>(k)] =
             static_cast<std::int32_t>(idx[std::min<size_t>(static_cast<size_t>(k) + 1, found - 1)]);
     }
-    const float keep2 = (margin + cell) * (margin + cell);
-    for (int z = 0; z < nz; ++z)
-      for (int y = 0; y < ny; ++y)
-        for (int x = 0; x < nx; ++x) {
-          const Eigen::Vector3f c = grid_min + cell * Eigen::Vector3f(x + 0.5f, y + 0.5f, z + 0.5f);
-          const auto [idx, d2] = knn(c.data());
-          if (d2 <= keep2) grid[(static_cast<size_t>(z) * ny + y) * nx + x] = static_cast<std::int32_t>(idx);
+    const float keep = margin + cell, keep2 = keep * keep;
+    const float shell2 = exact_shell * exact_shell;
+    // Blocks of kBlock³ cells: each gets the samples that can be nearest to a point in it (a
+    // superset of the Voronoi cells that meet the block, see candidates()); every cell's sample
+    // nearest to its centre, and the candidate list of a cell within exact_shell, come from its
+    // block's list, exactly (the nearest sample of any point in the block is on the list). One
+    // k-d query and one radius search a block instead of a k-d query a cell.
+    // Boxes are grown by a micrometre: a query point's cell comes from a float truncation and may
+    // lie a rounding error outside the ideal box.
+    constexpr int kBlock = 4;
+    constexpr float kSlack = 1e-6f;
+    const Eigen::Vector3f cell_half = Eigen::Vector3f::Constant(0.5f * cell + kSlack);
+    cand.clear();
+    std::vector<std::pair<unsigned, float>> found;
+    std::vector<std::int32_t> block_list, cell_list;
+    std::vector<std::pair<float, std::int32_t>> by_distance;
+    for (int bz = 0; bz < nz; bz += kBlock)
+      for (int by = 0; by < ny; by += kBlock)
+        for (int bx = 0; bx < nx; bx += kBlock) {
+          const Eigen::Vector3i lo(bx, by, bz), hi(std::min(nx, bx + kBlock), std::min(ny, by + kBlock), std::min(nz, bz + kBlock));
+          const Eigen::Vector3f bmin = grid_min + cell * lo.cast<float>(), bmax = grid_min + cell * hi.cast<float>();
+          const Eigen::Vector3f bc = 0.5f * (bmin + bmax), bh = (0.5f * (bmax - bmin)).array() + kSlack;
+          const auto [s0, d0_2] = knn(bc.data());
+          // No cell centre of the block within `keep` of a sample: all -1.
+          if (std::sqrt(d0_2) - bh.norm() > keep) continue;
+          const float u0 = far(pts[s0], bc, bh);
+          const float r = u0 + bh.norm() + kSlack;
+          found.clear();
+          tree.radiusSearch(bc.data(), r * r, found, nanoflann::SearchParams(10, 0, true));  // sorted by distance to bc
+          float u = u0;
+          for (const auto& f : found) u = std::min(u, far(pts[f.first], bc, bh));
+          block_list.clear();
+          for (const auto& f : found)
+            if (box_dist(pts[f.first], bc, bh) <= u + kSlack) block_list.push_back(static_cast<std::int32_t>(f.first));
+          prune(bc, bh, block_list, /*against_all=*/false);
+          for (int z = lo.z(); z < hi.z(); ++z)
+            for (int y = lo.y(); y < hi.y(); ++y)
+              for (int x = lo.x(); x < hi.x(); ++x) {
+                const Eigen::Vector3f c = grid_min + cell * Eigen::Vector3f(x + 0.5f, y + 0.5f, z + 0.5f);
+                std::int32_t best = -1;
+                float best2 = std::numeric_limits<float>::max();
+                for (const std::int32_t i : block_list) {
+                  const float d2 = squared_distance(pts[static_cast<size_t>(i)], c);
+                  if (d2 < best2 || (d2 == best2 && i < best)) best2 = d2, best = i;
+                }
+                if (best < 0 || best2 > keep2) continue;
+                std::int32_t& g = grid[(static_cast<size_t>(z) * ny + y) * nx + x];
+                g = best;
+                if (best2 > shell2) continue;
+                // The cell's own list, from the block's (every sample nearest to a point of the
+                // cell is on it), the sample nearest to the centre first.
+                float uc2 = std::numeric_limits<float>::max();
+                for (const std::int32_t i : block_list) uc2 = std::min(uc2, far2(pts[static_cast<size_t>(i)], c, cell_half));
+                const float uc = std::sqrt(uc2) + kSlack;
+                by_distance.clear();
+                for (const std::int32_t i : block_list)
+                  if (i != best && box_dist2(pts[static_cast<size_t>(i)], c, cell_half) <= uc * uc)
+                    by_distance.emplace_back(squared_distance(pts[static_cast<size_t>(i)], c), i);
+                std::sort(by_distance.begin(), by_distance.end());
+                cell_list.clear();
+                cell_list.push_back(best);
+                for (const auto& [d2, i] : by_distance) cell_list.push_back(i);
+                prune(c, cell_half, cell_list, /*against_all=*/false);
+                // A list too long for its count's bits (never seen: 4–5 on average) keeps the walk.
+                if (cell_list.size() >= (1u << kCountBits) || (cand.size() >> (30 - kCountBits)) != 0) continue;
+                g = -2 - static_cast<std::int32_t>((cand.size() << kCountBits) | cell_list.size());
+                for (const std::int32_t i : cell_list) {
+                  const Eigen::Vector3f& q = pts[static_cast<size_t>(i)];
+                  cand.push_back({q.x(), q.y(), q.z(), i});
+                }
+              }
         }
+  }
+
+  // The same float operations as nanoflann's L2_Simple_Adaptor (dx² + dy² + dz², in that order),
+  // so the nearest sample to a cell's centre is at the distance a k-d query finds (at an exact tie
+  // the lower index; the k-d tree takes the first it visits).
+  static float squared_distance(const Eigen::Vector3f& s, const Eigen::Vector3f& c) {
+    const float dx = c.x() - s.x(), dy = c.y() - s.y(), dz = c.z() - s.z();
+    return dx * dx + dy * dy + dz * dz;
+  }
+  // Distance from s to the farthest point of the box (centre c, half-extents h): no point of the
+  // box is farther from s. For p in the box the nearest sample s* has |p − s*| ≤ |p − s| ≤ far(s),
+  // so s* lies within U = min_s far(s) of the box.
+  static float far(const Eigen::Vector3f& s, const Eigen::Vector3f& c, const Eigen::Vector3f& h) {
+    return ((s - c).cwiseAbs() + h).norm();
+  }
+  static float box_dist(const Eigen::Vector3f& s, const Eigen::Vector3f& c, const Eigen::Vector3f& h) {
+    return ((s - c).cwiseAbs() - h).cwiseMax(0.0f).norm();
+  }
+  static float far2(const Eigen::Vector3f& s, const Eigen::Vector3f& c, const Eigen::Vector3f& h) {
+    return ((s - c).cwiseAbs() + h).squaredNorm();
+  }
+  static float box_dist2(const Eigen::Vector3f& s, const Eigen::Vector3f& c, const Eigen::Vector3f& h) {
+    return ((s - c).cwiseAbs() - h).cwiseMax(0.0f).squaredNorm();
+  }
+  // Leaves out of `list` the samples s for which another sample t is strictly nearer to every
+  // point of the box (centre c, half-extents h): |k − t|² − |k − s|² = 2k·(s − t) + |t|² − |s|² is
+  // linear in k, so its largest value over the box is its value at c plus Σ hᵢ|2(s − t)ᵢ|; below
+  // 0, s is nowhere the nearest. A nearest sample of some point is never left out, so the list
+  // stays a superset of the Voronoi cells meeting the box. The first element is kept (a cell's
+  // sample nearest to its centre). against_all: test against every other element ("strictly
+  // nearer" has no cycles, so also against those left out: the same result); else only against
+  // the elements before s that were kept (the list sorted by distance to c: fewer tests, a list
+  // at most a little longer — still a superset).
+  void prune(const Eigen::Vector3f& c, const Eigen::Vector3f& h, std::vector<std::int32_t>& list, bool against_all) const {
+    const auto& pts = adaptor.set->points;
+    size_t out = list.empty() ? 0 : 1;
+    for (size_t i = 1; i < list.size(); ++i) {
+      const Eigen::Vector3f& s = pts[static_cast<size_t>(list[i])];
+      const float cs = (c - s).squaredNorm();
+      bool dominated = false;
+      const size_t n = against_all ? list.size() : out;
+      for (size_t j = 0; j < n && !dominated; ++j) {
+        if (against_all && j == i) continue;
+        const Eigen::Vector3f& t = pts[static_cast<size_t>(list[j])];
+        const Eigen::Vector3f g = 2.0f * (s - t);
+        const float fc = (c - t).squaredNorm() - cs;
+        dominated = fc + h.dot(g.cwiseAbs()) < -1e-9f;
+      }
+      // In place: before `out` the kept elements, between `out` and i processed ones (each still
+      // an element of the set), from i on the rest; testing against them is testing against the set.
+      if (!dominated) list[out++] = list[i];
+    }
+    list.resize(out);
   }
 };
 
@@ -118,17 +252,46 @@ NearestResult ObjectModel::nearest(const Eigen::Vector3f& p) const {
   const auto [idx, d2] = index_->knn(p.data());
   r.index = static_cast<int>(idx);
   r.distance = std::sqrt(d2);
+  r.exact = true;
   return r;
+}
+
+// The grid once (call_once), its flag read first: call_once's own check cost ≈ 20 instructions a
+// look-up, a tenth of one.
+void ObjectModel::ensure_grid() const {
+  Index& ix = *index_;
+  if (ix.grid_built.load(std::memory_order_acquire)) return;
+  std::call_once(ix.grid_once, [&] {
+    ix.build_grid(bounds_, cfg_.tracking_spacing, cfg_.fast_margin, cfg_.exact_shell);
+    ix.grid_built.store(true, std::memory_order_release);
+  });
 }
 
 NearestResult ObjectModel::nearest_fast(const Eigen::Vector3f& p) const {
   if (tracking_.points.empty()) return {};
   Index& ix = *index_;
-  std::call_once(ix.grid_once, [&] { ix.build_grid(bounds_, cfg_.tracking_spacing, cfg_.fast_margin); });
+  ensure_grid();
   const Eigen::Vector3f g = (p - ix.grid_min) * ix.inv_cell;
   const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
   if (g.x() >= 0 && g.y() >= 0 && g.z() >= 0 && x < ix.nx && y < ix.ny && z < ix.nz) {
     std::int32_t idx = ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
+    if (idx <= -2) {
+      // Within exact_shell of the surface: the nearest of the cell's candidates is the nearest sample.
+      const auto code = static_cast<std::uint32_t>(-2 - idx);
+      const Index::Candidate* c = &ix.cand[code >> Index::kCountBits];
+      const Index::Candidate* end = c + (code & ((1u << Index::kCountBits) - 1));
+      auto d2_of = [&](const Index::Candidate& k) {
+        const float dx = k.x - p.x(), dy = k.y - p.y(), dz = k.z - p.z();
+        return dx * dx + dy * dy + dz * dz;
+      };
+      std::int32_t best_i = c->index;
+      float best = d2_of(*c);
+      for (++c; c != end; ++c) {
+        const float d2 = d2_of(*c);
+        if (d2 < best) best = d2, best_i = c->index;
+      }
+      return {best_i, std::sqrt(best), true};
+    }
     if (idx >= 0) {
       // Walk from the cell's sample to neighbouring samples while they are nearer to p.
       float best = (tracking_.points[static_cast<size_t>(idx)] - p).squaredNorm();
@@ -148,15 +311,23 @@ NearestResult ObjectModel::nearest_fast(const Eigen::Vector3f& p) const {
   return nearest(p);
 }
 
+size_t ObjectModel::grid_bytes() const {
+  if (tracking_.points.empty()) return 0;
+  ensure_grid();
+  const Index& ix = *index_;
+  return ix.grid.size() * sizeof(std::int32_t) + ix.neighbours.size() * sizeof(std::int32_t) + ix.cand.size() * sizeof(Index::Candidate);
+}
+
 int ObjectModel::grid_sample(const Eigen::Vector3f& p) const {
   if (tracking_.points.empty()) return -1;
   Index& ix = *index_;
-  std::call_once(ix.grid_once, [&] { ix.build_grid(bounds_, cfg_.tracking_spacing, cfg_.fast_margin); });
+  ensure_grid();
   const Eigen::Vector3f g = (p - ix.grid_min) * ix.inv_cell;
   if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;
   const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
   if (x >= ix.nx || y >= ix.ny || z >= ix.nz) return -1;
-  return ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
+  const std::int32_t v = ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
+  return v <= -2 ? ix.cand[static_cast<std::uint32_t>(-2 - v) >> Index::kCountBits].index : v;
 }
 
 }  // namespace flowput::perception

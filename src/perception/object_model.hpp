@@ -19,11 +19,17 @@ struct ObjectModelConfig {
   // nearest_fast()'s grid reaches this far (metres) beyond the model's bounds; farther points
   // fall back to the k-d tree. Above the last ICP cut-off (1 cm), so the fine stage never does.
   float fast_margin = 0.012f;
+  // Cells whose centre is within this distance (metres) of a sample keep the list of samples that
+  // can be nearest to a point of the cell, so nearest_fast() is exact there (a few distances
+  // instead of the walk). 5 mm: beyond that a scene point has a Tukey weight of at most
+  // (1 − (5/6)²)² ≈ 0.09 in tracking's last stage. 0 = nowhere (the walk everywhere).
+  float exact_shell = 0.005f;
 };
 
 struct NearestResult {
   int index = -1;         // into ObjectModel::tracking, -1 when the cloud is empty
   float distance = 0;     // metres
+  bool exact = false;     // nearest_fast: from the cell's candidate list, the exact nearest sample
 };
 
 class ObjectModel {
@@ -44,19 +50,25 @@ class ObjectModel {
 
   // The tracking-cloud point nearest to p (object frame): exact, k-d tree.
   NearestResult nearest(const Eigen::Vector3f& p_object) const;
-  // The same through a precomputed grid (a discretised distance field, built on first call:
-  // ≈ 0.1–0.3 s for a tangible): start at the sample nearest to the centre of p's 2 mm cell and
-  // walk to neighbouring samples (8 nearest of each) while they are nearer to p. That ends at the
-  // exact nearest sample or at one next to it (a local minimum over the sample graph), at a small
-  // part of a k-d tree query's cost; ICP uses it. Points off the grid get nearest().
+  // The same through a precomputed grid (a discretised distance field, built on first call or by
+  // ModelDatabase::warm_up()). Within ObjectModelConfig::exact_shell of the surface each 2 mm cell
+  // keeps the few samples that can be nearest to a point in it (Voronoi cells meeting the cell,
+  // a superset): the nearest of them is the exact answer (`exact` set). Farther out: start at the
+  // sample nearest to the centre of p's cell and walk to neighbouring samples (8 nearest of each)
+  // while they are nearer to p, which ends at the exact nearest sample or at one next to it (a
+  // local minimum over the sample graph). Points off the grid get nearest().
   NearestResult nearest_fast(const Eigen::Vector3f& p_object) const;
   // nearest_fast()'s starting sample alone, without the walk: the sample nearest to the centre
   // of p's 2 mm grid cell (-1 off the grid). Its distance to p exceeds the nearest sample's by at
   // most a cell diagonal (3.5 mm); for a quick test of "on the surface" (touch detection).
   int grid_sample(const Eigen::Vector3f& p_object) const;
+  // Bytes held by nearest_fast()'s grid, the walk's neighbour lists and the candidate lists
+  // (builds the grid if it is not built yet).
+  size_t grid_bytes() const;
 
  private:
   struct Index;
+  void ensure_grid() const;
   std::string name_;
   TriangleMesh mesh_;
   PointSet tracking_, fitness_;

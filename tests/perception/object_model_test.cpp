@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "sim/random.hpp"
 #include "sim/shapes.hpp"
 
@@ -60,6 +62,94 @@ TEST(ObjectModel, GridSampleIsWithinACellDiagonalOfTheNearest) {
     EXPECT_LE((m.tracking().points[static_cast<size_t>(g)] - p).norm(), best_d + 0.00347f) << p.transpose();
   }
   EXPECT_GT(on_grid, 50);
+}
+
+TEST(ObjectModel, NearestFastIsTheExactNearestSampleWhereItSaysSo) {
+  // nearest_fast() within ObjectModelConfig::exact_shell (5 mm) of the surface: the nearest of the
+  // cell's candidate samples, flagged `exact`. Against brute force over the whole tracking cloud,
+  // on the three shapes tracking meets (a box's flat faces and sharp edges, the relief's and the
+  // car's curved ones): the same distance and the same point-to-plane residual (what ICP's
+  // iterations use) wherever `exact` is set. The two are computed by the same float operations on
+  // the same sample, so the tolerance is float rounding at centimetres (1e-7 m); a different
+  // sample at the same distance (a tie) would agree in distance but not, in general, in residual.
+  // And the claim is not vacuous: every point within 3 mm of the surface is exact (its cell's
+  // centre is within 3 mm + half a cell diagonal, 1.73 mm, < 5 mm of a sample).
+  struct Shape {
+    const char* name;
+    TriangleMesh mesh;
+  };
+  const Shape shapes[] = {{"box", sim::box(0.05f, 0.05f, 0.02f)}, {"relief", sim::relief_map()}, {"car", sim::toy_car()}};
+  for (const auto& shape : shapes) {
+    SCOPED_TRACE(shape.name);
+    const ObjectModel m(shape.name, shape.mesh);
+    const PointSet& cloud = m.tracking();
+    sim::SplitMix64 rng(11);
+    int exact = 0, near = 0;
+    for (int q = 0; q < 1500; ++q) {
+      // Near a random sample: along its normal by up to ±7 mm, sideways by up to ±2 mm (the
+      // points ICP sees: noise, flying pixels, a pose a few millimetres off; edges included).
+      const size_t s = static_cast<size_t>(rng.uniform() * static_cast<float>(cloud.size() - 1));
+      const Eigen::Vector3f t1 = cloud.normals[s].unitOrthogonal(), t2 = cloud.normals[s].cross(t1);
+      const Eigen::Vector3f p = cloud.points[s] + rng.uniform(-0.007f, 0.007f) * cloud.normals[s] +
+                                rng.uniform(-0.002f, 0.002f) * t1 + rng.uniform(-0.002f, 0.002f) * t2;
+      size_t best = 0;
+      float best_d = 1e9f;
+      for (size_t i = 0; i < cloud.size(); ++i) {
+        const float d = (cloud.points[i] - p).norm();
+        if (d < best_d) best_d = d, best = i;
+      }
+      const NearestResult r = m.nearest_fast(p);
+      ASSERT_GE(r.index, 0);
+      if (best_d <= 0.003f) {
+        ++near;
+        EXPECT_TRUE(r.exact) << p.transpose() << " at " << best_d;
+      }
+      if (!r.exact) continue;
+      ++exact;
+      const auto i = static_cast<size_t>(r.index);
+      EXPECT_NEAR(r.distance, best_d, 1e-7f) << p.transpose();
+      EXPECT_NEAR((p - cloud.points[i]).dot(cloud.normals[i]), (p - cloud.points[best]).dot(cloud.normals[best]), 1e-7f)
+          << p.transpose() << ": sample " << i << " instead of " << best;
+    }
+    EXPECT_GT(near, 500);
+    EXPECT_GE(exact, near);
+  }
+}
+
+TEST(ObjectModel, GridSampleIsTheKdTreesNearestToEveryCellCentre) {
+  // The grid is built block by block (a candidate list per 8 mm block, every cell's sample from
+  // it) instead of one k-d query per cell; it must hold what the per-cell queries gave: at every
+  // cell centre the sample nearest to it (the k-d tree's, compared by distance so that an exact
+  // tie may pick either), and -1 exactly where that sample is farther than fast_margin + a cell.
+  // The centres are computed as the build computes them (ObjectModelConfig defaults).
+  for (const bool car : {false, true}) {
+    const ObjectModel m(car ? "car" : "box", car ? sim::toy_car() : sim::box(0.05f, 0.05f, 0.02f));
+    const ObjectModelConfig cfg;
+    const Eigen::Vector3f grid_min = m.bounds().min.array() - cfg.fast_margin;
+    const Eigen::Vector3f extent = m.bounds().max.array() + cfg.fast_margin - grid_min.array();
+    const float cell = cfg.tracking_spacing, inv_cell = 1.0f / cell;
+    const int nx = static_cast<int>(std::ceil(extent.x() * inv_cell)), ny = static_cast<int>(std::ceil(extent.y() * inv_cell)),
+              nz = static_cast<int>(std::ceil(extent.z() * inv_cell));
+    const float keep = cfg.fast_margin + cell;
+    int on = 0, off = 0, wrong = 0;
+    for (int z = 0; z < nz; ++z)
+      for (int y = 0; y < ny; ++y)
+        for (int x = 0; x < nx; ++x) {
+          const Eigen::Vector3f c = grid_min + cell * Eigen::Vector3f(x + 0.5f, y + 0.5f, z + 0.5f);
+          const NearestResult kd = m.nearest(c);
+          const int g = m.grid_sample(c);
+          if (kd.distance * kd.distance > keep * keep) {
+            ++off;
+            wrong += g != -1;
+            continue;
+          }
+          ++on;
+          wrong += g < 0 || (m.tracking().points[static_cast<size_t>(g)] - c).norm() != (m.tracking().points[static_cast<size_t>(kd.index)] - c).norm();
+        }
+    EXPECT_EQ(wrong, 0) << (car ? "car" : "box") << ": " << on << " cells on the grid, " << off << " off";
+    EXPECT_GT(on, 10000);
+    EXPECT_GT(off, 100);
+  }
 }
 
 TEST(ObjectModel, EmptyMeshIsAnError) { EXPECT_THROW(ObjectModel("x", TriangleMesh{}), std::invalid_argument); }
