@@ -51,6 +51,18 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
   const double n2 = static_cast<double>(cfg.noise_sigma) * cfg.noise_sigma;
   const double w_yaw = prior ? n2 / (static_cast<double>(cfg.prior_yaw_sigma) * cfg.prior_yaw_sigma) : 0.0;
   const double w_t = prior ? n2 / (static_cast<double>(cfg.prior_translation_sigma) * cfg.prior_translation_sigma) : 0.0;
+  // The rotation's convergence threshold: converged_rotation, or converged_rim over the rim (the
+  // bounds' farthest corner from the object's origin: in the table plane for the planar turn).
+  float converged_rotation = cfg.converged_rotation;
+  if (cfg.converged_rim > 0) {
+    const Aabb& b = model.bounds();
+    float rim = 0;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3f c((k & 1) ? b.max.x() : b.min.x(), (k & 2) ? b.max.y() : b.min.y(), (k & 4) ? b.max.z() : b.min.z());
+      rim = std::max(rim, cfg.planar ? c.head<2>().norm() : c.norm());
+    }
+    if (rim > 0) converged_rotation = cfg.converged_rim / rim;
+  }
   for (size_t stage = 0; stage < cfg.cutoffs.size(); ++stage) {
     const float cutoff = cfg.cutoffs[stage];
     const bool robust = cfg.tukey_scale > 0 && stage + 1 == cfg.cutoffs.size();
@@ -170,7 +182,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
         Rz << cz, -sz, 0, sz, cz, 0, 0, 0, 1;
         T.linear() = Rz * R;
         T.translation() = o + Eigen::Vector3f(static_cast<float>(d(1)), static_cast<float>(d(2)), 0.0f);
-        if (std::hypot(d(1), d(2)) < cfg.converged_translation && std::abs(d(0)) < cfg.converged_rotation) {
+        if (std::hypot(d(1), d(2)) < cfg.converged_translation && std::abs(d(0)) < converged_rotation) {
           converged = true;
           break;
         }
@@ -183,7 +195,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
         const Eigen::Matrix<double, 6, 1> delta = solve_constrained(A, b, static_cast<double>(cfg.degenerate_ratio));
         if (!delta.allFinite()) break;
         T = update_6dof(T, delta);
-        if (delta.tail<3>().norm() < cfg.converged_translation && delta.head<3>().norm() < cfg.converged_rotation) {
+        if (delta.tail<3>().norm() < cfg.converged_translation && delta.head<3>().norm() < converged_rotation) {
           converged = true;
           break;
         }
@@ -192,8 +204,11 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
     res.converged = converged;
   }
   // Final inlier statistics at the last cut-off. nearest_fast: its grid reaches past the model's
-  // bounds by more than the fine cut-off, and it ends at the nearest sample or one beside it
-  // (2 mm apart), a k-d tree query's answer at a fraction of its cost.
+  // bounds by more than the fine cut-off; within ObjectModelConfig::exact_shell of the surface it
+  // is the exact nearest sample, farther out the nearest or one beside it (2 mm apart), a k-d tree
+  // query's answer at a fraction of its cost.
+  res.T_table_object = T;
+  if (!cfg.final_statistics) return res;
   const float cutoff = cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back();
   const Pose T_object_table = T.inverse();
   double sum2 = 0;
@@ -207,7 +222,6 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
       sum2 += static_cast<double>(nn.distance) * nn.distance;
     }
   }
-  res.T_table_object = T;
   res.inlier_rms = res.inliers ? static_cast<float>(std::sqrt(sum2 / res.inliers)) : 0.0f;
   if (!d2.empty()) {
     // The closest 90 %: the flying pixels the simulated (and real) ToF sensor leaves along depth

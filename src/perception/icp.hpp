@@ -19,6 +19,10 @@ struct IcpConfig {
   int max_iterations_per_stage = 15;
   float converged_translation = 1e-4f;    // metres: stop a stage when an update is smaller...
   float converged_rotation = 1e-4f;       // radians: ...in both translation and rotation
+  // Metres; > 0: the rotation has converged when the turn moves the model's rim (its farthest
+  // sample from the object's origin) by less than this, instead of converged_rotation (1e-4 rad
+  // is 5 µm on a 5 cm rim). 0 = off.
+  float converged_rim = 0;
   bool planar = false;                    // 3 DoF on the table (x, y, yaw) instead of 6
   // Robust kernel on the point-to-plane residual in the last stage: Tukey's biweight with this
   // scale (metres; 0 = off, plain least squares within the cut-off).
@@ -47,6 +51,10 @@ struct IcpConfig {
   // accuracy tests (held and carried objects, copies of one model, a touched block) missed their
   // bounds by small margins; near edges the grid's sample is up to 1.2 mm (p99) off the nearest.
   bool grid_correspondences = false;
+  // The final inlier statistics (IcpResult's inliers, RMS, share): one more pass of look-ups over
+  // the scene points at the final pose. Off for a caller that only takes the pose (the tracker's
+  // coarse stages); then those fields stay 0.
+  bool final_statistics = true;
 
   // Motion prior (planar only): a Gaussian around T_prior (the tracker's motion prediction),
   // weighed against the points as information — the points' ΣJJᵀ / noise_sigma² against 1/σ² of

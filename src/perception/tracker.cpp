@@ -227,7 +227,9 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
     thread_local std::vector<Eigen::Vector3f> coarse;
     strided(box, std::max(static_cast<size_t>(std::max(1, cfg.coarse_subsample)), (box.size() + cap - 1) / cap), coarse);
     icp.cutoffs.assign(cfg.cutoffs.begin(), cfg.cutoffs.end() - 1);
+    icp.final_statistics = false;  // only the pose is used: no pass of look-ups for statistics
     T = align_icp(coarse, model, T, icp).T_table_object;
+    icp.final_statistics = true;
   }
   icp.cutoffs = {cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back()};
   icp.tukey_scale = cfg.tukey_scale;
