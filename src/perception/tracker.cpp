@@ -216,11 +216,11 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
   icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
-  // Not set here (docs/PERCEPTION.md, "Tracking speed (15 Dec 2026)"): icp.grid_correspondences
-  // and a rim-relative converged_rotation took tracking's ICP from 7.1 M to 3.2 M instructions a
-  // frame but failed five accuracy tests by small margins (held box 127 of 150 frames within
-  // 3 mm / 5°, was 146; two copies' poses 3.02 mm against 3 mm); which of the two did it is not
-  // yet measured.
+  // Not set here (docs/PERCEPTION.md, "Tracking speed (15 Dec 2026)" and "Tracking's ICP speed
+  // (21 Dec 2026)"): icp.grid_correspondences (the cell's sample alone) failed five accuracy tests
+  // by small margins; icp.converged_rim = 0.1 mm took align_icp from 4.6 M to 3.1 M instructions a
+  // frame with every test passing, but lost one of five 80 % occlusion trials (3.01 mm against
+  // 3 mm). The correspondences are ObjectModel::nearest_fast's, exact within 5 mm of the surface.
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
