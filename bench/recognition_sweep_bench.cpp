@@ -10,6 +10,8 @@
 //        size also [--frames] (every frame's signed error, confidence and moving flag on stderr; implies --verbose)
 //        size and placements: [--small-object-size S] (metres: TrackerConfig's point-to-point stage below it; 0 off)
 //                             [--no-yaw-rate-observability] (TrackerConfig::yaw_rate_observability off: the tracker before 15 Dec 2026)
+//                             [--confirm-frames K] (PipelineConfig::confirm_frames: a weakly seen yaw is fitted over K frames
+//                             before the first report; 1 = off, the pipeline before 21 Dec 2026) [--confirm-yaw-sigma DEG]
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //
 //   size:       boxes 2–5 cm side × 1–2 cm high and blobs 2–5 cm (half as high), N trials each
@@ -198,10 +200,11 @@ int run_size(int trials, bool verbose, bool frames, const std::string& only, con
   std::printf("### Minimum object size (§9.1)\n\n");
   std::printf("Whole pipeline (`perception::Perception`, default configuration = the paper's Kinect v2 values), camera 95 cm above the "
               "table, simulator noise; %d trials per shape (random place, yaw and slide direction, one seed each): 5 frames at rest, "
-              "then a 5 cm slide at 10 cm/s (23 frames in all). *Tracked*: from recognition on never lost and every frame within 3 mm "
-              "per axis and 5° (modulo the shape's rotational symmetry). *Passes*: every trial recognised and tracked. "
-              "Database: the shape alone.\n\n",
-              trials);
+              "then a 5 cm slide at 10 cm/s (23 frames in all). *Tracked*: from recognition (the first report) on never lost and every "
+              "frame within 3 mm per axis and 5° (modulo the shape's rotational symmetry). *Passes*: every trial recognised and tracked. "
+              "Frames to recognition: of the first report; an object whose yaw one frame fixes worse than %.1f° is reported after its "
+              "yaw is fitted over %d frames (`PipelineConfig::confirm_frames`). Database: the shape alone.\n\n",
+              trials, static_cast<double>(pcfg.confirm_yaw_sigma / kDeg), pcfg.confirm_frames);
   std::printf("| shape (cm) | recognised | frames to recognition (median / max) | tracked over the slide | worst error (mm / °) | passes |\n");
   std::printf("|---|---:|---:|---:|---:|:---:|\n");
   const SizeShape* smallest_box = nullptr;
@@ -649,6 +652,8 @@ int main(int argc, char** argv) {
     else if (a == "--max-mean-distance" && i + 1 < argc) pcfg.recognition.max_mean_distance = std::stof(argv[++i]);
     else if (a == "--small-object-size" && i + 1 < argc) pcfg.tracker.small_object_size = std::stof(argv[++i]);
     else if (a == "--no-yaw-rate-observability") pcfg.tracker.yaw_rate_observability = false;
+    else if (a == "--confirm-frames" && i + 1 < argc) pcfg.confirm_frames = std::atoi(argv[++i]);
+    else if (a == "--confirm-yaw-sigma" && i + 1 < argc) pcfg.confirm_yaw_sigma = std::stof(argv[++i]) * kDeg;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <utility>
 
@@ -149,12 +150,105 @@ Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const
   db_.warm_up();
 }
 
-bool Perception::claimed(const Cluster& c) const {
+bool Perception::claimed(const Cluster& c) const { return claiming_track(c) >= 0; }
+
+int Perception::claiming_track(const Cluster& c) const {
   // inside ≥ claim_share · n, as a count: the smallest integer at or above the share.
   const size_t need = static_cast<size_t>(std::ceil(cfg_.claim_share * static_cast<float>(c.points_table.size())));
-  for (const Track& t : tracks_)
-    if (box_holds(c, db_.model(static_cast<size_t>(t.model)), t.state.T_table_object, cfg_.claim_margin, need)) return true;
-  return false;
+  for (size_t i = 0; i < tracks_.size(); ++i)
+    if (box_holds(c, db_.model(static_cast<size_t>(tracks_[i].model)), tracks_[i].state.T_table_object, cfg_.claim_margin, need))
+      return static_cast<int>(i);
+  return -1;
+}
+
+// The yaw σ (radians) one frame's points give the recognised object: the yaw information of the
+// tracker's last ICP stage (planar, its finest cut-off and kernel) on the cluster at the
+// recognised pose, as the tracker will see it, σ = prior_noise_sigma / √I. 0 for a rotationally
+// symmetric model (no yaw to fix); infinite when the points say nothing about it.
+float Perception::yaw_sigma(const Cluster& c, const RecognitionResult& rec) const {
+  if (rec.symmetric || db_.rotationally_symmetric(static_cast<size_t>(rec.model))) return 0;
+  IcpConfig icp;
+  icp.planar = true;
+  icp.cutoffs = {cfg_.tracker.cutoffs.empty() ? 0.01f : cfg_.tracker.cutoffs.back()};
+  icp.tukey_scale = cfg_.tracker.tukey_scale;
+  icp.max_iterations_per_stage = 1;
+  const float info = align_icp(c.points_table, db_.model(static_cast<size_t>(rec.model)), rec.T_table_object, icp).yaw_information;
+  if (!(info > 0)) return std::numeric_limits<float>::infinity();
+  return cfg_.tracker.prior_noise_sigma / std::sqrt(info);
+}
+
+// Planar point-to-plane ICP of `points` (table frame) from T with the tracker's last stage (its
+// cut-off and kernel, no prior), up to 30 iterations: the pose all those points fix.
+Pose Perception::planar_fit(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T) const {
+  IcpConfig icp;
+  icp.planar = true;
+  icp.cutoffs = {cfg_.tracker.cutoffs.empty() ? 0.01f : cfg_.tracker.cutoffs.back()};
+  icp.tukey_scale = cfg_.tracker.tukey_scale;
+  icp.max_iterations_per_stage = 30;
+  return align_icp(points, model, T, icp).T_table_object;
+}
+
+namespace {
+// A tentative track's cluster in this frame, into its object frame at this frame's pose.
+template <class Track>
+void remember_cluster(Track& t, const Cluster& c, double time_s) {
+  // The reported pose: smoothed at rest, where the raw ICP pose of a 3 cm box jitters by ±2 mm.
+  const Pose T_object_table = t.state.T_table_object.inverse();
+  for (const auto& p : c.points_table) t.seen_object.push_back(T_object_table * p);
+  if (t.last_seen_s != time_s) ++t.seen_frames, t.last_seen_s = time_s;
+}
+}  // namespace
+
+// Tentative tracks seen in confirm_frames frames: their frames' points, put at the current pose,
+// recognised as one cluster (every candidate yaw scored over all of them). The same model near the
+// track: reported at that pose. Anything else, or no confirmation within confirm_max_frames:
+// dropped (never reported), and the cluster goes to recognition again.
+void Perception::confirm_tentative(double time_s, FrameResult& out) {
+  for (size_t i = 0; i < tracks_.size();) {
+    Track& t = tracks_[i];
+    if (!t.tentative) {
+      ++i;
+      continue;
+    }
+    bool drop = t.age >= cfg_.confirm_max_frames;
+    if (!drop && t.seen_frames >= cfg_.confirm_frames && t.last_seen_s == time_s) {
+      const Pose& T_now = t.state.T_table_object;
+      std::vector<Eigen::Vector3f> merged;
+      merged.reserve(t.seen_object.size());
+      // Only points within 4 mm of the model's box in its frame: each frame's stray flying
+      // pixels, put together, widened a 3 cm box's footprint to 4.9 cm (past recognition's gate).
+      const Aabb& b = db_.model(static_cast<size_t>(t.model)).bounds();
+      for (const auto& q : t.seen_object)
+        if ((q.array() >= b.min.array() - 0.004f).all() && (q.array() <= b.max.array() + 0.004f).all()) merged.push_back(T_now * q);
+      ++out.recognition_attempts;
+      // All the frames' points in the point-to-point refinement and the yaw discrimination (their
+      // caps are per frame's cluster).
+      RecognitionConfig rc = cfg_.recognition;
+      rc.refine_points *= t.seen_frames;
+      rc.discriminate_points *= t.seen_frames;
+      RecognitionResult rec = recognize(merged, db_, rc);
+      // Then the joint fit itself: planar point-to-plane ICP on every frame's points from
+      // recognition's pose. Recognition settles which yaw (the half-turn scored over all frames);
+      // its point-to-point refinement stops on the blob's outline several degrees off (measured,
+      // 8 trials, K = 8: 4 of 8 within 5° without this, 8 of 8 with it).
+      if (rec.found) rec.T_table_object = planar_fit(merged, db_.model(static_cast<size_t>(rec.model)), rec.T_table_object);
+      if (rec.found && rec.model == t.model && translation_distance(rec.T_table_object, T_now) <= cfg_.confirm_distance) {
+        t.tentative = false;
+        std::vector<Eigen::Vector3f>().swap(t.seen_object);
+        t.id = reuse_lost_id(rec.model, rec.T_table_object, time_s);
+        t.ambiguous = rec.ambiguous;
+        t.state.T_table_object = t.state.T_table_object_raw = rec.T_table_object;
+        out.objects.push_back({t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), TrackStatus::recognised, rec.T_table_object,
+                               t.state.confidence, t.state.moving, t.ambiguous});
+      } else {
+        drop = true;
+      }
+    }
+    if (drop)
+      tracks_.erase(tracks_.begin() + static_cast<std::ptrdiff_t>(i));
+    else
+      ++i;
+  }
 }
 
 int Perception::reuse_lost_id(int model, const Pose& T, double time_s) {
@@ -273,13 +367,14 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     }
     TrackedObject o{t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), r.lost ? TrackStatus::lost : TrackStatus::tracked,
                     r.state.T_table_object, r.confidence.value, r.state.moving, t.ambiguous, t.held && !r.lost};
-    out.objects.push_back(o);
+    if (!t.tentative) out.objects.push_back(o);  // a tentative track is not reported (PipelineConfig::confirm_frames)
     if (r.lost) {
       t.held = false;
-      lost_.push_back({t.id, t.model, r.state.T_table_object_raw, time_s});
+      if (!t.tentative) lost_.push_back({t.id, t.model, r.state.T_table_object_raw, time_s});
     } else {
       t.state = r.state;
-      kept.push_back(t);
+      if (t.tentative) ++t.age;
+      kept.push_back(std::move(t));
     }
   }
   tracks_ = std::move(kept);
@@ -302,7 +397,10 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
       out.bodies.push_back(std::move(c));
       continue;
     }
-    if (claimed(c)) continue;
+    if (const int k = claiming_track(c); k >= 0) {
+      if (tracks_[static_cast<size_t>(k)].tentative) remember_cluster(tracks_[static_cast<size_t>(k)], c, time_s);
+      continue;
+    }
     const Eigen::Vector3f centre = centre_of(c);
     const int n = static_cast<int>(c.points_table.size());
     const bool recently_rejected = std::any_of(rejected_.begin(), rejected_.end(), [&](const Rejected& r) {
@@ -315,11 +413,26 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
       rejected_.push_back({centre, n, time_s});
       continue;
     }
-    Track t{reuse_lost_id(rec.model, rec.T_table_object, time_s), rec.model, start_track(rec.T_table_object, time_s), rec.ambiguous};
+    const float sigma = cfg_.confirm_frames > 1 || cfg_.polish_yaw_sigma > 0 ? yaw_sigma(c, rec) : 0.0f;
+    if (cfg_.confirm_frames > 1 && sigma > cfg_.confirm_yaw_sigma) {
+      // Tracked from here, reported once confirm_frames frames agree (confirm_tentative).
+      Track t{0, rec.model, start_track(rec.T_table_object, time_s), rec.ambiguous};
+      t.tentative = true;
+      remember_cluster(t, c, time_s);
+      tracks_.push_back(std::move(t));
+      continue;
+    }
+    // Reported now; a yaw the points fix to between polish_yaw_sigma and confirm_yaw_sigma gets
+    // the joint fit on this frame's points (PipelineConfig::polish_yaw_sigma).
+    const Pose T_first = cfg_.polish_yaw_sigma > 0 && sigma > cfg_.polish_yaw_sigma
+                             ? planar_fit(c.points_table, db_.model(static_cast<size_t>(rec.model)), rec.T_table_object)
+                             : rec.T_table_object;
+    Track t{reuse_lost_id(rec.model, T_first, time_s), rec.model, start_track(T_first, time_s), rec.ambiguous};
     tracks_.push_back(t);
     out.objects.push_back({t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), TrackStatus::recognised,
-                           rec.T_table_object, 1.0f, false, rec.ambiguous});
+                           T_first, 1.0f, false, rec.ambiguous});
   }
+  confirm_tentative(time_s, out);
   lost_.erase(std::remove_if(lost_.begin(), lost_.end(), [&](const LostTrack& l) { return time_s - l.time_s > cfg_.forget_lost_after_s; }),
               lost_.end());
   out.timings.recognition_ms = ms_since(t0);

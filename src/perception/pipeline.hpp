@@ -59,6 +59,31 @@ struct PipelineConfig {
   int held_confirmations = 2;
   float held_confirm_distance = 0.01f; // metres
   float held_confirm_speed = 0.5f;     // m/s: a hand carrying an object moves it at most this fast
+  // Small objects' first yaw over several frames (docs/PERCEPTION.md, "Minimum size: the first yaw
+  // over several frames"). One frame's points fix the yaw of a 3 cm box to σ ≈ 2–3° and of a 3 cm
+  // blob to σ ≈ 8–9° (whose half-turn fits nearly as well), and the tracker holds whatever yaw
+  // recognition reported (it cannot do better from the same few points). A recognised object whose
+  // yaw σ from that frame's points (ICP's yaw information at the recognised pose, the tracker's
+  // last stage, σ = prior_noise_sigma / √I) exceeds confirm_yaw_sigma becomes a *tentative* track:
+  // tracked, claiming its cluster, but not reported (no id, not in FrameResult::objects) until
+  // its cluster has been seen in confirm_frames frames. Then the points of those frames, each
+  // taken into the track's object frame at that frame's pose and all put at the current one, are
+  // recognised again as one cluster: every candidate yaw (the half-turn included) scored over
+  // all the frames' points. If that finds the same model within confirm_distance of the track,
+  // the object is reported (TrackStatus::recognised) at that pose; otherwise the tentative track
+  // is dropped and the cluster recognised afresh. Rotationally symmetric models (their yaw is
+  // arbitrary) and well-seen ones (the 5 × 5 × 2 cm box: σ ≈ 1°) are reported at once, as before.
+  // Latency: confirm_frames − 1 frames (0.1 s at 30 Hz with 4; the issue allows 0.5 s for
+  // re-acquisition). confirm_frames ≤ 1: off.
+  int confirm_frames = 8;
+  float confirm_yaw_sigma = 0.026f;     // radians (1.5°)
+  float confirm_distance = 0.01f;       // metres
+  int confirm_max_frames = 24;          // a tentative track not confirmed within this many frames is dropped
+  // Objects reported at once whose yaw σ from the frame is still above this (4 and 5 cm boxes:
+  // 0.8–1.5°) get the same joint fit on that one frame's points before they are reported:
+  // recognition's point-to-point refinement left a 4 × 4 × 2 and a 5 × 5 × 2 cm box 6° off where
+  // the points fix the yaw to ≈ 1°. Larger objects (σ below it) are reported as recognised. 0: off.
+  float polish_yaw_sigma = 0.0087f;     // radians (0.5°)
 };
 
 enum class TrackStatus { recognised, tracked, lost };
@@ -103,6 +128,13 @@ class Perception {
     TrackState state;
     bool ambiguous;
     bool held = false;
+    // Tentative (PipelineConfig::confirm_frames): not reported yet, id 0. The points of its
+    // cluster in each frame seen, in the object frame at that frame's pose.
+    bool tentative = false;
+    int age = 0;                             // frames since recognition
+    int seen_frames = 0;                     // frames whose cluster points are in seen_object
+    double last_seen_s = -1;
+    std::vector<Eigen::Vector3f> seen_object;
   };
   struct LostTrack {
     int id, model;
@@ -121,6 +153,10 @@ class Perception {
     double time_s;
   };
   bool claimed(const Cluster& c) const;
+  int claiming_track(const Cluster& c) const;  // index into tracks_, -1 when none claims it
+  float yaw_sigma(const Cluster& c, const RecognitionResult& rec) const;
+  Pose planar_fit(const std::vector<Eigen::Vector3f>& points, const ObjectModel& model, const Pose& T) const;
+  void confirm_tentative(double time_s, FrameResult& out);
   std::optional<TrackResult> lifted_alignment(const TrackState& state, const std::vector<Eigen::Vector3f>& points,
                                               const std::vector<std::uint8_t>& in_body, const ObjectModel& model, double time_s) const;
   int reuse_lost_id(int model, const Pose& T_table_object, double time_s);

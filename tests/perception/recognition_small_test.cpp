@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <random>
+#include <string>
 #include <unistd.h>
 
 #include "io/mesh_io.hpp"
@@ -52,13 +54,12 @@ std::string pose_yaml(float x, float y, float yaw_deg) {
   return buf;
 }
 
-// The 3 × 3 × 1.5 cm box at rest, then sliding 5 cm at 10 cm/s. Recognition: in the first frame,
-// within 3 mm per axis and 10° modulo the quarter turn (measured: ≤ 1.5 mm; yaw 0.05–2.2° in the
-// bench's four trials, 6.7° in the first trial here, 4–7° before the point-to-point refinement:
-// §8.2's 5° is not met reliably at this size, the open part of the target). Tracking: never lost and within
-// 3 mm per axis on every frame (measured ≤ 2.5 mm). The tracker's yaw of so small a box drifts
-// to 8–15° over the slide (point-to-plane ICP does not see the outline of a flat top; see
-// docs/PERCEPTION.md): not asserted here, it is the open part of the target.
+// The 3 × 3 × 1.5 cm box at rest, then sliding 5 cm at 10 cm/s. Recognition: reported once its
+// yaw is confirmed over PipelineConfig::confirm_frames frames (a box this small is a tentative
+// track until then, not reported), so the first report comes in frame confirm_frames − 1, within
+// 3 mm per axis and 10° modulo the quarter turn (the 5° of §8.2 is
+// RecognitionSmall.TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrameGotItWrong's).
+// Tracking: never lost and within 3 mm per axis on every frame (measured ≤ 2.5 mm).
 TEST(RecognitionSmall, TheThreeCentimetreBoxIsRecognisedAndFollowed) {
   TempDir tmp;
   const std::string file = (tmp.path / "box.ply").string();
@@ -79,15 +80,20 @@ TEST(RecognitionSmall, TheThreeCentimetreBoxIsRecognisedAndFollowed) {
                   static_cast<double>(tr.yaw_deg));
     const sim::Simulator sim(sim::parse_scenario(yaml, "recognition_small_test"));
     Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+    const int first = std::max(0, perception.config().confirm_frames - 1);
     int id = -1;
     for (int i = 0; i < sim.num_frames(); ++i) {
       const BopFrame f = sim.frame(i);
       const FrameResult r = perception.process(f.depth, f.timestamp_s);
       const Pose truth = sim.state_at(f.timestamp_s).T_table_object[0];
+      if (i < first) {
+        EXPECT_TRUE(r.objects.empty()) << "frame " << i << ": tentative until confirmed";
+        continue;
+      }
       ASSERT_EQ(r.objects.size(), 1u) << "frame " << i;
       const TrackedObject& o = r.objects[0];
       EXPECT_NE(o.status, TrackStatus::lost) << "frame " << i;
-      if (i == 0) {
+      if (i == first) {
         EXPECT_EQ(o.status, TrackStatus::recognised);
         EXPECT_TRUE(o.ambiguous) << "a square box has four yaws";
         EXPECT_LT(yaw_error(o.T_table_object, truth, kPi / 2), 10 * kDeg);
@@ -99,11 +105,13 @@ TEST(RecognitionSmall, TheThreeCentimetreBoxIsRecognisedAndFollowed) {
   }
 }
 
-// The 3 × 3 × 1.5 cm blob (sim::blob seed 3 scaled) alone at four places. Measured: recognised
-// at two of them within 1 mm, once with the yaw half a turn off (at this size the blob's bumps
-// are ≈ 1 mm, the depth noise's size, and its outline is nearly symmetric), not recognised at
-// the other two (coverage 0.72, docs/PERCEPTION.md). Asserted: whatever is recognised is the
-// blob within 3 mm per axis, and it is recognised at least once.
+// The 3 × 3 × 1.5 cm blob (sim::blob seed 3 scaled) alone at four places. Measured (in one frame):
+// recognised at two of them within 1 mm, once with the yaw half a turn off (at this size the
+// blob's bumps are ≈ 1 mm, the depth noise's size, and its outline is nearly symmetric), not
+// recognised at the other two (coverage 0.72, docs/PERCEPTION.md). Asserted: whatever is
+// recognised is the blob within 3 mm per axis, and it is recognised at least once. It is
+// reported only after PipelineConfig::confirm_frames frames (a tentative track until then), so
+// that many frames are run.
 TEST(RecognitionSmall, TheThreeCentimetreBlobWhenRecognisedIsAtItsPlace) {
   TempDir tmp;
   const std::string file = (tmp.path / "blob.ply").string();
@@ -116,15 +124,20 @@ TEST(RecognitionSmall, TheThreeCentimetreBlobWhenRecognisedIsAtItsPlace) {
   for (int k = 0; k < 4; ++k) {
     SCOPED_TRACE("blob at " + pose_yaml(xs[k], ys[k], yaws[k]));
     const sim::Simulator sim(
-        sim::parse_scenario("frames: 2\nobjects:\n  - {model: " + file + ", pose: " + pose_yaml(xs[k], ys[k], yaws[k]) + "}\n", "t"));
+        sim::parse_scenario("frames: 8\nobjects:\n  - {model: " + file + ", pose: " + pose_yaml(xs[k], ys[k], yaws[k]) + "}\n", "t"));
     Perception perception(db, sim.depth_camera(), sim.T_table_camera());
-    const BopFrame f = sim.frame(0);
-    const FrameResult r = perception.process(f.depth, f.timestamp_s);
-    for (const auto& o : r.objects) {
-      EXPECT_EQ(o.model_name, "blob");
-      EXPECT_LT(axis_error(o.T_table_object, sim.state_at(f.timestamp_s).T_table_object[0]), 0.003f);
-      ++found;
+    const int frames = std::max(1, perception.config().confirm_frames);
+    bool here = false;
+    for (int i = 0; i < frames; ++i) {
+      const BopFrame f = sim.frame(i);
+      const FrameResult r = perception.process(f.depth, f.timestamp_s);
+      for (const auto& o : r.objects) {
+        EXPECT_EQ(o.model_name, "blob");
+        EXPECT_LT(axis_error(o.T_table_object, sim.state_at(f.timestamp_s).T_table_object[0]), 0.003f);
+        here = true;
+      }
     }
+    found += here;
   }
   EXPECT_GE(found, 1);
 }
@@ -265,6 +278,96 @@ namespace {
 TEST(RecognitionSmall, ThreeByTwoBoxIsNeverTakenForTheThreeCentimetreBlob) {
   expect_box_never_taken_for("blob_3x3x1.5", sized_blob(0.03f, 0.03f, 0.015f, 3),
                              {{0.05f, -0.12f, 60}, {-0.2f, 0.15f, -35}, {0.25f, 0.05f, 170}, {-0.1f, -0.2f, 10}, {0.0f, 0.1f, 100}}, 70);
+}
+
+}  // namespace
+}  // namespace flowput::perception
+
+namespace flowput::perception {
+namespace {
+
+// recognition_sweep_bench size's trial for `seed` (the same draw of place, slide direction and yaw,
+// the same scenario): 5 frames at rest, then a 5 cm slide at 10 cm/s, 23 frames.
+std::string sweep_trial_yaml(const std::string& model_file, std::uint64_t seed) {
+  std::mt19937 rng(static_cast<std::uint32_t>(seed * 7919 + 17));
+  std::uniform_real_distribution<float> ux(-0.25f, 0.25f), uy(-0.15f, 0.15f), ua(-kPi, kPi), uyaw(0, 360);
+  const float x = ux(rng), y = uy(rng), dir = ua(rng), yaw = uyaw(rng);
+  char yaml[600];
+  std::snprintf(yaml, sizeof yaml,
+                "frames: 23\nseed: %llu\nobjects:\n  - {name: obj, model: %s, path: {waypoints: [[%.4f, %.4f], [%.4f, %.4f]], speed: 0.10, "
+                "start: %.4f, yaw_offset_deg: %.2f}}\n",
+                static_cast<unsigned long long>(seed), model_file.c_str(), static_cast<double>(x), static_cast<double>(y),
+                static_cast<double>(x + 0.05f * std::cos(dir)), static_cast<double>(y + 0.05f * std::sin(dir)), 5 / 30.0,
+                static_cast<double>(yaw));
+  return yaml;
+}
+
+// Issue 3, number 4's target through the whole pipeline: the 3 × 3 × 1.5 cm blob and box at the
+// minimum-size sweep's trials where recognition from one frame reported the wrong yaw (blob seeds
+// 105 and 107 half a turn off, 106 by 29°; box seed 102 by 9°: docs/PERCEPTION.md, "Small objects").
+// With the first yaw fitted over PipelineConfig::confirm_frames frames (a tentative track until
+// then) each is reported within §8.2's criterion — 3 mm per axis and 5° modulo the shape's
+// symmetry (a quarter turn for the square box; none for the blob) — in its first report and on
+// every frame after it, never lost, and reported by frame 2 × confirm_frames (the tentative
+// latency with one retry). That these trials are hard for one frame is checked too: with
+// confirm_frames = 1 (the pipeline before) the first reported yaw is more than 5° off, so the
+// test cannot pass on easy placements.
+TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrameGotItWrong) {
+  TempDir tmp;
+  const std::string blob = (tmp.path / "blob.ply").string(), box = (tmp.path / "box.ply").string();
+  save_ply(blob, sized_blob(0.03f, 0.03f, 0.015f, 3));
+  save_ply(box, sim::box(0.03f, 0.03f, 0.015f));
+  const struct {
+    const std::string* file;
+    float period;  // radians: the shape's symmetry
+    std::uint64_t seed;
+  } cases[] = {{&blob, 2 * kPi, 105}, {&blob, 2 * kPi, 106}, {&blob, 2 * kPi, 107}, {&box, kPi / 2, 102}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE((c.file == &blob ? "blob" : "box") + std::string(" seed ") + std::to_string(c.seed));
+    ModelDatabase db;
+    db.add(ObjectModel("obj", load_mesh(*c.file)));
+    const sim::Simulator sim(sim::parse_scenario(sweep_trial_yaml(*c.file, c.seed), "recognition_small_test"));
+    // One frame's recognition (confirm_frames 1): its first report is off by more than 5°.
+    {
+      PipelineConfig one;
+      one.confirm_frames = 1;
+      Perception perception(db, sim.depth_camera(), sim.T_table_camera(), one);
+      bool reported = false;
+      for (int i = 0; i < sim.num_frames() && !reported; ++i) {
+        const BopFrame f = sim.frame(i);
+        const FrameResult r = perception.process(f.depth, f.timestamp_s);
+        for (const auto& o : r.objects) {
+          reported = true;
+          EXPECT_GT(yaw_error(o.T_table_object, sim.state_at(f.timestamp_s).T_table_object[0], c.period), 5 * kDeg)
+              << "frame " << i << ": one frame got this trial right; it does not test the multi-frame yaw";
+        }
+      }
+      EXPECT_TRUE(reported);
+    }
+    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+    const int confirm = perception.config().confirm_frames;
+    ASSERT_GT(confirm, 1);
+    int id = -1, first = -1;
+    for (int i = 0; i < sim.num_frames(); ++i) {
+      const BopFrame f = sim.frame(i);
+      const FrameResult r = perception.process(f.depth, f.timestamp_s);
+      const Pose truth = sim.state_at(f.timestamp_s).T_table_object[0];
+      if (id < 0) {
+        if (r.objects.empty()) continue;
+        id = r.objects[0].id, first = i;
+        EXPECT_EQ(r.objects[0].status, TrackStatus::recognised);
+      }
+      ASSERT_EQ(r.objects.size(), 1u) << "frame " << i;
+      const TrackedObject& o = r.objects[0];
+      EXPECT_EQ(o.id, id) << "frame " << i;
+      EXPECT_NE(o.status, TrackStatus::lost) << "frame " << i;
+      EXPECT_LE(axis_error(o.T_table_object, truth), 0.003f) << "frame " << i;
+      EXPECT_LE(yaw_error(o.T_table_object, truth, c.period), 5 * kDeg) << "frame " << i;
+    }
+    ASSERT_GE(first, 0) << "never reported";
+    EXPECT_GE(first, confirm - 1) << "reported before its yaw was confirmed";
+    EXPECT_LT(first, 2 * confirm) << "reported later than one retry of the confirmation";
+  }
 }
 
 }  // namespace
