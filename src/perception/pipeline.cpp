@@ -296,7 +296,7 @@ bool Perception::find_held(const Cluster& body, int width, int height, double ti
   last->T_table_object = r.T_table_object, last->time_s = time_s;
   if (++last->finds < cfg_.held_confirmations) return true;
   held_candidates_.erase(held_candidates_.begin() + (last - held_candidates_.data()));
-  Track t{reuse_lost_id(r.model, r.T_table_object, time_s), r.model, start_track(r.T_table_object, time_s), false, true};
+  Track t{reuse_lost_id(r.model, r.T_table_object, time_s), r.model, start_track(r.T_table_object, time_s), false, true, false, 0, 0, -1, {}};
   t.state.velocity = velocity;
   t.state.moving = true;
   t.state.confidence = r.confidence.value;
@@ -416,8 +416,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     const float sigma = cfg_.confirm_frames > 1 || cfg_.polish_yaw_sigma > 0 ? yaw_sigma(c, rec) : 0.0f;
     if (cfg_.confirm_frames > 1 && sigma > cfg_.confirm_yaw_sigma) {
       // Tracked from here, reported once confirm_frames frames agree (confirm_tentative).
-      Track t{0, rec.model, start_track(rec.T_table_object, time_s), rec.ambiguous};
-      t.tentative = true;
+      Track t{0, rec.model, start_track(rec.T_table_object, time_s), rec.ambiguous, false, true, 0, 0, -1, {}};
       remember_cluster(t, c, time_s);
       tracks_.push_back(std::move(t));
       continue;
@@ -427,7 +426,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     const Pose T_first = cfg_.polish_yaw_sigma > 0 && sigma > cfg_.polish_yaw_sigma
                              ? planar_fit(c.points_table, db_.model(static_cast<size_t>(rec.model)), rec.T_table_object)
                              : rec.T_table_object;
-    Track t{reuse_lost_id(rec.model, T_first, time_s), rec.model, start_track(T_first, time_s), rec.ambiguous};
+    Track t{reuse_lost_id(rec.model, T_first, time_s), rec.model, start_track(T_first, time_s), rec.ambiguous, false, false, 0, 0, -1, {}};
     tracks_.push_back(t);
     out.objects.push_back({t.id, t.model, db_.model(static_cast<size_t>(t.model)).name(), TrackStatus::recognised,
                            T_first, 1.0f, false, rec.ambiguous});
