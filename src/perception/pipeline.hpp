@@ -67,14 +67,18 @@ struct PipelineConfig {
   // last stage, σ = prior_noise_sigma / √I) exceeds confirm_yaw_sigma becomes a *tentative* track:
   // tracked, claiming its cluster, but not reported (no id, not in FrameResult::objects) until
   // its cluster has been seen in confirm_frames frames. Then the points of those frames, each
-  // taken into the track's object frame at that frame's pose and all put at the current one, are
-  // recognised again as one cluster: every candidate yaw (the half-turn included) scored over
-  // all the frames' points. If that finds the same model within confirm_distance of the track,
-  // the object is reported (TrackStatus::recognised) at that pose; otherwise the tentative track
-  // is dropped and the cluster recognised afresh. Rotationally symmetric models (their yaw is
+  // taken into the track's object frame at that frame's (reported) pose, cropped to the model's
+  // box + 4 mm and all put at the current pose, are recognised again as one cluster: every
+  // candidate yaw (the half-turn included) scored over all the frames' points; then planar
+  // point-to-plane ICP on all of them (the tracker's last stage, no prior) from that pose. If that
+  // finds the same model within confirm_distance of the track, the object is reported
+  // (TrackStatus::recognised) at that pose; otherwise the tentative track is dropped and the
+  // cluster recognised afresh (a second try: 2 × confirm_frames − 1 frames). Rotationally symmetric models (their yaw is
   // arbitrary) and well-seen ones (the 5 × 5 × 2 cm box: σ ≈ 1°) are reported at once, as before.
-  // Latency: confirm_frames − 1 frames (0.1 s at 30 Hz with 4; the issue allows 0.5 s for
-  // re-acquisition). confirm_frames ≤ 1: off.
+  // Latency: confirm_frames − 1 frames (7 = 0.23 s at 30 Hz; the issue allows 0.5 s for
+  // re-acquisition). 8, not 3–5: the 3 cm blob's yaw σ is 8–9° a frame, ≈ 3° over 8 frames; with
+  // 4 frames 4 of 8 sweep trials were within 5°, with 6 frames 7 of 8, with 8 frames 8 of 8.
+  // confirm_frames ≤ 1: off.
   int confirm_frames = 8;
   float confirm_yaw_sigma = 0.026f;     // radians (1.5°)
   float confirm_distance = 0.01f;       // metres
