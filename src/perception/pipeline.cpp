@@ -232,6 +232,16 @@ void Perception::confirm_tentative(double time_s, FrameResult& out) {
       // its point-to-point refinement stops on the blob's outline several degrees off (measured,
       // 8 trials, K = 8: 4 of 8 within 5° without this, 8 of 8 with it).
       if (rec.found) rec.T_table_object = planar_fit(merged, db_.model(static_cast<size_t>(rec.model)), rec.T_table_object);
+      if (!(rec.found && rec.model == t.model && translation_distance(rec.T_table_object, T_now) <= cfg_.confirm_distance)) {
+        // The joint recognition did not confirm it (in the placements sweep's scenes 6 of 120
+        // objects were then never reported within 20 frames): the model that one frame accepted
+        // stays, at its tracked yaw, and gets the joint ICP fit of all the frames' points.
+        rec = RecognitionResult{};
+        rec.found = true;
+        rec.model = t.model;
+        rec.ambiguous = t.ambiguous;
+        rec.T_table_object = planar_fit(merged, db_.model(static_cast<size_t>(t.model)), T_now);
+      }
       if (rec.found && rec.model == t.model && translation_distance(rec.T_table_object, T_now) <= cfg_.confirm_distance) {
         t.tentative = false;
         std::vector<Eigen::Vector3f>().swap(t.seen_object);
