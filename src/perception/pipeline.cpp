@@ -200,9 +200,10 @@ void remember_cluster(Track& t, const Cluster& c, double time_s) {
 }  // namespace
 
 // Tentative tracks seen in confirm_frames frames: their frames' points, put at the current pose,
-// recognised as one cluster (every candidate yaw scored over all of them). The same model near the
-// track: reported at that pose. Anything else, or no confirmation within confirm_max_frames:
-// dropped (never reported), and the cluster goes to recognition again.
+// recognised as one cluster (every candidate yaw scored over all of them), then fitted jointly by
+// planar ICP. The same model near the track: reported at that pose; anything else: the one-frame
+// model at the jointly fitted tracked pose. Not seen in confirm_frames frames within
+// confirm_max_frames: dropped (never reported), and the cluster goes to recognition again.
 void Perception::confirm_tentative(double time_s, FrameResult& out) {
   for (size_t i = 0; i < tracks_.size();) {
     Track& t = tracks_[i];

@@ -72,8 +72,8 @@ struct PipelineConfig {
   // candidate yaw (the half-turn included) scored over all the frames' points; then planar
   // point-to-plane ICP on all of them (the tracker's last stage, no prior) from that pose. If that
   // finds the same model within confirm_distance of the track, the object is reported
-  // (TrackStatus::recognised) at that pose; otherwise the tentative track is dropped and the
-  // cluster recognised afresh (a second try: 2 × confirm_frames − 1 frames). Rotationally symmetric models (their yaw is
+  // (TrackStatus::recognised) at that pose; otherwise the model the one frame accepted is
+  // reported at the tracked pose refined by that ICP fit on all the frames' points. Rotationally symmetric models (their yaw is
   // arbitrary) and well-seen ones (the 5 × 5 × 2 cm box: σ ≈ 1°) are reported at once, as before.
   // Latency: confirm_frames − 1 frames (7 = 0.23 s at 30 Hz; the issue allows 0.5 s for
   // re-acquisition). 8, not 3–5: the 3 cm blob's yaw σ is 8–9° a frame, ≈ 3° over 8 frames; with
