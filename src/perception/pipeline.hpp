@@ -76,11 +76,13 @@ struct PipelineConfig {
   // (TrackStatus::recognised) at that pose; otherwise the model the one frame accepted is
   // reported at the tracked pose refined by that ICP fit on all the frames' points. Rotationally symmetric models (their yaw is
   // arbitrary) and well-seen ones (the 5 × 5 × 2 cm box: σ ≈ 1°) are reported at once, as before.
-  // Latency: confirm_frames − 1 frames (7 = 0.23 s at 30 Hz; the issue allows 0.5 s for
-  // re-acquisition). 8, not 3–5: the 3 cm blob's yaw σ is 8–9° a frame, ≈ 3° over 8 frames; with
-  // 4 frames 4 of 8 sweep trials were within 5°, with 6 frames 7 of 8, with 8 frames 8 of 8.
+  // Latency: confirm_frames − 1 frames (9 = 0.3 s at 30 Hz; the issue allows 0.5 s for
+  // re-acquisition). 10, not 3–5: the 3 cm blob's yaw σ is 8–9° a frame, ≈ 3° over 8 frames; with
+  // 4 frames 4 of 8 sweep trials were within 5°, with 6 frames 7 of 8, with 8 frames 7 of 8 (worst
+  // 5.1°), with 10 and with 12 frames 16 of 16 for both the 3 × 3 × 1.5 box and blob (worst 4.8° /
+  // 4.5° at 10, 4.0° / 4.7° at 12: `recognition_sweep_bench size --trials 16 --confirm-frames K`).
   // confirm_frames ≤ 1: off.
-  int confirm_frames = 8;
+  int confirm_frames = 10;
   float confirm_yaw_sigma = 0.026f;     // radians (1.5°)
   float confirm_distance = 0.01f;       // metres
   int confirm_max_frames = 24;          // a tentative track not confirmed within this many frames is dropped
