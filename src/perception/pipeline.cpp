@@ -375,6 +375,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     TrackerConfig tracker_cfg = cfg_.tracker;
     tracker_cfg.planar = !t.held;
     tracker_cfg.scene_pixels = &scene;
+    tracker_cfg.icp_points_in_box = true;  // icp_scene is the box's crop at T_predicted (above)
     TrackResult r = track(t.state, icp_scene, pre.above_points_table, model, time_s, tracker_cfg);
     if (!t.held && body_in_crop &&
         (!r.reason.empty() || r.icp.inlier_rms > cfg_.held_refit_rms * cfg_.tracker.noise_rms)) {

@@ -214,7 +214,9 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   const double dt = std::max(0.0, time_s - prev.time_s);
   res.T_table_predicted = predict(prev, dt);
 
-  const std::vector<Eigen::Vector3f> box = points_in_model_box(icp_scene, model, res.T_table_predicted, cfg.box_margin);
+  thread_local std::vector<Eigen::Vector3f> cropped;
+  if (!cfg.icp_points_in_box) cropped = points_in_model_box(icp_scene, model, res.T_table_predicted, cfg.box_margin);
+  const std::vector<Eigen::Vector3f>& box = cfg.icp_points_in_box ? icp_scene : cropped;
   res.box_points = static_cast<int>(box.size());
 
   // Coarse stages on a subsample, the last stage on every point of the crop.

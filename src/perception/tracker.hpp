@@ -117,6 +117,11 @@ struct TrackerConfig {
   // of the whole frame: the same points pass its tests, the same result. The pipeline sets it per
   // frame; it must outlive the call.
   const ScenePixels* scene_pixels = nullptr;
+  // Also this call's input: true when the ICP points passed to track() are already the crop it
+  // would make (the points inside the model's box grown by box_margin at the predicted pose, as
+  // the pipeline takes them from the pixels under the box), so that track() does not crop them
+  // again. The same points either way; the pipeline sets it.
+  bool icp_points_in_box = false;
 };
 
 struct TrackState {

@@ -363,6 +363,48 @@ TEST(Tracker, ConfidenceOnThePixelsUnderItsRaysIsTheWholeFrames) {
   EXPECT_GT(rated, 50);
 }
 
+TEST(Tracker, APreCroppedSceneTracksAsTheWholeOne) {
+  // TrackerConfig::icp_points_in_box: the pipeline hands track() the box's crop it has made from
+  // the pixels under the box, and track() then does not crop again. Against track() cropping the
+  // whole frame itself, on cluttered_table from the true poses and from poses 8 mm and 10° off
+  // (the crop then differs from the object's own points): every pose bit and count equal.
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
+  const sim::Simulator sim(sc);
+  const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
+  const RayBounds bounds(rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera());
+  std::vector<ObjectModel> models;
+  for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
+  const TrackerConfig whole = camera_config(sim);
+  int compared = 0, accepted = 0;
+  const BopFrame f0 = sim.frame(10);
+  const sim::SceneState st0 = sim.state_at(f0.timestamp_s);
+  const BopFrame f = sim.frame(11);
+  const PreprocessResult pre = preprocess(f.depth, rays, sim.T_table_camera());
+  const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &bounds};
+  for (size_t k = 0; k < models.size(); ++k) {
+    const Pose truth = st0.T_table_object[k];
+    for (const Pose& T : {truth, Pose(Eigen::Translation3f(0.008f, 0, 0)) * truth * Pose(Eigen::AngleAxisf(10 * kDeg, Eigen::Vector3f::UnitZ()))}) {
+      const TrackState s = start_track(T, f0.timestamp_s);
+      const TrackResult a = track(s, pre.above_points_table, models[k], f.timestamp_s, whole);
+      std::vector<Eigen::Vector3f> crop;
+      points_in_box(scene, models[k].bounds(), predicted_pose(s, f.timestamp_s), whole.box_margin, crop);
+      TrackerConfig pre_cropped = whole;
+      pre_cropped.icp_points_in_box = true;
+      const TrackResult b = track(s, crop, pre.above_points_table, models[k], f.timestamp_s, pre_cropped);
+      EXPECT_TRUE(a.state.T_table_object.matrix() == b.state.T_table_object.matrix()) << sc.objects[k].name;
+      EXPECT_TRUE(a.icp.T_table_object.matrix() == b.icp.T_table_object.matrix()) << sc.objects[k].name;
+      EXPECT_EQ(a.box_points, b.box_points);
+      EXPECT_EQ(a.icp.inliers, b.icp.inliers);
+      EXPECT_EQ(a.confidence.value, b.confidence.value);
+      EXPECT_EQ(a.reason, b.reason);
+      ++compared;
+      accepted += a.reason.empty();
+    }
+  }
+  EXPECT_EQ(compared, 6);
+  EXPECT_GE(accepted, 3);  // the true poses at least: the comparison covers tracked frames
+}
+
 TEST(Tracker, LossIsReportedWithinTwoFramesWhenTheObjectIsGone) {
   const sim::Simulator here(resting(0.05f)), away(resting(-0.25f));
   const ObjectModel model("relief", here.object_models()[0]);
