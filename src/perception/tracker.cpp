@@ -231,9 +231,9 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.noise_sigma = cfg.prior_noise_sigma;
   // Not set here (docs/PERCEPTION.md, "Tracking speed (15 Dec 2026)" and "Tracking's ICP speed
   // (21 Dec 2026)"): icp.grid_correspondences (the cell's sample alone) failed five accuracy tests
-  // by small margins; icp.converged_rim = 0.1 mm took align_icp from 4.6 M to 3.1 M instructions a
-  // frame with every test passing, but lost one of five 80 % occlusion trials (3.01 mm against
-  // 3 mm). The correspondences are ObjectModel::nearest_fast's, exact within 5 mm of the surface.
+  // by small margins. The rotation converges by the rim (TrackerConfig::coarse_converged_rim,
+  // fine_converged_rim). The correspondences are ObjectModel::nearest_fast's, exact within 5 mm of
+  // the surface.
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));
@@ -241,9 +241,11 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
     strided(box, std::max(static_cast<size_t>(std::max(1, cfg.coarse_subsample)), (box.size() + cap - 1) / cap), coarse);
     icp.cutoffs.assign(cfg.cutoffs.begin(), cfg.cutoffs.end() - 1);
     icp.final_statistics = false;  // only the pose is used: no pass of look-ups for statistics
+    icp.converged_rim = cfg.coarse_converged_rim;
     T = align_icp(coarse, model, T, icp).T_table_object;
     icp.final_statistics = true;
   }
+  icp.converged_rim = cfg.fine_converged_rim;
   icp.cutoffs = {cfg.cutoffs.empty() ? 0.025f : cfg.cutoffs.back()};
   icp.tukey_scale = cfg.tukey_scale;
   const size_t fine_cap = static_cast<size_t>(std::max(1, cfg.max_fine_points));
