@@ -466,6 +466,32 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     res.reason = "no models in the database";
     return res;
   }
+  {
+    // Larger than every model, settled before its footprint (a width scan over all its top-view
+    // cells: most of a keyboard's attempt, which the pipeline repeats every retry_rejected_after_s).
+    // The footprint gate below passes model i only if the footprint's extents are within
+    // Mx + t by My + t (t = extent_tolerance). The cell centres then lie in a rectangle of
+    // (major − cell) × (minor − cell), so no two are farther apart than the diagonal
+    // D_i = √((Mx + t)² + (My + t)²), and a point lies within cell / 2 of its cell's centre in x and y:
+    // the points' x or y extent is at most D_i + cell. Past that for every model, no gate passes.
+    const TopViewConfig& tv = db.top_view_config();
+    float reach = 0;
+    for (size_t i = 0; i < db.size(); ++i) {
+      const Footprint& mf = db.footprint(i);
+      reach = std::max(reach, std::hypot(mf.extents.x() + cfg.extent_tolerance, mf.extents.y() + cfg.extent_tolerance));
+    }
+    reach += tv.cell + 1e-4f;  // and a tenth of a millimetre for the rounding of the widths
+    float x0 = std::numeric_limits<float>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+    for (const auto& p : cluster_table) {
+      if (!(p.z() > tv.min_height)) continue;
+      x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x()), y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
+    }
+    const float across = std::max(x1 - x0, y1 - y0);
+    if (across > reach) {
+      res.reason = "larger than every model (" + mm(across) + " across, every model's top view within " + mm(reach) + ")";
+      return res;
+    }
+  }
   const Footprint cl = compute_footprint(cluster_table, db.top_view_config());
   const std::vector<Eigen::Vector3f> fine = voxel_downsample(cluster_table, cfg.score_voxel);
   if (cl.cells < 3 || fine.size() < 10) {

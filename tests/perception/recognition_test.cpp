@@ -317,6 +317,47 @@ TEST_F(Recognition, EmptyOrTinyClusterIsNotFoundWithAReason) {
   EXPECT_FALSE(none.reason.empty());
 }
 
+TEST_F(Recognition, AClusterLargerThanEveryModelIsSettledBeforeItsFootprintAndOnlyThen) {
+  // recognize()'s first gate: a cluster wider in x or y than every model's grown top view could
+  // hold (a keyboard) is rejected without its footprint. Sound only if each cluster it rejects
+  // would have failed the footprint gate of every model: checked here on flat rotated rectangles
+  // of points (2 mm apart, 1 cm up) from well inside to well past that bound, at random yaws.
+  const RecognitionConfig cfg;
+  float largest = 0;  // the largest model top view's diagonal, grown by the tolerance
+  for (size_t i = 0; i < db_->size(); ++i)
+    largest = std::max(largest, std::hypot(db_->footprint(i).extents.x() + cfg.extent_tolerance, db_->footprint(i).extents.y() + cfg.extent_tolerance));
+  std::srand(7);
+  auto uniform = [](float a, float b) { return a + (b - a) * static_cast<float>(std::rand()) / static_cast<float>(RAND_MAX); };
+  int early = 0, later = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const float length = uniform(0.6f, 1.5f) * largest, width = uniform(0.02f, 0.15f), yaw = uniform(0, kPi);
+    const Eigen::Rotation2Df R(yaw);
+    std::vector<Eigen::Vector3f> cluster;
+    for (float u = -length / 2; u <= length / 2; u += 0.002f)
+      for (float v = -width / 2; v <= width / 2; v += 0.002f) {
+        const Eigen::Vector2f q = R * Eigen::Vector2f(u, v);
+        cluster.emplace_back(0.05f + q.x(), -0.02f + q.y(), 0.01f);
+      }
+    const RecognitionResult r = recognize(cluster, *db_, cfg);
+    const bool settled_early = r.reason.rfind("larger than every model", 0) == 0;
+    if (!settled_early) {
+      ++later;
+      continue;
+    }
+    ++early;
+    EXPECT_FALSE(r.found);
+    const Footprint fp = compute_footprint(cluster, db_->top_view_config());
+    for (size_t i = 0; i < db_->size(); ++i) {
+      const Footprint& mf = db_->footprint(i);
+      EXPECT_TRUE(fp.extents.x() > mf.extents.x() + cfg.extent_tolerance || fp.extents.y() > mf.extents.y() + cfg.extent_tolerance)
+          << "trial " << trial << ": " << length << " × " << width << " m at " << yaw << " rad would have passed model " << i << "'s gate";
+    }
+  }
+  // Both sides of the bound were sampled.
+  EXPECT_GT(early, 10);
+  EXPECT_GT(later, 10);
+}
+
 TEST(ModelDatabase, NamesAreUniqueAndFootprintsMatchTheShapes) {
   ModelDatabase db;
   EXPECT_EQ(db.add(ObjectModel("box", sim::box(0.10f, 0.06f, 0.03f))), 0);
