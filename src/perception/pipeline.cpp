@@ -343,6 +343,10 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   // Without the per-pixel images: nothing below reads them (in_body uses above_cluster).
   PreprocessConfig pre_cfg = cfg_.preprocess;
   pre_cfg.images = false;
+  // rays_ is const and passed every frame: preprocess's copy of it need not be compared with it
+  // (PreprocessScratch::fixed_rays; set here, not in the constructor, so that a copy of this
+  // Perception names its own).
+  scratch_.fixed_rays = &rays_;
   PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_);
   out.timings.preprocess_ms = ms_since(t0);
   out.clusters = static_cast<int>(pre.clusters.size());

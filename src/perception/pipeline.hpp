@@ -173,7 +173,7 @@ class Perception {
   bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
 
   const ModelDatabase& db_;
-  std::vector<Eigen::Vector3f> rays_;
+  const std::vector<Eigen::Vector3f> rays_;  // one per pixel; const: preprocess need not compare them each frame
   RayBounds ray_bounds_;  // rays_ condensed: which pixels a track's box can reach
   Pose T_table_camera_;
   PipelineConfig cfg_;

@@ -214,8 +214,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   // rays are compared with a copy, which costs less than the products). Same float expression,
   // same order as computing it in the pass, so the heights are the same bits. The rays are kept
   // as x, y, z planes too, for the points four at a time.
+  // (Not compared when the caller vouches for them: PreprocessScratch::fixed_rays.)
+  const bool fixed = scratch.fixed_rays == &rays && scratch.rays_source == &rays;
   if (scratch.rays.size() != n || !(scratch.up == Eigen::Vector3f(ux, uy, uz)) ||
-      std::memcmp(scratch.rays.data(), rays.data(), n * sizeof(Eigen::Vector3f)) != 0) {
+      (!fixed && std::memcmp(scratch.rays.data(), rays.data(), n * sizeof(Eigen::Vector3f)) != 0)) {
     scratch.rays = rays;
     scratch.up = Eigen::Vector3f(ux, uy, uz);
     scratch.up_dot.resize(n);
@@ -225,6 +227,7 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       scratch.ray_x[i] = rays[i].x(), scratch.ray_y[i] = rays[i].y(), scratch.ray_z[i] = rays[i].z();
     }
   }
+  scratch.rays_source = &rays;
   float z_min = kInfinity;
   {
     float* H = cfg.images ? res.height.data.data() : nullptr;

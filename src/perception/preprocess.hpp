@@ -86,6 +86,12 @@ struct PreprocessScratch {
   std::vector<Eigen::Vector3f> rays;
   Eigen::Vector3f up = Eigen::Vector3f::Zero();
   std::vector<float> up_dot, ray_x, ray_y, ray_z;
+  // A caller that passes the same vector of rays every call and never changes it (Perception: a
+  // const member) points this at it: while preprocess is given that vector and the copy above was
+  // made from or checked against it, the comparison with the copy (12 bytes a pixel) is skipped.
+  // Null: always compared. `rays_source` is set by preprocess (the vector last checked).
+  const std::vector<Eigen::Vector3f>* fixed_rays = nullptr;
+  const std::vector<Eigen::Vector3f>* rays_source = nullptr;
   // Use the AVX2 code (the heights 32 pixels a pass, the rest VEX-encoded) when the CPU has it.
   // The output is the same bits either way; false runs the baseline x86-64 code (for tests).
   bool avx2 = true;
