@@ -1,5 +1,7 @@
 #include "perception/body_edges.hpp"
 
+#include "perception/scene_pixels.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -47,18 +49,22 @@ int attach_body_edges(const DepthImage& depth, const std::vector<Eigen::Vector3f
     return (zero_byte(S + i - static_cast<size_t>(w) - 1) | zero_byte(S + i - 1) | zero_byte(S + i + static_cast<size_t>(w) - 1)) != 0;
   };
   int added = 0;
+  RowCursor at(w);
   for (Cluster& body : bodies) {
-    // Frontier: indices into the body's pixels whose neighbours are looked at in this ring.
+    // Frontier: indices into the body's pixels whose neighbours are looked at in this ring (in
+    // the first ring all of them, 0 … first_new − 1, walked without a list).
     std::vector<std::int32_t>& frontier = scratch.frontier;
     std::vector<std::int32_t>& next = scratch.next;
-    frontier.resize(body.pixels.size());
-    for (size_t k = 0; k < frontier.size(); ++k) frontier[k] = static_cast<std::int32_t>(k);
+    frontier.clear();
     const size_t first_new = body.pixels.size();
-    for (int ring = 0; ring < cfg.rings && !frontier.empty(); ++ring) {
+    for (int ring = 0; ring < cfg.rings && (ring == 0 ? first_new > 0 : !frontier.empty()); ++ring) {
       next.clear();
-      for (const std::int32_t k : frontier) {
+      const size_t count = ring == 0 ? first_new : frontier.size();
+      for (size_t f = 0; f < count; ++f) {
+        const std::int32_t k = ring == 0 ? static_cast<std::int32_t>(f) : frontier[f];
         const int pi = body.pixels[static_cast<size_t>(k)];
-        const int x = pi % w, y = pi / w;
+        int x, y;
+        at.locate(pi, x, y);  // a body's pixels are in image order: no division per pixel
         // Most body pixels have no neighbour left to look at: off the image border, their eight
         // neighbours' states are read without bounds tests (same order as with them).
         const bool interior = x > 0 && y > 0 && x + 1 < w && y + 1 < h;

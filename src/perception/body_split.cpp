@@ -1,8 +1,11 @@
 #include "perception/body_split.hpp"
+#include "perception/scene_pixels.hpp"
 #include "perception/surface_distance.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 namespace flowput::perception {
 
@@ -39,8 +42,10 @@ BodyAxis body_axis(const Cluster& body, int width, int height, int margin) {
   BodyAxis a;
   Eigen::Vector2f sum = Eigen::Vector2f::Zero();
   int n = 0;
+  RowCursor at(width);  // the pixels are in image order: no division per pixel
   for (size_t i = 0; i < body.pixels.size(); ++i) {
-    const int x = body.pixels[i] % width, y = body.pixels[i] / width;
+    int x, y;
+    at.locate(body.pixels[i], x, y);
     if (x < margin || y < margin || x >= width - margin || y >= height - margin) {
       sum += body.points_table[i].head<2>();
       ++n;
@@ -182,17 +187,22 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
   // loops below run once per seed; an arm has thousands of points behind).
   float reach = 0;
   for (size_t m = 0; m < db.size(); ++m) reach = std::max(reach, db.footprint(m).extents.maxCoeff());
-  std::vector<size_t> front_points;
+  // (s, index) of each: sorted by s below with the key beside the index (no look-up of s per
+  // comparison). std::sort makes the same moves for the same comparison outcomes, so the order,
+  // ties included, is the one sorting the indices by s[i] gives.
+  std::vector<std::pair<float, size_t>> by_s;
   for (size_t i = 0; i < s.size(); ++i)
-    if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) front_points.push_back(i);
+    if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) by_s.emplace_back(s[i], i);
   // In the order of s, with the running sum of w from the far end: each seed below reads a range
   // of them (its front, its top quarter, its band) instead of walking all of them, per model and
   // yaw. The sets, and so every seed, are the same as a walk over all of them would give.
-  std::sort(front_points.begin(), front_points.end(), [&](size_t a, size_t b) { return s[a] < s[b]; });
-  std::vector<float> front_s(front_points.size());
-  std::vector<double> w_suffix(front_points.size() + 1, 0.0);  // w_suffix[j]: sum of w over front_points[j..]
-  for (size_t j = front_points.size(); j-- > 0;) {
-    front_s[j] = s[front_points[j]];
+  std::sort(by_s.begin(), by_s.end(), [](const std::pair<float, size_t>& a, const std::pair<float, size_t>& b) { return a.first < b.first; });
+  std::vector<size_t> front_points(by_s.size());
+  std::vector<float> front_s(by_s.size());
+  std::vector<double> w_suffix(by_s.size() + 1, 0.0);  // w_suffix[j]: sum of w over front_points[j..]
+  for (size_t j = by_s.size(); j-- > 0;) {
+    front_points[j] = by_s[j].second;
+    front_s[j] = by_s[j].first;
     w_suffix[j] = w_suffix[j + 1] + w[front_points[j]];
   }
   auto first_at_least = [&](float at) { return static_cast<size_t>(std::lower_bound(front_s.begin(), front_s.end(), at) - front_s.begin()); };

@@ -86,15 +86,22 @@ bool without_loose_body_points(const ScenePixels& scene, const BodyPoints& in_bo
   if (!box.valid) return false;
   bool body = false;
   const std::vector<Eigen::Vector3f>& points = *scene.points;
+  // A body point farther than this from the model's box is farther than kTangentPlaneReach from
+  // every tracking sample (they lie on the mesh's triangles, inside its bounds), so its surface
+  // distance is the point-to-point one to its nearest sample, above `tolerance` too: left out
+  // without the look-up. Most of a hand in the crop (the box + 2 cm) is. 0.1 mm of slack: the
+  // float rounding of either distance is ≈ 1e-9 m.
+  const float settled = std::max(tolerance, kTangentPlaneReach) + 1e-4f;
   auto visit = [&](size_t i) {
     const Eigen::Vector3f& p = points[i];
-    if (!box.contains(p)) return;  // outside the crop
+    Eigen::Vector3f q;  // p in the object frame
+    if (!box.contains(p, q)) return;  // outside the crop
     if (!in_body(i)) {
       out.push_back(p);
       return;
     }
     body = true;
-    const Eigen::Vector3f q = box.T_object_table * p;
+    if (box.farther_than(q, settled)) return;
     const NearestResult nr = model.nearest_fast(q);
     if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
   };

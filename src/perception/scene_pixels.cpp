@@ -82,7 +82,7 @@ PixelRect RayBounds::rect_of_box(const Aabb& box_object, const Pose& T_table_obj
   return rect_of_hull(corners, 8);
 }
 
-PosedBoxTest::PosedBoxTest(const Aabb& box_object, const Pose& T_table_object, float margin) : valid(box_object.valid()) {
+PosedBoxTest::PosedBoxTest(const Aabb& box_object, const Pose& T_table_object, float margin) : box(box_object), valid(box_object.valid()) {
   if (!valid) return;
   // As points_in_box computes them.
   T_object_table = T_table_object.inverse();

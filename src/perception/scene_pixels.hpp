@@ -102,21 +102,49 @@ struct ScenePixels {
   }
 };
 
+// A pixel index's column and row without a division per pixel, for indices that come in image
+// order (a cluster's pixels, as preprocess fills them): the row rarely changes from one to the
+// next and is divided out only when it does. Any order gives the right answer.
+struct RowCursor {
+  int width, row = 0, start = 0;
+  explicit RowCursor(int w) : width(w) {}
+  void locate(int pixel, int& x, int& y) {
+    if (pixel < start || pixel - start >= width) {
+      row = pixel / width;
+      start = row * width;
+    }
+    x = pixel - start, y = row;
+  }
+};
+
 // Inside an object's box grown by `margin` at T_table_object: the test points_in_box makes
 // (preprocess.hpp), the same float operations in the same order, so the same points pass.
 struct PosedBoxTest {
   Pose T_object_table = Pose::Identity();
   Eigen::Vector3f lo = Eigen::Vector3f::Zero(), hi = Eigen::Vector3f::Zero();
   Aabb outer;  // the grown box's table-frame bounds: most points are settled by them alone
+  Aabb box;    // the box itself, object frame (not grown)
   bool valid = false;
 
   PosedBoxTest(const Aabb& box_object, const Pose& T_table_object, float margin);
   bool contains(const Eigen::Vector3f& p) const {
+    Eigen::Vector3f q;
+    return contains(p, q);
+  }
+  // The same test; q is p in the object frame when p passes the table-frame bounds (the point
+  // the second test was made on), unset otherwise.
+  bool contains(const Eigen::Vector3f& p, Eigen::Vector3f& q) const {
     if (p.x() < outer.min.x() || p.x() > outer.max.x() || p.y() < outer.min.y() || p.y() > outer.max.y() || p.z() < outer.min.z() ||
         p.z() > outer.max.z())
       return false;
-    const Eigen::Vector3f q = T_object_table * p;
+    q = T_object_table * p;
     return (q.array() >= lo.array()).all() && (q.array() <= hi.array()).all();
+  }
+  // Whether q (object frame) lies farther than `distance` from the box itself (not grown by the
+  // margin): the squared distance to its nearest box point against distance².
+  bool farther_than(const Eigen::Vector3f& q, float distance) const {
+    const Eigen::Vector3f e = (box.min - q).cwiseMax(q - box.max).cwiseMax(0.0f);
+    return e.squaredNorm() > distance * distance;
   }
 };
 
