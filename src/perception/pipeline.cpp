@@ -369,7 +369,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     for (const Cluster& c : pre.clusters) in_body.body.push_back(c.touches_border);
   // Each track's passes visit the pixels under its box (scene_pixels.hpp), not the whole frame.
   const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &ray_bounds_};
-  std::vector<Eigen::Vector3f> icp_scene;
+  std::vector<Eigen::Vector3f>& icp_scene = icp_scene_;  // refilled per track; its capacity kept between frames
   for (Track& t : tracks_) {
     const ObjectModel& model = db_.model(static_cast<size_t>(t.model));
     const Pose T_predicted = predicted_pose(t.state, time_s);

@@ -184,6 +184,7 @@ class Perception {
   int frames_since_split_ = 0;
   PreprocessScratch scratch_;
   BodyEdgeScratch edge_scratch_;
+  std::vector<Eigen::Vector3f> icp_scene_;  // a track's ICP crop (work buffer, no state between frames)
   int next_id_ = 1;
 };
 
