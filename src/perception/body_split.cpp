@@ -4,8 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
-#include <vector>
 
 namespace flowput::perception {
 
@@ -187,22 +185,17 @@ BodySplitResult find_object_in_body(const Cluster& body, int width, int height, 
   // loops below run once per seed; an arm has thousands of points behind).
   float reach = 0;
   for (size_t m = 0; m < db.size(); ++m) reach = std::max(reach, db.footprint(m).extents.maxCoeff());
-  // (s, index) of each: sorted by s below with the key beside the index (no look-up of s per
-  // comparison). std::sort makes the same moves for the same comparison outcomes, so the order,
-  // ties included, is the one sorting the indices by s[i] gives.
-  std::vector<std::pair<float, size_t>> by_s;
+  std::vector<size_t> front_points;
   for (size_t i = 0; i < s.size(); ++i)
-    if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) by_s.emplace_back(s[i], i);
+    if (s[i] >= s_far - reach - cfg.front_inset && s[i] <= s_far) front_points.push_back(i);
   // In the order of s, with the running sum of w from the far end: each seed below reads a range
   // of them (its front, its top quarter, its band) instead of walking all of them, per model and
   // yaw. The sets, and so every seed, are the same as a walk over all of them would give.
-  std::sort(by_s.begin(), by_s.end(), [](const std::pair<float, size_t>& a, const std::pair<float, size_t>& b) { return a.first < b.first; });
-  std::vector<size_t> front_points(by_s.size());
-  std::vector<float> front_s(by_s.size());
-  std::vector<double> w_suffix(by_s.size() + 1, 0.0);  // w_suffix[j]: sum of w over front_points[j..]
-  for (size_t j = by_s.size(); j-- > 0;) {
-    front_points[j] = by_s[j].second;
-    front_s[j] = by_s[j].first;
+  std::sort(front_points.begin(), front_points.end(), [&](size_t a, size_t b) { return s[a] < s[b]; });
+  std::vector<float> front_s(front_points.size());
+  std::vector<double> w_suffix(front_points.size() + 1, 0.0);  // w_suffix[j]: sum of w over front_points[j..]
+  for (size_t j = front_points.size(); j-- > 0;) {
+    front_s[j] = s[front_points[j]];
     w_suffix[j] = w_suffix[j + 1] + w[front_points[j]];
   }
   auto first_at_least = [&](float at) { return static_cast<size_t>(std::lower_bound(front_s.begin(), front_s.end(), at) - front_s.begin()); };

@@ -89,8 +89,9 @@ bool without_loose_body_points(const ScenePixels& scene, const BodyPoints& in_bo
   // A body point farther than this from the model's box is farther than kTangentPlaneReach from
   // every tracking sample (they lie on the mesh's triangles, inside its bounds), so its surface
   // distance is the point-to-point one to its nearest sample, above `tolerance` too: left out
-  // without the look-up. Most of a hand in the crop (the box + 2 cm) is. 0.1 mm of slack: the
-  // float rounding of either distance is ≈ 1e-9 m.
+  // without the look-up (a hand reaching into the crop, the box + 2 cm, before it touches; on
+  // cluttered_table, whose hands touch, ≈ 1 % of the body points). 0.1 mm of slack: the float
+  // rounding of either distance is ≈ 1e-9 m.
   const float settled = std::max(tolerance, kTangentPlaneReach) + 1e-4f;
   auto visit = [&](size_t i) {
     const Eigen::Vector3f& p = points[i];
