@@ -1,4 +1,5 @@
 #include "perception/body_split.hpp"
+#include "perception/scene_pixels.hpp"
 #include "perception/surface_distance.hpp"
 
 #include <algorithm>
@@ -39,8 +40,10 @@ BodyAxis body_axis(const Cluster& body, int width, int height, int margin) {
   BodyAxis a;
   Eigen::Vector2f sum = Eigen::Vector2f::Zero();
   int n = 0;
+  RowCursor at(width);  // the pixels are in image order: no division per pixel
   for (size_t i = 0; i < body.pixels.size(); ++i) {
-    const int x = body.pixels[i] % width, y = body.pixels[i] / width;
+    int x, y;
+    at.locate(body.pixels[i], x, y);
     if (x < margin || y < margin || x >= width - margin || y >= height - margin) {
       sum += body.points_table[i].head<2>();
       ++n;

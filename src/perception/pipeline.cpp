@@ -86,15 +86,23 @@ bool without_loose_body_points(const ScenePixels& scene, const BodyPoints& in_bo
   if (!box.valid) return false;
   bool body = false;
   const std::vector<Eigen::Vector3f>& points = *scene.points;
+  // A body point farther than this from the model's box is farther than kTangentPlaneReach from
+  // every tracking sample (they lie on the mesh's triangles, inside its bounds), so its surface
+  // distance is the point-to-point one to its nearest sample, above `tolerance` too: left out
+  // without the look-up (a hand reaching into the crop, the box + 2 cm, before it touches; on
+  // cluttered_table, whose hands touch, ≈ 1 % of the body points). 0.1 mm of slack: the float
+  // rounding of either distance is ≈ 1e-9 m.
+  const float settled = std::max(tolerance, kTangentPlaneReach) + 1e-4f;
   auto visit = [&](size_t i) {
     const Eigen::Vector3f& p = points[i];
-    if (!box.contains(p)) return;  // outside the crop
+    Eigen::Vector3f q;  // p in the object frame
+    if (!box.contains(p, q)) return;  // outside the crop
     if (!in_body(i)) {
       out.push_back(p);
       return;
     }
     body = true;
-    const Eigen::Vector3f q = box.T_object_table * p;
+    if (box.farther_than(q, settled)) return;
     const NearestResult nr = model.nearest_fast(q);
     if (nr.index >= 0 && surface_distance(model, q, nr) <= tolerance) out.push_back(p);
   };
@@ -343,6 +351,10 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   // Without the per-pixel images: nothing below reads them (in_body uses above_cluster).
   PreprocessConfig pre_cfg = cfg_.preprocess;
   pre_cfg.images = false;
+  // rays_ is const and passed every frame: preprocess's copy of it need not be compared with it
+  // (PreprocessScratch::fixed_rays; set here, not in the constructor, so that a copy of this
+  // Perception names its own).
+  scratch_.fixed_rays = &rays_;
   PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_);
   out.timings.preprocess_ms = ms_since(t0);
   out.clusters = static_cast<int>(pre.clusters.size());
@@ -358,7 +370,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     for (const Cluster& c : pre.clusters) in_body.body.push_back(c.touches_border);
   // Each track's passes visit the pixels under its box (scene_pixels.hpp), not the whole frame.
   const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &ray_bounds_};
-  std::vector<Eigen::Vector3f> icp_scene;
+  std::vector<Eigen::Vector3f>& icp_scene = icp_scene_;  // refilled per track; its capacity kept between frames
   for (Track& t : tracks_) {
     const ObjectModel& model = db_.model(static_cast<size_t>(t.model));
     const Pose T_predicted = predicted_pose(t.state, time_s);

@@ -173,7 +173,7 @@ class Perception {
   bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
 
   const ModelDatabase& db_;
-  std::vector<Eigen::Vector3f> rays_;
+  const std::vector<Eigen::Vector3f> rays_;  // one per pixel; const: preprocess need not compare them each frame
   RayBounds ray_bounds_;  // rays_ condensed: which pixels a track's box can reach
   Pose T_table_camera_;
   PipelineConfig cfg_;
@@ -184,6 +184,7 @@ class Perception {
   int frames_since_split_ = 0;
   PreprocessScratch scratch_;
   BodyEdgeScratch edge_scratch_;
+  std::vector<Eigen::Vector3f> icp_scene_;  // a track's ICP crop (work buffer, no state between frames)
   int next_id_ = 1;
 };
 
