@@ -63,6 +63,9 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
     }
     if (rim > 0) converged_rotation = cfg.converged_rim / rim;
   }
+  // The scene in the object frame and its look-ups, per iteration (buffers reused between calls).
+  thread_local std::vector<Eigen::Vector3f> p_objects;
+  thread_local std::vector<NearestResult> nearest;
   for (size_t stage = 0; stage < cfg.cutoffs.size(); ++stage) {
     const float cutoff = cfg.cutoffs[stage];
     const bool robust = cfg.tukey_scale > 0 && stage + 1 == cfg.cutoffs.size();
@@ -82,10 +85,19 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
       int used = 0;
       const bool grid_only = cfg.grid_correspondences && !p2p;
       const float cutoff2 = cutoff * cutoff;
-      for (const auto& p : scene) {
-        const Eigen::Vector3f p_object = T_object_table * p;
+      // The look-ups in one batch (ObjectModel::nearest_fast's span form: its cache misses
+      // overlap), the same answers as one by one.
+      if (!grid_only) {
+        p_objects.resize(scene.size());
+        for (size_t i = 0; i < scene.size(); ++i) p_objects[i] = T_object_table * scene[i];
+        nearest.resize(scene.size());
+        model.nearest_fast(p_objects, nearest);
+      }
+      for (size_t pi = 0; pi < scene.size(); ++pi) {
+        const Eigen::Vector3f& p = scene[pi];
         NearestResult nn;
         if (grid_only) {
+          const Eigen::Vector3f p_object = T_object_table * p;
           nn.index = model.grid_sample(p_object);
           if (nn.index < 0) {
             nn = model.nearest_fast(p_object);  // off the grid: farther than its margin, the k-d tree
@@ -94,7 +106,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
             continue;
           }
         } else {
-          nn = model.nearest_fast(p_object);
+          nn = nearest[pi];
           if (nn.index < 0 || nn.distance > cutoff) continue;
         }
         const Eigen::Vector3f q = T * cloud.points[static_cast<size_t>(nn.index)];
@@ -214,8 +226,11 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
   double sum2 = 0;
   thread_local std::vector<float> d2;
   d2.clear();
-  for (const auto& p : scene) {
-    const NearestResult nn = model.nearest_fast(T_object_table * p);
+  p_objects.resize(scene.size());
+  for (size_t i = 0; i < scene.size(); ++i) p_objects[i] = T_object_table * scene[i];
+  nearest.resize(scene.size());
+  model.nearest_fast(p_objects, nearest);
+  for (const NearestResult& nn : nearest) {
     if (nn.index >= 0 && nn.distance <= cutoff) {
       ++res.inliers;
       d2.push_back(nn.distance * nn.distance);

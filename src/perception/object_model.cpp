@@ -8,12 +8,18 @@
 #include <mutex>
 #include <nanoflann.hpp>
 #include <stdexcept>
+#include <string>
 
 #include "io/surface_sampling.hpp"
 
 namespace flowput::perception {
 
 namespace {
+// How many queries ahead the batch nearest_fast prefetches a query's grid entry and its candidate
+// list (docs/PERCEPTION.md, "Nearest look-ups: cache misses (near8)").
+// 16 / 8: from 8 / 4 to 48 / 24 the share of the look-ups in pipeline_bench's profile was flat
+// within noise; 0 / 0 (no prefetch) was half as much again.
+constexpr size_t kAheadGrid = 16, kAheadCand = 8;
 // nanoflann's dataset concept over a PointSet.
 struct CloudAdaptor {
   const PointSet* set;
@@ -43,6 +49,14 @@ struct ObjectModel::Index {
   explicit Index(const PointSet* set) : adaptor{set}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
     tree.buildIndex();
   }
+  // The grid cell of p (z-major, then y, then x), -1 off the grid.
+  std::ptrdiff_t cell_of(const Eigen::Vector3f& p) const {
+    const Eigen::Vector3f g = (p - grid_min) * inv_cell;
+    if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;
+    const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
+    if (x >= nx || y >= ny || z >= nz) return -1;
+    return static_cast<std::ptrdiff_t>((static_cast<size_t>(z) * ny + y) * nx + x);
+  }
   std::pair<size_t, float> knn(const float* p) const {
     size_t idx = 0;
     float d2 = 0;
@@ -53,14 +67,11 @@ struct ObjectModel::Index {
   }
   // Exact candidate lists (cells within exact_shell of the surface): every sample that is the
   // nearest one for some point of the cell, the one nearest to the cell's centre first
-  // (grid_sample's answer), each with its coordinates (one 16-byte load a candidate, no look-up in
-  // the tracking cloud). grid[c] <= -2 holds -2 − (offset << kCountBits | count).
-  struct Candidate {
-    float x, y, z;
-    std::int32_t index;
-  };
+  // (grid_sample's answer), as indices into the tracking cloud: 4 bytes a candidate (with 16-byte
+  // copies of the coordinates the lists were 6 MB for three models and missed the cache; the
+  // cloud, ≈ 100 kB a model, stays in L2). grid[c] <= -2 holds -2 − (offset << kCountBits | count).
   static constexpr int kCountBits = 6;
-  std::vector<Candidate> cand;
+  std::vector<std::int32_t> cand;
   std::atomic<bool> grid_built{false};
 
   void build_grid(const Aabb& bounds, float spacing, float margin, float exact_shell) {
@@ -152,10 +163,7 @@ struct ObjectModel::Index {
                 // A list too long for its count's bits (never seen: 4–5 on average) keeps the walk.
                 if (cell_list.size() >= (1u << kCountBits) || (cand.size() >> (30 - kCountBits)) != 0) continue;
                 g = -2 - static_cast<std::int32_t>((cand.size() << kCountBits) | cell_list.size());
-                for (const std::int32_t i : cell_list) {
-                  const Eigen::Vector3f& q = pts[static_cast<size_t>(i)];
-                  cand.push_back({q.x(), q.y(), q.z(), i});
-                }
+                cand.insert(cand.end(), cell_list.begin(), cell_list.end());
               }
         }
   }
@@ -269,28 +277,40 @@ void ObjectModel::ensure_grid() const {
 
 NearestResult ObjectModel::nearest_fast(const Eigen::Vector3f& p) const {
   if (tracking_.points.empty()) return {};
-  Index& ix = *index_;
   ensure_grid();
-  const Eigen::Vector3f g = (p - ix.grid_min) * ix.inv_cell;
-  const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
-  if (g.x() >= 0 && g.y() >= 0 && g.z() >= 0 && x < ix.nx && y < ix.ny && z < ix.nz) {
-    std::int32_t idx = ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
+  NearestResult r;
+  nearest_in_cell(p, index_->cell_of(p), r);
+  return r;
+}
+
+// Into `out` field by field rather than returned: the 12-byte struct came back through the stack,
+// its bool stored as a byte and reloaded as part of a word (a failed store-to-load forward) on
+// every look-up.
+void ObjectModel::nearest_in_cell(const Eigen::Vector3f& p, std::ptrdiff_t cell, NearestResult& out) const {
+  const Index& ix = *index_;
+  if (cell >= 0) {
+    std::int32_t idx = ix.grid[static_cast<size_t>(cell)];
     if (idx <= -2) {
       // Within exact_shell of the surface: the nearest of the cell's candidates is the nearest sample.
       const auto code = static_cast<std::uint32_t>(-2 - idx);
-      const Index::Candidate* c = &ix.cand[code >> Index::kCountBits];
-      const Index::Candidate* end = c + (code & ((1u << Index::kCountBits) - 1));
-      auto d2_of = [&](const Index::Candidate& k) {
-        const float dx = k.x - p.x(), dy = k.y - p.y(), dz = k.z - p.z();
+      const std::int32_t* c = &ix.cand[code >> Index::kCountBits];
+      const std::int32_t* end = c + (code & ((1u << Index::kCountBits) - 1));
+      const Eigen::Vector3f* pts = tracking_.points.data();
+      auto d2_of = [&](std::int32_t i) {
+        const Eigen::Vector3f& k = pts[static_cast<size_t>(i)];
+        const float dx = k.x() - p.x(), dy = k.y() - p.y(), dz = k.z() - p.z();
         return dx * dx + dy * dy + dz * dz;
       };
-      std::int32_t best_i = c->index;
+      std::int32_t best_i = *c;
       float best = d2_of(*c);
       for (++c; c != end; ++c) {
         const float d2 = d2_of(*c);
-        if (d2 < best) best = d2, best_i = c->index;
+        if (d2 < best) best = d2, best_i = *c;
       }
-      return {best_i, std::sqrt(best), true};
+      out.index = best_i;
+      out.distance = std::sqrt(best);
+      out.exact = true;
+      return;
     }
     if (idx >= 0) {
       // Walk from the cell's sample to neighbouring samples while they are nearer to p.
@@ -305,29 +325,73 @@ NearestResult ObjectModel::nearest_fast(const Eigen::Vector3f& p) const {
         if (next == idx) break;
         idx = next;
       }
-      return {idx, std::sqrt(best)};
+      out.index = idx;
+      out.distance = std::sqrt(best);
+      out.exact = false;
+      return;
     }
   }
-  return nearest(p);
+  out = nearest(p);
+}
+
+// Software pipelining over the queries: query i + kAheadGrid has its cell computed and the cell's
+// grid entry prefetched; query i + kAheadCand (whose grid entry was prefetched kAheadGrid −
+// kAheadCand queries ago, so is in cache by now) has its candidate list prefetched; query i is
+// answered by nearest_in_cell, the single-point form's own code. The cells wait in a ring.
+void ObjectModel::nearest_fast(std::span<const Eigen::Vector3f> q, std::span<NearestResult> out) const {
+  if (q.size() != out.size())
+    throw std::invalid_argument("ObjectModel::nearest_fast: " + std::to_string(q.size()) + " queries, " + std::to_string(out.size()) + " results");
+  if (tracking_.points.empty()) {
+    std::fill(out.begin(), out.end(), NearestResult{});
+    return;
+  }
+  ensure_grid();
+  const Index& ix = *index_;
+  constexpr size_t kRing = 32;
+  static_assert(kAheadCand < kAheadGrid && kAheadGrid < kRing && (kRing & (kRing - 1)) == 0);
+  std::ptrdiff_t cells[kRing];
+  const size_t n = q.size();
+  // Inlined by force: GCC's IPA takes a separate fetch_list, whose only effect is a prefetch, for
+  // a pure function and drops its calls (seen with GCC 12/-O2: no candidate prefetch was left).
+  auto fetch_cell = [&](size_t j) __attribute__((always_inline)) {
+    const std::ptrdiff_t c = ix.cell_of(q[j]);
+    cells[j & (kRing - 1)] = c;
+    if (c >= 0) __builtin_prefetch(&ix.grid[static_cast<size_t>(c)]);
+  };
+  auto fetch_list = [&](size_t j) __attribute__((always_inline)) {
+    const std::ptrdiff_t c = cells[j & (kRing - 1)];
+    if (c < 0) return;
+    const std::int32_t v = ix.grid[static_cast<size_t>(c)];
+    if (v > -2) return;
+    const auto code = static_cast<std::uint32_t>(-2 - v);
+    const std::int32_t* first = &ix.cand[code >> Index::kCountBits];
+    __builtin_prefetch(first);
+    __builtin_prefetch(first + (code & ((1u << Index::kCountBits) - 1)) - 1);
+  };
+  for (size_t j = 0; j < std::min(n, kAheadGrid); ++j) fetch_cell(j);
+  for (size_t j = 0; j < std::min(n, kAheadCand); ++j) fetch_list(j);
+  for (size_t i = 0; i < n; ++i) {
+    if (i + kAheadGrid < n) fetch_cell(i + kAheadGrid);
+    if (i + kAheadCand < n) fetch_list(i + kAheadCand);
+    nearest_in_cell(q[i], cells[i & (kRing - 1)], out[i]);
+  }
 }
 
 size_t ObjectModel::grid_bytes() const {
   if (tracking_.points.empty()) return 0;
   ensure_grid();
   const Index& ix = *index_;
-  return ix.grid.size() * sizeof(std::int32_t) + ix.neighbours.size() * sizeof(std::int32_t) + ix.cand.size() * sizeof(Index::Candidate);
+  return ix.grid.size() * sizeof(std::int32_t) + ix.neighbours.size() * sizeof(std::int32_t) + ix.cand.size() * sizeof(std::int32_t);
 }
 
 int ObjectModel::grid_sample(const Eigen::Vector3f& p) const {
   if (tracking_.points.empty()) return -1;
-  Index& ix = *index_;
+  const Index& ix = *index_;
   ensure_grid();
-  const Eigen::Vector3f g = (p - ix.grid_min) * ix.inv_cell;
-  if (!(g.x() >= 0 && g.y() >= 0 && g.z() >= 0)) return -1;
-  const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
-  if (x >= ix.nx || y >= ix.ny || z >= ix.nz) return -1;
-  const std::int32_t v = ix.grid[(static_cast<size_t>(z) * ix.ny + y) * ix.nx + x];
-  return v <= -2 ? ix.cand[static_cast<std::uint32_t>(-2 - v) >> Index::kCountBits].index : v;
+  const std::ptrdiff_t cell = ix.cell_of(p);
+  if (cell < 0) return -1;
+  const std::int32_t v = ix.grid[static_cast<size_t>(cell)];
+  return v <= -2 ? ix.cand[static_cast<std::uint32_t>(-2 - v) >> Index::kCountBits] : v;
 }
 
 }  // namespace flowput::perception

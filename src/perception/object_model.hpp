@@ -5,7 +5,9 @@
 //
 // Lifetime: the k-d tree points into `tracking`; an ObjectModel is not copyable (move it, or hold
 // it by shared_ptr). Thread safety: const methods may be called concurrently.
+#include <cstddef>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "core/mesh.hpp"
@@ -58,6 +60,12 @@ class ObjectModel {
   // while they are nearer to p, which ends at the exact nearest sample or at one next to it (a
   // local minimum over the sample graph). Points off the grid get nearest().
   NearestResult nearest_fast(const Eigen::Vector3f& p_object) const;
+  // nearest_fast() of every point of q into out (out.size() == q.size(), else
+  // std::invalid_argument): the same answer, bit for bit, as the single-point form. A query's grid
+  // cell is fetched ahead of its turn and, once that is in cache, its candidate list, so the
+  // look-ups' cache misses overlap instead of following one another (a query is ≈ 190
+  // instructions: the out-of-order window holds barely one).
+  void nearest_fast(std::span<const Eigen::Vector3f> q_object, std::span<NearestResult> out) const;
   // nearest_fast()'s starting sample alone, without the walk: the sample nearest to the centre
   // of p's 2 mm grid cell (-1 off the grid). Its distance to p exceeds the nearest sample's by at
   // most a cell diagonal (3.5 mm); for a quick test of "on the surface" (touch detection).
@@ -69,6 +77,8 @@ class ObjectModel {
  private:
   struct Index;
   void ensure_grid() const;
+  // nearest_fast() of p whose grid cell is `cell` (Index::cell_of(p); -1 off the grid).
+  void nearest_in_cell(const Eigen::Vector3f& p, std::ptrdiff_t cell, NearestResult& out) const;
   std::string name_;
   TriangleMesh mesh_;
   PointSet tracking_, fitness_;

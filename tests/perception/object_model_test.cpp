@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "sim/random.hpp"
 #include "sim/shapes.hpp"
@@ -149,6 +152,62 @@ TEST(ObjectModel, GridSampleIsTheKdTreesNearestToEveryCellCentre) {
     EXPECT_EQ(wrong, 0) << (car ? "car" : "box") << ": " << on << " cells on the grid, " << off << " off";
     EXPECT_GT(on, 10000);
     EXPECT_GT(off, 100);
+  }
+}
+
+TEST(ObjectModel, BatchNearestFastIsTheSinglePointFormBitForBit) {
+  // The span form of nearest_fast() (prefetching the grid cells and candidate lists of the queries
+  // ahead) must answer exactly as the single-point form: index, the distance's bits and `exact`.
+  // The queries mix the three ways a look-up goes: within the exact shell (candidate list), 5–12 mm
+  // off the surface (the walk), and far outside the grid (the k-d tree), in random order so that
+  // consecutive queries are in unrelated cells; each way must occur. Batches of 0, 1, 5 (shorter
+  // than the prefetch distances), 17 and all points are checked, each against the single form.
+  struct Shape {
+    const char* name;
+    TriangleMesh mesh;
+  };
+  const Shape shapes[] = {{"box", sim::box(0.05f, 0.05f, 0.02f)}, {"car", sim::toy_car()}};
+  for (const auto& shape : shapes) {
+    SCOPED_TRACE(shape.name);
+    const ObjectModel m(shape.name, shape.mesh);
+    const PointSet& cloud = m.tracking();
+    sim::SplitMix64 rng(23);
+    std::vector<Eigen::Vector3f> q;
+    for (int i = 0; i < 3000; ++i) {
+      const size_t s = static_cast<size_t>(rng.uniform() * static_cast<float>(cloud.size() - 1));
+      const float u = rng.uniform();
+      if (u < 0.15f) {  // far outside: 5–50 cm from a sample in a random direction
+        const Eigen::Vector3f d = Eigen::Vector3f(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)).normalized();
+        q.push_back(cloud.points[s] + rng.uniform(0.05f, 0.5f) * d);
+        continue;
+      }
+      const float off = u < 0.45f ? rng.uniform(0.005f, 0.012f) * (rng.uniform() < 0.5f ? -1.0f : 1.0f) : rng.uniform(-0.004f, 0.004f);
+      const Eigen::Vector3f t1 = cloud.normals[s].unitOrthogonal(), t2 = cloud.normals[s].cross(t1);
+      q.push_back(cloud.points[s] + off * cloud.normals[s] + rng.uniform(-0.002f, 0.002f) * t1 + rng.uniform(-0.002f, 0.002f) * t2);
+    }
+    std::vector<NearestResult> single(q.size());
+    int exact = 0, walk = 0, off_grid = 0;
+    for (size_t i = 0; i < q.size(); ++i) {
+      single[i] = m.nearest_fast(q[i]);
+      if (single[i].exact && m.grid_sample(q[i]) >= 0) ++exact;
+      else if (m.grid_sample(q[i]) >= 0) ++walk;
+      else ++off_grid;
+    }
+    EXPECT_GT(exact, 1000);
+    EXPECT_GT(walk, 200);
+    EXPECT_GT(off_grid, 200);
+    for (const size_t n : {size_t{0}, size_t{1}, size_t{5}, size_t{17}, q.size()}) {
+      SCOPED_TRACE(n);
+      std::vector<NearestResult> batch(n, NearestResult{-7, 1.0f, true});
+      m.nearest_fast(std::span<const Eigen::Vector3f>(q.data(), n), batch);
+      int differ = 0;
+      for (size_t i = 0; i < n; ++i)
+        differ += batch[i].index != single[i].index || batch[i].exact != single[i].exact ||
+                  std::bit_cast<std::uint32_t>(batch[i].distance) != std::bit_cast<std::uint32_t>(single[i].distance);
+      EXPECT_EQ(differ, 0);
+    }
+    std::vector<NearestResult> wrong(2);
+    EXPECT_THROW(m.nearest_fast(std::span<const Eigen::Vector3f>(q.data(), 3), wrong), std::invalid_argument);
   }
 }
 
