@@ -6,10 +6,16 @@
 // border clusters of the lean run, as the pipeline calls it: the bodies' pixels, points, bounds.
 //
 //   preprocess_fingerprint_bench [FRAMES]     (default 30 frames of each scenario)
+//   preprocess_fingerprint_bench --times [FRAMES] [ROUNDS]   (default 39 frames, 20 rounds)
+//
+// --times prints no hashes: it runs cluttered_table's frames 1..FRAMES as the pipeline does
+// (images off, one reused scratch) ROUNDS times and prints the medians of preprocess's three
+// stage times (PreprocessResult::time_ms_height, _filter, _cluster) and of their sum.
 //
 // Scenarios: cluttered_table, occlusion_path, touch_targets, toy_car (each with the default
 // config and with images off through one reused scratch, as the pipeline runs it), and
 // cluttered_table with wider radii (neighbour 1.2 cm, connect 1.5 cm: search windows past 7 px).
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
@@ -74,9 +80,37 @@ void add_bodies(Hash& hs, const std::vector<perception::Cluster>& bodies, int ad
   }
 }
 
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+int times(int frames, int rounds) {
+  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("cluttered_table")));
+  const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
+  perception::PreprocessConfig cfg;
+  cfg.images = false;
+  perception::PreprocessScratch scratch;
+  std::vector<BopFrame> fs(static_cast<size_t>(frames));
+  for (int i = 0; i < frames; ++i) sim.frame(i + 1, fs[static_cast<size_t>(i)]);
+  const Pose T = sim.T_table_camera();
+  std::vector<double> th, tf, tc, tt;
+  for (int r = 0; r < rounds; ++r)
+    for (const BopFrame& f : fs) {
+      const perception::PreprocessResult res = perception::preprocess(f.depth, rays, T, cfg, scratch);
+      th.push_back(res.time_ms_height), tf.push_back(res.time_ms_filter), tc.push_back(res.time_ms_cluster);
+      tt.push_back(res.time_ms_height + res.time_ms_filter + res.time_ms_cluster);
+    }
+  std::printf("cluttered_table  %d frames x %d  median ms: height %.3f  filter %.3f  cluster %.3f  sum %.3f\n", frames, rounds,
+              median(th), median(tf), median(tc), median(tt));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::strcmp(argv[1], "--times") == 0)
+    return times(argc > 2 ? std::atoi(argv[2]) : 39, argc > 3 ? std::atoi(argv[3]) : 20);
   const int frames = argc > 1 ? std::atoi(argv[1]) : 30;
   struct Run {
     const char* scenario;
