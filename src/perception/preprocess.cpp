@@ -153,6 +153,81 @@ __attribute__((target("avx2"))) size_t heights_avx2(HeightsPass& a, size_t n) {
 }
 #endif
 
+// The isolated-point filter's disk counted row by row, without a branch per pixel of it (step 2
+// c) below): for each row dy of the disk of radius r, the columns |dx| ≤ span[|dy|] (the largest
+// s with s² + dy² ≤ r²: the offsets disk_offsets(r) holds, and the centre), in lanes masked by
+// that span and by the pixel being above the table (K ≠ 0), each lane's squared distance the same
+// float expression as dist2 in preprocess_body (differences j − i, squares summed x, y, z; no
+// FMA), so the same comparisons as the offset walk. Returns how many pixels j of the disk, the
+// centre included (K[i] ≠ 0, distance 0), have K[j] ≠ 0 and dist2(i, j) < r2. The caller
+// guarantees the disk lies in the image; the lanes past a row's span read at most 7 floats and
+// bytes past it (inside the buffers' padding), masked out.
+struct DiskRows {
+  const std::uint8_t* K;
+  const float *X, *Y, *Z;
+  std::ptrdiff_t w;
+  float r2;
+};
+
+// kFirstLanes + 8 - m: a mask of the first m (≤ 8) 32-bit lanes.
+alignas(32) constexpr std::int32_t kFirstLanes[16] = {-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0};
+
+#if defined(__SSE2__)
+FLOWPUT_INLINE inline int disk_count_sse2(const DiskRows& d, size_t i, int r, const int* span) {
+  const __m128 cx = _mm_set1_ps(d.X[i]), cy = _mm_set1_ps(d.Y[i]), cz = _mm_set1_ps(d.Z[i]), vr2 = _mm_set1_ps(d.r2);
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc = zero;  // per lane: minus the hits
+  for (int dy = -r; dy <= r; ++dy) {
+    const int s = span[dy < 0 ? -dy : dy];
+    const int len = 2 * s + 1;
+    size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + dy * d.w - s);
+    for (int c = 0; c < len; c += 4, j += 4) {
+      const __m128 lanes = _mm_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(4, len - c)));
+      std::uint32_t kb;
+      std::memcpy(&kb, d.K + j, 4);
+      __m128i table = _mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(kb)), zero);  // bytes: K == 0
+      table = _mm_unpacklo_epi8(table, table);
+      table = _mm_unpacklo_epi16(table, table);  // 32-bit lanes: K == 0
+      const __m128 ex = _mm_sub_ps(_mm_loadu_ps(d.X + j), cx), ey = _mm_sub_ps(_mm_loadu_ps(d.Y + j), cy),
+                   ez = _mm_sub_ps(_mm_loadu_ps(d.Z + j), cz);
+      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
+      const __m128 hit = _mm_andnot_ps(_mm_castsi128_ps(table), _mm_and_ps(_mm_cmplt_ps(d2, vr2), lanes));
+      acc = _mm_sub_epi32(acc, _mm_castps_si128(hit));
+    }
+  }
+  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 8));
+  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 4));
+  return _mm_cvtsi128_si32(acc);
+}
+#endif
+
+#if FLOWPUT_HEIGHTS_AVX2
+// The same, eight lanes a step (AVX2; only inlined into preprocess_avx2).
+__attribute__((target("avx2"))) inline int disk_count_avx2(const DiskRows& d, size_t i, int r, const int* span) {
+  const __m256 cx = _mm256_set1_ps(d.X[i]), cy = _mm256_set1_ps(d.Y[i]), cz = _mm256_set1_ps(d.Z[i]), vr2 = _mm256_set1_ps(d.r2);
+  const __m256i zero = _mm256_setzero_si256();
+  __m256i acc = zero;
+  for (int dy = -r; dy <= r; ++dy) {
+    const int s = span[dy < 0 ? -dy : dy];
+    const int len = 2 * s + 1;
+    size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + dy * d.w - s);
+    for (int c = 0; c < len; c += 8, j += 8) {
+      const __m256 lanes = _mm256_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(8, len - c)));
+      const __m256i table = _mm256_cmpeq_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(d.K + j))), zero);
+      const __m256 ex = _mm256_sub_ps(_mm256_loadu_ps(d.X + j), cx), ey = _mm256_sub_ps(_mm256_loadu_ps(d.Y + j), cy),
+                   ez = _mm256_sub_ps(_mm256_loadu_ps(d.Z + j), cz);
+      const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ex, ex), _mm256_mul_ps(ey, ey)), _mm256_mul_ps(ez, ez));
+      const __m256 hit = _mm256_andnot_ps(_mm256_castsi256_ps(table), _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), lanes));
+      acc = _mm256_sub_epi32(acc, _mm256_castps_si256(hit));
+    }
+  }
+  __m128i a = _mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+  a = _mm_add_epi32(a, _mm_srli_si128(a, 8));
+  a = _mm_add_epi32(a, _mm_srli_si128(a, 4));
+  return _mm_cvtsi128_si32(a);
+}
+#endif
+
 }  // namespace
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
@@ -167,10 +242,9 @@ namespace {
 // three-operand VEX forms there (no register copies, unaligned loads folded into the
 // operations). Only the encoding changes: the same float operations in the same order (AVX2
 // does not enable FMA, so no multiply and add are fused), so the same bits.
+template <bool kAvx2>
 FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
-                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch,
-                                                       bool avx2) {
-  (void)avx2;  // used where AVX2 code is built
+                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch) {
   const int w = depth.width, h = depth.height;
   const size_t n = depth.size();
   if (rays.size() != n)
@@ -237,7 +311,7 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     int valid_pixels = 0;
     size_t i = 0;
 #if FLOWPUT_HEIGHTS_AVX2
-    if (avx2) {
+    if constexpr (kAvx2) {
       HeightsPass pass{z_of, D, RX, RY, RZ, &R, &t, threshold, H, A, L, Xo, Yo, Zo};
       i = heights_avx2(pass, n);
       count = pass.count, valid_pixels = pass.valid, z_min = pass.z_min;
@@ -349,6 +423,15 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   for (int r = 0; r <= max_r; ++r)
     offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
         std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
+  // span_of[r · (max_r + 1) + a]: the disk of radius r's half-width in its rows dy = ±a, the
+  // largest s with s² + a² ≤ r² (the rows of disk_offsets(r)).
+  std::vector<int> span_of(static_cast<size_t>(max_r + 1) * static_cast<size_t>(max_r + 1), 0);
+  for (int rr = 0; rr <= max_r; ++rr)
+    for (int a = 0; a <= rr; ++a) {
+      int s = 0;
+      while ((s + 1) * (s + 1) + a * a <= rr * rr) ++s;
+      span_of[static_cast<size_t>(rr * (max_r + 1) + a)] = s;
+    }
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
   const float c2 = cfg.connect_distance * cfg.connect_distance;
   // 1 / (z · spacing) turns metres into pixels at depth z; the radius in pixels is the same
@@ -534,10 +617,27 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       if (r == 0) r = radius();
       const size_t end = offsets_within[static_cast<size_t>(r)];
       if (inside) {
+#if defined(__SSE2__)
+        // The whole disk, row by row, branch-free (DiskRows): the same pixels and comparisons as
+        // the walk below, without its early stop, so count ≥ min_nb exactly when the walk would
+        // have reached min_nb — the same decision. The centre counts itself: minus one. (Its
+        // eight neighbours are counted again, as N[i] already did: the same pairs, the same bits.)
+        if (k < end) {
+          const DiskRows rows{K, Xp, Yp, Zp, w, r2};
+          const int* span = span_of.data() + static_cast<size_t>(r) * static_cast<size_t>(max_r + 1);
+#if FLOWPUT_HEIGHTS_AVX2
+          if constexpr (kAvx2)
+            count = disk_count_avx2(rows, i, r, span) - 1;
+          else
+#endif
+            count = disk_count_sse2(rows, i, r, span) - 1;
+        }
+#else
         for (; k < end && count < min_nb; ++k) {
           const size_t j = static_cast<size_t>(pi + lin[k]);
           count += K[j] && dist2(i, j) < r2;
         }
+#endif
       } else {
         for (; k < end && count < min_nb; ++k) {
           const int xx = x + offsets[k].dx, yy = y + offsets[k].dy;
@@ -801,14 +901,14 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
 
 PreprocessResult preprocess_baseline(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
                                      const PreprocessConfig& cfg, PreprocessScratch& scratch) {
-  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, false);
+  return preprocess_body<false>(depth, rays, T_table_camera, cfg, scratch);
 }
 
 #if FLOWPUT_HEIGHTS_AVX2
 __attribute__((target("avx2"))) PreprocessResult preprocess_avx2(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
                                                                  const Pose& T_table_camera, const PreprocessConfig& cfg,
                                                                  PreprocessScratch& scratch) {
-  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, true);
+  return preprocess_body<true>(depth, rays, T_table_camera, cfg, scratch);
 }
 #endif
 
