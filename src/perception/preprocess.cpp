@@ -202,23 +202,33 @@ FLOWPUT_INLINE inline int disk_count_sse2(const DiskRows& d, size_t i, int r, co
 #endif
 
 #if FLOWPUT_HEIGHTS_AVX2
-// The same, eight lanes a step (AVX2; only inlined into preprocess_avx2).
+// acc minus the hits among pixels j … j + 7, the first m of them in the disk (AVX2).
+__attribute__((target("avx2"))) FLOWPUT_INLINE inline __m256i disk_lanes8(const DiskRows& d, size_t j, int m, __m256 cx, __m256 cy, __m256 cz,
+                                                                        __m256 vr2, __m256i acc) {
+  const __m256 lanes = _mm256_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(8, m)));
+  const __m256i table =
+      _mm256_cmpeq_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(d.K + j))), _mm256_setzero_si256());
+  const __m256 ex = _mm256_sub_ps(_mm256_loadu_ps(d.X + j), cx), ey = _mm256_sub_ps(_mm256_loadu_ps(d.Y + j), cy),
+               ez = _mm256_sub_ps(_mm256_loadu_ps(d.Z + j), cz);
+  const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ex, ex), _mm256_mul_ps(ey, ey)), _mm256_mul_ps(ez, ez));
+  const __m256 hit = _mm256_andnot_ps(_mm256_castsi256_ps(table), _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), lanes));
+  return _mm256_sub_epi32(acc, _mm256_castps_si256(hit));
+}
+
+// The same, eight lanes a step (AVX2; inlined into preprocess_avx2 only).
 __attribute__((target("avx2"))) inline int disk_count_avx2(const DiskRows& d, size_t i, int r, const int* span) {
   const __m256 cx = _mm256_set1_ps(d.X[i]), cy = _mm256_set1_ps(d.Y[i]), cz = _mm256_set1_ps(d.Z[i]), vr2 = _mm256_set1_ps(d.r2);
   const __m256i zero = _mm256_setzero_si256();
   __m256i acc = zero;
-  for (int dy = -r; dy <= r; ++dy) {
-    const int s = span[dy < 0 ? -dy : dy];
-    const int len = 2 * s + 1;
-    size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + dy * d.w - s);
-    for (int c = 0; c < len; c += 8, j += 8) {
-      const __m256 lanes = _mm256_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(8, len - c)));
-      const __m256i table = _mm256_cmpeq_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(d.K + j))), zero);
-      const __m256 ex = _mm256_sub_ps(_mm256_loadu_ps(d.X + j), cx), ey = _mm256_sub_ps(_mm256_loadu_ps(d.Y + j), cy),
-                   ez = _mm256_sub_ps(_mm256_loadu_ps(d.Z + j), cz);
-      const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ex, ex), _mm256_mul_ps(ey, ey)), _mm256_mul_ps(ez, ez));
-      const __m256 hit = _mm256_andnot_ps(_mm256_castsi256_ps(table), _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), lanes));
-      acc = _mm256_sub_epi32(acc, _mm256_castps_si256(hit));
+  // Row 0, then rows ±a together (a radius up to 4 has rows of at most 7 pixels there: one step).
+  const std::ptrdiff_t c0 = static_cast<std::ptrdiff_t>(i);
+  for (int c = 0, len = 2 * span[0] + 1; c < len; c += 8) acc = disk_lanes8(d, static_cast<size_t>(c0 - span[0] + c), len - c, cx, cy, cz, vr2, acc);
+  for (int a = 1; a <= r; ++a) {
+    const int s = span[a], len = 2 * s + 1;
+    const std::ptrdiff_t up = c0 - a * d.w - s, down = c0 + a * d.w - s;
+    for (int c = 0; c < len; c += 8) {
+      acc = disk_lanes8(d, static_cast<size_t>(up + c), len - c, cx, cy, cz, vr2, acc);
+      acc = disk_lanes8(d, static_cast<size_t>(down + c), len - c, cx, cy, cz, vr2, acc);
     }
   }
   __m128i a = _mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
