@@ -582,8 +582,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     // The disk's radius r = ceil(rf) clamped to [1, max_r], worked out only when a) does not keep
     // the pixel: r ≥ 2 exactly when rf > 1 (and max_r ≥ 2), and a pixel max_r or more from the
     // border is inside any window.
-    const float rf = radius_over_spacing / z_of[i];
-    auto radius = [rf, max_r] {
+    const float zi = z_of[i];
+    auto radius = [radius_over_spacing, zi, max_r] {
+      const float rf = radius_over_spacing / zi;
       const int c = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
       return std::clamp(c + (static_cast<float>(c) < rf), 1, max_r);
     };
@@ -591,7 +592,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     bool inside = row_inside && static_cast<unsigned>(x - max_r) < static_cast<unsigned>(w - 2 * max_r);  // max_r ≤ x < w − max_r
     bool fast;  // r ≥ 2 and inside: the eight neighbours lie in the disk and have edge bits
     if (inside) {
-      fast = rf > 1.0f && max_r >= 2;
+      // rf > 1 without the division: for positive floats the rounded a / z is > 1 exactly when
+      // a > z (a > z means a ≥ z's next float, so a / z ≥ 1 + 2⁻²³ / m > 1 + 2⁻²⁴ with z's
+      // mantissa m < 2: it does not round down to 1).
+      fast = radius_over_spacing > zi && max_r >= 2;
     } else {
       r = radius();
       inside = x >= r && y >= r && x < w - r && y < h - r;
@@ -804,7 +808,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       // pixel when every one of them is merged already changes no union's outcome).
       const Eigen::Vector3f p = point(i);
       const Aabb& reach_c = reach[static_cast<size_t>(comp)];
-      if (!((reach_c.min.array() <= p.array()).all() && (p.array() <= reach_c.max.array()).all())) continue;
+      // (Six comparisons and-ed without branches: for pixels near a box's side they are unpredictable.)
+      const float* lo = reach_c.min.data();
+      const float* hi = reach_c.max.data();
+      if (!((lo[0] <= p.x()) & (lo[1] <= p.y()) & (lo[2] <= p.z()) & (p.x() <= hi[0]) & (p.y() <= hi[1]) & (p.z() <= hi[2]))) continue;
       bool close = false;
       for (const std::int32_t b : others) {
         const Aabb& g = grown[static_cast<size_t>(b)];
@@ -874,6 +881,12 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::int32_t* labels_out = cfg.images ? res.labels.data.data() : nullptr;
   Eigen::Vector3f* points_out = res.above_points_table.data();
   std::int32_t* cluster_out = res.above_cluster.data();
+  // The current cluster's output pointers are kept in registers while the pixels (image order)
+  // stay in it, and written back when it changes: incremented through memory, each pixel's store
+  // waited for the previous pixel's.
+  std::int32_t cur_k = -1;
+  int* pix_out = nullptr;
+  Eigen::Vector3f* pt_out = nullptr;
   for (size_t q = 0; q < n_kept; ++q) {
     const std::int32_t pi = kept_pixels[q];
     const size_t i = static_cast<size_t>(pi);
@@ -882,8 +895,12 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     const std::int32_t k = cluster_of[static_cast<size_t>(C[i])];
     cluster_out[q] = k;
     if (k < 0) continue;
-    *next_pixel[static_cast<size_t>(k)]++ = pi;
-    *next_point[static_cast<size_t>(k)]++ = p_table;
+    if (k != cur_k) {
+      if (cur_k >= 0) next_pixel[static_cast<size_t>(cur_k)] = pix_out, next_point[static_cast<size_t>(cur_k)] = pt_out;
+      cur_k = k, pix_out = next_pixel[static_cast<size_t>(k)], pt_out = next_point[static_cast<size_t>(k)];
+    }
+    *pix_out++ = pi;
+    *pt_out++ = p_table;
     if (labels_out) labels_out[i] = k;
   }
   // Border clusters (bodies): any of their pixels within border_margin_px of the image border,
