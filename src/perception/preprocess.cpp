@@ -725,9 +725,17 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::vector<std::int32_t>& comp_of = scratch.root_of;  // per kept pixel: its component's number
   comp_of.resize(n);
   std::int32_t* C = comp_of.data();
-  std::vector<std::int32_t> roots;  // per component: its root pixel
-  std::vector<std::int32_t> comp_size;
-  std::vector<Aabb> box;
+  // The loop below calls nothing: with a call in it (push_back) the compiler kept the box's six
+  // floats on the stack through the whole loop (every vector register is caller-saved), each
+  // pixel's min and max waiting for the previous pixel's store. Its per-component arrays are the
+  // scratch's, grown before it to n_kept entries (never more components than kept pixels), and
+  // the n_comp it fills are copied to roots, comp_size and box after it.
+  if (scratch.comp_root.size() < n_kept)
+    scratch.comp_root.resize(n_kept), scratch.comp_size.resize(n_kept), scratch.comp_box.resize(n_kept);
+  std::int32_t* comp_root_out = scratch.comp_root.data();
+  std::int32_t* comp_size_out = scratch.comp_size.data();
+  Aabb* comp_box_out = scratch.comp_box.data();
+  size_t n_comp = 0;
   // The current component's size and box are kept in registers while the pixels (in image order)
   // stay in it — a row of a surface — and written back when it changes: std::min(m, p) over the
   // same pixels in the same order as Aabb::extend's cwiseMin, so the same bits.
@@ -737,9 +745,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   float lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0;
   auto flush = [&] {
     if (!have_cur) return;
-    comp_size[cur] = cur_size;
-    float* lo = box[cur].min.data();
-    float* hi = box[cur].max.data();
+    comp_size_out[cur] = cur_size;
+    float* lo = comp_box_out[cur].min.data();
+    float* hi = comp_box_out[cur].max.data();
     lo[0] = lo0, lo[1] = lo1, lo[2] = lo2, hi[0] = hi0, hi[1] = hi1, hi[2] = hi2;
   };
   for (const std::int32_t pi : kept_pixels) {
@@ -750,10 +758,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     if (root != pi) root = par[i] = par[static_cast<size_t>(root)];
     std::int32_t c;
     if (root == pi) {
-      c = static_cast<std::int32_t>(roots.size());
-      roots.push_back(pi);
-      comp_size.push_back(0);
-      box.emplace_back();
+      c = static_cast<std::int32_t>(n_comp++);
+      comp_root_out[c] = pi;
+      comp_size_out[c] = 0;
+      comp_box_out[c] = Aabb{};
     } else {
       c = C[static_cast<size_t>(root)];
     }
@@ -761,9 +769,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     if (static_cast<size_t>(c) != cur || !have_cur) {
       flush();
       cur = static_cast<size_t>(c), have_cur = true;
-      cur_size = comp_size[cur];
-      const float* lo = box[cur].min.data();
-      const float* hi = box[cur].max.data();
+      cur_size = comp_size_out[cur];
+      const float* lo = comp_box_out[cur].min.data();
+      const float* hi = comp_box_out[cur].max.data();
       lo0 = lo[0], lo1 = lo[1], lo2 = lo[2], hi0 = hi[0], hi1 = hi[1], hi2 = hi[2];
     }
     ++cur_size;
@@ -772,6 +780,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     hi0 = std::max(hi0, px), hi1 = std::max(hi1, py), hi2 = std::max(hi2, pz);
   }
   flush();
+  const std::vector<std::int32_t> roots(comp_root_out, comp_root_out + n_comp);  // per component: its root pixel
+  const std::vector<std::int32_t> comp_size(comp_size_out, comp_size_out + n_comp);
+  const std::vector<Aabb> box(comp_box_out, comp_box_out + n_comp);
   auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
@@ -846,7 +857,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   // c) Number the clusters in image order (deterministic), drop the small ones. A cluster is a
   // set of components; its root is its smallest pixel and so the root of its first component
   // (the head): sizes and bounds add up over the components, cluster numbers follow the heads.
-  const size_t n_comp = roots.size();
   std::vector<std::int32_t> head(n_comp), cluster_of_comp(n_comp, -1);
   std::vector<std::int32_t> cluster_size(n_comp, 0);
   std::vector<Aabb> cluster_box(n_comp);

@@ -75,6 +75,9 @@ struct PreprocessScratch {
   std::vector<std::uint8_t> above;                    // per pixel (+ padding): 0 table or invalid, 1 above, 2 kept
   std::vector<std::int32_t> above_list, kept_list;   // the pixels above the table, and those kept (prefixes)
   std::vector<std::int32_t> parent, root_of;  // per pixel: disjoint sets, component numbers
+  // Per component (a prefix used; sized to the kept pixels): its root pixel, size and box.
+  std::vector<std::int32_t> comp_root, comp_size;
+  std::vector<Aabb> comp_box;
   std::vector<float> point_x, point_y, point_z;       // per pixel (+ padding), table frame; valid where above
   // Per pixel (+ padding): which of its right, lower-left, lower and lower-right neighbours are
   // above the table and within connect_distance of it (bits 4–7); 0 for pixels not above. And
