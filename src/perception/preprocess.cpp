@@ -411,12 +411,15 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   //      8-neighbour pair's distance is computed once, by its upper (or left) pixel, for four
   //      pixels of a row in one SSE2 step, and counted for both pixels of the pair (and kept as
   //      edge bits for the links); on a surface that already finds min_neighbours;
-  //   b) the count of pixels above the table in its square window (sums of bytes, one SSE2 step
-  //      a row): fewer than min_neighbours others there and it cannot have them within the disk
-  //      (the disk lies in the square and a neighbour must be above the table) — most of the
-  //      table's noise above the threshold (≈ 5 % of the table, single pixels) goes here;
-  //   c) the rest of the disk, nearest pixels first, stopping at min_neighbours.
-  // Pixels near the border (or with a window over 7 pixels) skip a) or b) and walk the disk.
+  //   b) the count of pixels above the table in the disk's columns of its rows (sums of bytes
+  //      masked by the disk's row, one SSE2 step a row): fewer than min_neighbours others there
+  //      and it cannot have them within the disk (a neighbour must be above the table) — most of
+  //      the table's noise above the threshold (≈ 5 % of the table, single pixels) goes here;
+  //   c) the whole disk, row by row without a branch per pixel (disk_count_sse2 / _avx2): the
+  //      distance to every pixel of it, masked to the pixels above the table.
+  // Pixels closer to the border than their disk's radius skip a) and b) and walk the disk's
+  // offsets, nearest first, stopping at min_neighbours (and so does c) without SSE2); windows over
+  // 7 pixels skip b).
   //
   // 3a. Components, in the same pass: a pixel that is kept joins its kept left and three upper
   // 8-neighbours closer than connect_distance (those are settled already: the list is in image
@@ -441,6 +444,16 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       int s = 0;
       while ((s + 1) * (s + 1) + a * a <= rr * rr) ++s;
       span_of[static_cast<size_t>(rr * (max_r + 1) + a)] = s;
+    }
+  // disk_bytes + ((r · 15 + t) · 16): for the disk of radius r ≤ 7, its row dy = row_t − r as a mask
+  // of the 2r + 1 bytes from x − r (0xff in the disk's columns |dx| ≤ span, 0 elsewhere).
+  constexpr int kMaxByteRadius = 7;
+  std::vector<std::uint8_t> disk_bytes(static_cast<size_t>(kMaxByteRadius + 1) * 15 * 16, 0);
+  for (int rr = 1; rr <= std::min(max_r, kMaxByteRadius); ++rr)
+    for (int row_t = 0; row_t <= 2 * rr; ++row_t) {
+      const int s = span_of[static_cast<size_t>(rr * (max_r + 1) + std::abs(row_t - rr))];
+      std::uint8_t* m = disk_bytes.data() + static_cast<size_t>((rr * 15 + row_t) * 16);
+      for (int c = rr - s; c <= rr + s; ++c) m[c] = 0xff;
     }
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
   const float c2 = cfg.connect_distance * cfg.connect_distance;
@@ -510,9 +523,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
 #if defined(__SSE2__)
   const __m128 vr2 = _mm_set1_ps(r2), vc2 = _mm_set1_ps(c2);
   const __m128i vzero_i = _mm_setzero_si128(), vone_i = _mm_set1_epi8(1);
-  // kFirstBytes + 16 - len: a mask of the first len bytes of 16.
-  alignas(16) static constexpr std::uint8_t kFirstBytes[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
-                                                               0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0};
   // Bits 0–3: which of the bytes at p[0..3] are non-zero (above the table).
   auto above4 = [vzero_i](const std::uint8_t* p) {
     std::uint32_t u;
@@ -612,17 +622,19 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       kept = count >= min_nb;
       if (!kept && r == 0) r = radius();
 #if defined(__SSE2__)
-      if (!kept && r <= 7) {
-        // b) Pixels above the table in the square window, one row of bytes (0, 1 or 2) at a time.
-        const __m128i first = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kFirstBytes + 16 - (2 * r + 1)));
+      if (!kept && r <= kMaxByteRadius) {
+        // b) Pixels above the table in the disk's columns of its rows (bytes 0, 1 or 2, one row
+        // at a time): no distances.
+        const std::uint8_t* mask = disk_bytes.data() + static_cast<size_t>(r * 15 * 16);
         __m128i sum = _mm_setzero_si128();
         const std::uint8_t* row = K + (static_cast<size_t>(y - r) * w + static_cast<size_t>(x - r));
-        for (int dy = -r; dy <= r; ++dy, row += w) {
-          const __m128i b = _mm_and_si128(_mm_min_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row)), vone_i), first);
+        for (int dy = -r; dy <= r; ++dy, row += w, mask += 16) {
+          const __m128i b = _mm_and_si128(_mm_min_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row)), vone_i),
+                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(mask)));
           sum = _mm_add_epi64(sum, _mm_sad_epu8(b, vzero_i));
         }
-        const int in_square = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
-        if (in_square - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
+        const int in_disk = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
+        if (in_disk - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
       }
 #endif
     }
