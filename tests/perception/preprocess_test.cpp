@@ -650,6 +650,112 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
     }
 }
 
+// The disk counts at every window radius from 2 to the cap (12 px): the row masks of c), the
+// disk-shaped byte rows of b) (radius ≤ 7) and the AVX2 steps of more than one row chunk (a row
+// of a radius past 3 is longer than 8 pixels) against the definition, every offset of the disk
+// counted plainly. A table seen from above, 1 m away, ≈ 3.3 mm a pixel; pixels above the
+// threshold scattered at a density that puts their neighbour counts around min_neighbours
+// (so the decision is close for many pixels: wrong by one pixel of a row's span, or one lane,
+// and some pixel flips), their heights spread over half the radius so that some of the disk's
+// pixels are farther than the radius in 3D. Exact, no tolerance: the points are checked bit-equal to
+// preprocess's and the distance is the same float expression.
+TEST(Preprocess, DiskCountsMatchTheDefinitionAtEveryWindowRadius) {
+  const CameraModel cam = CameraModel::from_fov(160, 120, 0.5);
+  const auto rays = pixel_rays(cam);
+  const int w = cam.width, h = cam.height;
+  const size_t n = static_cast<size_t>(w) * h;
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisf(3.14159265f, Eigen::Vector3f::UnitX()).toRotationMatrix();  // looking down
+  T.translation() = Eigen::Vector3f(0, 0, 1.0f);
+  const Eigen::Vector3f up = T.linear().row(2).transpose();
+  float spacing = std::numeric_limits<float>::infinity();  // as preprocess: every 8th pixel
+  for (int y = 0; y + 1 < h; y += 8)
+    for (int x = 0; x + 1 < w; x += 8) {
+      const size_t i = static_cast<size_t>(y) * w + x;
+      spacing = std::min({spacing, (rays[i + 1] - rays[i]).norm(), (rays[i + w] - rays[i]).norm()});
+    }
+  std::uint32_t seed = 11;
+  auto rnd = [&seed] {  // 0..1
+    seed = seed * 1664525u + 1013904223u;
+    return static_cast<float>(seed >> 8) / 16777216.0f;
+  };
+  for (int R = 2; R <= 12; ++R) {
+    SCOPED_TRACE("radius " + std::to_string(R) + " px");
+    PreprocessConfig cfg;
+    // Just under R pixels at the points' depths (0.97–0.996 m): the disk's rim pixels (the
+    // largest |dx| of each row, 2.8–3.6 px away for R = 3, 4) can be within it.
+    cfg.neighbour_radius = (static_cast<float>(R) - 0.1f) * spacing * 0.985f;
+    cfg.max_window_px = 12;
+    const float area = 3.14159265f * static_cast<float>(R * R);
+    DepthImage depth(w, h, 0.0f);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        // Blocks of 20 × 20 pixels of one density each, 0.5 to 2.5 × min_neighbours a disk.
+        std::uint32_t b = static_cast<std::uint32_t>((y / 20) * 16 + x / 20 + R * 131) * 2654435761u;
+        const float density = (0.5f + 2.0f * static_cast<float>(b >> 24) / 255.0f) * static_cast<float>(cfg.min_neighbours) / area;
+        float height = 0.0f;  // the table
+        if (rnd() < density) height = cfg.height_threshold + 0.001f + rnd() * 0.5f * cfg.neighbour_radius;
+        const Eigen::Vector3f ray = rays[static_cast<size_t>(y) * w + x];
+        depth.at(x, y) = (height - T.translation().z()) / up.dot(ray);
+      }
+    std::vector<Eigen::Vector3f> p(n);
+    std::vector<char> above(n, 0);
+    float z_min = std::numeric_limits<float>::infinity();
+    for (size_t i = 0; i < n; ++i) {
+      const float z = depth.data[i];
+      const Eigen::Vector3f ray = rays[i];
+      above[i] = z * (up.x() * ray.x() + up.y() * ray.y() + up.z() * ray.z()) + T.translation().z() > cfg.height_threshold;
+      if (!above[i]) continue;
+      p[i] = T * (ray * z);
+      z_min = std::min(z_min, z);
+    }
+    const int max_r = std::clamp(static_cast<int>(std::ceil(cfg.neighbour_radius / (z_min * spacing))), 1, cfg.max_window_px);
+    const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
+    std::vector<char> expect_kept(n, 0);
+    int expect_removed = 0, at_radius = 0, close = 0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const size_t i = static_cast<size_t>(y) * w + x;
+        if (!above[i]) continue;
+        const int r = std::clamp(static_cast<int>(std::ceil((cfg.neighbour_radius / spacing) / depth.data[i])), 1, max_r);
+        at_radius += r == R;
+        int count = 0;
+        for (int dy = -r; dy <= r; ++dy)
+          for (int dx = -r; dx <= r; ++dx) {
+            const int xx = x + dx, yy = y + dy;
+            if ((dx == 0 && dy == 0) || dx * dx + dy * dy > r * r || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+            const size_t j = static_cast<size_t>(yy) * w + xx;
+            if (!above[j]) continue;
+            const float ex = p[j].x() - p[i].x(), ey = p[j].y() - p[i].y(), ez = p[j].z() - p[i].z();
+            count += ex * ex + ey * ey + ez * ez < r2;
+          }
+        expect_kept[i] = count >= cfg.min_neighbours;
+        expect_removed += !expect_kept[i];
+        close += std::abs(count - cfg.min_neighbours) <= 1;
+      }
+    std::cout << "radius " << R << ": at it " << at_radius << ", one from flipping " << close << ", removed " << expect_removed << "\n";
+    // The radius is the one meant, and many decisions are one neighbour from flipping.
+    EXPECT_GT(at_radius, 200);
+    EXPECT_GT(close, 100);
+    for (const bool avx2 : {true, false}) {
+      SCOPED_TRACE(avx2 ? "AVX2 allowed" : "baseline");
+      PreprocessScratch scratch;
+      scratch.avx2 = avx2;
+      const PreprocessResult r = preprocess(depth, rays, T, cfg, scratch);
+      std::vector<char> kept(n, 0);
+      for (size_t q = 0; q < r.above_pixels.size(); ++q) {
+        const size_t i = static_cast<size_t>(r.above_pixels[q]);
+        kept[i] = 1;
+        ASSERT_EQ(r.above_points_table[q], p[i]) << "pixel " << i;
+      }
+      size_t wrong = 0;
+      for (size_t i = 0; i < n; ++i) wrong += kept[i] != expect_kept[i];
+      EXPECT_EQ(wrong, 0u);
+      EXPECT_EQ(r.removed_isolated, expect_removed);
+    }
+  }
+}
+
 // The AVX2 code (32 pixels a pass for the heights; the rest the same source VEX-encoded) and the
 // baseline x86-64 code give the same bits: every height, label, kept pixel, point, cluster and
 // count, over frames of two scenarios, with the images on and off. On a CPU without AVX2 both
