@@ -153,6 +153,91 @@ __attribute__((target("avx2"))) size_t heights_avx2(HeightsPass& a, size_t n) {
 }
 #endif
 
+// The isolated-point filter's disk counted row by row, without a branch per pixel of it (step 2
+// c) below): for each row dy of the disk of radius r, the columns |dx| ≤ span[|dy|] (the largest
+// s with s² + dy² ≤ r²: the offsets disk_offsets(r) holds, and the centre), in lanes masked by
+// that span and by the pixel being above the table (K ≠ 0), each lane's squared distance the same
+// float expression as dist2 in preprocess_body (differences j − i, squares summed x, y, z; no
+// FMA), so the same comparisons as the offset walk. Returns how many pixels j of the disk, the
+// centre included (K[i] ≠ 0, distance 0), have K[j] ≠ 0 and dist2(i, j) < r2. The caller
+// guarantees the disk lies in the image; the lanes past a row's span read at most 7 floats and
+// bytes past it (inside the buffers' padding), masked out.
+struct DiskRows {
+  const std::uint8_t* K;
+  const float *X, *Y, *Z;
+  std::ptrdiff_t w;
+  float r2;
+};
+
+// kFirstLanes + 8 - m: a mask of the first m (≤ 8) 32-bit lanes.
+alignas(32) constexpr std::int32_t kFirstLanes[16] = {-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0};
+
+#if defined(__SSE2__)
+FLOWPUT_INLINE inline int disk_count_sse2(const DiskRows& d, size_t i, int r, const int* span) {
+  const __m128 cx = _mm_set1_ps(d.X[i]), cy = _mm_set1_ps(d.Y[i]), cz = _mm_set1_ps(d.Z[i]), vr2 = _mm_set1_ps(d.r2);
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc = zero;  // per lane: minus the hits
+  for (int dy = -r; dy <= r; ++dy) {
+    const int s = span[dy < 0 ? -dy : dy];
+    const int len = 2 * s + 1;
+    size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + dy * d.w - s);
+    for (int c = 0; c < len; c += 4, j += 4) {
+      const __m128 lanes = _mm_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(4, len - c)));
+      std::uint32_t kb;
+      std::memcpy(&kb, d.K + j, 4);
+      __m128i table = _mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(kb)), zero);  // bytes: K == 0
+      table = _mm_unpacklo_epi8(table, table);
+      table = _mm_unpacklo_epi16(table, table);  // 32-bit lanes: K == 0
+      const __m128 ex = _mm_sub_ps(_mm_loadu_ps(d.X + j), cx), ey = _mm_sub_ps(_mm_loadu_ps(d.Y + j), cy),
+                   ez = _mm_sub_ps(_mm_loadu_ps(d.Z + j), cz);
+      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
+      const __m128 hit = _mm_andnot_ps(_mm_castsi128_ps(table), _mm_and_ps(_mm_cmplt_ps(d2, vr2), lanes));
+      acc = _mm_sub_epi32(acc, _mm_castps_si128(hit));
+    }
+  }
+  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 8));
+  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 4));
+  return _mm_cvtsi128_si32(acc);
+}
+#endif
+
+#if FLOWPUT_HEIGHTS_AVX2
+// acc minus the hits among pixels j … j + 7, the first m of them in the disk (AVX2).
+__attribute__((target("avx2"))) FLOWPUT_INLINE inline __m256i disk_lanes8(const DiskRows& d, size_t j, int m, __m256 cx, __m256 cy, __m256 cz,
+                                                                        __m256 vr2, __m256i acc) {
+  const __m256 lanes = _mm256_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(8, m)));
+  const __m256i table =
+      _mm256_cmpeq_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(d.K + j))), _mm256_setzero_si256());
+  const __m256 ex = _mm256_sub_ps(_mm256_loadu_ps(d.X + j), cx), ey = _mm256_sub_ps(_mm256_loadu_ps(d.Y + j), cy),
+               ez = _mm256_sub_ps(_mm256_loadu_ps(d.Z + j), cz);
+  const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ex, ex), _mm256_mul_ps(ey, ey)), _mm256_mul_ps(ez, ez));
+  const __m256 hit = _mm256_andnot_ps(_mm256_castsi256_ps(table), _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), lanes));
+  return _mm256_sub_epi32(acc, _mm256_castps_si256(hit));
+}
+
+// The same, eight lanes a step (AVX2; inlined into preprocess_avx2 only).
+__attribute__((target("avx2"))) inline int disk_count_avx2(const DiskRows& d, size_t i, int r, const int* span) {
+  const __m256 cx = _mm256_set1_ps(d.X[i]), cy = _mm256_set1_ps(d.Y[i]), cz = _mm256_set1_ps(d.Z[i]), vr2 = _mm256_set1_ps(d.r2);
+  const __m256i zero = _mm256_setzero_si256();
+  __m256i acc = zero;
+  // Row 0, then rows ±a together (a radius up to 4 has rows of at most 7 pixels there: one step).
+  const std::ptrdiff_t c0 = static_cast<std::ptrdiff_t>(i);
+  for (int c = 0, len = 2 * span[0] + 1; c < len; c += 8) acc = disk_lanes8(d, static_cast<size_t>(c0 - span[0] + c), len - c, cx, cy, cz, vr2, acc);
+  for (int a = 1; a <= r; ++a) {
+    const int s = span[a], len = 2 * s + 1;
+    const std::ptrdiff_t up = c0 - a * d.w - s, down = c0 + a * d.w - s;
+    for (int c = 0; c < len; c += 8) {
+      acc = disk_lanes8(d, static_cast<size_t>(up + c), len - c, cx, cy, cz, vr2, acc);
+      acc = disk_lanes8(d, static_cast<size_t>(down + c), len - c, cx, cy, cz, vr2, acc);
+    }
+  }
+  __m128i a = _mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+  a = _mm_add_epi32(a, _mm_srli_si128(a, 8));
+  a = _mm_add_epi32(a, _mm_srli_si128(a, 4));
+  return _mm_cvtsi128_si32(a);
+}
+#endif
+
 }  // namespace
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
@@ -167,10 +252,9 @@ namespace {
 // three-operand VEX forms there (no register copies, unaligned loads folded into the
 // operations). Only the encoding changes: the same float operations in the same order (AVX2
 // does not enable FMA, so no multiply and add are fused), so the same bits.
+template <bool kAvx2>
 FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
-                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch,
-                                                       bool avx2) {
-  (void)avx2;  // used where AVX2 code is built
+                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch) {
   const int w = depth.width, h = depth.height;
   const size_t n = depth.size();
   if (rays.size() != n)
@@ -240,7 +324,7 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     int valid_pixels = 0;
     size_t i = 0;
 #if FLOWPUT_HEIGHTS_AVX2
-    if (avx2) {
+    if constexpr (kAvx2) {
       HeightsPass pass{z_of, D, RX, RY, RZ, &R, &t, threshold, H, A, L, Xo, Yo, Zo};
       i = heights_avx2(pass, n);
       count = pass.count, valid_pixels = pass.valid, z_min = pass.z_min;
@@ -330,12 +414,15 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   //      8-neighbour pair's distance is computed once, by its upper (or left) pixel, for four
   //      pixels of a row in one SSE2 step, and counted for both pixels of the pair (and kept as
   //      edge bits for the links); on a surface that already finds min_neighbours;
-  //   b) the count of pixels above the table in its square window (sums of bytes, one SSE2 step
-  //      a row): fewer than min_neighbours others there and it cannot have them within the disk
-  //      (the disk lies in the square and a neighbour must be above the table) — most of the
-  //      table's noise above the threshold (≈ 5 % of the table, single pixels) goes here;
-  //   c) the rest of the disk, nearest pixels first, stopping at min_neighbours.
-  // Pixels near the border (or with a window over 7 pixels) skip a) or b) and walk the disk.
+  //   b) the count of pixels above the table in the disk's columns of its rows (sums of bytes
+  //      masked by the disk's row, one SSE2 step a row): fewer than min_neighbours others there
+  //      and it cannot have them within the disk (a neighbour must be above the table) — most of
+  //      the table's noise above the threshold (≈ 5 % of the table, single pixels) goes here;
+  //   c) the whole disk, row by row without a branch per pixel (disk_count_sse2 / _avx2): the
+  //      distance to every pixel of it, masked to the pixels above the table.
+  // Pixels closer to the border than their disk's radius skip a) and b) and walk the disk's
+  // offsets, nearest first, stopping at min_neighbours (and so does c) without SSE2); windows over
+  // 7 pixels skip b).
   //
   // 3a. Components, in the same pass: a pixel that is kept joins its kept left and three upper
   // 8-neighbours closer than connect_distance (those are settled already: the list is in image
@@ -352,6 +439,25 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   for (int r = 0; r <= max_r; ++r)
     offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
         std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
+  // span_of[r · (max_r + 1) + a]: the disk of radius r's half-width in its rows dy = ±a, the
+  // largest s with s² + a² ≤ r² (the rows of disk_offsets(r)).
+  std::vector<int> span_of(static_cast<size_t>(max_r + 1) * static_cast<size_t>(max_r + 1), 0);
+  for (int rr = 0; rr <= max_r; ++rr)
+    for (int a = 0; a <= rr; ++a) {
+      int s = 0;
+      while ((s + 1) * (s + 1) + a * a <= rr * rr) ++s;
+      span_of[static_cast<size_t>(rr * (max_r + 1) + a)] = s;
+    }
+  // disk_bytes + ((r · 15 + t) · 16): for the disk of radius r ≤ 7, its row dy = row_t − r as a mask
+  // of the 2r + 1 bytes from x − r (0xff in the disk's columns |dx| ≤ span, 0 elsewhere).
+  constexpr int kMaxByteRadius = 7;
+  std::vector<std::uint8_t> disk_bytes(static_cast<size_t>(kMaxByteRadius + 1) * 15 * 16, 0);
+  for (int rr = 1; rr <= std::min(max_r, kMaxByteRadius); ++rr)
+    for (int row_t = 0; row_t <= 2 * rr; ++row_t) {
+      const int s = span_of[static_cast<size_t>(rr * (max_r + 1) + std::abs(row_t - rr))];
+      std::uint8_t* m = disk_bytes.data() + static_cast<size_t>((rr * 15 + row_t) * 16);
+      for (int c = rr - s; c <= rr + s; ++c) m[c] = 0xff;
+    }
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
   const float c2 = cfg.connect_distance * cfg.connect_distance;
   // 1 / (z · spacing) turns metres into pixels at depth z; the radius in pixels is the same
@@ -420,9 +526,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
 #if defined(__SSE2__)
   const __m128 vr2 = _mm_set1_ps(r2), vc2 = _mm_set1_ps(c2);
   const __m128i vzero_i = _mm_setzero_si128(), vone_i = _mm_set1_epi8(1);
-  // kFirstBytes + 16 - len: a mask of the first len bytes of 16.
-  alignas(16) static constexpr std::uint8_t kFirstBytes[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
-                                                               0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0};
   // Bits 0–3: which of the bytes at p[0..3] are non-zero (above the table).
   auto above4 = [vzero_i](const std::uint8_t* p) {
     std::uint32_t u;
@@ -492,8 +595,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     // The disk's radius r = ceil(rf) clamped to [1, max_r], worked out only when a) does not keep
     // the pixel: r ≥ 2 exactly when rf > 1 (and max_r ≥ 2), and a pixel max_r or more from the
     // border is inside any window.
-    const float rf = radius_over_spacing / z_of[i];
-    auto radius = [rf, max_r] {
+    const float zi = z_of[i];
+    auto radius = [radius_over_spacing, zi, max_r] {
+      const float rf = radius_over_spacing / zi;
       const int c = static_cast<int>(rf);  // ceil(rf) for rf ≥ 0, without a library call
       return std::clamp(c + (static_cast<float>(c) < rf), 1, max_r);
     };
@@ -501,7 +605,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     bool inside = row_inside && static_cast<unsigned>(x - max_r) < static_cast<unsigned>(w - 2 * max_r);  // max_r ≤ x < w − max_r
     bool fast;  // r ≥ 2 and inside: the eight neighbours lie in the disk and have edge bits
     if (inside) {
-      fast = rf > 1.0f && max_r >= 2;
+      // rf > 1 without the division: for positive floats the rounded a / z is > 1 exactly when
+      // a > z (a > z means a ≥ z's next float, so a / z ≥ 1 + 2⁻²³ / m > 1 + 2⁻²⁴ with z's
+      // mantissa m < 2: it does not round down to 1).
+      fast = radius_over_spacing > zi && max_r >= 2;
     } else {
       r = radius();
       inside = x >= r && y >= r && x < w - r && y < h - r;
@@ -518,17 +625,19 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       kept = count >= min_nb;
       if (!kept && r == 0) r = radius();
 #if defined(__SSE2__)
-      if (!kept && r <= 7) {
-        // b) Pixels above the table in the square window, one row of bytes (0, 1 or 2) at a time.
-        const __m128i first = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kFirstBytes + 16 - (2 * r + 1)));
+      if (!kept && r <= kMaxByteRadius) {
+        // b) Pixels above the table in the disk's columns of its rows (bytes 0, 1 or 2, one row
+        // at a time): no distances.
+        const std::uint8_t* mask = disk_bytes.data() + static_cast<size_t>(r * 15 * 16);
         __m128i sum = _mm_setzero_si128();
         const std::uint8_t* row = K + (static_cast<size_t>(y - r) * w + static_cast<size_t>(x - r));
-        for (int dy = -r; dy <= r; ++dy, row += w) {
-          const __m128i b = _mm_and_si128(_mm_min_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row)), vone_i), first);
+        for (int dy = -r; dy <= r; ++dy, row += w, mask += 16) {
+          const __m128i b = _mm_and_si128(_mm_min_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row)), vone_i),
+                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(mask)));
           sum = _mm_add_epi64(sum, _mm_sad_epu8(b, vzero_i));
         }
-        const int in_square = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
-        if (in_square - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
+        const int in_disk = _mm_cvtsi128_si32(sum) + _mm_cvtsi128_si32(_mm_srli_si128(sum, 8));
+        if (in_disk - 1 < min_nb) k = offsets_within[static_cast<size_t>(r)];  // settled: too few
       }
 #endif
     }
@@ -537,10 +646,27 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       if (r == 0) r = radius();
       const size_t end = offsets_within[static_cast<size_t>(r)];
       if (inside) {
+#if defined(__SSE2__)
+        // The whole disk, row by row, branch-free (DiskRows): the same pixels and comparisons as
+        // the walk below, without its early stop, so count ≥ min_nb exactly when the walk would
+        // have reached min_nb — the same decision. The centre counts itself: minus one. (Its
+        // eight neighbours are counted again, as N[i] already did: the same pairs, the same bits.)
+        if (k < end) {
+          const DiskRows rows{K, Xp, Yp, Zp, w, r2};
+          const int* span = span_of.data() + static_cast<size_t>(r) * static_cast<size_t>(max_r + 1);
+#if FLOWPUT_HEIGHTS_AVX2
+          if constexpr (kAvx2)
+            count = disk_count_avx2(rows, i, r, span) - 1;
+          else
+#endif
+            count = disk_count_sse2(rows, i, r, span) - 1;
+        }
+#else
         for (; k < end && count < min_nb; ++k) {
           const size_t j = static_cast<size_t>(pi + lin[k]);
           count += K[j] && dist2(i, j) < r2;
         }
+#endif
       } else {
         for (; k < end && count < min_nb; ++k) {
           const int xx = x + offsets[k].dx, yy = y + offsets[k].dy;
@@ -614,9 +740,17 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::vector<std::int32_t>& comp_of = scratch.root_of;  // per kept pixel: its component's number
   comp_of.resize(n);
   std::int32_t* C = comp_of.data();
-  std::vector<std::int32_t> roots;  // per component: its root pixel
-  std::vector<std::int32_t> comp_size;
-  std::vector<Aabb> box;
+  // The loop below calls nothing: with a call in it (push_back) the compiler kept the box's six
+  // floats on the stack through the whole loop (every vector register is caller-saved), each
+  // pixel's min and max waiting for the previous pixel's store. Its per-component arrays are the
+  // scratch's, grown before it to n_kept entries (never more components than kept pixels), and
+  // the n_comp it fills are copied to roots, comp_size and box after it.
+  if (scratch.comp_root.size() < n_kept)
+    scratch.comp_root.resize(n_kept), scratch.comp_size.resize(n_kept), scratch.comp_box.resize(n_kept);
+  std::int32_t* comp_root_out = scratch.comp_root.data();
+  std::int32_t* comp_size_out = scratch.comp_size.data();
+  Aabb* comp_box_out = scratch.comp_box.data();
+  size_t n_comp = 0;
   // The current component's size and box are kept in registers while the pixels (in image order)
   // stay in it — a row of a surface — and written back when it changes: std::min(m, p) over the
   // same pixels in the same order as Aabb::extend's cwiseMin, so the same bits.
@@ -626,9 +760,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   float lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0;
   auto flush = [&] {
     if (!have_cur) return;
-    comp_size[cur] = cur_size;
-    float* lo = box[cur].min.data();
-    float* hi = box[cur].max.data();
+    comp_size_out[cur] = cur_size;
+    float* lo = comp_box_out[cur].min.data();
+    float* hi = comp_box_out[cur].max.data();
     lo[0] = lo0, lo[1] = lo1, lo[2] = lo2, hi[0] = hi0, hi[1] = hi1, hi[2] = hi2;
   };
   for (const std::int32_t pi : kept_pixels) {
@@ -639,10 +773,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     if (root != pi) root = par[i] = par[static_cast<size_t>(root)];
     std::int32_t c;
     if (root == pi) {
-      c = static_cast<std::int32_t>(roots.size());
-      roots.push_back(pi);
-      comp_size.push_back(0);
-      box.emplace_back();
+      c = static_cast<std::int32_t>(n_comp++);
+      comp_root_out[c] = pi;
+      comp_size_out[c] = 0;
+      comp_box_out[c] = Aabb{};
     } else {
       c = C[static_cast<size_t>(root)];
     }
@@ -650,9 +784,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     if (static_cast<size_t>(c) != cur || !have_cur) {
       flush();
       cur = static_cast<size_t>(c), have_cur = true;
-      cur_size = comp_size[cur];
-      const float* lo = box[cur].min.data();
-      const float* hi = box[cur].max.data();
+      cur_size = comp_size_out[cur];
+      const float* lo = comp_box_out[cur].min.data();
+      const float* hi = comp_box_out[cur].max.data();
       lo0 = lo[0], lo1 = lo[1], lo2 = lo[2], hi0 = hi[0], hi1 = hi[1], hi2 = hi[2];
     }
     ++cur_size;
@@ -661,6 +795,9 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     hi0 = std::max(hi0, px), hi1 = std::max(hi1, py), hi2 = std::max(hi2, pz);
   }
   flush();
+  const std::vector<std::int32_t> roots(comp_root_out, comp_root_out + n_comp);  // per component: its root pixel
+  const std::vector<std::int32_t> comp_size(comp_size_out, comp_size_out + n_comp);
+  const std::vector<Aabb> box(comp_box_out, comp_box_out + n_comp);
   auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
@@ -697,7 +834,10 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       // pixel when every one of them is merged already changes no union's outcome).
       const Eigen::Vector3f p = point(i);
       const Aabb& reach_c = reach[static_cast<size_t>(comp)];
-      if (!((reach_c.min.array() <= p.array()).all() && (p.array() <= reach_c.max.array()).all())) continue;
+      // (Six comparisons and-ed without branches: for pixels near a box's side they are unpredictable.)
+      const float* lo = reach_c.min.data();
+      const float* hi = reach_c.max.data();
+      if (!((lo[0] <= p.x()) & (lo[1] <= p.y()) & (lo[2] <= p.z()) & (p.x() <= hi[0]) & (p.y() <= hi[1]) & (p.z() <= hi[2]))) continue;
       bool close = false;
       for (const std::int32_t b : others) {
         const Aabb& g = grown[static_cast<size_t>(b)];
@@ -732,7 +872,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   // c) Number the clusters in image order (deterministic), drop the small ones. A cluster is a
   // set of components; its root is its smallest pixel and so the root of its first component
   // (the head): sizes and bounds add up over the components, cluster numbers follow the heads.
-  const size_t n_comp = roots.size();
   std::vector<std::int32_t> head(n_comp), cluster_of_comp(n_comp, -1);
   std::vector<std::int32_t> cluster_size(n_comp, 0);
   std::vector<Aabb> cluster_box(n_comp);
@@ -767,6 +906,12 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::int32_t* labels_out = cfg.images ? res.labels.data.data() : nullptr;
   Eigen::Vector3f* points_out = res.above_points_table.data();
   std::int32_t* cluster_out = res.above_cluster.data();
+  // The current cluster's output pointers are kept in registers while the pixels (image order)
+  // stay in it, and written back when it changes: incremented through memory, each pixel's store
+  // waited for the previous pixel's.
+  std::int32_t cur_k = -1;
+  int* pix_out = nullptr;
+  Eigen::Vector3f* pt_out = nullptr;
   for (size_t q = 0; q < n_kept; ++q) {
     const std::int32_t pi = kept_pixels[q];
     const size_t i = static_cast<size_t>(pi);
@@ -775,8 +920,12 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     const std::int32_t k = cluster_of[static_cast<size_t>(C[i])];
     cluster_out[q] = k;
     if (k < 0) continue;
-    *next_pixel[static_cast<size_t>(k)]++ = pi;
-    *next_point[static_cast<size_t>(k)]++ = p_table;
+    if (k != cur_k) {
+      if (cur_k >= 0) next_pixel[static_cast<size_t>(cur_k)] = pix_out, next_point[static_cast<size_t>(cur_k)] = pt_out;
+      cur_k = k, pix_out = next_pixel[static_cast<size_t>(k)], pt_out = next_point[static_cast<size_t>(k)];
+    }
+    *pix_out++ = pi;
+    *pt_out++ = p_table;
     if (labels_out) labels_out[i] = k;
   }
   // Border clusters (bodies): any of their pixels within border_margin_px of the image border,
@@ -804,14 +953,14 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
 
 PreprocessResult preprocess_baseline(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
                                      const PreprocessConfig& cfg, PreprocessScratch& scratch) {
-  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, false);
+  return preprocess_body<false>(depth, rays, T_table_camera, cfg, scratch);
 }
 
 #if FLOWPUT_HEIGHTS_AVX2
 __attribute__((target("avx2"))) PreprocessResult preprocess_avx2(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
                                                                  const Pose& T_table_camera, const PreprocessConfig& cfg,
                                                                  PreprocessScratch& scratch) {
-  return preprocess_body(depth, rays, T_table_camera, cfg, scratch, true);
+  return preprocess_body<true>(depth, rays, T_table_camera, cfg, scratch);
 }
 #endif
 
