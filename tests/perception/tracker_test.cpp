@@ -316,36 +316,44 @@ TEST(Tracker, ConfidenceDropsOnWrongPosesAndTheWrongModel) {
   }
 }
 
+// cluttered_table with what the pixel-window tests share: its pixel rays, their bounds and a
+// model per object.
+struct ClutteredTable {
+  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
+  sim::Simulator sim{sc};
+  std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
+  RayBounds bounds{rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera()};
+  std::vector<ObjectModel> models;
+  ClutteredTable() {
+    for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
+  }
+};
+
 TEST(Tracker, ConfidenceOnThePixelsUnderItsRaysIsTheWholeFrames) {
   // TrackerConfig::scene_pixels: the confidence then looks only at the points on the pixels whose
   // rays enter its grid's cone. Against the pass over the whole frame, on cluttered_table (hands,
   // a mug and a keyboard over and beside the tangibles: occluders above a box are what the cone
   // must keep), at the true poses and at wrong ones: every field equal, exactly — the same points
   // pass the same tests, and the cells do not depend on the order.
-  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
-  const sim::Simulator sim(sc);
-  const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
-  const RayBounds bounds(rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera());
-  std::vector<ObjectModel> models;
-  for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
-  const TrackerConfig whole = camera_config(sim);
+  const ClutteredTable t;
+  const TrackerConfig whole = camera_config(t.sim);
   int compared = 0, occluded = 0, rated = 0;
   for (int i : {0, 12, 25, 37}) {
-    const BopFrame f = sim.frame(i);
-    const PreprocessResult pre = preprocess(f.depth, rays, sim.T_table_camera());
-    const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &bounds};
+    const BopFrame f = t.sim.frame(i);
+    const PreprocessResult pre = preprocess(f.depth, t.rays, t.sim.T_table_camera());
+    const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &t.bounds};
     TrackerConfig windowed = whole;
     windowed.scene_pixels = &scene;
-    const sim::SceneState st = sim.state_at(f.timestamp_s);
-    for (size_t k = 0; k < models.size(); ++k) {
+    const sim::SceneState st = t.sim.state_at(f.timestamp_s);
+    for (size_t k = 0; k < t.models.size(); ++k) {
       const Pose truth = st.T_table_object[k];
       const Pose poses[] = {truth, Pose(Eigen::Translation3f(0.01f, 0, 0)) * truth, Pose(Eigen::Translation3f(0, -0.03f, 0.005f)) * truth,
                             truth * Eigen::AngleAxisf(20 * kDeg, Eigen::Vector3f::UnitZ()),
                             truth * Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ())};
       for (const Pose& T : poses) {
-        const Confidence a = confidence_of(pre.above_points_table, models[k], T, 0.0012f, whole);
-        const Confidence b = confidence_of(pre.above_points_table, models[k], T, 0.0012f, windowed);
-        EXPECT_EQ(a.value, b.value) << sc.objects[k].name << " frame " << i;
+        const Confidence a = confidence_of(pre.above_points_table, t.models[k], T, 0.0012f, whole);
+        const Confidence b = confidence_of(pre.above_points_table, t.models[k], T, 0.0012f, windowed);
+        EXPECT_EQ(a.value, b.value) << t.sc.objects[k].name << " frame " << i;
         EXPECT_EQ(a.explained, b.explained);
         EXPECT_EQ(a.free_space, b.free_space);
         EXPECT_EQ(a.residual, b.residual);
@@ -368,31 +376,26 @@ TEST(Tracker, APreCroppedSceneTracksAsTheWholeOne) {
   // the pixels under the box, and track() then does not crop again. Against track() cropping the
   // whole frame itself, on cluttered_table from the true poses and from poses 8 mm and 10° off
   // (the crop then differs from the object's own points): every pose bit and count equal.
-  sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
-  const sim::Simulator sim(sc);
-  const std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
-  const RayBounds bounds(rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera());
-  std::vector<ObjectModel> models;
-  for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
-  const TrackerConfig whole = camera_config(sim);
+  const ClutteredTable t;
+  const TrackerConfig whole = camera_config(t.sim);
   int compared = 0, accepted = 0;
-  const BopFrame f0 = sim.frame(10);
-  const sim::SceneState st0 = sim.state_at(f0.timestamp_s);
-  const BopFrame f = sim.frame(11);
-  const PreprocessResult pre = preprocess(f.depth, rays, sim.T_table_camera());
-  const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &bounds};
-  for (size_t k = 0; k < models.size(); ++k) {
+  const BopFrame f0 = t.sim.frame(10);
+  const sim::SceneState st0 = t.sim.state_at(f0.timestamp_s);
+  const BopFrame f = t.sim.frame(11);
+  const PreprocessResult pre = preprocess(f.depth, t.rays, t.sim.T_table_camera());
+  const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &t.bounds};
+  for (size_t k = 0; k < t.models.size(); ++k) {
     const Pose truth = st0.T_table_object[k];
     for (const Pose& T : {truth, Pose(Eigen::Translation3f(0.008f, 0, 0)) * truth * Pose(Eigen::AngleAxisf(10 * kDeg, Eigen::Vector3f::UnitZ()))}) {
       const TrackState s = start_track(T, f0.timestamp_s);
-      const TrackResult a = track(s, pre.above_points_table, models[k], f.timestamp_s, whole);
+      const TrackResult a = track(s, pre.above_points_table, t.models[k], f.timestamp_s, whole);
       std::vector<Eigen::Vector3f> crop;
-      points_in_box(scene, models[k].bounds(), predicted_pose(s, f.timestamp_s), whole.box_margin, crop);
+      points_in_box(scene, t.models[k].bounds(), predicted_pose(s, f.timestamp_s), whole.box_margin, crop);
       TrackerConfig pre_cropped = whole;
       pre_cropped.icp_points_in_box = true;
-      const TrackResult b = track(s, crop, pre.above_points_table, models[k], f.timestamp_s, pre_cropped);
-      EXPECT_TRUE(a.state.T_table_object.matrix() == b.state.T_table_object.matrix()) << sc.objects[k].name;
-      EXPECT_TRUE(a.icp.T_table_object.matrix() == b.icp.T_table_object.matrix()) << sc.objects[k].name;
+      const TrackResult b = track(s, crop, pre.above_points_table, t.models[k], f.timestamp_s, pre_cropped);
+      EXPECT_TRUE(a.state.T_table_object.matrix() == b.state.T_table_object.matrix()) << t.sc.objects[k].name;
+      EXPECT_TRUE(a.icp.T_table_object.matrix() == b.icp.T_table_object.matrix()) << t.sc.objects[k].name;
       EXPECT_EQ(a.box_points, b.box_points);
       EXPECT_EQ(a.icp.inliers, b.icp.inliers);
       EXPECT_EQ(a.confidence.value, b.confidence.value);
