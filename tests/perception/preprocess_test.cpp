@@ -40,6 +40,24 @@ PreprocessResult run(const BopFrame& f, const PreprocessConfig& cfg = {}) {
   return preprocess(f.depth, cluttered().rays, f.T_camera_world.inverse(), cfg);
 }
 
+// The isolated-point filter's definition, brute force: the pixels above the table within the
+// disk of radius r pixels around (x, y) (itself excluded) whose points are closer than √r2, with
+// the same float expression as preprocess's distance.
+int disk_count(const std::vector<char>& above, const std::vector<Eigen::Vector3f>& p, int w, int h, int x, int y, int r, float r2) {
+  const size_t i = static_cast<size_t>(y) * w + x;
+  int count = 0;
+  for (int dy = -r; dy <= r; ++dy)
+    for (int dx = -r; dx <= r; ++dx) {
+      const int xx = x + dx, yy = y + dy;
+      if ((dx == 0 && dy == 0) || dx * dx + dy * dy > r * r || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+      const size_t j = static_cast<size_t>(yy) * w + xx;
+      if (!above[j]) continue;
+      const float ex = p[j].x() - p[i].x(), ey = p[j].y() - p[i].y(), ez = p[j].z() - p[i].z();
+      count += ex * ex + ey * ey + ez * ez < r2;
+    }
+  return count;
+}
+
 class PreprocessSim : public ::testing::TestWithParam<int> {};
 
 // Ground truth: the simulator's instance image.
@@ -613,16 +631,7 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
           const int r = std::clamp(static_cast<int>(std::ceil(rf)), 1, max_r);
           windows_past_7 += r > 7;
           windows_3_to_7 += r >= 3 && r <= 7;
-          int count = 0;
-          for (int dy = -r; dy <= r; ++dy)
-            for (int dx = -r; dx <= r; ++dx) {
-              const int xx = x + dx, yy = y + dy;
-              if ((dx == 0 && dy == 0) || dx * dx + dy * dy > r * r || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-              const size_t j = static_cast<size_t>(yy) * w + xx;
-              if (!above[j]) continue;
-              const float ex = p[j].x() - p[i].x(), ey = p[j].y() - p[i].y(), ez = p[j].z() - p[i].z();
-              count += ex * ex + ey * ey + ez * ez < r2;
-            }
+          const int count = disk_count(above, p, w, h, x, y, r, r2);
           expect_kept[i] = count >= cfg.min_neighbours;
           expect_removed += !expect_kept[i];
         }
@@ -719,16 +728,7 @@ TEST(Preprocess, DiskCountsMatchTheDefinitionAtEveryWindowRadius) {
         if (!above[i]) continue;
         const int r = std::clamp(static_cast<int>(std::ceil((cfg.neighbour_radius / spacing) / depth.data[i])), 1, max_r);
         at_radius += r == R;
-        int count = 0;
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dx = -r; dx <= r; ++dx) {
-            const int xx = x + dx, yy = y + dy;
-            if ((dx == 0 && dy == 0) || dx * dx + dy * dy > r * r || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-            const size_t j = static_cast<size_t>(yy) * w + xx;
-            if (!above[j]) continue;
-            const float ex = p[j].x() - p[i].x(), ey = p[j].y() - p[i].y(), ez = p[j].z() - p[i].z();
-            count += ex * ex + ey * ey + ez * ez < r2;
-          }
+        const int count = disk_count(above, p, w, h, x, y, r, r2);
         expect_kept[i] = count >= cfg.min_neighbours;
         expect_removed += !expect_kept[i];
         close += std::abs(count - cfg.min_neighbours) <= 1;
