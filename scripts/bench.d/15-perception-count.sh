@@ -27,5 +27,6 @@ per = (c12 - c2) / 10 / 1e6
 print(f"`valgrind --tool=callgrind --toggle-collect='*Perception::process*' bench/pipeline_count_bench cluttered_table N`, "
       f"N = 12 minus N = 2, over 10: **{per:.1f} M instructions** per steady frame (three tracked tangibles, "
       "keyboard, mug and pen, two hands; the body search for objects arriving in a hand on, the default). Before the speed work (14 Dec 2026): 62.6 M, which "
-      "pipeline_bench timed at 10.1 ms (≈ 6 instructions per ns): at that rate the 3 ms target is ≈ 19 M.")
+      "pipeline_bench timed at 10.1 ms. Since the cache-miss and branch work of 21 Dec the count is no longer a proxy "
+      "for the time (the table above): fewer stalls, not fewer instructions.")
 PY
