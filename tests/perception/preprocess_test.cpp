@@ -40,6 +40,27 @@ PreprocessResult run(const BopFrame& f, const PreprocessConfig& cfg = {}) {
   return preprocess(f.depth, cluttered().rays, f.T_camera_world.inverse(), cfg);
 }
 
+// Two preprocess results are the same, every output bit (the height image's NaNs too).
+void expect_same_result(const PreprocessResult& a, const PreprocessResult& b) {
+  ASSERT_EQ(a.height.data.size(), b.height.data.size());
+  EXPECT_EQ(std::memcmp(a.height.data.data(), b.height.data.data(), a.height.data.size() * sizeof(float)), 0);
+  EXPECT_EQ(a.labels.data, b.labels.data);
+  EXPECT_EQ(a.above_pixels, b.above_pixels);
+  EXPECT_EQ(a.above_points_table, b.above_points_table);
+  EXPECT_EQ(a.above_cluster, b.above_cluster);
+  EXPECT_EQ(a.table_pixels, b.table_pixels);
+  EXPECT_EQ(a.removed_isolated, b.removed_isolated);
+  EXPECT_EQ(a.removed_small, b.removed_small);
+  ASSERT_EQ(a.clusters.size(), b.clusters.size());
+  for (size_t k = 0; k < a.clusters.size(); ++k) {
+    EXPECT_EQ(a.clusters[k].pixels, b.clusters[k].pixels);
+    EXPECT_EQ(a.clusters[k].points_table, b.clusters[k].points_table);
+    EXPECT_EQ(a.clusters[k].bounds_table.min, b.clusters[k].bounds_table.min);
+    EXPECT_EQ(a.clusters[k].bounds_table.max, b.clusters[k].bounds_table.max);
+    EXPECT_EQ(a.clusters[k].touches_border, b.clusters[k].touches_border);
+  }
+}
+
 // The isolated-point filter's definition, brute force: the pixels above the table within the
 // disk of radius r pixels around (x, y) (itself excluded) whose points are closer than √r2, with
 // the same float expression as preprocess's distance.
@@ -565,19 +586,7 @@ TEST(Preprocess, AReusedScratchAcrossImageSizesGivesTheSameResult) {
     const PreprocessResult reused = preprocess(d, rs, T, cfg, scratch);
     const PreprocessResult fresh = preprocess(d, rs, T, cfg);
     EXPECT_GT(fresh.clusters.size(), 2u);
-    EXPECT_EQ(reused.above_pixels, fresh.above_pixels);
-    EXPECT_EQ(reused.above_points_table, fresh.above_points_table);
-    EXPECT_EQ(reused.above_cluster, fresh.above_cluster);
-    EXPECT_EQ(reused.table_pixels, fresh.table_pixels);
-    EXPECT_EQ(reused.removed_isolated, fresh.removed_isolated);
-    EXPECT_EQ(reused.removed_small, fresh.removed_small);
-    ASSERT_EQ(reused.clusters.size(), fresh.clusters.size());
-    for (size_t k = 0; k < fresh.clusters.size(); ++k) {
-      EXPECT_EQ(reused.clusters[k].pixels, fresh.clusters[k].pixels);
-      EXPECT_EQ(reused.clusters[k].touches_border, fresh.clusters[k].touches_border);
-      EXPECT_EQ(reused.clusters[k].bounds_table.min, fresh.clusters[k].bounds_table.min);
-      EXPECT_EQ(reused.clusters[k].bounds_table.max, fresh.clusters[k].bounds_table.max);
-    }
+    expect_same_result(reused, fresh);
   }
 }
 
@@ -777,22 +786,7 @@ TEST(Preprocess, Avx2AndBaselineCodeGiveTheSameBits) {
         const PreprocessResult a = preprocess(f.depth, rays, f.T_camera_world.inverse(), cfg, fast);
         const PreprocessResult b = preprocess(f.depth, rays, f.T_camera_world.inverse(), cfg, base);
         ASSERT_EQ(a.height.data.size(), b.height.data.size());
-        EXPECT_EQ(std::memcmp(a.height.data.data(), b.height.data.data(), a.height.data.size() * sizeof(float)), 0);  // NaNs too
-        EXPECT_EQ(a.labels.data, b.labels.data);
-        EXPECT_EQ(a.above_pixels, b.above_pixels);
-        EXPECT_EQ(a.above_points_table, b.above_points_table);
-        EXPECT_EQ(a.above_cluster, b.above_cluster);
-        EXPECT_EQ(a.table_pixels, b.table_pixels);
-        EXPECT_EQ(a.removed_isolated, b.removed_isolated);
-        EXPECT_EQ(a.removed_small, b.removed_small);
-        ASSERT_EQ(a.clusters.size(), b.clusters.size());
-        for (size_t k = 0; k < a.clusters.size(); ++k) {
-          EXPECT_EQ(a.clusters[k].pixels, b.clusters[k].pixels);
-          EXPECT_EQ(a.clusters[k].points_table, b.clusters[k].points_table);
-          EXPECT_EQ(a.clusters[k].bounds_table.min, b.clusters[k].bounds_table.min);
-          EXPECT_EQ(a.clusters[k].bounds_table.max, b.clusters[k].bounds_table.max);
-          EXPECT_EQ(a.clusters[k].touches_border, b.clusters[k].touches_border);
-        }
+        expect_same_result(a, b);
         EXPECT_GT(a.above_pixels.size(), 1000u);
       }
 }
