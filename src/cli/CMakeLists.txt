@@ -3,7 +3,7 @@
 # built (its name says which: cmd_<module>*.cpp, or any other name for always).
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 set(cli_modules)
-foreach(module core io sim perception touch surface layout calibration render apps sensor server)
+foreach(module core io sim perception touch surface layout calibration render apps sensor server web)
   if(TARGET flowput_${module})
     list(APPEND cli_modules flowput::${module})
   else()

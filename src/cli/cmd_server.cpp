@@ -19,6 +19,9 @@
 #ifdef FLOWPUT_HAVE_TUIO
 #include "server/tuio_output.hpp"
 #endif
+#ifdef FLOWPUT_HAVE_WEB
+#include "web/web_server.hpp"
+#endif
 
 namespace flowput::cli {
 
@@ -52,10 +55,15 @@ const char* kServeUsage =
     "                      e.g. 127.0.0.1:3333; x0,y0,x1,y1: the table area (metres) that TUIO's 0..1\n"
     "                      covers (default the table map, -0.8,-0.5,0.8,0.5; or the config file's\n"
     "                      tuio key). Default off (docs/API.md \"TUIO\")\n"
+    "  --http HOST:PORT    also serve the web inspector, flowput.js and a WebSocket JSON API there\n"
+    "                      (default off; e.g. 127.0.0.1:8080, port 0 picks one; beyond loopback\n"
+    "                      it needs --token; docs/WEB.md)\n"
+    "  --http-root DIR     the web files (default: those built with flowput)\n"
+    "  --http-port-file F  write the bound HTTP port to F once serving\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, calibration_file, tuio;
+  std::string source, state, config, port_file, calibration_file, tuio, http, http_root, http_port_file;
   server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   std::map<std::string, std::string> region_files;
@@ -96,6 +104,9 @@ int run_serve(const std::vector<std::string>& args) {
       if (!(pcfg.latency_s >= 0 && pcfg.latency_s <= 1)) throw UsageError("--latency must be 0..1 s, got '" + v + "'");
     } else if (a == "--calibration") calibration_file = flag_value(args, i);
     else if (a == "--tuio") tuio = flag_value(args, i);
+    else if (a == "--http") http = flag_value(args, i);
+    else if (a == "--http-root") http_root = flag_value(args, i);
+    else if (a == "--http-port-file") http_port_file = flag_value(args, i);
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -109,6 +120,12 @@ int run_serve(const std::vector<std::string>& args) {
   if (gcfg.listen.find(':') == std::string::npos) throw UsageError("--listen expects host:port, got '" + gcfg.listen + "'");
   if (!server::is_loopback(gcfg.listen) && gcfg.token.empty())
     throw UsageError("--listen " + gcfg.listen + " is reachable from other machines: give a --token that every call must carry");
+  if (!http.empty() && http.find(':') == std::string::npos) throw UsageError("--http expects host:port, got '" + http + "'");
+  if (!http.empty() && !server::is_loopback(http) && gcfg.token.empty())
+    throw UsageError("--http " + http + " is reachable from other machines: give a --token that every page and socket must carry");
+#ifndef FLOWPUT_HAVE_WEB
+  if (!http.empty()) throw UsageError("--http: this flowput was built without the web endpoint (Boost.Beast, libboost-dev)");
+#endif
 
   server::ServerConfig cfg = config.empty() ? server::ServerConfig{} : server::load_server_config(config);
   // Not paced in real time, the source could outrun the frame thread: take every frame instead of
@@ -187,6 +204,21 @@ int run_serve(const std::vector<std::string>& args) {
                  tuio_cfg->x_max, tuio_cfg->y_min, tuio_cfg->y_max);
   }
 #endif
+#ifdef FLOWPUT_HAVE_WEB
+  std::unique_ptr<web::WebServer> web_out;
+  if (!http.empty()) {
+    web::WebServerConfig wcfg;
+    wcfg.listen = http;
+    wcfg.token = gcfg.token;
+    wcfg.root = http_root;
+    web_out = std::make_unique<web::WebServer>(runtime, grpc, wcfg);
+    std::fprintf(stderr, "flowput serve: web inspector at http://%s/%s\n", web_out->address().c_str(), gcfg.token.empty() ? "" : "?token=...");
+    if (!http_port_file.empty()) {
+      std::ofstream(http_port_file + ".tmp") << web_out->port() << '\n';
+      std::rename((http_port_file + ".tmp").c_str(), http_port_file.c_str());
+    }
+  }
+#endif
   std::fprintf(stderr, "flowput serve: %s on %s, %zu models%s\n", runtime.status().source.description.c_str(), grpc.address().c_str(),
                runtime.models().size(), gcfg.token.empty() ? "" : ", token required");
   if (!port_file.empty()) {
@@ -209,6 +241,9 @@ int run_serve(const std::vector<std::string>& args) {
 #ifdef FLOWPUT_HAVE_TUIO
   if (tuio_out) tuio_out->stop();
 #endif
+#ifdef FLOWPUT_HAVE_WEB
+  if (web_out) web_out->shutdown();
+#endif
   grpc.shutdown();
   if (projector) projector->stop();
   runtime.stop();
@@ -217,7 +252,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P[,x0,y0,x1,y1]]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P[,x0,y0,x1,y1]] [--http H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli

@@ -31,15 +31,18 @@ class PublishedEvent {
   explicit PublishedEvent(Event e) : event(std::move(e)) {}
   const Event event;
   // The wire form: `make(event)` runs once (the first caller; concurrent callers wait for it).
-  template <typename T, typename F>
+  // Slot 0 is the gRPC stream's protobuf bytes, slot 1 the web socket's JSON (web/ws_session):
+  // each protocol has its own slot, so each serialises an event once for all its clients.
+  template <typename T, int Slot = 0, typename F>
   std::shared_ptr<const T> wire(F&& make) const {
-    std::call_once(once_, [&] { wire_ = std::shared_ptr<const T>(make(event)); });
-    return std::static_pointer_cast<const T>(wire_);
+    static_assert(Slot >= 0 && Slot < 2);
+    std::call_once(once_[Slot], [&] { wire_[Slot] = std::shared_ptr<const T>(make(event)); });
+    return std::static_pointer_cast<const T>(wire_[Slot]);
   }
 
  private:
-  mutable std::once_flag once_;
-  mutable std::shared_ptr<const void> wire_;
+  mutable std::once_flag once_[2];
+  mutable std::shared_ptr<const void> wire_[2];
 };
 using EventPtr = std::shared_ptr<const PublishedEvent>;
 

@@ -765,6 +765,13 @@ GrpcServer::~GrpcServer() { shutdown(); }
 
 int GrpcServer::port() const { return impl_->port; }
 
+std::shared_ptr<grpc::Channel> GrpcServer::in_process_channel() {
+  grpc::ChannelArguments args;
+  args.SetMaxSendMessageSize(-1);
+  args.SetMaxReceiveMessageSize(-1);
+  return impl_->server->InProcessChannel(args);
+}
+
 std::string GrpcServer::address() const {
   const std::string& l = impl_->cfg.listen;
   return l.substr(0, l.rfind(':')) + ":" + std::to_string(impl_->port);

@@ -18,6 +18,10 @@
 
 #include "server/runtime.hpp"
 
+namespace grpc {
+class Channel;
+}
+
 namespace flowput::server {
 
 struct GrpcServerConfig {
@@ -43,6 +47,9 @@ class GrpcServer {
   GrpcServer& operator=(const GrpcServer&) = delete;
 
   int port() const;
+  // A channel to these services inside this process (no socket): the web endpoint's JSON calls
+  // go through it, so they meet the same handlers, checks and token as gRPC's clients.
+  std::shared_ptr<grpc::Channel> in_process_channel();
   std::string address() const;  // host:port as bound
   // Ends every call (streams end with UNAVAILABLE) and stops serving; idempotent.
   void shutdown();

@@ -216,6 +216,12 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   if (offer)
     for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
   publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
+  std::shared_ptr<const FrameObserver> observer;
+  {
+    std::lock_guard lock(observer_mutex_);
+    observer = observer_;
+  }
+  if (observer) (*observer)(f, *T_table_camera_, stamp.frame, stamp.time_s);
   // The background thread's frame: after the events are out, and only when it wants one (then
   // the frame's images move to it, no copy).
   if (offer) {
@@ -415,6 +421,11 @@ RuntimeStatus Runtime::status() const {
   s.models = registry_.list().size();
   s.background = scene_->background();
   return s;
+}
+
+void Runtime::set_frame_observer(FrameObserver observer) {
+  std::lock_guard lock(observer_mutex_);
+  observer_ = observer ? std::make_shared<const FrameObserver>(std::move(observer)) : nullptr;
 }
 
 bool Runtime::wait_for_frames(std::int64_t n, double timeout_s) const {

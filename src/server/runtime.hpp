@@ -16,6 +16,7 @@
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -133,6 +134,12 @@ class Runtime {
   // What the projector should show now: the latest state as a render scene (scene_render.hpp).
   render::RenderScene render_scene() const;
 
+  // Called on the frame thread with every processed frame, after its events are published and
+  // before the background thread takes its images (the web inspector's live images). It must be
+  // quick: copy what it needs, when it needs it, and return. Empty: none. Any thread may set it.
+  using FrameObserver = std::function<void(const sensor::SensorFrame& frame, const Pose& T_table_camera, std::int64_t frame_count, double time_s)>;
+  void set_frame_observer(FrameObserver observer);
+
   // Blocks until `n` frames have been processed in total or the timeout passes; returns whether
   // they were (tests, bench).
   bool wait_for_frames(std::int64_t n, double timeout_s) const;
@@ -181,6 +188,9 @@ class Runtime {
   std::int64_t last_source_index_ = -1;
   std::map<int, ObjectInfo> last_sent_;    // object id → its state in the last event
   std::map<int, render::MotionEstimator> motion_;  // object id → its fitted motion (latency prediction)
+
+  std::mutex observer_mutex_;
+  std::shared_ptr<const FrameObserver> observer_;  // under observer_mutex_; called outside it
 
   // Models registered while running, waiting for the frame thread.
   std::mutex pending_mutex_;
