@@ -25,7 +25,7 @@ endif()
 
 # Modules from touch on: each test folder has its own CMakeLists.txt (one test executable per
 # module, flowput_test), so that modules land independently.
-foreach(module touch surface layout calibration render apps sensor server cli)
+foreach(module touch surface layout calibration render apps sensor server web cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
