@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <thread>
 
 #include "io/mesh_io.hpp"
 #include "sim/scenario.hpp"
@@ -31,26 +32,42 @@ std::string base64(const std::string& bytes) {
   return out;
 }
 
-std::string toy_car_ply_path() {
-  static const std::string path = [] {
-    const fs::path p = fs::temp_directory_path() / ("flowput_web_test_car_" + std::to_string(::getpid()) + ".ply");
-    save_ply(p.string(), sim::make_shape("toy_car"));
-    return p.string();
-  }();
-  return path;
+std::string shape_ply_path(const std::string& shape) {
+  const fs::path p = fs::temp_directory_path() / ("flowput_web_test_" + shape + "_" + std::to_string(::getpid()) + ".ply");
+  if (!fs::exists(p)) save_ply(p.string(), sim::make_shape(shape));
+  return p.string();
 }
 
-namespace {
-sim::Scenario scenario(double x, double y, double yaw_deg) {
+std::string toy_car_ply_path() { return shape_ply_path("toy_car"); }
+
+sim::Scenario car_scenario(double x, double y, double yaw_deg) {
   const std::string yaml = "name: web_test\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\nobjects:\n  - name: car\n    model: toy_car\n    pose: [" +
                            std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(yaw_deg) +
                            "]\nhands:\n  - {name: right, side: south, touches: [{target: table, top: [0.3, -0.2], start: 100000}]}\n";
   return sim::parse_scenario(yaml, "web_test.yaml", fs::temp_directory_path());
 }
-}  // namespace
 
-WebServed::WebServed(web::WebServerConfig w, const std::string& token, double car_x, double car_y, double car_yaw_deg) {
-  auto src = std::make_unique<sensor::SimSource>(scenario(car_x, car_y, car_yaw_deg));
+WebServed::WebServed(web::WebServerConfig w, const std::string& token, double car_x, double car_y, double car_yaw_deg)
+    : WebServed(car_scenario(car_x, car_y, car_yaw_deg), std::move(w), token) {}
+
+bool WebServed::register_and_track(const std::string& name, const std::string& ply, const std::string& regions_json, double timeout_s) {
+  server::ModelRequest r;
+  r.name = name;
+  r.mesh_path = ply;
+  r.unit = "m";
+  r.regions_json = regions_json;
+  rt->register_model(r);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    for (const server::ObjectInfo& o : rt->tracked_objects())
+      if (o.model_name == name) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+WebServed::WebServed(const sim::Scenario& scenario, web::WebServerConfig w, const std::string& token) {
+  auto src = std::make_unique<sensor::SimSource>(scenario);
   sim = src.get();
   rt = std::make_unique<server::Runtime>(std::move(src));
   rt->start();

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sensor/sim_source.hpp"
+#include "sim/scenario.hpp"
 #include "server/grpc_server.hpp"
 #include "server/runtime.hpp"
 #include "web/web_server.hpp"
@@ -22,6 +23,8 @@ using nlohmann::json;
 
 std::string base64(const std::string& bytes);
 std::string toy_car_ply_path();  // the shipped toy car as a PLY file (metres), written once per process
+std::string shape_ply_path(const std::string& shape);  // any shipped shape likewise
+sim::Scenario car_scenario(double x, double y, double yaw_deg);
 
 struct WebServed {
   sensor::SimSource* sim = nullptr;
@@ -30,6 +33,9 @@ struct WebServed {
   std::unique_ptr<web::WebServer> web;
   // The car at (car_x, car_y) metres on the table, yaw car_yaw_deg.
   explicit WebServed(web::WebServerConfig w = {}, const std::string& token = "", double car_x = 0.0, double car_y = 0.05, double car_yaw_deg = 0);
+  WebServed(const sim::Scenario& scenario, web::WebServerConfig w, const std::string& token);
+  // The scene's car registered from the shipped toy car (metres), waiting until it is tracked.
+  bool register_and_track(const std::string& name, const std::string& ply, const std::string& regions_json = "", double timeout_s = 60);
   ~WebServed();
   int port() const { return web->port(); }
 };

@@ -1,0 +1,187 @@
+// The web pages in a real browser: Debian's headless Chromium driven over the DevTools protocol
+// (cdp.hpp) against a server on the simulated table. The inspector must draw the tracked object
+// where the simulator put it and a simulated touch where it was made; the web photo browser
+// must show a landmark's photo after a touch on it. Screenshots go to the build tree
+// (build/tests/web/*.png) and are checked for what they claim. Without chromium: skipped.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "cdp.hpp"
+#include "sim/simulator.hpp"
+#include "web_fixture.hpp"
+
+using namespace flowput;
+using namespace flowput::test;
+
+namespace {
+
+std::unique_ptr<Chromium>& browser() {
+  static std::unique_ptr<Chromium> b;
+  return b;
+}
+
+class Browser : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (const auto bin = find_chromium()) browser() = std::make_unique<Chromium>(*bin);
+  }
+  static void TearDownTestSuite() { browser().reset(); }
+  void SetUp() override {
+    if (!browser()) GTEST_SKIP() << "chromium is not installed (apt-get install chromium): the browser tests are skipped";
+  }
+};
+
+cv::Mat save_and_decode(const std::string& png, const std::string& name) {
+  const std::string path = std::string(FLOWPUT_TEST_OUT_DIR) + "/" + name;
+  std::ofstream(path, std::ios::binary) << png;
+  return cv::imdecode(std::vector<std::uint8_t>(png.begin(), png.end()), cv::IMREAD_COLOR);  // BGR
+}
+
+// Pixels within `radius` of (x, y) whose colour is within 60 of `bgr` on every channel.
+int count_near(const cv::Mat& img, double x, double y, int radius, cv::Vec3b bgr) {
+  int n = 0;
+  for (int v = static_cast<int>(y) - radius; v <= static_cast<int>(y) + radius; ++v)
+    for (int u = static_cast<int>(x) - radius; u <= static_cast<int>(x) + radius; ++u) {
+      if (u < 0 || v < 0 || u >= img.cols || v >= img.rows || std::hypot(u - x, v - y) > radius) continue;
+      const cv::Vec3b p = img.at<cv::Vec3b>(v, u);
+      if (std::abs(p[0] - bgr[0]) < 60 && std::abs(p[1] - bgr[1]) < 60 && std::abs(p[2] - bgr[2]) < 60) ++n;
+    }
+  return n;
+}
+
+// The depth canvas's place on the page and its pixel size.
+struct CanvasRect {
+  double left, top, width, height, pixels_w, pixels_h;
+  double page_x(double u) const { return left + u * width / pixels_w; }
+  double page_y(double v) const { return top + v * height / pixels_h; }
+};
+CanvasRect canvas_rect(CdpPage& page, const std::string& id) {
+  const json r = page.eval("(() => { const c = document.getElementById('" + id +
+                           "'); const r = c.getBoundingClientRect(); return [r.left, r.top, r.width, r.height, c.width, c.height]; })()");
+  return {r[0], r[1], r[2], r[3], r[4], r[5]};
+}
+
+// A table point → the depth image's pixel, by the simulator's own camera (the truth).
+Eigen::Vector2d truth_pixel(const sensor::SimSource& sim, const Eigen::Vector3d& p_table) {
+  const Pose T_camera_table = sim.simulator().T_table_camera().inverse();
+  return *sim.simulator().depth_camera().project((T_camera_table.cast<double>() * p_table));
+}
+
+// The standard deviation of the grey values in a canvas's rectangle of the screenshot: a blank
+// (one-colour) canvas has ~0.
+double grey_stddev(const cv::Mat& img, const CanvasRect& r) {
+  cv::Mat grey;
+  cv::cvtColor(img(cv::Rect(static_cast<int>(r.left), static_cast<int>(r.top), static_cast<int>(r.width), static_cast<int>(r.height))), grey, cv::COLOR_BGR2GRAY);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(grey, mean, sd);
+  return sd[0];
+}
+
+sim::HandPose press_pose(double x, double y) {
+  const double sx = x + 0.05, sy = -0.85, down = 50 * M_PI / 180;
+  const double hx = x - sx, hy = y - sy, n = std::hypot(hx, hy);
+  sim::HandPose p;
+  p.fingertip = Eigen::Vector3f(static_cast<float>(x), static_cast<float>(y), 0.008f);
+  p.finger_dir = Eigen::Vector3f(static_cast<float>(hx / n * std::cos(down)), static_cast<float>(hy / n * std::cos(down)), static_cast<float>(-std::sin(down)));
+  p.shoulder = Eigen::Vector3f(static_cast<float>(sx), static_cast<float>(sy), 0.30f);
+  return p;
+}
+
+std::string url(const WebServed& s, const std::string& path) { return "http://127.0.0.1:" + std::to_string(s.port()) + path; }
+
+}  // namespace
+
+TEST_F(Browser, InspectorShowsTheTrackedObjectWhereTheSimulatorPutIt) {
+  int run = 0;
+  for (const auto& [x, y, yaw] : {std::tuple{0.12, -0.08, 40.0}, std::tuple{-0.25, 0.15, -60.0}}) {
+    WebServed served({}, "", x, y, yaw);
+    ASSERT_TRUE(served.register_and_track("car", toy_car_ply_path())) << "the car was not tracked";
+    auto page = browser()->new_page();
+    page->navigate(url(served, "/inspector.html"));
+    ASSERT_TRUE(page->wait_for("window.inspector && inspector.drawn.objects.length > 0", 10)) << "no object drawn";
+    // The bound: the tracked object on the page within 2 s of the navigation's start
+    // (performance.now() is milliseconds since then).
+    EXPECT_LT(page->eval("inspector.firstObjectMs").get<double>(), 2000);
+    const json marker = page->eval("inspector.drawn.objects[0]");
+    const sim::SceneState st = served.sim->simulator().state_at(served.sim->last_frame_truth().timestamp_s, served.sim->overrides());
+    const Eigen::Vector3d truth = st.T_table_object[0].translation().cast<double>();
+    EXPECT_NEAR(truth.x(), x, 1e-6);
+    const Eigen::Vector2d px = truth_pixel(*served.sim, truth);
+    // Tracking holds 3 mm (docs/PERCEPTION.md): ~1 px at 95 cm with a Kinect v2's fx 365; 4 px for the first frames' fit.
+    EXPECT_NEAR(marker["u"].get<double>(), px.x(), 4.0);
+    EXPECT_NEAR(marker["v"].get<double>(), px.y(), 4.0);
+
+    page->wait_for("inspector.draws > 10", 5);
+    const cv::Mat shot = save_and_decode(page->screenshot_png(), "inspector_object_" + std::to_string(run++) + ".png");
+    const CanvasRect r = canvas_rect(*page, "depth");
+    EXPECT_GT(grey_stddev(shot, r), 10) << "the depth canvas is blank";
+    // The magenta marker (radius 7 px: ~150 pixels) drawn at the simulator's place.
+    EXPECT_GT(count_near(shot, r.page_x(px.x()), r.page_y(px.y()), 8, cv::Vec3b(255, 0, 255)), 40);
+    // ... and not at a place the car is not (the mirrored point across the table's centre).
+    const Eigen::Vector2d elsewhere = truth_pixel(*served.sim, Eigen::Vector3d(-x, -y, 0));
+    EXPECT_LT(count_near(shot, r.page_x(elsewhere.x()), r.page_y(elsewhere.y()), 8, cv::Vec3b(255, 0, 255)), 5);
+  }
+}
+
+TEST_F(Browser, ASimulatedTouchAppearsOnThePage) {
+  WebServed served({}, "", -0.1, 0.1, 20);
+  auto page = browser()->new_page();
+  page->navigate(url(served, "/inspector.html"));
+  ASSERT_TRUE(page->wait_for("window.inspector && inspector.depthHeader", 15)) << "no depth frame on the page";
+  const double tx = 0.28, ty = -0.12;
+  served.sim->set_hand_pose(served.sim->hand_index("right"), press_pose(tx, ty));
+  ASSERT_TRUE(page->wait_for("[...inspector.touches.values()].some((k) => !k.up_at)", 20)) << "no touch on the page";
+  const json t = page->eval("[...inspector.touches.values()].find((k) => !k.up_at).touch.point_table");
+  // The contact's centre and its smoothing: within 2 cm of the pressed point (docs/TOUCH.md).
+  EXPECT_NEAR(t["x"].get<double>(), tx, 0.02);
+  EXPECT_NEAR(t["y"].get<double>(), ty, 0.02);
+  page->wait_for("inspector.draws > 10", 5);
+  const cv::Mat shot = save_and_decode(page->screenshot_png(), "inspector_touch.png");
+  const CanvasRect r = canvas_rect(*page, "depth");
+  const Eigen::Vector2d px = truth_pixel(*served.sim, Eigen::Vector3d(tx, ty, 0));
+  // The cyan touch dot (radius 5 px) within 2 cm (~8 px) of the pressed point's pixel.
+  EXPECT_GT(count_near(shot, r.page_x(px.x()), r.page_y(px.y()), 12, cv::Vec3b(255, 255, 0)), 15);
+  served.sim->set_hand_pose(served.sim->hand_index("right"), std::nullopt);
+  EXPECT_TRUE(page->wait_for("[...inspector.touches.values()].every((k) => k.up_at)", 20)) << "the touch did not come up";
+}
+
+TEST_F(Browser, WebPhotoBrowserShowsAPhotoAfterATouchOnALandmark) {
+  const std::string yaml =
+      "name: web_photo_browser\nframes: 100000\ntable: {size: [1.6, 1.0], base: wood}\n"
+      "objects:\n  - {name: relief, model: relief_map, pose: [0.02, -0.03, 10]}\n"
+      "hands:\n  - name: right\n    side: south\n    offset: 0.07\n    touches:\n"
+      "      - {target: relief, top: [-0.035, 0.012], start: 2.0, dwell: 0.6}\n";
+  WebServed served(sim::parse_scenario(yaml, "web_photo_browser.yaml", std::filesystem::temp_directory_path()), {}, "");
+  std::ifstream in(std::string(FLOWPUT_SOURCE_DIR) + "/scenarios/regions/relief_map.regions.json");
+  const std::string regions((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_TRUE(served.register_and_track("relief", shape_ply_path("relief_map"), regions)) << "the relief was not tracked";
+  auto page = browser()->new_page(1000, 700);
+  page->navigate(url(served, "/apps/photo_browser.html"));
+  ASSERT_TRUE(page->wait_for("window.app && app.ready && app.objectId > 0", 15)) << page->eval("document.body.innerText").dump();
+  served.rt->restart_source();  // the scenario again from 0 s: its scripted touch on the main peak at 2 s
+  ASSERT_TRUE(page->wait_for("app.shown.peak && app.shown.peak.placement", 40)) << page->eval("app.lines.join('\\n')").dump();
+  // The server laid the photo out (what the projector shows), visible.
+  bool visible = false;
+  for (int i = 0; i < 100 && !visible; ++i) {
+    for (const server::Placement& p : served.rt->scene().layout().placements)
+      if (p.id == "photo-peak") visible = p.visible;
+    if (!visible) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(visible) << "photo-peak is not visible in the server's layout";
+  const cv::Mat shot = save_and_decode(page->screenshot_png(), "photo_browser.png");
+  const json r = page->eval("(() => { const r = document.querySelector('#photos canvas').getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; })()");
+  // The photo on the page: the main peak's sky, rgb(120, 170, 230), over much of its upper half.
+  int sky = 0;
+  for (int v = static_cast<int>(r[1].get<double>()) + 6; v < static_cast<int>(r[1].get<double>() + r[3].get<double>() * 0.3); ++v)
+    for (int u = static_cast<int>(r[0].get<double>()) + 6; u < static_cast<int>(r[0].get<double>() + r[2].get<double>()) - 6; ++u) {
+      const cv::Vec3b p = shot.at<cv::Vec3b>(v, u);
+      sky += std::abs(p[0] - 230) < 10 && std::abs(p[1] - 170) < 10 && std::abs(p[2] - 120) < 10;
+    }
+  EXPECT_GT(sky, 1000) << "the photo is not on the page";
+}
