@@ -629,7 +629,13 @@ void WebServer::Impl::remove(const WsSession* s) {
 void WebServer::Impl::accept() {
   acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
     if (stopping) return;
-    if (!ec) std::make_shared<HttpSession>(std::move(socket), *this)->run();
+    if (!ec) {
+      // Small messages go out at once (Nagle's wait for the last one's ACK would add up to the
+      // peer's delayed-ACK time to an event).
+      beast::error_code ignored;
+      socket.set_option(tcp::no_delay(true), ignored);
+      std::make_shared<HttpSession>(std::move(socket), *this)->run();
+    }
     accept();
   });
 }

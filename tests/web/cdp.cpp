@@ -126,7 +126,11 @@ CdpPage::CdpPage(int port, const std::string& target_id, int width, int height) 
   send("Page.enable");
   send("Runtime.enable");
   send("Emulation.setDeviceMetricsOverride", {{"width", width}, {"height", height}, {"deviceScaleFactor", 1}, {"mobile", false}});
+  // A page the test looks at is focused and in front: headless Chromium runs requestAnimationFrame for that one only.
+  send("Emulation.setFocusEmulationEnabled", {{"enabled", true}});
 }
+
+void CdpPage::bring_to_front() { send("Page.bringToFront"); }
 
 json CdpPage::send(const std::string& method, const json& params, double timeout_s) {
   const int id = next_id_++;
@@ -145,6 +149,7 @@ json CdpPage::send(const std::string& method, const json& params, double timeout
 
 void CdpPage::navigate(const std::string& url) {
   send("Page.navigate", {{"url", url}});
+  bring_to_front();
   wait_for("document.readyState === 'complete'", 30);
 }
 

@@ -23,6 +23,7 @@ class CdpPage {
   // One CDP command; its result (throws with the error's message).
   nlohmann::json send(const std::string& method, const nlohmann::json& params = nlohmann::json::object(), double timeout_s = 30);
   void navigate(const std::string& url);
+  void bring_to_front();
   // The value of a JavaScript expression (promises awaited); throws on an exception.
   nlohmann::json eval(const std::string& expression);
   // Polls `expression` every 50 ms until it is truthy; false after the timeout.
