@@ -30,13 +30,18 @@ export function defaultUrl() {
   return `${l.protocol === "https:" ? "wss" : "ws"}://${l.host}/ws${token ? "?token=" + encodeURIComponent(token) : ""}`;
 }
 
-// A canvas (or an ImageData-like {width, height, data}) as the base64 PNG an Image message carries.
+// Bytes (Uint8Array or ArrayBuffer) as base64, as proto3 JSON carries `bytes` fields.
+export function bytesBase64(bytes) {
+  const b = bytes instanceof Uint8Array ? bytes : new Uint8Array(bytes);
+  let s = "";
+  for (let i = 0; i < b.length; i += 0x8000) s += String.fromCharCode(...b.subarray(i, i + 0x8000));
+  return btoa(s);
+}
+
+// A canvas as the base64 PNG an Image message carries.
 export async function pngBase64(canvas) {
   const blob = await new Promise((resolve) => canvas.toBlob(resolve, "image/png"));
-  const bytes = new Uint8Array(await blob.arrayBuffer());
-  let s = "";
-  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
-  return btoa(s);
+  return bytesBase64(await blob.arrayBuffer());
 }
 
 // The system clock now in nanoseconds, as the server stamps its events (publish_unix_ns).
@@ -109,6 +114,14 @@ export class FlowPut {
       element: { element_id: id, content: { encoding: "PNG", data }, size: { x: size[0], y: size[1] }, anchor: a, constraints, ...extra },
     });
     return r.placement;
+  }
+  // A model from a mesh file's bytes (a File or ArrayBuffer; format "ply", "stl" or "obj"; unit
+  // "m", "cm", "mm" or "inch"; regionsJson: a region file's text, optional).
+  async registerModel({ name, bytes, format, unit = "m", regionsJson = "" }) {
+    const data = bytes instanceof Blob ? await bytes.arrayBuffer() : bytes;
+    const units = { m: "METRE", cm: "CENTIMETRE", mm: "MILLIMETRE", inch: "INCH" };
+    const r = await this.call("Models/RegisterModel", { name, mesh_data: bytesBase64(data), format, unit: units[unit], regions_json: regionsJson });
+    return r.model;
   }
   removeElement(id) { return this.call("Elements/RemoveElement", { element_id: id }).then((r) => r.placement); }
   // A colour per touch region of a tracked object: {region: 0xRRGGBBAA}.

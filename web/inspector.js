@@ -43,7 +43,9 @@ function turbo(t) {
 }
 const LUT = Array.from({ length: 256 }, (_, i) => turbo(1 - i / 255));
 
-// The depth range shown: the fields', or with "auto" the frame's 1st to 99th percentile of valid depths.
+// The depth range shown: the fields', or with "auto" from the frame's 1st percentile of valid
+// depths (the nearest things) to its 75th plus 4 cm (the table, which fills most of the image;
+// the floor beyond its edges is left out, so the table's few centimetres get the colours).
 function depthRange(d) {
   if (!$("auto").checked) return [Number($("near").value), Number($("far").value)];
   const hist = new Uint32Array(1024);
@@ -53,9 +55,9 @@ function depthRange(d) {
   for (let b = 0; b < 1024; ++b) {
     acc += hist[b];
     if (acc < 0.01 * n) lo = b;
-    if (acc < 0.99 * n) hi = b + 1;
+    if (acc < 0.75 * n) hi = b + 1;
   }
-  const near = lo * 8, far = Math.max(near + 50, hi * 8 + 8);
+  const near = Math.max(0, lo * 8 - 10), far = Math.max(near + 50, hi * 8 + 40);
   $("near").value = near, $("far").value = far;
   return [near, far];
 }
@@ -302,6 +304,29 @@ async function pollLayout(fp) {
   }
 }
 
+// Drop a PLY, STL or OBJ file on the page: registered as a model named after the file, in the
+// unit chosen in the header (Models/RegisterModel; the server's checks answer).
+function enableModelDrop(fp) {
+  document.addEventListener("dragover", (e) => e.preventDefault());
+  document.addEventListener("drop", async (e) => {
+    e.preventDefault();
+    for (const file of e.dataTransfer.files) {
+      const m = /^(.*)\.(ply|stl|obj)$/i.exec(file.name);
+      if (!m) {
+        log(`${file.name}: not a PLY, STL or OBJ file`);
+        continue;
+      }
+      const name = m[1].replace(/[^A-Za-z0-9_.-]/g, "_").slice(0, 64);
+      try {
+        const model = await fp.registerModel({ name, bytes: file, format: m[2].toLowerCase(), unit: $("unit").value });
+        log(`registered model ${model.id} '${model.name}' (${model.triangles} triangles) from ${file.name}`);
+      } catch (err) {
+        log(`${file.name}: ${err.message}`);
+      }
+    }
+  });
+}
+
 async function main() {
   const fp = await FlowPut.connect();
   state.fp = fp;
@@ -316,6 +341,7 @@ async function main() {
     $("pause").classList.toggle("on", state.paused);
     $("pause").textContent = state.paused ? "Paused" : "Pause";
   };
+  enableModelDrop(fp);
   let lastDraws = 0, lastAt = performance.now();
   setInterval(async () => {
     const now = performance.now();

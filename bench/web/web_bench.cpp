@@ -7,7 +7,8 @@
 //     minus ready_unix_ns: the pipeline's end). One machine, one system clock. Median and 90th
 //     percentile over every event at every page, against the target of ≤ 5 ms median.
 //  2. The inspector's redraw rate: web/inspector.html alone against the same scene (depth and
-//     colour frames at 10 Hz, the events), draws per second over 5 s, against ≥ 30.
+//     colour frames at 10 Hz, the events), draws per second over 5 s, against ≥ 30; and how soon
+//     after its navigation started it drew the tracked car, against ≤ 2 s.
 // Prints a Markdown section on stdout (scripts/bench.d/93-web.sh). Without chromium it says so.
 #include <algorithm>
 #include <atomic>
@@ -143,6 +144,9 @@ int main(int argc, char** argv) {
   page->navigate(base + "/inspector.html");
   page->bring_to_front();
   page->wait_for("window.inspector && inspector.depthHeader && inspector.draws > 30", 30);
+  page->wait_for("inspector.firstObjectMs != null", 10);
+  const json first = page->eval("inspector.firstObjectMs");
+  const double first_ms = first.is_number() ? first.get<double>() : -1;
   const json a = page->eval("[inspector.draws, performance.now(), inspector.events]");
   std::this_thread::sleep_for(std::chrono::seconds(5));
   const json b = page->eval("[inspector.draws, performance.now(), inspector.events]");
@@ -167,8 +171,10 @@ int main(int argc, char** argv) {
               percentile(native, 0.5), percentile(native, 0.9), native.size());
   std::printf("| pipeline done → browser callback | %.2f ms | %.2f ms | %zu | — | — |\n", percentile(ready, 0.5), percentile(ready, 0.9), ready.size());
   std::printf("| published → browser callback by `Date.now()` (whole ms) | %.1f ms | %.1f ms | %zu | — | — |\n", percentile(date, 0.5), percentile(date, 0.9), date.size());
-  std::printf("| inspector redraws (depth + colour + table canvases), alone | %.1f /s | — | %.0f events/s drawn | ≥ 30 /s | %s |\n\n", fps, events_s,
+  std::printf("| inspector redraws (depth + colour + table canvases), alone | %.1f /s | — | %.0f events/s drawn | ≥ 30 /s | %s |\n", fps, events_s,
               fps >= 30 ? "yes" : "no");
+  std::printf("| inspector: navigation start → the tracked car drawn | %.0f ms | — | — | ≤ 2000 ms | %s |\n\n", first_ms,
+              first_ms >= 0 && first_ms <= 2000 ? "yes" : "no");
   std::printf("Headless Chromium paces `requestAnimationFrame` at 60 Hz; the inspector draws on every animation frame.\n");
   return 0;
 }

@@ -8,6 +8,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <fstream>
 #include <thread>
@@ -105,9 +110,9 @@ TEST_F(Browser, InspectorShowsTheTrackedObjectWhereTheSimulatorPutIt) {
     auto page = browser()->new_page();
     page->navigate(url(served, "/inspector.html"));
     ASSERT_TRUE(page->wait_for("window.inspector && inspector.drawn.objects.length > 0", 10)) << "no object drawn";
-    // The bound: the tracked object on the page within 2 s of the navigation's start
-    // (performance.now() is milliseconds since then).
-    EXPECT_LT(page->eval("inspector.firstObjectMs").get<double>(), 2000);
+    // How soon after the navigation's start (performance.now()) the object was drawn: a speed,
+    // so bench/web/web_bench holds it to the 2 s; here it is only recorded.
+    RecordProperty("first_object_ms", std::to_string(page->eval("inspector.firstObjectMs").get<double>()));
     const json marker = page->eval("inspector.drawn.objects[0]");
     const sim::SceneState st = served.sim->simulator().state_at(served.sim->last_frame_truth().timestamp_s, served.sim->overrides());
     const Eigen::Vector3d truth = st.T_table_object[0].translation().cast<double>();
@@ -184,4 +189,84 @@ TEST_F(Browser, WebPhotoBrowserShowsAPhotoAfterATouchOnALandmark) {
       sky += std::abs(p[0] - 230) < 10 && std::abs(p[1] - 170) < 10 && std::abs(p[2] - 120) < 10;
     }
   EXPECT_GT(sky, 1000) << "the photo is not on the page";
+}
+
+// The real command: `flowput serve --source sim:toy_car --model car=... --http 127.0.0.1:0` as its
+// own process; the inspector it serves shows the source in its status and draws the standing
+// car at the simulator's place (sim:toy_car's `car` at the table's centre).
+TEST_F(Browser, FlowputServeHttpServesTheInspector) {
+  const std::string port_file = std::string(FLOWPUT_TEST_OUT_DIR) + "/serve_http_port";
+  std::filesystem::remove(port_file);
+  const std::string model = "car=" + toy_car_ply_path();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    execl(FLOWPUT_BINARY, FLOWPUT_BINARY, "serve", "--source", "sim:toy_car", "--model", model.c_str(), "--listen", "127.0.0.1:0", "--http", "127.0.0.1:0",
+          "--http-port-file", port_file.c_str(), "--quiet", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  int port = 0;
+  for (int i = 0; i < 600 && !port; ++i) {
+    std::ifstream in(port_file);
+    if (!(in >> port)) port = 0;
+    if (!port) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_GT(port, 0) << "flowput serve --http wrote no port";
+  auto page = browser()->new_page();
+  page->navigate("http://127.0.0.1:" + std::to_string(port) + "/inspector.html");
+  EXPECT_TRUE(page->wait_for("window.inspector && inspector.status && inspector.status.source.description === 'sim:toy_car'", 30));
+  // The standing car at (0, 0): its marker within 4 px of the table's centre as the depth header's camera sees it (tracking: 3 mm).
+  EXPECT_TRUE(page->wait_for(
+      "inspector.drawn.objects.some((m) => { const o = inspector.objects.get(m.object_id); const t = o.T_table_object.translation;"
+      " return Math.hypot(t.x, t.y) < 0.01; })",
+      60))
+      << "the standing car is not drawn";
+  const json centre = page->eval("(() => { const h = inspector.depthHeader, T = h.T_camera_table, c = h.camera;"
+                                 " return [c.fx * T[3] / T[11] + c.cx, c.fy * T[7] / T[11] + c.cy]; })()");
+  const json m = page->eval("inspector.drawn.objects.find((m) => Math.hypot(inspector.objects.get(m.object_id).T_table_object.translation.x,"
+                            " inspector.objects.get(m.object_id).T_table_object.translation.y) < 0.01)");
+  // The table's centre (0, 0, 0) through the pinhole alone; distortion moves the centre of the image by < 1 px.
+  EXPECT_NEAR(m["u"].get<double>(), centre[0].get<double>(), 4.0);
+  EXPECT_NEAR(m["v"].get<double>(), centre[1].get<double>(), 4.0);
+  const cv::Mat shot = save_and_decode(page->screenshot_png(), "serve_http_inspector.png");
+  EXPECT_GT(grey_stddev(shot, canvas_rect(*page, "depth")), 10) << "the depth canvas is blank";
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "flowput serve did not end cleanly on SIGINT";
+}
+
+// A mesh file dropped on the inspector is registered through the socket (Models/RegisterModel),
+// and the car is then recognised as that model; a file that is not a mesh, and a broken mesh,
+// are refused on the page with the reason.
+TEST_F(Browser, AMeshFileDroppedOnTheInspectorIsRegistered) {
+  WebServed served({}, "", 0.15, 0.1, -30);
+  auto page = browser()->new_page();
+  page->navigate(url(served, "/inspector.html"));
+  ASSERT_TRUE(page->wait_for("window.inspector && inspector.ready", 15));
+  std::ifstream in(toy_car_ply_path(), std::ios::binary);
+  const std::string ply((std::istreambuf_iterator<char>(in)), {});
+  auto drop = [&](const std::string& name, const std::string& bytes) {
+    page->eval("(() => { const b = Uint8Array.from(atob('" + base64(bytes) + "'), (c) => c.charCodeAt(0));"
+               " const dt = new DataTransfer(); dt.items.add(new File([b], '" + name + "'));"
+               " document.dispatchEvent(new DragEvent('drop', {dataTransfer: dt, bubbles: true, cancelable: true})); return true; })()");
+  };
+  page->eval("document.getElementById('unit').value = 'm'");
+  drop("notes.txt", "hello");
+  drop("broken.ply", "ply\nformat ascii 1.0\nelement vertex 3\n");
+  drop("dropped_car.ply", ply);
+  ASSERT_TRUE(page->wait_for("document.getElementById('log').textContent.includes(\"registered model 1 'dropped_car'\")", 30))
+      << page->eval("document.getElementById('log').textContent").dump();
+  const std::string text = page->eval("document.getElementById('log').textContent").get<std::string>();
+  EXPECT_NE(text.find("notes.txt: not a PLY, STL or OBJ file"), std::string::npos) << text;
+  EXPECT_NE(text.find("broken.ply: INVALID_ARGUMENT"), std::string::npos) << text;
+  bool tracked = false;
+  for (int i = 0; i < 600 && !tracked; ++i) {
+    for (const server::ObjectInfo& o : served.rt->tracked_objects())
+      tracked |= o.model_name == "dropped_car" && std::hypot(o.T_table_object.translation().x() - 0.15f, o.T_table_object.translation().y() - 0.1f) < 0.01f;
+    if (!tracked) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(tracked) << "the car was not recognised as the dropped model at its place";
 }
