@@ -216,12 +216,11 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   if (offer)
     for (const auto& [id, info] : now_tracked) tracked_now.push_back(info);
   publish_frame(std::move(events), r, touches, std::move(now_tracked), events_start);
-  std::shared_ptr<const FrameObserver> observer;
   {
+    // Called under its lock: once set_frame_observer() returns, the previous observer is not running.
     std::lock_guard lock(observer_mutex_);
-    observer = observer_;
+    if (observer_) (*observer_)(f, *T_table_camera_, stamp.frame, stamp.time_s);
   }
-  if (observer) (*observer)(f, *T_table_camera_, stamp.frame, stamp.time_s);
   // The background thread's frame: after the events are out, and only when it wants one (then
   // the frame's images move to it, no copy).
   if (offer) {

@@ -136,7 +136,9 @@ class Runtime {
 
   // Called on the frame thread with every processed frame, after its events are published and
   // before the background thread takes its images (the web inspector's live images). It must be
-  // quick: copy what it needs, when it needs it, and return. Empty: none. Any thread may set it.
+  // quick: copy what it needs, when it needs it, and return (it runs under the lock that
+  // set_frame_observer takes, so once that returns the previous observer is not running and will
+  // not be called again). Empty: none. Any thread may set it, but not the observer itself.
   using FrameObserver = std::function<void(const sensor::SensorFrame& frame, const Pose& T_table_camera, std::int64_t frame_count, double time_s)>;
   void set_frame_observer(FrameObserver observer);
 
@@ -190,7 +192,7 @@ class Runtime {
   std::map<int, render::MotionEstimator> motion_;  // object id → its fitted motion (latency prediction)
 
   std::mutex observer_mutex_;
-  std::shared_ptr<const FrameObserver> observer_;  // under observer_mutex_; called outside it
+  std::shared_ptr<const FrameObserver> observer_;  // under observer_mutex_, and called under it
 
   // Models registered while running, waiting for the frame thread.
   std::mutex pending_mutex_;
