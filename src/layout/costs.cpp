@@ -94,6 +94,20 @@ void CostMap::set_hidden(const std::vector<cv::Mat1b>& hidden_per_viewer) {
   }
 }
 
+CostMap CostMap::with_obstacles(const cv::Mat1b& extra) const {
+  if (extra.rows != grid_.rows || extra.cols != grid_.cols)
+    throw InputError("layout map", "the extra obstacle mask must be the grid's size, " + std::to_string(grid_.rows) + " x " +
+                                       std::to_string(grid_.cols));
+  CostMap m = *this;
+  m.int_p_ = cv::Mat1i();  // fresh buffers: assign() must not write into this map's
+  m.int_obs_ = cv::Mat1i();
+  m.no_obstacles_ = cv::Mat1b();
+  cv::Mat1b obs;
+  cv::bitwise_or(obstacles_, extra, obs);
+  m.assign(P_, obs);
+  return m;
+}
+
 const cv::Mat1i* CostMap::integral_hidden(int viewer) const {
   return viewer >= 0 && viewer < static_cast<int>(int_hidden_.size()) ? &int_hidden_[static_cast<size_t>(viewer)] : nullptr;
 }

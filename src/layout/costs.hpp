@@ -29,9 +29,22 @@
 #include <vector>
 
 #include "layout/element.hpp"
+#include "layout/sight.hpp"
 #include "surface/table_grid.hpp"
 
 namespace flowput::layout {
+
+// The hand and forearm a user covers the table with when touching (layout/arm.hpp: the shape and
+// where its dimensions come from).
+struct ArmConfig {
+  float hand_radius = 0.045f;     // metres: the hand's disc
+  float hand_offset = 0.07f;      // metres from the touch point to the disc's centre, towards the shoulder
+  float hand_lateral = 0.015f;    // metres the disc's centre lies to the hand's outer side (right for a right hand)
+  float forearm_width = 0.07f;    // metres
+  float forearm_length = 0.27f;   // metres from the wrist (the disc's centre) towards the shoulder
+  float shoulder_offset = 0.19f;  // metres from the eye to the touching hand's shoulder, sideways
+  int circle_sides = 24;          // the disc as an equal-area regular polygon of this many sides (8..32)
+};
 
 struct CostConfig {
   float distance_norm = 0.5f;    // metres: c_pos reaches 1 at this distance from the anchor
@@ -45,6 +58,8 @@ struct CostConfig {
   float visibility_weight = 1.0f;  // cost per unit of hidden share (1 = the whole element hidden costs as much as c_P = 1)
   float dock_gap = 0.01f;        // metres between a docked element and its object's outline
   float dock_wedge = 0.7854f;    // radians: a docked element's centre stays within this of its docking direction (seen from the anchor)
+  ArmConfig arm;                 // the arm of an element's viewer touching it (Element::touched; CostMap::set_viewers)
+  float arm_weight = 1.0f;       // cost per unit of c_arm and of c_arm_self (shares of the element's area)
 };
 
 // A rectangle in the table frame: centre, half width along (cos α, sin α), half height across.
@@ -102,6 +117,13 @@ class CostMap {
   // an empty list removes them. Throws InputError for a mask of another size or type.
   void set_hidden(const std::vector<cv::Mat1b>& hidden_per_viewer);
   int viewer_count() const { return static_cast<int>(int_hidden_.size()); }
+  // The viewers themselves (their eyes and hands: the arm an element's viewer touches it with,
+  // layout/arm.hpp), indexed like the masks; independent of set_hidden. Empty: no arms.
+  void set_viewers(std::vector<Viewer> viewers) { viewers_ = std::move(viewers); }
+  const Viewer* viewer(int i) const { return i >= 0 && i < static_cast<int>(viewers_.size()) ? &viewers_[static_cast<size_t>(i)] : nullptr; }
+  // A copy whose obstacles are this map's and `extra`'s non-zero cells (fresh P and obstacle
+  // integral images; hidden masks and viewers shared). Throws InputError for a mask of another size.
+  CostMap with_obstacles(const cv::Mat1b& extra) const;
   // Axis-aligned box of cells [c0, c1) × [r0, r1) (clamped to the map; off-map cells count as
   // 255 and as no obstacle): sum of P and obstacle cells, O(1) through the integral images.
   struct BoxSums {
@@ -121,6 +143,7 @@ class CostMap {
   cv::Mat1b P_, obstacles_, no_obstacles_;
   cv::Mat1i int_p_, int_obs_;  // (rows + 1) × (cols + 1) integral images
   std::vector<cv::Mat1i> int_hidden_;  // per viewer, the same for its hidden cells
+  std::vector<Viewer> viewers_;
   int band_rows_ = 1;
   double band_min_rows_ = 0;   // band_min_height in rows
   Coverage cover_impl(const RotatedRect& r, bool banding, int viewer) const;
@@ -133,8 +156,11 @@ class CostMap {
 struct ElementCosts {
   double c_P = 1, c_pos = 0, c_angle = 0, c_scale = 0;  // each in [0, 1]
   double c_vis = 0;      // share of the element hidden from its viewer, in [0, 1] (0 without a viewer)
+  // The arm (layout/arm.hpp) when the element's viewer touches it, as shares of its area: of the
+  // other shown elements it covers plus of it that their arms cover (capped at 1), and of itself.
+  double c_arm = 0, c_arm_self = 0;
   int crossings = 0;
-  double weighted = 0;   // w_P c_P + w_pos c_pos + w_angle c_angle + w_scale c_scale + visibility_weight c_vis + crossing_weight · crossings
+  double weighted = 0;   // w_P c_P + w_pos c_pos + w_angle c_angle + w_scale c_scale + visibility_weight c_vis + arm_weight (c_arm + c_arm_self) + crossing_weight · crossings
   double hidden_excess = 0;  // c_vis above CostConfig::max_hidden (0 = seen well enough)
   double dock_excess = 0;    // metres a docked element's centre lies outside its docking wedge (0 = on its side)
   Coverage coverage;

@@ -41,6 +41,10 @@ struct Element {
   // must stay within CostConfig::dock_wedge of the direction. Zero: not docked.
   Eigen::Vector2f dock_dir = Eigen::Vector2f::Zero();
   float dock_reach = 0;
+  // Whether its viewer touches it (then their arm covers part of the table, layout/arm.hpp), and
+  // where (element frame at scale 1, metres from its centre along its width and height).
+  bool touched = true;
+  Eigen::Vector2f touch = Eigen::Vector2f::Zero();
   bool pinned = false;                      // stays where it is and is an obstacle for the others
 };
 

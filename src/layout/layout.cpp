@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include "core/error.hpp"
+#include "layout/arm.hpp"
 
 namespace flowput::layout {
 
@@ -76,7 +77,7 @@ void validate(const std::vector<Element>& elements) {
       if (elements[j].id == e.id) throw InputError(where, "duplicate id");
     const float nums[] = {e.width, e.height, e.anchor.x(), e.anchor.y(), e.preferred_scale, e.s_min, e.s_max,
                           e.alpha_min, e.alpha_max, e.facing, e.w_P, e.w_pos, e.w_angle, e.w_scale, e.w_stability,
-                          e.dock_dir.x(), e.dock_dir.y(), e.dock_reach};
+                          e.dock_dir.x(), e.dock_dir.y(), e.dock_reach, e.touch.x(), e.touch.y()};
     for (float v : nums)
       if (!std::isfinite(v)) throw InputError(where, "a number is not finite");
     if (e.width <= 0 || e.height <= 0) throw InputError(where, "width and height must be > 0 (metres)");
@@ -84,7 +85,8 @@ void validate(const std::vector<Element>& elements) {
     if (e.preferred_scale < e.s_min || e.preferred_scale > e.s_max)
       throw InputError(where, "preferred_scale must lie in [s_min, s_max]");
     if (e.alpha_min > e.alpha_max) throw InputError(where, "needs alpha_min <= alpha_max");
-    if (e.w_P < 0 || e.w_pos < 0 || e.w_angle < 0 || e.w_scale < 0 || e.w_stability < 0) throw InputError(where, "weights must be >= 0");
+    if (e.w_P < 0 || e.w_pos < 0 || e.w_angle < 0 || e.w_scale < 0 || e.w_stability < 0)
+      throw InputError(where, "weights must be >= 0");
     if (e.dock_dir.squaredNorm() > 0 && std::abs(e.dock_dir.norm() - 1.0f) > 1e-3f)
       throw InputError(where, "dock_dir must be a unit vector (or zero: not docked)");
     if (e.dock_reach < 0) throw InputError(where, "dock_reach must be >= 0 (metres)");
@@ -114,7 +116,24 @@ std::string too_large(const Element& e, const surface::TableGrid& g) {
 struct Shown {
   RotatedRect grown;  // rectangle grown by min_gap / 2
   Eigen::Vector2f anchor, centre;
+  RotatedRect rect;   // not grown
+  bool has_arm = false;
+  ArmShape arm;       // its viewer's arm touching it (has_arm)
 };
+
+// The arm of e's viewer touching e at pose v, when e is touched and the map knows its viewer.
+bool element_arm(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cc, ArmShape& arm) {
+  const Viewer* viewer = e.touched ? map.viewer(e.viewer) : nullptr;
+  if (!viewer) return false;
+  arm = arm_shape(touch_point(e, v), viewer->eye, viewer->hand, cc.arm);
+  return true;
+}
+
+Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cc) {
+  Shown s{element_rect(e, v, 0.5f * cc.min_gap), e.anchor, v.centre(), element_rect(e, v), false, {}};
+  s.has_arm = element_arm(map, e, v, cc, s.arm);
+  return s;
+}
 
 struct SpotCache;  // below: free-spot scans kept for one update
 
@@ -174,6 +193,24 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   r.costs.overlap_m2 = overlap;
   r.costs.crossings = crossings;
   r.costs.weighted += p.cfg->crossing_weight * crossings;
+  // The arm when the user touches this element (its cover of the others and of itself), and the
+  // others' arms over it.
+  ArmShape arm;
+  const bool has_arm = element_arm(*p.map, e, v, *p.cfg, arm);
+  bool any_arm = has_arm;
+  for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
+  if (any_arm) {
+    const RotatedRect rect = element_rect(e, v);
+    const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.half_w) * rect.half_h);
+    double others = 0;
+    for (const Shown& s : *p.placed) {
+      if (has_arm) others += arm.cover_area(s.rect);
+      if (s.has_arm) others += s.arm.cover_area(rect);
+    }
+    r.costs.c_arm = std::min(1.0, others / area);
+    r.costs.c_arm_self = has_arm ? std::min(1.0, arm.cover_area(rect) / area) : 0.0;
+    r.costs.weighted += p.cfg->arm_weight * (r.costs.c_arm + r.costs.c_arm_self);
+  }
   r.feasible = r.costs.feasible();
   r.f = r.costs.weighted;
   if (!r.feasible) {
@@ -647,8 +684,27 @@ void Layout::drag(const std::string& id, const Eigen::Vector2f& to) {
   s->pose.y = s->target.y = to.y();
 }
 
-LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& input) {
+LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& input) { return update(map, input, BodyCover{}); }
+
+// The share of an element's rectangle (8 × 8 points) on non-zero cells of `mask`.
+static double share_on(const surface::TableGrid& g, const cv::Mat1b& mask, const Element& e, const ElementPose& v) {
+  const auto c = element_rect(e, v).corners();
+  const Eigen::Vector2f o = c[0], ex = c[1] - c[0], ey = c[3] - c[0];
+  int on = 0;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      const Eigen::Vector2f q = g.to_cell(o + (i + 0.5f) / 8 * ex + (j + 0.5f) / 8 * ey);
+      const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y()));
+      on += x >= 0 && y >= 0 && x < g.cols && y < g.rows && mask(y, x) != 0;
+    }
+  return on / 64.0;
+}
+
+LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& input, const BodyCover& cover) {
   const Clock::time_point t0 = Clock::now();
+  if (!cover.mask.empty() && (cover.mask.rows != map.grid().rows || cover.mask.cols != map.grid().cols))
+    throw InputError("body cover", "the mask must be the grid's size, " + std::to_string(map.grid().rows) + " x " +
+                                       std::to_string(map.grid().cols));
   validate(input);
   nlopt_srand(config_.seed);
   LayoutResult result;
@@ -676,6 +732,25 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   });
   for (size_t i = 0; i < elements.size(); ++i) states[i] = find_state(elements[i].id);
 
+  // Lasting cover: an element under the body mask for cover_hold_s or longer must leave it (the
+  // mask is an obstacle for it in this update); a shorter pass of the hand changes nothing.
+  std::vector<bool> leave(elements.size(), false);
+  bool any_leave = false;
+  for (size_t i = 0; i < elements.size(); ++i) {
+    State& st = *states[i];
+    const bool under = !cover.mask.empty() && st.has_pose && !elements[i].pinned &&
+                       share_on(map.grid(), cover.mask, elements[i], st.pose) >= config_.cover_share;
+    if (!under) {
+      st.covered_since.reset();
+      continue;
+    }
+    if (!st.covered_since) st.covered_since = cover.time_s;
+    leave[i] = cover.time_s - *st.covered_since >= config_.cover_hold_s;
+    any_leave = any_leave || leave[i];
+  }
+  std::optional<CostMap> map_without_cover;
+  if (any_leave) map_without_cover.emplace(map.with_obstacles(cover.mask));
+
   std::vector<Eigen::Vector2f> anchors;
   for (const Element& e : elements) anchors.push_back(e.anchor);
   double weight_sum = 0;
@@ -693,11 +768,12 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
 
   const Clock::time_point deadline = t0 + std::chrono::microseconds(static_cast<long long>(config_.time_budget_ms * 1000));
   LayoutConfig pass_cfg = config_;
-  bool steady = true;
+  bool steady = !any_leave;
   for (size_t i = 0; i < elements.size(); ++i) steady = steady && states[i]->has_pose && !states[i]->just_dragged;
   // One sequential pass in a given order, on copies of the states; returns the pass's score (the
   // total cost of its targets, plus a penalty per hidden element so that hiding fewer wins).
   std::vector<SpotCache> spot_caches(elements.size());  // free-spot scans, shared by the passes
+  std::vector<SpotCache> spare_caches(elements.size());  // an element's scans on the map with its lasting cover lifted
   auto run_pass = [&](const std::vector<size_t>& ord, std::vector<State>& sts, std::vector<PlacedElement>& outs) {
   std::vector<Shown> placed;
   for (size_t idx : ord) {
@@ -711,8 +787,11 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       st.has_pose = false;
       continue;
     }
+    // Under a lasting cover: placed on the map with the body as an obstacle (and its scans kept
+    // apart from the other elements'); where that finds no place, as usual.
+    const CostMap* p_map = leave[idx] ? &*map_without_cover : &map;
     Problem p;
-    p.map = &map;
+    p.map = p_map;
     p.e = &e;
     p.cfg = &cc;
     p.placed = &placed;
@@ -731,6 +810,14 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       std::optional<ElementPose> current;
       if (st.has_pose) current = st.target;
       auto best = optimise_element(p, current, pass_cfg, steady);
+      if (leave[idx] && !best.second.feasible) {  // no place off the body: it stays (the usual rules)
+        p_map = &map;
+        p.map = p_map;
+        p.spots = &spare_caches[idx];
+        best = optimise_element(p, current, pass_cfg, steady);
+      } else if (leave[idx]) {
+        out.reason = "moved from under a lasting hand or arm";
+      }
       if (best.second.costs.crossings > 0) contested = true;  // its line crosses an earlier one's
       out.status = e.pinned ? ElementStatus::pinned : ElementStatus::placed;
       if (!best.second.feasible && !out_of_time) {
@@ -777,7 +864,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       st.has_pose = true;
       st.just_dragged = false;
     }
-    placed.push_back({element_rect(e, st.target, 0.5f * cc.min_gap), e.anchor, st.target.centre()});
+    placed.push_back(make_shown(*p_map, e, st.target, cc));
   }
   std::vector<Element> vis;
   std::vector<ElementPose> poses;
@@ -869,7 +956,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
       if (!evaluate(p, next).feasible) next = st.target;
       st.pose = next;
     }
-    shown.push_back({element_rect(e, st.pose, 0.5f * cc.min_gap), e.anchor, st.pose.centre()});
+    shown.push_back(make_shown(map, e, st.pose, cc));
   }
 
   // Final costs of the shown poses against all other shown elements.
@@ -887,7 +974,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     std::vector<Shown> others;
     for (size_t j = 0; j < elements.size(); ++j)
       if (j != i && result.elements[j].visible())
-        others.push_back({element_rect(elements[j], states[j]->pose, 0.5f * cc.min_gap), elements[j].anchor, states[j]->pose.centre()});
+        others.push_back(make_shown(map, elements[j], states[j]->pose, cc));
     Problem p;
     p.map = &map;
     p.e = &elements[i];
@@ -955,7 +1042,7 @@ double total_cost(const CostMap& map, const std::vector<Element>& elements, cons
     const Scored s = evaluate(p, poses[i]);
     total += s.costs.weighted;
     ok = ok && s.feasible;
-    placed.push_back({element_rect(elements[i], poses[i], 0.5f * cfg.min_gap), elements[i].anchor, poses[i].centre()});
+    placed.push_back(make_shown(map, elements[i], poses[i], cfg));
   }
   if (feasible) *feasible = ok;
   return total;

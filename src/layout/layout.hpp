@@ -72,6 +72,10 @@ struct LayoutConfig {
   float snap_distance = 0.0005f;    // metres: closer than this to its target, an element snaps onto it
   double bad_surface_p = 200;       // P units: an element whose mean P is above this is flagged
   std::uint32_t seed = 1;           // for NLopt's random steps (PRAXIS)
+  // Lasting cover (BodyCover): an element with at least cover_share of its area under the body
+  // mask for cover_hold_s moves out from under it; a shorter pass of the hand does not move it.
+  double cover_hold_s = 1.0;        // seconds
+  double cover_share = 0.1;         // share of the element's area (8 × 8 points)
   CostConfig costs;
 };
 
@@ -115,6 +119,13 @@ struct LayoutResult {
   const PlacedElement* find(const std::string& id) const;
 };
 
+// The table under a present hand or arm (non-zero cells of the grid; empty = none) at time_s, for
+// the lasting-cover rule (LayoutConfig::cover_hold_s).
+struct BodyCover {
+  cv::Mat1b mask;
+  double time_s = 0;  // seconds, any monotonic clock (the frames' time)
+};
+
 class Layout {
  public:
   explicit Layout(LayoutConfig config = {});
@@ -123,6 +134,10 @@ class Layout {
   // their current and target poses). Throws InputError for bad elements (naming the element and
   // field: non-positive size, s_min > s_max, α_min > α_max, non-finite numbers, duplicate ids).
   LayoutResult update(const CostMap& map, const std::vector<Element>& elements);
+  // The same with the body's cover now: an element covered for cover_hold_s or longer is placed
+  // with the cover as an obstacle (it moves out; its reason says so); one covered for less, or no
+  // longer covered, is laid out as without it. Throws InputError for a mask of another size.
+  LayoutResult update(const CostMap& map, const std::vector<Element>& elements, const BodyCover& cover);
 
   // A drag by hand (§9.4): the element's anchor becomes `to` and it is shown there at once (no
   // hysteresis, no smoothing); later updates keep it near there. Unknown ids are ignored.
@@ -136,6 +151,7 @@ class Layout {
     bool has_pose = false;
     std::optional<Eigen::Vector2f> dragged_anchor;
     bool just_dragged = false;
+    std::optional<double> covered_since;  // BodyCover::time_s since when it has been under the body
   };
   LayoutConfig config_;
   std::vector<std::pair<std::string, State>> state_;  // small: linear lookup, deterministic order
