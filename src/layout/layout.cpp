@@ -736,17 +736,26 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   // mask is an obstacle for it in this update); a shorter pass of the hand changes nothing.
   std::vector<bool> leave(elements.size(), false);
   bool any_leave = false;
+  // An element that left keeps away while the body still covers the place it left.
   for (size_t i = 0; i < elements.size(); ++i) {
     State& st = *states[i];
-    const bool under = !cover.mask.empty() && st.has_pose && !elements[i].pinned &&
-                       share_on(map.grid(), cover.mask, elements[i], st.pose) >= config_.cover_share;
+    const bool usable = !cover.mask.empty() && st.has_pose && !elements[i].pinned;
+    if (usable && st.left_from && share_on(map.grid(), cover.mask, elements[i], *st.left_from) >= config_.cover_share) {
+      leave[i] = any_leave = true;
+      continue;
+    }
+    st.left_from.reset();
+    const bool under = usable && share_on(map.grid(), cover.mask, elements[i], st.pose) >= config_.cover_share;
     if (!under) {
       st.covered_since.reset();
       continue;
     }
     if (!st.covered_since) st.covered_since = cover.time_s;
-    leave[i] = cover.time_s - *st.covered_since >= config_.cover_hold_s;
-    any_leave = any_leave || leave[i];
+    if (cover.time_s - *st.covered_since >= config_.cover_hold_s) {
+      leave[i] = any_leave = true;
+      st.left_from = st.pose;
+      st.covered_since.reset();
+    }
   }
   std::optional<CostMap> map_without_cover;
   if (any_leave) map_without_cover.emplace(map.with_obstacles(cover.mask));

@@ -135,8 +135,9 @@ class Layout {
   // field: non-positive size, s_min > s_max, α_min > α_max, non-finite numbers, duplicate ids).
   LayoutResult update(const CostMap& map, const std::vector<Element>& elements);
   // The same with the body's cover now: an element covered for cover_hold_s or longer is placed
-  // with the cover as an obstacle (it moves out; its reason says so); one covered for less, or no
-  // longer covered, is laid out as without it. Throws InputError for a mask of another size.
+  // with the cover as an obstacle (it moves out; its reason says so) and keeps so while the body
+  // covers the place it left; one covered for less is laid out as without the cover. Throws
+  // InputError for a mask of another size.
   LayoutResult update(const CostMap& map, const std::vector<Element>& elements, const BodyCover& cover);
 
   // A drag by hand (§9.4): the element's anchor becomes `to` and it is shown there at once (no
@@ -152,6 +153,7 @@ class Layout {
     std::optional<Eigen::Vector2f> dragged_anchor;
     bool just_dragged = false;
     std::optional<double> covered_since;  // BodyCover::time_s since when it has been under the body
+    std::optional<ElementPose> left_from; // where it was when a lasting cover made it leave (while the body covers that)
   };
   LayoutConfig config_;
   std::vector<std::pair<std::string, State>> state_;  // small: linear lookup, deterministic order
