@@ -661,7 +661,7 @@ class SurfaceService final : public v1::Surface::Service {
     return guarded(token_, c, [&] {
       std::vector<layout::Viewer> viewers;
       for (const v1::Viewer& v : req->viewers()) viewers.push_back(from_proto(v));
-      rt_.scene().set_viewers(std::move(viewers));
+      rt_.set_viewers(std::move(viewers));
       return Status::OK;
     });
   }

@@ -362,7 +362,9 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   }
   layout::CostMap cmap(g, pm.P, obstacles);
   cmap.set_hidden(hidden);
-  const layout::LayoutResult lr = layout_.update(cmap, les);
+  cmap.set_viewers(viewers);  // their arms when they touch their elements
+  // The hands and arms present now: an element under them for LayoutConfig::cover_hold_s moves out.
+  const layout::LayoutResult lr = layout_.update(cmap, les, {body, s.time_s});
   for (size_t j = 0; j < lr.elements.size(); ++j) {
     const layout::PlacedElement& pe = lr.elements[j];
     const ElementSpec& e = elements[le_of[j]];

@@ -21,7 +21,9 @@
 //      what each viewer cannot see (layout/sight.hpp), for the elements laid out in their sight;
 //   4. anchors on objects become table points by the latest pose (an element whose object is not
 //      tracked is hidden, with the reason);
-//   5. layout::Layout with its history (hysteresis, smoothing); max_distance checked after it;
+//   5. layout::Layout with its history (hysteresis, smoothing), the viewers' arms in the cost, and
+//      the hands and arms present now (an element under them for LayoutConfig::cover_hold_s
+//      moves out; a passing hand moves nothing); max_distance checked after it;
 //   6. the maximum-space layer of every object with a context layer (its clip contour);
 //   7. placements, P, clips and timings published to the SceneState (GetLayout, GetMap, status).
 //   8. ElementLayout events for the elements whose place, visibility or status changed since the

@@ -81,8 +81,37 @@ ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_fi
       files_.push_back(file);
       next_id_ = std::max(next_id_, models_.back().id + 1);
     }
+    if (j.contains("viewers"))
+      for (const auto& v : j.at("viewers")) {
+        layout::Viewer viewer;
+        viewer.name = v.at("name").get<std::string>();
+        const auto eye = v.at("eye").get<std::vector<float>>();
+        if (eye.size() != 3) throw InputError(where, "viewer '" + viewer.name + "': eye must be [x, y, z]");
+        viewer.eye = {eye[0], eye[1], eye[2]};
+        const std::string hand = v.at("hand").get<std::string>();
+        if (hand != "right" && hand != "left") throw InputError(where, "viewer '" + viewer.name + "': hand must be right or left, got '" + hand + "'");
+        viewer.hand = hand == "left" ? layout::Hand::left : layout::Hand::right;
+        viewers_.push_back(viewer);
+      }
   } catch (const nlohmann::json::exception& e) {
     throw InputError(where, std::string("malformed state file: ") + e.what());
+  }
+}
+
+std::vector<layout::Viewer> ModelRegistry::viewers() const {
+  std::lock_guard lock(mutex_);
+  return viewers_;
+}
+
+void ModelRegistry::set_viewers(const std::vector<layout::Viewer>& viewers) {
+  std::lock_guard lock(mutex_);
+  std::vector<layout::Viewer> before = std::move(viewers_);
+  viewers_ = viewers;
+  try {
+    save_locked();
+  } catch (const std::exception& e) {
+    viewers_ = std::move(before);
+    throw RequestError(Code::internal, std::string("the viewers: the state file cannot be written: ") + e.what());
   }
 }
 
@@ -255,6 +284,11 @@ void ModelRegistry::save_locked() const {
     nlohmann::json e = {{"id", m.id}, {"name", m.name}, {"unit", m.unit}, {"symmetric", m.symmetric}, {"source", m.source}, {"file", files_[k]}};
     if (!m.regions.regions.empty()) e["regions"] = nlohmann::json::parse(touch::regions_to_json(m.regions));
     j["models"].push_back(std::move(e));
+  }
+  if (!viewers_.empty()) {
+    j["viewers"] = nlohmann::json::array();
+    for (const layout::Viewer& v : viewers_)
+      j["viewers"].push_back({{"name", v.name}, {"eye", {v.eye.x(), v.eye.y(), v.eye.z()}}, {"hand", layout::to_string(v.hand)}});
   }
   write_file_atomically(state_file_, j.dump(2) + "\n");
 }

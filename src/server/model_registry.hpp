@@ -4,7 +4,8 @@
 // restart of the server.
 //
 // State on disk (when a state file is given): STATE (JSON: format_version, models[] with id,
-// name, unit, symmetric, source, file, and regions: the touch module's region file format) and
+// name, unit, symmetric, source, file, and regions: the touch module's region file format; and
+// viewers[] with name, eye [x, y, z] in metres and hand, once an application set them) and
 // the mesh files beside it in STATE.models/ (the bytes as registered). Each file is written
 // with io/atomic_file.hpp (a temporary file, fsync'd, renamed over the old one), the mesh before
 // the JSON that names it: a crash at any moment (SIGKILL, power loss) leaves the old state or the
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "core/mesh.hpp"
+#include "layout/sight.hpp"
 #include "perception/object_model.hpp"
 #include "touch/touch_regions.hpp"
 
@@ -78,6 +80,12 @@ class ModelRegistry {
   std::vector<ModelInfo> list() const;
   // The models read from the state file, once (the caller hands them to perception).
   std::vector<LoadedModel> take_startup_models();
+  // The viewers kept in the state file (empty: none kept). Read as numbers and names only; the
+  // caller checks them (SceneState::set_viewers).
+  std::vector<layout::Viewer> viewers() const;
+  // Keeps these viewers (written to the state file at once). Throws RequestError(internal) when
+  // the state cannot be written; the viewers kept before stay then.
+  void set_viewers(const std::vector<layout::Viewer>& viewers);
   const ModelLimits& limits() const { return limits_; }
 
  private:
@@ -91,6 +99,7 @@ class ModelRegistry {
   std::vector<ModelInfo> models_;
   std::vector<LoadedModel> startup_;
   std::vector<std::string> files_;  // per model: its mesh file name in STATE.models/
+  std::vector<layout::Viewer> viewers_;
   int next_id_ = 1;
 };
 

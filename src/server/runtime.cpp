@@ -31,6 +31,7 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
     : cfg_(std::move(cfg)),
       source_(std::move(source)),
       sim_(dynamic_cast<sensor::SimSource*>(source_.get())),
+      state_file_name_(state_file.string()),
       registry_(std::move(state_file), cfg_.models),
       bus_(cfg_.events),
       scene_(std::make_unique<SceneState>(cfg_.background.grid, cfg_.scene)),
@@ -38,6 +39,13 @@ Runtime::Runtime(std::unique_ptr<sensor::FrameSource> source, ServerConfig cfg, 
       touch_(cfg_.touch),
       slot_(std::make_unique<Slot>()) {
   if (!cfg_.viewers.empty()) scene_->set_viewers(cfg_.viewers);
+  if (const std::vector<layout::Viewer> kept = registry_.viewers(); !kept.empty()) {
+    try {
+      scene_->set_viewers(kept);
+    } catch (const std::exception& e) {  // RequestError from the checks
+      throw InputError(state_file_name_, std::string("the viewers kept there are refused: ") + e.what());
+    }
+  }
   for (LoadedModel& m : registry_.take_startup_models()) add_model(m);
   // ElementLayout events straight from the background thread onto the bus (they need no
   // agreement with the tracked objects of a subscriber's initial state).
@@ -68,6 +76,11 @@ void Runtime::stop() {
   if (frame_.joinable()) frame_.join();
   worker_->stop();
   bus_.close_all("the server is shutting down");
+}
+
+void Runtime::set_viewers(std::vector<layout::Viewer> viewers) {
+  scene_->set_viewers(viewers);
+  registry_.set_viewers(viewers);
 }
 
 ModelInfo Runtime::register_model(const ModelRequest& request) {

@@ -126,6 +126,11 @@ class Runtime {
   sensor::SimSource* sim_source() const { return sim_; }
   const ServerConfig& config() const { return cfg_; }
 
+  // The viewers (SceneState::set_viewers: RequestError(invalid_argument) for bad ones, nothing changed), kept in the
+  // state file (RequestError(internal) when it cannot be written; the scene has them then). A
+  // restart starts with the state file's viewers, else the config's.
+  void set_viewers(std::vector<layout::Viewer> viewers);
+
   // Elements, object content and surface settings, and what the background thread made of them.
   SceneState& scene() { return *scene_; }
   const SceneState& scene() const { return *scene_; }
@@ -164,6 +169,7 @@ class Runtime {
   ServerConfig cfg_;
   std::unique_ptr<sensor::FrameSource> source_;
   sensor::SimSource* sim_ = nullptr;
+  std::string state_file_name_;  // for messages
   ModelRegistry registry_;
   EventBus bus_;
   std::unique_ptr<SceneState> scene_;

@@ -1,7 +1,7 @@
 // Viewers in the running system: elements laid out where the viewer's eye sees them (not behind a
 // tall mug), checked against the mug's true geometry; Surface/SetViewers and GetViewers; bad
 // viewers refused with nothing lost; an element whose viewer is not at the table; a label docked to
-// a side of a moving car; the config's `viewers` key.
+// a side of a moving car; the config's `viewers` key; viewers kept in the state file over a restart.
 #include <gtest/gtest.h>
 #include <grpcpp/grpcpp.h>
 
@@ -76,10 +76,10 @@ struct Served {
   std::unique_ptr<Runtime> rt;
   std::unique_ptr<GrpcServer> grpc;
   std::unique_ptr<Client> client;
-  explicit Served(ServerConfig cfg = {}) {
+  explicit Served(ServerConfig cfg = {}, fs::path state_file = {}) {
     auto src = std::make_unique<sensor::SimSource>(scenario());
     sim = src.get();
-    rt = std::make_unique<Runtime>(std::move(src), cfg);
+    rt = std::make_unique<Runtime>(std::move(src), cfg, std::move(state_file));
     rt->start();
     GrpcServerConfig g;
     g.listen = "127.0.0.1:0";
@@ -176,6 +176,56 @@ TEST(Viewers, SetAndGetOverTheApiAndBadViewersLoseNothing) {
   const Placement p = s.settled().placements.at(0);
   EXPECT_FALSE(p.visible);
   EXPECT_NE(p.reason.find("'carl'"), std::string::npos) << p.reason;
+}
+
+TEST(Viewers, ARestartKeepsTheViewersInTheStateFile) {
+  // Viewers set over the API are written to the state file with the models; a server started on
+  // that file has them (not the config's), with their eyes and hands; a refused SetViewers leaves
+  // the file's viewers as they were; a state file whose viewers are broken is an error naming it.
+  const fs::path dir = fs::temp_directory_path() / ("flowput_viewers_state_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path state = dir / "state.json";
+  const layout::Viewer ana{"ana", {0.9f, 0.05f, 0.5f}, layout::Hand::left}, ben{"ben", {-0.1f, 0.8f, 0.4f}, layout::Hand::right};
+  {
+    Served s({}, state);
+    EXPECT_EQ(s.rt->scene().viewers().at(0).name, "south");  // no viewers kept yet: the default seats
+    s.rt->set_viewers({ana, ben});
+    EXPECT_THROW(s.rt->set_viewers({{"far", {0.0f, -6.0f, 0.45f}, layout::Hand::right}}), RequestError);
+  }
+  ServerConfig cfg;
+  cfg.viewers = {{"east", {1.05f, 0.0f, 0.45f}, layout::Hand::right}};  // the config's: the state file's win
+  {
+    Served s(cfg, state);
+    const std::vector<layout::Viewer> got = s.rt->scene().viewers();
+    ASSERT_EQ(got.size(), 2u);
+    for (size_t i = 0; i < 2; ++i) {
+      const layout::Viewer& want = i == 0 ? ana : ben;
+      EXPECT_EQ(got[i].name, want.name);
+      EXPECT_EQ(got[i].hand, want.hand);
+      EXPECT_LT((got[i].eye - want.eye).norm(), 1e-6f);
+    }
+    // The layout uses them: an element for ana is laid out (not "not at the table").
+    s.client->put_element(label("ana"));
+    const Placement p = s.settled().placements.at(0);
+    EXPECT_TRUE(p.visible) << p.reason;
+  }
+  {
+    std::ifstream in(state);
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    const size_t at = text.find("\"left\"");
+    ASSERT_NE(at, std::string::npos) << text;
+    text.replace(at, 6, "\"both\"");
+    std::ofstream(state) << text;
+  }
+  try {
+    Served s(cfg, state);
+    ADD_FAILURE() << "a broken viewer in the state file must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(state.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ana"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
 }
 
 TEST(Viewers, ADockedLabelKeepsToItsSideOfTheCarAsItMoves) {
