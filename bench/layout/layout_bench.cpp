@@ -20,6 +20,8 @@
 #include "layout/sight.hpp"
 #include "sim_maps.hpp"
 #include "slide.hpp"
+#include "user_view.hpp"
+#include "layout/arm.hpp"
 #include "surface/projectability.hpp"
 #include "surface/table_map.hpp"
 
@@ -598,17 +600,127 @@ SightScore sight_score(const surface::TableGrid& g, const cv::Mat1f& height, con
   return {seen / 100.0, lit / 100.0};
 }
 
+// A colour view as an OpenCV BGR image (for pictures).
+cv::Mat3b to_bgr(const ColorImage& img) {
+  cv::Mat3b m(img.height, img.width);
+  for (int v = 0; v < img.height; ++v)
+    for (int u = 0; u < img.width; ++u) {
+      const Rgb8 c = img.data[static_cast<size_t>(v) * img.width + u];
+      m(v, u) = cv::Vec3b(c.b, c.g, c.r);
+    }
+  return m;
+}
+
+// Outlines the rectangles in the eye's picture: green when at least 95 % seen, red otherwise.
+void outline_in_view(cv::Mat3b& img, const bench::EyeCamera& eye, const std::vector<RotatedRect>& rects, const std::vector<double>& seen) {
+  const Pose T_eye_table = eye.T_table_eye.inverse();
+  for (size_t k = 0; k < rects.size(); ++k) {
+    std::vector<cv::Point> poly;
+    for (const auto& c : rects[k].corners())
+      if (const auto px = eye.camera.project((T_eye_table * Eigen::Vector3f(c.x(), c.y(), 0.0f)).cast<double>()))
+        poly.emplace_back(static_cast<int>(std::lround(px->x())), static_cast<int>(std::lround(px->y())));
+    if (poly.size() == 4)
+      cv::polylines(img, std::vector<std::vector<cv::Point>>{poly}, true, seen[k] >= 0.95 ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 255), 2);
+  }
+}
+
+// Body masks of the simulator's hand model touching a point: the cells under its parts (their
+// vertical projection, capsules of their radius), as the depth camera's border clusters would mark them.
+cv::Mat1b hand_mask(const surface::TableGrid& g, const sim::HandPose& hand) {
+  cv::Mat1b m(g.rows, g.cols, std::uint8_t{0});
+  for (const sim::HandPart& p : sim::hand_parts(hand)) {
+    const Eigen::Vector2f a = g.to_cell(p.p0.head<2>()), b = g.to_cell(p.p1.head<2>());
+    cv::line(m, {static_cast<int>(a.x()), static_cast<int>(a.y())}, {static_cast<int>(b.x()), static_cast<int>(b.y())}, 255,
+             std::max(1, static_cast<int>(2 * p.radius / g.cell)));
+  }
+  return m;
+}
+
+// The share of the rectangle (10 × 10 points) on non-zero cells of the mask.
+double mask_share(const surface::TableGrid& g, const cv::Mat1b& mask, const RotatedRect& r) {
+  const auto c = r.corners();
+  int on = 0;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j) {
+      const Eigen::Vector2f q = g.to_cell(c[0] + (i + 0.5f) / 10 * (c[1] - c[0]) + (j + 0.5f) / 10 * (c[3] - c[0]));
+      const int x = static_cast<int>(q.x()), y = static_cast<int>(q.y());
+      on += x >= 0 && y >= 0 && x < g.cols && y < g.rows && mask(y, x) != 0;
+    }
+  return on / 100.0;
+}
+
+struct Movement {
+  std::vector<double> path_mm_per_min, moves_per_min, rest_cover_s;
+};
+
+// 60 s of layout updates at 10 Hz with the simulator's hand touching elements briefly (0.3–0.6 s,
+// a pass) and resting on the table among them (2–3 s), one every 2 s, seeded. Policies: 0 the
+// lasting-cover rule (BodyCover), 1 the hand as an obstacle on every update, 2 the hand ignored.
+// Scores: element path and decided moves per minute, and per rest the seconds elements spent
+// with ≥ 10 % of their area under the resting hand.
+void movement_run(const CostMap& map, const std::vector<Element>& es, const Viewer& viewer, std::uint32_t seed, Movement out[3]) {
+  const surface::TableGrid& g = map.grid();
+  LayoutConfig cfg;
+  cfg.time_budget_ms = kBenchBudgetMs;
+  for (int policy = 0; policy < 3; ++policy) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> U(0, 1);
+    Layout layout(cfg);
+    std::vector<ElementPose> prev;
+    double path = 0, under_rest = 0;
+    int moves = 0, rests = 0;
+    cv::Mat1b mask;
+    double event_end = 0;
+    bool resting = false;
+    const double dt = 0.1, T = 60;
+    for (int k = 0; k * dt < T; ++k) {
+      const double t = k * dt;
+      if (t >= 1.0 && std::fmod(t, 2.0) < 1e-6) {  // a new hand event every 2 s
+        const size_t target = static_cast<size_t>(U(rng) * static_cast<float>(es.size())) % es.size();
+        const Eigen::Vector2f at = prev.empty() ? es[target].anchor : prev[target].centre();
+        resting = U(rng) < 0.5f;
+        const Eigen::Vector2f touch = resting ? at + 0.03f * Eigen::Vector2f(U(rng) - 0.5f, U(rng) - 0.5f) : at;
+        mask = hand_mask(g, bench::touching_hand(touch, viewer));
+        event_end = t + (resting ? 2.0 + U(rng) : 0.3 + 0.3 * U(rng));
+        rests += resting;
+      }
+      if (t >= event_end) mask.release();
+      LayoutResult r;
+      if (policy == 0) {
+        r = layout.update(map, es, {mask, t});
+      } else if (policy == 1 && !mask.empty()) {
+        r = layout.update(map.with_obstacles(mask), es);
+      } else {
+        r = layout.update(map, es);
+      }
+      for (size_t i = 0; i < r.elements.size(); ++i) {
+        const PlacedElement& pe = r.elements[i];
+        moves += pe.moved && !prev.empty();
+        if (!prev.empty() && pe.visible()) path += (pe.pose.centre() - prev[i].centre()).norm();
+        if (resting && !mask.empty() && pe.visible()) under_rest += mask_share(g, mask, element_rect(es[i], pe.pose)) >= 0.1 ? dt : 0.0;
+      }
+      prev.clear();
+      for (const auto& pe : r.elements) prev.push_back(pe.pose);
+    }
+    out[policy].path_mm_per_min.push_back(1e3 * path * 60 / T);
+    out[policy].moves_per_min.push_back(moves * 60 / T);
+    out[policy].rest_cover_s.push_back(rests > 0 ? under_rest / rests : 0);
+  }
+}
+
 void bench_sight(const fs::path& out, int variants) {
   struct Acc {
-    std::vector<double> seen, lit, first_ms, update_ms;
-    int below = 0, in_shadow = 0, shown = 0, hidden = 0;
+    std::vector<double> seen, view_seen, lit, first_ms, update_ms, arm_cm2;
+    int below = 0, view_below = 0, in_shadow = 0, shown = 0, hidden = 0, touches = 0, arm_hits = 0;
   };
   Acc acc[3];
-  const char* names[3] = {"FlowPut, viewer and projector shadow on", "FlowPut without them", "static list (§8.4)"};
-  std::vector<double> mask_ms;
+  const char* names[3] = {"FlowPut, new terms on", "FlowPut without them", "static list (§8.4)"};
+  std::vector<double> mask_ms, mask_coarse_ms;
+  Movement mov[3];
+  std::vector<cv::Mat3b> pictures;
   for (int var = 0; var < variants; ++var) {
     // Variants 1.. are scenes and element sets made with seeds no layout setting was chosen on.
-    const sim::Simulator clean(static_scene(1, false, var + 1));
+    sim::Simulator clean(static_scene(1, false, var + 1));
     const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
     const BopFrame f = clean.frame(0);
     const cv::Mat1f height = bench::height_map(f, clean.T_table_camera(), kSimGrid);
@@ -620,22 +732,36 @@ void bench_sight(const fs::path& out, int variants) {
     const sim::Scenario sc = static_scene(1, false, var + 1);
     for (const auto& c : sc.clutter) es.push_back(photo(c.model, c.pose.head<2>(), 0.07f, 0.04f));
     if (!sc.table.texture.items.empty()) es.push_back(photo("document", sc.table.texture.items[0].centre, 0.07f, 0.04f));
-    const Viewer viewer = seat(kSimGrid, "south");
+    Viewer viewer = seat(kSimGrid, "south");
+    viewer.hand = var % 2 ? Hand::left : Hand::right;  // both hands over the variants
     const Eigen::Vector3f projector = clean.T_table_projector().translation();
     for (Element& e : es) {
       e.facing = facing_towards(e.anchor, viewer.eye);
       e.alpha_min = e.facing - kPi / 4, e.alpha_max = e.facing + kPi / 4;
     }
-    // With the new terms: the viewer's mask, the projector's shadow as obstacle and P = 255.
-    const double m0 = cpu_ms();
-    const cv::Mat1b unlit = hidden_from(kSimGrid, height, projector);
-    const cv::Mat1b hidden = hidden_from(kSimGrid, height, viewer.eye);
+    // With the new terms: the viewer's mask, the projector's shadow as obstacle and P = 255, the arm.
+    // Timed as a running system computes them: into buffers kept across updates (the first
+    // variant's first call allocates them and is not timed).
+    static cv::Mat1b unlit_buf, hidden_buf, scratch_a, scratch_b;
+    if (var == 0) hidden_from(kSimGrid, height, projector, scratch_a);
+    double m0 = cpu_ms();
+    hidden_from(kSimGrid, height, projector, unlit_buf);
+    hidden_from(kSimGrid, height, viewer.eye, hidden_buf);
     mask_ms.push_back(cpu_ms() - m0);
+    const cv::Mat1b unlit = unlit_buf.clone(), hidden = hidden_buf.clone();
+    SightConfig coarse;
+    coarse.cell_factor = 2;
+    if (var == 0) hidden_from(kSimGrid, height, projector, scratch_b, coarse);
+    m0 = cpu_ms();
+    hidden_from(kSimGrid, height, projector, scratch_a, coarse);
+    hidden_from(kSimGrid, height, viewer.eye, scratch_b, coarse);
+    mask_coarse_ms.push_back(cpu_ms() - m0);
     cv::Mat1b obstacles = t.obstacles.clone(), P_lit = P.clone();
     obstacles.setTo(255, unlit);
     P_lit.setTo(255, unlit);
     CostMap seeing(kSimGrid, P_lit, obstacles);
     seeing.set_hidden({hidden});
+    seeing.set_viewers({viewer});
     std::vector<Element> es_seeing = es;
     for (Element& e : es_seeing) e.viewer = 0;
     const CostMap blind(kSimGrid, P, t.obstacles);
@@ -650,9 +776,11 @@ void bench_sight(const fs::path& out, int variants) {
       double c0 = cpu_ms();
       const LayoutResult r = layout.update(map, set);
       acc[l].first_ms.push_back(cpu_ms() - c0);
-      c0 = cpu_ms();
-      layout.update(map, set);
-      acc[l].update_ms.push_back(cpu_ms() - c0);
+      for (int u = 0; u < 5; ++u) {  // updates with history on the same map
+        c0 = cpu_ms();
+        layout.update(map, set);
+        acc[l].update_ms.push_back(cpu_ms() - c0);
+      }
       for (size_t k = 0; k < r.elements.size(); ++k) {
         poses[static_cast<size_t>(l)].push_back(r.elements[k].pose);
         visible[static_cast<size_t>(l)][k] = r.elements[k].visible();
@@ -669,44 +797,114 @@ void bench_sight(const fs::path& out, int variants) {
     }
     // The static list: each label 9 cm right of its anchor, facing south.
     for (const Element& e : es) poses[2].push_back({e.anchor.x() + 0.09f + 0.5f * e.width, e.anchor.y(), 1, 0});
-    for (int l = 0; l < 3; ++l)
-      for (size_t k = 0; k < es.size(); ++k) {
-        if (!visible[static_cast<size_t>(l)][k]) continue;
+    // The user's view: the simulator renders the table from the viewer's eye with the elements projected.
+    const bench::EyeCamera eye = bench::eye_camera(viewer.eye, {0.0f, 0.05f, 0.0f}, 640, 400, 80);
+    const std::vector<Eigen::Vector2f> pxy = bench::projector_table_xy(clean);
+    clean.set_projector_image(bench::projector_image(clean, pxy, {}));
+    const ColorImage off = clean.view(eye.camera, eye.T_table_eye, 0);
+    std::vector<cv::Mat3b> row;
+    for (int l = 0; l < 3; ++l) {
+      std::vector<RotatedRect> rects;
+      std::vector<size_t> idx;
+      for (size_t k = 0; k < es.size(); ++k)
+        if (visible[static_cast<size_t>(l)][k]) {
+          rects.push_back(element_rect(es[k], poses[static_cast<size_t>(l)][k]));
+          idx.push_back(k);
+        }
+      clean.set_projector_image(bench::projector_image(clean, pxy, rects));
+      const ColorImage on = clean.view(eye.camera, eye.T_table_eye, 0);
+      const std::vector<double> in_view = bench::seen_in_view(eye, on, off, rects);
+      if (var == 0) {
+        cv::Mat3b pic = to_bgr(on);
+        outline_in_view(pic, eye, rects, in_view);
+        cv::putText(pic, names[l], {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2);
+        row.push_back(pic);
+      }
+      for (size_t n = 0; n < idx.size(); ++n) {
+        const size_t k = idx[n];
         const SightScore sc2 = sight_score(kSimGrid, height, es[k], poses[static_cast<size_t>(l)][k], viewer.eye, projector);
         acc[l].seen.push_back(sc2.seen);
+        acc[l].view_seen.push_back(in_view[n]);
         acc[l].lit.push_back(sc2.lit);
         acc[l].below += sc2.seen < 0.95;
+        acc[l].view_below += in_view[n] < 0.95;
         acc[l].in_shadow += sc2.lit < 0.95;
         ++acc[l].shown;
+        // The simulator's hand touching this element: how much of the other shown elements it covers.
+        const sim::HandPose hand = bench::touching_hand(touch_point(es[k], poses[static_cast<size_t>(l)][k]), viewer);
+        double cm2 = 0;
+        bool hit = false;
+        for (size_t m = 0; m < idx.size(); ++m) {
+          if (m == n) continue;
+          const double share = bench::arm_cover_in_view(hand, viewer.eye, rects[m]);
+          cm2 += 1e4 * share * 4 * rects[m].half_w * rects[m].half_h;
+          hit = hit || share >= 0.1;
+        }
+        acc[l].arm_cm2.push_back(cm2);
+        acc[l].arm_hits += hit;
+        ++acc[l].touches;
       }
+    }
+    if (var == 0) {
+      cv::Mat3b both;
+      cv::hconcat(row, both);
+      cv::imwrite((out / "layout_view.png").string(), both);
+    }
+    Movement m[3];
+    movement_run(seeing, es_seeing, viewer, 4000u + static_cast<std::uint32_t>(var), m);
+    for (int p = 0; p < 3; ++p) {
+      mov[p].path_mm_per_min.insert(mov[p].path_mm_per_min.end(), m[p].path_mm_per_min.begin(), m[p].path_mm_per_min.end());
+      mov[p].moves_per_min.insert(mov[p].moves_per_min.end(), m[p].moves_per_min.begin(), m[p].moves_per_min.end());
+      mov[p].rest_cover_s.insert(mov[p].rest_cover_s.end(), m[p].rest_cover_s.begin(), m[p].rest_cover_s.end());
+    }
   }
-  std::printf("### Sight: seen from the user's seat, lit by the projector\n\n");
+  std::printf("### Sight: seen from the user's seat, lit by the projector, clear of the arm\n\n");
   std::printf("%d noise-free variants of `cluttered_table` (documents, notebook, keyboard, mug and pen moved by seeds 901..%d, "
               "none of which a layout setting was chosen on); twelve elements: the stability run's eight, and labels for the "
               "mug (9.5 cm tall), the keyboard, the pen and a document, each facing the viewer. Viewer: the south seat, "
-              "eye 45 cm above the table 25 cm beyond the map's south edge; the projector: the simulator's. Scored by ray "
-              "casting 10 × 10 points of every element through the height map of the frame (not the layout's own masks).\n\n",
+              "eye 45 cm above the table 25 cm beyond the map's south edge, right-handed in odd variants' predecessors and "
+              "left-handed in the others (alternating); the projector: the simulator's. *New terms*: the viewer's sight (c_vis), the "
+              "projector's shadow as obstacle, the arm (c_arm). **In the view**: the simulator renders the table from the eye "
+              "(`Simulator::view`, 640 × 400, 80°) with the elements projected white by its projector, and once with nothing "
+              "projected; an element's pixel is seen when it is lit in the view (brighter by > 40 in R+G+B), so an object in "
+              "front of it or the projector's shadow both hide it. *Ray cast*: 10 × 10 points of every element traced to the "
+              "eye and to the projector through the frame's height map. **Arm**: the simulator's own hand model "
+              "(`sim::hand_parts`: finger, palm, forearm, upper arm) touching each element's centre from the viewer's shoulder; "
+              "the area of the *other* elements whose line of sight to the eye it crosses.\n\n",
               variants, 900 + variants);
-  std::printf("| layout | elements < 95 %% seen | worst seen | mean seen | elements < 95 %% lit | worst lit | hidden | first layout [ms] | update [ms] |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| layout | < 95 %% seen in the view | mean seen in the view | < 95 %% seen, ray cast | worst seen, ray cast | < 95 %% lit | hidden | arm over others per touch [cm²] | touches covering ≥ 10 %% of another | first layout [ms] | update [ms] |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int l = 0; l < 3; ++l) {
     const Acc& a = acc[l];
-    const double worst_seen = *std::min_element(a.seen.begin(), a.seen.end()), worst_lit = *std::min_element(a.lit.begin(), a.lit.end());
-    std::printf("| %s | %d of %d | %.0f %% | %.1f %% | %d | %.0f %% | %d | %s | %s |\n", names[l], a.below, a.shown, 100 * worst_seen,
-                100 * mean(a.seen), a.in_shadow, 100 * worst_lit, a.hidden,
+    const double worst_seen = *std::min_element(a.seen.begin(), a.seen.end());
+    std::printf("| %s | %d of %d | %.1f %% | %d | %.0f %% | %d | %d | %.1f | %d of %d | %s | %s |\n", names[l], a.view_below, a.shown,
+                100 * mean(a.view_seen), a.below, 100 * worst_seen, a.in_shadow, a.hidden, mean(a.arm_cm2), a.arm_hits, a.touches,
                 a.first_ms.empty() ? "" : std::to_string(median(a.first_ms)).substr(0, 4).c_str(),
                 a.update_ms.empty() ? "" : std::to_string(median(a.update_ms)).substr(0, 4).c_str());
   }
   const Acc& a = acc[0];
-  std::printf("\nTargets: every shown element ≥ 95 %% seen by its viewer: %s; none in the projector's shadow: %s; first layout of 12 "
-              "≤ 1.5 ms (median %.2f): %s; update ≤ 0.5 ms (median %.2f): %s. The two masks (viewer and projector, `hidden_from`) "
-              "take %.2f ms a map (median CPU), paid once per background update like the integral images.\n\n",
-              a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms),
-              median(a.first_ms) <= 1.5 ? "met" : "NOT met", median(a.update_ms), median(a.update_ms) <= 0.5 ? "met" : "NOT met",
-              median(mask_ms));
-  std::printf("![sight](img/layout_sight.png) ![blind](img/layout_sight_blind.png)\n\n"
-              "*Left: with the viewer (south, bottom of the picture) and the projector; right: without. White outlines: the "
-              "table hidden from the viewer or in the projector's shadow.*\n\n");
+  std::printf("\nTargets: every shown element ≥ 95 %% seen by its viewer (ray cast): %s; none in the projector's shadow: %s; first "
+              "layout of 12 ≤ 1.5 ms (median %.2f, p90 %.2f): %s; update ≤ 0.5 ms (median %.2f, p90 %.2f): %s. The two masks "
+              "(viewer and projector, `hidden_from`) take %.2f ms a map (median CPU) on this 2 mm grid, %.2f ms with "
+              "`SightConfig::cell_factor` 2 (the server's 4 mm grid costs about as much as the latter), paid once per "
+              "background update like the integral images.\n\n",
+              a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms), percentile(a.first_ms, 0.9),
+              median(a.first_ms) <= 1.5 ? "met" : "NOT met", median(a.update_ms), percentile(a.update_ms, 0.9),
+              median(a.update_ms) <= 0.5 ? "met" : "NOT met", median(mask_ms), median(mask_coarse_ms));
+  std::printf("**Element movement with a hand on the table** (the new-terms map and elements of each variant; 60 s of "
+              "updates at 10 Hz; every 2 s the simulator's hand either touches an element for 0.3–0.6 s or rests 2–3 s "
+              "among them; its body mask is the vertical footprint of `sim::hand_parts`; seeds 4000.., means over the "
+              "variants). The static list never moves (0 in every column) and never leaves a hand.\n\n");
+  std::printf("| hands | element path [mm/min] | moves decided [1/min] | element-seconds under a resting hand, per rest |\n|---|---:|---:|---:|\n");
+  const char* pol[3] = {"lasting cover (`BodyCover`, 1 s)", "the hand an obstacle on every update", "hands ignored (P kept under them)"};
+  for (int p = 0; p < 3; ++p)
+    std::printf("| %s | %.0f | %.1f | %.2f |\n", pol[p], mean(mov[p].path_mm_per_min), mean(mov[p].moves_per_min), mean(mov[p].rest_cover_s));
+  std::printf("\n![the user's view](img/layout_view.png)\n\n"
+              "*The first variant from the south seat (the simulator's render): new terms, without them, the static list. "
+              "Outlines where each element is laid out: green when at least 95 %% of it is seen in the view, red otherwise.*\n\n"
+              "![sight](img/layout_sight.png) ![blind](img/layout_sight_blind.png)\n\n"
+              "*The same two layouts on the map: with the viewer (south, bottom of the picture) and the projector; right: "
+              "without. White outlines: the table hidden from the viewer or in the projector's shadow.*\n\n");
 }
 
 // ---- interference, second half: a document slid under a projected element ----

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <numbers>
 
 namespace flowput::layout {
@@ -59,21 +60,6 @@ void bounds(const Eigen::Vector2f* pts, size_t n, Eigen::Vector2f& lo, Eigen::Ve
   }
 }
 
-// Vertices of the unit-area-preserving regular k-gon of a unit circle: circumradius R with
-// (k/2) R² sin(2π/k) = π.
-const std::vector<Eigen::Vector2f>& unit_disc(int k) {
-  static thread_local std::vector<std::vector<Eigen::Vector2f>> cache(ArmShape::kMaxSides + 1);
-  std::vector<Eigen::Vector2f>& d = cache[static_cast<size_t>(k)];
-  if (d.empty()) {
-    const double R = std::sqrt(2 * std::numbers::pi / (k * std::sin(2 * std::numbers::pi / k)));
-    for (int i = 0; i < k; ++i) {
-      const double t = 2 * std::numbers::pi * i / k;
-      d.emplace_back(static_cast<float>(R * std::cos(t)), static_cast<float>(R * std::sin(t)));
-    }
-  }
-  return d;
-}
-
 }  // namespace
 
 double convex_overlap_area(const std::vector<Eigen::Vector2f>& a, const std::vector<Eigen::Vector2f>& b) {
@@ -84,6 +70,43 @@ Eigen::Vector2f touch_point(const Element& e, const ElementPose& v) {
   const Eigen::Vector2f u(std::cos(v.alpha), std::sin(v.alpha)), w(-u.y(), u.x());
   return v.centre() + v.s * (e.touch.x() * u + e.touch.y() * w);
 }
+
+struct ArmShape::Local {
+  float hand_radius = 0, half_h = 0, length = 0;
+  int sides = 0;
+  std::array<Eigen::Vector2f, kMaxVerts> disc{};  // the equal-area polygon
+  size_t disc_n = 0;
+  std::array<Eigen::Vector2f, kMaxVerts> both{};  // disc ∩ the forearm [0, length] × [−half_h, half_h]
+  size_t both_n = 0;
+};
+
+namespace {
+
+// The arm's polygons in its own frame, for the last few configurations (thread-local, immutable once made).
+const ArmShape::Local* local_shape(const ArmConfig& cfg) {
+  static thread_local std::vector<std::unique_ptr<ArmShape::Local>> made;
+  const int k = std::clamp(cfg.circle_sides, 8, 32);
+  for (const auto& l : made)
+    if (l->hand_radius == cfg.hand_radius && l->half_h == 0.5f * cfg.forearm_width && l->length == cfg.forearm_length && l->sides == k)
+      return l.get();
+  auto l = std::make_unique<ArmShape::Local>();
+  l->hand_radius = cfg.hand_radius, l->half_h = 0.5f * cfg.forearm_width, l->length = cfg.forearm_length, l->sides = k;
+  // Circumradius R with (k/2) R² sin(2π/k) = π r²: the polygon has the disc's area.
+  const double R = cfg.hand_radius * std::sqrt(2 * std::numbers::pi / (k * std::sin(2 * std::numbers::pi / k)));
+  for (int i = 0; i < k; ++i) {
+    const double t = 2 * std::numbers::pi * (i + 0.5) / k;
+    l->disc[static_cast<size_t>(i)] = Eigen::Vector2f(static_cast<float>(R * std::cos(t)), static_cast<float>(R * std::sin(t)));
+  }
+  l->disc_n = static_cast<size_t>(k);
+  const Eigen::Vector2f fore[4] = {{0, -l->half_h}, {l->length, -l->half_h}, {l->length, l->half_h}, {0, l->half_h}};
+  l->both = l->disc;
+  l->both_n = clip_convex(l->both, l->disc_n, fore, 4);
+  if (made.size() >= 8) made.erase(made.begin());
+  made.push_back(std::move(l));
+  return made.back().get();
+}
+
+}  // namespace
 
 ArmShape arm_shape(const Eigen::Vector2f& touch, const Eigen::Vector3f& eye, Hand hand, const ArmConfig& cfg) {
   ArmShape s;
@@ -103,25 +126,25 @@ ArmShape arm_shape(const Eigen::Vector2f& touch, const Eigen::Vector3f& eye, Han
   Eigen::Vector2f f = shoulder - s.hand_centre;
   if (f.squaredNorm() < 1e-12f) f = a;
   f.normalize();
+  s.cos_f = f.x(), s.sin_f = f.y();
   s.forearm = {s.hand_centre + 0.5f * cfg.forearm_length * f, 0.5f * cfg.forearm_length, 0.5f * cfg.forearm_width,
                std::atan2(f.y(), f.x())};
-  // The disc as a regular polygon of the same area.
-  const int k = std::clamp(cfg.circle_sides, 8, ArmShape::kMaxSides);
-  const std::vector<Eigen::Vector2f>& unit = unit_disc(k);
-  s.disc_n = k;
-  for (int i = 0; i < k; ++i) s.disc[static_cast<size_t>(i)] = s.hand_centre + cfg.hand_radius * unit[static_cast<size_t>(i)];
+  s.local = local_shape(cfg);
   const auto fc = s.forearm.corners();
-  std::array<Eigen::Vector2f, kMaxVerts> buf;
-  std::copy(s.disc.begin(), s.disc.begin() + k, buf.begin());
-  const size_t m = std::min(clip_convex(buf, static_cast<size_t>(k), fc.data(), 4), s.disc_and_forearm.size());
-  std::copy(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(m), s.disc_and_forearm.begin());
-  s.both_n = static_cast<int>(m);
-  Eigen::Vector2f lo, hi;
-  bounds(s.disc.data(), static_cast<size_t>(k), s.lo, s.hi);
-  bounds(fc.data(), 4, lo, hi);
-  s.lo = s.lo.cwiseMin(lo);
-  s.hi = s.hi.cwiseMax(hi);
+  bounds(fc.data(), 4, s.lo, s.hi);
+  const float R = s.local->disc[0].norm();
+  s.lo = s.lo.cwiseMin(s.hand_centre - Eigen::Vector2f(R, R));
+  s.hi = s.hi.cwiseMax(s.hand_centre + Eigen::Vector2f(R, R));
   return s;
+}
+
+std::vector<Eigen::Vector2f> ArmShape::disc_polygon() const {
+  std::vector<Eigen::Vector2f> out;
+  for (size_t i = 0; i < local->disc_n; ++i) {
+    const Eigen::Vector2f& q = local->disc[i];
+    out.push_back(hand_centre + Eigen::Vector2f(cos_f * q.x() - sin_f * q.y(), sin_f * q.x() + cos_f * q.y()));
+  }
+  return out;
 }
 
 bool ArmShape::contains(const Eigen::Vector2f& p) const {
@@ -141,7 +164,9 @@ double ArmShape::area() const {
 }
 
 double ArmShape::cover_area(const RotatedRect& r) const {
-  const auto rc = r.corners();
+  const Eigen::Vector2f u(std::cos(r.alpha), std::sin(r.alpha)), v(-u.y(), u.x());
+  const std::array<Eigen::Vector2f, 4> rc{r.centre - r.half_w * u - r.half_h * v, r.centre + r.half_w * u - r.half_h * v,
+                                          r.centre + r.half_w * u + r.half_h * v, r.centre - r.half_w * u + r.half_h * v};
   Eigen::Vector2f rlo = rc[0], rhi = rc[0];
   for (const auto& p : rc) {
     rlo = rlo.cwiseMin(p);
@@ -149,11 +174,19 @@ double ArmShape::cover_area(const RotatedRect& r) const {
   }
   if (boxes_apart(lo, hi, rlo, rhi)) return 0;
   double a = 0;
-  const Eigen::Vector2f dr(hand_radius, hand_radius);
-  const bool near_disc = !boxes_apart(hand_centre - 1.1f * dr, hand_centre + 1.1f * dr, rlo, rhi);
-  if (near_disc)
-    a += clipped_area(disc.data(), static_cast<size_t>(disc_n), rc.data(), 4) -
-         clipped_area(disc_and_forearm.data(), static_cast<size_t>(both_n), rc.data(), 4);
+  // The disc: the rectangle into the arm's frame, the frame's polygons clipped by it (only when
+  // the rectangle comes within the polygon's circumradius of the hand's centre).
+  const float R = local->disc[0].norm();
+  const Eigen::Vector2f d = r.centre - hand_centre;
+  const float ex = std::max(0.0f, std::abs(d.dot(u)) - r.half_w), ey = std::max(0.0f, std::abs(d.dot(v)) - r.half_h);
+  if (ex * ex + ey * ey < R * R) {
+    std::array<Eigen::Vector2f, 4> q;
+    for (size_t i = 0; i < 4; ++i) {
+      const Eigen::Vector2f p = rc[i] - hand_centre;
+      q[i] = Eigen::Vector2f(cos_f * p.x() + sin_f * p.y(), -sin_f * p.x() + cos_f * p.y());
+    }
+    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4) - clipped_area(local->both.data(), local->both_n, q.data(), 4);
+  }
   if (rects_intersect(forearm, r)) a += overlap_area(forearm, r);
   return std::max(0.0, a);
 }

@@ -36,20 +36,22 @@ struct ArmShape {
   Eigen::Vector2f hand_centre = Eigen::Vector2f::Zero();
   float hand_radius = 0;
   RotatedRect forearm;                          // from the wrist towards the shoulder
-  // The disc as a convex regular polygon of the same area (counter-clockwise), and its intersection
-  // with the forearm's rectangle (convex).
-  static constexpr int kMaxSides = 32;
-  std::array<Eigen::Vector2f, kMaxSides> disc;
-  int disc_n = 0;
-  std::array<Eigen::Vector2f, kMaxSides + 8> disc_and_forearm;
-  int both_n = 0;
   Eigen::Vector2f lo = Eigen::Vector2f::Zero(), hi = Eigen::Vector2f::Zero();  // bounding box
 
   bool contains(const Eigen::Vector2f& p) const;  // the exact shape (disc ∪ rectangle)
   double area() const;                            // of the exact shape (analytic)
-  // Area of this shape ∩ the rectangle (square metres), from the polygons (the disc's polygon has
-  // the disc's area; tests/layout/arm_test.cpp bounds the difference to the exact shape).
+  // Area of this shape ∩ the rectangle (square metres). The disc is clipped as a regular polygon
+  // of the same area (ArmConfig::circle_sides), in the arm's own frame where it and its overlap
+  // with the forearm are the same for every arm; tests/layout/arm_test.cpp bounds the difference
+  // to the exact shape.
   double cover_area(const RotatedRect& r) const;
+  // The disc's polygon in the table frame (counter-clockwise).
+  std::vector<Eigen::Vector2f> disc_polygon() const;
+
+  // The arm's frame: origin at the hand's centre, x towards the shoulder; its polygons there.
+  struct Local;
+  const Local* local = nullptr;
+  float cos_f = 1, sin_f = 0;
 };
 
 // The arm of a viewer with eye `eye` and hand `hand` touching `touch`.

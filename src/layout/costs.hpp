@@ -43,7 +43,7 @@ struct ArmConfig {
   float forearm_width = 0.07f;    // metres
   float forearm_length = 0.27f;   // metres from the wrist (the disc's centre) towards the shoulder
   float shoulder_offset = 0.19f;  // metres from the eye to the touching hand's shoulder, sideways
-  int circle_sides = 24;          // the disc as an equal-area regular polygon of this many sides (8..32)
+  int circle_sides = 16;          // the disc as an equal-area regular polygon of this many sides (8..32)
 };
 
 struct CostConfig {

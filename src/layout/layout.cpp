@@ -194,12 +194,12 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   r.costs.crossings = crossings;
   r.costs.weighted += p.cfg->crossing_weight * crossings;
   // The arm when the user touches this element (its cover of the others and of itself), and the
-  // others' arms over it.
+  // others' arms over it; not for an infeasible pose (its penalty outweighs any cover).
   ArmShape arm;
-  const bool has_arm = element_arm(*p.map, e, v, *p.cfg, arm);
+  const bool has_arm = r.costs.feasible() && element_arm(*p.map, e, v, *p.cfg, arm);
   bool any_arm = has_arm;
   for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
-  if (any_arm) {
+  if (any_arm && r.costs.feasible()) {
     const RotatedRect rect = element_rect(e, v);
     const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.half_w) * rect.half_h);
     double others = 0;

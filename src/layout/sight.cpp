@@ -54,18 +54,70 @@ void check_viewer(const surface::TableGrid& grid, const Viewer& v, const SightCo
                                 std::to_string(cfg.max_distance) + " m)");
 }
 
+namespace {
+
+// The grid k times coarser, aligned at the north-west corner (row 0 is the north edge), and the
+// highest height of each k × k block (NaN as the table).
+void hidden_coarse(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, const SightConfig& cfg,
+                   cv::Mat1b& hidden) {
+  const int k = cfg.cell_factor;
+  surface::TableGrid cg;
+  cg.cell = grid.cell * static_cast<float>(k);
+  cg.cols = (grid.cols + k - 1) / k;
+  cg.rows = (grid.rows + k - 1) / k;
+  cg.x_min = grid.x_min;
+  cg.y_min = grid.y_max() - static_cast<float>(cg.rows) * cg.cell;
+  static thread_local cv::Mat1f ch;
+  static thread_local cv::Mat1b coarse;
+  ch.create(cg.rows, cg.cols);
+  ch.setTo(0.0f);
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
+    float* crow = ch[r / k];
+    for (int c = 0, cc = 0, j = 0; c < grid.cols; ++c) {
+      if (hrow[c] > crow[cc]) crow[cc] = hrow[c];  // NaN never wins
+      if (++j == k) j = 0, ++cc;
+    }
+  }
+  SightConfig fine = cfg;
+  fine.cell_factor = 1;
+  hidden_from(cg, ch, source, coarse, fine);
+  hidden.create(grid.rows, grid.cols);
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
+    const std::uint8_t* crow = coarse[r / k];
+    std::uint8_t* out = hidden[r];
+    for (int c = 0, cc = 0, j = 0; c < grid.cols; ++c) {
+      out[c] = hrow[c] >= cfg.min_height ? 0 : crow[cc];
+      if (++j == k) j = 0, ++cc;
+    }
+  }
+}
+
+}  // namespace
+
 cv::Mat1b hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source,
                       const SightConfig& cfg) {
+  cv::Mat1b out;
+  hidden_from(grid, height, source, out, cfg);
+  return out;
+}
+
+void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Mat1b& hidden,
+                 const SightConfig& cfg) {
   check_height(grid, height);
-  cv::Mat1b hidden(grid.rows, grid.cols, std::uint8_t{0});
+  if (cfg.cell_factor > 1) return hidden_coarse(grid, height, source, cfg, hidden);
+  hidden.create(grid.rows, grid.cols);
+  hidden.setTo(0);
   // Longest shadow worth drawing: across the whole map.
   const float max_len = std::hypot(static_cast<float>(grid.cols), static_cast<float>(grid.rows));
   const Eigen::Vector2f s = grid.to_cell(source.head<2>());  // the source above the map, in cells
   const float H = source.z();
   for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
     for (int c = 0; c < grid.cols; ++c) {
-      const float h = height_at(height, c, r);
-      if (h < cfg.min_height) continue;
+      const float h = hrow[c];
+      if (!(h >= cfg.min_height)) continue;  // low, or NaN (the table)
       const Eigen::Vector2f p(c + 0.5f, r + 0.5f);
       Eigen::Vector2f d = p - s;
       const float dist = d.norm();
@@ -82,12 +134,16 @@ cv::Mat1b hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, c
   }
   // Segments from neighbouring columns fan out away from the source and can leave one-cell gaps
   // between them far behind a tall object: a 3 × 3 closing fills those (and grows no convex edge).
-  cv::morphologyEx(hidden, hidden, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  static thread_local cv::Mat1b closed;
+  cv::morphologyEx(hidden, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  closed.copyTo(hidden);
   // The columns themselves are not table.
-  for (int r = 0; r < grid.rows; ++r)
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
+    std::uint8_t* out = hidden[r];
     for (int c = 0; c < grid.cols; ++c)
-      if (height_at(height, c, r) >= cfg.min_height) hidden(r, c) = 0;
-  return hidden;
+      if (hrow[c] >= cfg.min_height) out[c] = 0;
+  }
 }
 
 bool visible_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector2f& q,

@@ -40,6 +40,10 @@ struct SightConfig {
   float max_distance = 5.0f;   // metres: a viewer farther than this from the grid's centre is refused (outside the room)
   float seat_distance = 0.25f; // metres beyond the map's edge where the default seats' eyes are
   float seat_height = 0.45f;   // metres above the table of the default seats' eyes
+  // hidden_from on cells this many times coarser (each the highest of its k × k cells, so a shadow
+  // is never missed), the result spread back to the grid: ≈ k³ times less work, the shadow's
+  // boundary k cells less exact. 1 = the grid's own cells.
+  int cell_factor = 1;
 };
 
 // The four seats of a table map: south (the user's edge, first), east, north, west; eyes
@@ -57,6 +61,10 @@ void check_viewer(const surface::TableGrid& grid, const Viewer& v, const SightCo
 // cells themselves are left 0 (they are obstacles, not table). `height` is the grid's size.
 cv::Mat1b hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source,
                       const SightConfig& cfg = {});
+// The same into `out`, reusing its buffer when it has the grid's size (a fresh mask every update
+// costs page faults comparable to the computation itself).
+void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Mat1b& out,
+                 const SightConfig& cfg = {});
 
 // Ray march from the table point q (z = 0) to `source` through the height map, in quarter-cell
 // steps: false when a column on the way reaches the ray. The reference for hidden_from.

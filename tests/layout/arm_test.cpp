@@ -62,18 +62,18 @@ TEST(Arm, AreaMatchesARasterOfTheShape) {
                                    [&](const Eigen::Vector2f& p) { return a.contains(p); });
     EXPECT_NEAR(a.area(), ras, 0.003 * ras) << "case " << k;
     // The disc's polygon has the disc's area (the clipping below relies on it).
-    std::vector<Eigen::Vector2f> disc(a.disc.begin(), a.disc.begin() + a.disc_n);
+    const std::vector<Eigen::Vector2f> disc = a.disc_polygon();
     const std::vector<Eigen::Vector2f> big{{-10, -10}, {10, -10}, {10, 10}, {-10, 10}};
     EXPECT_NEAR(convex_overlap_area(disc, big), kPi * a.hand_radius * a.hand_radius, 1e-6 * a.area());  // float vertices
   }
 }
 
 TEST(Arm, CoverOfARectangleMatchesBruteForce) {
-  // cover_area (polygon clipping, the disc as an equal-area 24-gon) against counting 0.5 mm raster
+  // cover_area (polygon clipping, the disc as an equal-area 16-gon) against counting 0.5 mm raster
   // points in both the exact shape and the rectangle, for rectangles of 2–16 cm at random angles
-  // near the arm. Error budget: the 24-gon departs from the circle by at most r (1 − cos(π/24))
-  // ≈ 0.4 mm, over a chord of at most 9 cm: ≤ 0.35 cm² where an edge cuts the disc; the raster
-  // ≈ 0.1 cm² over the rectangle's and shape's boundaries. Bound: 0.5 cm².
+  // near the arm. Error budget: the equal-area 16-gon's vertices lie 1.3 % of r (0.59 mm) outside
+  // the circle, its edges' middles 0.65 % inside, so a rectangle edge cutting the disc along a chord
+  // of at most 9 cm is off by ≤ 0.53 cm²; the raster ≈ 0.1 cm² over the boundaries. Bound: 0.7 cm².
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> side(0.02f, 0.16f), ang(-kPi, kPi), along(-0.05f, 0.35f), across(-0.1f, 0.1f);
   int covered = 0;
@@ -85,7 +85,7 @@ TEST(Arm, CoverOfARectangleMatchesBruteForce) {
     const float ext = r.half_w + r.half_h;
     const Eigen::Vector2f lo = r.centre - Eigen::Vector2f(ext, ext), hi = r.centre + Eigen::Vector2f(ext, ext);
     const double ras = raster_area(lo, hi, 0.0005, [&](const Eigen::Vector2f& p) { return in_rect(r, p) && a.contains(p); });
-    EXPECT_NEAR(a.cover_area(r), ras, 0.5e-4) << "case " << k;
+    EXPECT_NEAR(a.cover_area(r), ras, 0.7e-4) << "case " << k;
     covered += ras > 1e-4;
   }
   EXPECT_GT(covered, 100);  // most cases do overlap (the test is not of empty intersections)
@@ -140,7 +140,7 @@ struct Table {
 TEST(Arm, CostTermsMatchCountingRasterPoints) {
   // The layout's c_arm and c_arm_self of each element against raster counts: the element's own
   // area under its arm, and the others' area under its arm plus its area under theirs, as shares of
-  // its area (raster 1 mm; the bound as above scaled to a 1 mm raster: 1 cm² over the element's area).
+  // its area (raster 0.5 mm; the bound as in CoverOfARectangleMatchesBruteForce per clipped pair).
   std::mt19937 rng(21);
   std::uniform_real_distribution<float> x(-0.3f, 0.3f), y(-0.2f, 0.2f), w(0.05f, 0.12f), a(-0.6f, 0.6f);
   for (int trial = 0; trial < 6; ++trial) {
@@ -156,9 +156,19 @@ TEST(Arm, CostTermsMatchCountingRasterPoints) {
       es[i].viewer = 0;
       es[i].touch = {0.3f * es[i].width * (rng() % 2 ? 1.0f : -1.0f), 0};
       es[i].alpha_min = -kPi, es[i].alpha_max = kPi;
-      // Close together so that arms reach the others: within 20 cm of the first.
-      poses.push_back(i == 0 ? ElementPose{x(rng), y(rng), 1, a(rng)}
-                             : ElementPose{poses[0].x + 0.5f * x(rng), poses[0].y + 0.5f * y(rng), 1, a(rng)});
+      // Close together so that arms reach the others (within 20 cm of the first), but feasible:
+      // apart by the layout's gap (an infeasible pose is scored by its penalty, not its arm).
+      for (;;) {
+        const ElementPose cand = i == 0 ? ElementPose{x(rng), y(rng), 1, a(rng)}
+                                        : ElementPose{poses[0].x + 0.5f * x(rng), poses[0].y + 0.5f * y(rng), 1, a(rng)};
+        bool apart = true;
+        for (size_t j = 0; j < i; ++j)
+          apart = apart && !rects_intersect(element_rect(es[i], cand, 0.003f), element_rect(es[j], poses[j], 0.003f));
+        if (apart) {
+          poses.push_back(cand);
+          break;
+        }
+      }
     }
     const CostConfig cc;
     std::vector<ArmShape> arms;
@@ -177,7 +187,7 @@ TEST(Arm, CostTermsMatchCountingRasterPoints) {
       double others = 0;
       for (size_t j = 0; j < i; ++j) others += cover(element_rect(es[j], poses[j]), arms[i]) + cover(ri, arms[j]);
       total_arm += std::min(1.0, others / area) + std::min(1.0, self / area);
-      tol += (1.0 + 2.0 * static_cast<double>(i)) * 0.5e-4 / area;  // 0.5 cm² a clipped pair, as in CoverOfARectangle...
+      tol += (1.0 + 2.0 * static_cast<double>(i)) * 0.7e-4 / area;  // 0.7 cm² a clipped pair, as in CoverOfARectangle...
     }
     // total_cost = Σ weighted; weighted = the usual terms + arm_weight (c_arm + c_arm_self): the
     // difference of the total with arms and without (no viewers) is the arm terms alone.
