@@ -83,16 +83,17 @@ struct ArmShape::Local {
 namespace {
 
 // The arm's polygons in its own frame, for the last few configurations (thread-local, immutable once made).
-const ArmShape::Local* local_shape(const ArmConfig& cfg) {
+// The forearm is at least as long as the disc's radius, so their intersection does not depend on
+// its length: the local forearm is taken far longer than any.
+const ArmShape::Local* local_shape(float radius, float half_h, int sides) {
   static thread_local std::vector<std::unique_ptr<ArmShape::Local>> made;
-  const int k = std::clamp(cfg.circle_sides, 8, 32);
+  const int k = std::clamp(sides, 8, 32);
   for (const auto& l : made)
-    if (l->hand_radius == cfg.hand_radius && l->half_h == 0.5f * cfg.forearm_width && l->length == cfg.forearm_length && l->sides == k)
-      return l.get();
+    if (l->hand_radius == radius && l->half_h == half_h && l->sides == k) return l.get();
   auto l = std::make_unique<ArmShape::Local>();
-  l->hand_radius = cfg.hand_radius, l->half_h = 0.5f * cfg.forearm_width, l->length = cfg.forearm_length, l->sides = k;
+  l->hand_radius = radius, l->half_h = half_h, l->length = 100.0f, l->sides = k;
   // Circumradius R with (k/2) R² sin(2π/k) = π r²: the polygon has the disc's area.
-  const double R = cfg.hand_radius * std::sqrt(2 * std::numbers::pi / (k * std::sin(2 * std::numbers::pi / k)));
+  const double R = radius * std::sqrt(2 * std::numbers::pi / (k * std::sin(2 * std::numbers::pi / k)));
   for (int i = 0; i < k; ++i) {
     const double t = 2 * std::numbers::pi * (i + 0.5) / k;
     l->disc[static_cast<size_t>(i)] = Eigen::Vector2f(static_cast<float>(R * std::cos(t)), static_cast<float>(R * std::sin(t)));
@@ -121,15 +122,29 @@ ArmShape arm_shape(const Eigen::Vector2f& touch, const Eigen::Vector3f& eye, Han
   if (a.squaredNorm() < 1e-12f) a = -look;
   a.normalize();
   const Eigen::Vector2f n(-a.y(), a.x());  // the right hand's outer side (its right, the arm pointing away from the user)
-  s.hand_centre = touch + cfg.hand_offset * a + side * cfg.hand_lateral * n;
-  s.hand_radius = cfg.hand_radius;
-  Eigen::Vector2f f = shoulder - s.hand_centre;
-  if (f.squaredNorm() < 1e-12f) f = a;
-  f.normalize();
+  // The footprint: the disc's centre (the wrist) and the elbow.
+  const Eigen::Vector2f wrist = touch + cfg.hand_offset * a + side * cfg.hand_lateral * n;
+  Eigen::Vector2f f0 = shoulder - wrist;
+  if (f0.squaredNorm() < 1e-12f) f0 = a;
+  f0.normalize();
+  const Eigen::Vector2f elbow = wrist + cfg.forearm_length * f0;
+  // As the eye sees them: a point at height z above p lies on the table at p + (p − e) z / (H − z),
+  // a disc at height z is scaled by H / (H − z). Heights are capped below the eye.
+  const Eigen::Vector2f e = eye.head<2>();
+  const float H = eye.z();
+  auto lift = [&](float z) { return std::clamp(z, 0.0f, 0.8f * H); };
+  const float zh = lift(cfg.hand_height), ze = lift(cfg.elbow_height);
+  auto seen = [&](const Eigen::Vector2f& p, float z) { return Eigen::Vector2f(p + (p - e) * (z / (H - z))); };
+  s.hand_centre = seen(wrist, zh);
+  s.hand_radius = cfg.hand_radius * H / (H - zh);
+  const Eigen::Vector2f elbow_seen = seen(elbow, ze);
+  Eigen::Vector2f f = elbow_seen - s.hand_centre;
+  const float length = std::max(f.norm(), s.hand_radius);
+  f = f.squaredNorm() > 1e-12f ? Eigen::Vector2f(f.normalized()) : f0;
   s.cos_f = f.x(), s.sin_f = f.y();
-  s.forearm = {s.hand_centre + 0.5f * cfg.forearm_length * f, 0.5f * cfg.forearm_length, 0.5f * cfg.forearm_width,
-               std::atan2(f.y(), f.x())};
-  s.local = local_shape(cfg);
+  const float half_h = std::min(0.5f * cfg.forearm_width * H / (H - 0.5f * (zh + ze)), s.hand_radius);
+  s.forearm = {s.hand_centre + 0.5f * length * f, 0.5f * length, half_h, std::atan2(f.y(), f.x())};
+  s.local = local_shape(s.hand_radius, half_h, cfg.circle_sides);
   const auto fc = s.forearm.corners();
   bounds(fc.data(), 4, s.lo, s.hi);
   const float R = s.local->disc[0].norm();

@@ -9,13 +9,20 @@
 //   hand      a disc of hand_radius centred hand_offset from the touch point t towards s, and
 //               hand_lateral to the hand's outer side (the palm lies beside the index finger)
 //   forearm   a rectangle forearm_width wide, from the disc's centre (the wrist) forearm_length
-//               towards s
+//               towards s (the elbow)
+//   as seen   the hand and wrist are hand_height above the table, the elbow elbow_height: what
+//               they hide from the eye (H above the table) is their projection from the eye, a
+//               point at height z above p falling at p + (p − eye) z / (H − z) and the disc and
+//               the forearm's width scaled by H / (H − z). The disc stays a disc, the forearm a
+//               rectangle from the disc's centre: the shape is the paper's, placed as the eye sees it.
 //
 // ArmConfig (in layout/costs.hpp, CostConfig::arm) holds the dimensions. They are anthropometric (adult means, ANSUR II 2012 summary statistics, rounded):
 // hand breadth 7.8–8.9 cm with the curled fingers and thumb → a 9 cm disc; index finger plus half
 // the palm ≈ 13 cm along a hand pitched down ≈ 55° → ≈ 7 cm on the table; forearm breadth
 // 6–8 cm → 7 cm; wrist to elbow ≈ 27 cm; biacromial breadth 36–41 cm → the shoulder 19 cm beside
-// the eye. The paper's own fitted parameters are not used (they were not available here).
+// the eye; the hand 6 cm above the table at the wrist when pointing (hand thickness ≈ 3 cm, pitched),
+// the forearm rising ≈ 20° to the elbow (15 cm). The paper's own fitted parameters are not used
+// (they were not available here).
 //
 // Frames and units: table frame, metres. Value types and pure functions; thread safe.
 #include <Eigen/Core>

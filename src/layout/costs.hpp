@@ -43,6 +43,10 @@ struct ArmConfig {
   float forearm_width = 0.07f;    // metres
   float forearm_length = 0.27f;   // metres from the wrist (the disc's centre) towards the shoulder
   float shoulder_offset = 0.19f;  // metres from the eye to the touching hand's shoulder, sideways
+  // As the viewer's eye sees them: the hand's disc and the wrist at hand_height, the elbow at
+  // elbow_height above the table, projected from the eye onto the table (0 and 0: the footprint).
+  float hand_height = 0.06f;      // metres
+  float elbow_height = 0.15f;     // metres
   int circle_sides = 16;          // the disc as an equal-area regular polygon of this many sides (8..32)
 };
 

@@ -75,13 +75,13 @@ TEST(Arm, CoverOfARectangleMatchesBruteForce) {
   // the circle, its edges' middles 0.65 % inside, so a rectangle edge cutting the disc along a chord
   // of at most 9 cm is off by ≤ 0.53 cm²; the raster ≈ 0.1 cm² over the boundaries. Bound: 0.7 cm².
   std::mt19937 rng(11);
-  std::uniform_real_distribution<float> side(0.02f, 0.16f), ang(-kPi, kPi), along(-0.05f, 0.35f), across(-0.1f, 0.1f);
+  std::uniform_real_distribution<float> side(0.02f, 0.16f), ang(-kPi, kPi), along(-0.08f, 0.25f), across(-0.1f, 0.1f);
   int covered = 0;
   for (int k = 0; k < 200; ++k) {
     const Case c = random_case(rng);
     const ArmShape a = arm_shape(c.touch, c.eye, c.hand);
     const Eigen::Vector2f u(std::cos(a.forearm.alpha), std::sin(a.forearm.alpha)), v(-u.y(), u.x());
-    const RotatedRect r{c.touch + along(rng) * u + across(rng) * v, 0.5f * side(rng), 0.5f * side(rng), ang(rng)};
+    const RotatedRect r{a.hand_centre + along(rng) * u + across(rng) * v, 0.5f * side(rng), 0.5f * side(rng), ang(rng)};
     const float ext = r.half_w + r.half_h;
     const Eigen::Vector2f lo = r.centre - Eigen::Vector2f(ext, ext), hi = r.centre + Eigen::Vector2f(ext, ext);
     const double ras = raster_area(lo, hi, 0.0005, [&](const Eigen::Vector2f& p) { return in_rect(r, p) && a.contains(p); });
@@ -92,26 +92,42 @@ TEST(Arm, CoverOfARectangleMatchesBruteForce) {
 }
 
 TEST(Arm, PointsFromTheTouchTowardsTheViewersSideAndMirrorsWithTheHand) {
-  // The forearm leads to the viewer: a point 20 cm from the touch towards the eye is covered, one
-  // 10 cm away from the eye is not. Left and right hands are mirror images across the line from
-  // the touch point to the eye: p in the right hand's shape ⇔ its mirror in the left's, and the
-  // cover of a rectangle equals the left's cover of the mirrored rectangle.
+  // The footprint (hand and elbow heights 0) leads to the shoulder: a point 20 cm from the touch
+  // towards it is covered, one 10 cm the other way is not. As the eye sees it (the default
+  // heights), every point of the footprint's disc raised to hand_height and projected from the eye
+  // onto the table (similar triangles: p + (p − eye) z / (H − z)) lies in the shape. Left and
+  // right hands are mirror images across the line from the touch point to the eye: p in the
+  // right hand's shape ⇔ its mirror in the left's, and the cover of a rectangle equals the left's
+  // cover of the mirrored rectangle.
   std::mt19937 rng(5);
-  std::uniform_real_distribution<float> d(-0.45f, 0.45f), side(0.02f, 0.16f), ang(-kPi, kPi);
+  std::uniform_real_distribution<float> d(-0.45f, 0.45f), side(0.02f, 0.16f), ang(-kPi, kPi), unit(-1.0f, 1.0f);
+  ArmConfig flat;
+  flat.hand_height = flat.elbow_height = 0;
   for (int k = 0; k < 50; ++k) {
     const Case c = random_case(rng);
     const ArmShape right = arm_shape(c.touch, c.eye, Hand::right), left = arm_shape(c.touch, c.eye, Hand::left);
+    const ArmShape foot = arm_shape(c.touch, c.eye, c.hand, flat);
+    const float zh = ArmConfig{}.hand_height, H = c.eye.z();
+    const ArmShape& seen = c.hand == Hand::right ? right : left;
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector2f off(unit(rng), unit(rng));
+      if (off.norm() > 0.98f) continue;
+      const Eigen::Vector2f p = foot.hand_centre + foot.hand_radius * off;
+      EXPECT_TRUE(seen.contains(p + (p - c.eye.head<2>()) * (zh / (H - zh)))) << k;
+    }
     const Eigen::Vector2f to_eye = (c.eye.head<2>() - c.touch).normalized();
     // The shoulders as arm.hpp defines them: 19 cm to either side of the eye, across the line of sight.
     const Eigen::Vector2f viewer_right(-to_eye.y(), to_eye.x());
     const float so = ArmConfig{}.shoulder_offset;
-    for (const auto& [arm, shoulder] : {std::pair{&right, Eigen::Vector2f(c.eye.head<2>() + so * viewer_right)},
-                                        std::pair{&left, Eigen::Vector2f(c.eye.head<2>() - so * viewer_right)}}) {
+    const ArmShape foot_r = arm_shape(c.touch, c.eye, Hand::right, flat), foot_l = arm_shape(c.touch, c.eye, Hand::left, flat);
+    for (const auto& [arm, shoulder] : {std::pair{&foot_r, Eigen::Vector2f(c.eye.head<2>() + so * viewer_right)},
+                                        std::pair{&foot_l, Eigen::Vector2f(c.eye.head<2>() - so * viewer_right)}}) {
       const Eigen::Vector2f to_shoulder = (shoulder - c.touch).normalized();
       EXPECT_TRUE(arm->contains(c.touch + 0.2f * to_shoulder)) << k;
       EXPECT_FALSE(arm->contains(c.touch - 0.1f * to_shoulder)) << k;
     }
-    // The right hand's disc lies right of the line as the viewer sees it, the left's left of it.
+    // The right hand's disc lies right of the line as the viewer sees it, the left's left of it
+    // (the projection from the eye moves it along that line, not across).
     EXPECT_GT((right.hand_centre - c.touch).dot(viewer_right), 0.0f) << k;
     EXPECT_LT((left.hand_centre - c.touch).dot(viewer_right), 0.0f) << k;
     auto mirror = [&](const Eigen::Vector2f& p) {
@@ -157,11 +173,13 @@ TEST(Arm, CostTermsMatchCountingRasterPoints) {
       es[i].touch = {0.3f * es[i].width * (rng() % 2 ? 1.0f : -1.0f), 0};
       es[i].alpha_min = -kPi, es[i].alpha_max = kPi;
       // Close together so that arms reach the others (within 20 cm of the first), but feasible:
-      // apart by the layout's gap (an infeasible pose is scored by its penalty, not its arm).
+      // apart by the layout's gap and on the map (an infeasible pose is scored by its penalty, not its arm).
       for (;;) {
         const ElementPose cand = i == 0 ? ElementPose{x(rng), y(rng), 1, a(rng)}
                                         : ElementPose{poses[0].x + 0.5f * x(rng), poses[0].y + 0.5f * y(rng), 1, a(rng)};
         bool apart = true;
+        for (const auto& corner : element_rect(es[i], cand).corners())  // and on the map
+          apart = apart && std::abs(corner.x()) < 0.39f && std::abs(corner.y()) < 0.29f;
         for (size_t j = 0; j < i; ++j)
           apart = apart && !rects_intersect(element_rect(es[i], cand, 0.003f), element_rect(es[j], poses[j], 0.003f));
         if (apart) {
