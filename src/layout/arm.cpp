@@ -178,31 +178,33 @@ double ArmShape::area() const {
   return std::numbers::pi * r * r + 4.0 * forearm.half_w * forearm.half_h - lens;
 }
 
-double ArmShape::cover_area(const RotatedRect& r) const {
-  const Eigen::Vector2f u(std::cos(r.alpha), std::sin(r.alpha)), v(-u.y(), u.x());
-  const std::array<Eigen::Vector2f, 4> rc{r.centre - r.half_w * u - r.half_h * v, r.centre + r.half_w * u - r.half_h * v,
-                                          r.centre + r.half_w * u + r.half_h * v, r.centre - r.half_w * u + r.half_h * v};
-  Eigen::Vector2f rlo = rc[0], rhi = rc[0];
-  for (const auto& p : rc) {
-    rlo = rlo.cwiseMin(p);
-    rhi = rhi.cwiseMax(p);
-  }
-  if (boxes_apart(lo, hi, rlo, rhi)) return 0;
+RectGeometry::RectGeometry(const RotatedRect& rect) : r(rect) {
+  u = Eigen::Vector2f(std::cos(r.alpha), std::sin(r.alpha));
+  v = Eigen::Vector2f(-u.y(), u.x());
+  corners = {r.centre - r.half_w * u - r.half_h * v, r.centre + r.half_w * u - r.half_h * v, r.centre + r.half_w * u + r.half_h * v,
+             r.centre - r.half_w * u + r.half_h * v};
+  const Eigen::Vector2f ext(r.half_w * std::abs(u.x()) + r.half_h * std::abs(v.x()), r.half_w * std::abs(u.y()) + r.half_h * std::abs(v.y()));
+  lo = r.centre - ext;
+  hi = r.centre + ext;
+}
+
+double ArmShape::cover_area(const RectGeometry& g) const {
+  if (boxes_apart(lo, hi, g.lo, g.hi)) return 0;
   double a = 0;
   // The disc: the rectangle into the arm's frame, the frame's polygons clipped by it (only when
   // the rectangle comes within the polygon's circumradius of the hand's centre).
   const float R = local->disc[0].norm();
-  const Eigen::Vector2f d = r.centre - hand_centre;
-  const float ex = std::max(0.0f, std::abs(d.dot(u)) - r.half_w), ey = std::max(0.0f, std::abs(d.dot(v)) - r.half_h);
+  const Eigen::Vector2f d = g.r.centre - hand_centre;
+  const float ex = std::max(0.0f, std::abs(d.dot(g.u)) - g.r.half_w), ey = std::max(0.0f, std::abs(d.dot(g.v)) - g.r.half_h);
   if (ex * ex + ey * ey < R * R) {
     std::array<Eigen::Vector2f, 4> q;
     for (size_t i = 0; i < 4; ++i) {
-      const Eigen::Vector2f p = rc[i] - hand_centre;
+      const Eigen::Vector2f p = g.corners[i] - hand_centre;
       q[i] = Eigen::Vector2f(cos_f * p.x() + sin_f * p.y(), -sin_f * p.x() + cos_f * p.y());
     }
     a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4) - clipped_area(local->both.data(), local->both_n, q.data(), 4);
   }
-  if (rects_intersect(forearm, r)) a += overlap_area(forearm, r);
+  if (rects_intersect(forearm, g.r)) a += overlap_area(forearm, g.r);
   return std::max(0.0, a);
 }
 

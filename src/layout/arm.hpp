@@ -37,6 +37,15 @@
 
 namespace flowput::layout {
 
+// A rectangle with its axes, corners and bounding box worked out once (for many cover_area calls).
+struct RectGeometry {
+  RotatedRect r;
+  Eigen::Vector2f u = Eigen::Vector2f::UnitX(), v = Eigen::Vector2f::UnitY();  // along its width, its height
+  std::array<Eigen::Vector2f, 4> corners{};  // counter-clockwise (as RotatedRect::corners)
+  Eigen::Vector2f lo = Eigen::Vector2f::Zero(), hi = Eigen::Vector2f::Zero();
+  explicit RectGeometry(const RotatedRect& rect = {});
+};
+
 // One arm on the table: the hand's disc and the forearm's rectangle.
 struct ArmShape {
   Eigen::Vector2f touch = Eigen::Vector2f::Zero();  // where the finger touches
@@ -51,7 +60,8 @@ struct ArmShape {
   // of the same area (ArmConfig::circle_sides), in the arm's own frame where it and its overlap
   // with the forearm are the same for every arm; tests/layout/arm_test.cpp bounds the difference
   // to the exact shape.
-  double cover_area(const RotatedRect& r) const;
+  double cover_area(const RotatedRect& r) const { return cover_area(RectGeometry(r)); }
+  double cover_area(const RectGeometry& r) const;
   // The disc's polygon in the table frame (counter-clockwise).
   std::vector<Eigen::Vector2f> disc_polygon() const;
 

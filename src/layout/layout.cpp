@@ -116,7 +116,7 @@ std::string too_large(const Element& e, const surface::TableGrid& g) {
 struct Shown {
   RotatedRect grown;  // rectangle grown by min_gap / 2
   Eigen::Vector2f anchor, centre;
-  RotatedRect rect;   // not grown
+  RectGeometry rect;  // not grown
   bool has_arm = false;
   ArmShape arm;       // its viewer's arm touching it (has_arm)
 };
@@ -130,7 +130,7 @@ bool element_arm(const CostMap& map, const Element& e, const ElementPose& v, con
 }
 
 Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cc) {
-  Shown s{element_rect(e, v, 0.5f * cc.min_gap), e.anchor, v.centre(), element_rect(e, v), false, {}};
+  Shown s{element_rect(e, v, 0.5f * cc.min_gap), e.anchor, v.centre(), RectGeometry(element_rect(e, v)), false, {}};
   s.has_arm = element_arm(map, e, v, cc, s.arm);
   return s;
 }
@@ -200,8 +200,8 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   bool any_arm = has_arm;
   for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
   if (any_arm && r.costs.feasible()) {
-    const RotatedRect rect = element_rect(e, v);
-    const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.half_w) * rect.half_h);
+    const RectGeometry rect(element_rect(e, v));
+    const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.r.half_w) * rect.r.half_h);
     double others = 0;
     for (const Shown& s : *p.placed) {
       if (has_arm) others += arm.cover_area(s.rect);
