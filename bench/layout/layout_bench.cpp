@@ -817,7 +817,8 @@ void bench_sight(const fs::path& out, int variants) {
       if (var == 0) {
         cv::Mat3b pic = to_bgr(on);
         outline_in_view(pic, eye, rects, in_view);
-        cv::putText(pic, names[l], {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2);
+        const char* plain[3] = {"FlowPut, new terms on", "FlowPut without them", "static list (paper 8.4)"};  // Hershey fonts are ASCII
+        cv::putText(pic, plain[l], {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2);
         row.push_back(pic);
       }
       for (size_t n = 0; n < idx.size(); ++n) {

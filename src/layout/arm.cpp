@@ -145,7 +145,11 @@ ArmShape arm_shape(const Eigen::Vector2f& touch, const Eigen::Vector3f& eye, Han
   const float half_h = std::min(0.5f * cfg.forearm_width * H / (H - 0.5f * (zh + ze)), s.hand_radius);
   s.forearm = {s.hand_centre + 0.5f * length * f, 0.5f * length, half_h, std::atan2(f.y(), f.x())};
   s.local = local_shape(s.hand_radius, half_h, cfg.circle_sides);
-  const auto fc = s.forearm.corners();
+  const Eigen::Vector2f fv(-f.y(), f.x());
+  const Eigen::Vector2f& fcen = s.forearm.centre;
+  s.forearm_corners = {fcen - s.forearm.half_w * f - half_h * fv, fcen + s.forearm.half_w * f - half_h * fv,
+                       fcen + s.forearm.half_w * f + half_h * fv, fcen - s.forearm.half_w * f + half_h * fv};
+  const auto& fc = s.forearm_corners;
   bounds(fc.data(), 4, s.lo, s.hi);
   const float R = s.local->disc[0].norm();
   s.lo = s.lo.cwiseMin(s.hand_centre - Eigen::Vector2f(R, R));
@@ -190,9 +194,18 @@ RectGeometry::RectGeometry(const RotatedRect& rect) : r(rect) {
 
 double ArmShape::cover_area(const RectGeometry& g) const {
   if (boxes_apart(lo, hi, g.lo, g.hi)) return 0;
-  double a = 0;
+  // Does the rectangle meet the forearm (separating axes, both rectangles' axes known)?
+  const Eigen::Vector2f fu(cos_f, sin_f), fv(-sin_f, cos_f), dc = g.r.centre - forearm.centre;
+  auto separated = [&](const Eigen::Vector2f& axis) {
+    const float ea = forearm.half_w * std::abs(fu.dot(axis)) + forearm.half_h * std::abs(fv.dot(axis));
+    const float eb = g.r.half_w * std::abs(g.u.dot(axis)) + g.r.half_h * std::abs(g.v.dot(axis));
+    return std::abs(dc.dot(axis)) >= ea + eb;
+  };
+  const bool meets_forearm = !(separated(fu) || separated(fv) || separated(g.u) || separated(g.v));
+  double a = meets_forearm ? clipped_area(g.corners.data(), 4, forearm_corners.data(), 4) : 0.0;
   // The disc: the rectangle into the arm's frame, the frame's polygons clipped by it (only when
-  // the rectangle comes within the polygon's circumradius of the hand's centre).
+  // the rectangle comes within the polygon's circumradius of the hand's centre; the disc's part
+  // inside the forearm only when it meets the forearm).
   const float R = local->disc[0].norm();
   const Eigen::Vector2f d = g.r.centre - hand_centre;
   const float ex = std::max(0.0f, std::abs(d.dot(g.u)) - g.r.half_w), ey = std::max(0.0f, std::abs(d.dot(g.v)) - g.r.half_h);
@@ -202,9 +215,9 @@ double ArmShape::cover_area(const RectGeometry& g) const {
       const Eigen::Vector2f p = g.corners[i] - hand_centre;
       q[i] = Eigen::Vector2f(cos_f * p.x() + sin_f * p.y(), -sin_f * p.x() + cos_f * p.y());
     }
-    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4) - clipped_area(local->both.data(), local->both_n, q.data(), 4);
+    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4);
+    if (meets_forearm) a -= clipped_area(local->both.data(), local->both_n, q.data(), 4);
   }
-  if (rects_intersect(forearm, g.r)) a += overlap_area(forearm, g.r);
   return std::max(0.0, a);
 }
 

@@ -69,6 +69,7 @@ struct ArmShape {
   struct Local;
   const Local* local = nullptr;
   float cos_f = 1, sin_f = 0;
+  std::array<Eigen::Vector2f, 4> forearm_corners{};  // counter-clockwise
 };
 
 // The arm of a viewer with eye `eye` and hand `hand` touching `touch`.
