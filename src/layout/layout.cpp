@@ -700,6 +700,33 @@ static double share_on(const surface::TableGrid& g, const cv::Mat1b& mask, const
   return on / 64.0;
 }
 
+std::vector<bool> Layout::leaving(const CostMap& map, const std::vector<Element>& elements, const std::vector<State*>& states,
+                                  const BodyCover& cover) const {
+  std::vector<bool> leave(elements.size(), false);
+  for (size_t i = 0; i < elements.size(); ++i) {
+    State& st = *states[i];
+    const bool usable = !cover.mask.empty() && st.has_pose && !elements[i].pinned;
+    // An element that left keeps away while the body still covers the place it left.
+    if (usable && st.left_from && share_on(map.grid(), cover.mask, elements[i], *st.left_from) >= config_.cover_share) {
+      leave[i] = true;
+      continue;
+    }
+    st.left_from.reset();
+    const bool under = usable && share_on(map.grid(), cover.mask, elements[i], st.pose) >= config_.cover_share;
+    if (!under) {
+      st.covered_since.reset();
+      continue;
+    }
+    if (!st.covered_since) st.covered_since = cover.time_s;
+    if (cover.time_s - *st.covered_since >= config_.cover_hold_s) {
+      leave[i] = true;
+      st.left_from = st.pose;
+      st.covered_since.reset();
+    }
+  }
+  return leave;
+}
+
 LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& input, const BodyCover& cover) {
   const Clock::time_point t0 = Clock::now();
   if (!cover.mask.empty() && (cover.mask.rows != map.grid().rows || cover.mask.cols != map.grid().cols))
@@ -734,29 +761,8 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
 
   // Lasting cover: an element under the body mask for cover_hold_s or longer must leave it (the
   // mask is an obstacle for it in this update); a shorter pass of the hand changes nothing.
-  std::vector<bool> leave(elements.size(), false);
-  bool any_leave = false;
-  // An element that left keeps away while the body still covers the place it left.
-  for (size_t i = 0; i < elements.size(); ++i) {
-    State& st = *states[i];
-    const bool usable = !cover.mask.empty() && st.has_pose && !elements[i].pinned;
-    if (usable && st.left_from && share_on(map.grid(), cover.mask, elements[i], *st.left_from) >= config_.cover_share) {
-      leave[i] = any_leave = true;
-      continue;
-    }
-    st.left_from.reset();
-    const bool under = usable && share_on(map.grid(), cover.mask, elements[i], st.pose) >= config_.cover_share;
-    if (!under) {
-      st.covered_since.reset();
-      continue;
-    }
-    if (!st.covered_since) st.covered_since = cover.time_s;
-    if (cover.time_s - *st.covered_since >= config_.cover_hold_s) {
-      leave[i] = any_leave = true;
-      st.left_from = st.pose;
-      st.covered_since.reset();
-    }
-  }
+  const std::vector<bool> leave = leaving(map, elements, states, cover);
+  const bool any_leave = std::find(leave.begin(), leave.end(), true) != leave.end();
   std::optional<CostMap> map_without_cover;
   if (any_leave) map_without_cover.emplace(map.with_obstacles(cover.mask));
 

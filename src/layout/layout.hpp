@@ -158,6 +158,10 @@ class Layout {
   LayoutConfig config_;
   std::vector<std::pair<std::string, State>> state_;  // small: linear lookup, deterministic order
   State* find_state(const std::string& id);
+  // Per element: must it leave from under the body now (LayoutConfig::cover_hold_s)? Updates the
+  // states' cover times.
+  std::vector<bool> leaving(const CostMap& map, const std::vector<Element>& elements, const std::vector<State*>& states,
+                            const BodyCover& cover) const;
 };
 
 // A fresh Layout's first update: the optimum for one map, without history.

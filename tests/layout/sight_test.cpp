@@ -56,9 +56,15 @@ TEST(Sight, HiddenCellsAgreeWithARayMarchFromEveryCell) {
   // steps): every disagreeing cell must lie within two cells of a cell on which the reference
   // itself flips or of a column, and there must be few of them (under 6 % of the hidden area: a low
   // object's shadow is a few cells deep, so its one-cell boundary is a large share of it).
+  // With SightConfig::cell_factor k (the mask on k-times coarser cells, each the highest of its
+  // block) the boundary is k cells less exact: disagreements within 2k cells of it, and the band
+  // they lie in k times as deep on both of its sides (share bound × k²; 11–17 % measured at k = 2).
   const auto g = small_grid();
+  for (const int k : {1, 2}) {
   std::mt19937 rng(7);
-  const SightConfig cfg;
+  SightConfig cfg;
+  cfg.cell_factor = k;
+  const int window = 2 * k;
   for (int scene = 0; scene < 4; ++scene) {
     const cv::Mat1f height = random_scene(g, rng);
     for (const Viewer& v : default_seats(g)) {
@@ -84,8 +90,8 @@ TEST(Sight, HiddenCellsAgreeWithARayMarchFromEveryCell) {
           if ((hidden(r, c) != 0) == (ref(r, c) != 0)) continue;
           ++mismatched;
           bool boundary = false;
-          for (int dr = -2; dr <= 2 && !boundary; ++dr)
-            for (int dc = -2; dc <= 2 && !boundary; ++dc) {
+          for (int dr = -window; dr <= window && !boundary; ++dr)
+            for (int dc = -window; dc <= window && !boundary; ++dc) {
               const int rr = r + dr, cc = c + dc;
               if (rr < 0 || cc < 0 || rr >= g.rows || cc >= g.cols) continue;
               const float hh = height(rr, cc);
@@ -96,9 +102,10 @@ TEST(Sight, HiddenCellsAgreeWithARayMarchFromEveryCell) {
         }
       EXPECT_GT(ref_hidden, 0) << "scene " << scene << " from " << v.name << ": something must be hidden";
       EXPECT_EQ(off_boundary, 0) << "scene " << scene << " from " << v.name;
-      EXPECT_LT(mismatched, 0.06 * ref_hidden + 4) << "scene " << scene << " from " << v.name << ": " << mismatched
-                                                   << " cells differ of " << ref_hidden << " hidden";
+      EXPECT_LT(mismatched, 0.06 * k * k * ref_hidden + 4 * k) << "factor " << k << " scene " << scene << " from " << v.name << ": "
+                                                           << mismatched << " cells differ of " << ref_hidden << " hidden";
     }
+  }
   }
 }
 
