@@ -4,6 +4,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstring>
 #include <filesystem>
@@ -72,6 +73,34 @@ long long header_int(const std::string& w, long long lo, long long hi, const std
   return v;
 }
 
+// PCL 1.13's header parser does not stop at DATA: it reads on while a line is empty, a comment or
+// starts with one of the keys (by prefix: "COLUMNS0.5" counts as COLUMNS), and such a line in the
+// data redefines the fields (a COUNT of 0 there made it ask for 100 TB, or read past its buffer).
+// In ascii data a comment line is read as a point (the last point is lost). `in` is just after
+// the DATA line; a line PCL would take for a header line, and in ascii data a comment, is refused.
+void check_after_data(std::istream& in, bool ascii, const std::string& path) {
+  static const char* const kPrefixes[] = {"VERSION", "FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  std::string line;
+  for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
+    if (line.empty()) continue;  // PCL reads on past an empty line
+    std::istringstream ws(line);
+    std::string first;
+    if (!(ws >> first)) return;
+    if (first[0] == '#') {
+      if (ascii) throw InputError(path, "PCD data line " + std::to_string(n + 1) + " is a comment: PCL would read it as a point");
+      continue;
+    }
+    for (const char* k : kPrefixes)
+      if (first.rfind(k, 0) == 0) {
+        std::string shown = line.substr(0, 40);
+        for (char& c : shown) c = std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+        throw InputError(path, "PCD data line " + std::to_string(n + 1) + " starts with the header key " + k + " ('" + shown +
+                                   "'): PCL would read it as part of the header");
+      }
+    return;  // the first data line: PCL's header ends here
+  }
+}
+
 void check_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
@@ -120,6 +149,7 @@ void check_header(const std::string& path) {
         throw InputError(path, "PCD binary data is shorter than its header says (" + std::to_string(points) + " points of " +
                                    std::to_string(point_bytes) + " bytes)");
     }
+    check_after_data(in, rest[0] == "ascii", path);
     return;
   }
   throw InputError(path, "PCD header without a DATA line (empty, truncated or not a PCD file)");

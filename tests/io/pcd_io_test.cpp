@@ -69,5 +69,32 @@ TEST(Pcd, MissingAndTruncatedFilesNameTheFile) {
   std::filesystem::remove(tmp);
 }
 
+// PCL 1.13 reads header lines on past DATA while a line starts with a key: a COUNT line in the
+// data removed every field and crashed it (fuzz_pcd's finding asked for 100 TB), and a comment in
+// ascii data is read as a point (the last one lost). load_pcd refuses such a file naming it and
+// the line; empty lines there, which PCL skips, still load.
+TEST(Pcd, AHeaderKeyOrCommentInTheDataIsRefused) {
+  const std::string header =
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n";
+  const auto tmp = std::filesystem::temp_directory_path() / "flowput_key_after_data.pcd";
+  for (const std::string line : {"COUNT 0 0 0", "COLUMNS0.5 -0.1 F F F", "\nSIZE 8 8 8", "# a comment"}) {
+    SCOPED_TRACE(line);
+    std::ofstream(tmp) << header << line << "\n1 2 3\n4 5 6\n";
+    try {
+      load_pcd(tmp.string());
+      ADD_FAILURE() << "a header line or a comment in the data must not load";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(tmp.string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("PCD data line"), std::string::npos) << e.what();
+    }
+  }
+  std::ofstream(tmp) << header << "\n1 2 3\n4 5 6\n";
+  const PointSet s = load_pcd(tmp.string());
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s.points[0], Eigen::Vector3f(1, 2, 3));
+  EXPECT_EQ(s.points[1], Eigen::Vector3f(4, 5, 6));
+  std::filesystem::remove(tmp);
+}
+
 }  // namespace
 }  // namespace flowput
