@@ -9,6 +9,8 @@
 #include <sys/wait.h>
 
 #include <atomic>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -132,16 +134,23 @@ TEST(Server, RecognisesAndFollowsTheSimulatedCar) {
   EXPECT_EQ(got.front().object.model_name, "car");
   EXPECT_EQ(got.front().object.model_id, m.id);
   int moved = 0;
+  float worst_m = 0, worst_deg = 0;
   for (const Event& ev : got) {
     EXPECT_EQ(ev.object.object_id, got.front().object.object_id) << "one car, one id";
     EXPECT_NE(ev.kind, EventKind::object_lost);
-    // The event's time is the frame's scenario time (no restart: no offset); the tracker at
-    // 10 cm/s is within 1 cm of the truth (§8.2's 3 mm criterion is for the smoothed, settled
-    // pose; a moving object is reported unsmoothed, with one frame of ICP noise and lag).
+    // The event's time is the frame's scenario time (no restart: no offset), so each served pose
+    // is compared with the simulator's at that frame: §8.2's 3 mm and 5° (the README's claim for
+    // tracking) plus a margin of 1.5 mm and 1° for the served pose being one frame's, unsmoothed
+    // (its ICP noise, ≈ 1 mm, not averaged away).
     const Pose T = truth.state_at(ev.time_s).T_table_object[0];
-    EXPECT_LT(translation_distance(T, ev.object.T_table_object), 0.01f) << "event " << ev.sequence << " at t " << ev.time_s;
+    const float dt = translation_distance(T, ev.object.T_table_object);
+    const float dr = rotation_distance(T, ev.object.T_table_object) * 180.0f / static_cast<float>(M_PI);
+    worst_m = std::max(worst_m, dt), worst_deg = std::max(worst_deg, dr);
+    EXPECT_LT(dt, 0.0045f) << "event " << ev.sequence << " at t " << ev.time_s;
+    EXPECT_LT(dr, 6.0f) << "event " << ev.sequence << " at t " << ev.time_s;
     moved += ev.kind == EventKind::object_moved;
   }
+  std::printf("served car poses: worst %.2f mm, %.2f deg over %zu events\n", worst_m * 1e3f, worst_deg, got.size());
   EXPECT_GE(moved, 10) << "40 cm in 2 mm steps gives many moves";
   // The fitted velocity, median over the mid-path samples: 0.1 m/s along x. 2 cm/s of tolerance:
   // a 0.15 s line fit through poses with ~1 mm of per-frame ICP noise is good to ~1 cm/s.
@@ -244,6 +253,7 @@ TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
   auto stream = client.subscribe();
   Event e;
   int held_events = 0, lost = 0;
+  float worst_m = 0, worst_deg = 0;
   bool put_down = false;
   float highest = 0;
   while (stream->next(e)) {
@@ -252,9 +262,18 @@ TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
     if (e.object.held) {
       ++held_events;
       highest = std::max(highest, e.object.T_table_object.translation().z());
-      // In the air the reported height is the simulator's within 1 cm (held_object_test: 3.3 mm
-      // worst; a moving object's event is one frame of ICP noise and lag).
-      EXPECT_NEAR(e.object.T_table_object.translation().z(), z_true, 0.01f) << "t " << e.time_s;
+      // In the air the served pose is the simulator's within §8.2's 3 mm and 5° plus the margin
+      // held_object_test gives a box carried in the air (1.5 mm, 1°: one frame's pose, seen
+      // partly behind the hand, unsmoothed).
+      // The box looks the same after a half turn about its vertical axis: the nearer of the two.
+      const Pose T = truth.state_at(e.time_s).T_table_object[0];
+      const Pose T_turned = T * Pose(Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ()));
+      const float dt = std::min(translation_distance(T, e.object.T_table_object), translation_distance(T_turned, e.object.T_table_object));
+      const float dr = std::min(rotation_distance(T, e.object.T_table_object), rotation_distance(T_turned, e.object.T_table_object)) * 180.0f /
+                       static_cast<float>(M_PI);
+      worst_m = std::max(worst_m, dt), worst_deg = std::max(worst_deg, dr);
+      EXPECT_LT(dt, 0.0045f) << "t " << e.time_s;
+      EXPECT_LT(dr, 6.0f) << "t " << e.time_s;
     }
     if (held_events > 0 && !e.object.held && z_true == 0) {
       put_down = true;
@@ -263,6 +282,7 @@ TEST(Server, ObjectEventsSayWhenAHandHoldsTheObject) {
     }
     if (e.time_s > sc.frames / sc.fps) break;
   }
+  std::printf("held box served poses: worst %.2f mm, %.2f deg over %d held events\n", worst_m * 1e3f, worst_deg, held_events);
   EXPECT_EQ(lost, 0);
   EXPECT_GE(held_events, 5) << (stream->error() ? stream->error()->what() : "");
   EXPECT_GT(highest, 0.06f) << "lifted 7 cm";
