@@ -723,6 +723,8 @@ int main(int argc, char** argv) {
       if (std::abs(b.lo_m - lo) < 1e-6) return &b;
     return nullptr;
   };
+  // The v1's depth step at z: one disparity step of d = fb / z is z² × step / fb.
+  auto disparity_step_mm = [&](double z) { return 1e3 * z * z * v1.disparity_step_px / v1.focal_baseline_px_m; };
   md << "### Temporal noise, pcl_grabber_seq (Kinect v1, three frames)\n\n"
      << "Per-pixel sample std over the three frames, in 10 cm bins of mean depth (bins with at least 500 pixels),\n"
      << "over pixels valid in all three and at least a pixel away from depth edges (no 4-neighbour 2 cm away).\n"
@@ -731,7 +733,9 @@ int main(int argc, char** argv) {
      << "p2·z·x̄ + p3·z·ȳ, least squares, robust), the same processing for the real and the simulated frames.\n"
      << "The simulation makes three noisy frames from the per-pixel median of the real ones (incidence from its\n"
      << "normals). With three samples the median sample std of Gaussian noise is 0.83 σ (√(ln 4 / 2)); the v1's\n"
-     << "disparity steps (1.5 mm at 0.7 m, 4.5 mm at 1.2 m in these frames) make the per-pixel std come in\n"
+     << "disparity steps (" << fmt(disparity_step_mm(0.7), 1) << " mm at 0.7 m, " << fmt(disparity_step_mm(1.2), 1)
+     << " mm at 1.2 m: z² × " << v1.disparity_step_px << " px / " << v1.focal_baseline_px_m
+     << " px·m, kinect_v1_like()) make the per-pixel std come in\n"
      << "discrete values, so the mean is given too. Nguyen et al.'s σ_z at the bin centre is for reference. `real_desk`\n"
      << "(bias and drift over the three frames; the v2 noise) must not add temporal noise: its errors are fixed or slow.\n\n"
      << "| depth [m] | pixels | raw real median | real median | real mean | sim v1 median | sim v1 mean | sim v2 median | sim v2 mean | sim real_desk median | sim real_desk mean | σ_z Nguyen |\n"
