@@ -348,6 +348,8 @@ void parse_projector(MapReader& r, ProjectorSpec& p) {
   r.get("image", p.image);
   r.get("brightness", p.brightness);
   require(p.brightness >= 0 && p.brightness <= 10, r, r.key_path("brightness") + ": 0 to 10");
+  r.get_vec<5>("distortion", p.distortion);
+  require(p.distortion.cwiseAbs().maxCoeff() < 1, r, r.key_path("distortion") + ": k1 k2 p1 p2 k3, each between -1 and 1");
   r.finish();
 }
 

@@ -30,6 +30,9 @@ struct ProjectorSpec {
   Eigen::Vector3f look_at = Eigen::Vector3f(0.0f, 0.0f, 0.0f);
   std::string image;                // "", "white", "grid" or an image file (relative to the scenario)
   float brightness = 1.0f;          // 1 = a projector as bright as the room light on white paper
+  // Lens distortion k1 k2 p1 p2 k3 (OpenCV's model, unitless; |k| < 1): the light leaves through
+  // the distorted projector model, as a real lens sends it. Zero: a pinhole projector.
+  Eigen::Matrix<float, 5, 1> distortion = Eigen::Matrix<float, 5, 1>::Zero();
 };
 
 struct PathSpec {

@@ -322,7 +322,8 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
                                             : load_iai_kinect2_calibration(scenario_.base_dir / cs.model.substr(6));
   camera_ = RenderCamera(cam, look_at(cs.position, cs.look_at, -Eigen::Vector3f::UnitY()));
   const ProjectorSpec& ps = scenario_.projector;
-  const CameraModel proj = CameraModel::from_fov(ps.width, ps.height, ps.fov_x_deg * kDeg);
+  CameraModel proj = CameraModel::from_fov(ps.width, ps.height, ps.fov_x_deg * kDeg);
+  proj.distortion = {ps.distortion[0], ps.distortion[1], ps.distortion[2], ps.distortion[3], ps.distortion[4]};
   projector_ = RenderCamera(proj, look_at(ps.position, ps.look_at, -Eigen::Vector3f::UnitY()));
   const int sw = std::min(ps.width, 400);
   const int sh = std::max(1, ps.height * sw / ps.width);

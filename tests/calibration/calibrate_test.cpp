@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "calibration/check.hpp"
 #include "calibration/sim_capture.hpp"
@@ -19,6 +22,10 @@ struct SimRun {
   CalibrationResult result;
 };
 
+// The true projector's lens in the calibrated set-ups (OpenCV's k1 k2 p1 p2 k3; the solver
+// estimates k1 and k2): ≈ 5 px of distortion at the image corner, like a short-throw lens.
+const std::string kLens = "projector.distortion=[0.08, -0.02, 0, 0, 0]";
+
 // Captures the full Gray-code sequence of a scenario (44 simulated frames) and calibrates.
 SimRun simulate(const std::string& scenario, const std::vector<std::string>& overrides = {}) {
   SimRun r;
@@ -32,7 +39,7 @@ SimRun simulate(const std::string& scenario, const std::vector<std::string>& ove
 // The good scene is calibrated once for the tests that need it.
 class CalibrateSim : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { good_ = new SimRun(simulate("calib_boxes")); }
+  static void SetUpTestSuite() { good_ = new SimRun(simulate("calib_boxes", {kLens})); }
   static void TearDownTestSuite() {
     delete good_;
     good_ = nullptr;
@@ -63,14 +70,27 @@ TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
   EXPECT_NEAR(p.fy, t.fy, 0.001 * t.fy);
   EXPECT_NEAR(p.cx, t.cx, 2.0);
   EXPECT_NEAR(p.cy, t.cy, 2.0);
-  // The lens: the solved model must send the image corner's ray where the true (pinhole) one
-  // does, within 0.5 px (the reprojection median is 0.07 px; the corner is the least constrained
-  // place). The simulator's projector has no lens distortion (sim::ProjectorSpec), so a non-zero
-  // truth is not checked here.
-  const Eigen::Vector2d xn(t.width / 2.0 / t.fx, t.height / 2.0 / t.fy);  // the image corner's ray
-  std::printf("lens at the corner: solved %.2f px off the truth; k1 %.4f k2 %.4f\n", (p.distort_normalized(xn) - t.distort_normalized(xn)).norm(),
-              p.distortion.k1, p.distortion.k2);
-  EXPECT_LT((p.distort_normalized(xn) - t.distort_normalized(xn)).norm(), 0.5);
+  // The lens: the true projector's is distorted (kLens: k1 0.08, k2 -0.02, ≈ 5 px at the image
+  // corner), and the solved model must send every ray where the true one does. Held to the
+  // issue's 0.5 px target, the reprojection claim, over a grid across the whole image, corners
+  // included (the least constrained place; the reprojection median is 0.07 px): an error there
+  // from a missing or wrong lens is several pixels (checked below on the truth itself).
+  double worst_px = 0, pinhole_px = 0;
+  for (double fu = 0; fu <= 1.0; fu += 0.125)
+    for (double fv = 0; fv <= 1.0; fv += 0.125) {
+      const Eigen::Vector2d xn(((fu - 0.5) * t.width) / t.fx, ((fv - 0.5) * t.height) / t.fy);  // a pinhole ray across the image
+      worst_px = std::max(worst_px, (p.distort_normalized(xn) - t.distort_normalized(xn)).norm());
+      CameraModel pinhole = t;
+      pinhole.distortion = {};
+      pinhole_px = std::max(pinhole_px, (pinhole.distort_normalized(xn) - t.distort_normalized(xn)).norm());
+    }
+  std::printf("lens: solved within %.2f px of the truth over the image (a pinhole: %.2f px); k1 %.4f (true %.4f) k2 %.4f (true %.4f)\n",
+              worst_px, pinhole_px, p.distortion.k1, t.distortion.k1, p.distortion.k2, t.distortion.k2);
+  ASSERT_GT(pinhole_px, 3.0) << "the true lens must be distorted enough for this check to mean something";
+  EXPECT_LT(worst_px, 0.5);
+  // k1 itself within 10 % (measured 1 %); k2 is not held: it trades off against k1 and the focal
+  // length at the image's edge, where the pixels above are what counts.
+  EXPECT_NEAR(p.distortion.k1, t.distortion.k1, 0.1 * std::abs(t.distortion.k1));
   // The good scene raises no diagnosis.
   EXPECT_TRUE(r.diagnoses.empty());
   EXPECT_GT(r.coverage, 0.9f);
@@ -79,7 +99,7 @@ TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
 TEST_F(CalibrateSim, CheckSeesNothingMovedOnTheSameSetup) {
   ASSERT_TRUE(good_->result.ok);
   // The same set-up, other noise (another seed): nothing moved.
-  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"seed=7"}));
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"seed=7", kLens}));
   const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
   ASSERT_TRUE(c.ok) << c.reason;
   std::printf("unmoved: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
@@ -90,7 +110,7 @@ TEST_F(CalibrateSim, CheckSeesNothingMovedOnTheSameSetup) {
 
 TEST_F(CalibrateSim, CheckSeesTheProjectorMovedByOneCentimetre) {
   ASSERT_TRUE(good_->result.ok);
-  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"projector.position=[0.01, -0.10, 2.35]", "projector.look_at=[0.01, 0, 0]"}));
+  sim::Simulator s(sim::load_scenario(sim::resolve_scenario("calib_boxes"), {"projector.position=[0.01, -0.10, 2.35]", "projector.look_at=[0.01, 0, 0]", kLens}));
   const CheckResult c = check_calibration(good_->result.calibration, capture_sim(s, check_sequence(1280, 800, 6)));
   ASSERT_TRUE(c.ok) << c.reason;
   std::printf("moved 1 cm: median %.3f px, shift %.2f mm, %.3f deg\n", c.median_px, 1000 * c.projector_shift_m, c.projector_rotation_deg);
