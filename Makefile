@@ -49,16 +49,18 @@ bench: build
 
 # The libFuzzer targets of fuzz/ (docs/TRUST.md), built with clang, AddressSanitizer and UBSan in
 # build-asan/ (the asan preset), FUZZ_S seconds each from their seed corpora fuzz/corpus/<target>/.
+# Every target, the two that link the whole server (state_file, grpc) included.
 FUZZ_S ?= 60
 fuzz: deps
-	@cmake --preset asan >/dev/null
+	@cmake --preset asan -DFLOWPUT_FUZZ_SERVER=ON >/dev/null
 	@cmake --build --preset asan --target fuzzers
 	@fuzz/run-fuzz build-asan $(FUZZ_S)
 
 # The test suite under AddressSanitizer + UBSan (build-asan/, docs/TRUST.md says which part CI
-# runs and why; SANITIZE_ALL=1: every test), then each fuzz target on its corpus and a few seconds.
+# runs and why; SANITIZE_SERVER=1: the server's tests and fuzz targets too; SANITIZE_ALL=1: every
+# test), then each fuzz target on its corpus and a few seconds.
 sanitize: deps
-	@SANITIZE_ALL=$(SANITIZE_ALL) scripts/sanitize
+	@SANITIZE_ALL=$(SANITIZE_ALL) SANITIZE_SERVER=$(SANITIZE_SERVER) scripts/sanitize
 
 clean:
 	rm -rf $(BUILD) build-asan $(OUT)

@@ -50,7 +50,8 @@ if(TARGET flowput_server)
   target_compile_definitions(fuzz_server_config PRIVATE $<TARGET_PROPERTY:flowput_server,INTERFACE_COMPILE_DEFINITIONS>)
 endif()
 # The two targets that link the whole server (its library pulls in every module under the
-# sanitizers). Off by default until they have run clean: docs/TRUST.md "Fuzzing".
+# sanitizers): on in `make fuzz` and the bench, off in CI's sanitizer run (scripts/sanitize without
+# SANITIZE_SERVER=1), whose time does not hold the whole tree's sanitized build: docs/TRUST.md.
 option(FLOWPUT_FUZZ_SERVER "Build fuzz_state_file and fuzz_grpc (they link the whole server)" OFF)
 if(TARGET flowput_server AND FLOWPUT_FUZZ_SERVER)
   flowput_fuzzer(state_file SOURCES fuzz_state_file.cpp DEPS flowput::server)

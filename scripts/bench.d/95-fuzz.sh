@@ -14,7 +14,7 @@ if ! command -v clang++-14 >/dev/null; then
   echo "Not measured: clang++-14 is not installed (scripts/install-deps installs clang-14 and libclang-rt-14-dev)."
   exit 0
 fi
-(cd "$root" && cmake --preset asan >"$work/fuzz-configure.log" 2>&1 && cmake --build --preset asan --target fuzzers >"$work/fuzz-build.log" 2>&1) || {
+(cd "$root" && cmake --preset asan -DFLOWPUT_FUZZ_SERVER=ON >"$work/fuzz-configure.log" 2>&1 && cmake --build --preset asan --target fuzzers >"$work/fuzz-build.log" 2>&1) || {
   echo "Not measured: the fuzz targets did not build (cmake --preset asan; cmake --build --preset asan --target fuzzers):"
   echo; echo '```'; tail -n 8 "$work/fuzz-build.log" "$work/fuzz-configure.log" 2>/dev/null; echo '```'
   exit 0
