@@ -7,6 +7,8 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -74,10 +76,21 @@ class Receiver {
     auto* r = static_cast<Receiver*>(self);
     OscMessage m;
     m.path = path;
+    // liblo's arguments sit in the message at 4-byte alignment, short of lo_arg's 8 (it holds
+    // doubles): read them through their bytes, not through the union (UBSan: misaligned access).
     for (int i = 0; i < argc; ++i) {
-      if (types[i] == 's') (i == 0 ? m.command : m.text) = &argv[i]->s;
-      else if (types[i] == 'i') m.args.push_back(argv[i]->i);
-      else if (types[i] == 'f') m.args.push_back(argv[i]->f);
+      const char* arg = reinterpret_cast<const char*>(argv[i]);
+      if (types[i] == 's') {
+        (i == 0 ? m.command : m.text) = arg;
+      } else if (types[i] == 'i') {
+        std::int32_t v;
+        std::memcpy(&v, arg, sizeof v);
+        m.args.push_back(v);
+      } else if (types[i] == 'f') {
+        float v;
+        std::memcpy(&v, arg, sizeof v);
+        m.args.push_back(v);
+      }
     }
     std::lock_guard lock(r->mutex_);
     r->current_.push_back(std::move(m));
