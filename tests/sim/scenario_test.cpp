@@ -28,6 +28,17 @@ TEST(Scenario, EveryShippedScenarioLoads) {
   }
 }
 
+// projector.distortion: the lens the simulated projector's light leaves through (OpenCV's k1 k2
+// p1 p2 k3; calibrate_test solves it back from the patterns); five values, each in (-1, 1).
+TEST(Scenario, ProjectorDistortionIsReadAndChecked) {
+  const Scenario s = parse_scenario("name: t\nprojector: {distortion: [0.08, -0.02, 0.001, 0, 0]}\n", "t.yaml");
+  EXPECT_FLOAT_EQ(s.projector.distortion[0], 0.08f);
+  EXPECT_FLOAT_EQ(s.projector.distortion[2], 0.001f);
+  EXPECT_TRUE(parse_scenario("name: t\n", "t.yaml").projector.distortion.isZero()) << "a pinhole projector by default";
+  expect_error("name: t\nprojector: {distortion: [1.5, 0, 0, 0, 0]}\n", {"test.yaml", "projector.distortion"});
+  expect_error("name: t\nprojector: {distortion: [0.1, 0]}\n", {"test.yaml", "projector.distortion"});
+}
+
 TEST(Scenario, ReadsValuesAndKeepsDefaults) {
   const Scenario s = parse_scenario(
       "name: t\nframes: 12\nseed: 7\n"
