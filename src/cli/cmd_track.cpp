@@ -21,10 +21,15 @@ namespace {
 
 const char* kTrackUsage =
     "usage: flowput track DIR [--model NAME=FILE[:unit] ...] [--out poses.jsonl]\n"
+    "                         [--table-model FILE] [--save-table-model FILE]\n"
     "Runs preprocessing, recognition and tracking over the BOP scene in DIR. Without --model, the\n"
-    "scene's own models (models/, millimetres) are used. One JSON line per frame: every object's\n"
-    "id, model, state (recognised / tracked / lost), T_camera_object (4x4 row-major, metres),\n"
-    "confidence, and the stage timings in ms.\n";
+    "scene's own models (models/, millimetres) are used. The table is modelled per pixel from the\n"
+    "first frames (or loaded with --table-model, a file --save-table-model wrote, e.g. from a\n"
+    "recording of the empty table), starting from the scene's T_camera_table when it has one.\n"
+    "One JSON line per frame: every object's id, model, state (recognised / tracked / lost),\n"
+    "T_camera_object (4x4 row-major, metres), confidence; the clusters deferred (recognition's\n"
+    "time budget spent) and turned away (giant or table-like); the table model's state (and what\n"
+    "is wrong with it, when anything is); and the stage timings in ms.\n";
 
 std::vector<float> row_major(const Pose& T) {
   std::vector<float> m;
@@ -53,12 +58,14 @@ const char* kEvalUsage =
 }  // namespace
 
 int run_track(const std::vector<std::string>& args) {
-  std::string dir, out;
+  std::string dir, out, table_in, table_out;
   std::vector<ModelArg> models;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "--model") models.push_back(parse_model_arg(flag_value(args, i)));
     else if (a == "--out") out = flag_value(args, i);
+    else if (a == "--table-model") table_in = flag_value(args, i);
+    else if (a == "--save-table-model") table_out = flag_value(args, i);
     else if (a == "-h" || a == "--help") {
       std::fputs(kTrackUsage, stdout);
       return 0;
@@ -70,9 +77,13 @@ int run_track(const std::vector<std::string>& args) {
   const BopScene scene = BopScene::open(dir);
   if (scene.num_frames() == 0) throw InputError(dir, "the scene has no frames");
   const perception::ModelDatabase db = load_models(models, scene);
-  const Pose T_camera_table = camera_table(scene);
+  const std::optional<Pose> recorded = recorded_camera_table(scene);
   const BopFrame first = scene.read_frame(0);
-  perception::Perception perception(db, first.camera, T_camera_table.inverse());
+  std::optional<perception::Perception> pipeline;
+  if (recorded) pipeline.emplace(db, first.camera, recorded->inverse());
+  else pipeline.emplace(db, first.camera);
+  perception::Perception& perception = *pipeline;
+  if (!table_in.empty()) perception.table_model() = perception::TableModel::load(table_in, first.camera, perception.config().table_model);
 
   std::ofstream file;
   if (!out.empty()) {
@@ -81,14 +92,23 @@ int run_track(const std::vector<std::string>& args) {
   }
   Progress progress("track " + scene.dir().filename().string(), scene.num_frames());
   std::vector<double> totals;
+  long deferred = 0, turned_away = 0, without_table = 0;
+  std::string last_table_message;
   for (size_t i = 0; i < scene.num_frames(); ++i) {
     const BopFrame f = scene.read_frame(i);
     const perception::FrameResult r = perception.process(f.depth, f.timestamp_s);
     totals.push_back(r.timings.total_ms);
+    deferred += r.deferred, turned_away += r.turned_away;
     nlohmann::json line;
     line["frame"] = f.image_id;
     line["time_s"] = f.timestamp_s;
+    line["deferred"] = r.deferred;
+    line["turned_away"] = r.turned_away;
+    line["table"] = {{"state", perception::to_string(r.table.state)}, {"ok", r.table.ok}};
+    if (!r.table.message.empty()) line["table"]["message"] = r.table.message, last_table_message = r.table.message;
+    if (!r.table.ok) ++without_table;
     line["objects"] = nlohmann::json::array();
+    const Pose T_camera_table = perception.T_table_camera() ? perception.T_table_camera()->inverse() : Pose::Identity();
     for (const auto& o : r.objects)
       line["objects"].push_back({{"id", o.id},
                                  {"model", o.model_name},
@@ -106,8 +126,11 @@ int run_track(const std::vector<std::string>& args) {
     progress.update(i + 1);
   }
   std::nth_element(totals.begin(), totals.begin() + static_cast<std::ptrdiff_t>(totals.size() / 2), totals.end());
-  std::fprintf(stderr, "track: %zu frames, median %.2f ms a frame%s%s\n", scene.num_frames(), totals[totals.size() / 2],
-               out.empty() ? "" : ", wrote ", out.c_str());
+  std::fprintf(stderr, "track: %zu frames, median %.2f ms a frame, %ld clusters deferred, %ld turned away%s%s\n", scene.num_frames(),
+               totals[totals.size() / 2], deferred, turned_away, out.empty() ? "" : ", wrote ", out.c_str());
+  if (without_table > 0)
+    std::fprintf(stderr, "track: %ld frames without a usable table model; the last said: %s\n", without_table, last_table_message.c_str());
+  if (!table_out.empty()) perception.table_model().save(table_out);
   return 0;
 }
 

@@ -54,8 +54,13 @@ perception::ModelDatabase load_models(std::vector<ModelArg> models, const BopSce
   return db;
 }
 
+std::optional<Pose> recorded_camera_table(const BopScene& scene) {
+  if (scene.info().T_camera_table.isApprox(Pose::Identity())) return std::nullopt;  // identity: not recorded
+  return scene.info().T_camera_table;
+}
+
 Pose camera_table(const BopScene& scene) {
-  if (!scene.info().T_camera_table.isApprox(Pose::Identity())) return scene.info().T_camera_table;
+  if (const std::optional<Pose> T = recorded_camera_table(scene)) return *T;
   const BopFrame f = scene.read_frame(0);
   const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(f.depth, f.camera), {});
   if (!fit.ok) throw InputError(scene.dir().string(), "no table plane in the scene file and none found in frame 0: " + fit.reason);

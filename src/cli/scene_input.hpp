@@ -1,6 +1,7 @@
 #pragma once
 // What the scene-reading subcommands (track, touches) share: --model arguments, the model
 // database they make, and the table frame of a recorded scene.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,5 +24,8 @@ perception::ModelDatabase load_models(std::vector<ModelArg> models, const BopSce
 
 // T_camera_table from the scene when it has one, else fitted to the first frame.
 Pose camera_table(const BopScene& scene);
+// T_camera_table from the scene when it has one (flowput_scene.json's T_camera_table), else
+// nullopt: the pipeline's table model finds the table in the frames.
+std::optional<Pose> recorded_camera_table(const BopScene& scene);
 
 }  // namespace flowput::cli

@@ -296,7 +296,8 @@ BopSceneInfo info_from_json(const json& j, const Where& w) {
   if (!(info.frame_rate_hz > 0)) w.fail("\"frame_rate_hz\" must be positive");
   if (!(info.depth_scale_mm > 0)) w.fail("\"depth_scale_mm\" must be positive");
   if (j.contains("depth_camera")) info.depth_camera = camera_from_json(j["depth_camera"], w);
-  info.T_camera_table = pose_from_json(member(j, "T_camera_table", w), w);
+  // Optional: a recording from a real camera may not know its table (identity then: unknown).
+  if (j.contains("T_camera_table")) info.T_camera_table = pose_from_json(j["T_camera_table"], w);
   if (j.contains("color_camera")) {
     info.color_camera = camera_from_json(j["color_camera"], w);
     info.T_depth_color = pose_from_json(member(j, "T_depth_color", w), w);

@@ -162,17 +162,45 @@ std::optional<TrackResult> Perception::lifted_alignment(const TrackState& state,
 }
 
 Perception::Perception(const ModelDatabase& db, const CameraModel& camera, const Pose& T_table_camera, PipelineConfig cfg)
+    : Perception(db, camera, std::move(cfg)) {
+  set_table_pose(T_table_camera);
+}
+
+Perception::Perception(const ModelDatabase& db, const CameraModel& camera, PipelineConfig cfg)
     : db_(db),
       rays_(pixel_rays(camera)),
-      ray_bounds_(rays_, camera.width, camera.height, T_table_camera),
-      T_table_camera_(T_table_camera),
+      T_table_camera_(Pose::Identity()),
       camera_(camera),
-      cfg_(std::move(cfg)) {
-  // The tracker's confidence follows the camera's rays: it needs to know where the camera is.
-  cfg_.tracker.camera_position_table = T_table_camera.translation();
+      cfg_(std::move(cfg)),
+      table_(camera, cfg_.table_model) {
   // The models' distance grids now, not when the first object is put down (frame 0 of
   // cluttered_table spent 92 % of its recognition building them).
   db_.warm_up();
+  for (size_t k = 0; k < db_.size(); ++k) {
+    const Eigen::Vector3f size = db_.model(k).bounds().size();
+    largest_footprint_ = std::max(largest_footprint_, std::hypot(size.x(), size.y()));
+    lowest_height_ = k == 0 ? size.z() : std::min(lowest_height_, size.z());
+  }
+}
+
+// What follows the table pose: the rays' bounds in the table frame, and the camera's position
+// there for the tracker's confidence (it follows the camera's rays).
+void Perception::set_table_pose(const Pose& T_table_camera) {
+  T_table_camera_ = T_table_camera;
+  table_pose_ = T_table_camera;
+  ray_bounds_ = RayBounds(rays_, table_.camera().width, table_.camera().height, T_table_camera);
+  cfg_.tracker.camera_position_table = T_table_camera.translation();
+}
+
+// Giant or table-like (PipelineConfig::giant_factor, table_like_height, max_body_share): what a
+// table that leaked into the clusters looks like; no model can be recognised in it.
+bool Perception::turned_away(const Cluster& c, size_t image_pixels) const {
+  if (c.touches_border)  // an arm reaches far from the border; only a body over much of the image is the table
+    return static_cast<float>(c.pixels.size()) > cfg_.max_body_share * static_cast<float>(image_pixels);
+  if (db_.size() == 0 || !c.bounds_table.valid()) return false;
+  const Eigen::Vector3f size = c.bounds_table.size();
+  if (std::hypot(size.x(), size.y()) > cfg_.giant_factor * largest_footprint_ + cfg_.giant_margin) return true;
+  return c.bounds_table.max.z() < cfg_.table_like_height * lowest_height_;
 }
 
 bool Perception::claimed(const Cluster& c) const { return claiming_track(c) >= 0; }
@@ -356,7 +384,26 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   // (PreprocessScratch::fixed_rays; set here, not in the constructor, so that a copy of this
   // Perception names its own).
   scratch_.fixed_rays = &rays_;
-  PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_);
+  // The table (table_model.hpp): learned in the first frames and followed; the pose refined onto it.
+  std::span<const float> table_height;
+  if (cfg_.table_model.enabled) {
+    std::optional<Pose> pose = table_pose_;
+    out.table = table_.observe(depth, pose);
+    if (pose && (!table_pose_ || pose->matrix() != table_pose_->matrix())) set_table_pose(*pose);
+    if (out.table.ok) table_height = table_.heights();
+  } else if (table_pose_) {
+    out.table.state = TableState::ready;
+    out.table.ok = true;
+  }
+  if (!table_pose_) {  // no table known (the model says why): nothing stands on anything yet
+    if (out.table.message.empty()) out.table.message = "no table pose given and the table model is disabled";
+    out.timings.preprocess_ms = ms_since(t0);
+    out.timings.total_ms = ms_since(t_frame);
+    return out;
+  }
+  PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_, table_height);
+  // The table is followed wherever nothing stood above it this frame (no cluster, track or body).
+  if (cfg_.table_model.enabled) table_.update(depth, scratch_.above);
   out.timings.preprocess_ms = ms_since(t0);
   out.clusters = static_cast<int>(pre.clusters.size());
 
@@ -432,7 +479,13 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
                                         [&](const HeldCandidate& h) { return time_s - h.time_s > 2.5 * cfg_.body_split.every_frames * cfg_.tracker.prior_frame_period; }),
                          held_candidates_.end());
   const bool split_due = cfg_.body_split.enabled && db_.size() > 0 && ++frames_since_split_ >= cfg_.body_split.every_frames;
+  const size_t image_pixels = depth.size();
+  int budget_points_spent = 0;  // points handed to recognition this frame (PipelineConfig::recognition_budget_points)
   for (Cluster& c : pre.clusters) {
+    if (turned_away(c, image_pixels)) {  // the table leaked into it: not recognised, not a body
+      ++out.turned_away;
+      continue;
+    }
     if (c.touches_border) {
       if (split_due && find_held(c, depth.width, depth.height, time_s, out)) frames_since_split_ = 0;
       out.bodies.push_back(std::move(c));
@@ -448,6 +501,12 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
       return (r.centre - centre).norm() < 0.01f && std::abs(r.points - n) < n / 5;
     });
     if (recently_rejected) continue;
+    if ((cfg_.recognition_budget_points > 0 && budget_points_spent >= cfg_.recognition_budget_points) ||
+        (cfg_.recognition_budget_ms > 0 && budget_points_spent > 0 && ms_since(t0) > cfg_.recognition_budget_ms)) {
+      ++out.deferred;  // tried in the next frames
+      continue;
+    }
+    budget_points_spent += n;
     ++out.recognition_attempts;
     // With the frame: coverage does not count what something nearer hides (RecognitionConfig::occlusion).
     const DepthView view{&depth, &camera_, T_table_camera_.inverse()};

@@ -16,12 +16,16 @@
 #include "perception/preprocess.hpp"
 #include "perception/recognition.hpp"
 #include "perception/scene_pixels.hpp"
+#include "perception/table_model.hpp"
 #include "perception/tracker.hpp"
 
 namespace flowput::perception {
 
 struct PipelineConfig {
   PreprocessConfig preprocess;
+  // The per-pixel table (table_model.hpp): learned from the first frames, followed online; the
+  // table pose given (or found) is refined onto it. enabled = false: height above the plane.
+  TableModelConfig table_model;
   RecognitionConfig recognition;
   TrackerConfig tracker;
   float claim_margin = 0.01f;          // metres around a tracked object's box that claim a cluster's points
@@ -91,6 +95,21 @@ struct PipelineConfig {
   // recognition's point-to-point refinement left a 4 × 4 × 2 and a 5 × 5 × 2 cm box 6° off where
   // the points fix the yaw to ≈ 1°. Larger objects (σ below it) are reported as recognised. 0: off.
   float polish_yaw_sigma = 0.0087f;     // radians (0.5°)
+  // Bounded time: what the table (a wrong pose, a warped or drifting table) leaks into the
+  // clusters must not cost a frame. A cluster is turned away at once (FrameResult::turned_away)
+  // when it is giant — wider than giant_factor × the largest model's footprint diagonal plus
+  // giant_margin — or table-like — its highest point below table_like_height × the lowest model's
+  // height; a border cluster covering more than max_body_share of the image is the table, not a
+  // body. Recognition stops starting clusters once it has been given recognition_budget_points
+  // points in a frame (work: deterministic, the same result on any machine) or has run
+  // recognition_budget_ms (time: for live use); the clusters left are deferred
+  // (FrameResult::deferred) and tried in the next frames. The first cluster of a frame always runs.
+  int recognition_budget_points = 20000;  // points a frame (cluttered_table's six clusters: ≈ 9000); 0: none
+  double recognition_budget_ms = 0;       // ms a frame; 0: none
+  float giant_factor = 1.5f;           // × the largest model's footprint diagonal
+  float giant_margin = 0.03f;          // metres
+  float table_like_height = 0.4f;      // × the lowest model's height
+  float max_body_share = 0.25f;        // 0..1 of the image's pixels
 };
 
 struct BodyPoints;  // pipeline.cpp
@@ -119,16 +138,27 @@ struct FrameResult {
   std::vector<TrackedObject> objects;  // tracked and just recognised; lost ones in the frame they were lost
   std::vector<Cluster> bodies;         // clusters touching the image border: arms and hands (→ touch)
   int clusters = 0, recognition_attempts = 0;
+  int deferred = 0;     // clusters left for the next frame: the recognition budget was spent
+  int turned_away = 0;  // clusters not recognised at all: giant or table-like (PipelineConfig)
+  TableStatus table;    // the table model's state (state none and a message when no table is known)
   StageTimings timings;
 };
 
 class Perception {
  public:
+  // T_table_camera: the table pose to start from (refined onto the table model when enabled).
   Perception(const ModelDatabase& db, const CameraModel& camera, const Pose& T_table_camera, PipelineConfig cfg = {});
+  // No table pose: it is found in the frames (TableModel::observe); until then process() reports
+  // no objects and says why in FrameResult::table.
+  Perception(const ModelDatabase& db, const CameraModel& camera, PipelineConfig cfg = {});
 
   FrameResult process(const DepthImage& depth, double time_s);
 
   const PipelineConfig& config() const { return cfg_; }
+  // The table pose in use (refined), nullopt while none is known. Object poses are in its frame.
+  const std::optional<Pose>& T_table_camera() const { return table_pose_; }
+  // The table model: to load one (TableModel::load) before the first frame, or save it.
+  TableModel& table_model() { return table_; }
 
  private:
   struct Track {
@@ -171,13 +201,18 @@ class Perception {
   int reuse_lost_id(int model, const Pose& T_table_object, double time_s);
   bool holds_track(const Cluster& body) const;
   bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
+  void set_table_pose(const Pose& T_table_camera);
+  bool turned_away(const Cluster& c, size_t image_pixels) const;
 
   const ModelDatabase& db_;
   const std::vector<Eigen::Vector3f> rays_;  // one per pixel; const: preprocess need not compare them each frame
   RayBounds ray_bounds_;  // rays_ condensed: which pixels a track's box can reach
   Pose T_table_camera_;
   CameraModel camera_;  // recognition's view of the frame (RecognitionConfig::occlusion)
+  std::optional<Pose> table_pose_;  // T_table_camera_ once known
   PipelineConfig cfg_;
+  TableModel table_;
+  float largest_footprint_ = 0, lowest_height_ = 0;  // metres, over the database's models
   std::vector<Track> tracks_;
   std::vector<LostTrack> lost_;
   std::vector<Rejected> rejected_;

@@ -8,24 +8,19 @@
 #include <stdexcept>
 #include <span>
 #include <string>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#define FLOWPUT_HEIGHTS_AVX2 1
-#endif
 
-// The hot per-pixel lambdas must be inlined (GCC left some as calls, their SSE2 values passed
-// through memory).
-#if defined(__GNUC__)
-#define FLOWPUT_INLINE __attribute__((always_inline))
-#else
-#define FLOWPUT_INLINE
-#endif
+#include "perception/preprocess_kernels.hpp"
 
 namespace flowput::perception {
 namespace {
+
+using kernels::DiskRows;
+#if defined(__SSE2__)
+using kernels::disk_count_sse2;
+#endif
+#if FLOWPUT_HEIGHTS_AVX2
+using kernels::disk_count_avx2;
+#endif
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
@@ -69,215 +64,53 @@ int window_radius(float metres, float z, float spacing, int cap) {
 }
 
 
-#if FLOWPUT_HEIGHTS_AVX2
-// The heights pass (step 1 below) 32 pixels at a time in AVX2, for CPUs that have it (chosen at
-// run time: the build stays baseline x86-64). The same float operations in the same order as the
-// SSE2 and scalar passes (a multiply and an add, never fused: no FMA is enabled here), so the same
-// bits. Handles pixels [0, n rounded down to 32) and returns where it stopped.
-struct HeightsPass {
-  const float *z, *up_dot, *ray_x, *ray_y, *ray_z;
-  const Eigen::Matrix3f* R;
-  const Eigen::Vector3f* t;
-  float threshold;
-  float* height;  // nullptr: no height image
-  std::uint8_t* above;
-  std::int32_t* list;
-  float *px, *py, *pz;
-  size_t count = 0;
-  int valid = 0;
-  float z_min = std::numeric_limits<float>::infinity();
+// What one preprocess call's stages share: its inputs, the result being filled, and what each
+// stage leaves for the next (the pixels above the table with their table-frame points in the
+// scratch, then the kept pixels and their disjoint sets).
+struct Frame {
+  const DepthImage& depth;
+  const std::vector<Eigen::Vector3f>& rays;
+  const Pose& T_table_camera;
+  const PreprocessConfig& cfg;
+  PreprocessScratch& scratch;
+  std::span<const float> table_height;  // per pixel (table_model.hpp), empty: the plane
+  PreprocessResult& res;
+  int w = 0, h = 0;
+  size_t n = 0;
+  const float* z_of = nullptr;
+  size_t pad = 0;           // elements after the per-pixel buffers (a row and kPad)
+  size_t n_above = 0;       // pixels above the table: the prefix of scratch.above_list
+  float z_min = kInfinity;  // metres: the smallest depth of a pixel above the table
+  float spacing = 0;        // min_ray_spacing of the rays
+  size_t n_kept = 0;        // pixels the isolated-point filter kept: the prefix of scratch.kept_list
 };
 
-bool have_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2");
-  return yes;
+// Disjoint sets over pixels (scratch.parent): the root of a set is its smallest pixel.
+FLOWPUT_INLINE inline std::int32_t find_root(std::int32_t* par, std::int32_t a) {
+  while (par[a] != a) a = par[a] = par[par[a]];
+  return a;
+}
+FLOWPUT_INLINE inline void unite_sets(std::int32_t* par, std::int32_t a, std::int32_t b) {
+  if (par[a] == par[b]) return;  // most neighbours already share a parent
+  a = find_root(par, a), b = find_root(par, b);
+  if (a != b) par[std::max(a, b)] = std::min(a, b);  // the smaller index is the root
 }
 
-__attribute__((target("avx2"))) size_t heights_avx2(HeightsPass& a, size_t n) {
-  const Eigen::Matrix3f& R = *a.R;
-  const Eigen::Vector3f& t = *a.t;
-  const __m256 vup0 = _mm256_set1_ps(t.z()), vthr = _mm256_set1_ps(a.threshold), vzero = _mm256_setzero_ps();
-  const __m256 vinf = _mm256_set1_ps(std::numeric_limits<float>::infinity()), vnan = _mm256_set1_ps(std::numeric_limits<float>::quiet_NaN());
-  const __m256 r00 = _mm256_set1_ps(R(0, 0)), r01 = _mm256_set1_ps(R(0, 1)), r02 = _mm256_set1_ps(R(0, 2)), tx = _mm256_set1_ps(t.x());
-  const __m256 r10 = _mm256_set1_ps(R(1, 0)), r11 = _mm256_set1_ps(R(1, 1)), r12 = _mm256_set1_ps(R(1, 2)), ty = _mm256_set1_ps(t.y());
-  const __m256 r20 = _mm256_set1_ps(R(2, 0)), r21 = _mm256_set1_ps(R(2, 1)), r22 = _mm256_set1_ps(R(2, 2)), tz = _mm256_set1_ps(t.z());
-  const __m256i vone = _mm256_set1_epi8(1);
-  // packs work within 128-bit halves: this puts the four groups' bytes back in pixel order.
-  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
-  __m256i vvalid = _mm256_setzero_si256();
-  __m256 vzmin = vinf;
-  const float *Z = a.z, *D = a.up_dot;
-  float* H = a.height;
-  size_t count = a.count;
-  size_t i = 0;
-  for (; i + 32 <= n; i += 32) {
-    __m256 z[4], above[4];
-    for (int g = 0; g < 4; ++g) {
-      const size_t j = i + 8 * static_cast<size_t>(g);
-      z[g] = _mm256_loadu_ps(Z + j);
-      const __m256 ht = _mm256_add_ps(_mm256_mul_ps(z[g], _mm256_loadu_ps(D + j)), vup0);
-      const __m256 valid = _mm256_and_ps(_mm256_cmp_ps(z[g], vzero, _CMP_GT_OQ), _mm256_cmp_ps(z[g], vinf, _CMP_LT_OQ));  // NaN: false
-      above[g] = _mm256_and_ps(valid, _mm256_cmp_ps(ht, vthr, _CMP_GT_OQ));
-      if (H) _mm256_storeu_ps(H + j, _mm256_or_ps(_mm256_and_ps(valid, ht), _mm256_andnot_ps(valid, vnan)));
-      vvalid = _mm256_sub_epi32(vvalid, _mm256_castps_si256(valid));
-    }
-    const __m256i bytes = _mm256_permutevar8x32_epi32(
-        _mm256_packs_epi16(_mm256_packs_epi32(_mm256_castps_si256(above[0]), _mm256_castps_si256(above[1])),
-                           _mm256_packs_epi32(_mm256_castps_si256(above[2]), _mm256_castps_si256(above[3]))),
-        order);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(a.above + i), _mm256_and_si256(bytes, vone));
-    unsigned mask = static_cast<unsigned>(_mm256_movemask_epi8(bytes));
-    if (!mask) continue;
-    for (int g = 0; g < 4; ++g) {
-      if (!(mask >> (8 * g) & 0xff)) continue;
-      const size_t j = i + 8 * static_cast<size_t>(g);
-      const __m256 px = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_x + j)), py = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_y + j)),
-                   pz = _mm256_mul_ps(z[g], _mm256_loadu_ps(a.ray_z + j));
-      _mm256_storeu_ps(a.px + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r00, px), _mm256_mul_ps(r01, py)), _mm256_mul_ps(r02, pz)), tx));
-      _mm256_storeu_ps(a.py + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r10, px), _mm256_mul_ps(r11, py)), _mm256_mul_ps(r12, pz)), ty));
-      _mm256_storeu_ps(a.pz + j, _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(r20, px), _mm256_mul_ps(r21, py)), _mm256_mul_ps(r22, pz)), tz));
-      vzmin = _mm256_min_ps(vzmin, _mm256_or_ps(_mm256_and_ps(above[g], z[g]), _mm256_andnot_ps(above[g], vinf)));
-    }
-    while (mask) {
-      a.list[count++] = static_cast<std::int32_t>(i + static_cast<size_t>(__builtin_ctz(mask)));
-      mask &= mask - 1;
-    }
-  }
-  alignas(32) std::int32_t lanes[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), vvalid);
-  alignas(32) float zl[8];
-  _mm256_store_ps(zl, vzmin);
-  for (int l = 0; l < 8; ++l) a.valid += lanes[l], a.z_min = std::min(a.z_min, zl[l]);
-  a.count = count;
-  return i;
-}
-#endif
-
-// The isolated-point filter's disk counted row by row, without a branch per pixel of it (step 2
-// c) below): for each row dy of the disk of radius r, the columns |dx| ≤ span[|dy|] (the largest
-// s with s² + dy² ≤ r²: the offsets disk_offsets(r) holds, and the centre), in lanes masked by
-// that span and by the pixel being above the table (K ≠ 0), each lane's squared distance the same
-// float expression as dist2 in preprocess_body (differences j − i, squares summed x, y, z; no
-// FMA), so the same comparisons as the offset walk. Returns how many pixels j of the disk, the
-// centre included (K[i] ≠ 0, distance 0), have K[j] ≠ 0 and dist2(i, j) < r2. The caller
-// guarantees the disk lies in the image; the lanes past a row's span read at most 7 floats and
-// bytes past it (inside the buffers' padding), masked out.
-struct DiskRows {
-  const std::uint8_t* K;
-  const float *X, *Y, *Z;
-  std::ptrdiff_t w;
-  float r2;
-};
-
-// kFirstLanes + 8 - m: a mask of the first m (≤ 8) 32-bit lanes.
-alignas(32) constexpr std::int32_t kFirstLanes[16] = {-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0};
-
-#if defined(__SSE2__)
-FLOWPUT_INLINE inline int disk_count_sse2(const DiskRows& d, size_t i, int r, const int* span) {
-  const __m128 cx = _mm_set1_ps(d.X[i]), cy = _mm_set1_ps(d.Y[i]), cz = _mm_set1_ps(d.Z[i]), vr2 = _mm_set1_ps(d.r2);
-  const __m128i zero = _mm_setzero_si128();
-  __m128i acc = zero;  // per lane: minus the hits
-  for (int dy = -r; dy <= r; ++dy) {
-    const int s = span[dy < 0 ? -dy : dy];
-    const int len = 2 * s + 1;
-    size_t j = static_cast<size_t>(static_cast<std::ptrdiff_t>(i) + dy * d.w - s);
-    for (int c = 0; c < len; c += 4, j += 4) {
-      const __m128 lanes = _mm_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(4, len - c)));
-      std::uint32_t kb;
-      std::memcpy(&kb, d.K + j, 4);
-      __m128i table = _mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(kb)), zero);  // bytes: K == 0
-      table = _mm_unpacklo_epi8(table, table);
-      table = _mm_unpacklo_epi16(table, table);  // 32-bit lanes: K == 0
-      const __m128 ex = _mm_sub_ps(_mm_loadu_ps(d.X + j), cx), ey = _mm_sub_ps(_mm_loadu_ps(d.Y + j), cy),
-                   ez = _mm_sub_ps(_mm_loadu_ps(d.Z + j), cz);
-      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
-      const __m128 hit = _mm_andnot_ps(_mm_castsi128_ps(table), _mm_and_ps(_mm_cmplt_ps(d2, vr2), lanes));
-      acc = _mm_sub_epi32(acc, _mm_castps_si128(hit));
-    }
-  }
-  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 8));
-  acc = _mm_add_epi32(acc, _mm_srli_si128(acc, 4));
-  return _mm_cvtsi128_si32(acc);
-}
-#endif
-
-#if FLOWPUT_HEIGHTS_AVX2
-// acc minus the hits among pixels j … j + 7, the first m of them in the disk (AVX2).
-__attribute__((target("avx2"))) FLOWPUT_INLINE inline __m256i disk_lanes8(const DiskRows& d, size_t j, int m, __m256 cx, __m256 cy, __m256 cz,
-                                                                        __m256 vr2, __m256i acc) {
-  const __m256 lanes = _mm256_loadu_ps(reinterpret_cast<const float*>(kFirstLanes + 8 - std::min(8, m)));
-  const __m256i table =
-      _mm256_cmpeq_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(d.K + j))), _mm256_setzero_si256());
-  const __m256 ex = _mm256_sub_ps(_mm256_loadu_ps(d.X + j), cx), ey = _mm256_sub_ps(_mm256_loadu_ps(d.Y + j), cy),
-               ez = _mm256_sub_ps(_mm256_loadu_ps(d.Z + j), cz);
-  const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ex, ex), _mm256_mul_ps(ey, ey)), _mm256_mul_ps(ez, ez));
-  const __m256 hit = _mm256_andnot_ps(_mm256_castsi256_ps(table), _mm256_and_ps(_mm256_cmp_ps(d2, vr2, _CMP_LT_OQ), lanes));
-  return _mm256_sub_epi32(acc, _mm256_castps_si256(hit));
-}
-
-// The same, eight lanes a step (AVX2; inlined into preprocess_avx2 only).
-__attribute__((target("avx2"))) inline int disk_count_avx2(const DiskRows& d, size_t i, int r, const int* span) {
-  const __m256 cx = _mm256_set1_ps(d.X[i]), cy = _mm256_set1_ps(d.Y[i]), cz = _mm256_set1_ps(d.Z[i]), vr2 = _mm256_set1_ps(d.r2);
-  const __m256i zero = _mm256_setzero_si256();
-  __m256i acc = zero;
-  // Row 0, then rows ±a together (a radius up to 4 has rows of at most 7 pixels there: one step).
-  const std::ptrdiff_t c0 = static_cast<std::ptrdiff_t>(i);
-  for (int c = 0, len = 2 * span[0] + 1; c < len; c += 8) acc = disk_lanes8(d, static_cast<size_t>(c0 - span[0] + c), len - c, cx, cy, cz, vr2, acc);
-  for (int a = 1; a <= r; ++a) {
-    const int s = span[a], len = 2 * s + 1;
-    const std::ptrdiff_t up = c0 - a * d.w - s, down = c0 + a * d.w - s;
-    for (int c = 0; c < len; c += 8) {
-      acc = disk_lanes8(d, static_cast<size_t>(up + c), len - c, cx, cy, cz, vr2, acc);
-      acc = disk_lanes8(d, static_cast<size_t>(down + c), len - c, cx, cy, cz, vr2, acc);
-    }
-  }
-  __m128i a = _mm_add_epi32(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
-  a = _mm_add_epi32(a, _mm_srli_si128(a, 8));
-  a = _mm_add_epi32(a, _mm_srli_si128(a, 4));
-  return _mm_cvtsi128_si32(a);
-}
-#endif
-
-}  // namespace
-
-PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
-                            const PreprocessConfig& cfg) {
-  PreprocessScratch scratch;
-  return preprocess(depth, rays, T_table_camera, cfg, scratch);
-}
-
-namespace {
-// preprocess() below. Compiled twice (preprocess_avx2, preprocess_baseline; the first is taken
-// when the CPU has AVX2 and the scratch allows it): the same SSE2 intrinsics get the
-// three-operand VEX forms there (no register copies, unaligned loads folded into the
-// operations). Only the encoding changes: the same float operations in the same order (AVX2
-// does not enable FMA, so no multiply and add are fused), so the same bits.
-template <bool kAvx2>
-FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
-                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch) {
-  const int w = depth.width, h = depth.height;
-  const size_t n = depth.size();
-  if (rays.size() != n)
-    throw std::invalid_argument("preprocess: " + std::to_string(rays.size()) + " rays for a " + std::to_string(w) + "×" +
-                                std::to_string(h) + " depth image");
-  PreprocessResult res;
-  if (cfg.images) {
-    res.height = Image<float>(w, h, std::numeric_limits<float>::quiet_NaN());
-    res.labels = Image<std::int32_t>(w, h, -1);
-  }
-  if (n == 0) return res;
-  const float* z_of = depth.data.data();
-
-  // 1. Height above the table: the table frame's z row applied to z · ray (§4.1.2). One
-  // branch-free pass over the image; every later step walks the list of pixels above the table,
-  // not the whole image: on a tabletop most pixels are table. Those pixels get their table-frame
-  // point once, here; the later steps only read it (distances are the same in either frame).
-  auto t0 = Clock::now();
-  const Eigen::Matrix3f R = T_table_camera.linear();
-  const Eigen::Vector3f t = T_table_camera.translation();
-  const float ux = R(2, 0), uy = R(2, 1), uz = R(2, 2), up0 = t.z();
-  const float threshold = cfg.height_threshold;
-  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+// 1. Height above the table: the table frame's z row applied to z · ray (§4.1.2), less the
+// table model's height per pixel when there is one. One branch-free pass over the image
+// (kernels::heights_*); every later step walks the list of pixels above the table, not the whole
+// image: on a tabletop most pixels are table. Those pixels get their table-frame point once,
+// here; the later steps only read it (distances are the same in either frame).
+void heights(Frame& f, bool avx2) {
+  const auto t0 = Clock::now();
+  const int w = f.w;
+  const size_t n = f.n;
+  const std::vector<Eigen::Vector3f>& rays = f.rays;
+  PreprocessScratch& scratch = f.scratch;
+  PreprocessResult& res = f.res;
+  const Eigen::Matrix3f R = f.T_table_camera.linear();
+  const Eigen::Vector3f t = f.T_table_camera.translation();
+  const float ux = R(2, 0), uy = R(2, 1), uz = R(2, 2);
   // Padding after the per-pixel buffers: the neighbour steps below read the row under a pixel
   // and up to 16 bytes (4 floats) past it; what lies outside the image is masked out.
   const size_t pad = static_cast<size_t>(w) + kPad;
@@ -292,7 +125,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::vector<float>& Y = scratch.point_y;
   std::vector<float>& Z = scratch.point_z;
   X.resize(n + pad), Y.resize(n + pad), Z.resize(n + pad);
-  size_t n_above = 0;
   // up · ray per pixel depends only on the rays and the camera's pose, which a pipeline passes
   // unchanged every frame: it is kept in the scratch and recomputed when either changes (the
   // rays are compared with a copy, which costs less than the products). Same float expression,
@@ -312,101 +144,87 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     }
   }
   scratch.rays_source = &rays;
-  float z_min = kInfinity;
-  {
-    float* H = cfg.images ? res.height.data.data() : nullptr;
-    std::uint8_t* A = above.data();
-    std::int32_t* L = above_list.data();
-    const float* D = scratch.up_dot.data();
-    const float *RX = scratch.ray_x.data(), *RY = scratch.ray_y.data(), *RZ = scratch.ray_z.data();
-    float *Xo = X.data(), *Yo = Y.data(), *Zo = Z.data();
-    size_t count = 0;
-    int valid_pixels = 0;
-    size_t i = 0;
-#if FLOWPUT_HEIGHTS_AVX2
-    if constexpr (kAvx2) {
-      HeightsPass pass{z_of, D, RX, RY, RZ, &R, &t, threshold, H, A, L, Xo, Yo, Zo};
-      i = heights_avx2(pass, n);
-      count = pass.count, valid_pixels = pass.valid, z_min = pass.z_min;
-    }
-#endif
-#if defined(__SSE2__)
-    // Sixteen pixels at a time: heights compared in lanes, the masks packed into the bytes of the
-    // above mask; the table-frame points of each group of four holding a pixel above (all four
-    // written, read only where above) and the indices of those pixels from the bit mask.
-    const __m128 vup0 = _mm_set1_ps(up0);
-    const __m128 vthr = _mm_set1_ps(threshold), vzero = _mm_setzero_ps(), vinf = _mm_set1_ps(kInfinity), vnan = _mm_set1_ps(kNaN);
-    const __m128 r00 = _mm_set1_ps(R(0, 0)), r01 = _mm_set1_ps(R(0, 1)), r02 = _mm_set1_ps(R(0, 2)), tx = _mm_set1_ps(t.x());
-    const __m128 r10 = _mm_set1_ps(R(1, 0)), r11 = _mm_set1_ps(R(1, 1)), r12 = _mm_set1_ps(R(1, 2)), ty = _mm_set1_ps(t.y());
-    const __m128 r20 = _mm_set1_ps(R(2, 0)), r21 = _mm_set1_ps(R(2, 1)), r22 = _mm_set1_ps(R(2, 2)), tz = _mm_set1_ps(t.z());
-    const __m128i vone = _mm_set1_epi8(1);
-    __m128i vvalid = _mm_setzero_si128();  // valid pixels per lane
-    __m128 vzmin = vinf;
-    // Heights of pixels j … j + 3: `a` the lanes above the table.
-    auto heights4 = [&](size_t j, __m128& z, __m128& a) FLOWPUT_INLINE {
-      z = _mm_loadu_ps(z_of + j);
-      const __m128 ht = _mm_add_ps(_mm_mul_ps(z, _mm_loadu_ps(D + j)), vup0);
-      const __m128 valid = _mm_and_ps(_mm_cmpgt_ps(z, vzero), _mm_cmplt_ps(z, vinf));  // NaN compares false
-      a = _mm_and_ps(valid, _mm_cmpgt_ps(ht, vthr));
-      if (H) _mm_storeu_ps(H + j, _mm_or_ps(_mm_and_ps(valid, ht), _mm_andnot_ps(valid, vnan)));
-      vvalid = _mm_sub_epi32(vvalid, _mm_castps_si128(valid));
-    };
-    // R (z ray) + t for pixels j … j + 3, summed in the order Eigen's product sums (the same bits
-    // as the scalar expression below).
-    auto points4 = [&](size_t j, __m128 z, __m128 a) FLOWPUT_INLINE {
-      const __m128 px = _mm_mul_ps(z, _mm_loadu_ps(RX + j)), py = _mm_mul_ps(z, _mm_loadu_ps(RY + j)), pz = _mm_mul_ps(z, _mm_loadu_ps(RZ + j));
-      _mm_storeu_ps(Xo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r00, px), _mm_mul_ps(r01, py)), _mm_mul_ps(r02, pz)), tx));
-      _mm_storeu_ps(Yo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r10, px), _mm_mul_ps(r11, py)), _mm_mul_ps(r12, pz)), ty));
-      _mm_storeu_ps(Zo + j, _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r20, px), _mm_mul_ps(r21, py)), _mm_mul_ps(r22, pz)), tz));
-      vzmin = _mm_min_ps(vzmin, _mm_or_ps(_mm_and_ps(a, z), _mm_andnot_ps(a, vinf)));
-    };
-    for (; i + 16 <= n; i += 16) {
-      __m128 z0, z1, z2, z3, a0, a1, a2, a3;
-      heights4(i, z0, a0), heights4(i + 4, z1, a1), heights4(i + 8, z2, a2), heights4(i + 12, z3, a3);
-      const __m128i bytes = _mm_packs_epi16(_mm_packs_epi32(_mm_castps_si128(a0), _mm_castps_si128(a1)),
-                                            _mm_packs_epi32(_mm_castps_si128(a2), _mm_castps_si128(a3)));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(A + i), _mm_and_si128(bytes, vone));
-      unsigned mask = static_cast<unsigned>(_mm_movemask_epi8(bytes));
-      if (!mask) continue;
-      if (mask & 0x000f) points4(i, z0, a0);
-      if (mask & 0x00f0) points4(i + 4, z1, a1);
-      if (mask & 0x0f00) points4(i + 8, z2, a2);
-      if (mask & 0xf000) points4(i + 12, z3, a3);
-      while (mask) {
-        L[count++] = static_cast<std::int32_t>(i + static_cast<size_t>(__builtin_ctz(mask)));
-        mask &= mask - 1;
-      }
-    }
-    {
-      alignas(16) std::int32_t lanes[4];
-      _mm_store_si128(reinterpret_cast<__m128i*>(lanes), vvalid);
-      valid_pixels += lanes[0] + lanes[1] + lanes[2] + lanes[3];
-      alignas(16) float zl[4];
-      _mm_store_ps(zl, vzmin);
-      z_min = std::min({z_min, zl[0], zl[1], zl[2], zl[3]});
-    }
-#endif
-    for (; i < n; ++i) {
-      const float z = z_of[i];
-      const bool valid = z > 0.0f && z < kInfinity;  // false for no depth and NaN
-      const float ht = z * D[i] + up0;
-      const bool a = valid && ht > threshold;
-      if (H) H[i] = valid ? ht : kNaN;
-      A[i] = a;
-      valid_pixels += valid;
-      if (!a) continue;
-      L[count++] = static_cast<std::int32_t>(i);
-      const float px = z * RX[i], py = z * RY[i], pz = z * RZ[i];
-      Xo[i] = R(0, 0) * px + R(0, 1) * py + R(0, 2) * pz + t.x();
-      Yo[i] = R(1, 0) * px + R(1, 1) * py + R(1, 2) * pz + t.y();
-      Zo[i] = R(2, 0) * px + R(2, 1) * py + R(2, 2) * pz + t.z();
-      z_min = std::min(z_min, z);
-    }
-    n_above = count;
-    res.table_pixels = valid_pixels - static_cast<int>(count);
-  }
+  kernels::HeightsPass pass{f.z_of, scratch.up_dot.data(), scratch.ray_x.data(), scratch.ray_y.data(), scratch.ray_z.data(),
+                            f.table_height.empty() ? nullptr : f.table_height.data(), &R, &t, f.cfg.height_threshold,
+                            f.cfg.images ? res.height.data.data() : nullptr, above.data(), above_list.data(), X.data(), Y.data(), Z.data()};
+  size_t i = 0;
+  if (avx2) i = kernels::heights_avx2(pass, i, n);
+  i = kernels::heights_sse2(pass, i, n);
+  kernels::heights_scalar(pass, i, n);
+  f.pad = pad;
+  f.n_above = pass.count;
+  f.z_min = pass.z_min;
+  res.table_pixels = pass.valid - static_cast<int>(pass.count);
   res.time_ms_height = ms_since(t0);
+}
 
+// The isolated-point filter's disks, for radii up to max_r (the window of neighbour_radius at the
+// nearest pixel above the table): the offsets nearest first, as image steps, how many lie within
+// each radius, each disk's row half-widths and its rows as byte masks.
+struct DiskTables {
+  static constexpr int kMaxByteRadius = 7;  // the byte masks' largest radius (16-byte rows)
+  int max_r = 1;
+  std::vector<Offset> offsets;
+  std::vector<std::ptrdiff_t> linear;      // per offset: dy · w + dx
+  std::vector<size_t> offsets_within;
+  std::vector<int> span_of;
+  std::vector<std::uint8_t> disk_bytes;
+};
+
+DiskTables disk_tables(const PreprocessConfig& cfg, float z_min, float spacing, int w) {
+  DiskTables t;
+  const int max_r = t.max_r = std::isfinite(z_min) ? window_radius(cfg.neighbour_radius, z_min, spacing, cfg.max_window_px) : 1;
+  std::vector<Offset>& offsets = t.offsets = disk_offsets(max_r);
+  std::vector<std::ptrdiff_t>& linear = t.linear;
+  linear.resize(offsets.size());
+  for (size_t k = 0; k < offsets.size(); ++k) linear[k] = static_cast<std::ptrdiff_t>(offsets[k].dy) * w + offsets[k].dx;
+  // offsets_within[r]: how many of the (sorted) offsets lie within radius r.
+  std::vector<size_t>& offsets_within = t.offsets_within;
+  offsets_within.assign(static_cast<size_t>(max_r) + 1, 0);
+  for (int r = 0; r <= max_r; ++r)
+    offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
+        std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
+  // span_of[r · (max_r + 1) + a]: the disk of radius r's half-width in its rows dy = ±a, the
+  // largest s with s² + a² ≤ r² (the rows of disk_offsets(r)).
+  std::vector<int>& span_of = t.span_of;
+  span_of.assign(static_cast<size_t>(max_r + 1) * static_cast<size_t>(max_r + 1), 0);
+  for (int rr = 0; rr <= max_r; ++rr)
+    for (int a = 0; a <= rr; ++a) {
+      int s = 0;
+      while ((s + 1) * (s + 1) + a * a <= rr * rr) ++s;
+      span_of[static_cast<size_t>(rr * (max_r + 1) + a)] = s;
+    }
+  // disk_bytes + ((r · 15 + t) · 16): for the disk of radius r ≤ 7, its row dy = row_t − r as a mask
+  // of the 2r + 1 bytes from x − r (0xff in the disk's columns |dx| ≤ span, 0 elsewhere).
+  constexpr int kMaxByteRadius = DiskTables::kMaxByteRadius;
+  std::vector<std::uint8_t>& disk_bytes = t.disk_bytes;
+  disk_bytes.assign(static_cast<size_t>(kMaxByteRadius + 1) * 15 * 16, 0);
+  for (int rr = 1; rr <= std::min(max_r, kMaxByteRadius); ++rr)
+    for (int row_t = 0; row_t <= 2 * rr; ++row_t) {
+      const int s = span_of[static_cast<size_t>(rr * (max_r + 1) + std::abs(row_t - rr))];
+      std::uint8_t* m = disk_bytes.data() + static_cast<size_t>((rr * 15 + row_t) * 16);
+      for (int c = rr - s; c <= rr + s; ++c) m[c] = 0xff;
+    }
+  return t;
+}
+
+// 2. The isolated-point filter, and 3a (the components) in the same pass: see the comment below.
+// Leaves the kept pixels (scratch.kept_list, marked 2 in scratch.above) and their disjoint sets
+// (scratch.parent).
+template <bool kAvx2>
+FLOWPUT_INLINE inline void isolated_points(Frame& f) {
+  const int w = f.w, h = f.h;
+  const size_t n = f.n, pad = f.pad, n_above = f.n_above;
+  const float z_min = f.z_min;
+  const float* z_of = f.z_of;
+  const PreprocessConfig& cfg = f.cfg;
+  PreprocessScratch& scratch = f.scratch;
+  PreprocessResult& res = f.res;
+  std::vector<std::uint8_t>& above = scratch.above;
+  const std::vector<std::int32_t>& above_list = scratch.above_list;
+  const float* Xp = scratch.point_x.data();
+  const float* Yp = scratch.point_y.data();
+  const float* Zp = scratch.point_z.data();
   // 2. Isolated points (§4.1.2): min_neighbours others within neighbour_radius in 3D, looked for
   // in the image window that radius covers at this pixel's depth. Each pixel is settled by the
   // cheapest of three exact tests, in this order:
@@ -428,36 +246,16 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   // 8-neighbours closer than connect_distance (those are settled already: the list is in image
   // order). The distances to them are the ones a) computed; a link that an earlier link implies
   // (the two neighbours are linked to each other) needs no union.
-  t0 = Clock::now();
-  const float spacing = min_ray_spacing(rays, w, h);
-  const int max_r = std::isfinite(z_min) ? window_radius(cfg.neighbour_radius, z_min, spacing, cfg.max_window_px) : 1;
-  const std::vector<Offset> offsets = disk_offsets(max_r);
-  std::vector<std::ptrdiff_t> linear(offsets.size());
-  for (size_t k = 0; k < offsets.size(); ++k) linear[k] = static_cast<std::ptrdiff_t>(offsets[k].dy) * w + offsets[k].dx;
-  // offsets_within[r]: how many of the (sorted) offsets lie within radius r.
-  std::vector<size_t> offsets_within(static_cast<size_t>(max_r) + 1, 0);
-  for (int r = 0; r <= max_r; ++r)
-    offsets_within[static_cast<size_t>(r)] = static_cast<size_t>(
-        std::partition_point(offsets.begin(), offsets.end(), [r](const Offset& o) { return o.d2 <= r * r; }) - offsets.begin());
-  // span_of[r · (max_r + 1) + a]: the disk of radius r's half-width in its rows dy = ±a, the
-  // largest s with s² + a² ≤ r² (the rows of disk_offsets(r)).
-  std::vector<int> span_of(static_cast<size_t>(max_r + 1) * static_cast<size_t>(max_r + 1), 0);
-  for (int rr = 0; rr <= max_r; ++rr)
-    for (int a = 0; a <= rr; ++a) {
-      int s = 0;
-      while ((s + 1) * (s + 1) + a * a <= rr * rr) ++s;
-      span_of[static_cast<size_t>(rr * (max_r + 1) + a)] = s;
-    }
-  // disk_bytes + ((r · 15 + t) · 16): for the disk of radius r ≤ 7, its row dy = row_t − r as a mask
-  // of the 2r + 1 bytes from x − r (0xff in the disk's columns |dx| ≤ span, 0 elsewhere).
-  constexpr int kMaxByteRadius = 7;
-  std::vector<std::uint8_t> disk_bytes(static_cast<size_t>(kMaxByteRadius + 1) * 15 * 16, 0);
-  for (int rr = 1; rr <= std::min(max_r, kMaxByteRadius); ++rr)
-    for (int row_t = 0; row_t <= 2 * rr; ++row_t) {
-      const int s = span_of[static_cast<size_t>(rr * (max_r + 1) + std::abs(row_t - rr))];
-      std::uint8_t* m = disk_bytes.data() + static_cast<size_t>((rr * 15 + row_t) * 16);
-      for (int c = rr - s; c <= rr + s; ++c) m[c] = 0xff;
-    }
+  const auto t0 = Clock::now();
+  const float spacing = min_ray_spacing(f.rays, w, h);
+  const DiskTables tables = disk_tables(cfg, z_min, spacing, w);
+  const int max_r = tables.max_r;
+  constexpr int kMaxByteRadius = DiskTables::kMaxByteRadius;
+  const std::vector<Offset>& offsets = tables.offsets;
+  const std::vector<std::ptrdiff_t>& linear = tables.linear;
+  const std::vector<size_t>& offsets_within = tables.offsets_within;
+  const std::vector<int>& span_of = tables.span_of;
+  const std::vector<std::uint8_t>& disk_bytes = tables.disk_bytes;
   const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
   const float c2 = cfg.connect_distance * cfg.connect_distance;
   // 1 / (z · spacing) turns metres into pixels at depth z; the radius in pixels is the same
@@ -469,9 +267,6 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::int32_t* kept_out = kept_list.data();
   size_t n_kept = 0;
   const std::uint8_t* K = above.data();  // K[j] == 2: kept
-  const float* Xp = X.data();
-  const float* Yp = Y.data();
-  const float* Zp = Z.data();
   // Squared distance between the points of pixels i and j, in plain floats (the hot loops). The
   // SSE2 lanes below compute the same expression in the same order, so both agree exactly; and
   // the same for (j, i): a − b is exactly −(b − a), so each pair's distance can be computed once.
@@ -484,15 +279,8 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   std::vector<std::int32_t>& parent = scratch.parent;  // disjoint sets, valid for kept pixels only
   parent.resize(n);
   std::int32_t* par = parent.data();
-  auto find = [par](std::int32_t a) {
-    while (par[a] != a) a = par[a] = par[par[a]];
-    return a;
-  };
-  auto unite = [&](std::int32_t a, std::int32_t b) {
-    if (par[a] == par[b]) return;  // most neighbours already share a parent
-    a = find(a), b = find(b);
-    if (a != b) par[std::max(a, b)] = std::min(a, b);  // the smaller index is the root
-  };
+  auto find = [par](std::int32_t a) { return find_root(par, a); };
+  auto unite = [par](std::int32_t a, std::int32_t b) { unite_sets(par, a, b); };
   // a) Edge bits (PreprocessScratch::edges): each pair of 8-neighbours is compared once, from
   // its upper (or left) pixel, for four consecutive pixels at a time; a pixel's count is then
   // its own four bits and one bit of each of its left and three upper neighbours.
@@ -721,22 +509,31 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   }
   // Leave the edge bits all zero for the next call: only pixels above the table have any.
   for (const std::int32_t pi : std::span<const std::int32_t>(above_list.data(), n_above)) E[static_cast<size_t>(pi)] = 0, N[static_cast<size_t>(pi)] = 0;
-  const std::span<const std::int32_t> kept_pixels(kept_list.data(), n_kept);
+  f.spacing = spacing;
+  f.n_kept = n_kept;
   res.time_ms_filter = ms_since(t0);
+}
 
-  // 3. Clusters (§4.1.3): the components of 3a, merged and numbered.
-  t0 = Clock::now();
-  auto point = [Xp, Yp, Zp](size_t i) { return Eigen::Vector3f(Xp[i], Yp[i], Zp[i]); };
+// 3. Clusters (§4.1.3): the components of 3a, numbered (number_components), merged
+// (merge_components) and numbered as clusters (emit_clusters).
+//
+// a) The components, numbered in image order of their roots (a set's root is its smallest
+// pixel, which the list reaches before the set's other pixels), with their sizes and bounds.
+struct Components {
+  std::vector<std::int32_t> roots;  // per component: its root pixel
+  std::vector<std::int32_t> comp_size;
+  std::vector<Aabb> box;
+  size_t n_comp = 0;
+};
 
-  // b) Components closer than cluster_tolerance are merged. Only components whose bounding
-  // boxes, grown by the tolerance, overlap another's are searched, and only from their edge
-  // pixels (a pixel with an 8-neighbour outside its component), in an image window of the
-  // tolerance projected at the pixel's depth, sampled every third of its radius. The sampling
-  // can miss a part thinner than that stride (≈ 0.7 cm at 95 cm); an approximation that keeps
-  // this step under a millisecond.
-  //
-  // a) The components, numbered in image order of their roots (a set's root is its smallest
-  // pixel, which the list reaches before the set's other pixels), with their sizes and bounds.
+Components number_components(Frame& f) {
+  const size_t n = f.n, n_kept = f.n_kept;
+  PreprocessScratch& scratch = f.scratch;
+  std::int32_t* par = scratch.parent.data();
+  const float* Xp = scratch.point_x.data();
+  const float* Yp = scratch.point_y.data();
+  const float* Zp = scratch.point_z.data();
+  const std::span<const std::int32_t> kept_pixels(scratch.kept_list.data(), n_kept);
   std::vector<std::int32_t>& comp_of = scratch.root_of;  // per kept pixel: its component's number
   comp_of.resize(n);
   std::int32_t* C = comp_of.data();
@@ -795,9 +592,39 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     hi0 = std::max(hi0, px), hi1 = std::max(hi1, py), hi2 = std::max(hi2, pz);
   }
   flush();
-  const std::vector<std::int32_t> roots(comp_root_out, comp_root_out + n_comp);  // per component: its root pixel
-  const std::vector<std::int32_t> comp_size(comp_size_out, comp_size_out + n_comp);
-  const std::vector<Aabb> box(comp_box_out, comp_box_out + n_comp);
+  Components out;
+  out.roots.assign(comp_root_out, comp_root_out + n_comp);
+  out.comp_size.assign(comp_size_out, comp_size_out + n_comp);
+  out.box.assign(comp_box_out, comp_box_out + n_comp);
+  out.n_comp = n_comp;
+  return out;
+}
+
+  // b) Components closer than cluster_tolerance are merged. Only components whose bounding
+  // boxes, grown by the tolerance, overlap another's are searched, and only from their edge
+  // pixels (a pixel with an 8-neighbour outside its component), in an image window of the
+  // tolerance projected at the pixel's depth, sampled every third of its radius. The sampling
+  // can miss a part thinner than that stride (≈ 0.7 cm at 95 cm); an approximation that keeps
+  // this step under a millisecond.
+  //
+void merge_components(Frame& f, const Components& cc) {
+  const int w = f.w, h = f.h;
+  const PreprocessConfig& cfg = f.cfg;
+  PreprocessScratch& scratch = f.scratch;
+  const float* z_of = f.z_of;
+  const float spacing = f.spacing;
+  const std::uint8_t* K = scratch.above.data();
+  const std::int32_t* C = scratch.root_of.data();
+  std::int32_t* par = scratch.parent.data();
+  auto find = [par](std::int32_t a) { return find_root(par, a); };
+  auto unite = [par](std::int32_t a, std::int32_t b) { unite_sets(par, a, b); };
+  const float* Xp = scratch.point_x.data();
+  const float* Yp = scratch.point_y.data();
+  const float* Zp = scratch.point_z.data();
+  auto point = [Xp, Yp, Zp](size_t i) { return Eigen::Vector3f(Xp[i], Yp[i], Zp[i]); };
+  const std::span<const std::int32_t> kept_pixels(scratch.kept_list.data(), f.n_kept);
+  const std::vector<std::int32_t>& roots = cc.roots;
+  const std::vector<Aabb>& box = cc.box;
   auto comp_at = [&](size_t j) { return K[j] == 2 ? C[j] : -1; };
   if (cfg.cluster_tolerance > cfg.connect_distance && roots.size() > 1) {
     const Eigen::Vector3f grow = Eigen::Vector3f::Constant(cfg.cluster_tolerance);
@@ -869,6 +696,27 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
     }
   }
 
+}
+
+// c) and the border clusters; fills the result's clusters and per-point outputs.
+void emit_clusters(Frame& f, const Components& cc) {
+  const int w = f.w, h = f.h;
+  const size_t n_kept = f.n_kept, n_comp = cc.n_comp;
+  const PreprocessConfig& cfg = f.cfg;
+  PreprocessScratch& scratch = f.scratch;
+  PreprocessResult& res = f.res;
+  const std::uint8_t* K = scratch.above.data();
+  const std::int32_t* C = scratch.root_of.data();
+  std::int32_t* par = scratch.parent.data();
+  auto find = [par](std::int32_t a) { return find_root(par, a); };
+  const float* Xp = scratch.point_x.data();
+  const float* Yp = scratch.point_y.data();
+  const float* Zp = scratch.point_z.data();
+  auto point = [Xp, Yp, Zp](size_t i) { return Eigen::Vector3f(Xp[i], Yp[i], Zp[i]); };
+  const std::span<const std::int32_t> kept_pixels(scratch.kept_list.data(), n_kept);
+  const std::vector<std::int32_t>& roots = cc.roots;
+  const std::vector<std::int32_t>& comp_size = cc.comp_size;
+  const std::vector<Aabb>& box = cc.box;
   // c) Number the clusters in image order (deterministic), drop the small ones. A cluster is a
   // set of components; its root is its smallest pixel and so the root of its first component
   // (the head): sizes and bounds add up over the components, cluster numbers follow the heads.
@@ -947,31 +795,71 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
       }
     }
   }
+}
+
+// preprocess() below: the stages in order. Compiled twice (preprocess_avx2, preprocess_baseline;
+// the first is taken when the CPU has AVX2 and the scratch allows it): the isolated-point filter's
+// SSE2 intrinsics get the three-operand VEX forms there (no register copies, unaligned loads
+// folded into the operations) and its disk count the AVX2 kernel. Only the encoding changes: the
+// same float operations in the same order (AVX2 does not enable FMA, so no multiply and add are
+// fused), so the same bits.
+template <bool kAvx2>
+FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
+                                                       const Pose& T_table_camera, const PreprocessConfig& cfg, PreprocessScratch& scratch,
+                                                       std::span<const float> table_height) {
+  const int w = depth.width, h = depth.height;
+  const size_t n = depth.size();
+  if (rays.size() != n)
+    throw std::invalid_argument("preprocess: " + std::to_string(rays.size()) + " rays for a " + std::to_string(w) + "×" +
+                                std::to_string(h) + " depth image");
+  if (!table_height.empty() && table_height.size() != n)
+    throw std::invalid_argument("preprocess: " + std::to_string(table_height.size()) + " table heights for a " + std::to_string(w) + "×" +
+                                std::to_string(h) + " depth image");
+  PreprocessResult res;
+  if (cfg.images) {
+    res.height = Image<float>(w, h, std::numeric_limits<float>::quiet_NaN());
+    res.labels = Image<std::int32_t>(w, h, -1);
+  }
+  if (n == 0) return res;
+  Frame f{depth, rays, T_table_camera, cfg, scratch, table_height, res};
+  f.w = w, f.h = h, f.n = n, f.z_of = depth.data.data();
+  heights(f, kAvx2);
+  isolated_points<kAvx2>(f);
+  const auto t0 = Clock::now();
+  const Components cc = number_components(f);
+  merge_components(f, cc);
+  emit_clusters(f, cc);
   res.time_ms_cluster = ms_since(t0);
   return res;
 }
 
 PreprocessResult preprocess_baseline(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
-                                     const PreprocessConfig& cfg, PreprocessScratch& scratch) {
-  return preprocess_body<false>(depth, rays, T_table_camera, cfg, scratch);
+                                     const PreprocessConfig& cfg, PreprocessScratch& scratch, std::span<const float> table_height) {
+  return preprocess_body<false>(depth, rays, T_table_camera, cfg, scratch, table_height);
 }
 
 #if FLOWPUT_HEIGHTS_AVX2
 __attribute__((target("avx2"))) PreprocessResult preprocess_avx2(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
                                                                  const Pose& T_table_camera, const PreprocessConfig& cfg,
-                                                                 PreprocessScratch& scratch) {
-  return preprocess_body<true>(depth, rays, T_table_camera, cfg, scratch);
+                                                                 PreprocessScratch& scratch, std::span<const float> table_height) {
+  return preprocess_body<true>(depth, rays, T_table_camera, cfg, scratch, table_height);
 }
 #endif
 
 }  // namespace
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
-                            const PreprocessConfig& cfg, PreprocessScratch& scratch) {
+                            const PreprocessConfig& cfg) {
+  PreprocessScratch scratch;
+  return preprocess(depth, rays, T_table_camera, cfg, scratch);
+}
+
+PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
+                            const PreprocessConfig& cfg, PreprocessScratch& scratch, std::span<const float> table_height) {
 #if FLOWPUT_HEIGHTS_AVX2
-  if (scratch.avx2 && have_avx2()) return preprocess_avx2(depth, rays, T_table_camera, cfg, scratch);
+  if (scratch.avx2 && kernels::have_avx2()) return preprocess_avx2(depth, rays, T_table_camera, cfg, scratch, table_height);
 #endif
-  return preprocess_baseline(depth, rays, T_table_camera, cfg, scratch);
+  return preprocess_baseline(depth, rays, T_table_camera, cfg, scratch, table_height);
 }
 
 std::vector<Eigen::Vector3f> points_in_box(const std::vector<Eigen::Vector3f>& points_table, const Aabb& box_object,

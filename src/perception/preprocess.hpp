@@ -2,8 +2,9 @@
 // One depth frame → what lies on the table (§4.1.2–4.1.3), on the organised image: a pixel's
 // neighbours are its image neighbours, so no k-d tree of the scene is built.
 //
-//   1. height above the table plane per pixel; pixels below height_threshold are the table (or
-//      the floor beyond it) and go (§4.1.2);
+//   1. height above the table per pixel: above the table plane, less the table's own height
+//      there when a per-pixel table model is given (table_model.hpp); pixels below
+//      height_threshold are the table (or the floor beyond it) and go (§4.1.2);
 //   2. isolated-point filter: a remaining pixel needs min_neighbours other remaining pixels
 //      within neighbour_radius in 3D, searched in an image window of that radius projected at
 //      the pixel's depth (§4.1.2: 5 neighbours in 0.75 cm);
@@ -14,6 +15,7 @@
 // Frames: depth and rays in the camera frame; heights, points and boxes in the table frame
 // (z up, z = 0 the table top), metres. Pure function: no shared state; safe to call concurrently.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "core/image.hpp"
@@ -52,7 +54,7 @@ struct Cluster {
 };
 
 struct PreprocessResult {
-  Image<float> height;                        // metres above the table per pixel, NaN invalid (empty: !images)
+  Image<float> height;                        // metres above the table per pixel (its model when given), NaN invalid (empty: !images)
   Image<std::int32_t> labels;                 // cluster index per pixel, -1 none (empty: !images)
   std::vector<Cluster> clusters;
   // Every pixel that survived steps 1–2 (in clusters or not), with its table-frame point: what
@@ -102,9 +104,12 @@ struct PreprocessScratch {
 
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
                             const Pose& T_table_camera, const PreprocessConfig& cfg = {});
-// The same, reusing `scratch`'s buffers.
+// The same, reusing `scratch`'s buffers. `table_height`: per pixel the table's height above the
+// plane (table frame z, metres; TableModel::heights()), subtracted from each pixel's height;
+// empty: the plane is the table. Throws std::invalid_argument when it is neither empty nor one
+// per pixel.
 PreprocessResult preprocess(const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays, const Pose& T_table_camera,
-                            const PreprocessConfig& cfg, PreprocessScratch& scratch);
+                            const PreprocessConfig& cfg, PreprocessScratch& scratch, std::span<const float> table_height = {});
 
 // The points (table frame) inside an object's box: `box_object` (its model's bounds, object
 // frame) grown by `margin` metres on every side, placed at T_table_object. Give it all surviving

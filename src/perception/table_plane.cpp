@@ -1,6 +1,7 @@
 #include "perception/table_plane.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -240,6 +241,56 @@ PlaneCheck check_table_plane(const PointSet& points_camera, const TablePlaneFit&
   if (check.reason.size() >= 2 && check.reason.ends_with("; ")) check.reason.resize(check.reason.size() - 2);
   check.moved = !check.reason.empty();
   return check;
+}
+
+TablePlaneFit refit_table_plane(const std::vector<Eigen::Vector3f>& points_camera, const Plane& guess, const TablePlaneConfig& cfg) {
+  TablePlaneFit fit;
+  Plane plane = guess;
+  bool any = false;
+  for (int it = 0; it < std::max(cfg.refine_iterations, 1); ++it) {
+    Plane refit;
+    const Plane current = plane;
+    if (!least_squares_plane(points_camera, [&](const Eigen::Vector3f& p) { return std::abs(current.signed_distance(p)) < cfg.inlier_band; }, refit))
+      break;
+    plane = refit;
+    any = true;
+  }
+  if (!any) {
+    fit.reason = "fewer than 3 points (or only collinear ones) within " + std::to_string(cfg.inlier_band * 1000) + " mm of the plane";
+    return fit;
+  }
+  plane = towards_camera(plane);
+  double sq = 0;
+  int inliers = 0;
+  size_t finite = 0;
+  for (const auto& p : points_camera) {
+    if (!p.allFinite()) continue;
+    ++finite;
+    const float e = plane.signed_distance(p);
+    if (std::abs(e) < cfg.inlier_band) sq += static_cast<double>(e) * e, ++inliers;
+  }
+  fit.plane_camera = plane;
+  fit.T_camera_table = table_pose_from_plane(plane);
+  fit.inliers = inliers;
+  fit.inlier_share = finite > 0 ? static_cast<float>(inliers) / static_cast<float>(finite) : 0.0f;
+  fit.rms = inliers > 0 ? static_cast<float>(std::sqrt(sq / inliers)) : 0.0f;
+  if (inliers < cfg.min_points) {
+    fit.reason = "only " + std::to_string(inliers) + " points on the plane (need " + std::to_string(cfg.min_points) + ")";
+    return fit;
+  }
+  fit.ok = true;
+  return fit;
+}
+
+Pose correct_table_pose(const Pose& T_camera_table, const Plane& plane_camera) {
+  const Eigen::Vector3f z_old = T_camera_table.linear().col(2);
+  Plane pl = plane_camera;
+  if (pl.normal.dot(z_old) < 0) pl.normal = -pl.normal, pl.d = -pl.d;
+  const Eigen::Vector3f n = pl.normal.normalized();
+  const Eigen::Matrix3f Q = Eigen::Quaternionf::FromTwoVectors(z_old, n).toRotationMatrix();
+  const Eigen::Vector3f o = T_camera_table.translation();
+  const Eigen::Vector3f o_new = o - (n.dot(o) + pl.d) * n;
+  return make_pose(Q * T_camera_table.linear(), o_new);
 }
 
 }  // namespace flowput::perception

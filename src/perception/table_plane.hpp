@@ -70,4 +70,16 @@ struct PlaneCheck {
 PlaneCheck check_table_plane(const PointSet& points_camera, const TablePlaneFit& stored,
                              const TablePlaneConfig& cfg = {});
 
+// Least squares on the points within cfg.inlier_band of `guess` (camera frame), re-selecting the
+// inliers refine_iterations times: the plane a close guess (a table pose a few millimetres or
+// tenths of a degree off) is corrected to. ok when at least cfg.min_points are inliers.
+// T_camera_table is table_pose_from_plane of the result; correct_table_pose keeps a given frame.
+TablePlaneFit refit_table_plane(const std::vector<Eigen::Vector3f>& points_camera, const Plane& guess,
+                                const TablePlaneConfig& cfg = {});
+
+// The table frame `T_camera_table` moved onto `plane_camera` by the smallest rotation (its z axis
+// onto the plane's normal) and the shift of its origin along the normal onto the plane: x, y and
+// the origin stay where the given frame had them, as nearly as the plane allows.
+Pose correct_table_pose(const Pose& T_camera_table, const Plane& plane_camera);
+
 }  // namespace flowput::perception

@@ -197,10 +197,10 @@ ObjectInfo Runtime::object_info(const perception::TrackedObject& o) const {
 
 void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::time_point arrival) {
   (void)arrival;
-  if (!locate_table(f)) return;
   prepare_pipeline(f);
   Stamp stamp{frames_processed_, pipeline_time(f), arrival_ns, 0};
   const perception::FrameResult r = perception_->process(f.depth, stamp.time_s);
+  if (!locate_table(f)) return;
   TouchFrame touches = touch_.process(r, db_, db_model_ids_, stamp.time_s);
   // The pipeline is done with the frame: from here on is the events step (above the pipeline).
   const auto events_start = Clock::now();
@@ -226,29 +226,35 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
   }
 }
 
-// Where the table is: from the source when it knows, else fitted once to the first frame.
+// Where the table is: the pipeline's table model keeps it up to date (learned from the first
+// frames, followed as it drifts, the pose refined onto it; perception/table_model.hpp), starting
+// from the source's pose when the source knows one. Until a table is found the frame goes no
+// further and the status says why (the server keeps running).
 bool Runtime::locate_table(const sensor::SensorFrame& f) {
-  if (f.T_table_camera) {
-    T_table_camera_ = f.T_table_camera;
-  } else if (!T_table_camera_) {
-    const perception::TablePlaneFit fit = perception::fit_table_plane(depth_to_points(f.depth, f.camera));
-    if (!fit.ok) {
-      std::lock_guard lock(status_mutex_);
-      status_.table_error = "no table plane in the first frames: " + fit.reason;
-      return false;
-    }
-    T_table_camera_ = fit.T_camera_table.inverse();
+  const std::optional<Pose>& T = perception_->T_table_camera();
+  if (!T) {
+    std::lock_guard lock(status_mutex_);
+    status_.table_known = false;
+    status_.table_error = perception_->table_model().status().message;
+    if (status_.table_error.empty()) status_.table_error = "no table found in the frames yet";
+    return false;
+  }
+  if (!T_table_camera_ || T_table_camera_->matrix() != T->matrix()) {
+    T_table_camera_ = *T;
+    touch_.set_camera(f.camera, *T_table_camera_);
   }
   return true;
 }
 
-// Perception (and the touch stage's camera) for this frame's camera: made once, again when it changes.
+// Perception for this frame's camera: made once, again when it changes; with the source's table
+// pose when it has one, else the table is found in the frames.
 void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
   if (!perception_ || perception_camera_.width != f.camera.width || perception_camera_.height != f.camera.height ||
       perception_camera_.fx != f.camera.fx || perception_camera_.fy != f.camera.fy) {
-    perception_ = std::make_unique<perception::Perception>(db_, f.camera, *T_table_camera_, cfg_.pipeline);
+    perception_ = f.T_table_camera ? std::make_unique<perception::Perception>(db_, f.camera, *f.T_table_camera, cfg_.pipeline)
+                                   : std::make_unique<perception::Perception>(db_, f.camera, cfg_.pipeline);
     perception_camera_ = f.camera;
-    touch_.set_camera(f.camera, *T_table_camera_);
+    T_table_camera_.reset();  // the touch stage's camera is set again with the new pipeline's table
   }
 }
 
@@ -350,7 +356,7 @@ void Runtime::publish_frame(std::vector<Event> events, const perception::FrameRe
   while (!processed_at_.empty() && done - processed_at_.front() > std::chrono::seconds(1)) processed_at_.pop_front();
   status_.frames_processed = frames_processed_;
   status_.table_known = true;
-  status_.table_error.clear();
+  status_.table_error = r.table.ok ? std::string() : r.table.message;  // a table pose, but its model is not usable (the plane alone)
   tracked_ = std::move(now_tracked);
   touch_points_.clear();
   for (const TouchInfo& t : touches.touches)

@@ -794,6 +794,47 @@ TEST(Preprocess, Avx2AndBaselineCodeGiveTheSameBits) {
       }
 }
 
+// A per-pixel table height (table_model.hpp) is subtracted from each pixel's height above the
+// plane: the same float subtraction as a reference computed from the plane-only heights, so the
+// heights are equal bit for bit, and exactly the pixels whose difference exceeds the threshold
+// are above the table (a field of ±3 mm moves thousands of them across it). The AVX2 and
+// baseline code agree with a table too; a table of the wrong size is refused.
+TEST(Preprocess, SubtractsATableHeightPerPixel) {
+  const BopFrame f = cluttered().sim.frame(3);
+  const auto& rays = cluttered().rays;
+  const Pose T = f.T_camera_world.inverse();
+  std::vector<float> table(f.depth.size());
+  for (size_t i = 0; i < table.size(); ++i) {
+    const float x = static_cast<float>(i % static_cast<size_t>(f.depth.width)), y = static_cast<float>(i / static_cast<size_t>(f.depth.width));
+    table[i] = 0.003f * std::sin(x / 37.0f) * std::cos(y / 23.0f);
+  }
+  PreprocessConfig cfg;
+  PreprocessScratch s0, s1, base;
+  base.avx2 = false;
+  const PreprocessResult plane = preprocess(f.depth, rays, T, cfg, s0);
+  const PreprocessResult with = preprocess(f.depth, rays, T, cfg, s1, table);
+  int above = 0, moved = 0;
+  for (size_t i = 0; i < table.size(); ++i) {
+    const float expected = plane.height.data[i] - table[i];
+    if (std::isnan(plane.height.data[i])) {
+      EXPECT_TRUE(std::isnan(with.height.data[i]));
+      continue;
+    }
+    ASSERT_EQ(std::memcmp(&with.height.data[i], &expected, sizeof(float)), 0) << "pixel " << i;
+    above += expected > cfg.height_threshold;
+    moved += (expected > cfg.height_threshold) != (plane.height.data[i] > cfg.height_threshold);
+  }
+  EXPECT_GT(moved, 1000);
+  // Every pixel above the table is either kept or dropped as isolated or small.
+  size_t in_clusters = 0;
+  for (const Cluster& c : with.clusters) in_clusters += c.pixels.size();
+  EXPECT_EQ(static_cast<int>(with.above_pixels.size()) + with.removed_isolated, above);
+  EXPECT_EQ(in_clusters + static_cast<size_t>(with.removed_small), with.above_pixels.size());
+  expect_same_result(with, preprocess(f.depth, rays, T, cfg, base, table));
+  const std::vector<float> wrong(table.size() - 1, 0.0f);
+  EXPECT_THROW(preprocess(f.depth, rays, T, cfg, s1, wrong), std::invalid_argument);
+}
+
 #if FLOWPUT_HAVE_PCD
 // Per labelled object of a real scene (labels 20-29 object 1, 30-39 object 2, ...: label / 10):
 // the cluster holding most of its points above the height threshold; recall = that share of the

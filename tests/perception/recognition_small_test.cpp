@@ -310,7 +310,10 @@ std::string sweep_trial_yaml(const std::string& model_file, std::uint64_t seed) 
 // every frame after it, never lost, and reported by frame 2 × confirm_frames (the tentative
 // latency with one retry). That these trials are hard for one frame is checked too: with
 // confirm_frames = 1 (the pipeline before) the first reported yaw is more than 5° off, so the
-// test cannot pass on easy placements.
+// test cannot pass on easy placements. Both run with height above the plane alone (the table model
+// off): these seeds were chosen where one frame's heights above the plane give the wrong yaw; the
+// per-pixel table model's cleaner heights get some of them right in one frame, which would leave
+// the confirmation untested.
 TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrameGotItWrong) {
   TempDir tmp;
   const std::string blob = (tmp.path / "blob.ply").string(), box = (tmp.path / "box.ply").string();
@@ -330,6 +333,7 @@ TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrame
     {
       PipelineConfig one;
       one.confirm_frames = 1;
+      one.table_model.enabled = false;
       Perception perception(db, sim.depth_camera(), sim.T_table_camera(), one);
       bool reported = false;
       for (int i = 0; i < sim.num_frames() && !reported; ++i) {
@@ -343,7 +347,9 @@ TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrame
       }
       EXPECT_TRUE(reported);
     }
-    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
+    PipelineConfig plane_only;
+    plane_only.table_model.enabled = false;
+    Perception perception(db, sim.depth_camera(), sim.T_table_camera(), plane_only);
     const int confirm = perception.config().confirm_frames;
     ASSERT_GT(confirm, 1);
     int id = -1, first = -1;
