@@ -176,11 +176,20 @@ Perception::Perception(const ModelDatabase& db, const CameraModel& camera, Pipel
   // The models' distance grids now, not when the first object is put down (frame 0 of
   // cluttered_table spent 92 % of its recognition building them).
   db_.warm_up();
+  measure_models();
+}
+
+// The largest footprint and the lowest height over the database's models (turned_away's
+// measures); again whenever models were added (a server registers them while it runs).
+void Perception::measure_models() {
+  if (measured_models_ == db_.size()) return;
+  largest_footprint_ = 0, lowest_height_ = 0;
   for (size_t k = 0; k < db_.size(); ++k) {
     const Eigen::Vector3f size = db_.model(k).bounds().size();
     largest_footprint_ = std::max(largest_footprint_, std::hypot(size.x(), size.y()));
     lowest_height_ = k == 0 ? size.z() : std::min(lowest_height_, size.z());
   }
+  measured_models_ = db_.size();
 }
 
 // What follows the table pose: the rays' bounds in the table frame, and the camera's position
@@ -194,7 +203,8 @@ void Perception::set_table_pose(const Pose& T_table_camera) {
 
 // Giant or table-like (PipelineConfig::giant_factor, table_like_height, max_body_share): what a
 // table that leaked into the clusters looks like; no model can be recognised in it.
-bool Perception::turned_away(const Cluster& c, size_t image_pixels) const {
+bool Perception::turned_away(const Cluster& c, size_t image_pixels) {
+  measure_models();
   if (c.touches_border)  // an arm reaches far from the border; only a body over much of the image is the table
     return static_cast<float>(c.pixels.size()) > cfg_.max_body_share * static_cast<float>(image_pixels);
   if (db_.size() == 0 || !c.bounds_table.valid()) return false;

@@ -202,7 +202,8 @@ class Perception {
   bool holds_track(const Cluster& body) const;
   bool find_held(const Cluster& body, int width, int height, double time_s, FrameResult& out);
   void set_table_pose(const Pose& T_table_camera);
-  bool turned_away(const Cluster& c, size_t image_pixels) const;
+  bool turned_away(const Cluster& c, size_t image_pixels);
+  void measure_models();
 
   const ModelDatabase& db_;
   const std::vector<Eigen::Vector3f> rays_;  // one per pixel; const: preprocess need not compare them each frame
@@ -213,6 +214,7 @@ class Perception {
   PipelineConfig cfg_;
   TableModel table_;
   float largest_footprint_ = 0, lowest_height_ = 0;  // metres, over the database's models
+  size_t measured_models_ = 0;                        // models those two were measured over
   std::vector<Track> tracks_;
   std::vector<LostTrack> lost_;
   std::vector<Rejected> rejected_;

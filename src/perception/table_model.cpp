@@ -40,6 +40,33 @@ PointSet sample_points(const DepthImage& depth, const std::vector<Eigen::Vector3
   return set;
 }
 
+// `mask` grown by r pixels in x and y (a square of side 2r + 1): two passes of a running
+// distance to the nearest set pixel, first along the rows, then along the columns.
+void grow_mask(std::vector<std::uint8_t>& mask, int w, int h, int r) {
+  std::vector<std::uint8_t> rows(mask.size(), 0);
+  for (int y = 0; y < h; ++y) {
+    const size_t row = static_cast<size_t>(y) * w;
+    for (int x = 0, last = -r - 1; x < w; ++x) {  // left to right: a set pixel at most r to the left
+      if (mask[row + x]) last = x;
+      rows[row + x] = x - last <= r;
+    }
+    for (int x = w - 1, last = w + r; x >= 0; --x) {  // right to left
+      if (mask[row + x]) last = x;
+      rows[row + x] |= last - x <= r;
+    }
+  }
+  for (int x = 0; x < w; ++x) {
+    for (int y = 0, last = -r - 1; y < h; ++y) {
+      if (rows[static_cast<size_t>(y) * w + x]) last = y;
+      mask[static_cast<size_t>(y) * w + x] = y - last <= r;
+    }
+    for (int y = h - 1, last = h + r; y >= 0; --y) {
+      if (rows[static_cast<size_t>(y) * w + x]) last = y;
+      mask[static_cast<size_t>(y) * w + x] |= last - y <= r;
+    }
+  }
+}
+
 // Median of the finite values (NaN when none); reorders `v`.
 float median_of(std::vector<float>& v) {
   if (v.empty()) return kNaN;
@@ -80,6 +107,8 @@ void TableModel::reset() {
   sum_.assign(n, 0.0);
   sum_sq_.assign(n, 0.0);
   count_.assign(n, 0);
+  smooth_sum_.assign(n, 0.0);
+  smooth_count_.assign(n, 0);
   heights_.clear();
   frames_seen_ = 0, moved_in_row_ = 0, since_refine_ = 0, status_age_ = 0;
   status_.state = TableState::none;
@@ -178,17 +207,18 @@ void TableModel::coarse_table(const DepthImage& depth, std::vector<float>& out) 
       }
     cell.swap(next);
   }
-  // Bilinear between the cell centres (clamped at the image's edge cells).
+  // Bilinear between the cell centres, extrapolated linearly beyond the outer centres (a tilted
+  // table stays a plane up to the image's edge).
   out.assign(depth.size(), kNaN);
   auto at = [&](int cx, int cy) { return cell[static_cast<size_t>(std::clamp(cy, 0, ny - 1)) * nx + std::clamp(cx, 0, nx - 1)]; };
   for (int y = 0; y < h; ++y) {
     const float fy = (static_cast<float>(y) + 0.5f) / static_cast<float>(c) - 0.5f;
-    const int y0 = static_cast<int>(std::floor(fy));
-    const float ty = fy - static_cast<float>(y0);
+    const int y0 = std::clamp(static_cast<int>(std::floor(fy)), 0, std::max(ny - 2, 0));
+    const float ty = ny > 1 ? fy - static_cast<float>(y0) : 0.0f;
     for (int x = 0; x < w; ++x) {
       const float fx = (static_cast<float>(x) + 0.5f) / static_cast<float>(c) - 0.5f;
-      const int x0 = static_cast<int>(std::floor(fx));
-      const float tx = fx - static_cast<float>(x0);
+      const int x0 = std::clamp(static_cast<int>(std::floor(fx)), 0, std::max(nx - 2, 0));
+      const float tx = nx > 1 ? fx - static_cast<float>(x0) : 0.0f;
       const float top = (1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0);
       const float bottom = (1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1);
       out[static_cast<size_t>(y) * w + x] = (1 - ty) * top + ty * bottom;
@@ -201,29 +231,78 @@ void TableModel::coarse_table(const DepthImage& depth, std::vector<float>& out) 
 void TableModel::learn_frame(const DepthImage& depth) {
   std::vector<float> coarse;
   coarse_table(depth, coarse);
+  // Raised: above the coarse table by learn_raised or more (an object, a hand) with a raised
+  // 4-neighbour (a lone noisy or flying pixel is not an object). Pixels within
+  // learn_clearance_px of one are not learned in this frame: the lowest millimetres of an
+  // object's sides and of a fingertip near the table lie inside the band next to them.
+  const int w = depth.width, h = depth.height;
+  std::vector<std::uint8_t> high(depth.size(), 0), raised(depth.size(), 0);
   for (size_t i = 0; i < depth.size(); ++i) {
     const float z = depth.data[i];
-    if (!valid_depth(z) || !std::isfinite(coarse[i])) continue;
+    if (valid_depth(z) && std::isfinite(coarse[i])) high[i] = z * up_dot_[i] + up0_ - coarse[i] >= cfg_.learn_raised;
+  }
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t i = static_cast<size_t>(y) * w + x;
+      raised[i] = high[i] && ((x > 0 && high[i - 1]) || (x + 1 < w && high[i + 1]) || (y > 0 && high[i - static_cast<size_t>(w)]) ||
+                              (y + 1 < h && high[i + static_cast<size_t>(w)]));
+    }
+  if (cfg_.learn_clearance_px > 0) grow_mask(raised, w, h, cfg_.learn_clearance_px);
+  for (size_t i = 0; i < depth.size(); ++i) {
+    const float z = depth.data[i];
+    if (raised[i] || !valid_depth(z) || !std::isfinite(coarse[i])) continue;
     const float e = z * up_dot_[i] + up0_ - coarse[i];
-    if (e > -cfg_.learn_below && e < cfg_.learn_above && count_[i] < 0xffff) sum_[i] += z, sum_sq_[i] += static_cast<double>(z) * z, ++count_[i];
+    if (e > -cfg_.learn_below && count_[i] < 0xffff) sum_[i] += z, sum_sq_[i] += static_cast<double>(z) * z, ++count_[i];
   }
   ++frames_seen_;
+  // Summed as depths along the rays: the plane (and so the heights) may be refitted between frames.
+  for (size_t i = 0; i < depth.size(); ++i)
+    if (std::isfinite(coarse[i]) && std::abs(up_dot_[i]) > 1e-6f) smooth_sum_[i] += (coarse[i] - up0_) / up_dot_[i], ++smooth_count_[i];
+  // The table per pixel: the smooth table (the coarse tables averaged over the frames, at the
+  // learned pixels' level: a cell's low quantile lies below its mean by about half the noise)
+  // plus each pixel's own difference from it, shrunk by how much of that difference is noise
+  // (a Wiener factor v_b / (v_b + σ²/n), v_b the fixed per-pixel bias's variance over the image).
+  // On a flat table with white noise v_b ≈ 0 and the model is the smooth table (no per-pixel
+  // noise added to the heights); a real camera's fixed bias field is kept where it stands out.
   const float min_var = cfg_.min_sigma * cfg_.min_sigma, fill_var = cfg_.fill_sigma * cfg_.fill_sigma;
+  auto smooth_at = [&](size_t i) { return smooth_count_[i] ? static_cast<float>(smooth_sum_[i] / smooth_count_[i]) * up_dot_[i] + up0_ : kNaN; };
+  auto mean_height = [&](size_t i) { return static_cast<float>(sum_[i] / count_[i]) * up_dot_[i] + up0_; };
+  auto pixel_var = [&](size_t i) {  // the noise of one frame at the pixel; fewer than three frames: the fill-in's
+    const double mean = sum_[i] / count_[i];
+    return count_[i] >= 3 ? std::max(min_var, static_cast<float>(sum_sq_[i] / count_[i] - mean * mean)) : fill_var;
+  };
+  std::vector<float> diffs;
+  for (size_t i = 0; i < depth.size(); i += kSampleStride)
+    if (count_[i] > 0 && std::isfinite(smooth_at(i))) diffs.push_back(mean_height(i) - smooth_at(i));
+  const float offset = diffs.empty() ? 0.0f : median_of(diffs);
+  double r2 = 0, noise = 0;
+  int n = 0;
+  for (size_t i = 0; i < depth.size(); i += kSampleStride) {
+    if (count_[i] < 3 || !std::isfinite(smooth_at(i))) continue;
+    const float r = mean_height(i) - smooth_at(i) - offset;
+    if (std::abs(r) > cfg_.learn_above) continue;  // not table at this level (an edge, a flying pixel)
+    r2 += static_cast<double>(r) * r, noise += pixel_var(i) / count_[i], ++n;
+  }
+  const float bias_var = n > 0 ? static_cast<float>(std::max(0.0, (r2 - noise) / n)) : 0.0f;
+  bias_var_ = bias_var;
   for (size_t i = 0; i < depth.size(); ++i) {
-    if (count_[i] > 0) {
-      const double mean = sum_[i] / count_[i];
-      depth_[i] = static_cast<float>(mean);
-      // Fewer than three frames say little about a pixel's noise: the fill-in's until then.
-      var_[i] = count_[i] >= 3 ? std::max(min_var, static_cast<float>(sum_sq_[i] / count_[i] - mean * mean)) : fill_var;
-      seen_[i] = 1;
-    } else if (std::isfinite(coarse[i]) && std::abs(up_dot_[i]) > 1e-6f) {
-      depth_[i] = (coarse[i] - up0_) / up_dot_[i];  // the coarse table's depth along this pixel's ray
-      var_[i] = fill_var;
-      seen_[i] = 0;
-    } else {
+    const float smooth = smooth_at(i);
+    if (!std::isfinite(smooth) || std::abs(up_dot_[i]) < 1e-6f) {
       depth_[i] = kNaN;
       seen_[i] = 0;
+      continue;
     }
+    float height = smooth + offset;
+    if (count_[i] > 0) {
+      var_[i] = pixel_var(i);
+      const float noise_i = var_[i] / count_[i];
+      height += bias_var / (bias_var + noise_i) * (mean_height(i) - height);
+      seen_[i] = 1;
+    } else {
+      var_[i] = fill_var;
+      seen_[i] = 0;
+    }
+    depth_[i] = (height - up0_) / up_dot_[i];
   }
   compute_heights();
 }
@@ -312,7 +391,10 @@ const TableStatus& TableModel::observe(const DepthImage& depth, std::optional<Po
     learn_frame(depth);
     if (frames_seen_ == 1 || frames_seen_ >= cfg_.learn_frames) refine_plane(T_table_camera);
     status_.state = frames_seen_ >= cfg_.learn_frames ? TableState::ready : TableState::learning;
-    if (status_.state == TableState::ready) sum_.clear(), sum_sq_.clear(), count_.clear(), sum_.shrink_to_fit(), sum_sq_.shrink_to_fit(), count_.shrink_to_fit();
+    if (status_.state == TableState::ready) {  // the sums are not needed any more
+      sum_ = {}, sum_sq_ = {}, smooth_sum_ = {};
+      count_ = {}, smooth_count_ = {};
+    }
   } else if (cfg_.plane_refine_every > 0 && ++since_refine_ >= cfg_.plane_refine_every) {
     refine_plane(T_table_camera);
   }
@@ -357,22 +439,44 @@ void TableModel::update(const DepthImage& depth, std::span<const std::uint8_t> a
   const std::uint8_t* K = above.data();
   // A pixel this close (pixels, in its row and column) to a kept one (2: a cluster, track or body)
   // is not updated: an object's lowest sides lie below the height threshold next to it.
-  constexpr int kNear = 4;
+  const int kNear = cfg_.learn_clearance_px;
+  // The step towards each observation: its window's mean (drift moves the whole table, and the
+  // mean of a window's pixels carries a fraction of one pixel's noise) plus the pixel's own
+  // difference from that mean, shrunk by the Wiener factor of learning (a fixed bias field is
+  // followed per pixel only where learning found one).
+  const int half = std::max(cfg_.update_window_px / 2, 0);
+  std::vector<float> d(static_cast<size_t>(w));
+  std::vector<std::uint8_t> ok(static_cast<size_t>(w));
+  std::vector<double> sum(static_cast<size_t>(w) + 1);
+  std::vector<int> cnt(static_cast<size_t>(w) + 1);
   for (int y = update_phase_ % cfg_.update_row_stride; y < h; y += cfg_.update_row_stride) {
     const size_t row = static_cast<size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
       const size_t i = row + static_cast<size_t>(x);
       const float z = depth.data[i];
+      ok[static_cast<size_t>(x)] = 0;
       if (K[i] || !valid_depth(z) || !std::isfinite(depth_[i])) continue;
       if ((x >= kNear && K[i - kNear] == 2) || (x >= kNear / 2 && K[i - kNear / 2] == 2) || (x + kNear < w && K[i + kNear] == 2) ||
           (x + kNear / 2 < w && K[i + kNear / 2] == 2) || (y >= kNear && K[i - kNear * static_cast<size_t>(w)] == 2) ||
           (y >= kNear / 2 && K[i - kNear / 2 * static_cast<size_t>(w)] == 2) || (y + kNear < h && K[i + kNear * static_cast<size_t>(w)] == 2) ||
           (y + kNear / 2 < h && K[i + kNear / 2 * static_cast<size_t>(w)] == 2))
         continue;
-      const float d = z - depth_[i];
-      if (d * d > k2 * var_[i]) continue;
-      depth_[i] += a * d;
-      var_[i] = std::max(min_var, (1 - a) * (var_[i] + a * d * d));
+      d[static_cast<size_t>(x)] = z - depth_[i];
+      ok[static_cast<size_t>(x)] = d[static_cast<size_t>(x)] * d[static_cast<size_t>(x)] <= k2 * var_[i];
+    }
+    for (int x = 0; x < w; ++x) {
+      sum[static_cast<size_t>(x) + 1] = sum[static_cast<size_t>(x)] + (ok[static_cast<size_t>(x)] ? d[static_cast<size_t>(x)] : 0.0f);
+      cnt[static_cast<size_t>(x) + 1] = cnt[static_cast<size_t>(x)] + ok[static_cast<size_t>(x)];
+    }
+    for (int x = 0; x < w; ++x) {
+      if (!ok[static_cast<size_t>(x)]) continue;
+      const size_t i = row + static_cast<size_t>(x);
+      const size_t lo = static_cast<size_t>(std::max(x - half, 0)), hi = static_cast<size_t>(std::min(x + half + 1, w));
+      const float mean = static_cast<float>((sum[hi] - sum[lo]) / (cnt[hi] - cnt[lo]));
+      const float own = d[static_cast<size_t>(x)];
+      const float wiener = bias_var_ / (bias_var_ + var_[i]);
+      depth_[i] += a * (mean + wiener * (own - mean));
+      var_[i] = std::max(min_var, (1 - a) * (var_[i] + a * (own - mean) * (own - mean)));
       seen_[i] = 1;
       heights_[i] = depth_[i] * up_dot_[i] + up0_;
     }
@@ -451,7 +555,8 @@ TableModel TableModel::load(const std::string& path, const CameraModel& camera, 
   }
   m.frames_seen_ = static_cast<int>(std::max<std::uint32_t>(frames, static_cast<std::uint32_t>(m.cfg_.learn_frames)));
   m.status_.state = TableState::ready;
-  m.sum_.clear(), m.sum_sq_.clear(), m.count_.clear();
+  m.sum_ = {}, m.sum_sq_ = {}, m.smooth_sum_ = {};
+  m.count_ = {}, m.smooth_count_ = {};
   m.update_status(nullptr);
   return m;
 }

@@ -8,14 +8,20 @@
 //   learning (the first learn_frames frames, or an empty-table capture): per 16 × 16-pixel cell
 //     the lower part of the heights above the plane (objects stand on the table, nothing is under
 //     it), cells that stand out from their neighbours dropped (an object covering a cell) and
-//     filled in from the surrounding ones, interpolated per pixel: the coarse table. A pixel
-//     within [-learn_below, +learn_above] of it is table in that frame; its depth is averaged
-//     over the frames that saw it (mean and variance). Pixels never seen as table (under objects
-//     that stood there from the start) take the coarse table: filled in;
+//     filled in from the surrounding ones, interpolated per pixel: the coarse table, averaged
+//     over the frames: the smooth table. A pixel within [-learn_below, +learn_above] of it, and
+//     not within learn_clearance_px of a raised pixel (an object's or a finger's lowest
+//     millimetres), is table in that frame; its depth is averaged over the frames that saw it
+//     (mean and variance). The model is the smooth table plus each pixel's own difference
+//     from it, shrunk by the share of that difference that is noise (Wiener: a flat table with
+//     white noise gets the smooth table, a camera's fixed bias field is kept). Pixels never seen
+//     as table (under objects that stood there from the start) take the smooth table: filled in;
 //   online (every frame after): wherever preprocess left a pixel at the table (no cluster, no
 //     track, no body above it) and its depth is within update_sigmas σ of the model, the mean and
-//     variance move towards it (an exponential average; one row in update_row_stride a frame):
-//     drift is followed, objects are not learned (they are above the threshold);
+//     variance move towards it (an exponential average; one row in update_row_stride a frame),
+//     each pixel by its row window's mean difference plus its own difference shrunk by the
+//     learned Wiener factor: drift is followed without adding per-pixel noise, objects are not
+//     learned (they are above the threshold);
 //   the plane: refitted to the learned pixels at the end of learning and every
 //     plane_refine_every frames, and the caller's table pose corrected by the smallest rotation
 //     and shift onto it (table_plane.hpp: correct_table_pose): it stays the table frame.
@@ -45,8 +51,11 @@ struct TableModelConfig {
   float cell_outlier = 0.005f;      // metres: a cell this far above the median of its 5 × 5 cells is covered
   float learn_above = 0.003f;       // metres above the coarse table still learned as table (≈ 2.3 σ at 1 m)
   float learn_below = 0.010f;       // metres below it (multipath and dark materials read deeper)
+  float learn_raised = 0.006f;      // metres above the coarse table: an object or a hand (≈ 4.5 σ at 1 m)
+  int learn_clearance_px = 4;       // pixels: not learned this close to a raised one (≈ 1 cm at 1 m, Kinect v2)
   float update_rate = 0.05f;        // 0..1: weight of one observation in the online average
   int update_row_stride = 4;        // rows: each frame updates one row in this many (rotating)
+  int update_window_px = 17;        // pixels: a row window whose mean difference moves every pixel in it
   float update_sigmas = 4.0f;       // a pixel updates within this many σ of its model
   float min_sigma = 0.0008f;        // metres: floor on a pixel's noise
   float fill_sigma = 0.002f;        // metres: the noise given to a filled-in pixel
@@ -139,7 +148,10 @@ class TableModel {
   std::vector<std::uint8_t> seen_;       // per pixel: 1 learned, 0 filled in or none
   std::vector<double> sum_, sum_sq_;     // per pixel, while learning: depths seen as table
   std::vector<std::uint16_t> count_;
+  std::vector<double> smooth_sum_;       // per pixel, while learning: the coarse tables' depths
+  std::vector<std::uint16_t> smooth_count_;
   std::vector<float> up_dot_, heights_;  // per pixel: up · ray, and the table's height above the plane
+  float bias_var_ = 0;                   // metres²: the variance of the fixed per-pixel bias, as learned
   float up0_ = 0;                        // the plane's camera height term (T_table_camera's z translation)
   bool have_plane_ = false;
   int frames_seen_ = 0, moved_in_row_ = 0, since_refine_ = 0, update_phase_ = 0, status_age_ = 0;

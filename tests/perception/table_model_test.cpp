@@ -148,6 +148,52 @@ TEST(TableModel, LearnsAWarpedTiltedTableWithinItsNoise) {
   }
 }
 
+// The model adds no per-pixel noise where the camera has no per-pixel bias, and keeps a fixed
+// bias field where it has one (the Wiener factor of table_model.hpp). Against the truth per pixel.
+TEST(TableModel, KeepsAFixedBiasFieldAndAddsNoNoiseWithoutOne) {
+  const Rig r = rig();
+  constexpr float kSigma = 0.001f;  // temporal noise, metres
+  const std::vector<float> flat = true_depth(r, [](float, float) { return 0.0f; });
+  for (const float bias_sigma : {0.0f, 0.001f}) {
+    SCOPED_TRACE("fixed bias σ " + std::to_string(bias_sigma * 1e3f) + " mm");
+    std::mt19937 rng(23);
+    std::normal_distribution<float> nb(0.0f, 1.0f);
+    std::vector<float> truth = flat;  // the camera's reading of the table without temporal noise
+    for (float& z : truth) z += bias_sigma * nb(rng);
+    TableModel model(r.camera);
+    std::optional<Pose> pose = r.T_table_camera;
+    for (int f = 0; f < 10; ++f) model.observe(noisy(r, truth, kSigma, rng), pose);
+    ASSERT_TRUE(model.status().ok) << model.status().message;
+    // Then 200 frames of online updates with nothing above the table.
+    PreprocessScratch scratch;
+    for (int f = 0; f < 200; ++f) {
+      const DepthImage d = noisy(r, truth, kSigma, rng);
+      model.observe(d, pose);
+      run_preprocess(r, d, *pose, model.heights(), scratch);
+      model.update(d, scratch.above);
+    }
+    double sq = 0;
+    int n = 0;
+    for (size_t i = 0; i < truth.size(); ++i)
+      if (model.learned(i)) {
+        const double e = model.depth(i) - truth[i];
+        sq += e * e, ++n;
+      }
+    ASSERT_GT(n, 0);
+    const double rms = std::sqrt(sq / n);
+    if (bias_sigma == 0) {
+      // No bias: the model is the smooth table. A per-pixel mean of 10 frames would be σ/√10 =
+      // 0.32 mm off; the smooth table (cells of 16 × 16 pixels, averaged) is within 0.1 σ.
+      EXPECT_LT(rms, 0.1 * kSigma);
+    } else {
+      // A bias of σ_b = σ: the Wiener estimate from 10 frames (noise σ²/10) keeps the bias to
+      // an error of ≈ σ_b · √(0.1 / 1.1) = 0.3 σ_b; the online average lowers it further. Without
+      // the per-pixel part the error would be σ_b itself.
+      EXPECT_LT(rms, 0.4 * bias_sigma);
+    }
+  }
+}
+
 TEST(TableModel, RefinesATablePoseThatIsOffByMillimetresAndTenthsOfADegree) {
   // A flat table, the pose handed in 2 mm too high or low and tilted by 0.3° about an axis in the
   // table: the refit moves it back onto the table. Tolerance: the plane of ≈ 3000 sampled pixels
