@@ -95,6 +95,7 @@ struct Down {
   Eigen::Vector3f position, fingertip;
   touch::SurfaceKind surface;
   std::string model;
+  touch::TouchContact contact;
 };
 
 // What made a false touch: the part of a hand nearest to the contact's estimated fingertip.
@@ -147,6 +148,31 @@ std::vector<double> time_alone(const std::vector<perception::FrameResult>& input
   return out;
 }
 
+// TOUCH_RANDOM_TRACE=SEED: per frame of that scene, its ground-truth contacts and the contacts
+// found (surface, clearance against the start threshold, distance to the nearest true contact,
+// how far the body reaches beyond), and the rejections.
+bool trace_scene(std::uint64_t seed) {
+  const char* s = std::getenv("TOUCH_RANDOM_TRACE");
+  return s && std::strtoull(s, nullptr, 10) == seed;
+}
+
+void trace_frame(int i, const BopFrame& f, const touch::ContactResult& c, const touch::TouchTracker& tracker) {
+  std::fprintf(stderr, "frame %d:", i);
+  for (const auto& g : f.contacts)
+    std::fprintf(stderr, " gt[h%d %s %.0f,%.0f,%.0f]", g.hand, g.touching ? "touch" : "near", g.point_table.x() * 1e3, g.point_table.y() * 1e3,
+                 g.point_table.z() * 1e3);
+  const touch::ContactStats& s = c.stats;
+  std::fprintf(stderr, " | areas %d small %d large %d detached %d sibling %d behind %d not_end %d\n", s.areas, s.rejected_small, s.rejected_large,
+               s.rejected_detached, s.rejected_sibling, s.rejected_behind_surface, s.rejected_not_end);
+  for (const auto& k : c.contacts) {
+    float dmin = 1e9f;
+    for (const auto& g : f.contacts) dmin = std::min(dmin, (g.point_table - k.point_table).norm());
+    std::fprintf(stderr, "   %s b%d clear %.1f thr %.1f  gt %.1f mm  beyond %.1f tip %d finger %d at %.0f,%.0f,%.0f\n", touch::to_string(k.surface), k.body,
+                 k.clearance * 1e3, (tracker.config().fingertip_clearance + tracker.config().down_sigmas * k.sigma) * 1e3, dmin * 1e3, k.beyond * 1e3,
+                 k.tip_points, k.has_finger, k.point_table.x() * 1e3, k.point_table.y() * 1e3, k.point_table.z() * 1e3);
+  }
+}
+
 SceneResult run_scene(const RandomScene& rs) {
   SceneResult out;
   const sim::Scenario& sc = rs.scenario;
@@ -179,10 +205,11 @@ SceneResult run_scene(const RandomScene& rs) {
       out.two_hand_ms.push_back(ms);
       if (two_hand_inputs.size() < 60) two_hand_inputs.push_back(r);
     }
+    if (trace_scene(sc.seed)) trace_frame(i, f, c, tracker);
     for (const auto& e : ev) {
       events.push_back({i, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
       if (e.phase == touch::TouchPhase::down)
-        downs.push_back({i, e.touch_id, e.position_table, e.contact.fingertip_table, e.contact.surface, e.contact.model_name});
+        downs.push_back({i, e.touch_id, e.position_table, e.contact.fingertip_table, e.contact.surface, e.contact.model_name, e.contact});
     }
     for (const auto& g : f.contacts) {
       const int k = episode_at(rs, g.hand, f.timestamp_s);
@@ -251,7 +278,16 @@ SceneResult run_scene(const RandomScene& rs) {
       if (nearest > far) far = nearest, pick = &d;
     }
     if (pick) out.falses.push_back(attribute(rs, sim, *pick));
+    if (pick && std::getenv("TOUCH_RANDOM_DEBUG")) {
+      const touch::TouchContact& c = pick->contact;
+      std::fprintf(stderr, "false seed %llu frame %d: %s (during %s gap %.0f mm) %s clearance %.1f mm sigma %.1f beyond %.1f mm finger %d tip %d\n",
+                   static_cast<unsigned long long>(sc.seed), fr, out.falses.back().cause.c_str(), out.falses.back().during.c_str(), out.falses.back().gap * 1e3,
+                   touch::to_string(c.surface), c.clearance * 1e3, c.sigma * 1e3, c.beyond * 1e3, c.has_finger, c.tip_points);
+    }
   }
+  if (std::getenv("TOUCH_RANDOM_DEBUG"))
+    for (size_t k = 0; k < out.touches.size(); ++k)
+      if (out.touches[k].in_gt && !out.touches[k].detected) std::fprintf(stderr, "missed seed %llu: %s\n", static_cast<unsigned long long>(sc.seed), out.touches[k].kind.c_str());
   for (const Down& d : downs) out.passed_downs += d.model == "passed";
   return out;
 }
@@ -301,7 +337,15 @@ int run_random_bench(const std::string& work) {
     clock_gettime(CLOCK_MONOTONIC, &t);
     return t;
   }();
-  const std::vector<RandomScene> scenes = generate_scenes(cfg);
+  std::vector<RandomScene> scenes = generate_scenes(cfg);
+  // TOUCH_RANDOM_TRACE=SEED: that scene alone, traced frame by frame (development).
+  if (const char* s = std::getenv("TOUCH_RANDOM_TRACE")) {
+    std::erase_if(scenes, [&](const RandomScene& rs) { return rs.scenario.seed != std::strtoull(s, nullptr, 10); });
+    for (const RandomScene& rs : scenes)
+      for (const Episode& e : rs.episodes)
+        std::fprintf(stderr, "episode: hand %d %s gap %.0f mm, %.2f-%.2f s (frames %d-%d)\n", e.hand, e.kind.c_str(), e.gap * 1e3, e.start, e.end,
+                     static_cast<int>(e.start * rs.scenario.fps), static_cast<int>(e.end * rs.scenario.fps));
+  }
   std::vector<SceneResult> results(scenes.size());
   std::atomic<size_t> next{0};
   std::mutex log;

@@ -1,9 +1,12 @@
 #include "touch/touch_contacts.hpp"
 
+#include "core/error.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -22,6 +25,51 @@ float DepthSigmaTable::operator()(float z) const {
       return a.y() + t * (b.y() - a.y());
     }
   return samples.back().y();
+}
+
+void check_config(const ContactConfig& cfg, const std::string& where) {
+  auto positive = [&](float v, const char* key, const char* unit) {
+    if (!(v > 0) || !std::isfinite(v))
+      throw InputError(where + ": " + key, std::string("must be a positive number of ") + unit + ", got " + std::to_string(v));
+  };
+  auto non_negative = [&](float v, const char* key, const char* unit) {
+    if (!(v >= 0) || !std::isfinite(v))
+      throw InputError(where + ": " + key, std::string("must be zero or a positive number of ") + unit + ", got " + std::to_string(v));
+  };
+  positive(cfg.fingertip_radius, "fingertip_radius", "metres");
+  positive(cfg.area_distance, "area_distance", "metres");
+  positive(cfg.area_link, "area_link", "metres");
+  positive(cfg.attach_distance, "attach_distance", "metres");
+  positive(cfg.finger_length, "finger_length", "metres");
+  positive(cfg.max_tip_extent, "max_tip_extent", "metres");
+  positive(cfg.capsule_points_radius, "capsule_points_radius", "metres");
+  positive(cfg.capsule_max_shift, "capsule_max_shift", "metres");
+  positive(cfg.incidence_gain, "incidence_gain", "(a factor)");
+  positive(cfg.explain_sigmas, "explain_sigmas", "σ");
+  positive(cfg.max_tip_area, "max_tip_area", "m²");
+  positive(cfg.end_radius, "end_radius", "metres");
+  non_negative(cfg.min_tip_area, "min_tip_area", "m²");
+  non_negative(cfg.capsule_radius, "capsule_radius", "metres (0: fingertip_radius)");
+  non_negative(cfg.sibling_distance, "sibling_distance", "metres");
+  non_negative(cfg.compete_distance, "compete_distance", "metres");
+  non_negative(cfg.end_beyond, "end_beyond", "metres");
+  non_negative(cfg.end_object_band, "end_object_band", "metres");
+  non_negative(cfg.concave_curvature, "concave_curvature", "(curvature × fingertip radius)");
+  if (cfg.max_tip_area < cfg.min_tip_area)
+    throw InputError(where + ": max_tip_area", "must not be below min_tip_area (" + std::to_string(cfg.max_tip_area) + " < " + std::to_string(cfg.min_tip_area) + " m²)");
+  if (cfg.min_finger_elongation < 1) throw InputError(where + ": min_finger_elongation", "must be at least 1 (largest / second extent)");
+  if (cfg.end_min_points < 1) throw InputError(where + ": end_min_points", "must be at least 1");
+  if (cfg.capsule_iterations < 0) throw InputError(where + ": capsule_iterations", "must not be negative");
+  if (cfg.clearance_rank < 0) throw InputError(where + ": clearance_rank", "must not be negative");
+  if (cfg.side_view_cos < 0 || cfg.side_view_cos > 1) throw InputError(where + ": side_view_cos", "must lie in 0..1");
+  if (cfg.sigma.samples.empty()) throw InputError(where + ": sigma", "the depth noise table is empty");
+  for (size_t i = 0; i < cfg.sigma.samples.size(); ++i) {
+    const Eigen::Vector2f& q = cfg.sigma.samples[i];
+    if (!(q.y() > 0) || !(q.x() > 0) || !q.allFinite())
+      throw InputError(where + ": sigma[" + std::to_string(i) + "]", "range and σ must be positive metres");
+    if (i > 0 && !(q.x() > cfg.sigma.samples[i - 1].x()))
+      throw InputError(where + ": sigma[" + std::to_string(i) + "]", "ranges must increase");
+  }
 }
 
 const char* to_string(SurfaceKind k) { return k == SurfaceKind::table ? "table" : "object"; }
@@ -239,6 +287,64 @@ void compete_along_finger(const std::vector<LiveObject>& live, size_t first, con
   for (size_t a = first; a < cs.size(); ++a) {
     if (drop[a - first]) {
       ++out.stats.rejected_behind_surface;
+      continue;
+    }
+    if (w != a) cs[w] = std::move(cs[a]);
+    ++w;
+  }
+  cs.resize(w);
+}
+
+// The centroid of a body's points (every k-th: 500 of them are enough).
+Eigen::Vector3f body_centroid(const std::vector<Eigen::Vector3f>& pts) {
+  Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+  int nc = 0;
+  const size_t step = std::max<size_t>(1, pts.size() / 500);
+  for (size_t i = 0; i < pts.size(); i += step)
+    if (pts[i].allFinite()) centroid += pts[i], ++nc;
+  return centroid / static_cast<float>(std::max(nc, 1));
+}
+
+// How far the body reaches on ahead of c along the unit direction u: the end_min_points-th
+// largest (p − c)·u over the body's points within end_radius of c that `skip` does not set
+// aside; 0 when fewer lie ahead.
+float reach_beyond(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& c, const Eigen::Vector3f& u,
+                   const ContactConfig& cfg) {
+  const size_t k = static_cast<size_t>(std::max(cfg.end_min_points, 1));
+  thread_local std::vector<float> top;  // the k largest so far, a min-heap
+  top.clear();
+  const float r2 = cfg.end_radius * cfg.end_radius;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (skip[i]) continue;
+    const Eigen::Vector3f d = pts[i] - c;
+    if (!(d.squaredNorm() <= r2)) continue;
+    const float b = d.dot(u);
+    if (b <= 0) continue;
+    if (top.size() < k) {
+      top.push_back(b);
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    } else if (b > top.front()) {
+      std::pop_heap(top.begin(), top.end(), std::greater<>());
+      top.back() = b;
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    }
+  }
+  return top.size() < k ? 0.0f : top.front();
+}
+
+// Step 9 of find_contacts on one body's contacts [first, end): a contact is kept where the body
+// ends — the body reaches no farther than end_beyond ahead of its fingertip along the direction
+// from the body's centroid to it (reach_beyond; `skip` marks the objects' points).
+void keep_body_ends(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& centroid, size_t first,
+                    const ContactConfig& cfg, ContactResult& out) {
+  std::vector<TouchContact>& cs = out.contacts;
+  size_t w = first;
+  for (size_t a = first; a < cs.size(); ++a) {
+    const Eigen::Vector3f to_tip = cs[a].fingertip_table - centroid;
+    const float len = to_tip.norm();
+    cs[a].beyond = len > 1e-6f ? reach_beyond(pts, skip, cs[a].fingertip_table, to_tip / len, cfg) : 0.0f;
+    if (cs[a].beyond > cfg.end_beyond) {
+      ++out.stats.rejected_not_end;
       continue;
     }
     if (w != a) cs[w] = std::move(cs[a]);
@@ -708,6 +814,18 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
       }
       out.contacts.push_back(c);
     }
+    const Eigen::Vector3f centroid = body_centroid(pts);
+    // 9 (before 7, so that a knuckle's contact competes with nothing). Only where the body ends:
+    //    a curled finger, a palm or an arm over a surface has the rest of the hand ahead of it.
+    if (cfg.end_beyond > 0 && out.contacts.size() > first) {
+      thread_local std::vector<char> skip;
+      skip.assign(pts.size(), 0);
+      for (int li = 0; li < n_near; ++li) {
+        const PointClass& pc = cls[static_cast<size_t>(li)];
+        if (pc.kind == PointClass::explained || pc.object_distance < cfg.end_object_band) skip[static_cast<size_t>(near[static_cast<size_t>(li)])] = 1;
+      }
+      keep_body_ends(pts, skip, centroid, first, cfg, out);
+    }
     // 7. One fingertip, one surface: where the table and an object compete for the same finger
     //    (a finger on a side a few millimetres above the table has points nearer to either),
     //    the surface nearer along the finger's direction wins.
@@ -716,12 +834,6 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
     //    body's centroid), within sibling_distance — is a curled finger under a hand whose index
     //    finger touches a low side, not a touch of its own: only a finger's end touches.
     if (cfg.sibling_distance > 0 && out.contacts.size() > first + 1) {
-      Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
-      int nc = 0;
-      const size_t step = std::max<size_t>(1, pts.size() / 500);
-      for (size_t i = 0; i < pts.size(); i += step)
-        if (pts[i].allFinite()) centroid += pts[i], ++nc;
-      centroid /= static_cast<float>(std::max(nc, 1));
       std::vector<TouchContact> kept;
       for (size_t a = first; a < out.contacts.size(); ++a) {
         const TouchContact& t = out.contacts[a];

@@ -100,6 +100,16 @@ struct ContactConfig {
   // 5-7 cm behind it (0 keeps them). The price: a second finger of the same hand on the table
   // behind its touch on an object is not reported.
   float sibling_distance = 0.10f;
+  // Only a finger's end touches: a contact is kept only where its body ends — no more than
+  // end_min_points of the body's own points (the tracked objects' and those within
+  // end_object_band of an object left out) lie farther than end_beyond ahead of the fingertip
+  // along the direction from the body's centroid to it, within end_radius of the fingertip. A
+  // curled finger under the palm has the index finger 4-6 cm ahead of it; a palm, wrist or
+  // forearm passing over an object has the hand ahead. 0: no such test.
+  float end_beyond = 0.02f;            // metres ahead of the fingertip's centre
+  float end_radius = 0.09f;            // metres around the fingertip (a hand's length)
+  int end_min_points = 8;              // points (a 16 mm finger over 2 cm holds ≈ 50 at 0.95 m)
+  float end_object_band = 0.01f;       // metres from a tracked object: its rim's flying pixels, not the hand
   // One fingertip, one surface: candidates of any surface form one area, which touches the
   // surface nearer along the finger's measured direction from its rough centre (a finger on a
   // side a few millimetres above the table has points nearer to either; the one it points into
@@ -114,6 +124,12 @@ struct ContactConfig {
   float finger_length = 0.05f;         // metres
   float min_finger_elongation = 3.0f;  // largest / second principal extent for a direction to count
 };
+
+// Bad values in a ContactConfig (from a config file): a non-positive length, radius or area,
+// thresholds in the wrong order (max_tip_area below min_tip_area, concave_curvature negative, an
+// empty or unsorted σ table). Throws InputError(where + ": key", reason); `where` names the file
+// (and section) it came from.
+void check_config(const ContactConfig& cfg, const std::string& where);
 
 enum class SurfaceKind { table, object };
 const char* to_string(SurfaceKind k);
@@ -136,6 +152,7 @@ struct TouchContact {
   float sigma = 0;                      // metres: σ of the depth noise on the fingertip (incidence_gain applied)
   float range = 0;                      // metres from the camera
   int area_points = 0, tip_points = 0;
+  float beyond = 0;                     // metres the body reaches on ahead of the fingertip (step 9; the end_min_points-th farthest)
   bool has_finger = false;              // the finger's direction could be measured
   Eigen::Vector3f finger_tip = Eigen::Vector3f::Zero();   // the finger's end (table frame)
   Eigen::Vector3f finger_base = Eigen::Vector3f::Zero();  // finger_length back along it
@@ -148,6 +165,7 @@ struct ContactStats {
   int explained_points = 0, candidate_points = 0;
   int areas = 0, rejected_small = 0, rejected_large = 0, rejected_detached = 0, rejected_sibling = 0;
   int rejected_behind_surface = 0;  // step 7: the finger meets another surface first
+  int rejected_not_end = 0;         // step 9: the body reaches on beyond the contact (a curled finger, a palm, an arm)
 };
 
 struct ContactResult {

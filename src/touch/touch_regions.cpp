@@ -150,4 +150,36 @@ std::string regions_to_json(const RegionSet& set) {
   return j.dump(2) + "\n";
 }
 
+void check_regions(const RegionSet& set, size_t triangles, size_t samples, const std::string& where) {
+  auto check = [&](const std::vector<int>& ids, size_t count, const std::string& key, const char* what) {
+    for (size_t j = 0; j < ids.size(); ++j)
+      if (ids[j] < 0 || static_cast<size_t>(ids[j]) >= count)
+        throw InputError(key + "[" + std::to_string(j) + "]", std::string(what) + " " + std::to_string(ids[j]) + " does not exist (the model has " +
+                                                                 std::to_string(count) + " " + what + "s)");
+  };
+  for (size_t i = 0; i < set.regions.size(); ++i) {
+    const std::string w = where + ": regions[" + std::to_string(i) + "]";
+    check(set.regions[i].triangles, triangles, w + ".triangles", "triangle");
+    check(set.regions[i].samples, samples, w + ".samples", "sample");
+  }
+}
+
+void RegionStore::load(const std::string& model, const std::string& json_text, const std::string& where, size_t triangles, size_t samples) {
+  RegionSet set = parse_regions(json_text, where);
+  check_regions(set, triangles, samples, where);
+  for (auto& [name, s] : sets_)
+    if (name == model) {
+      s = std::move(set);
+      return;
+    }
+  sets_.emplace_back(model, std::move(set));
+}
+
+const RegionSet& RegionStore::of(const std::string& model) const {
+  static const RegionSet none;
+  for (const auto& [name, s] : sets_)
+    if (name == model) return s;
+  return none;
+}
+
 }  // namespace flowput::touch

@@ -49,4 +49,25 @@ RegionSet parse_regions(const std::string& json_text, const std::string& where);
 // Metres in the file (unit "m"), format_version 1, pretty-printed.
 std::string regions_to_json(const RegionSet& set);
 
+// Checks a parsed set against the model it is for: every triangle index below `triangles` (the
+// mesh's), every sample index below `samples` (its 2 mm tracking cloud's). Throws
+// InputError(where + ": regions[i].triangles[j]" or ".samples[j]", ...) naming the index and
+// how many the model has.
+void check_regions(const RegionSet& set, size_t triangles, size_t samples, const std::string& where);
+
+// The regions of the models in use, replaced only by a set that parses and checks: a bad file
+// is refused (InputError from parse_regions / check_regions) and the previous regions stay.
+class RegionStore {
+ public:
+  // Parses `json_text` (from `where`, e.g. the file's name) and checks it against the model's
+  // triangle and sample counts; on success it replaces the model's regions. Throws InputError
+  // and changes nothing otherwise.
+  void load(const std::string& model, const std::string& json_text, const std::string& where, size_t triangles, size_t samples);
+  // The model's regions; an empty set for a model without any.
+  const RegionSet& of(const std::string& model) const;
+
+ private:
+  std::vector<std::pair<std::string, RegionSet>> sets_;
+};
+
 }  // namespace flowput::touch

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/error.hpp"
+
 namespace flowput::touch {
 
 const char* to_string(TouchPhase p) {
@@ -13,6 +15,29 @@ const char* to_string(TouchPhase p) {
     case TouchPhase::up: return "up";
   }
   return "?";
+}
+
+void check_config(const TouchTrackerConfig& cfg, const std::string& where) {
+  auto positive = [&](float v, const char* key, const char* unit) {
+    if (!(v > 0) || !std::isfinite(v)) throw InputError(where + ": " + key, std::string("must be a positive number of ") + unit + ", got " + std::to_string(v));
+  };
+  auto non_negative = [&](float v, const char* key, const char* unit) {
+    if (!(v >= 0) || !std::isfinite(v))
+      throw InputError(where + ": " + key, std::string("must be zero or a positive number of ") + unit + ", got " + std::to_string(v));
+  };
+  non_negative(cfg.fingertip_clearance, "fingertip_clearance", "metres");
+  non_negative(cfg.down_sigmas, "down_sigmas", "σ");
+  non_negative(cfg.beta, "beta", "Hz per m/s");
+  positive(cfg.up_sigmas, "up_sigmas", "σ");
+  positive(cfg.match_distance, "match_distance", "metres");
+  positive(cfg.body_match_distance, "body_match_distance", "metres");
+  positive(cfg.min_cutoff_hz, "min_cutoff_hz", "Hz");
+  positive(cfg.derivative_cutoff_hz, "derivative_cutoff_hz", "Hz");
+  if (cfg.up_sigmas < cfg.down_sigmas)
+    throw InputError(where + ": up_sigmas", "must not be below down_sigmas (hysteresis: " + std::to_string(cfg.up_sigmas) + " < " +
+                                                std::to_string(cfg.down_sigmas) + ")");
+  if (cfg.frames_to_down < 1) throw InputError(where + ": frames_to_down", "must be at least 1 frame");
+  if (cfg.frames_to_up < 1) throw InputError(where + ": frames_to_up", "must be at least 1 frame");
 }
 
 TouchTracker::TouchTracker(TouchTrackerConfig cfg) : cfg_(cfg) {}

@@ -44,6 +44,11 @@ struct TouchTrackerConfig {
   float derivative_cutoff_hz = 1.0f;
 };
 
+// Bad values in a TouchTrackerConfig (from a config file): a non-positive distance, frame count
+// or cut-off, thresholds in the wrong order (up_sigmas below down_sigmas: no hysteresis, a touch
+// released at a clearance that starts it). Throws InputError(where + ": key", reason).
+void check_config(const TouchTrackerConfig& cfg, const std::string& where);
+
 enum class TouchPhase { down, move, up };
 const char* to_string(TouchPhase p);
 
