@@ -205,7 +205,17 @@ SceneResult run_scene(const RandomScene& rs) {
       out.two_hand_ms.push_back(ms);
       if (two_hand_inputs.size() < 60) two_hand_inputs.push_back(r);
     }
-    if (trace_scene(sc.seed)) trace_frame(i, f, c, tracker);
+    if (trace_scene(sc.seed)) {
+      trace_frame(i, f, c, tracker);
+      for (size_t k = 0; k < r.objects.size(); ++k) {
+        const auto& o = r.objects[k];
+        std::fprintf(stderr, "   object %s status %d at %.0f,%.0f,%.0f\n", o.model_name.c_str(), static_cast<int>(o.status), o.T_table_object.translation().x() * 1e3,
+                     o.T_table_object.translation().y() * 1e3, o.T_table_object.translation().z() * 1e3);
+      }
+      for (size_t k = 0; k < st.T_table_object.size(); ++k)
+        std::fprintf(stderr, "   truth %s at %.0f,%.0f,%.0f\n", sc.objects[k].name.c_str(), st.T_table_object[k].translation().x() * 1e3,
+                     st.T_table_object[k].translation().y() * 1e3, st.T_table_object[k].translation().z() * 1e3);
+    }
     for (const auto& e : ev) {
       events.push_back({i, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
       if (e.phase == touch::TouchPhase::down)

@@ -307,42 +307,56 @@ Eigen::Vector3f body_centroid(const std::vector<Eigen::Vector3f>& pts) {
 
 // How far the body reaches on ahead of c along the unit direction u: the end_min_points-th
 // largest (p − c)·u over the body's points within end_radius of c that `skip` does not set
-// aside; 0 when fewer lie ahead.
+// aside and that no tracked object hides from c (the hand holding the object a finger touches
+// lies beyond the object: the straight line to it meets the object first); 0 when fewer lie
+// ahead. Points less than end_beyond ahead cost a comparison; those farther, up to 64 of them
+// (every k-th), a ray through the objects (object_along).
 float reach_beyond(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& c, const Eigen::Vector3f& u,
-                   const ContactConfig& cfg) {
+                   const std::vector<LiveObject>& live, const ContactConfig& cfg) {
   const size_t k = static_cast<size_t>(std::max(cfg.end_min_points, 1));
-  thread_local std::vector<float> top;  // the k largest so far, a min-heap
-  top.clear();
+  thread_local std::vector<std::pair<float, int>> ahead;
+  ahead.clear();
   const float r2 = cfg.end_radius * cfg.end_radius;
   for (size_t i = 0; i < pts.size(); ++i) {
     if (skip[i]) continue;
     const Eigen::Vector3f d = pts[i] - c;
     if (!(d.squaredNorm() <= r2)) continue;
     const float b = d.dot(u);
-    if (b <= 0) continue;
-    if (top.size() < k) {
-      top.push_back(b);
-      std::push_heap(top.begin(), top.end(), std::greater<>());
-    } else if (b > top.front()) {
-      std::pop_heap(top.begin(), top.end(), std::greater<>());
-      top.back() = b;
-      std::push_heap(top.begin(), top.end(), std::greater<>());
-    }
+    if (b > cfg.end_beyond) ahead.emplace_back(b, static_cast<int>(i));
   }
-  return top.size() < k ? 0.0f : top.front();
+  if (ahead.size() < k) return 0.0f;
+  std::sort(ahead.begin(), ahead.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+  const size_t stride = (ahead.size() + 63) / 64;
+  size_t seen = 0;
+  for (size_t j = 0; j < ahead.size(); j += stride) {
+    const Eigen::Vector3f d = pts[static_cast<size_t>(ahead[j].second)] - c;
+    const float dist = d.norm();
+    bool hidden = false;
+    for (size_t o = 0; o < live.size() && !hidden; ++o) hidden = object_along(live[o], c, d / dist, dist) < dist;
+    if (!hidden) seen += stride;
+    if (seen >= k) return ahead[j].first;
+  }
+  return 0.0f;
 }
 
 // Step 9 of find_contacts on one body's contacts [first, end): a contact is kept where the body
 // ends — the body reaches no farther than end_beyond ahead of its fingertip along the direction
-// from the body's centroid to it (reach_beyond; `skip` marks the objects' points).
-void keep_body_ends(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& centroid, size_t first,
-                    const ContactConfig& cfg, ContactResult& out) {
+// from the body's centroid to it in plan view (reach_beyond; `skip` marks the objects' points).
+void keep_body_ends(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& centroid,
+                    const std::vector<LiveObject>& live, size_t first, const ContactConfig& cfg, ContactResult& out) {
   std::vector<TouchContact>& cs = out.contacts;
   size_t w = first;
   for (size_t a = first; a < cs.size(); ++a) {
-    const Eigen::Vector3f to_tip = cs[a].fingertip_table - centroid;
+    // Ahead in plan view: an arm rises steeply to the camera's border, and a direction tilted
+    // down with it would put a knuckle's own finger beside rather than ahead of it.
+    Eigen::Vector3f to_tip = cs[a].fingertip_table - centroid;
+    if (to_tip.head<2>().norm() > 0.01f) to_tip.z() = 0;
     const float len = to_tip.norm();
-    cs[a].beyond = len > 1e-6f ? reach_beyond(pts, skip, cs[a].fingertip_table, to_tip / len, cfg) : 0.0f;
+    // A held object is in a hand: that hand merges with the touching one into one body and lies
+    // across the object, ahead of the finger (the test is left out there).
+    bool on_held = false;
+    for (const LiveObject& lo : live) on_held |= cs[a].surface == SurfaceKind::object && lo.track->id == cs[a].object_id && lo.track->held;
+    cs[a].beyond = len > 1e-6f && !on_held ? reach_beyond(pts, skip, cs[a].fingertip_table, to_tip / len, live, cfg) : 0.0f;
     if (cs[a].beyond > cfg.end_beyond) {
       ++out.stats.rejected_not_end;
       continue;
@@ -824,7 +838,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         const PointClass& pc = cls[static_cast<size_t>(li)];
         if (pc.kind == PointClass::explained || pc.object_distance < cfg.end_object_band) skip[static_cast<size_t>(near[static_cast<size_t>(li)])] = 1;
       }
-      keep_body_ends(pts, skip, centroid, first, cfg, out);
+      keep_body_ends(pts, skip, centroid, live, first, cfg, out);
     }
     // 7. One fingertip, one surface: where the table and an object compete for the same finger
     //    (a finger on a side a few millimetres above the table has points nearer to either),

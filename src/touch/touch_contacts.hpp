@@ -103,9 +103,12 @@ struct ContactConfig {
   // Only a finger's end touches: a contact is kept only where its body ends — no more than
   // end_min_points of the body's own points (the tracked objects' and those within
   // end_object_band of an object left out) lie farther than end_beyond ahead of the fingertip
-  // along the direction from the body's centroid to it, within end_radius of the fingertip. A
+  // along the direction from the body's centroid to it in plan view, within end_radius of the
+  // fingertip. A
   // curled finger under the palm has the index finger 4-6 cm ahead of it; a palm, wrist or
-  // forearm passing over an object has the hand ahead. 0: no such test.
+  // forearm passing over an object has the hand ahead. Points a tracked object hides from the
+  // fingertip do not count (the hand holding an object beyond it), and contacts on a held object
+  // are not tested (its hand lies across it). 0: no such test.
   float end_beyond = 0.02f;            // metres ahead of the fingertip's centre
   float end_radius = 0.09f;            // metres around the fingertip (a hand's length)
   int end_min_points = 8;              // points (a 16 mm finger over 2 cm holds ≈ 50 at 0.95 m)
