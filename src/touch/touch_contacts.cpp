@@ -54,6 +54,7 @@ void check_config(const ContactConfig& cfg, const std::string& where) {
   non_negative(cfg.compete_distance, "compete_distance", "metres");
   non_negative(cfg.end_beyond, "end_beyond", "metres");
   non_negative(cfg.end_object_band, "end_object_band", "metres");
+  non_negative(cfg.end_held_lift, "end_held_lift", "metres");
   non_negative(cfg.concave_curvature, "concave_curvature", "(curvature × fingertip radius)");
   if (cfg.max_tip_area < cfg.min_tip_area)
     throw InputError(where + ": max_tip_area", "must not be below min_tip_area (" + std::to_string(cfg.max_tip_area) + " < " + std::to_string(cfg.min_tip_area) + " m²)");
@@ -307,36 +308,29 @@ Eigen::Vector3f body_centroid(const std::vector<Eigen::Vector3f>& pts) {
 
 // How far the body reaches on ahead of c along the unit direction u: the end_min_points-th
 // largest (p − c)·u over the body's points within end_radius of c that `skip` does not set
-// aside and that no tracked object hides from c (the hand holding the object a finger touches
-// lies beyond the object: the straight line to it meets the object first); 0 when fewer lie
-// ahead. Points less than end_beyond ahead cost a comparison; those farther, up to 64 of them
-// (every k-th), a ray through the objects (object_along).
+// aside; 0 when fewer lie ahead.
 float reach_beyond(const std::vector<Eigen::Vector3f>& pts, const std::vector<char>& skip, const Eigen::Vector3f& c, const Eigen::Vector3f& u,
-                   const std::vector<LiveObject>& live, const ContactConfig& cfg) {
+                   const ContactConfig& cfg) {
   const size_t k = static_cast<size_t>(std::max(cfg.end_min_points, 1));
-  thread_local std::vector<std::pair<float, int>> ahead;
-  ahead.clear();
+  thread_local std::vector<float> top;  // the k largest so far, a min-heap
+  top.clear();
   const float r2 = cfg.end_radius * cfg.end_radius;
   for (size_t i = 0; i < pts.size(); ++i) {
     if (skip[i]) continue;
     const Eigen::Vector3f d = pts[i] - c;
     if (!(d.squaredNorm() <= r2)) continue;
     const float b = d.dot(u);
-    if (b > cfg.end_beyond) ahead.emplace_back(b, static_cast<int>(i));
+    if (b <= 0) continue;
+    if (top.size() < k) {
+      top.push_back(b);
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    } else if (b > top.front()) {
+      std::pop_heap(top.begin(), top.end(), std::greater<>());
+      top.back() = b;
+      std::push_heap(top.begin(), top.end(), std::greater<>());
+    }
   }
-  if (ahead.size() < k) return 0.0f;
-  std::sort(ahead.begin(), ahead.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
-  const size_t stride = (ahead.size() + 63) / 64;
-  size_t seen = 0;
-  for (size_t j = 0; j < ahead.size(); j += stride) {
-    const Eigen::Vector3f d = pts[static_cast<size_t>(ahead[j].second)] - c;
-    const float dist = d.norm();
-    bool hidden = false;
-    for (size_t o = 0; o < live.size() && !hidden; ++o) hidden = object_along(live[o], c, d / dist, dist) < dist;
-    if (!hidden) seen += stride;
-    if (seen >= k) return ahead[j].first;
-  }
-  return 0.0f;
+  return top.size() < k ? 0.0f : top.front();
 }
 
 // Step 9 of find_contacts on one body's contacts [first, end): a contact is kept where the body
@@ -354,9 +348,19 @@ void keep_body_ends(const std::vector<Eigen::Vector3f>& pts, const std::vector<c
     const float len = to_tip.norm();
     // A held object is in a hand: that hand merges with the touching one into one body and lies
     // across the object, ahead of the finger (the test is left out there).
+    // Held and lifted: its posed bounds clear the table by more than a centimetre (a box an arm
+    // passes over can be reported held while it rests on the table).
     bool on_held = false;
-    for (const LiveObject& lo : live) on_held |= cs[a].surface == SurfaceKind::object && lo.track->id == cs[a].object_id && lo.track->held;
-    cs[a].beyond = len > 1e-6f && !on_held ? reach_beyond(pts, skip, cs[a].fingertip_table, to_tip / len, live, cfg) : 0.0f;
+    for (const LiveObject& lo : live) {
+      if (cs[a].surface != SurfaceKind::object || lo.track->id != cs[a].object_id || !lo.track->held) continue;
+      const Aabb b = lo.model->bounds();
+      float low = std::numeric_limits<float>::infinity();
+      for (int corner = 0; corner < 8; ++corner)
+        low = std::min(low, (lo.track->T_table_object * Eigen::Vector3f((corner & 1) ? b.max.x() : b.min.x(), (corner & 2) ? b.max.y() : b.min.y(),
+                                                                        (corner & 4) ? b.max.z() : b.min.z())).z());
+      on_held = low > cfg.end_held_lift;
+    }
+    cs[a].beyond = len > 1e-6f && !on_held ? reach_beyond(pts, skip, cs[a].fingertip_table, to_tip / len, cfg) : 0.0f;
     if (cs[a].beyond > cfg.end_beyond) {
       ++out.stats.rejected_not_end;
       continue;

@@ -106,13 +106,14 @@ struct ContactConfig {
   // along the direction from the body's centroid to it in plan view, within end_radius of the
   // fingertip. A
   // curled finger under the palm has the index finger 4-6 cm ahead of it; a palm, wrist or
-  // forearm passing over an object has the hand ahead. Points a tracked object hides from the
-  // fingertip do not count (the hand holding an object beyond it), and contacts on a held object
-  // are not tested (its hand lies across it). 0: no such test.
+  // forearm passing over an object has the hand ahead. Contacts on a held object lifted off the
+  // table are not tested (the hand holding it merges with the touching one and lies across it).
+  // 0: no such test.
   float end_beyond = 0.02f;            // metres ahead of the fingertip's centre
   float end_radius = 0.09f;            // metres around the fingertip (a hand's length)
   int end_min_points = 8;              // points (a 16 mm finger over 2 cm holds ≈ 50 at 0.95 m)
   float end_object_band = 0.01f;       // metres from a tracked object: its rim's flying pixels, not the hand
+  float end_held_lift = 0.01f;         // metres: a held object whose posed bounds clear the table by more is not tested
   // One fingertip, one surface: candidates of any surface form one area, which touches the
   // surface nearer along the finger's measured direction from its rough centre (a finger on a
   // side a few millimetres above the table has points nearer to either; the one it points into
