@@ -342,8 +342,13 @@ void TableModel::refine_plane(std::optional<Pose>& T_table_camera) {
   const Eigen::Vector3f z_old = T_camera_table.linear().col(2), z_new = T_new.linear().col(2);
   status_.plane_correction_deg = static_cast<float>(std::acos(std::clamp(z_old.dot(z_new), -1.0f, 1.0f)) * 180.0 / M_PI);
   status_.plane_correction_m = (T_new.translation() - T_camera_table.translation()).norm();
-  // A correction below 0.05 mm and 0.005° is left alone: the table frame stays put.
-  if (status_.plane_correction_m < 5e-5f && status_.plane_correction_deg < 0.005f) return;
+  // A correction below 0.05 mm and 0.005° is left alone: the table frame stays put. Once learned,
+  // below plane_refine_min_m and plane_refine_min_deg: a refit's noise does not move the table
+  // frame (and everything kept in it, e.g. a server's table map) every plane_refine_every frames;
+  // a real drift or tilt grows until it is corrected.
+  const bool learned = status_.state == TableState::ready;
+  const float min_m = learned ? cfg_.plane_refine_min_m : 5e-5f, min_deg = learned ? cfg_.plane_refine_min_deg : 0.005f;
+  if (status_.plane_correction_m < min_m && status_.plane_correction_deg < min_deg) return;
   T_table_camera = T_new.inverse();
   set_plane(*T_table_camera);
 }

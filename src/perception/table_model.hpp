@@ -66,6 +66,8 @@ struct TableModelConfig {
   int moved_frames = 3;             // frames in a row before the model is learned again
   int plane_refine_every = 30;      // frames between plane refits (0: only at the end of learning)
   float plane_inlier_band = 0.006f; // metres: learned pixels this close to the plane refit it
+  float plane_refine_min_m = 0.0003f;  // metres: once learned, smaller shifts of a refit are not applied
+  float plane_refine_min_deg = 0.03f;  // degrees: once learned, smaller tilts are not applied (a refit's noise ≈ 0.02°)
 };
 
 enum class TableState { none, learning, ready };

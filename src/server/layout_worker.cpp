@@ -208,8 +208,8 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   // 1. Table map.
   const CameraModel& mc = mapper_ ? mapper_->camera() : s.camera;
   if (!mapper_ || mc.width != s.camera.width || mc.height != s.camera.height || mc.fx != s.camera.fx || mc.fy != s.camera.fy ||
-      mc.cx != s.camera.cx || mc.cy != s.camera.cy || translation_distance(mapper_T_, s.T_table_camera) > 1e-4f ||
-      rotation_distance(mapper_T_, s.T_table_camera) > 1e-4f) {
+      mc.cx != s.camera.cx || mc.cy != s.camera.cy || translation_distance(mapper_T_, s.T_table_camera) > 1e-3f ||
+      rotation_distance(mapper_T_, s.T_table_camera) > 2e-3f) {
     mapper_ = std::make_unique<surface::TableMapper>(g, s.camera, s.T_table_camera, cfg_.map);
     mapper_T_ = s.T_table_camera;
   }

@@ -253,9 +253,13 @@ TEST(Viewers, ADockedLabelKeepsToItsSideOfTheCarAsItMoves) {
     // Left as the south viewer sees the car: perpendicular to the line from the car to the eye.
     const Eigen::Vector2f left = layout::dock_direction(layout::DockSide::left, c, eye), off = p.centre - c;
     // Beyond the car's outline that way (its 10 × 5 cm footprint reaches ≥ 5 cm along any
-    // direction this close to its long axis), and near the docking line (±45° wedge; 4 cm).
-    EXPECT_GT(off.dot(left), 0.05f) << when;
-    EXPECT_LT(std::abs(off.x() * left.y() - off.y() * left.x()), 0.04f) << when << ": beside it on that side";
+    // direction this close to its long axis), and within the docking wedge the layout holds
+    // (CostConfig::dock_wedge, ±45° seen from the anchor) plus 5° for the served pose and the
+    // map's 5 mm cells at ≈ 15 cm. Where in the wedge is the cost's choice (sight, arm, clutter).
+    const float along = off.dot(left), across = std::abs(off.x() * left.y() - off.y() * left.x());
+    EXPECT_GT(along, 0.05f) << when;
+    EXPECT_LT(std::atan2(across, along), (45.0f + 5.0f) * static_cast<float>(M_PI / 180)) << when << ": beside it on that side, " << across * 100
+                                                                                          << " cm across at " << along * 100 << " cm along";
   };
   check("at rest");
   for (int k = 1; k <= 8; ++k) {
