@@ -718,6 +718,13 @@ void bench_sight(const fs::path& out, int variants) {
   std::vector<double> mask_ms, mask_coarse_ms;
   Movement mov[3];
   std::vector<cv::Mat3b> pictures;
+  // Every first layout's placements, exactly (hex floats): variant, layout (0 new terms, 1 without),
+  // id, status, x, y, s, α, weighted cost — to compare the layouts of two builds.
+  FILE* placements = std::fopen((out / "layout_sight_placements.txt").string().c_str(), "w");
+  if (!placements) {
+    std::fprintf(stderr, "layout_bench sight: cannot write %s\n", (out / "layout_sight_placements.txt").string().c_str());
+    return;
+  }
   for (int var = 0; var < variants; ++var) {
     // Variants 1.. are scenes and element sets made with seeds no layout setting was chosen on.
     sim::Simulator clean(static_scene(1, false, var + 1));
@@ -782,6 +789,9 @@ void bench_sight(const fs::path& out, int variants) {
         acc[l].update_ms.push_back(cpu_ms() - c0);
       }
       for (size_t k = 0; k < r.elements.size(); ++k) {
+        const PlacedElement& pe = r.elements[k];
+        std::fprintf(placements, "%d %d %s %s %a %a %a %a %a\n", var, l, pe.id.c_str(), to_string(pe.status), static_cast<double>(pe.pose.x),
+                     static_cast<double>(pe.pose.y), static_cast<double>(pe.pose.s), static_cast<double>(pe.pose.alpha), pe.costs.weighted);
         poses[static_cast<size_t>(l)].push_back(r.elements[k].pose);
         visible[static_cast<size_t>(l)][k] = r.elements[k].visible();
         acc[l].hidden += !r.elements[k].visible();
@@ -859,6 +869,7 @@ void bench_sight(const fs::path& out, int variants) {
       mov[p].rest_cover_s.insert(mov[p].rest_cover_s.end(), m[p].rest_cover_s.begin(), m[p].rest_cover_s.end());
     }
   }
+  std::fclose(placements);
   std::printf("### Sight: seen from the user's seat, lit by the projector, clear of the arm\n\n");
   std::printf("%d noise-free variants of `cluttered_table` (documents, notebook, keyboard, mug and pen moved by seeds 901..%d, "
               "none of which a layout setting was chosen on); twelve elements: the stability run's eight, and labels for the "
