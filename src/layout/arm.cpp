@@ -16,28 +16,42 @@ double cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
 }
 
 // Sutherland–Hodgman: the convex polygon `subject` (n vertices in `buf`) clipped by the convex
-// counter-clockwise polygon `clip`; returns the vertex count, the result in `buf`.
+// counter-clockwise polygon `clip`; returns the vertex count, the result in `buf`. Each vertex's
+// side of an edge is computed once (it serves as the start and the end of two segments), the two
+// buffers alternate instead of being copied back, and an edge with every vertex inside leaves the
+// polygon as it is (what the general step would output, vertex for vertex).
 size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m) {
-  std::array<Eigen::Vector2f, kMaxVerts> out;
+  std::array<Eigen::Vector2f, kMaxVerts> other;
+  std::array<double, kMaxVerts> side;
+  Eigen::Vector2f* in = buf.data();
+  Eigen::Vector2f* out = other.data();
   for (size_t k = 0; k < m && n > 0; ++k) {
-    const Eigen::Vector2f e0 = clip[k], d = clip[(k + 1) % m] - e0;
+    const Eigen::Vector2f e0 = clip[k], d = clip[k + 1 < m ? k + 1 : 0] - e0;
+    bool all_in = true;
+    for (size_t i = 0; i < n; ++i) {
+      side[i] = cross2(d, in[i] - e0);
+      all_in = all_in && side[i] >= 0;
+    }
+    if (all_in) continue;
     size_t w = 0;
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector2f& p = buf[i];
-      const Eigen::Vector2f& q = buf[(i + 1) % n];
-      const double sp = cross2(d, p - e0), sq = cross2(d, q - e0);
+      const size_t j = i + 1 < n ? i + 1 : 0;
+      const Eigen::Vector2f& p = in[i];
+      const Eigen::Vector2f& q = in[j];
+      const double sp = side[i], sq = side[j];
       if (sp >= 0 && w < kMaxVerts) out[w++] = p;
       if ((sp >= 0) != (sq >= 0) && w < kMaxVerts) out[w++] = p + (q - p) * static_cast<float>(sp / (sp - sq));
     }
-    std::copy(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(w), buf.begin());
+    std::swap(in, out);
     n = w;
   }
+  if (in != buf.data()) std::copy(in, in + n, buf.begin());
   return n;
 }
 
 double polygon_area(const std::array<Eigen::Vector2f, kMaxVerts>& p, size_t n) {
   double a = 0;
-  for (size_t i = 0; i < n; ++i) a += cross2(p[i], p[(i + 1) % n]);
+  for (size_t i = 0; i < n; ++i) a += cross2(p[i], p[i + 1 < n ? i + 1 : 0]);
   return std::max(0.0, 0.5 * a);
 }
 
