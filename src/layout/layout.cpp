@@ -3,6 +3,7 @@
 #include <nlopt.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -136,6 +137,7 @@ Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, con
 }
 
 struct SpotCache;  // below: free-spot scans kept for one update
+struct EvalMemo;   // below: the last few poses scored for one element against one set of placed ones
 
 // Everything the objective of one element needs.
 struct Problem {
@@ -150,6 +152,7 @@ struct Problem {
   bool* out_of_time = nullptr;
   bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
   SpotCache* spots = nullptr;  // this element's free-spot scans in this update (shared by the orders)
+  EvalMemo* memo = nullptr;    // poses already scored with these placed ones (optimise_element); may be null
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
   float s_fixed = 1;
@@ -163,7 +166,7 @@ struct Scored {
   bool feasible = false;
 };
 
-Scored evaluate(const Problem& p, const ElementPose& v) {
+Scored score_pose(const Problem& p, const ElementPose& v) {
   Scored r;
   const Element& e = *p.e;
   r.costs = element_costs(*p.map, e, v, *p.cfg);
@@ -219,6 +222,32 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
     r.f += p.penalty * (1.0 + r.costs.coverage.obstacle_cells / cells + r.costs.coverage.outside_fraction + overlap / area +
                         r.costs.hidden_excess + r.costs.dock_excess / 0.01);
   }
+  return r;
+}
+
+// The last few poses one element was scored at, against one unchanging set of placed elements
+// and one map (the lifetime of one optimise_element call). The optimiser's search asks again for
+// poses it has (each start when refined, the first point NLopt tries, the best one at the end):
+// they are answered from here, the same Scored as a fresh evaluation (evaluation is deterministic).
+struct EvalMemo {
+  static constexpr size_t kSize = 8;
+  std::array<ElementPose, kSize> pose{};
+  std::array<Scored, kSize> scored{};
+  size_t n = 0, next = 0;
+};
+
+bool same_pose(const ElementPose& a, const ElementPose& b) { return a.x == b.x && a.y == b.y && a.s == b.s && a.alpha == b.alpha; }
+
+Scored evaluate(const Problem& p, const ElementPose& v) {
+  EvalMemo* m = p.memo;
+  if (!m) return score_pose(p, v);
+  for (size_t i = 0; i < m->n; ++i)
+    if (same_pose(m->pose[i], v)) return m->scored[i];
+  const Scored r = score_pose(p, v);
+  m->pose[m->next] = v;
+  m->scored[m->next] = r;
+  m->next = (m->next + 1) % EvalMemo::kSize;
+  m->n = std::min(m->n + 1, EvalMemo::kSize);
   return r;
 }
 
@@ -619,8 +648,11 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
 
 // The best pose for one element given the placed ones: local refinements from the current pose
 // and from free spots.
-std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::optional<ElementPose>& current,
+std::pair<ElementPose, Scored> optimise_element(const Problem& p_in, const std::optional<ElementPose>& current,
                                                 const LayoutConfig& cfg, bool steady) {
+  EvalMemo memo;
+  Problem p = p_in;
+  p.memo = &memo;
   const Element& e = *p.e;
   const float s0 = p.fixed_s ? p.s_fixed : e.preferred_scale;
   std::vector<ElementPose> starts;

@@ -114,7 +114,7 @@ struct LayoutResult {
   std::vector<PlacedElement> elements;  // in input order
   double total_cost = 0;                // Σ weighted costs of the visible elements' shown poses
   bool budget_exhausted = false;
-  int evaluations = 0;                  // cost evaluations in this update
+  int evaluations = 0;                  // cost evaluations the optimiser asked for in this update (a pose asked again within one element's optimisation is answered from a small cache)
   double time_ms = 0;
   const PlacedElement* find(const std::string& id) const;
 };
