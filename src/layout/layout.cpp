@@ -206,9 +206,13 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
     const RectGeometry rect(element_rect(e, v));
     const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.r.half_w) * rect.r.half_h);
     double others = 0;
+    // Bounding boxes apart: no cover (ArmShape::cover_area's own first test, here without the call).
+    auto apart = [](const Eigen::Vector2f& alo, const Eigen::Vector2f& ahi, const Eigen::Vector2f& blo, const Eigen::Vector2f& bhi) {
+      return alo.x() > bhi.x() || blo.x() > ahi.x() || alo.y() > bhi.y() || blo.y() > ahi.y();
+    };
     for (const Shown& s : *p.placed) {
-      if (has_arm) others += arm.cover_area(s.rect);
-      if (s.has_arm) others += s.arm.cover_area(rect);
+      if (has_arm && !apart(arm.lo, arm.hi, s.rect.lo, s.rect.hi)) others += arm.cover_area(s.rect);
+      if (s.has_arm && !apart(s.arm.lo, s.arm.hi, rect.lo, rect.hi)) others += s.arm.cover_area(rect);
     }
     r.costs.c_arm = std::min(1.0, others / area);
     r.costs.c_arm_self = has_arm ? std::min(1.0, arm.cover_area(rect) / area) : 0.0;
@@ -453,6 +457,8 @@ void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
     const int* ip1 = IP[rr1];
     const int* io0 = IO[rr0];
     const int* io1 = IO[rr1];
+    const int* ih0 = IH ? (*IH)[rr0] : nullptr;
+    const int* ih1 = IH ? (*IH)[rr1] : nullptr;
     const int imax = disc_half_width(j, to);
     const int imax_full = disc_half_width(j, n);
     const int iskip = from >= std::abs(j) ? disc_half_width(j, from) : -1;  // |i| <= iskip: scanned before
@@ -469,7 +475,7 @@ void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
       if (inside > 0) {
         p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
         obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
-        if (IH) hidden = static_cast<double>((*IH)(rr1, cc1) - (*IH)(rr0, cc1) - (*IH)(rr1, cc0) + (*IH)(rr0, cc0)) / cells;
+        if (ih0) hidden = static_cast<double>(ih1[cc1] - ih0[cc1] - ih1[cc0] + ih0[cc0]) / cells;
       }
       p_sum += 255.0 * outside;
       const float dx = scan.dxs[qi], dy = scan.dys[qj];
