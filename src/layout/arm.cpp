@@ -19,14 +19,21 @@ double cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
 // counter-clockwise polygon `clip`; returns the vertex count, the result in `buf`. Each vertex's
 // side of an edge is computed once (it serves as the start and the end of two segments), the two
 // buffers alternate instead of being copied back, and an edge with every vertex inside leaves the
-// polygon as it is (what the general step would output, vertex for vertex).
-size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m) {
+// polygon as it is (what the general step would output, vertex for vertex). `radius` > 0: every
+// vertex of the subject lies within it of the origin, so an edge whose line is farther than that
+// (by a margin far above rounding) has every vertex inside without testing each.
+size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1) {
+  const double r_margin = 1.0001 * static_cast<double>(radius) + 1e-7;
   std::array<Eigen::Vector2f, kMaxVerts> other;
   std::array<double, kMaxVerts> side;
   Eigen::Vector2f* in = buf.data();
   Eigen::Vector2f* out = other.data();
   for (size_t k = 0; k < m && n > 0; ++k) {
     const Eigen::Vector2f e0 = clip[k], d = clip[k + 1 < m ? k + 1 : 0] - e0;
+    if (radius > 0) {  // the origin's signed distance to the edge's line, times |d|
+      const double c = -cross2(d, e0);
+      if (c > 0 && c * c >= r_margin * r_margin * static_cast<double>(d.squaredNorm())) continue;
+    }
     bool all_in = true;
     for (size_t i = 0; i < n; ++i) {
       side[i] = cross2(d, in[i] - e0);
@@ -55,11 +62,11 @@ double polygon_area(const std::array<Eigen::Vector2f, kMaxVerts>& p, size_t n) {
   return std::max(0.0, 0.5 * a);
 }
 
-double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m) {
+double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1) {
   if (n < 3 || n > kMaxVerts) return 0;
   std::array<Eigen::Vector2f, kMaxVerts> buf;
   std::copy(subject, subject + n, buf.begin());
-  return polygon_area(buf, clip_convex(buf, n, clip, m));
+  return polygon_area(buf, clip_convex(buf, n, clip, m, radius));
 }
 
 bool boxes_apart(const Eigen::Vector2f& alo, const Eigen::Vector2f& ahi, const Eigen::Vector2f& blo, const Eigen::Vector2f& bhi) {
@@ -229,8 +236,9 @@ double ArmShape::cover_area(const RectGeometry& g) const {
       const Eigen::Vector2f p = g.corners[i] - hand_centre;
       q[i] = Eigen::Vector2f(cos_f * p.x() + sin_f * p.y(), -sin_f * p.x() + cos_f * p.y());
     }
-    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4);
-    if (meets_forearm) a -= clipped_area(local->both.data(), local->both_n, q.data(), 4);
+    // Both polygons lie within R of the hand's centre (the frame's origin).
+    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4, R);
+    if (meets_forearm) a -= clipped_area(local->both.data(), local->both_n, q.data(), 4, R);
   }
   return std::max(0.0, a);
 }
