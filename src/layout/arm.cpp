@@ -20,9 +20,10 @@ double cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
 // side of an edge is computed once (it serves as the start and the end of two segments), the two
 // buffers alternate instead of being copied back, and an edge with every vertex inside leaves the
 // polygon as it is (what the general step would output, vertex for vertex). `radius` > 0: every
-// vertex of the subject lies within it of the origin, so an edge whose line is farther than that
+// vertex of the subject lies within it of `centre`, so an edge whose line is farther than that
 // (by a margin far above rounding) has every vertex inside without testing each.
-size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1) {
+size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1,
+                   const Eigen::Vector2f& centre = Eigen::Vector2f::Zero()) {
   const double r_margin = 1.0001 * static_cast<double>(radius) + 1e-7;
   std::array<Eigen::Vector2f, kMaxVerts> other;
   std::array<double, kMaxVerts> side;
@@ -30,8 +31,8 @@ size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const 
   Eigen::Vector2f* out = other.data();
   for (size_t k = 0; k < m && n > 0; ++k) {
     const Eigen::Vector2f e0 = clip[k], d = clip[k + 1 < m ? k + 1 : 0] - e0;
-    if (radius > 0) {  // the origin's signed distance to the edge's line, times |d|
-      const double c = -cross2(d, e0);
+    if (radius > 0) {  // the centre's signed distance to the edge's line, times |d|
+      const double c = cross2(d, centre - e0);
       if (c > 0 && c * c >= r_margin * r_margin * static_cast<double>(d.squaredNorm())) continue;
     }
     bool all_in = true;
@@ -62,11 +63,12 @@ double polygon_area(const std::array<Eigen::Vector2f, kMaxVerts>& p, size_t n) {
   return std::max(0.0, 0.5 * a);
 }
 
-double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1) {
+double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1,
+                    const Eigen::Vector2f& centre = Eigen::Vector2f::Zero()) {
   if (n < 3 || n > kMaxVerts) return 0;
   std::array<Eigen::Vector2f, kMaxVerts> buf;
   std::copy(subject, subject + n, buf.begin());
-  return polygon_area(buf, clip_convex(buf, n, clip, m, radius));
+  return polygon_area(buf, clip_convex(buf, n, clip, m, radius, centre));
 }
 
 bool boxes_apart(const Eigen::Vector2f& alo, const Eigen::Vector2f& ahi, const Eigen::Vector2f& blo, const Eigen::Vector2f& bhi) {
@@ -223,7 +225,9 @@ double ArmShape::cover_area(const RectGeometry& g) const {
     return std::abs(dc.dot(axis)) >= ea + eb;
   };
   const bool meets_forearm = !(separated(fu) || separated(fv) || separated(g.u) || separated(g.v));
-  double a = meets_forearm ? clipped_area(g.corners.data(), 4, forearm_corners.data(), 4) : 0.0;
+  // The rectangle's corners lie within its half diagonal of its centre.
+  const float half_diag = std::sqrt(g.r.half_w * g.r.half_w + g.r.half_h * g.r.half_h);
+  double a = meets_forearm ? clipped_area(g.corners.data(), 4, forearm_corners.data(), 4, half_diag, g.r.centre) : 0.0;
   // The disc: the rectangle into the arm's frame, the frame's polygons clipped by it (only when
   // the rectangle comes within the polygon's circumradius of the hand's centre; the disc's part
   // inside the forearm only when it meets the forearm).
