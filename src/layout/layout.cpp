@@ -166,6 +166,42 @@ struct Scored {
   bool feasible = false;
 };
 
+// The last few poses one element was scored at, against one unchanging set of placed elements
+// and one map (the lifetime of one optimise_element call). The optimiser's search asks again for
+// poses it has (each start when refined, the first point NLopt tries, the best one at the end):
+// they are answered from here, the same Scored as a fresh evaluation (evaluation is deterministic).
+struct EvalMemo {
+  static constexpr size_t kSize = 8;
+  std::array<ElementPose, kSize> pose{};
+  std::array<Scored, kSize> scored{};
+  size_t n = 0, next = 0;
+  // The arm of the last touch point (poses that differ only in angle or scale touch the same point
+  // when Element::touch is zero: the same arm).
+  bool arm_valid = false;
+  Eigen::Vector2f arm_touch = Eigen::Vector2f::Zero();
+  ArmShape arm;
+};
+
+// element_arm through the memo's last arm (the same ArmShape: arm_shape is a function of the touch point here).
+bool memo_arm(const Problem& p, const ElementPose& v, ArmShape& arm) {
+  const Viewer* viewer = p.e->touched ? p.map->viewer(p.e->viewer) : nullptr;
+  if (!viewer) return false;
+  const Eigen::Vector2f t = touch_point(*p.e, v);
+  EvalMemo* m = p.memo;
+  if (m && m->arm_valid && m->arm_touch == t) {
+    arm = m->arm;
+    return true;
+  }
+  arm = arm_shape(t, viewer->eye, viewer->hand, p.cfg->arm);
+  if (m) {
+    m->arm_valid = true;
+    m->arm_touch = t;
+    m->arm = arm;
+  }
+  return true;
+}
+
+
 Scored score_pose(const Problem& p, const ElementPose& v) {
   Scored r;
   const Element& e = *p.e;
@@ -199,7 +235,7 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
   // The arm when the user touches this element (its cover of the others and of itself), and the
   // others' arms over it; not for an infeasible pose (its penalty outweighs any cover).
   ArmShape arm;
-  const bool has_arm = r.costs.feasible() && element_arm(*p.map, e, v, *p.cfg, arm);
+  const bool has_arm = r.costs.feasible() && memo_arm(p, v, arm);
   bool any_arm = has_arm;
   for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
   if (any_arm && r.costs.feasible()) {
@@ -228,17 +264,6 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
   }
   return r;
 }
-
-// The last few poses one element was scored at, against one unchanging set of placed elements
-// and one map (the lifetime of one optimise_element call). The optimiser's search asks again for
-// poses it has (each start when refined, the first point NLopt tries, the best one at the end):
-// they are answered from here, the same Scored as a fresh evaluation (evaluation is deterministic).
-struct EvalMemo {
-  static constexpr size_t kSize = 8;
-  std::array<ElementPose, kSize> pose{};
-  std::array<Scored, kSize> scored{};
-  size_t n = 0, next = 0;
-};
 
 bool same_pose(const ElementPose& a, const ElementPose& b) { return a.x == b.x && a.y == b.y && a.s == b.s && a.alpha == b.alpha; }
 
