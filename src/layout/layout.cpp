@@ -120,6 +120,7 @@ struct Shown {
   RectGeometry rect;  // not grown
   bool has_arm = false;
   ArmShape arm;       // its viewer's arm touching it (has_arm)
+  float grown_radius = 0;  // half the grown rectangle's diagonal (its bounding circle)
 };
 
 // The arm of e's viewer touching e at pose v, when e is touched and the map knows its viewer.
@@ -133,6 +134,7 @@ bool element_arm(const CostMap& map, const Element& e, const ElementPose& v, con
 Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cc) {
   Shown s{element_rect(e, v, 0.5f * cc.min_gap), e.anchor, v.centre(), RectGeometry(element_rect(e, v)), false, {}};
   s.has_arm = element_arm(map, e, v, cc, s.arm);
+  s.grown_radius = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
   return s;
 }
 
@@ -216,7 +218,7 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
   const Eigen::Vector2f lo = e.anchor.cwiseMin(c), hi = e.anchor.cwiseMax(c);
   const float rg = std::sqrt(grown.half_w * grown.half_w + grown.half_h * grown.half_h);
   for (const Shown& s : *p.placed) {
-    const float rs = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
+    const float rs = s.grown_radius;
     const float rsum = 1.01f * (rg + rs) + 1e-6f;
     if ((s.grown.centre - grown.centre).squaredNorm() < rsum * rsum) overlap += overlap_area(grown, s.grown);
     const Eigen::Vector2f slo = s.anchor.cwiseMin(s.centre), shi = s.anchor.cwiseMax(s.centre);
