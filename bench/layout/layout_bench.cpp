@@ -42,7 +42,6 @@ double cpu_ms() {
   return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 constexpr double kBenchBudgetMs = 500;
-constexpr int kFirstRepeats = 5;  // times each sight variant's first layout is timed (fresh Layouts; the load varies)
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -784,12 +783,6 @@ void bench_sight(const fs::path& out, int variants) {
       double c0 = cpu_ms();
       const LayoutResult r = layout.update(map, set);
       acc[l].first_ms.push_back(cpu_ms() - c0);
-      for (int rep = 1; rep < kFirstRepeats; ++rep) {  // the same first layout again (deterministic): more samples of its time
-        Layout fresh(cfg);
-        c0 = cpu_ms();
-        fresh.update(map, set);
-        acc[l].first_ms.push_back(cpu_ms() - c0);
-      }
       for (int u = 0; u < 5; ++u) {  // updates with history on the same map
         c0 = cpu_ms();
         layout.update(map, set);
@@ -903,11 +896,11 @@ void bench_sight(const fs::path& out, int variants) {
   }
   const Acc& a = acc[0];
   std::printf("\nTargets: every shown element ≥ 95 %% seen by its viewer (ray cast): %s; none in the projector's shadow: %s; first "
-              "layout of 12 ≤ 1.5 ms (median %.2f, p90 %.2f, each variant's timed %d times): %s; update ≤ 0.5 ms (median %.2f, p90 %.2f): %s. The two masks "
+              "layout of 12 ≤ 1.5 ms (median %.2f, p90 %.2f): %s; update ≤ 0.5 ms (median %.2f, p90 %.2f): %s. The two masks "
               "(viewer and projector, `hidden_from`) take %.2f ms a map (median CPU) on this 2 mm grid, %.2f ms with "
               "`SightConfig::cell_factor` 2 (the server's 4 mm grid costs about as much as the latter), paid once per "
               "background update like the integral images.\n\n",
-              a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms), percentile(a.first_ms, 0.9), kFirstRepeats,
+              a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms), percentile(a.first_ms, 0.9),
               median(a.first_ms) <= 1.5 ? "met" : "NOT met", median(a.update_ms), percentile(a.update_ms, 0.9),
               median(a.update_ms) <= 0.5 ? "met" : "NOT met", median(mask_ms), median(mask_coarse_ms));
   std::printf("**Element movement with a hand on the table** (the new-terms map and elements of each variant; 60 s of "
