@@ -16,36 +16,59 @@ double cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
 }
 
 // Sutherland–Hodgman: the convex polygon `subject` (n vertices in `buf`) clipped by the convex
-// counter-clockwise polygon `clip`; returns the vertex count, the result in `buf`.
-size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m) {
-  std::array<Eigen::Vector2f, kMaxVerts> out;
+// counter-clockwise polygon `clip`; returns the vertex count, the result in `buf`. Each vertex's
+// side of an edge is computed once (it serves as the start and the end of two segments), the two
+// buffers alternate instead of being copied back, and an edge with every vertex inside leaves the
+// polygon as it is (what the general step would output, vertex for vertex). `radius` > 0: every
+// vertex of the subject lies within it of `centre`, so an edge whose line is farther than that
+// (by a margin far above rounding) has every vertex inside without testing each.
+size_t clip_convex(std::array<Eigen::Vector2f, kMaxVerts>& buf, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1,
+                   const Eigen::Vector2f& centre = Eigen::Vector2f::Zero()) {
+  const double r_margin = 1.0001 * static_cast<double>(radius) + 1e-7;
+  std::array<Eigen::Vector2f, kMaxVerts> other;
+  std::array<double, kMaxVerts> side;
+  Eigen::Vector2f* in = buf.data();
+  Eigen::Vector2f* out = other.data();
   for (size_t k = 0; k < m && n > 0; ++k) {
-    const Eigen::Vector2f e0 = clip[k], d = clip[(k + 1) % m] - e0;
+    const Eigen::Vector2f e0 = clip[k], d = clip[k + 1 < m ? k + 1 : 0] - e0;
+    if (radius > 0) {  // the centre's signed distance to the edge's line, times |d|
+      const double c = cross2(d, centre - e0);
+      if (c > 0 && c * c >= r_margin * r_margin * static_cast<double>(d.squaredNorm())) continue;
+    }
+    bool all_in = true;
+    for (size_t i = 0; i < n; ++i) {
+      side[i] = cross2(d, in[i] - e0);
+      all_in = all_in && side[i] >= 0;
+    }
+    if (all_in) continue;
     size_t w = 0;
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector2f& p = buf[i];
-      const Eigen::Vector2f& q = buf[(i + 1) % n];
-      const double sp = cross2(d, p - e0), sq = cross2(d, q - e0);
+      const size_t j = i + 1 < n ? i + 1 : 0;
+      const Eigen::Vector2f& p = in[i];
+      const Eigen::Vector2f& q = in[j];
+      const double sp = side[i], sq = side[j];
       if (sp >= 0 && w < kMaxVerts) out[w++] = p;
       if ((sp >= 0) != (sq >= 0) && w < kMaxVerts) out[w++] = p + (q - p) * static_cast<float>(sp / (sp - sq));
     }
-    std::copy(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(w), buf.begin());
+    std::swap(in, out);
     n = w;
   }
+  if (in != buf.data()) std::copy(in, in + n, buf.begin());
   return n;
 }
 
 double polygon_area(const std::array<Eigen::Vector2f, kMaxVerts>& p, size_t n) {
   double a = 0;
-  for (size_t i = 0; i < n; ++i) a += cross2(p[i], p[(i + 1) % n]);
+  for (size_t i = 0; i < n; ++i) a += cross2(p[i], p[i + 1 < n ? i + 1 : 0]);
   return std::max(0.0, 0.5 * a);
 }
 
-double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m) {
+double clipped_area(const Eigen::Vector2f* subject, size_t n, const Eigen::Vector2f* clip, size_t m, float radius = -1,
+                    const Eigen::Vector2f& centre = Eigen::Vector2f::Zero()) {
   if (n < 3 || n > kMaxVerts) return 0;
   std::array<Eigen::Vector2f, kMaxVerts> buf;
   std::copy(subject, subject + n, buf.begin());
-  return polygon_area(buf, clip_convex(buf, n, clip, m));
+  return polygon_area(buf, clip_convex(buf, n, clip, m, radius, centre));
 }
 
 bool boxes_apart(const Eigen::Vector2f& alo, const Eigen::Vector2f& ahi, const Eigen::Vector2f& blo, const Eigen::Vector2f& bhi) {
@@ -202,7 +225,9 @@ double ArmShape::cover_area(const RectGeometry& g) const {
     return std::abs(dc.dot(axis)) >= ea + eb;
   };
   const bool meets_forearm = !(separated(fu) || separated(fv) || separated(g.u) || separated(g.v));
-  double a = meets_forearm ? clipped_area(g.corners.data(), 4, forearm_corners.data(), 4) : 0.0;
+  // The rectangle's corners lie within its half diagonal of its centre.
+  const float half_diag = std::sqrt(g.r.half_w * g.r.half_w + g.r.half_h * g.r.half_h);
+  double a = meets_forearm ? clipped_area(g.corners.data(), 4, forearm_corners.data(), 4, half_diag, g.r.centre) : 0.0;
   // The disc: the rectangle into the arm's frame, the frame's polygons clipped by it (only when
   // the rectangle comes within the polygon's circumradius of the hand's centre; the disc's part
   // inside the forearm only when it meets the forearm).
@@ -215,8 +240,9 @@ double ArmShape::cover_area(const RectGeometry& g) const {
       const Eigen::Vector2f p = g.corners[i] - hand_centre;
       q[i] = Eigen::Vector2f(cos_f * p.x() + sin_f * p.y(), -sin_f * p.x() + cos_f * p.y());
     }
-    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4);
-    if (meets_forearm) a -= clipped_area(local->both.data(), local->both_n, q.data(), 4);
+    // Both polygons lie within R of the hand's centre (the frame's origin).
+    a += clipped_area(local->disc.data(), local->disc_n, q.data(), 4, R);
+    if (meets_forearm) a -= clipped_area(local->both.data(), local->both_n, q.data(), 4, R);
   }
   return std::max(0.0, a);
 }

@@ -3,6 +3,7 @@
 #include <nlopt.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -119,6 +120,7 @@ struct Shown {
   RectGeometry rect;  // not grown
   bool has_arm = false;
   ArmShape arm;       // its viewer's arm touching it (has_arm)
+  float grown_radius = 0;  // half the grown rectangle's diagonal (its bounding circle)
 };
 
 // The arm of e's viewer touching e at pose v, when e is touched and the map knows its viewer.
@@ -132,10 +134,12 @@ bool element_arm(const CostMap& map, const Element& e, const ElementPose& v, con
 Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, const CostConfig& cc) {
   Shown s{element_rect(e, v, 0.5f * cc.min_gap), e.anchor, v.centre(), RectGeometry(element_rect(e, v)), false, {}};
   s.has_arm = element_arm(map, e, v, cc, s.arm);
+  s.grown_radius = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
   return s;
 }
 
 struct SpotCache;  // below: free-spot scans kept for one update
+struct EvalMemo;   // below: the last few poses scored for one element against one set of placed ones
 
 // Everything the objective of one element needs.
 struct Problem {
@@ -150,6 +154,7 @@ struct Problem {
   bool* out_of_time = nullptr;
   bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
   SpotCache* spots = nullptr;  // this element's free-spot scans in this update (shared by the orders)
+  EvalMemo* memo = nullptr;    // poses already scored with these placed ones (optimise_element); may be null
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
   float s_fixed = 1;
@@ -163,7 +168,43 @@ struct Scored {
   bool feasible = false;
 };
 
-Scored evaluate(const Problem& p, const ElementPose& v) {
+// The last few poses one element was scored at, against one unchanging set of placed elements
+// and one map (the lifetime of one optimise_element call). The optimiser's search asks again for
+// poses it has (each start when refined, the first point NLopt tries, the best one at the end):
+// they are answered from here, the same Scored as a fresh evaluation (evaluation is deterministic).
+struct EvalMemo {
+  static constexpr size_t kSize = 8;
+  std::array<ElementPose, kSize> pose{};
+  std::array<Scored, kSize> scored{};
+  size_t n = 0, next = 0;
+  // The arm of the last touch point (poses that differ only in angle or scale touch the same point
+  // when Element::touch is zero: the same arm).
+  bool arm_valid = false;
+  Eigen::Vector2f arm_touch = Eigen::Vector2f::Zero();
+  ArmShape arm;
+};
+
+// element_arm through the memo's last arm (the same ArmShape: arm_shape is a function of the touch point here).
+bool memo_arm(const Problem& p, const ElementPose& v, ArmShape& arm) {
+  const Viewer* viewer = p.e->touched ? p.map->viewer(p.e->viewer) : nullptr;
+  if (!viewer) return false;
+  const Eigen::Vector2f t = touch_point(*p.e, v);
+  EvalMemo* m = p.memo;
+  if (m && m->arm_valid && m->arm_touch == t) {
+    arm = m->arm;
+    return true;
+  }
+  arm = arm_shape(t, viewer->eye, viewer->hand, p.cfg->arm);
+  if (m) {
+    m->arm_valid = true;
+    m->arm_touch = t;
+    m->arm = arm;
+  }
+  return true;
+}
+
+
+Scored score_pose(const Problem& p, const ElementPose& v) {
   Scored r;
   const Element& e = *p.e;
   r.costs = element_costs(*p.map, e, v, *p.cfg);
@@ -177,7 +218,7 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   const Eigen::Vector2f lo = e.anchor.cwiseMin(c), hi = e.anchor.cwiseMax(c);
   const float rg = std::sqrt(grown.half_w * grown.half_w + grown.half_h * grown.half_h);
   for (const Shown& s : *p.placed) {
-    const float rs = std::sqrt(s.grown.half_w * s.grown.half_w + s.grown.half_h * s.grown.half_h);
+    const float rs = s.grown_radius;
     const float rsum = 1.01f * (rg + rs) + 1e-6f;
     if ((s.grown.centre - grown.centre).squaredNorm() < rsum * rsum) overlap += overlap_area(grown, s.grown);
     const Eigen::Vector2f slo = s.anchor.cwiseMin(s.centre), shi = s.anchor.cwiseMax(s.centre);
@@ -196,16 +237,20 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
   // The arm when the user touches this element (its cover of the others and of itself), and the
   // others' arms over it; not for an infeasible pose (its penalty outweighs any cover).
   ArmShape arm;
-  const bool has_arm = r.costs.feasible() && element_arm(*p.map, e, v, *p.cfg, arm);
+  const bool has_arm = r.costs.feasible() && memo_arm(p, v, arm);
   bool any_arm = has_arm;
   for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
   if (any_arm && r.costs.feasible()) {
     const RectGeometry rect(element_rect(e, v));
     const double area = std::max(1e-12, 4.0 * static_cast<double>(rect.r.half_w) * rect.r.half_h);
     double others = 0;
+    // Bounding boxes apart: no cover (ArmShape::cover_area's own first test, here without the call).
+    auto apart = [](const Eigen::Vector2f& alo, const Eigen::Vector2f& ahi, const Eigen::Vector2f& blo, const Eigen::Vector2f& bhi) {
+      return alo.x() > bhi.x() || blo.x() > ahi.x() || alo.y() > bhi.y() || blo.y() > ahi.y();
+    };
     for (const Shown& s : *p.placed) {
-      if (has_arm) others += arm.cover_area(s.rect);
-      if (s.has_arm) others += s.arm.cover_area(rect);
+      if (has_arm && !apart(arm.lo, arm.hi, s.rect.lo, s.rect.hi)) others += arm.cover_area(s.rect);
+      if (s.has_arm && !apart(s.arm.lo, s.arm.hi, rect.lo, rect.hi)) others += s.arm.cover_area(rect);
     }
     r.costs.c_arm = std::min(1.0, others / area);
     r.costs.c_arm_self = has_arm ? std::min(1.0, arm.cover_area(rect) / area) : 0.0;
@@ -219,6 +264,21 @@ Scored evaluate(const Problem& p, const ElementPose& v) {
     r.f += p.penalty * (1.0 + r.costs.coverage.obstacle_cells / cells + r.costs.coverage.outside_fraction + overlap / area +
                         r.costs.hidden_excess + r.costs.dock_excess / 0.01);
   }
+  return r;
+}
+
+bool same_pose(const ElementPose& a, const ElementPose& b) { return a.x == b.x && a.y == b.y && a.s == b.s && a.alpha == b.alpha; }
+
+Scored evaluate(const Problem& p, const ElementPose& v) {
+  EvalMemo* m = p.memo;
+  if (!m) return score_pose(p, v);
+  for (size_t i = 0; i < m->n; ++i)
+    if (same_pose(m->pose[i], v)) return m->scored[i];
+  const Scored r = score_pose(p, v);
+  m->pose[m->next] = v;
+  m->scored[m->next] = r;
+  m->next = (m->next + 1) % EvalMemo::kSize;
+  m->n = std::min(m->n + 1, EvalMemo::kSize);
   return r;
 }
 
@@ -424,6 +484,8 @@ void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
     const int* ip1 = IP[rr1];
     const int* io0 = IO[rr0];
     const int* io1 = IO[rr1];
+    const int* ih0 = IH ? (*IH)[rr0] : nullptr;
+    const int* ih1 = IH ? (*IH)[rr1] : nullptr;
     const int imax = disc_half_width(j, to);
     const int imax_full = disc_half_width(j, n);
     const int iskip = from >= std::abs(j) ? disc_half_width(j, from) : -1;  // |i| <= iskip: scanned before
@@ -440,7 +502,7 @@ void extend_scan(const Problem& p, SpotScan& scan, int to, int count) {
       if (inside > 0) {
         p_sum = static_cast<double>(ip1[cc1] - ip0[cc1] - ip1[cc0] + ip0[cc0]);
         obstacle_cells = static_cast<double>(io1[cc1] - io0[cc1] - io1[cc0] + io0[cc0]);
-        if (IH) hidden = static_cast<double>((*IH)(rr1, cc1) - (*IH)(rr0, cc1) - (*IH)(rr1, cc0) + (*IH)(rr0, cc0)) / cells;
+        if (ih0) hidden = static_cast<double>(ih1[cc1] - ih0[cc1] - ih1[cc0] + ih0[cc0]) / cells;
       }
       p_sum += 255.0 * outside;
       const float dx = scan.dxs[qi], dy = scan.dys[qj];
@@ -619,8 +681,11 @@ std::vector<ElementPose> free_spots(const Problem& p, float s, const LayoutConfi
 
 // The best pose for one element given the placed ones: local refinements from the current pose
 // and from free spots.
-std::pair<ElementPose, Scored> optimise_element(const Problem& p, const std::optional<ElementPose>& current,
+std::pair<ElementPose, Scored> optimise_element(const Problem& p_in, const std::optional<ElementPose>& current,
                                                 const LayoutConfig& cfg, bool steady) {
+  EvalMemo memo;
+  Problem p = p_in;
+  p.memo = &memo;
   const Element& e = *p.e;
   const float s0 = p.fixed_s ? p.s_fixed : e.preferred_scale;
   std::vector<ElementPose> starts;
