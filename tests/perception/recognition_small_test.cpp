@@ -329,7 +329,9 @@ TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrame
     ModelDatabase db;
     db.add(ObjectModel("obj", load_mesh(*c.file)));
     const sim::Simulator sim(sim::parse_scenario(sweep_trial_yaml(*c.file, c.seed), "recognition_small_test"));
-    // One frame's recognition (confirm_frames 1): its first report is off by more than 5°.
+    // One frame's recognition (confirm_frames 1): its first report is off by more than 5°. (On
+    // the plane's heights: these seeds were chosen there; the confirmation below runs with the
+    // default pipeline, the table model on.)
     {
       PipelineConfig one;
       one.confirm_frames = 1;
@@ -347,9 +349,7 @@ TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrame
       }
       EXPECT_TRUE(reported);
     }
-    PipelineConfig plane_only;
-    plane_only.table_model.enabled = false;
-    Perception perception(db, sim.depth_camera(), sim.T_table_camera(), plane_only);
+    Perception perception(db, sim.depth_camera(), sim.T_table_camera());
     const int confirm = perception.config().confirm_frames;
     ASSERT_GT(confirm, 1);
     int id = -1, first = -1;
