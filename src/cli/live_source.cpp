@@ -83,20 +83,6 @@ void to_bop_frame(const sensor::SensorFrame& in, int image_id, BopFrame& out) {
 
 namespace {
 
-// A source owned elsewhere (the virtual rig's camera), for wrapping in a FaultSource.
-class BorrowedSource final : public sensor::FrameSource {
- public:
-  explicit BorrowedSource(sensor::FrameSource& s) : s_(s) {}
-  bool next(sensor::SensorFrame& out) override { return s_.next(out); }
-  void restart() override { s_.restart(); }
-  sensor::SourceStatus status() const override { return s_.status(); }
-  std::string describe() const override { return s_.describe(); }
-  double frame_rate_hz() const override { return s_.frame_rate_hz(); }
-
- private:
-  sensor::FrameSource& s_;
-};
-
 double rig_number(const std::string& item, const std::string& value) {
   return parse_floats(value, "--rig " + item, 1)[0];
 }
@@ -138,7 +124,7 @@ LiveHardware open_live_hardware(const std::string& source, const std::string& pr
     if (name.empty()) throw UsageError("sim: needs a scenario name, e.g. sim:calib_boxes");
     hw.rig = std::make_unique<calibration::VirtualRig>(sim::load_scenario(sim::resolve_scenario(name), options.overrides),
                                                        parse_rig_settings(rig_settings, options.real_time));
-    auto borrowed = std::make_unique<BorrowedSource>(hw.rig->camera());
+    auto borrowed = std::make_unique<sensor::BorrowedSource>(hw.rig->camera());
     if (options.faults.empty()) hw.camera = std::move(borrowed);
     else hw.camera = with_faults(std::move(borrowed), options.faults);
     if (!projector.empty()) hw.display = &hw.rig->display();

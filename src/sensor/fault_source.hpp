@@ -81,4 +81,19 @@ class FaultSource final : public FrameSource {
   std::string last_error_;        // the last lost frame, or the inner source's last bad frame
 };
 
+// A source owned elsewhere (e.g. a virtual rig's camera), for wrapping in a FaultSource, which
+// takes ownership of what it wraps: every call goes to the borrowed source.
+class BorrowedSource final : public FrameSource {
+ public:
+  explicit BorrowedSource(FrameSource& s) : s_(s) {}
+  bool next(SensorFrame& out) override { return s_.next(out); }
+  void restart() override { s_.restart(); }
+  SourceStatus status() const override { return s_.status(); }
+  std::string describe() const override { return s_.describe(); }
+  double frame_rate_hz() const override { return s_.frame_rate_hz(); }
+
+ private:
+  FrameSource& s_;
+};
+
 }  // namespace flowput::sensor

@@ -35,20 +35,6 @@ VirtualRigConfig quiet_rig(int latency, std::uint64_t seed) {
   return c;
 }
 
-// The rig's camera, owned by the rig, for wrapping in a FaultSource.
-class BorrowedForTest final : public sensor::FrameSource {
- public:
-  explicit BorrowedForTest(sensor::FrameSource& s) : s_(s) {}
-  bool next(sensor::SensorFrame& out) override { return s_.next(out); }
-  void restart() override { s_.restart(); }
-  sensor::SourceStatus status() const override { return s_.status(); }
-  std::string describe() const override { return s_.describe(); }
-  double frame_rate_hz() const override { return s_.frame_rate_hz(); }
-
- private:
-  sensor::FrameSource& s_;
-};
-
 TEST(LiveCalibration, FlashTestMeasuresTheRigsLatency) {
   for (int latency : {1, 3, 5}) {
     VirtualRig rig(calib_boxes(), quiet_rig(latency, 10 + latency));
@@ -171,7 +157,7 @@ TEST(LiveCalibration, CameraLostMidRunEndsWithTheViewsCaptured) {
   VirtualRig rig(calib_boxes(), c);
   // At a latency of 2 frames without jitter or drops every pattern takes 2 frames: the flash test
   // 38 (15 + 15 + 4 x 2), a view 88; view 2 runs from frame 126 to 214. Lost from frame 170 on.
-  sensor::FaultSource camera(std::make_unique<BorrowedForTest>(rig.camera()), sensor::FaultPlan{{{170, 100000}}, {}});
+  sensor::FaultSource camera(std::make_unique<sensor::BorrowedSource>(rig.camera()), sensor::FaultPlan{{{170, 100000}}, {}});
   LivePrompt prompt;
   prompt.wait = [&](int view) { rig.move_targets(std::max(view, 0)); };
   LiveCalibrationConfig cfg;

@@ -51,7 +51,9 @@ set_tests_properties(cli_setup_clean PROPERTIES FIXTURES_SETUP setup_dir LABELS 
 # is left as if complete.
 flowput_setup_test(record_sim 0 "recorded 20 frames" record sim:toy_car --out ${setup_dir}/rec --frames 20 --no-pacing)
 flowput_setup_test(record_replays 0 "recorded 20 frames" record replay:${setup_dir}/rec --out ${setup_dir}/rec_copy --no-pacing)
-set_tests_properties(cli_record_replays PROPERTIES DEPENDS cli_record_sim)
+# The recording is a fixture: a test that reads it runs it first, also when run alone (ctest -R).
+set_tests_properties(cli_record_sim PROPERTIES FIXTURES_SETUP recording)
+set_tests_properties(cli_record_replays PROPERTIES FIXTURES_REQUIRED "setup_dir;recording")
 flowput_setup_test(record_camera_lost 1 "recorded 12 frames.*the camera was lost: .*no frame 12"
                    record sim:toy_car --out ${setup_dir}/rec_lost --frames 40 --fault lost:12-30 --no-pacing)
 flowput_setup_test(record_lost_keeps_frames 0 "recorded 12 frames" record replay:${setup_dir}/rec_lost --out ${setup_dir}/rec_lost_copy --no-pacing)
@@ -76,7 +78,7 @@ flowput_setup_test(calibrate_camera_lost 1 "the camera was lost.*1 complete view
 flowput_setup_raw_test(calibrate_window_without_display 1 "--projector window:HDMI-9: .*DISPLAY"
                    ${CMAKE_COMMAND} -E env --unset=DISPLAY --unset=WAYLAND_DISPLAY $<TARGET_FILE:flowput>
                    calibrate --source replay:${setup_dir}/rec --projector window:HDMI-9 --yes)
-set_tests_properties(cli_calibrate_window_without_display PROPERTIES DEPENDS cli_record_sim)
+set_tests_properties(cli_calibrate_window_without_display PROPERTIES FIXTURES_REQUIRED "setup_dir;recording")
 
 # doctor: the good set-up passes; each fault is named with its fix.
 function(flowput_doctor_test name status match)
