@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# bench: wall-clock
 # Section of docs/BENCHMARKS.md: the soak of `flowput serve` (bench/server/soak_bench.cpp,
 # docs/TRUST.md): SOAK_S seconds (default 1800) on sim: with churning clients, a slow reader,
 # models, elements and touches; the server's RSS, threads and event delivery per window.

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# bench: wall-clock
 # Section of docs/BENCHMARKS.md: every libFuzzer target (fuzz/, docs/TRUST.md) for FUZZ_BENCH_S
 # seconds (default 600, the 10 minutes a target; 12 targets: two hours), with its
 # executions and the crashes, leaks, time-outs and out-of-memory inputs found (target: none).
