@@ -7,7 +7,7 @@
 //   GridExact   ObjectModel::nearest_fast as built (ObjectModelConfig::exact_shell 5 mm): within
 //               the shell, the nearest of the cell's candidate samples (exact); farther out, the
 //               walk below.
-//   GridWalk    nearest_fast with exact_shell = 0 (as before 21 Dec 2026): the sample stored for
+//   GridWalk    nearest_fast with exact_shell = 0 (no candidate lists): the sample stored for
 //               the point's 2 mm cell (a discretised closest-point field), then a walk over
 //               neighbouring samples to the nearest (exact or one beside it).
 //   GridSample  ObjectModel::grid_sample: the cell's sample alone (IcpConfig::grid_correspondences).

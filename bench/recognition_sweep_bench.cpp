@@ -9,9 +9,9 @@
 //        placements also [--min-coverage C] [--min-width-ratio R] [--max-mean-distance M] (RecognitionConfig overrides)
 //        size also [--frames] (every frame's signed error, confidence and moving flag on stderr; implies --verbose)
 //        size and placements: [--small-object-size S] (metres: TrackerConfig's point-to-point stage below it; 0 off)
-//                             [--no-yaw-rate-observability] (TrackerConfig::yaw_rate_observability off: the tracker before 15 Dec 2026)
+//                             [--no-yaw-rate-observability] (TrackerConfig::yaw_rate_observability off: the yaw rate learns with the full velocity_gain)
 //                             [--confirm-frames K] (PipelineConfig::confirm_frames: a weakly seen yaw is fitted over K frames
-//                             before the first report; 1 = off, the pipeline before 21 Dec 2026) [--confirm-yaw-sigma DEG]
+//                             before the first report; 1 = off: reported at the first frame's yaw) [--confirm-yaw-sigma DEG]
 //        (--only: the size shapes whose label contains LABEL, e.g. "3 × 3 × 1.5")
 //        size and placements: [--table fitted|true] (default fitted: the table found by fit_table_plane on the first
 //                             frame, nothing of the truth handed in; true: the simulator's table pose, the oracle)

@@ -47,5 +47,5 @@ print(f"The grids of the three models take {med('BM_GridSample', 'grids_MB_all_m
       "and 8 neighbours a sample for the walk). The grid with the walk is what tracking uses: as exact as the tree "
       "for ICP's residuals at a fraction of its time. The cell's sample alone is faster still, but near edges it "
       "can be another face's sample; with it on, accuracy tests of held and carried objects miss their "
-      "bounds (docs/PERCEPTION.md, \"Tracking speed\"), so it stays off.")
+      "bounds (docs/PERCEPTION.md, \"Tracking (ICP)\"), so it stays off.")
 PY

@@ -45,7 +45,7 @@ struct IcpConfig {
   // sample nearest to the centre of the point's 2 mm cell, a k-d tree query off the grid).
   // Point-to-plane, any sample of the face beside the point gives the same residual, and the grid's
   // sample is one (it can be another face's within a cell of an edge); the walk cost ≈ 3/4 of a
-  // tracking frame's ICP (docs/PERCEPTION.md, "Tracking speed"). The point-to-point stage
+  // tracking frame's ICP (docs/PERCEPTION.md, "Tracking (ICP)"). The point-to-point stage
   // (point_to_point_last) always walks: its residual is to the sample itself. Off by default and
   // in the tracker: on, tracking's ICP took 3.2 M instead of 7.1 M instructions a frame, but five
   // accuracy tests (held and carried objects, copies of one model, a touched block) missed their

@@ -16,7 +16,7 @@ namespace flowput::perception {
 
 namespace {
 // How many queries ahead the batch nearest_fast prefetches a query's grid entry and its candidate
-// list (docs/PERCEPTION.md, "Nearest look-ups: cache misses (near8)").
+// list (docs/PERCEPTION.md, "Tracking (ICP)").
 // 16 / 8: from 8 / 4 to 48 / 24 the share of the look-ups in pipeline_bench's profile was flat
 // within noise; 0 / 0 (no prefetch) was half as much again.
 constexpr size_t kAheadGrid = 16, kAheadCand = 8;

@@ -64,8 +64,8 @@ struct PipelineConfig {
   int held_confirmations = 2;
   float held_confirm_distance = 0.01f; // metres
   float held_confirm_speed = 0.5f;     // m/s: a hand carrying an object moves it at most this fast
-  // Small objects' first yaw over several frames (docs/PERCEPTION.md, "Minimum size: the first yaw
-  // over several frames"). One frame's points fix the yaw of a 3 cm box to σ ≈ 2–3° and of a 3 cm
+  // Small objects' first yaw over several frames (docs/PERCEPTION.md, "Confirming tentative
+  // tracks: small objects' first yaw"). One frame's points fix the yaw of a 3 cm box to σ ≈ 2–3° and of a 3 cm
   // blob to σ ≈ 8–9° (whose half-turn fits nearly as well), and the tracker holds whatever yaw
   // recognition reported (it cannot do better from the same few points). A recognised object whose
   // yaw σ from that frame's points (ICP's yaw information at the recognised pose, the tracker's

@@ -229,8 +229,7 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
   icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
-  // Not set here (docs/PERCEPTION.md, "Tracking speed (15 Dec 2026)" and "Tracking's ICP speed
-  // (21 Dec 2026)"): icp.grid_correspondences (the cell's sample alone) failed five accuracy tests
+  // Not set here (docs/PERCEPTION.md, "Tracking (ICP)"): icp.grid_correspondences (the cell's sample alone) failed five accuracy tests
   // by small margins. The rotation converges by the rim (TrackerConfig::coarse_converged_rim,
   // fine_converged_rim). The correspondences are ObjectModel::nearest_fast's, exact within 5 mm of
   // the surface.

@@ -36,7 +36,7 @@ struct TrackerConfig {
   // When a stage's rotation has converged (IcpConfig::converged_rim, metres; 0 = 1e-4 rad, which
   // is 5 µm at a 5 cm rim): when its last turn moved the model's rim by less than this. The
   // coarse stages only bring the pose into the fine stage's basin; the fine stage's answer is
-  // the pose. Measured (docs/PERCEPTION.md, "Rim convergence (21 Dec 2026)"): 0.1 mm and
+  // the pose. Measured (docs/PERCEPTION.md, "Tracking (ICP)"): 0.1 mm and
   // 0.05 mm take 1.06 M of 24.5 M instructions off a cluttered_table frame and leave every cell
   // of the full occlusion grid as it was; 0.1 mm in the fine stage too took 1.4 M but lost one
   // of five trials at 80 % occlusion and 10 cm/s.

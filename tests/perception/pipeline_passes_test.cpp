@@ -1,4 +1,4 @@
-// The pipeline's smaller passes (docs/PERCEPTION.md, "The pipeline's smaller passes (glue8)"):
+// The pipeline's smaller passes:
 // the shortcuts they take give what the plain computation gives.
 //   - preprocess with PreprocessScratch::fixed_rays: the same bits as a fresh scratch, and other
 //     rays handed to the same scratch are still seen (its copy refreshed);

@@ -363,7 +363,7 @@ TEST(TouchSim, ATouchOnAHeldObjectCounts) {
     EXPECT_LT((e.position_table - gt->point_table).norm(), 0.008f) << e.position_table.transpose() << " vs " << gt->point_table.transpose();
     // The box is the same after a half turn about its vertical axis (perception reports it
     // ambiguous), so its object frame is known only up to that turn: which of the two yaws
-    // recognition picks is a matter of noise (on this branch the other one: the touch on the
+    // recognition picks is a matter of noise (when it picks the other one, the touch on the
     // north side at y = +3 cm is reported at y = −3 cm, 6.3 cm from the truth, with the table-frame
     // point right). The nearer of the true point and its half-turn image.
     const Eigen::Vector3f gt_turned(-gt->point_object.x(), -gt->point_object.y(), gt->point_object.z());
