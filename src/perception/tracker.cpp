@@ -229,10 +229,10 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
   icp.prior_yaw_sigma = cfg.prior_yaw_sigma * frames;
   icp.prior_translation_sigma = cfg.prior_translation_sigma * frames;
   icp.noise_sigma = cfg.prior_noise_sigma;
-  // Not set here (docs/PERCEPTION.md, "Tracking (ICP)"): icp.grid_correspondences (the cell's sample alone) failed five accuracy tests
-  // by small margins. The rotation converges by the rim (TrackerConfig::coarse_converged_rim,
-  // fine_converged_rim). The correspondences are ObjectModel::nearest_fast's, exact within 5 mm of
-  // the surface.
+  // Not set here (docs/PERCEPTION.md, "Tracking (ICP)"): icp.grid_correspondences (the cell's
+  // sample alone) failed five accuracy tests by small margins. The rotation converges by the rim
+  // (TrackerConfig::coarse_converged_rim, fine_converged_rim). The correspondences are
+  // ObjectModel::nearest_fast's, exact within 5 mm of the surface.
   Pose T = res.T_table_predicted;
   if (cfg.cutoffs.size() > 1) {
     const size_t cap = static_cast<size_t>(std::max(1, cfg.max_coarse_points));

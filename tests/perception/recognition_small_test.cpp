@@ -146,10 +146,11 @@ TEST(RecognitionSmall, TheThreeCentimetreBlobWhenRecognisedIsAtItsPlace) {
 // 10 × 6 × 2 box beside the 10 × 6 × 3 model, mug, keyboard, pen; the 3 × 3 × 1.5 cm model in
 // the database. NOT here: a 3 × 2 × 1.5 cm box, which is still taken for the 3 × 3 × 1.5 cm
 // model at some poses (1 of 11 placements in the sweep; at (0.05, -0.12, 60°) in this scene):
-// the known false recognition left (docs/PERCEPTION.md, "Recognition", limits). 20 frames: a cluster rejected once is
-// tried again after 0.5 s (the sweep measured first recognitions up to frame 16). Nothing but
-// the tangibles is reported, each as its own model at its place (within 1.5 cm: this is about
-// identity; the pose accuracy is Recognition.RecognisesEachModelAtSeveralPoses's).
+// the known false recognition left (docs/PERCEPTION.md, "Recognition", limits). 20 frames: a
+// cluster rejected once is tried again after 0.5 s (the sweep measured first recognitions up to
+// frame 16). Nothing but the tangibles is reported, each as its own model at its place (within
+// 1.5 cm: this is about identity; the pose accuracy is
+// Recognition.RecognisesEachModelAtSeveralPoses's).
 TEST(RecognitionSmall, LookAlikeDistractorsAreNeverTakenForModels) {
   TempDir tmp;
   const auto file = [&](const std::string& name, const TriangleMesh& m) {
@@ -303,7 +304,8 @@ std::string sweep_trial_yaml(const std::string& model_file, std::uint64_t seed) 
 
 // Issue 3, number 4's target through the whole pipeline: the 3 × 3 × 1.5 cm blob and box at the
 // minimum-size sweep's trials where recognition from one frame reported the wrong yaw (blob seeds
-// 105 and 107 half a turn off, 106 by 29°; box seed 102 by 9°: docs/PERCEPTION.md, "Confirming tentative tracks: small objects' first yaw").
+// 105 and 107 half a turn off, 106 by 29°; box seed 102 by 9°: docs/PERCEPTION.md, "Confirming
+// tentative tracks: small objects' first yaw").
 // With the first yaw fitted over PipelineConfig::confirm_frames frames (a tentative track until
 // then) each is reported within §8.2's criterion — 3 mm per axis and 5° modulo the shape's
 // symmetry (a quarter turn for the square box; none for the blob) — in its first report and on
