@@ -3,11 +3,12 @@
 # sim_capture.cpp is a separate target (flowput::calibration_sim): it drives the simulator's
 # projector, and the calibration proper must not depend on the simulator.
 # The live loop (a camera and a projector window or the virtual hardware) is another target,
-# flowput::calibration_live: it needs the sensor sources, the simulator and the window backend.
+# flowput::calibration_live: it needs the sensor sources, the simulator and the window backend,
+# and perception's table model (learned from the empty-table capture).
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 set(live_sources ${CMAKE_CURRENT_SOURCE_DIR}/live_calibration.cpp ${CMAKE_CURRENT_SOURCE_DIR}/virtual_rig.cpp
-                 ${CMAKE_CURRENT_SOURCE_DIR}/window_display.cpp)
-list(FILTER sources EXCLUDE REGEX ".*/(sim_capture|live_calibration|virtual_rig|window_display)\\.cpp$")
+                 ${CMAKE_CURRENT_SOURCE_DIR}/window_display.cpp ${CMAKE_CURRENT_SOURCE_DIR}/empty_table.cpp)
+list(FILTER sources EXCLUDE REGEX ".*/(sim_capture|live_calibration|virtual_rig|window_display|empty_table)\\.cpp$")
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs structured_light)
 # perception: the robust table-plane fit (RANSAC + least squares) and its moved-camera check are
 # reused rather than copied.
@@ -23,5 +24,5 @@ flowput_module(calibration_sim SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/sim_capture.c
 # when the build is generated.
 find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 flowput_module(calibration_live SOURCES ${live_sources}
-  PUBLIC_DEPS flowput_calibration flowput_sensor
+  PUBLIC_DEPS flowput_calibration flowput_sensor flowput_perception
   PRIVATE_DEPS flowput_render OpenGL::OpenGL opencv_core opencv_imgproc)

@@ -11,6 +11,7 @@
 
 #include "calibration/calibrate.hpp"
 #include "calibration/check.hpp"
+#include "calibration/empty_table.hpp"
 #include "calibration/live_calibration.hpp"
 #include "calibration/residual_plot.hpp"
 #include "calibration/virtual_rig.hpp"
@@ -50,7 +51,8 @@ const char* kUsage =
     "latency, shows each pattern and takes the first frame wholly after it (retaken when it does not\n"
     "fit its inverse), asks (terminal and table) to move the targets between --views N views (2) and\n"
     "to clear the table at the end, then writes --out (calib.yaml), its report (OUT_report.png), and\n"
-    "the empty-table capture OUT_empty_table/ (a BOP depth recording and mean_depth.png).\n"
+    "the empty-table capture OUT_empty_table/ (a BOP depth recording and mean_depth.png) and the\n"
+    "per-pixel table model learned from it, OUT_table_model.bin (serve --table-model).\n"
     "  --yes             does not wait for Enter (scripts, the virtual hardware)\n"
     "  --record DIR      keeps the captured views as DIR/view_K (replay: sources for later)\n"
     "  --fault F         injects camera faults: lost:A-B, drop:K (frame numbers)\n"
@@ -242,6 +244,23 @@ void write_empty_table(const std::filesystem::path& dir, const std::vector<senso
   write_depth_png((dir / "mean_depth.png").string(), calibration::mean_depth(frames), info.depth_scale_mm);
 }
 
+// The per-pixel table model from the empty table, in the calibration's table frame. A capture it
+// cannot be learned from is a warning: the calibration itself stands, and serve learns the table
+// from its first frames instead.
+void write_table_model(const std::filesystem::path& file, const std::vector<sensor::SensorFrame>& frames,
+                       const calibration::Calibration& cal) {
+  try {
+    Pose T = cal.T_table_camera;
+    const perception::TableModel model = calibration::learn_empty_table(frames, T);
+    model.save(file.string());
+    const perception::TableStatus& s = model.status();
+    std::printf("wrote %s (the table model: %.0f %% of the image learned, %.0f %% modelled; serve --table-model %s)\n", file.c_str(),
+                100 * s.learned_share, 100 * s.modelled_share, file.c_str());
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "flowput calibrate: WARNING no table model written (%s); serve learns the table from its first frames\n", e.what());
+  }
+}
+
 std::filesystem::path with_suffix(const std::filesystem::path& out, const std::string& suffix) {
   return out.parent_path() / (out.stem().string() + suffix);
 }
@@ -309,8 +328,8 @@ int run_live(const LiveArgs& a) {
   const auto empty_dir = with_suffix(out, "_empty_table");
   std::filesystem::remove_all(empty_dir);
   write_empty_table(empty_dir, live.empty_table, info);
-  std::printf("wrote %s (%zu depth frames of the empty table and mean_depth.png, for the table model)\n", empty_dir.c_str(),
-              live.empty_table.size());
+  std::printf("wrote %s (%zu depth frames of the empty table and mean_depth.png)\n", empty_dir.c_str(), live.empty_table.size());
+  write_table_model(with_suffix(out, "_table_model.bin"), live.empty_table, r.calibration);
   return 0;
 }
 

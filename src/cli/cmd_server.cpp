@@ -27,6 +27,23 @@ namespace flowput::cli {
 
 namespace {
 
+// The learned table of `--table-model F`, checked against the camera it is for: the calibration's
+// (the camera that was calibrated, which the frames come from) or a sim: source's own. Throws
+// InputError naming F and both cameras when it was made for another (TableModel::load).
+std::shared_ptr<const perception::TableModel> load_table_model(const std::string& file,
+                                                               const std::optional<calibration::Calibration>& calib,
+                                                               const sensor::FrameSource& source,
+                                                               const perception::TableModelConfig& cfg) {
+  std::optional<CameraModel> camera;
+  if (calib) camera = calib->camera;
+  else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(&source)) camera = sim->simulator().depth_camera();
+  if (!camera) throw UsageError("--table-model " + file + " with " + source.describe() + " needs --calibration calib.yaml (the camera it is for)");
+  auto model = std::make_shared<perception::TableModel>(perception::TableModel::load(file, *camera, cfg));
+  std::fprintf(stderr, "flowput serve: table model %s loaded (%dx%d, %.0f %% of the image learned)\n", file.c_str(), camera->width,
+               camera->height, 100 * model->status().learned_share);
+  return model;
+}
+
 const char* kServeUsage =
     "usage: flowput serve --source sim:SCENARIO | replay:DIR | openni2:URI [options]\n"
     "Runs the pipeline on the source and serves the API (proto/flowput/v1, docs/API.md) until\n"
@@ -51,6 +68,10 @@ const char* kServeUsage =
     "                      drawn where they will be then (default 0.155, §8.1; 0: no prediction)\n"
     "  --calibration F     the projector model from `flowput calibrate` (calib.yaml); without it\n"
     "                      --render uses the simulator's true projector (sim: only)\n"
+    "  --table-model F     the learned table (calib_table_model.bin from `flowput calibrate`):\n"
+    "                      perception starts with it instead of learning the table from the first\n"
+    "                      frames. Refused when made for another camera (both named): checked against\n"
+    "                      the --calibration camera, or a sim: source's own\n"
     "  --tuio HOST:PORT[,x0,y0,x1,y1]  also send touches and objects as TUIO 1.1 (OSC over UDP),\n"
     "                      e.g. 127.0.0.1:3333; x0,y0,x1,y1: the table area (metres) that TUIO's 0..1\n"
     "                      covers (default the table map, -0.8,-0.5,0.8,0.5; or the config file's\n"
@@ -63,7 +84,7 @@ const char* kServeUsage =
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, calibration_file, tuio, http, http_root, http_port_file;
+  std::string source, state, config, port_file, calibration_file, table_model_file, tuio, http, http_root, http_port_file;
   server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   std::map<std::string, std::string> region_files;
@@ -103,6 +124,7 @@ int run_serve(const std::vector<std::string>& args) {
       }
       if (!(pcfg.latency_s >= 0 && pcfg.latency_s <= 1)) throw UsageError("--latency must be 0..1 s, got '" + v + "'");
     } else if (a == "--calibration") calibration_file = flag_value(args, i);
+    else if (a == "--table-model") table_model_file = flag_value(args, i);
     else if (a == "--tuio") tuio = flag_value(args, i);
     else if (a == "--http") http = flag_value(args, i);
     else if (a == "--http-root") http_root = flag_value(args, i);
@@ -139,6 +161,7 @@ int run_serve(const std::vector<std::string>& args) {
   if (calib) cfg.background.projector_centre = calib->T_table_projector.translation();
   else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
     cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
+  if (!table_model_file.empty()) cfg.table_model = load_table_model(table_model_file, calib, *frames, cfg.pipeline.table_model);
   server::Runtime runtime(std::move(frames), cfg, state);
   for (const std::string& m : models) {
     const auto eq = m.find('=');

@@ -8,6 +8,9 @@
 
 #include "cli/commands.hpp"
 #include "sensor/make_source.hpp"
+#ifdef FLOWPUT_HAVE_OPENNI2
+#include "sensor/openni2_source.hpp"
+#endif
 #include "sensor/replay_source.hpp"
 #include "sensor/sim_source.hpp"
 
@@ -141,6 +144,13 @@ LiveHardware open_live_hardware(const std::string& source, const std::string& pr
   }
   if (!rig_settings.empty()) throw UsageError("--rig is for the virtual hardware (sim: sources) only");
   hw.camera = open_live_source(source, options);
+#ifdef FLOWPUT_HAVE_OPENNI2
+  if (auto* oni = dynamic_cast<sensor::OpenNI2Source*>(hw.camera.get())) {
+    hw.set_auto_exposure = [oni](bool on) { return oni->set_auto_exposure(on); };
+    if (const std::string note = oni->colour_note(); !note.empty())
+      std::fprintf(stderr, "%s: depth only, no colour: %s\n", oni->describe().c_str(), note.c_str());
+  }
+#endif
   if (projector.rfind("window:", 0) == 0) {
     hw.window = std::make_unique<calibration::WindowDisplay>(projector.substr(7));
     hw.display = hw.window.get();

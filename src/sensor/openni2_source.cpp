@@ -3,6 +3,7 @@
 #include <OpenNI.h>
 
 #include "core/error.hpp"
+#include "sensor/openni2_frames.hpp"
 
 namespace flowput::sensor {
 
@@ -17,18 +18,53 @@ bool initialise(std::string& error) {
   }
   return true;
 }
+
+OniFrameView view_of(const openni::VideoFrameRef& f) {
+  OniFrameView v;
+  v.width = f.getWidth();
+  v.height = f.getHeight();
+  v.stride_bytes = f.getStrideInBytes();
+  v.data = f.getData();
+  v.timestamp_us = f.getTimestamp();
+  const auto fmt = oni_pixel_format(f.getVideoMode().getPixelFormat());
+  if (!fmt) throw std::invalid_argument("OpenNI2 pixel format " + std::to_string(f.getVideoMode().getPixelFormat()) + " is not supported");
+  v.format = *fmt;
+  return v;
+}
+
+// The colour mode for a depth mode: the same size and rate, a format convert_color reads.
+std::optional<openni::VideoMode> colour_mode_for(const openni::SensorInfo& info, const openni::VideoMode& depth) {
+  const auto& modes = info.getSupportedVideoModes();
+  std::optional<openni::VideoMode> best;
+  for (int k = 0; k < modes.getSize(); ++k) {
+    const openni::VideoMode& m = modes[k];
+    const auto fmt = oni_pixel_format(m.getPixelFormat());
+    if (!fmt || *fmt == OniPixelFormat::depth_1_mm || *fmt == OniPixelFormat::depth_100_um) continue;
+    if (m.getResolutionX() != depth.getResolutionX() || m.getResolutionY() != depth.getResolutionY()) continue;
+    if (!best || (m.getFps() == depth.getFps() && best->getFps() != depth.getFps()) ||
+        (*fmt == OniPixelFormat::rgb888 && m.getFps() == best->getFps()))
+      best = m;
+  }
+  return best;
+}
 }  // namespace
 
 struct OpenNI2Source::Device {
   openni::Device device;
-  openni::VideoStream depth;
-  openni::VideoFrameRef frame;
+  openni::VideoStream depth, colour;
+  openni::VideoFrameRef frame, colour_frame;
+  bool has_colour = false;
+  ColorPairer pairer;
   CameraModel camera;
   bool file = false;
   int file_frames = 0;
   std::int64_t delivered = 0;
   std::uint64_t first_timestamp_us = 0;
   ~Device() {
+    if (has_colour) {
+      colour.stop();
+      colour.destroy();
+    }
     depth.stop();
     depth.destroy();
     device.close();
@@ -69,6 +105,7 @@ void OpenNI2Source::open() {
     return fail(where + ": unsupported depth pixel format " + std::to_string(mode.getPixelFormat()));
   d->camera = CameraModel::from_fov(mode.getResolutionX(), mode.getResolutionY(), d->depth.getHorizontalFieldOfView());
   fps_ = mode.getFps() > 0 ? mode.getFps() : 30;
+  open_colour(*d, mode);
   d->file = d->device.isFile();
   if (d->file) {
     openni::PlaybackControl* pb = d->device.getPlaybackControl();
@@ -76,6 +113,75 @@ void OpenNI2Source::open() {
     d->file_frames = pb->getNumberOfFrames(d->depth);
   }
   dev_ = std::move(d);
+}
+
+// The colour stream, registered to depth by the device (IMAGE_REGISTRATION_DEPTH_TO_COLOR: the
+// depth image is warped into the colour camera, so one camera model serves both), in depth's size
+// and rate. Without it (no colour sensor, no mode of depth's size, no hardware registration) the
+// source delivers depth alone and colour_note() says why.
+void OpenNI2Source::open_colour(Device& d, const openni::VideoMode& depth_mode) {
+  const openni::SensorInfo* info = d.device.getSensorInfo(openni::SENSOR_COLOR);
+  auto none = [&](const std::string& why) {
+    std::lock_guard lock(mutex_);
+    colour_note_ = why;
+  };
+  if (!info) return none("the device has no colour camera");
+  const std::optional<openni::VideoMode> m = colour_mode_for(*info, depth_mode);
+  if (!m)
+    return none("no colour mode of the depth's " + std::to_string(depth_mode.getResolutionX()) + "x" +
+                std::to_string(depth_mode.getResolutionY()) + " in RGB888, YUV422 or YUYV");
+  if (!d.device.isFile()) {
+    if (!d.device.isImageRegistrationModeSupported(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR))
+      return none("the device cannot register depth to colour (IMAGE_REGISTRATION_DEPTH_TO_COLOR)");
+    if (d.device.setImageRegistrationMode(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR) != openni::STATUS_OK)
+      return none(std::string("registering depth to colour failed: ") + openni::OpenNI::getExtendedError());
+    d.device.setDepthColorSyncEnabled(true);  // best effort: the pairer matches timestamps either way
+  }
+  if (d.colour.create(d.device, openni::SENSOR_COLOR) != openni::STATUS_OK || d.colour.setVideoMode(*m) != openni::STATUS_OK ||
+      d.colour.start() != openni::STATUS_OK)
+    return none(std::string("the colour stream does not start: ") + openni::OpenNI::getExtendedError());
+  d.has_colour = true;
+  d.pairer = ColorPairer(ColorPairerConfig{static_cast<std::uint64_t>(0.5e6 / std::max(1, depth_mode.getFps())), 3});
+  none("");
+}
+
+bool OpenNI2Source::set_auto_exposure(bool enabled) {
+  if (!dev_ || !dev_->has_colour) return false;
+  openni::CameraSettings* cs = dev_->colour.getCameraSettings();
+  return cs && cs->setAutoExposureEnabled(enabled) == openni::STATUS_OK && cs->setAutoWhiteBalanceEnabled(enabled) == openni::STATUS_OK;
+}
+
+std::string OpenNI2Source::colour_note() const {
+  std::lock_guard lock(mutex_);
+  return colour_note_;
+}
+
+// Colour frames that have arrived, into the pairer; waits up to `wait_ms` for one when asked.
+void OpenNI2Source::read_colour(Device& d, int wait_ms) {
+  openni::VideoStream* streams[] = {&d.colour};
+  int ready = -1;
+  while (openni::OpenNI::waitForAnyStream(streams, 1, &ready, wait_ms) == openni::STATUS_OK) {
+    if (d.colour.readFrame(&d.colour_frame) != openni::STATUS_OK || !d.colour_frame.isValid()) return;
+    ColorImage img;
+    try {
+      convert_color(view_of(d.colour_frame), img);
+    } catch (const std::invalid_argument& e) {
+      std::lock_guard lock(mutex_);
+      status_.last_error = "openni2:" + uri_ + ": colour: " + e.what();
+      return;
+    }
+    d.pairer.add(std::move(img), d.colour_frame.getTimestamp());
+    wait_ms = 0;  // then only what is already there
+  }
+}
+
+// The colour frame taken with the depth frame at `t_us`: waits at most one frame for it.
+void OpenNI2Source::attach_colour(Device& d, std::uint64_t t_us, SensorFrame& out) {
+  out.color = {};
+  if (!d.has_colour) return;
+  read_colour(d, 0);
+  if (!d.pairer.complete_for(t_us)) read_colour(d, static_cast<int>(1000 / fps_) + 1);
+  if (const ColorImage* c = d.pairer.take(t_us)) out.color = *c;
 }
 
 void OpenNI2Source::restart() {
@@ -109,20 +215,21 @@ bool OpenNI2Source::next(SensorFrame& out) {
     throw InputError("openni2:" + uri_, what);
   }
   const int w = d.frame.getWidth(), h = d.frame.getHeight();
-  const double scale = d.frame.getVideoMode().getPixelFormat() == openni::PIXEL_FORMAT_DEPTH_100_UM ? 1e-4 : 1e-3;
-  if (out.depth.width != w || out.depth.height != h) out.depth = DepthImage(w, h);
-  const auto* base = static_cast<const std::uint8_t*>(d.frame.getData());
-  for (int y = 0; y < h; ++y) {
-    const auto* row = reinterpret_cast<const openni::DepthPixel*>(base + static_cast<size_t>(y) * d.frame.getStrideInBytes());
-    for (int x = 0; x < w; ++x) out.depth.at(x, y) = static_cast<float>(row[x] * scale);
+  try {
+    convert_depth(view_of(d.frame), out.depth);
+  } catch (const std::invalid_argument& e) {
+    std::lock_guard lock(mutex_);
+    status_.last_error = "openni2:" + uri_ + ": " + e.what();
+    ++status_.bad_frames;
+    throw InputError("openni2:" + uri_, e.what());
   }
+  attach_colour(d, d.frame.getTimestamp(), out);
   if (d.delivered == 0) d.first_timestamp_us = d.frame.getTimestamp();
   out.index = d.delivered++;
   out.timestamp_s = static_cast<double>(d.frame.getTimestamp() - d.first_timestamp_us) * 1e-6;
   out.camera = d.camera;
   if (out.camera.width != w || out.camera.height != h) out.camera = CameraModel::from_fov(w, h, d.depth.getHorizontalFieldOfView());
   out.T_table_camera.reset();
-  out.color = {};
   out.ir = {};
   std::lock_guard lock(mutex_);
   ++status_.frames;

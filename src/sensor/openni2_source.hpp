@@ -3,19 +3,29 @@
 // .oni recording, through OpenNI2. Built when libopenni2 is found (FLOWPUT_WITH_OPENNI2,
 // FLOWPUT_HAVE_OPENNI2 defined for users of the sensor target).
 //
-// The depth stream only, in metres; the intrinsics come from the device's field of view (an
-// undistorted pinhole; use a calibration for better), the table's pose is not known (the caller
-// fits the table plane). A device that cannot be opened does not throw: the source is `failed`
+// Depth in metres and, where the device can register depth to colour in its hardware
+// (IMAGE_REGISTRATION_DEPTH_TO_COLOR, e.g. the PS1080 of the Xtion PRO Live and Carmine; the
+// Kinect v1 through libfreenect's driver), the colour image of depth's size taken with each
+// depth frame (nearest device timestamp within half a frame; openni2_frames.hpp). A device
+// without it delivers depth alone and colour_note() says why (there is no software registration:
+// the calibration file holds one camera model, the depth camera's). The intrinsics come from the
+// device's field of view (an undistorted pinhole; use a calibration for better), the table's pose
+// is not known (the caller fits the table plane). A device that cannot be opened does not throw: the source is `failed`
 // with a reason naming the URI and OpenNI's own message, so a server can keep serving and retry
 // with restart(). Frames that stop for longer than frame_timeout_s fail the source the same way.
 // An .oni file ends after its last frame (or loops).
 //
 // Thread safety: next() and restart() from one thread; status() from any.
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
 
 #include "sensor/frame_source.hpp"
+
+namespace openni {
+class VideoMode;
+}
 
 namespace flowput::sensor {
 
@@ -35,16 +45,25 @@ class OpenNI2Source final : public FrameSource {
   SourceStatus status() const override;
   std::string describe() const override { return "openni2:" + uri_; }
   double frame_rate_hz() const override;
+  // The colour camera's auto-exposure and auto white balance (OpenNI2's CameraSettings); false
+  // when there is no colour stream or the device refuses.
+  bool set_auto_exposure(bool enabled);
+  // Why there is no colour ("" when there is).
+  std::string colour_note() const;
 
  private:
   struct Device;
   void open();  // sets status_; never throws
+  void open_colour(Device& d, const openni::VideoMode& depth_mode);
+  void read_colour(Device& d, int wait_ms);
+  void attach_colour(Device& d, std::uint64_t t_us, SensorFrame& out);
   void fail(const std::string& reason);
   std::string uri_;
   OpenNI2SourceConfig cfg_;
   std::unique_ptr<Device> dev_;
   mutable std::mutex mutex_;  // guards status_
   SourceStatus status_;
+  std::string colour_note_;  // guarded by mutex_
   double fps_ = 30;
 };
 

@@ -264,6 +264,15 @@ bool Runtime::locate_table(const sensor::SensorFrame& f) {
   return true;
 }
 
+namespace {
+// The table model's camera against the frames': sizes equal, intrinsics within TableModel::load's
+// 0.1 % (a calibration file's camera, written in decimal, against the source's own).
+bool same_camera(const CameraModel& a, const CameraModel& b) {
+  const auto near = [](double x, double y) { return std::abs(x - y) <= 1e-3 * std::max(1.0, std::abs(y)); };
+  return a.width == b.width && a.height == b.height && near(a.fx, b.fx) && near(a.fy, b.fy) && near(a.cx, b.cx) && near(a.cy, b.cy);
+}
+}  // namespace
+
 // Perception for this frame's camera: made once, again when it changes; with the source's table
 // pose when it has one, else the table is found in the frames.
 void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
@@ -272,6 +281,7 @@ void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
     perception_ = f.T_table_camera ? std::make_unique<perception::Perception>(db_, f.camera, *f.T_table_camera, cfg_.pipeline)
                                    : std::make_unique<perception::Perception>(db_, f.camera, cfg_.pipeline);
     perception_camera_ = f.camera;
+    if (cfg_.table_model && same_camera(cfg_.table_model->camera(), f.camera)) perception_->table_model() = *cfg_.table_model;
     T_table_camera_.reset();  // the touch stage's camera is set again with the new pipeline's table
   }
 }

@@ -67,6 +67,10 @@ struct ServerConfig {
   // TUIO output (tuio_output.hpp) when set: the config file's `tuio` key; `serve --tuio` sets or
   // overrides it. The Runtime itself does not use it (the serve command starts the output).
   std::optional<TuioConfig> tuio;
+  // A learned table model (`serve --table-model`, from the calibration's empty-table capture):
+  // perception starts with it instead of learning the table from its first frames, when the
+  // frames' camera is the one it was made for (size and intrinsics); otherwise it is not used.
+  std::shared_ptr<const perception::TableModel> table_model;
 };
 
 struct Timings {

@@ -66,19 +66,32 @@ set_tests_properties(cli_record_full_disk_not_complete PROPERTIES DEPENDS cli_re
 
 # calibrate, live, on the virtual hardware (latency with jitter, dropped frames, auto-exposure,
 # warm-up): against the simulator's projector (the printed truth line), kept views replay.
-flowput_setup_test(calibrate_live 0 "against the truth: pose [0-1]\\.[0-9]+ mm.*wrote .*calib\\.yaml.*calib_empty_table"
+flowput_setup_test(calibrate_live 0 "against the truth: pose [0-1]\\.[0-9]+ mm.*wrote .*calib\\.yaml.*calib_empty_table.*wrote .*calib_table_model\\.bin"
                    calibrate --source sim:calib_boxes --projector sim --views 2 --yes --out ${setup_dir}/calib.yaml --record ${setup_dir}/views)
 set_tests_properties(cli_calibrate_live PROPERTIES FIXTURES_SETUP calib)
 flowput_setup_test(calibrate_recorded_view 0 "wrote .*calib_replay\\.yaml"
                    calibrate --source replay:${setup_dir}/views/view_0 --out ${setup_dir}/calib_replay.yaml)
 set_tests_properties(cli_calibrate_recorded_view PROPERTIES FIXTURES_REQUIRED "setup_dir;calib")
-flowput_setup_test(calibrate_camera_lost 1 "the camera was lost.*1 complete view\\(s\\) were captured"
+flowput_setup_test(calibrate_camera_lost 1 "recorded view 1 to .*views_lost/view_0.*the camera was lost.*1 complete view\\(s\\) were captured and are kept"
                    calibrate --source sim:calib_boxes --projector sim --views 2 --yes --out ${setup_dir}/calib_lost.yaml
-                   --rig latency_min=2 --rig latency_max=2 --rig drop=0 --rig mixed=0 --fault lost:170-100000)
+                   --rig latency_min=2 --rig latency_max=2 --rig drop=0 --rig mixed=0 --fault lost:170-100000 --record ${setup_dir}/views_lost)
+# What was captured before the camera went is a view that calibrates again without the camera.
+flowput_setup_test(calibrate_lost_view_kept 0 "calibration from 1 view\\(s\\).*wrote .*calib_lost_replay\\.yaml"
+                   calibrate --source replay:${setup_dir}/views_lost/view_0 --out ${setup_dir}/calib_lost_replay.yaml)
+set_tests_properties(cli_calibrate_lost_view_kept PROPERTIES DEPENDS cli_calibrate_camera_lost)
 flowput_setup_raw_test(calibrate_window_without_display 1 "--projector window:HDMI-9: .*DISPLAY"
                    ${CMAKE_COMMAND} -E env --unset=DISPLAY --unset=WAYLAND_DISPLAY $<TARGET_FILE:flowput>
                    calibrate --source replay:${setup_dir}/rec --projector window:HDMI-9 --yes)
 set_tests_properties(cli_calibrate_window_without_display PROPERTIES FIXTURES_REQUIRED "setup_dir;recording")
+# A display without the named monitor (a virtual X server of one 1280x800 screen): the error
+# lists the monitors there are, with their resolutions.
+find_program(FLOWPUT_XVFB_RUN xvfb-run)
+if(FLOWPUT_XVFB_RUN)
+  flowput_setup_raw_test(calibrate_window_lists_monitors 1 "--projector window:HDMI-9: no monitor 'HDMI-9': the display has 1 monitor\\(s\\): 0: '[^']+' 1280x800"
+                         ${FLOWPUT_XVFB_RUN} -a -s "-screen 0 1280x800x24 -nolisten tcp" $<TARGET_FILE:flowput>
+                         calibrate --source replay:${setup_dir}/rec --projector window:HDMI-9 --yes)
+  set_tests_properties(cli_calibrate_window_lists_monitors PROPERTIES FIXTURES_REQUIRED "setup_dir;recording")
+endif()
 
 # doctor: the good set-up passes; each fault is named with its fix.
 function(flowput_doctor_test name status match)
@@ -103,15 +116,35 @@ set_tests_properties(cli_setup_other_camera_file PROPERTIES FIXTURES_REQUIRED "s
 flowput_setup_test(doctor_other_camera 2 "calib_640\\.yaml is for a camera of 640x424, the source delivers 512x424"
                    doctor --source sim:calib_boxes --calibration ${setup_dir}/calib_640.yaml)
 set_tests_properties(cli_doctor_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
+# The table model of the live calibration, given with a calibration of another camera: refused
+# naming both resolutions, before anything is served.
+flowput_setup_test(serve_table_model_other_camera 1 "calib_table_model\\.bin: made for a 512.+424 camera, this camera is 640.+424"
+                   serve --source sim:relief_map --calibration ${setup_dir}/calib_640.yaml --table-model ${setup_dir}/calib_table_model.bin
+                   --listen 127.0.0.1:0)
+set_tests_properties(cli_serve_table_model_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
 
 # The last steps of docs/SETUP.md: the models, and serving with the live calibration (stopped by
 # SIGINT after 40 s; serve shuts down cleanly, exit status 0).
 flowput_setup_test(setup_models 0 "" models --out ${setup_dir}/models)
-flowput_setup_raw_test(setup_serve 0 "projector 1280x800 to .*frames.*SIGINT, shutting down"
+flowput_setup_raw_test(setup_serve 0 "table model .*calib_table_model\\.bin loaded.*projector 1280x800 to .*frames.*SIGINT, shutting down"
                        timeout --preserve-status -s INT 40 $<TARGET_FILE:flowput> serve --source sim:relief_map
-                       --calibration ${setup_dir}/calib.yaml --render ${setup_dir}/frames --listen 127.0.0.1:0
+                       --calibration ${setup_dir}/calib.yaml --table-model ${setup_dir}/calib_table_model.bin --render ${setup_dir}/frames --listen 127.0.0.1:0
                        --model relief=${setup_dir}/models/relief_map.ply --regions relief=${PROJECT_SOURCE_DIR}/scenarios/regions/relief_map.regions.json)
 set_tests_properties(cli_setup_serve PROPERTIES FIXTURES_REQUIRED "setup_dir;calib" DEPENDS cli_setup_models)
+# The two apps of step 7, each against the serve of step 7 (setup_app.sh), with the Python of
+# Debian's python3-grpcio (the server's FLOWPUT_PYTHON_OK: the generated client in build/python).
+if(FLOWPUT_PYTHON_OK)
+  foreach(app_model photo_browser:relief_map:relief car_configurator:toy_car:car)
+    string(REPLACE ":" ";" am ${app_model})
+    list(GET am 0 app)
+    list(GET am 1 model)
+    list(GET am 2 name)
+    flowput_setup_raw_test(setup_app_${app} 0 "registered model [0-9]+ '${name}' with"
+                           sh ${CMAKE_CURRENT_SOURCE_DIR}/setup_app.sh $<TARGET_FILE:flowput> ${FLOWPUT_PYTHON3} ${CMAKE_BINARY_DIR}/python
+                           ${PROJECT_SOURCE_DIR} ${setup_dir} ${model} ${app} ${model} ${name})
+    set_tests_properties(cli_setup_app_${app} PROPERTIES FIXTURES_REQUIRED "setup_dir;calib" DEPENDS cli_setup_models)
+  endforeach()
+endif()
 
 # Ctrl-C during a recording (SIGINT after 20 s, real-time pacing: time for the simulator to start on a loaded machine): the run stops, the frames so far
 # are a complete scene that replays.

@@ -1,0 +1,124 @@
+#include "sensor/openni2_frames.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+namespace flowput::sensor {
+
+namespace {
+
+int bytes_per_pixel(OniPixelFormat f) {
+  switch (f) {
+    case OniPixelFormat::depth_1_mm:
+    case OniPixelFormat::depth_100_um:
+    case OniPixelFormat::yuv422:
+    case OniPixelFormat::yuyv: return 2;
+    case OniPixelFormat::rgb888: return 3;
+  }
+  return 0;
+}
+
+void check(const OniFrameView& f, bool colour) {
+  const bool is_depth = f.format == OniPixelFormat::depth_1_mm || f.format == OniPixelFormat::depth_100_um;
+  const std::string what = std::string("OpenNI2 ") + to_string(f.format) + " frame of " + std::to_string(f.width) + "x" +
+                           std::to_string(f.height);
+  if (colour == is_depth) throw std::invalid_argument(what + ": not a " + (colour ? "colour" : "depth") + " format");
+  if (f.width <= 0 || f.height <= 0 || !f.data) throw std::invalid_argument(what + ": empty");
+  if ((f.format == OniPixelFormat::yuv422 || f.format == OniPixelFormat::yuyv) && f.width % 2 != 0)
+    throw std::invalid_argument(what + ": a YUV 4:2:2 row needs an even width");
+  if (f.stride_bytes < f.width * bytes_per_pixel(f.format))
+    throw std::invalid_argument(what + ": stride " + std::to_string(f.stride_bytes) + " bytes is shorter than a row (" +
+                                std::to_string(f.width * bytes_per_pixel(f.format)) + ")");
+}
+
+// BT.601 limited range (Y 16-235, U V 16-240) to sRGB, in integers (the ITU's coefficients × 256).
+Rgb8 yuv_to_rgb(int y, int u, int v) {
+  const int c = y - 16, d = u - 128, e = v - 128;
+  auto clamp = [](int x) { return static_cast<std::uint8_t>(std::clamp((x + 128) >> 8, 0, 255)); };
+  return Rgb8{clamp(298 * c + 409 * e), clamp(298 * c - 100 * d - 208 * e), clamp(298 * c + 516 * d)};
+}
+
+}  // namespace
+
+const char* to_string(OniPixelFormat f) {
+  switch (f) {
+    case OniPixelFormat::depth_1_mm: return "DEPTH_1_MM";
+    case OniPixelFormat::depth_100_um: return "DEPTH_100_UM";
+    case OniPixelFormat::rgb888: return "RGB888";
+    case OniPixelFormat::yuv422: return "YUV422";
+    case OniPixelFormat::yuyv: return "YUYV";
+  }
+  return "?";
+}
+
+std::optional<OniPixelFormat> oni_pixel_format(int v) {
+  switch (v) {
+    case 100: return OniPixelFormat::depth_1_mm;
+    case 101: return OniPixelFormat::depth_100_um;
+    case 200: return OniPixelFormat::rgb888;
+    case 205: return OniPixelFormat::yuv422;
+    case 210: return OniPixelFormat::yuyv;
+    default: return std::nullopt;
+  }
+}
+
+void convert_depth(const OniFrameView& f, DepthImage& out) {
+  check(f, false);
+  const double scale = f.format == OniPixelFormat::depth_100_um ? 1e-4 : 1e-3;
+  if (out.width != f.width || out.height != f.height) out = DepthImage(f.width, f.height);
+  const auto* base = static_cast<const std::uint8_t*>(f.data);
+  for (int y = 0; y < f.height; ++y) {
+    const std::uint8_t* row = base + static_cast<size_t>(y) * static_cast<size_t>(f.stride_bytes);
+    for (int x = 0; x < f.width; ++x) {
+      std::uint16_t d = 0;
+      std::memcpy(&d, row + 2 * x, 2);  // rows need not be 2-byte aligned
+      out.at(x, y) = static_cast<float>(d * scale);
+    }
+  }
+}
+
+void convert_color(const OniFrameView& f, ColorImage& out) {
+  check(f, true);
+  if (out.width != f.width || out.height != f.height) out = ColorImage(f.width, f.height);
+  const auto* base = static_cast<const std::uint8_t*>(f.data);
+  for (int y = 0; y < f.height; ++y) {
+    const std::uint8_t* row = base + static_cast<size_t>(y) * static_cast<size_t>(f.stride_bytes);
+    if (f.format == OniPixelFormat::rgb888) {
+      for (int x = 0; x < f.width; ++x) out.at(x, y) = Rgb8{row[3 * x], row[3 * x + 1], row[3 * x + 2]};
+      continue;
+    }
+    const bool uyvy = f.format == OniPixelFormat::yuv422;  // U Y0 V Y1; YUYV is Y0 U Y1 V
+    for (int x = 0; x < f.width; x += 2) {
+      const std::uint8_t* p = row + 2 * x;
+      const int y0 = uyvy ? p[1] : p[0], y1 = uyvy ? p[3] : p[2], u = uyvy ? p[0] : p[1], v = uyvy ? p[2] : p[3];
+      out.at(x, y) = yuv_to_rgb(y0, u, v);
+      out.at(x + 1, y) = yuv_to_rgb(y1, u, v);
+    }
+  }
+}
+
+void ColorPairer::add(ColorImage image, std::uint64_t timestamp_us) {
+  frames_.push_back({std::move(image), timestamp_us});
+  while (frames_.size() > std::max<size_t>(cfg_.keep, 1)) frames_.pop_front();
+}
+
+const ColorImage* ColorPairer::take(std::uint64_t t) {
+  auto skew = [t](std::uint64_t c) { return c > t ? c - t : t - c; };
+  auto best = frames_.end();
+  for (auto it = frames_.begin(); it != frames_.end(); ++it)
+    if (skew(it->t) <= cfg_.max_skew_us && (best == frames_.end() || skew(it->t) < skew(best->t))) best = it;
+  if (best == frames_.end()) {
+    while (!frames_.empty() && frames_.front().t + cfg_.max_skew_us < t) frames_.pop_front();  // too old for any later depth
+    return nullptr;
+  }
+  taken_ = std::move(best->image);
+  frames_.erase(frames_.begin(), best + 1);
+  return &taken_;
+}
+
+bool ColorPairer::complete_for(std::uint64_t t) const {
+  return std::any_of(frames_.begin(), frames_.end(), [&](const Entry& e) { return e.t >= t; });
+}
+
+}  // namespace flowput::sensor

@@ -1,0 +1,68 @@
+#pragma once
+// The device-independent part of the OpenNI2 source (openni2_source.hpp): OpenNI2's frames as
+// FlowPut images, and the pairing of each depth frame with the colour frame taken with it. Kept
+// apart from OpenNI2 itself so that it is built and tested without the library or a camera.
+//
+//   depth:  DEPTH_1_MM or DEPTH_100_UM (16 bits a pixel, 0 = no measurement) → metres;
+//   colour: RGB888, YUV422 (U Y0 V Y1, OpenNI2's PIXEL_FORMAT_YUV422) or YUYV (Y0 U Y1 V) → sRGB
+//           (BT.601, full range for RGB888; YUV limited range as the PS1080 sends it);
+//   pairing: a depth frame gets the colour frame whose device timestamp is nearest to its own,
+//           when within max_skew_us (half a frame at 30 Hz); otherwise no colour that frame.
+//
+// Thread safety: the functions are pure; ColorPairer is one thread's (the capture thread's).
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+
+#include "core/image.hpp"
+
+namespace flowput::sensor {
+
+enum class OniPixelFormat { depth_1_mm, depth_100_um, rgb888, yuv422, yuyv };
+const char* to_string(OniPixelFormat f);
+// OpenNI2's openni::PixelFormat value (100, 101, 200, 205, 210) → ours; nullopt for the others.
+std::optional<OniPixelFormat> oni_pixel_format(int openni_pixel_format);
+
+// One frame as a device delivers it: rows of stride_bytes (≥ width × bytes per pixel).
+struct OniFrameView {
+  int width = 0, height = 0, stride_bytes = 0;
+  OniPixelFormat format = OniPixelFormat::depth_1_mm;
+  const void* data = nullptr;
+  std::uint64_t timestamp_us = 0;  // the device's clock
+};
+
+// Throw std::invalid_argument naming the format and the size when the frame is not of their
+// kind (depth for depth, colour for colour), is empty, or its stride is shorter than a row.
+void convert_depth(const OniFrameView& f, DepthImage& out);
+void convert_color(const OniFrameView& f, ColorImage& out);
+
+struct ColorPairerConfig {
+  std::uint64_t max_skew_us = 16667;  // microseconds between a depth and its colour frame (half of 30 Hz)
+  size_t keep = 3;                    // colour frames kept for pairing
+};
+
+class ColorPairer {
+ public:
+  explicit ColorPairer(ColorPairerConfig cfg = {}) : cfg_(cfg) {}
+  // A converted colour frame and its device timestamp.
+  void add(ColorImage image, std::uint64_t timestamp_us);
+  // The colour frame for a depth frame at `depth_timestamp_us` (nearest, within max_skew_us), or
+  // nullptr. The frames older than it are dropped.
+  const ColorImage* take(std::uint64_t depth_timestamp_us);
+  // Whether a colour frame at or after `depth_timestamp_us` has arrived: then no later one can be
+  // nearer to it (before that, the caller may wait for the next colour frame).
+  bool complete_for(std::uint64_t depth_timestamp_us) const;
+  void clear() { frames_.clear(); }
+
+ private:
+  struct Entry {
+    ColorImage image;
+    std::uint64_t t = 0;
+  };
+  ColorPairerConfig cfg_;
+  std::deque<Entry> frames_;
+  ColorImage taken_;
+};
+
+}  // namespace flowput::sensor

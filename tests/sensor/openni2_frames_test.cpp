@@ -1,0 +1,176 @@
+// The device-independent half of the OpenNI2 source (sensor/openni2_frames.hpp), without a
+// camera: OpenNI2's depth and colour layouts (padded rows, both depth units, RGB888 and the two
+// YUV 4:2:2 orders) against values written into them by hand, the BT.601 conversion against its
+// defining formula in floating point, and the pairing of depth with colour by device timestamps.
+// What needs a device (opening the streams, hardware registration, auto-exposure) is not here.
+#include "sensor/openni2_frames.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace flowput::sensor {
+namespace {
+
+// A frame buffer of `w` × `h` pixels of `bpp` bytes with `pad` bytes after each row.
+struct Buffer {
+  int w, h, bpp, pad;
+  std::vector<std::uint8_t> bytes;
+  Buffer(int w_, int h_, int bpp_, int pad_) : w(w_), h(h_), bpp(bpp_), pad(pad_), bytes(static_cast<size_t>((w_ * bpp_ + pad_) * h_), 0xEE) {}
+  int stride() const { return w * bpp + pad; }
+  std::uint8_t* px(int x, int y) { return bytes.data() + static_cast<size_t>(y * stride() + x * bpp); }
+  OniFrameView view(OniPixelFormat f) const { return OniFrameView{w, h, stride(), f, bytes.data(), 0}; }
+};
+
+TEST(OpenNI2Frames, DepthInBothUnitsFromPaddedRows) {
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> raw(0, 65535);
+  for (const OniPixelFormat f : {OniPixelFormat::depth_1_mm, OniPixelFormat::depth_100_um}) {
+    Buffer b(7, 5, 2, 3);  // an odd pad: rows that are not 2-byte aligned
+    std::vector<std::uint16_t> want(35);
+    for (int y = 0; y < 5; ++y)
+      for (int x = 0; x < 7; ++x) {
+        const auto v = static_cast<std::uint16_t>(raw(rng));
+        want[static_cast<size_t>(y * 7 + x)] = v;
+        std::memcpy(b.px(x, y), &v, 2);
+      }
+    DepthImage out;
+    convert_depth(b.view(f), out);
+    ASSERT_EQ(out.width, 7);
+    ASSERT_EQ(out.height, 5);
+    const double unit = f == OniPixelFormat::depth_100_um ? 1e-4 : 1e-3;
+    for (int y = 0; y < 5; ++y)
+      for (int x = 0; x < 7; ++x)  // the value in metres to float precision (4 ulps: 65 m ± 4 µm)
+        EXPECT_FLOAT_EQ(out.at(x, y), static_cast<float>(want[static_cast<size_t>(y * 7 + x)] * unit)) << x << "," << y;
+  }
+}
+
+TEST(OpenNI2Frames, Rgb888IsCopiedPixelForPixel) {
+  Buffer b(4, 3, 3, 2);
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 4; ++x) {
+      std::uint8_t* p = b.px(x, y);
+      p[0] = static_cast<std::uint8_t>(10 * x), p[1] = static_cast<std::uint8_t>(50 + 20 * y), p[2] = static_cast<std::uint8_t>(200 + x + y);
+    }
+  ColorImage out;
+  convert_color(b.view(OniPixelFormat::rgb888), out);
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 4; ++x) {
+      EXPECT_EQ(out.at(x, y).r, 10 * x);
+      EXPECT_EQ(out.at(x, y).g, 50 + 20 * y);
+      EXPECT_EQ(out.at(x, y).b, 200 + x + y);
+    }
+}
+
+// BT.601, limited range, in floating point: the reference the integer conversion must meet.
+std::array<double, 3> bt601(double y, double u, double v) {
+  const double c = (y - 16) * 255.0 / 219.0, d = (u - 128) * 255.0 / 224.0, e = (v - 128) * 255.0 / 224.0;
+  auto cl = [](double x) { return std::clamp(x, 0.0, 255.0); };
+  return {cl(c + 1.402 * e), cl(c - 0.344136 * d - 0.714136 * e), cl(c + 1.772 * d)};
+}
+
+TEST(OpenNI2Frames, YuvInBothOrdersMeetsBt601) {
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> luma(16, 235), chroma(16, 240);
+  for (const OniPixelFormat f : {OniPixelFormat::yuv422, OniPixelFormat::yuyv}) {
+    Buffer b(8, 4, 2, 4);
+    struct Pair {
+      int y0, y1, u, v;
+    };
+    std::vector<Pair> pairs;
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 8; x += 2) {
+        const Pair p{luma(rng), luma(rng), chroma(rng), chroma(rng)};
+        pairs.push_back(p);
+        std::uint8_t* q = b.px(x, y);
+        if (f == OniPixelFormat::yuv422) q[0] = p.u, q[1] = p.y0, q[2] = p.v, q[3] = p.y1;  // U Y0 V Y1
+        else q[0] = p.y0, q[1] = p.u, q[2] = p.y1, q[3] = p.v;                              // Y0 U Y1 V
+      }
+    ColorImage out;
+    convert_color(b.view(f), out);
+    size_t k = 0;
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 8; x += 2, ++k)
+        for (int i = 0; i < 2; ++i) {
+          const auto want = bt601(i ? pairs[k].y1 : pairs[k].y0, pairs[k].u, pairs[k].v);
+          const Rgb8 got = out.at(x + i, y);
+          // The integer coefficients (× 256, rounded) are within 1 grey level of the formula.
+          EXPECT_NEAR(got.r, want[0], 1.0) << to_string(f) << " " << x + i << "," << y;
+          EXPECT_NEAR(got.g, want[1], 1.0) << to_string(f) << " " << x + i << "," << y;
+          EXPECT_NEAR(got.b, want[2], 1.0) << to_string(f) << " " << x + i << "," << y;
+        }
+  }
+}
+
+TEST(OpenNI2Frames, BadFramesAreRefusedNamingFormatAndSize) {
+  Buffer b(6, 2, 2, 0);
+  auto message = [](auto&& fn) {
+    try {
+      fn();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  DepthImage d;
+  ColorImage c;
+  EXPECT_NE(message([&] { convert_depth(b.view(OniPixelFormat::rgb888), d); }).find("RGB888 frame of 6x2: not a depth format"),
+            std::string::npos);
+  EXPECT_NE(message([&] { convert_color(b.view(OniPixelFormat::depth_1_mm), c); }).find("DEPTH_1_MM frame of 6x2: not a colour format"),
+            std::string::npos);
+  OniFrameView short_rows = b.view(OniPixelFormat::rgb888);  // 12 bytes a row for 18 of RGB888
+  EXPECT_NE(message([&] { convert_color(short_rows, c); }).find("stride 12 bytes is shorter than a row (18)"), std::string::npos);
+  OniFrameView odd = b.view(OniPixelFormat::yuyv);
+  odd.width = 5;
+  EXPECT_NE(message([&] { convert_color(odd, c); }).find("even width"), std::string::npos);
+  EXPECT_FALSE(oni_pixel_format(300));  // JPEG: not read
+  EXPECT_EQ(oni_pixel_format(200), OniPixelFormat::rgb888);
+  EXPECT_EQ(oni_pixel_format(101), OniPixelFormat::depth_100_um);
+}
+
+ColorImage tagged(std::uint8_t tag) { return ColorImage(2, 2, Rgb8{tag, 0, 0}); }
+
+TEST(ColorPairer, EachDepthFrameGetsTheNearestColourWithinTheSkew) {
+  // 30 Hz: colour every 33 333 µs, offset from depth by a phase; a colour frame lost now and then.
+  for (const std::int64_t phase : {-12000, -3000, 0, 5000, 15000}) {
+    ColorPairer p(ColorPairerConfig{16667, 3});
+    int paired = 0, missing = 0;
+    for (int k = 0; k < 30; ++k) {
+      const std::uint64_t depth_t = 1000000 + static_cast<std::uint64_t>(k) * 33333;
+      if (k % 7 != 3) p.add(tagged(static_cast<std::uint8_t>(k)), static_cast<std::uint64_t>(static_cast<std::int64_t>(depth_t) + phase));
+      const ColorImage* c = p.take(depth_t);
+      if (k % 7 == 3) {
+        // Its own colour is lost: the neighbours are 33 ms ± phase away, beyond the skew unless
+        // the phase brings the previous one within it (it was taken already).
+        EXPECT_EQ(c, nullptr) << "phase " << phase << " frame " << k;
+        ++missing;
+      } else {
+        ASSERT_NE(c, nullptr) << "phase " << phase << " frame " << k;
+        EXPECT_EQ(c->at(0, 0).r, k) << "the colour taken with this depth frame, not a neighbour";
+        ++paired;
+      }
+    }
+    EXPECT_EQ(paired + missing, 30);
+  }
+}
+
+TEST(ColorPairer, TooFarApartIsNoColourAndCompletenessFollowsTimestamps) {
+  ColorPairer p(ColorPairerConfig{10000, 3});
+  p.add(tagged(1), 100000);
+  EXPECT_FALSE(p.complete_for(120000)) << "a later colour frame may still come";
+  EXPECT_EQ(p.take(120000), nullptr) << "20 ms apart with a 10 ms skew";
+  EXPECT_EQ(p.take(100000), nullptr) << "the frame too old for 120 ms was dropped";
+  p.add(tagged(2), 130000);
+  p.add(tagged(3), 160000);
+  EXPECT_TRUE(p.complete_for(150000));
+  const ColorImage* c = p.take(158000);
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->at(0, 0).r, 3) << "the nearer of two";
+  EXPECT_EQ(p.take(131000), nullptr) << "older frames than the one taken are gone";
+}
+
+}  // namespace
+}  // namespace flowput::sensor
