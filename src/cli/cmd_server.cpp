@@ -275,7 +275,7 @@ int run_serve(const std::vector<std::string>& args) {
 
 }  // namespace
 
-FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--tuio H:P[,x0,y0,x1,y1]] [--http H:P]",
+FLOWPUT_COMMAND(serve, "serve", "serve --source sim:S|replay:DIR|openni2:URI [--listen A] [--token T] [--state F] [--config F] [--render OUT] [--calibration F] [--table-model F] [--tuio H:P[,x0,y0,x1,y1]] [--http H:P]",
                 "run the system and serve the API", 80, run_serve);
 
 }  // namespace flowput::cli
