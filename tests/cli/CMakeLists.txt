@@ -93,6 +93,9 @@ if(FLOWPUT_XVFB_RUN)
   set_tests_properties(cli_calibrate_window_lists_monitors PROPERTIES FIXTURES_REQUIRED "setup_dir;recording")
 endif()
 
+# doctor as in step 3 of docs/SETUP.md, before any calibration: every check of the camera passes.
+flowput_setup_test(setup_doctor 0 "PASS camera: .*PASS depth: .*PASS table: .*SKIP display: .*OK: 0 failure\\(s\\), 0 warning"
+                   doctor --source sim:calib_boxes)
 # doctor: the good set-up passes; each fault is named with its fix.
 function(flowput_doctor_test name status match)
   flowput_setup_test(doctor_${name} ${status} "${match}" doctor --source sim:calib_boxes --calibration ${setup_dir}/calib.yaml ${ARGN})
@@ -116,6 +119,10 @@ set_tests_properties(cli_setup_other_camera_file PROPERTIES FIXTURES_REQUIRED "s
 flowput_setup_test(doctor_other_camera 2 "calib_640\\.yaml is for a camera of 640x424, the source delivers 512x424"
                    doctor --source sim:calib_boxes --calibration ${setup_dir}/calib_640.yaml)
 set_tests_properties(cli_doctor_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
+# calibrate --check with a calibration of another camera: refused naming both resolutions.
+flowput_setup_test(calibrate_check_other_camera 1 "calib_640\\.yaml: the calibration is for a camera of 640x424, sim:calib_boxes delivers 512x424"
+                   calibrate --check ${setup_dir}/calib_640.yaml --source sim:calib_boxes)
+set_tests_properties(cli_calibrate_check_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
 # The table model of the live calibration, given with a calibration of another camera: refused
 # naming both resolutions, before anything is served.
 flowput_setup_test(serve_table_model_other_camera 1 "calib_table_model\\.bin: made for a 512.+424 camera, this camera is 640.+424"
