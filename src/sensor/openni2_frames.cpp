@@ -121,4 +121,38 @@ bool ColorPairer::complete_for(std::uint64_t t) const {
   return std::any_of(frames_.begin(), frames_.end(), [&](const Entry& e) { return e.t >= t; });
 }
 
+OniFrameAssembler::OniFrameAssembler(double fps)
+    : fps_(fps > 0 ? fps : 30), pairer_(ColorPairerConfig{static_cast<std::uint64_t>(0.5e6 / fps_), 3}) {}
+
+void OniFrameAssembler::read_colour(OniStreams& streams, int wait_ms) {
+  while (const std::optional<OniFrameView> c = streams.next_colour(wait_ms)) {
+    wait_ms = 0;  // after the first, only what is already there
+    ColorImage img;
+    try {
+      convert_color(*c, img);
+    } catch (const std::invalid_argument& e) {
+      colour_error_ = e.what();
+      continue;
+    }
+    colour_error_.clear();
+    pairer_.add(std::move(img), c->timestamp_us);
+  }
+}
+
+bool OniFrameAssembler::next(OniStreams& streams, int timeout_ms, SensorFrame& out) {
+  const std::optional<OniFrameView> d = streams.next_depth(timeout_ms);
+  if (!d) return false;
+  convert_depth(*d, out.depth);
+  out.color = {};
+  if (streams.has_colour()) {
+    read_colour(streams, 0);
+    if (!pairer_.complete_for(d->timestamp_us)) read_colour(streams, static_cast<int>(1000 / fps_) + 1);
+    if (const ColorImage* c = pairer_.take(d->timestamp_us)) out.color = *c;
+  }
+  if (delivered_ == 0) first_timestamp_us_ = d->timestamp_us;
+  out.index = delivered_++;
+  out.timestamp_s = static_cast<double>(static_cast<std::int64_t>(d->timestamp_us - first_timestamp_us_)) * 1e-6;
+  return true;
+}
+
 }  // namespace flowput::sensor

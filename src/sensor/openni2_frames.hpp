@@ -9,13 +9,18 @@
 //   pairing: a depth frame gets the colour frame whose device timestamp is nearest to its own,
 //           when within max_skew_us (half a frame at 30 Hz); otherwise no colour that frame.
 //
-// Thread safety: the functions are pure; ColorPairer is one thread's (the capture thread's).
+//   assembly: OniFrameAssembler makes SensorFrames from a device's streams behind the small
+//           interface OniStreams (OpenNI2's in openni2_source.cpp, a fake in the tests).
+//
+// Thread safety: the functions are pure; ColorPairer and OniFrameAssembler are one thread's (the
+// capture thread's).
 #include <cstdint>
 #include <deque>
 #include <optional>
 #include <string>
 
 #include "core/image.hpp"
+#include "sensor/frame_source.hpp"
 
 namespace flowput::sensor {
 
@@ -63,6 +68,42 @@ class ColorPairer {
   ColorPairerConfig cfg_;
   std::deque<Entry> frames_;
   ColorImage taken_;
+};
+
+// What the assembler needs of a device: OpenNI2's streams (openni2_source.cpp) or a fake (tests).
+// A view stays valid until the next call for the same stream.
+class OniStreams {
+ public:
+  virtual ~OniStreams() = default;
+  // The next depth frame, waiting up to timeout_ms; nullopt when none came. Throws
+  // std::invalid_argument naming why for a frame that arrived but cannot be read.
+  virtual std::optional<OniFrameView> next_depth(int timeout_ms) = 0;
+  // The next colour frame when one comes within timeout_ms (0: one already there), else nullopt.
+  virtual std::optional<OniFrameView> next_colour(int timeout_ms) = 0;
+  virtual bool has_colour() const = 0;
+};
+
+// SensorFrames from a device's streams: the depth frame in metres, the colour frame taken with
+// it (ColorPairer; waiting at most one frame period for it when it has not come yet), the index
+// and the timestamp in seconds from the first depth frame (the device's clock). The camera model,
+// the table pose and IR are the caller's.
+class OniFrameAssembler {
+ public:
+  explicit OniFrameAssembler(double fps = 30);
+  // false when no depth frame came within timeout_ms (`out` untouched). Throws
+  // std::invalid_argument for a depth frame that cannot be read or converted (the next call
+  // goes on with the next frame). A colour frame that cannot be converted is left out; its
+  // reason is in colour_error() until the next good one.
+  bool next(OniStreams& streams, int timeout_ms, SensorFrame& out);
+  const std::string& colour_error() const { return colour_error_; }
+
+ private:
+  void read_colour(OniStreams& streams, int wait_ms);
+  double fps_;
+  ColorPairer pairer_;
+  std::int64_t delivered_ = 0;
+  std::uint64_t first_timestamp_us_ = 0;
+  std::string colour_error_;
 };
 
 }  // namespace flowput::sensor

@@ -49,17 +49,48 @@ std::optional<openni::VideoMode> colour_mode_for(const openni::SensorInfo& info,
 }
 }  // namespace
 
+namespace {
+// OpenNI2's streams behind the assembler's interface.
+class OpenNIStreams final : public OniStreams {
+ public:
+  OpenNIStreams(openni::VideoStream& depth, openni::VideoStream& colour, const bool& has_colour)
+      : depth_(depth), colour_(colour), has_colour_(has_colour) {}
+  std::optional<OniFrameView> next_depth(int timeout_ms) override {
+    if (!wait(depth_, timeout_ms)) return std::nullopt;
+    if (depth_.readFrame(&depth_frame_) != openni::STATUS_OK || !depth_frame_.isValid())
+      throw std::invalid_argument(std::string("a depth frame could not be read: ") + openni::OpenNI::getExtendedError());
+    return view_of(depth_frame_);
+  }
+  std::optional<OniFrameView> next_colour(int timeout_ms) override {
+    if (!has_colour_ || !wait(colour_, timeout_ms)) return std::nullopt;
+    if (colour_.readFrame(&colour_frame_) != openni::STATUS_OK || !colour_frame_.isValid()) return std::nullopt;
+    return view_of(colour_frame_);
+  }
+  bool has_colour() const override { return has_colour_; }
+
+ private:
+  static bool wait(openni::VideoStream& s, int timeout_ms) {
+    openni::VideoStream* streams[] = {&s};
+    int ready = -1;
+    return openni::OpenNI::waitForAnyStream(streams, 1, &ready, timeout_ms) == openni::STATUS_OK;
+  }
+  openni::VideoStream& depth_;
+  openni::VideoStream& colour_;
+  const bool& has_colour_;
+  openni::VideoFrameRef depth_frame_, colour_frame_;
+};
+}  // namespace
+
 struct OpenNI2Source::Device {
   openni::Device device;
   openni::VideoStream depth, colour;
-  openni::VideoFrameRef frame, colour_frame;
   bool has_colour = false;
-  ColorPairer pairer;
+  OpenNIStreams streams{depth, colour, has_colour};
+  OniFrameAssembler assembler;
   CameraModel camera;
   bool file = false;
   int file_frames = 0;
   std::int64_t delivered = 0;
-  std::uint64_t first_timestamp_us = 0;
   ~Device() {
     if (has_colour) {
       colour.stop();
@@ -105,6 +136,7 @@ void OpenNI2Source::open() {
     return fail(where + ": unsupported depth pixel format " + std::to_string(mode.getPixelFormat()));
   d->camera = CameraModel::from_fov(mode.getResolutionX(), mode.getResolutionY(), d->depth.getHorizontalFieldOfView());
   fps_ = mode.getFps() > 0 ? mode.getFps() : 30;
+  d->assembler = OniFrameAssembler(fps_);
   open_colour(*d, mode);
   d->file = d->device.isFile();
   if (d->file) {
@@ -141,7 +173,6 @@ void OpenNI2Source::open_colour(Device& d, const openni::VideoMode& depth_mode) 
       d.colour.start() != openni::STATUS_OK)
     return none(std::string("the colour stream does not start: ") + openni::OpenNI::getExtendedError());
   d.has_colour = true;
-  d.pairer = ColorPairer(ColorPairerConfig{static_cast<std::uint64_t>(0.5e6 / std::max(1, depth_mode.getFps())), 3});
   none("");
 }
 
@@ -154,34 +185,6 @@ bool OpenNI2Source::set_auto_exposure(bool enabled) {
 std::string OpenNI2Source::colour_note() const {
   std::lock_guard lock(mutex_);
   return colour_note_;
-}
-
-// Colour frames that have arrived, into the pairer; waits up to `wait_ms` for one when asked.
-void OpenNI2Source::read_colour(Device& d, int wait_ms) {
-  openni::VideoStream* streams[] = {&d.colour};
-  int ready = -1;
-  while (openni::OpenNI::waitForAnyStream(streams, 1, &ready, wait_ms) == openni::STATUS_OK) {
-    if (d.colour.readFrame(&d.colour_frame) != openni::STATUS_OK || !d.colour_frame.isValid()) return;
-    ColorImage img;
-    try {
-      convert_color(view_of(d.colour_frame), img);
-    } catch (const std::invalid_argument& e) {
-      std::lock_guard lock(mutex_);
-      status_.last_error = "openni2:" + uri_ + ": colour: " + e.what();
-      return;
-    }
-    d.pairer.add(std::move(img), d.colour_frame.getTimestamp());
-    wait_ms = 0;  // then only what is already there
-  }
-}
-
-// The colour frame taken with the depth frame at `t_us`: waits at most one frame for it.
-void OpenNI2Source::attach_colour(Device& d, std::uint64_t t_us, SensorFrame& out) {
-  out.color = {};
-  if (!d.has_colour) return;
-  read_colour(d, 0);
-  if (!d.pairer.complete_for(t_us)) read_colour(d, static_cast<int>(1000 / fps_) + 1);
-  if (const ColorImage* c = d.pairer.take(t_us)) out.color = *c;
 }
 
 void OpenNI2Source::restart() {
@@ -200,33 +203,26 @@ bool OpenNI2Source::next(SensorFrame& out) {
     status_.reason = "the recording " + uri_ + " ended after its " + std::to_string(d.file_frames) + " frames";
     return false;
   }
-  openni::VideoStream* streams[] = {&d.depth};
-  int ready = -1;
   const int timeout_ms = static_cast<int>(cfg_.frame_timeout_s * 1000);
-  if (openni::OpenNI::waitForAnyStream(streams, 1, &ready, timeout_ms) != openni::STATUS_OK) {
-    fail("openni2:" + uri_ + ": no depth frame for " + std::to_string(cfg_.frame_timeout_s) + " s (unplugged?)");
-    return false;
-  }
-  if (d.depth.readFrame(&d.frame) != openni::STATUS_OK || !d.frame.isValid()) {
-    const std::string what = std::string("a depth frame could not be read: ") + openni::OpenNI::getExtendedError();
-    std::lock_guard lock(mutex_);
-    status_.last_error = "openni2:" + uri_ + ": " + what;
-    ++status_.bad_frames;
-    throw InputError("openni2:" + uri_, what);
-  }
-  const int w = d.frame.getWidth(), h = d.frame.getHeight();
+  bool got = false;
   try {
-    convert_depth(view_of(d.frame), out.depth);
+    got = d.assembler.next(d.streams, timeout_ms, out);
   } catch (const std::invalid_argument& e) {
     std::lock_guard lock(mutex_);
     status_.last_error = "openni2:" + uri_ + ": " + e.what();
     ++status_.bad_frames;
     throw InputError("openni2:" + uri_, e.what());
   }
-  attach_colour(d, d.frame.getTimestamp(), out);
-  if (d.delivered == 0) d.first_timestamp_us = d.frame.getTimestamp();
-  out.index = d.delivered++;
-  out.timestamp_s = static_cast<double>(d.frame.getTimestamp() - d.first_timestamp_us) * 1e-6;
+  if (!got) {
+    fail("openni2:" + uri_ + ": no depth frame for " + std::to_string(cfg_.frame_timeout_s) + " s (unplugged?)");
+    return false;
+  }
+  if (!d.assembler.colour_error().empty()) {
+    std::lock_guard lock(mutex_);
+    status_.last_error = "openni2:" + uri_ + ": colour: " + d.assembler.colour_error();
+  }
+  ++d.delivered;
+  const int w = out.depth.width, h = out.depth.height;
   out.camera = d.camera;
   if (out.camera.width != w || out.camera.height != h) out.camera = CameraModel::from_fov(w, h, d.depth.getHorizontalFieldOfView());
   out.T_table_camera.reset();

@@ -16,7 +16,6 @@
 // An .oni file ends after its last frame (or loops).
 //
 // Thread safety: next() and restart() from one thread; status() from any.
-#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -55,8 +54,6 @@ class OpenNI2Source final : public FrameSource {
   struct Device;
   void open();  // sets status_; never throws
   void open_colour(Device& d, const openni::VideoMode& depth_mode);
-  void read_colour(Device& d, int wait_ms);
-  void attach_colour(Device& d, std::uint64_t t_us, SensorFrame& out);
   void fail(const std::string& reason);
   std::string uri_;
   OpenNI2SourceConfig cfg_;

@@ -1,14 +1,17 @@
 // The device-independent half of the OpenNI2 source (sensor/openni2_frames.hpp), without a
 // camera: OpenNI2's depth and colour layouts (padded rows, both depth units, RGB888 and the two
 // YUV 4:2:2 orders) against values written into them by hand, the BT.601 conversion against its
-// defining formula in floating point, and the pairing of depth with colour by device timestamps.
-// What needs a device (opening the streams, hardware registration, auto-exposure) is not here.
+// defining formula in floating point, the pairing of depth with colour by device timestamps, and
+// the frames assembled from a fake device's two streams (OniStreams) as the OpenNI2 source does.
+// What needs OpenNI2 and a camera (opening the streams, hardware registration, auto-exposure,
+// the real streams' timing) is not here.
 #include "sensor/openni2_frames.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
+#include <deque>
 #include <random>
 #include <vector>
 
@@ -170,6 +173,124 @@ TEST(ColorPairer, TooFarApartIsNoColourAndCompletenessFollowsTimestamps) {
   ASSERT_NE(c, nullptr);
   EXPECT_EQ(c->at(0, 0).r, 3) << "the nearer of two";
   EXPECT_EQ(p.take(131000), nullptr) << "older frames than the one taken are gone";
+}
+
+// A device's two streams on a simulated clock: a frame is there once the clock has reached its
+// arrival time; waiting for one moves the clock (up to the timeout). Each depth frame's pixels
+// hold its number (millimetres), each colour frame's red its number.
+class FakeStreams final : public OniStreams {
+ public:
+  struct Frame {
+    std::uint64_t timestamp_us, arrival_us;
+    int tag;
+    OniPixelFormat format = OniPixelFormat::rgb888;
+  };
+  std::deque<Frame> depth, colour;
+  bool colour_stream = true;
+  std::uint64_t now_us = 0;
+
+  std::optional<OniFrameView> next_depth(int timeout_ms) override { return take(depth, timeout_ms, depth_bytes_, true); }
+  std::optional<OniFrameView> next_colour(int timeout_ms) override {
+    if (!colour_stream) return std::nullopt;
+    return take(colour, timeout_ms, colour_bytes_, false);
+  }
+  bool has_colour() const override { return colour_stream; }
+
+ private:
+  std::optional<OniFrameView> take(std::deque<Frame>& q, int timeout_ms, std::vector<std::uint8_t>& bytes, bool is_depth) {
+    if (q.empty() || q.front().arrival_us > now_us + static_cast<std::uint64_t>(timeout_ms) * 1000) {
+      now_us += static_cast<std::uint64_t>(timeout_ms) * 1000;
+      return std::nullopt;
+    }
+    const Frame f = q.front();
+    q.pop_front();
+    now_us = std::max(now_us, f.arrival_us);
+    constexpr int w = 4, h = 2;
+    OniFrameView v{w, h, 0, is_depth ? OniPixelFormat::depth_1_mm : f.format, nullptr, f.timestamp_us};
+    if (is_depth) {
+      bytes.assign(w * h * 2, 0);
+      for (int i = 0; i < w * h; ++i) {
+        const auto d = static_cast<std::uint16_t>(1000 + f.tag);
+        std::memcpy(bytes.data() + 2 * i, &d, 2);
+      }
+      v.stride_bytes = 2 * w;
+    } else {
+      bytes.assign(w * h * 3, 0);
+      for (int i = 0; i < w * h; ++i) bytes[static_cast<size_t>(3 * i)] = static_cast<std::uint8_t>(f.tag);
+      v.stride_bytes = 3 * w;
+    }
+    v.data = bytes.data();
+    return v;
+  }
+  std::vector<std::uint8_t> depth_bytes_, colour_bytes_;
+};
+
+TEST(OniFrameAssembler, EachDepthFrameWithItsColourAndTimestampsFromTheFirst) {
+  // 30 Hz from a device clock at 5 s; colour exposed `phase` from depth and arriving `lag` after
+  // its depth frame (up to most of a frame late: the assembler waits for it).
+  for (const std::int64_t phase : {-9000, 0, 7000}) {
+    for (const std::int64_t lag : {-20000, 0, 25000}) {
+      SCOPED_TRACE("phase " + std::to_string(phase) + " µs, lag " + std::to_string(lag) + " µs");
+      FakeStreams s;
+      const std::uint64_t t0 = 5000000;
+      s.now_us = t0 - 40000;
+      for (int k = 0; k < 12; ++k) {
+        const std::uint64_t t = t0 + static_cast<std::uint64_t>(k) * 33333;
+        s.depth.push_back({t, t + 2000, k});
+        s.colour.push_back({static_cast<std::uint64_t>(static_cast<std::int64_t>(t) + phase),
+                            static_cast<std::uint64_t>(static_cast<std::int64_t>(t) + 2000 + lag), k});
+      }
+      OniFrameAssembler a(30);
+      SensorFrame f;
+      for (int k = 0; k < 12; ++k) {
+        ASSERT_TRUE(a.next(s, 2000, f));
+        EXPECT_EQ(f.index, k);
+        EXPECT_DOUBLE_EQ(f.timestamp_s, k * 0.033333);
+        EXPECT_FLOAT_EQ(f.depth.at(3, 1), static_cast<float>((1000 + k) * 1e-3));
+        ASSERT_FALSE(f.color.empty()) << "frame " << k;
+        EXPECT_EQ(f.color.at(0, 0).r, k) << "the colour taken with depth frame " << k;
+      }
+      EXPECT_FALSE(a.next(s, 2000, f)) << "no depth frame left: the source fails on this";
+    }
+  }
+}
+
+TEST(OniFrameAssembler, DepthGoesOnWhenColourStopsOrCannotBeRead) {
+  FakeStreams s;
+  for (int k = 0; k < 6; ++k) {
+    const std::uint64_t t = static_cast<std::uint64_t>(k) * 33333;
+    s.depth.push_back({t, t, k});
+    // Colour for frames 0, 1 (in a format that is not colour) and 4 only.
+    if (k <= 1 || k == 4) s.colour.push_back({t, t, k, k == 1 ? OniPixelFormat::depth_1_mm : OniPixelFormat::rgb888});
+  }
+  OniFrameAssembler a(30);
+  SensorFrame f;
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_FALSE(f.color.empty());
+  EXPECT_TRUE(a.colour_error().empty());
+  for (int k = 1; k <= 2; ++k) {
+    ASSERT_TRUE(a.next(s, 100, f));
+    EXPECT_TRUE(f.color.empty()) << "frame " << k << ": its colour could not be converted, or there is none";
+    EXPECT_NE(a.colour_error().find("DEPTH_1_MM frame of 4x2: not a colour format"), std::string::npos) << a.colour_error();
+  }
+  // Frame 3 waits up to a frame for its colour and gets frame 4's (33 ms away: not its own).
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_TRUE(f.color.empty());
+  EXPECT_TRUE(a.colour_error().empty()) << "a good colour frame clears it";
+  ASSERT_TRUE(a.next(s, 100, f));
+  ASSERT_FALSE(f.color.empty());
+  EXPECT_EQ(f.color.at(0, 0).r, 4);
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_TRUE(f.color.empty()) << "the colour stream has stopped; depth goes on";
+  EXPECT_EQ(f.index, 5);
+  // A device without a colour stream: depth alone, never waited for colour.
+  FakeStreams d;
+  d.colour_stream = false;
+  d.depth.push_back({0, 0, 0});
+  OniFrameAssembler b(30);
+  ASSERT_TRUE(b.next(d, 100, f));
+  EXPECT_TRUE(f.color.empty());
+  EXPECT_EQ(d.now_us, 0u);
 }
 
 }  // namespace
