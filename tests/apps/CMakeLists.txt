@@ -12,3 +12,10 @@ if(FLOWPUT_PYTHON_OK AND TARGET flowput_server)
       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;FLOWPUT_BIN=$<TARGET_FILE:flowput>;PYTHONPATH=${CMAKE_BINARY_DIR}/python;FLOWPUT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   endforeach()
 endif()
+
+# docs/EXTENDING.md's Python app (docs/examples/extending/tap_counter.py) against the server.
+if(FLOWPUT_PYTHON_OK AND TARGET flowput_server)
+  add_test(NAME apps_ExtendingTapCounterTest COMMAND ${FLOWPUT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/extending_app_test.py -v TapCounterTest)
+  set_tests_properties(apps_ExtendingTapCounterTest PROPERTIES TIMEOUT 180 LABELS apps
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;FLOWPUT_BIN=$<TARGET_FILE:flowput>;PYTHONPATH=${CMAKE_BINARY_DIR}/python;FLOWPUT_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()
