@@ -13,6 +13,7 @@
 #include "../../docs/examples/extending/off_model.hpp"
 #include "io/image_io.hpp"
 #include "perception/pipeline.hpp"
+#include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
 
 namespace {
