@@ -43,7 +43,7 @@ def main():
             kind = e.WhichOneof("kind")
             if kind == "object_recognised" and not button and e.object_recognised.object.model_name == name:
                 object_id = e.object_recognised.object.object_id
-                button = "taps:%d" % object_id
+                button = "taps-%d" % object_id
                 fp.put_element(button, card(0), 0.08, 0.05, object_id=object_id, draw_line=True)  # 8 x 5 cm
                 print("ready", button, flush=True)
             elif kind == "touch" and e.touch.phase == events_pb2.TouchEvent.DOWN and button and e.touch.element_id == button:

@@ -1,5 +1,5 @@
 #pragma once
-// An app: a button beside each recognised model ("taps:toy_car") that counts the taps on it.
+// An app: a button beside each recognised model ("taps-toy_car") that counts the taps on it.
 #include <map>
 #include <memory>
 #include <string>
@@ -25,18 +25,20 @@ class TapCounterApp final : public apps::App {
     }
     for (const apps::AppObject& o : frame.objects) {
       apps::AppElement button;
-      button.id = "taps:" + o.model;                    // one per model name
+      button.id = "taps-" + o.model;                    // one per model name
       button.size = {0.08f, 0.05f};                     // metres
       button.object_id = o.id;                          // follows the object
       button.anchor = {0, 0, 0};                        // its origin, object frame
       button.image = image(taps_[button.id]);
+      // Pinned once shown, while the object stands still: a button must not move away from the
+      // finger coming for it (an arm reaching in makes the surface under it look bad).
+      for (const apps::ShownElement& s : frame.shown) button.pinned |= s.id == button.id && !o.moving;
       out.elements.push_back(button);
     }
     return out;
   }
 
   bool act(const std::string&, double) override { return false; }  // no scripted actions
-
   int taps(const std::string& button) const { return taps_.count(button) ? taps_.at(button) : 0; }
 
  private:
