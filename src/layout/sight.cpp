@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "core/error.hpp"
@@ -56,42 +57,119 @@ void check_viewer(const surface::TableGrid& grid, const Viewer& v, const SightCo
 
 namespace {
 
-// The grid k times coarser, aligned at the north-west corner (row 0 is the north edge), and the
-// highest height of each k × k block (NaN as the table).
-void hidden_coarse(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, const SightConfig& cfg,
-                   cv::Mat1b& hidden) {
-  const int k = cfg.cell_factor;
+// The shadow segment of one column (the reference's marks, shared by hidden_from and HiddenMask
+// so that both mark exactly the same cells).
+class ShadowCaster {
+ public:
+  ShadowCaster(const surface::TableGrid& grid, const Eigen::Vector3f& source, const SightConfig& cfg)
+      : cols_(grid.cols), rows_(grid.rows), step_(cfg.step), min_height_(cfg.min_height), H_(source.z()),
+        max_len_(std::hypot(static_cast<float>(grid.cols), static_cast<float>(grid.rows))),  // across the whole map
+        s_(grid.to_cell(source.head<2>())) {}
+  // Calls mark(x, y) for every mark of column (c, r) of height h (none when h is low or NaN).
+  template <class Mark>
+  void draw(int c, int r, float h, Mark&& mark) const {
+    if (!(h >= min_height_)) return;  // low, or NaN (the table)
+    const Eigen::Vector2f p(c + 0.5f, r + 0.5f);
+    Eigen::Vector2f d = p - s_;
+    const float dist = d.norm();
+    if (dist < 1e-6f) return;  // right under the source: no shadow
+    d /= dist;
+    // The shadow's end: h·dist / (H − h) beyond the column (similar triangles), all the way when h ≥ H.
+    const float len = h >= H_ ? max_len_ : std::min(max_len_, h * dist / (H_ - h));
+    for (float t = step_; t <= len; t += step_) {
+      const int x = static_cast<int>(std::floor(p.x() + t * d.x())), y = static_cast<int>(std::floor(p.y() + t * d.y()));
+      if (x < 0 || y < 0 || x >= cols_ || y >= rows_) break;
+      mark(x, y);
+    }
+  }
+
+ private:
+  int cols_, rows_;
+  float step_, min_height_, H_, max_len_;
+  Eigen::Vector2f s_;  // the source above the map, in cells
+};
+
+// Segments from neighbouring columns fan out away from the source and can leave one-cell gaps
+// between them far behind a tall object: a 3 × 3 closing fills those (and grows no convex edge).
+// Then the columns themselves are not table. `out` over `roi` only, from `marks` (its cells depend
+// on the marks within 2 cells of them; `marks` may be `out` when roi is the whole map).
+void close_and_clear_columns(const cv::Mat1f& height, const cv::Mat1b& marks, cv::Mat1b& out, const cv::Rect& roi,
+                             const SightConfig& cfg) {
+  static thread_local cv::Mat1b part, closed;
+  const cv::Rect src = cv::Rect(roi.x - 2, roi.y - 2, roi.width + 4, roi.height + 4) & cv::Rect(0, 0, marks.cols, marks.rows);
+  marks(src).copyTo(part);  // a whole image of its own: the map's edges are the same borders as the whole map's
+  cv::morphologyEx(part, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  closed(cv::Rect(roi.x - src.x, roi.y - src.y, roi.width, roi.height)).copyTo(out(roi));
+  for (int r = roi.y; r < roi.y + roi.height; ++r) {
+    const float* hrow = height[r];
+    std::uint8_t* o = out[r];
+    for (int c = roi.x; c < roi.x + roi.width; ++c)
+      if (hrow[c] >= cfg.min_height) o[c] = 0;
+  }
+}
+
+// The grid k times coarser, aligned at the north-west corner (row 0 is the north edge).
+surface::TableGrid coarse_grid(const surface::TableGrid& grid, int k) {
   surface::TableGrid cg;
   cg.cell = grid.cell * static_cast<float>(k);
   cg.cols = (grid.cols + k - 1) / k;
   cg.rows = (grid.rows + k - 1) / k;
   cg.x_min = grid.x_min;
   cg.y_min = grid.y_max() - static_cast<float>(cg.rows) * cg.cell;
-  static thread_local cv::Mat1f ch;
-  static thread_local cv::Mat1b coarse;
+  return cg;
+}
+
+// The highest height of each k × k block (NaN as the table).
+void coarse_heights(const cv::Mat1f& height, int k, const surface::TableGrid& cg, cv::Mat1f& ch) {
   ch.create(cg.rows, cg.cols);
   ch.setTo(0.0f);
-  for (int r = 0; r < grid.rows; ++r) {
+  for (int r = 0; r < height.rows; ++r) {
     const float* hrow = height[r];
     float* crow = ch[r / k];
-    for (int c = 0, cc = 0, j = 0; c < grid.cols; ++c) {
+    for (int c = 0, cc = 0, j = 0; c < height.cols; ++c) {
       if (hrow[c] > crow[cc]) crow[cc] = hrow[c];  // NaN never wins
       if (++j == k) j = 0, ++cc;
     }
   }
+}
+
+// The coarse mask spread back over `roi` of the fine grid; the fine grid's tall cells are not table.
+void spread(const cv::Mat1f& height, const cv::Mat1b& coarse, int k, const cv::Rect& roi, const SightConfig& cfg, cv::Mat1b& hidden) {
+  for (int r = roi.y; r < roi.y + roi.height; ++r) {
+    const float* hrow = height[r];
+    const std::uint8_t* crow = coarse[r / k];
+    std::uint8_t* out = hidden[r];
+    for (int c = roi.x; c < roi.x + roi.width; ++c) out[c] = hrow[c] >= cfg.min_height ? 0 : crow[c / k];
+  }
+}
+
+void hidden_coarse(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, const SightConfig& cfg,
+                   cv::Mat1b& hidden) {
+  const int k = cfg.cell_factor;
+  const surface::TableGrid cg = coarse_grid(grid, k);
+  static thread_local cv::Mat1f ch;
+  static thread_local cv::Mat1b coarse;
+  coarse_heights(height, k, cg, ch);
   SightConfig fine = cfg;
   fine.cell_factor = 1;
   hidden_from(cg, ch, source, coarse, fine);
   hidden.create(grid.rows, grid.cols);
-  for (int r = 0; r < grid.rows; ++r) {
-    const float* hrow = height[r];
-    const std::uint8_t* crow = coarse[r / k];
-    std::uint8_t* out = hidden[r];
-    for (int c = 0, cc = 0, j = 0; c < grid.cols; ++c) {
-      out[c] = hrow[c] >= cfg.min_height ? 0 : crow[cc];
-      if (++j == k) j = 0, ++cc;
-    }
+  spread(height, coarse, k, cv::Rect(0, 0, grid.cols, grid.rows), cfg, hidden);
+}
+
+bool same_grid(const surface::TableGrid& a, const surface::TableGrid& b) {
+  return a.x_min == b.x_min && a.y_min == b.y_min && a.cell == b.cell && a.cols == b.cols && a.rows == b.rows;
+}
+
+bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+void grow(cv::Rect& box, int x, int y) {
+  if (box.empty()) {
+    box = cv::Rect(x, y, 1, 1);
+    return;
   }
+  const int x0 = std::min(box.x, x), y0 = std::min(box.y, y);
+  box = cv::Rect(x0, y0, std::max(box.x + box.width, x + 1) - x0, std::max(box.y + box.height, y + 1) - y0);
 }
 
 }  // namespace
@@ -109,41 +187,146 @@ void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const 
   if (cfg.cell_factor > 1) return hidden_coarse(grid, height, source, cfg, hidden);
   hidden.create(grid.rows, grid.cols);
   hidden.setTo(0);
-  // Longest shadow worth drawing: across the whole map.
-  const float max_len = std::hypot(static_cast<float>(grid.cols), static_cast<float>(grid.rows));
-  const Eigen::Vector2f s = grid.to_cell(source.head<2>());  // the source above the map, in cells
-  const float H = source.z();
+  const ShadowCaster caster(grid, source, cfg);
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
+    for (int c = 0; c < grid.cols; ++c) caster.draw(c, r, hrow[c], [&](int x, int y) { hidden(y, x) = 255; });
+  }
+  close_and_clear_columns(height, hidden, hidden, cv::Rect(0, 0, grid.cols, grid.rows), cfg);
+}
+
+const cv::Mat1b& HiddenMask::update(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source) {
+  check_height(grid, height);
+  stats_ = {};
+  const int k = cfg_.cell_factor;
+  if (k <= 1) {
+    cv::Rect dirty;
+    update_core(grid, height, source, dirty);
+    return core_;
+  }
+  // Coarse: the fine rows that changed, the coarse mask kept incrementally, spread back where
+  // either changed.
+  const cv::Rect all(0, 0, grid.cols, grid.rows);
+  cv::Rect fine_dirty;
+  const bool fresh = fine_height_.size() != height.size() || out_.size() != height.size() || !valid_ || !same_grid(grid, grid_fine_);
+  if (!fresh)
+    for (int r = 0; r < grid.rows; ++r)
+      if (std::memcmp(height[r], fine_height_[r], sizeof(float) * static_cast<size_t>(grid.cols)) != 0) {
+        grow(fine_dirty, 0, r);
+        grow(fine_dirty, grid.cols - 1, r);
+      }
+  if (!fresh && fine_dirty.empty() && source == source_) return out_;
+  height.copyTo(fine_height_);
+  grid_fine_ = grid;
+  const surface::TableGrid cg = coarse_grid(grid, k);
+  coarse_heights(height, k, cg, coarse_height_);
+  cv::Rect dirty;
+  update_core(cg, coarse_height_, source, dirty);
+  out_.create(grid.rows, grid.cols);
+  if (fresh || stats_.full) {
+    spread(height, core_, k, all, cfg_, out_);
+  } else {
+    const cv::Rect up = dirty.empty() ? cv::Rect() : cv::Rect(dirty.x * k, dirty.y * k, dirty.width * k, dirty.height * k) & all;
+    if (!up.empty()) spread(height, core_, k, up, cfg_, out_);
+    if (!fine_dirty.empty()) spread(height, core_, k, fine_dirty, cfg_, out_);
+  }
+  return out_;
+}
+
+void HiddenMask::update_core(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Rect& dirty) {
+  const bool same = valid_ && same_grid(grid, grid_) && source == source_ && height_.size() == height.size();
+  if (same && redraw_changed(grid, height, source, dirty)) return;
+  redraw_all(grid, height, source);
+  dirty = cv::Rect(0, 0, grid.cols, grid.rows);
+}
+
+void HiddenMask::redraw_all(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source) {
+  SightConfig cfg = cfg_;
+  cfg.cell_factor = 1;
+  count_.create(grid.rows, grid.cols);
+  count_.setTo(0);
+  const ShadowCaster caster(grid, source, cfg);
+  tall_ = 0;
   for (int r = 0; r < grid.rows; ++r) {
     const float* hrow = height[r];
     for (int c = 0; c < grid.cols; ++c) {
-      const float h = hrow[c];
-      if (!(h >= cfg.min_height)) continue;  // low, or NaN (the table)
-      const Eigen::Vector2f p(c + 0.5f, r + 0.5f);
-      Eigen::Vector2f d = p - s;
-      const float dist = d.norm();
-      if (dist < 1e-6f) continue;  // right under the source: no shadow
-      d /= dist;
-      // The shadow's end: h·dist / (H − h) beyond the column (similar triangles), all the way when h ≥ H.
-      const float len = h >= H ? max_len : std::min(max_len, h * dist / (H - h));
-      for (float t = cfg.step; t <= len; t += cfg.step) {
-        const int x = static_cast<int>(std::floor(p.x() + t * d.x())), y = static_cast<int>(std::floor(p.y() + t * d.y()));
-        if (x < 0 || y < 0 || x >= grid.cols || y >= grid.rows) break;
-        hidden(y, x) = 255;
-      }
+      tall_ += hrow[c] >= cfg.min_height;
+      caster.draw(c, r, hrow[c], [&](int x, int y) { ++count_(y, x); });
     }
   }
-  // Segments from neighbouring columns fan out away from the source and can leave one-cell gaps
-  // between them far behind a tall object: a 3 × 3 closing fills those (and grows no convex edge).
-  static thread_local cv::Mat1b closed;
-  cv::morphologyEx(hidden, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  closed.copyTo(hidden);
-  // The columns themselves are not table.
+  marks_.create(grid.rows, grid.cols);
+  cv::compare(count_, 0, marks_, cv::CMP_GT);
+  core_.create(grid.rows, grid.cols);
+  close_and_clear_columns(height, marks_, core_, cv::Rect(0, 0, grid.cols, grid.rows), cfg);
+  height.copyTo(height_);
+  grid_ = grid;
+  source_ = source;
+  valid_ = true;
+  stats_.full = true;
+  stats_.columns = tall_;
+  stats_.closed = cv::Rect(0, 0, grid.cols, grid.rows);
+}
+
+bool HiddenMask::redraw_changed(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Rect& dirty) {
+  // The columns whose shadow may differ: tall before or now, height not the same bits.
+  static thread_local std::vector<cv::Point> changed;
+  changed.clear();
+  const float lo = cfg_.min_height;
+  const size_t limit = static_cast<size_t>(cfg_.redraw_all_share * static_cast<float>(std::max(tall_, 1)));
+  static thread_local std::vector<int> rows;
+  rows.clear();
   for (int r = 0; r < grid.rows; ++r) {
-    const float* hrow = height[r];
-    std::uint8_t* out = hidden[r];
+    const float* now = height[r];
+    const float* before = height_[r];
+    if (std::memcmp(now, before, sizeof(float) * static_cast<size_t>(grid.cols)) == 0) continue;
+    rows.push_back(r);
     for (int c = 0; c < grid.cols; ++c)
-      if (hrow[c] >= cfg.min_height) out[c] = 0;
+      if (!same_bits(now[c], before[c]) && (now[c] >= lo || before[c] >= lo)) {
+        changed.emplace_back(c, r);
+        if (changed.size() > limit) return false;
+      }
   }
+  SightConfig cfg = cfg_;
+  cfg.cell_factor = 1;
+  const ShadowCaster caster(grid, source, cfg);
+  cv::Rect flipped;  // cells whose mark appeared or went, and the changed columns themselves
+  for (const cv::Point& p : changed) {
+    caster.draw(p.x, p.y, height_(p.y, p.x), [&](int x, int y) {
+      if (--count_(y, x) == 0) marks_(y, x) = 0, grow(flipped, x, y);
+    });
+    caster.draw(p.x, p.y, height(p.y, p.x), [&](int x, int y) {
+      if (count_(y, x)++ == 0) marks_(y, x) = 255, grow(flipped, x, y);
+    });
+    grow(flipped, p.x, p.y);
+    tall_ += (height(p.y, p.x) >= lo) - (height_(p.y, p.x) >= lo);
+  }
+  // Low cells that changed but stayed low change nothing in the mask; the map is kept in step.
+  for (int r : rows) std::memcpy(height_[r], height[r], sizeof(float) * static_cast<size_t>(grid.cols));
+  stats_.columns = static_cast<int>(changed.size());
+  if (flipped.empty()) return true;
+  // A closed cell depends on the marks within 2 cells of it.
+  dirty = cv::Rect(flipped.x - 2, flipped.y - 2, flipped.width + 4, flipped.height + 4) & cv::Rect(0, 0, grid.cols, grid.rows);
+  close_and_clear_columns(height, marks_, core_, dirty, cfg);
+  stats_.closed = dirty;
+  return true;
+}
+
+cv::Mat1b outside_projector(const surface::TableGrid& grid, const CameraModel& projector, const Pose& T_table_projector) {
+  // Which corners of the cells (a (rows + 1) × (cols + 1) lattice) fall inside the image.
+  const Pose T_projector_table = T_table_projector.inverse();
+  cv::Mat1b corner_in(grid.rows + 1, grid.cols + 1, std::uint8_t{0});
+  const double u_max = projector.width - 0.5, v_max = projector.height - 0.5;  // the image's outer edge (pixel centres at integers)
+  for (int r = 0; r <= grid.rows; ++r)
+    for (int c = 0; c <= grid.cols; ++c) {
+      const Eigen::Vector3f p(grid.x_min + static_cast<float>(c) * grid.cell, grid.y_max() - static_cast<float>(r) * grid.cell, 0.0f);
+      const auto uv = projector.project((T_projector_table * p).cast<double>());
+      corner_in(r, c) = uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() <= u_max && uv->y() <= v_max;
+    }
+  cv::Mat1b out(grid.rows, grid.cols);
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.cols; ++c)
+      out(r, c) = corner_in(r, c) && corner_in(r, c + 1) && corner_in(r + 1, c) && corner_in(r + 1, c + 1) ? 0 : 255;
+  return out;
 }
 
 bool visible_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector2f& q,

@@ -17,9 +17,12 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "core/camera_model.hpp"
+#include "core/pose.hpp"
 #include "surface/table_grid.hpp"
 
 namespace flowput::layout {
@@ -44,6 +47,9 @@ struct SightConfig {
   // is never missed), the result spread back to the grid: ≈ k³ times less work, the shadow's
   // boundary k cells less exact. 1 = the grid's own cells.
   int cell_factor = 1;
+  // HiddenMask: when more than this share of the tall columns changed height since the last
+  // update, everything is redrawn (cheaper than taking each old shadow off and drawing the new).
+  float redraw_all_share = 0.4f;
 };
 
 // The four seats of a table map: south (the user's edge, first), east, north, west; eyes
@@ -65,6 +71,57 @@ cv::Mat1b hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, c
 // costs page faults comparable to the computation itself).
 void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Mat1b& out,
                  const SightConfig& cfg = {});
+
+// Recomputes hidden_from's mask incrementally for one source (a viewer's eye, the projector):
+// every update compares the height map with the last one and redraws only the shadows of the
+// columns whose height changed — the old shadow taken off, the new one drawn — and closes the
+// mask again only around the cells whose marks changed. The result is hidden_from's, bit for bit
+// (each cell keeps the count of the shadow marks on it; the marks, the closing and the
+// coarsening are the same code). A new source, grid or first map redraws everything, as does a
+// change of more than `redraw_all_share` of the tall columns (a noisy height map).
+class HiddenMask {
+ public:
+  explicit HiddenMask(const SightConfig& cfg = {}) : cfg_(cfg) {}
+  // The mask for `height` seen from `source` (255 = hidden), valid until the next update.
+  const cv::Mat1b& update(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source);
+  const cv::Mat1b& mask() const { return cfg_.cell_factor > 1 ? out_ : core_; }
+  // What the last update did: everything redrawn, the columns redrawn (of the grid the shadows
+  // are drawn on: the coarse one when cell_factor > 1), the cells closed again.
+  struct Stats {
+    bool full = false;
+    int columns = 0;
+    cv::Rect closed;
+  };
+  const Stats& stats() const { return stats_; }
+
+ private:
+  // On the grid the shadows are drawn on; `dirty` gets the cells of core_ that changed.
+  void update_core(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Rect& dirty);
+  void redraw_all(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source);
+  // Redraws the changed columns; false (nothing done) when too many changed.
+  bool redraw_changed(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Rect& dirty);
+
+  SightConfig cfg_;
+  bool valid_ = false;
+  surface::TableGrid grid_;  // of the core
+  Eigen::Vector3f source_ = Eigen::Vector3f::Zero();
+  cv::Mat1f height_;  // the core's last map
+  cv::Mat1i count_;   // shadow marks per cell
+  cv::Mat1b marks_;   // 255 where count_ > 0 (the reference's marks before the closing)
+  cv::Mat1b core_;    // the mask on the core's grid
+  int tall_ = 0;      // columns of the core's last map at least min_height tall
+  Stats stats_;
+  // cell_factor > 1: the fine map's last heights, the coarse heights, the mask spread back.
+  surface::TableGrid grid_fine_;
+  cv::Mat1f fine_height_, coarse_height_;
+  cv::Mat1b out_;
+};
+
+// Table cells the projector cannot light at all: those whose four corners (on the table, z = 0)
+// do not all project inside the projector's image (255 = outside). Depends on the calibration
+// only (compute it once). The projector's reach is the rest, less its shadow (hidden_from or
+// HiddenMask from its centre): the layout takes both as obstacles and P = 255.
+cv::Mat1b outside_projector(const surface::TableGrid& grid, const CameraModel& projector, const Pose& T_table_projector);
 
 // Ray march from the table point q (z = 0) to `source` through the height map, in quarter-cell
 // steps: false when a column on the way reaches the ray. The reference for hidden_from.

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <tuple>
 
 #include "core/error.hpp"
 #include "layout/layout.hpp"
@@ -106,6 +107,144 @@ TEST(Sight, HiddenCellsAgreeWithARayMarchFromEveryCell) {
                                                            << mismatched << " cells differ of " << ref_hidden << " hidden";
     }
   }
+  }
+}
+
+// Moves one object of a map: the cells within `radius` of `from` that are taller than the table
+// go to `to` (the table left behind at 0), as a tracked tangible or a mug moves.
+cv::Mat1f move_object(const surface::TableGrid& g, const cv::Mat1f& height, Eigen::Vector2f from, Eigen::Vector2f to, float radius) {
+  cv::Mat1f out = height.clone();
+  const Eigen::Vector2f d = g.to_cell(to) - g.to_cell(from);
+  const int dc = static_cast<int>(std::lround(d.x())), dr = static_cast<int>(std::lround(d.y()));
+  std::vector<std::tuple<int, int, float>> moved;
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c)
+      if ((g.centre(c, r) - from).norm() <= radius && height(r, c) > 0.0f) {
+        moved.emplace_back(r + dr, c + dc, height(r, c));
+        out(r, c) = 0.0f;
+      }
+  for (const auto& [r, c, h] : moved)
+    if (r >= 0 && c >= 0 && r < g.rows && c < g.cols) out(r, c) = std::max(out(r, c), h);
+  return out;
+}
+
+TEST(Sight, IncrementalMaskIsTheWholeRecomputationBitForBit) {
+  // HiddenMask redraws only the shadows of the columns whose height changed and closes the mask
+  // again around the cells whose marks changed; it must equal hidden_from of the same map exactly,
+  // whatever changed: objects moved, grown, shrunk, appearing and going, NaN holes, one cell's
+  // height nudged, nothing at all, the source moved, the map noisy all over (the redraw-all path),
+  // at cell_factor 1 and 2. Random sequences of 12 maps per seed.
+  const auto g = small_grid();
+  for (const int k : {1, 2})
+    for (std::uint32_t seed = 1; seed <= 4; ++seed) {
+      std::mt19937 rng(seed * 31 + static_cast<std::uint32_t>(k));
+      std::uniform_real_distribution<float> U(0, 1);
+      SightConfig cfg;
+      cfg.cell_factor = k;
+      HiddenMask mask(cfg);
+      const std::vector<Viewer> seats = default_seats(g);
+      Eigen::Vector3f eye = seats[seed % seats.size()].eye;
+      cv::Mat1f height = random_scene(g, rng);
+      int incremental = 0;
+      for (int step = 0; step < 12; ++step) {
+        const int what = static_cast<int>(rng() % 7);
+        const Eigen::Vector2f at(g.x_min + 0.06f + U(rng) * (g.x_max() - g.x_min - 0.12f), g.y_min + 0.06f + U(rng) * (g.y_max() - g.y_min - 0.12f));
+        switch (what) {
+          case 0: {  // an object moves (its cells near a random tall cell)
+            std::vector<cv::Point> tall;
+            for (int r = 0; r < g.rows; ++r)
+              for (int c = 0; c < g.cols; ++c)
+                if (height(r, c) >= cfg.min_height) tall.emplace_back(c, r);
+            if (tall.empty()) break;
+            const cv::Point p = tall[rng() % tall.size()];
+            const Eigen::Vector2f from = g.centre(p.x, p.y);
+            height = move_object(g, height, from, from + Eigen::Vector2f(0.1f * (U(rng) - 0.5f), 0.1f * (U(rng) - 0.5f)), 0.05f);
+            break;
+          }
+          case 1: add_cylinder(g, height, at, 0.01f + 0.03f * U(rng), 0.01f + 0.1f * U(rng)); break;  // a new object
+          case 2: add_box(g, height, at.x() - 0.03f, at.y() - 0.03f, at.x() + 0.03f, at.y() + 0.03f, 0.0f); break;  // nothing (max with 0)
+          case 3: {  // one column nudged, a hole, a cell just over min_height
+            const int r = static_cast<int>(rng() % g.rows), c = static_cast<int>(rng() % g.cols);
+            height(r, c) = U(rng) < 0.3f ? std::nanf("") : U(rng) < 0.5f ? cfg.min_height : height(r, c) + 0.004f;
+            break;
+          }
+          case 4: eye = seats[rng() % seats.size()].eye + Eigen::Vector3f(0.1f * (U(rng) - 0.5f), 0.0f, 0.0f); break;  // the viewer moves
+          case 5: height.setTo(0.0f, (height > 0.0f) & (height < 0.05f)); break;  // the low objects go
+          case 6: {  // noise on every tall cell (a live depth map): too many changes, redraw all
+            cv::Mat1f noise(g.rows, g.cols);
+            cv::randu(noise, -0.0005f, 0.0005f);
+            cv::Mat1f noisy = height + noise;
+            noisy.copyTo(height, height >= cfg.min_height);
+            break;
+          }
+        }
+        const cv::Mat1b& got = mask.update(g, height, eye);
+        const cv::Mat1b want = hidden_from(g, height, eye, cfg);
+        ASSERT_EQ(got.size(), want.size());
+        EXPECT_EQ(cv::countNonZero(got != want), 0) << "factor " << k << " seed " << seed << " step " << step << " change " << what;
+        incremental += !mask.stats().full;
+      }
+      EXPECT_GT(incremental, 0) << "the sequence must exercise the incremental path";
+    }
+}
+
+TEST(Sight, IncrementalMaskRedrawsOnlyTheMovedObjectsShadow) {
+  // Two objects, a large one and a small one; the small one moves: only its columns (old and new places) are redrawn and the closing is
+  // redone only around its old and new shadows, not over the other object's.
+  const auto g = small_grid();
+  cv::Mat1f height(g.rows, g.cols, 0.0f);
+  add_cylinder(g, height, {-0.2f, 0.1f}, 0.04f, 0.08f);
+  add_box(g, height, 0.165f, 0.015f, 0.185f, 0.035f, 0.05f);
+  const Eigen::Vector3f eye = seat(g, "south").eye;
+  HiddenMask mask;
+  mask.update(g, height, eye);
+  EXPECT_TRUE(mask.stats().full);
+  mask.update(g, height, eye);
+  EXPECT_FALSE(mask.stats().full);
+  EXPECT_EQ(mask.stats().columns, 0);
+  EXPECT_TRUE(mask.stats().closed.empty());
+  const int box_cells = cv::countNonZero((height >= 0.04f) & (height <= 0.06f));
+  const cv::Mat1f moved = move_object(g, height, {0.175f, 0.025f}, {0.195f, 0.025f}, 0.05f);
+  mask.update(g, moved, eye);
+  EXPECT_FALSE(mask.stats().full);
+  EXPECT_LE(mask.stats().columns, 2 * box_cells);  // the box's old and new columns at most
+  EXPECT_GT(mask.stats().columns, 0);
+  const Eigen::Vector2f mug = g.to_cell({-0.2f, 0.1f});
+  EXPECT_FALSE(mask.stats().closed.contains(cv::Point(static_cast<int>(mug.x()), static_cast<int>(mug.y()))));
+  EXPECT_EQ(cv::countNonZero(mask.mask() != hidden_from(g, moved, eye)), 0);
+}
+
+TEST(Sight, OutsideTheProjectorIsWhatItsImageDoesNotReach) {
+  // A projector 1 m above the table looking down at a part of the map: a cell is outside when any of
+  // its corners projects outside the image. Brute force: every cell's 4 × 4 sample points projected
+  // one by one; a cell all of whose samples are inside, and 1 cell (2 mm) from the image's edge,
+  // must be in; one with a sample outside must be out. The map's far corner is out, its centre in.
+  const auto g = small_grid();
+  const CameraModel pc = CameraModel::from_fov(320, 200, 30 * std::numbers::pi / 180);
+  for (const Eigen::Vector3f& at : {Eigen::Vector3f(0, 0, 1), Eigen::Vector3f(0.05f, -0.03f, 0.8f)}) {
+    const Pose T = look_at(at, Eigen::Vector3f(at.x(), at.y(), 0), Eigen::Vector3f::UnitY());
+    const cv::Mat1b out = outside_projector(g, pc, T);
+    const Pose Tinv = T.inverse();
+    auto inside = [&](const Eigen::Vector2f& q) {
+      const auto uv = pc.project((Tinv * Eigen::Vector3f(q.x(), q.y(), 0)).cast<double>());
+      return uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() <= pc.width - 0.5 && uv->y() <= pc.height - 0.5;
+    };
+    int in = 0;
+    for (int r = 0; r < g.rows; ++r)
+      for (int c = 0; c < g.cols; ++c) {
+        bool all = true;
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j)
+            all = all && inside(g.centre(c, r) + g.cell * Eigen::Vector2f((i - 1.5f) / 3, (j - 1.5f) / 3));
+        in += out(r, c) == 0;
+        if (!all) {
+          EXPECT_EQ(out(r, c), 255) << c << ", " << r;
+        }
+      }
+    EXPECT_EQ(out(g.rows / 2, g.cols / 2), 0);
+    EXPECT_EQ(out(0, 0), 255);
+    EXPECT_GT(in, g.rows * g.cols / 10);
+    EXPECT_LT(in, g.rows * g.cols);
   }
 }
 
