@@ -12,6 +12,7 @@
 #include <numeric>
 #include <optional>
 #include <random>
+#include <tuple>
 #include <string>
 #include <ctime>
 
@@ -587,7 +588,14 @@ struct SightScore {
   double seen = 1, lit = 1;
 };
 SightScore sight_score(const surface::TableGrid& g, const cv::Mat1f& height, const Element& e, const ElementPose& v,
-                       const Eigen::Vector3f& eye, const Eigen::Vector3f& projector) {
+                       const Eigen::Vector3f& eye, const sim::Simulator& sim) {
+  const Eigen::Vector3f projector = sim.T_table_projector().translation();
+  const Pose T_projector_table = sim.T_table_projector().inverse();
+  const CameraModel& pc = sim.projector_camera();
+  auto in_image = [&](const Eigen::Vector2f& q) {  // the point is in the projector's image at all
+    const auto uv = pc.project((T_projector_table * Eigen::Vector3f(q.x(), q.y(), 0.0f)).cast<double>());
+    return uv && uv->x() >= -0.5 && uv->y() >= -0.5 && uv->x() <= pc.width - 0.5 && uv->y() <= pc.height - 0.5;
+  };
   const auto corners = element_rect(e, v).corners();
   const Eigen::Vector2f o = corners[0], ex = corners[1] - corners[0], ey = corners[3] - corners[0];
   int seen = 0, lit = 0;
@@ -595,7 +603,7 @@ SightScore sight_score(const surface::TableGrid& g, const cv::Mat1f& height, con
     for (int j = 0; j < 10; ++j) {
       const Eigen::Vector2f q = o + (i + 0.5f) / 10 * ex + (j + 0.5f) / 10 * ey;
       seen += visible_from(g, height, q, eye);
-      lit += visible_from(g, height, q, projector);
+      lit += in_image(q) && visible_from(g, height, q, projector);
     }
   return {seen / 100.0, lit / 100.0};
 }
@@ -708,6 +716,71 @@ void movement_run(const CostMap& map, const std::vector<Element>& es, const View
   }
 }
 
+// Moves one object of a height map: the cells within `radius` of `from` above the table go to
+// `to` (the table left behind at 0), as a moved mug or tangible appears in the next map.
+cv::Mat1f move_object(const surface::TableGrid& g, const cv::Mat1f& height, const Eigen::Vector2f& from, const Eigen::Vector2f& to,
+                      float radius) {
+  cv::Mat1f out = height.clone();
+  const Eigen::Vector2f d = g.to_cell(to) - g.to_cell(from);
+  const int dc = static_cast<int>(std::lround(d.x())), dr = static_cast<int>(std::lround(d.y()));
+  std::vector<std::tuple<int, int, float>> moved;
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c)
+      if ((g.centre(c, r) - from).norm() <= radius && height(r, c) > 0.0f) {
+        moved.emplace_back(r + dr, c + dc, height(r, c));
+        out(r, c) = 0.0f;
+      }
+  for (const auto& [r, c, h] : moved)
+    if (r >= 0 && c >= 0 && r < g.rows && c < g.cols) out(r, c) = std::max(out(r, c), h);
+  return out;
+}
+
+// The viewer's and the projector's masks kept incrementally (HiddenMask) at cell_factor 1 and 2,
+// timed per update kind (CPU, both masks together) and checked against hidden_from bit for bit.
+struct SightMasks {
+  HiddenMask viewer, projector, viewer2{coarse()}, projector2{coarse()};
+  // [factor 1, 2][full, nothing changed, an object moved, the viewer moved]
+  std::vector<double> ms[2][4];
+  int maps = 0, identical = 0;
+  static SightConfig coarse() {
+    SightConfig c;
+    c.cell_factor = 2;
+    return c;
+  }
+  void check(const cv::Mat1f& height, const Eigen::Vector3f& eye, const Eigen::Vector3f& proj) {
+    for (int k = 0; k < 2; ++k) {
+      const SightConfig cfg = k ? coarse() : SightConfig{};
+      const HiddenMask& v = k ? viewer2 : viewer;
+      const HiddenMask& p = k ? projector2 : projector;
+      ++maps;
+      identical += cv::countNonZero(v.mask() != hidden_from(kSimGrid, height, eye, cfg)) == 0 &&
+                   cv::countNonZero(p.mask() != hidden_from(kSimGrid, height, proj, cfg)) == 0;
+    }
+  }
+  void step(int kind, const cv::Mat1f& height, const Eigen::Vector3f& eye, const Eigen::Vector3f& proj) {
+    for (int k = 0; k < 2; ++k) {
+      const double t0 = cpu_ms();
+      (k ? viewer2 : viewer).update(kSimGrid, height, eye);
+      (k ? projector2 : projector).update(kSimGrid, height, proj);
+      if (kind >= 0) ms[k][kind].push_back(cpu_ms() - t0);
+    }
+    check(height, eye, proj);
+  }
+  // A new scene (everything redrawn), the same map again, the mug (or the first clutter object)
+  // moved 5 cm, the viewer moved 10 cm, and back to the scene as it is (the masks the layout uses).
+  void time(const cv::Mat1f& height, const Eigen::Vector3f& proj, const Eigen::Vector3f& eye, const sim::Scenario& sc) {
+    step(maps == 0 ? -1 : 0, height, eye, proj);  // the very first call allocates: not timed
+    step(1, height, eye, proj);
+    Eigen::Vector2f at = sc.clutter.empty() ? Eigen::Vector2f::Zero() : Eigen::Vector2f(sc.clutter[0].pose.head<2>());
+    for (const auto& c : sc.clutter)
+      if (c.model.find("mug") != std::string::npos) at = c.pose.head<2>();
+    const cv::Mat1f moved = move_object(kSimGrid, height, at, at + Eigen::Vector2f(0.05f, 0), 0.07f);
+    step(2, moved, eye, proj);
+    step(3, moved, eye + Eigen::Vector3f(0.1f, 0, 0), proj);  // the viewer's mask redrawn, the projector's unchanged
+    step(-1, height, eye, proj);
+  }
+};
+
 void bench_sight(const fs::path& out, int variants) {
   struct Acc {
     std::vector<double> seen, view_seen, lit, first_ms, update_ms, arm_cm2;
@@ -715,7 +788,7 @@ void bench_sight(const fs::path& out, int variants) {
   };
   Acc acc[3];
   const char* names[3] = {"FlowPut, new terms on", "FlowPut without them", "static list (§8.4)"};
-  std::vector<double> mask_ms, mask_coarse_ms;
+  SightMasks masks;
   Movement mov[3];
   std::vector<cv::Mat3b> pictures;
   // Every first layout's placements, exactly (hex floats): variant, layout (0 new terms, 1 without),
@@ -746,23 +819,15 @@ void bench_sight(const fs::path& out, int variants) {
       e.facing = facing_towards(e.anchor, viewer.eye);
       e.alpha_min = e.facing - kPi / 4, e.alpha_max = e.facing + kPi / 4;
     }
-    // With the new terms: the viewer's mask, the projector's shadow as obstacle and P = 255, the arm.
-    // Timed as a running system computes them: into buffers kept across updates (the first
-    // variant's first call allocates them and is not timed).
-    static cv::Mat1b unlit_buf, hidden_buf, scratch_a, scratch_b;
-    if (var == 0) hidden_from(kSimGrid, height, projector, scratch_a);
-    double m0 = cpu_ms();
-    hidden_from(kSimGrid, height, projector, unlit_buf);
-    hidden_from(kSimGrid, height, viewer.eye, hidden_buf);
-    mask_ms.push_back(cpu_ms() - m0);
-    const cv::Mat1b unlit = unlit_buf.clone(), hidden = hidden_buf.clone();
-    SightConfig coarse;
-    coarse.cell_factor = 2;
-    if (var == 0) hidden_from(kSimGrid, height, projector, scratch_b, coarse);
-    m0 = cpu_ms();
-    hidden_from(kSimGrid, height, projector, scratch_a, coarse);
-    hidden_from(kSimGrid, height, viewer.eye, scratch_b, coarse);
-    mask_coarse_ms.push_back(cpu_ms() - m0);
+    // With the new terms: the viewer's mask, the projector's reach (its shadow and the table its
+    // image does not cover) as obstacle and P = 255, the arm. The masks as a running system keeps
+    // them (HiddenMask, one per source, across updates), each checked against the whole
+    // recomputation (hidden_from) bit for bit.
+    const cv::Mat1b outside = outside_projector(kSimGrid, clean.projector_camera(), clean.T_table_projector());
+    masks.time(height, projector, viewer.eye, sc);
+    const cv::Mat1b hidden = masks.viewer.mask().clone();
+    cv::Mat1b unlit = masks.projector.mask().clone();
+    unlit.setTo(255, outside);
     cv::Mat1b obstacles = t.obstacles.clone(), P_lit = P.clone();
     obstacles.setTo(255, unlit);
     P_lit.setTo(255, unlit);
@@ -833,7 +898,7 @@ void bench_sight(const fs::path& out, int variants) {
       }
       for (size_t n = 0; n < idx.size(); ++n) {
         const size_t k = idx[n];
-        const SightScore sc2 = sight_score(kSimGrid, height, es[k], poses[static_cast<size_t>(l)][k], viewer.eye, projector);
+        const SightScore sc2 = sight_score(kSimGrid, height, es[k], poses[static_cast<size_t>(l)][k], viewer.eye, clean);
         acc[l].seen.push_back(sc2.seen);
         acc[l].view_seen.push_back(in_view[n]);
         acc[l].lit.push_back(sc2.lit);
@@ -895,14 +960,21 @@ void bench_sight(const fs::path& out, int variants) {
                 a.update_ms.empty() ? "" : std::to_string(median(a.update_ms)).substr(0, 4).c_str());
   }
   const Acc& a = acc[0];
-  std::printf("\nTargets: every shown element ≥ 95 %% seen by its viewer (ray cast): %s; none in the projector's shadow: %s; first "
-              "layout of 12 ≤ 1.5 ms (median %.2f, p90 %.2f): %s; update ≤ 0.5 ms (median %.2f, p90 %.2f): %s. The two masks "
-              "(viewer and projector, `hidden_from`) take %.2f ms a map (median CPU) on this 2 mm grid, %.2f ms with "
-              "`SightConfig::cell_factor` 2 (the server's 4 mm grid costs about as much as the latter), paid once per "
-              "background update like the integral images.\n\n",
+  std::printf("\nTargets: every shown element ≥ 95 %% seen by its viewer (ray cast): %s; none outside the projector's reach "
+              "(its shadow or beyond its image): %s; first layout of 12 ≤ 1.5 ms (median %.2f, p90 %.2f): %s; update ≤ 0.5 ms "
+              "(median %.2f, p90 %.2f): %s.\n\n",
               a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms), percentile(a.first_ms, 0.9),
               median(a.first_ms) <= 1.5 ? "met" : "NOT met", median(a.update_ms), percentile(a.update_ms, 0.9),
-              median(a.update_ms) <= 0.5 ? "met" : "NOT met", median(mask_ms), median(mask_coarse_ms));
+              median(a.update_ms) <= 0.5 ? "met" : "NOT met");
+  std::printf("**The sight masks** (the viewer's and the projector's together, `HiddenMask` kept across updates; median CPU "
+              "per update; per variant: the new scene, the same map again, the mug moved 5 cm, then the viewer moved 10 cm). "
+              "Identical to the whole recomputation (`hidden_from`) in %d of %d masks pairs.\n\n",
+              masks.identical, masks.maps);
+  std::printf("| cells | new scene (all redrawn) [ms] | nothing changed [ms] | an object moved [ms] | the viewer moved [ms] |\n|---|---:|---:|---:|---:|\n");
+  for (int k = 0; k < 2; ++k)
+    std::printf("| %s | %.2f | %.2f | %.2f | %.2f |\n", k ? "`cell_factor` 2 (4 mm, about the server's grid)" : "2 mm (the map's own)",
+                median(masks.ms[k][0]), median(masks.ms[k][1]), median(masks.ms[k][2]), median(masks.ms[k][3]));
+  std::printf("\n");
   std::printf("**Element movement with a hand on the table** (the new-terms map and elements of each variant; 60 s of "
               "updates at 10 Hz; every 2 s the simulator's hand either touches an element for 0.3–0.6 s or rests 2–3 s "
               "among them; its body mask is the vertical footprint of `sim::hand_parts`; seeds 4000.., means over the "
