@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <future>
 
@@ -74,6 +75,26 @@ DemoLoop::DemoLoop(const sim::Scenario& scenario, App& app, DemoConfig cfg)
 
   eye_ = CameraModel::from_fov(std::max(1, cfg_.view_width), std::max(1, cfg_.view_height), cfg_.view_fov_deg * kDeg);
   T_table_eye_ = look_at({cfg_.view_target.x(), -hy - 0.45f, 0.45f}, cfg_.view_target, -Eigen::Vector3f::UnitZ());
+
+  // The viewers: the config's, or one per side touching hands come from.
+  viewers_ = cfg_.viewers;
+  if (viewers_.empty()) {
+    std::vector<std::string> sides;
+    for (const auto& h : sc.hands) {
+      const bool touches = !h.touches.empty() || std::any_of(cfg_.element_touches.begin(), cfg_.element_touches.end(),
+                                                             [&](const ElementTouch& et) { return et.hand == h.name; });
+      if (touches && std::find(sides.begin(), sides.end(), h.side) == sides.end()) sides.push_back(h.side);
+    }
+    std::stable_partition(sides.begin(), sides.end(), [](const std::string& side) { return side == "south"; });
+    if (sides.empty()) sides.push_back("south");
+    layout::SightConfig seats = cfg_.sight;
+    seats.seat_distance = 0.45f;
+    seats.seat_height = 0.45f;
+    for (const std::string& side : sides) viewers_.push_back(layout::seat(grid_, side, seats));
+  }
+  for (const layout::Viewer& v : viewers_) layout::check_viewer(grid_, v, cfg_.sight);
+  sight_.assign(viewers_.size(), layout::HiddenMask(cfg_.sight));
+  projector_sight_ = layout::HiddenMask(cfg_.sight);
 
   for (size_t h = 0; h < sc.hands.size(); ++h) hand_index_[sc.hands[h].name] = h;
   carry_windows_.assign(sc.hands.size(), {-1e9, 1e9});
@@ -261,6 +282,16 @@ const DemoFrame& DemoLoop::step() {
   }
   const int grow = cfg_.obstacle_grow + static_cast<int>(std::ceil(cfg_.element_gap / grid_.cell));
   if (grow > 0) cv::dilate(raised, raised, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * grow + 1, 2 * grow + 1}));
+  // Lines of sight over the objects (hands and arms are transient and cast none): the projector's
+  // shadow is an obstacle and unusable, each viewer's hidden table is their elements' c_vis.
+  cv::Mat1f heights = table_.height.clone();
+  heights.setTo(0.0f, body);
+  f.unlit = projector_sight_.update(grid_, heights, sim_.T_table_projector().translation()).clone();
+  raised.setTo(255, f.unlit);
+  f.P = f.P.clone();
+  f.P.setTo(255, f.unlit);
+  f.hidden.clear();
+  for (size_t v = 0; v < viewers_.size(); ++v) f.hidden.push_back(sight_[v].update(grid_, heights, viewers_[v].eye).clone());
   f.obstacles = raised;
 
   // 6. Layout of the app's elements, anchored on their objects as tracked now.
@@ -282,16 +313,23 @@ const DemoFrame& DemoLoop::step() {
     le.height = e.size.y();
     le.anchor = a.head<2>();
     le.s_min = std::min(e.s_min, 1.0f);
-    le.alpha_min = -25 * kDeg;
-    le.alpha_max = 25 * kDeg;
+    // For the viewer nearest its anchor: facing them, ±25° about that.
+    float nearest = std::numeric_limits<float>::infinity();
+    for (size_t v = 0; v < viewers_.size(); ++v)
+      if (const float d = (viewers_[v].eye.head<2>() - le.anchor).norm(); d < nearest) nearest = d, le.viewer = static_cast<int>(v);
+    le.facing = le.viewer >= 0 ? layout::facing_towards(le.anchor, viewers_[static_cast<size_t>(le.viewer)].eye) : 0.0f;
+    le.alpha_min = le.facing - 25 * kDeg;
+    le.alpha_max = le.facing + 25 * kDeg;
     le.priority = e.priority;
     le.pinned = e.pinned;
     f.elements.push_back(le);
     anchors3.push_back(a);
     sources.push_back(&e);
   }
-  const layout::CostMap cost_map(grid_, f.P, f.obstacles);
-  f.layout = layout_.update(cost_map, f.elements);
+  layout::CostMap cost_map(grid_, f.P, f.obstacles);
+  cost_map.set_hidden(f.hidden);
+  cost_map.set_viewers(viewers_);  // their arms when they touch their elements
+  f.layout = layout_.update(cost_map, f.elements, {body, t});  // an element under a lasting hand moves out
 
   // 7. Render: objects at their predicted pose with their looks, context layers clipped by their
   // maximum-space contour, elements with leader lines, touch dots.

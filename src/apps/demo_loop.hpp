@@ -22,6 +22,7 @@
 #include "apps/app.hpp"
 #include "io/bop_scene.hpp"
 #include "layout/layout.hpp"
+#include "layout/sight.hpp"
 #include "perception/pipeline.hpp"
 #include "render/prediction.hpp"
 #include "render/renderer.hpp"
@@ -66,6 +67,13 @@ struct DemoConfig {
   std::vector<ElementTouch> element_touches;
   std::map<std::string, touch::RegionSet> regions;  // touch regions by model name
   render::RendererConfig renderer;
+  // The people at the table the layout places elements for (each element for the one nearest its
+  // anchor: seen by them, facing them, clear of their arm). Empty: one per table side the
+  // scenario's touching hands come from (the south first; the south seat alone when none touch),
+  // right-handed, eyes 0.45 m beyond the middle of that edge and 0.45 m up (the south one is the
+  // user's view).
+  std::vector<layout::Viewer> viewers;
+  layout::SightConfig sight;        // the viewers' and the projector's lines of sight over the table map
   layout::LayoutConfig layout = [] {
     layout::LayoutConfig c;
     c.time_budget_ms = 2000;        // never the limit: the loop stays deterministic
@@ -103,6 +111,8 @@ struct DemoFrame {
   cv::Mat1b obstacles;                     // layout obstacles (raised things, grown)
   cv::Mat1b projected;                     // cells the previous projector frame lit
   std::vector<std::vector<Eigen::Vector2f>> context_clips;  // table metres, per context layer
+  cv::Mat1b unlit;                         // cells in the projector's shadow (obstacles, P = 255)
+  std::vector<cv::Mat1b> hidden;           // per viewer: the table hidden from their eye
   std::vector<layout::Element> elements;   // as given to the layout
   layout::LayoutResult layout;
   std::vector<ShownElement> shown;         // visible elements where they were drawn
@@ -136,6 +146,7 @@ class DemoLoop {
   // The user's eyes: 0.45 m south of the table's edge, 0.45 m above it, looking at the centre.
   const CameraModel& eye() const { return eye_; }
   const Pose& T_table_eye() const { return T_table_eye_; }
+  const std::vector<layout::Viewer>& viewers() const { return viewers_; }
 
  private:
   sim::SceneOverrides overrides(double t) const;
@@ -160,6 +171,9 @@ class DemoLoop {
   std::map<int, bool> moving_;
   std::map<int, std::vector<Eigen::Vector2f>> uv_cache_;  // per model index
   layout::Layout layout_;
+  std::vector<layout::Viewer> viewers_;
+  std::vector<layout::HiddenMask> sight_;  // per viewer, kept across frames
+  layout::HiddenMask projector_sight_;
   CameraModel eye_;
   Pose T_table_eye_;
   ColorImage projector_image_;
