@@ -789,6 +789,21 @@ void bench_sight(const fs::path& out, int variants) {
   Acc acc[3];
   const char* names[3] = {"FlowPut, new terms on", "FlowPut without them", "static list (§8.4)"};
   SightMasks masks;
+  // The rendered view from other seats (the new terms laid out for each): name, eye, counts.
+  struct OtherSeat {
+    Viewer viewer;
+    int shown = 0, view_below = 0, ray_below = 0, hidden = 0;
+    std::vector<double> view_seen;
+  };
+  std::vector<OtherSeat> others;
+  {
+    const Eigen::Vector2f c(0.5f * (kSimGrid.x_min + kSimGrid.x_max()), 0.5f * (kSimGrid.y_min + kSimGrid.y_max()));
+    for (const char* name : {"east", "north", "west"}) others.push_back({seat(kSimGrid, name), 0, 0, 0, 0, {}});
+    Viewer corner{"south-west corner, 40 cm up", {kSimGrid.x_min + 0.15f, kSimGrid.y_min - 0.3f, 0.40f}, Hand::left};
+    Viewer high{"south, standing (70 cm up, 10 cm beyond the edge)", {c.x() + 0.1f, kSimGrid.y_min - 0.1f, 0.70f}, Hand::right};
+    others.push_back({corner, 0, 0, 0, 0, {}});
+    others.push_back({high, 0, 0, 0, 0, {}});
+  }
   Movement mov[3];
   std::vector<cv::Mat3b> pictures;
   // Every first layout's placements, exactly (hex floats): variant, layout (0 new terms, 1 without),
@@ -926,6 +941,51 @@ void bench_sight(const fs::path& out, int variants) {
       cv::hconcat(row, both);
       cv::imwrite((out / "layout_view.png").string(), both);
     }
+    // The same scene laid out for each of the other seats and rendered from its eye.
+    for (OtherSeat& o : others) {
+      const cv::Mat1b hid = hidden_from(kSimGrid, height, o.viewer.eye);
+      CostMap seat_map(kSimGrid, P_lit, obstacles);
+      seat_map.set_hidden({hid});
+      seat_map.set_viewers({o.viewer});
+      std::vector<Element> set = es_seeing;
+      for (Element& e : set) {
+        e.facing = facing_towards(e.anchor, o.viewer.eye);
+        e.alpha_min = e.facing - kPi / 4, e.alpha_max = e.facing + kPi / 4;
+      }
+      Layout layout(cfg);
+      const LayoutResult r = layout.update(seat_map, set);
+      std::vector<RotatedRect> rects;
+      std::vector<size_t> idx;
+      for (size_t k = 0; k < set.size(); ++k) {
+        if (!r.elements[k].visible()) {
+          ++o.hidden;
+          continue;
+        }
+        rects.push_back(element_rect(set[k], r.elements[k].pose));
+        idx.push_back(k);
+      }
+      const Eigen::Vector3f target(0.5f * (kSimGrid.x_min + kSimGrid.x_max()), 0.5f * (kSimGrid.y_min + kSimGrid.y_max()), 0.0f);
+      const bench::EyeCamera oeye = bench::eye_camera(o.viewer.eye, target, 640, 400, 110);
+      clean.set_projector_image(bench::projector_image(clean, pxy, {}));
+      const ColorImage ooff = clean.view(oeye.camera, oeye.T_table_eye, 0);
+      clean.set_projector_image(bench::projector_image(clean, pxy, rects));
+      const ColorImage oon = clean.view(oeye.camera, oeye.T_table_eye, 0);
+      const std::vector<double> seen = bench::seen_in_view(oeye, oon, ooff, rects);
+      const std::vector<int> pixels = bench::pixels_in_view(oeye, rects);
+      for (size_t n = 0; n < idx.size(); ++n) {
+        if (pixels[n] < 20) continue;  // out of the eye's picture: not scored
+        ++o.shown;
+        o.view_seen.push_back(seen[n]);
+        o.view_below += seen[n] < 0.95;
+        o.ray_below += sight_score(kSimGrid, height, set[idx[n]], r.elements[idx[n]].pose, o.viewer.eye, clean).seen < 0.95;
+      }
+      if (var == 0 && &o == &others.front()) {
+        cv::Mat3b pic = to_bgr(oon);
+        outline_in_view(pic, oeye, rects, seen);
+        cv::putText(pic, "FlowPut, new terms on: from the east seat", {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2);
+        cv::imwrite((out / "layout_view_east.png").string(), pic);
+      }
+    }
     Movement m[3];
     movement_run(seeing, es_seeing, viewer, 4000u + static_cast<std::uint32_t>(var), m);
     for (int p = 0; p < 3; ++p) {
@@ -966,6 +1026,14 @@ void bench_sight(const fs::path& out, int variants) {
               a.below == 0 ? "met" : "NOT met", a.in_shadow == 0 ? "met" : "NOT met", median(a.first_ms), percentile(a.first_ms, 0.9),
               median(a.first_ms) <= 1.5 ? "met" : "NOT met", median(a.update_ms), percentile(a.update_ms, 0.9),
               median(a.update_ms) <= 0.5 ? "met" : "NOT met");
+  std::printf("**From other seats** (the same %d scenes and elements, the new terms laid out for that viewer, elements "
+              "facing them; rendered from their eye at 110° so the whole table is in the picture; an element with fewer than 20 "
+              "pixels in the picture is not scored):\n\n", variants);
+  std::printf("| viewer | eye [m] | < 95 %% seen in the view | mean seen in the view | < 95 %% seen, ray cast | hidden |\n|---|---|---:|---:|---:|---:|\n");
+  for (const OtherSeat& o : others)
+    std::printf("| %s | (%.2f, %.2f, %.2f) | %d of %d | %.1f %% | %d | %d |\n", o.viewer.name.c_str(), o.viewer.eye.x(), o.viewer.eye.y(),
+                o.viewer.eye.z(), o.view_below, o.shown, 100 * mean(o.view_seen), o.ray_below, o.hidden);
+  std::printf("\n");
   std::printf("**The sight masks** (the viewer's and the projector's together, `HiddenMask` kept across updates; median CPU "
               "per update; per variant: the new scene, the same map again, the mug moved 5 cm, then the viewer moved 10 cm). "
               "Identical to the whole recomputation (`hidden_from`) in %d of %d masks pairs.\n\n",

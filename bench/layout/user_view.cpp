@@ -98,6 +98,17 @@ std::vector<double> seen_in_view(const EyeCamera& eye, const ColorImage& on, con
   return share;
 }
 
+std::vector<int> pixels_in_view(const EyeCamera& eye, const std::vector<layout::RotatedRect>& rects) {
+  std::vector<int> n(rects.size(), 0);
+  for (const Eigen::Vector2f& q : eye.table_xy)
+    for (size_t k = 0; k < rects.size(); ++k)
+      if (inside(rects[k], q)) {
+        ++n[k];
+        break;
+      }
+  return n;
+}
+
 sim::HandPose touching_hand(const Eigen::Vector2f& touch, const layout::Viewer& viewer) {
   Eigen::Vector2f look = touch - viewer.eye.head<2>();
   if (look.squaredNorm() < 1e-12f) look = Eigen::Vector2f(0, 1);

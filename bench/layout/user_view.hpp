@@ -37,6 +37,9 @@ ColorImage projector_image(const sim::Simulator& sim, const std::vector<Eigen::V
 std::vector<double> seen_in_view(const EyeCamera& eye, const ColorImage& on, const ColorImage& off,
                                  const std::vector<layout::RotatedRect>& rects, int threshold = 40);
 
+// Per rectangle, the eye camera's pixels whose ray meets the table inside it.
+std::vector<int> pixels_in_view(const EyeCamera& eye, const std::vector<layout::RotatedRect>& rects);
+
 // The simulator's hand model touching `touch` (table frame) with the viewer's hand: the fingertip
 // on the table, the finger pitched 45° down along the arm, the shoulder 19 cm beside the eye
 // (towards the hand) and 15 cm below it.
