@@ -1056,7 +1056,7 @@ void bench_sight(const fs::path& out, int variants) {
               "Outlines where each element is laid out: green when at least 95 %% of it is seen in the view, red otherwise.*\n\n"
               "![sight](img/layout_sight.png) ![blind](img/layout_sight_blind.png)\n\n"
               "*The same two layouts on the map: with the viewer (south, bottom of the picture) and the projector; right: "
-              "without. White outlines: the table hidden from the viewer or in the projector's shadow.*\n\n");
+              "without. White outlines: the table hidden from the viewer, in the projector's shadow or beyond its image (the bands at the north and south edges, P = 255).*\n\n");
 }
 
 // ---- interference, second half: a document slid under a projected element ----
