@@ -30,7 +30,8 @@ bool SimSource::next(SensorFrame& out) {
   out.index = index_;
   out.timestamp_s = frame_.timestamp_s;
   out.camera = frame_.camera;
-  out.T_table_camera = sim_.T_table_camera();
+  if (cfg_.true_table) out.T_table_camera = sim_.T_table_camera();
+  else out.T_table_camera.reset();
   std::swap(out.depth, frame_.depth);
   if (cfg_.color) std::swap(out.color, frame_.rgb);
   else out.color = {};

@@ -24,6 +24,10 @@ struct SimSourceConfig {
   bool stop_at_end = false;   // report `ended` after the scenario's frame count
   bool color = true;          // deliver the colour image
   bool ir = true;             // deliver the IR image
+  // Hand the simulator's true table pose out with every frame (SensorFrame::T_table_camera): an
+  // oracle, for tests that isolate a stage from the table fit. Off (the default), the source is
+  // a camera that does not know its table, and the consumer finds it in the frames.
+  bool true_table = false;
 };
 
 class SimSource final : public FrameSource {

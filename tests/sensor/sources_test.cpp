@@ -49,6 +49,7 @@ TEST(SimSource, FramesAreTheSimulatorsAndEndAndRestart) {
   SimSourceConfig cfg;
   cfg.real_time = false;
   cfg.stop_at_end = true;
+  cfg.true_table = true;  // the oracle variant hands out the simulator's table pose
   SimSource src(small_scenario(3), cfg);
   const sim::Simulator ref(small_scenario(3));
   SensorFrame f;
@@ -78,7 +79,10 @@ TEST(SimSource, KeepsRunningPastTheScenarioByDefault) {
   cfg.real_time = false;
   SimSource src(small_scenario(2), cfg);
   SensorFrame f;
-  for (int k = 0; k < 4; ++k) ASSERT_TRUE(src.next(f));
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_TRUE(src.next(f));
+    EXPECT_FALSE(f.T_table_camera) << "frame " << k << ": by default a camera that does not know its table";
+  }
   EXPECT_EQ(f.index, 3);
   EXPECT_DOUBLE_EQ(f.timestamp_s, 3 / 30.0);
 }
@@ -103,7 +107,7 @@ TEST(SimSource, OverriddenObjectAndHandAreWhereTheyWereSet) {
   SensorFrame f;
   ASSERT_TRUE(src.next(f));
   const BopFrame truth = src.last_frame_truth();
-  const Pose T_table_camera = *f.T_table_camera;
+  const Pose T_table_camera = src.simulator().T_table_camera();
   EXPECT_TRUE((T_table_camera * truth.gt[car].T_camera_object).isApprox(T, 1e-5f));
   // The depth differs from the scenario's own frame 0 where the car was and where it is now.
   const BopFrame plain = src.simulator().frame(0);
