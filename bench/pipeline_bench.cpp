@@ -65,9 +65,14 @@ double median(std::vector<double> v) { return quantile(std::move(v), 0.5); }
 using MakePerception = std::function<std::unique_ptr<perception::Perception>(const Fixture&)>;
 
 // One untimed pass over frames 0..39 with a fresh pipeline, scored against the simulator's truth
-// taken into the pipeline's own table frame (track_eval.hpp: 3 mm per axis and 5°, modulo the
-// model's symmetry): tangibles recognised in frame 0, frames where all three are within, the
-// worst per-axis and rotation errors.
+// in its table frame (track_eval.hpp: 3 mm per axis and 5°, modulo the model's symmetry):
+// tangibles recognised in frame 0 and tracked within from then on, the share of object-frames
+// within, the worst errors. The simulator's table frame is the physical table top, the frame the
+// pipeline's poses are meant to be in: a pose handed in is that frame (off by the perturbation), a
+// table found in the frames has its origin where the optical axis meets the table and x along the
+// camera's x, which is the scenario's (look_at on the table, the image's x along the table's). The
+// camera's own errors (real_desk: the depth drifted 1.7 mm deeper since calibration, the mount
+// tilted 0.1°) are then errors of the reported poses, as they are for a user.
 void score_tracking(benchmark::State& state, const Fixture& fx, const MakePerception& make) {
   const std::unique_ptr<perception::Perception> p = make(fx);
   perception::TrackEvalCriteria crit;
@@ -79,9 +84,9 @@ void score_tracking(benchmark::State& state, const Fixture& fx, const MakePercep
   for (int i = 0; i < kFrames; ++i) {
     const BopFrame& f = fx.frames[static_cast<size_t>(i)];
     const perception::FrameResult r = p->process(f.depth, i / 30.0);
-    if (!p->T_table_camera()) continue;  // no table yet: nothing reported, every truth unmatched
+    if (!p->T_table_camera()) continue;  // no table yet: nothing reported
     for (size_t k = 0; k < f.gt.size(); ++k)
-      gt.push_back({i, fx.sim.scenario().objects[k].name, *p->T_table_camera() * f.gt[k].T_camera_object, f.gt_info[k].visib_fract});
+      gt.push_back({i, fx.sim.scenario().objects[k].name, fx.sim.T_table_camera() * f.gt[k].T_camera_object, f.gt_info[k].visib_fract});
     for (const auto& o : r.objects) {
       est.push_back({i, o.model_name, o.id, o.T_table_object, o.status != perception::TrackStatus::lost});
       recognised_first += i == 0 && o.status == perception::TrackStatus::recognised;

@@ -15,7 +15,7 @@ for b in runs:
     name = b.get("run_name", b["name"])
     if not name.startswith("BM_PerceptionFramePerturbed/"):
         continue
-    a = {k: int(v) for k, v in (kv.split(":") for kv in name.split("/")[1:])}
+    a = {k: int(v) for k, v in (kv.split(":") for kv in name.split("/")[1:]) if k != "min_time"}
     rows.append((a.get("desk", 0), a.get("found", 0), a["model"], a["dz_um"], a["tilt_mdeg"], b))
 if not rows:
     sys.exit(0)
@@ -41,7 +41,9 @@ print("`bench/pipeline_bench`, `BM_PerceptionFramePerturbed`: `cluttered_table` 
       "table) and on `real_desk` (the systematic errors of `sim/desk_errors.hpp`). Timing: medians over the timed frames "
       "(1–39, repeated), wall clock inside `Perception::process`; CPU / frame: the process's CPU time per timed frame (Google "
       "Benchmark's, the loop included), which a loaded machine inflates less. Accuracy: one untimed pass over frames 0–39 with a fresh pipeline, scored against the simulator's "
-      "truth taken into the pipeline's own table frame (`track_eval.hpp`: 3 mm per axis and 5°, modulo symmetry).")
+      "truth in its table frame, the physical table top the pipeline's poses are meant to be in (`track_eval.hpp`: 3 mm "
+      "per axis and 5°, modulo symmetry): a camera's own errors since calibration (real_desk: depth drifted 1.7 mm deeper, "
+      "the mount tilted 0.1°) count against the poses, as they do for a user.")
 print()
 print("| preset | table pose handed in | table | recognised in frame 0 | tracked within 3 mm / 5° | object-frames within | "
       "worst [mm / °] | median [ms] | p99 [ms] | CPU / frame [ms] | deferred / frame | turned away / frame |")
