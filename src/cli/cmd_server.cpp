@@ -9,6 +9,7 @@
 #include "cli/commands.hpp"
 #include "core/error.hpp"
 #include "calibration/calibration_file.hpp"
+#include "core/camera_check.hpp"
 #include "sensor/make_source.hpp"
 #include "sensor/sim_source.hpp"
 #include "server/grpc_server.hpp"
@@ -158,7 +159,14 @@ int run_serve(const std::vector<std::string>& args) {
   std::optional<calibration::Calibration> calib;
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   std::unique_ptr<sensor::FrameSource> frames = sensor::make_source(source, sopt);
-  if (calib) cfg.background.projector_centre = calib->T_table_projector.translation();
+  if (calib) {
+    cfg.background.projector_centre = calib->T_table_projector.translation();
+    cfg.calibrated_camera = calib->camera, cfg.calibration_name = calibration_file;
+    // A sim: source's camera is known before its first frame: a calibration of another is refused.
+    if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
+      if (const std::string diff = camera_difference(calib->camera, sim->simulator().depth_camera()); !diff.empty())
+        throw InputError(calibration_file, "is for " + diff + " (" + source + "): calibrate this camera (flowput calibrate)");
+  }
   else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
     cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
   if (!table_model_file.empty()) cfg.table_model = load_table_model(table_model_file, calib, *frames, cfg.pipeline.table_model);
@@ -255,9 +263,10 @@ int run_serve(const std::vector<std::string>& args) {
     if (sig == SIGINT || sig == SIGTERM) break;
     if (!quiet) {
       const server::RuntimeStatus s = runtime.status();
-      std::fprintf(stderr, "flowput serve: source %s%s%s, %.1f frames/s, pipeline %.2f ms median, %zu objects, %zu clients\n",
+      std::fprintf(stderr, "flowput serve: source %s%s%s, %.1f frames/s, pipeline %.2f ms median, %zu objects, %zu clients%s%s\n",
                    sensor::to_string(s.source.status.state), s.source.status.reason.empty() ? "" : ": ", s.source.status.reason.c_str(),
-                   s.frame_rate_hz, s.median.total_ms, s.objects.size(), s.subscribers);
+                   s.frame_rate_hz, s.median.total_ms, s.objects.size(), s.subscribers, s.calibration_error.empty() ? "" : "; ",
+                   s.calibration_error.c_str());
     }
   }
   std::fprintf(stderr, "flowput serve: %s, shutting down\n", sig == SIGINT ? "SIGINT" : "SIGTERM");

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/camera_check.hpp"
 #include "core/depth_cloud.hpp"
 #include "core/error.hpp"
 #include "perception/table_plane.hpp"
@@ -273,6 +274,18 @@ bool same_camera(const CameraModel& a, const CameraModel& b) {
 }
 }  // namespace
 
+// A projector calibration made for another camera than the frames' is reported (once per camera)
+// in the status and on stderr; the frames are still served.
+void Runtime::check_calibrated_camera(const CameraModel& frames) {
+  if (!cfg_.calibrated_camera) return;
+  const std::string diff = camera_difference(*cfg_.calibrated_camera, frames);
+  std::string error = diff.empty() ? std::string() : cfg_.calibration_name + " is for " + diff +
+                                                         ": the projector's pose is another set-up's (calibrate this camera: flowput calibrate)";
+  if (!error.empty()) std::fprintf(stderr, "flowput serve: %s\n", error.c_str());
+  const std::lock_guard<std::mutex> lock(status_mutex_);
+  status_.calibration_error = std::move(error);
+}
+
 // Perception for this frame's camera: made once, again when it changes; with the source's table
 // pose when it has one, else the table is found in the frames.
 void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
@@ -282,6 +295,7 @@ void Runtime::prepare_pipeline(const sensor::SensorFrame& f) {
                                    : std::make_unique<perception::Perception>(db_, f.camera, cfg_.pipeline);
     perception_camera_ = f.camera;
     if (cfg_.table_model && same_camera(cfg_.table_model->camera(), f.camera)) perception_->table_model() = *cfg_.table_model;
+    check_calibrated_camera(f.camera);
     T_table_camera_.reset();  // the touch stage's camera is set again with the new pipeline's table
   }
 }

@@ -71,6 +71,11 @@ struct ServerConfig {
   // perception starts with it instead of learning the table from its first frames, when the
   // frames' camera is the one it was made for (size and intrinsics); otherwise it is not used.
   std::shared_ptr<const perception::TableModel> table_model;
+  // The camera the projector calibration (`serve --calibration F`, named here for messages) was
+  // made for. Frames of another camera (core/camera_check.hpp) are still processed, but the
+  // projector's pose is that of another set-up: RuntimeStatus::calibration_error says so.
+  std::optional<CameraModel> calibrated_camera;
+  std::string calibration_name;
 };
 
 struct Timings {
@@ -97,6 +102,7 @@ struct RuntimeStatus {
   size_t models = 0;
   bool table_known = false;
   std::string table_error;              // why the table is not known yet
+  std::string calibration_error;        // the frames are not from the calibrated camera (both named)
   BackgroundReport background;          // the layout thread's state and timings
 };
 
@@ -164,6 +170,7 @@ class Runtime {
   // The stages of process().
   bool locate_table(const sensor::SensorFrame& f);
   void prepare_pipeline(const sensor::SensorFrame& f);
+  void check_calibrated_camera(const CameraModel& frames);
   double pipeline_time(const sensor::SensorFrame& f);
   struct Stamp {
     std::int64_t frame = 0;

@@ -125,10 +125,16 @@ flowput_setup_test(calibrate_check_other_camera 1 "calib_640\\.yaml: the calibra
 set_tests_properties(cli_calibrate_check_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
 # The table model of the live calibration, given with a calibration of another camera: refused
 # naming both resolutions, before anything is served.
+# (A replay: its camera is known only from its frames, so the table model is checked against the
+# calibration's; a sim: source's calibration is checked first, below.)
 flowput_setup_test(serve_table_model_other_camera 1 "calib_table_model\\.bin: made for a 512.+424 camera, this camera is 640.+424"
-                   serve --source sim:relief_map --calibration ${setup_dir}/calib_640.yaml --table-model ${setup_dir}/calib_table_model.bin
+                   serve --source replay:${setup_dir}/rec --calibration ${setup_dir}/calib_640.yaml --table-model ${setup_dir}/calib_table_model.bin
                    --listen 127.0.0.1:0)
-set_tests_properties(cli_serve_table_model_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
+set_tests_properties(cli_serve_table_model_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640;recording")
+# serve refuses a projector calibration made for another camera than a sim: source's, naming both.
+flowput_setup_test(serve_other_camera 1 "calib_640\\.yaml: is for a 640x424 camera, the frames are 512x424 \\(sim:relief_map\\)"
+                   serve --source sim:relief_map --calibration ${setup_dir}/calib_640.yaml --listen 127.0.0.1:0)
+set_tests_properties(cli_serve_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
 
 # The last steps of docs/SETUP.md: the models, and serving with the live calibration (stopped by
 # SIGINT after 40 s; serve shuts down cleanly, exit status 0).
