@@ -3,10 +3,14 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/impl/rpc_service_method.h>
 #include <grpcpp/support/method_handler.h>
+#include <grpcpp/support/server_interceptor.h>
+#include <google/protobuf/message.h>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <deque>
@@ -16,6 +20,7 @@
 #include <optional>
 #include <thread>
 #include <set>
+#include <unordered_map>
 
 #include "core/error.hpp"
 #include "flowput/v1/content.grpc.pb.h"
@@ -69,7 +74,79 @@ Status to_status(const RequestError& e) {
   return Status(StatusCode::UNKNOWN, e.what());
 }
 
-// Runs a handler body: the token check first, RequestError → its status, anything else INTERNAL.
+// The calls whose request is larger than the server's limit, each with its refusal: noted by
+// RequestSizeInterceptor when the request arrives (before its handler runs), taken by guarded().
+// One for the process: a call's context is unique among the calls alive in it.
+class OversizedCalls {
+ public:
+  void note(const grpc::ServerContextBase* call, size_t bytes, size_t max) {
+    std::lock_guard lock(mutex_);
+    refusals_[call] = "the request is " + std::to_string(bytes) + " bytes, larger than the server's limit of " + std::to_string(max) +
+                      " bytes (GrpcServerConfig::max_message_bytes)";
+  }
+  std::optional<std::string> take(const grpc::ServerContextBase* call) {
+    std::lock_guard lock(mutex_);
+    const auto it = refusals_.find(call);
+    if (it == refusals_.end()) return std::nullopt;
+    std::string r = std::move(it->second);
+    refusals_.erase(it);
+    return r;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::unordered_map<const grpc::ServerContextBase*, std::string> refusals_;
+};
+
+OversizedCalls& oversized_calls() {
+  static OversizedCalls calls;
+  return calls;
+}
+
+// Measures every request as it arrives: one above max_bytes is counted (GetStatus
+// requests_too_large) and noted for guarded() to refuse. (gRPC's transport refuses a request above its own limit before
+// any of the server's code, interceptors included, sees it: that limit is set higher.)
+class RequestSizeInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  RequestSizeInterceptor(grpc::experimental::ServerRpcInfo* info, size_t max_bytes, std::atomic<std::uint64_t>& too_large)
+      : info_(info), max_bytes_(max_bytes), too_large_(too_large) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* m) override {
+    using Hook = grpc::experimental::InterceptionHookPoints;
+    if (m->QueryInterceptionHookPoint(Hook::POST_RECV_MESSAGE) && m->GetRecvMessage()) {
+      // Every method these services register takes a protobuf request; its size as parsed.
+      const size_t bytes = static_cast<const google::protobuf::Message*>(m->GetRecvMessage())->ByteSizeLong();
+      if (bytes > max_bytes_) {
+        oversized_calls().note(info_->server_context(), bytes, max_bytes_);
+        too_large_.fetch_add(1, std::memory_order_relaxed);
+        noted_ = true;
+      }
+    }
+    // A handler that did not go through guarded() leaves its note: drop it with the call.
+    if (noted_ && m->QueryInterceptionHookPoint(Hook::PRE_SEND_STATUS)) oversized_calls().take(info_->server_context());
+    m->Proceed();
+  }
+
+ private:
+  grpc::experimental::ServerRpcInfo* info_;
+  size_t max_bytes_;
+  std::atomic<std::uint64_t>& too_large_;
+  bool noted_ = false;
+};
+
+class RequestSizeInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  RequestSizeInterceptorFactory(size_t max_bytes, std::atomic<std::uint64_t>& too_large) : max_bytes_(max_bytes), too_large_(too_large) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    return new RequestSizeInterceptor(info, max_bytes_, too_large_);
+  }
+
+ private:
+  size_t max_bytes_;
+  std::atomic<std::uint64_t>& too_large_;
+};
+
+// Runs a handler body: the token check first, then the request's size (OversizedCalls),
+// RequestError → its status, anything else INTERNAL.
 template <typename F>
 Status guarded(const std::string& token, grpc::ServerContextBase* ctx, F&& body) {
   if (!token.empty()) {
@@ -84,6 +161,7 @@ Status guarded(const std::string& token, grpc::ServerContextBase* ctx, F&& body)
     }
     if (!ok) return Status(StatusCode::UNAUTHENTICATED, "this server needs a token: metadata \"authorization: Bearer <token>\"");
   }
+  if (std::optional<std::string> refused = oversized_calls().take(ctx)) return Status(StatusCode::RESOURCE_EXHAUSTED, *refused);
   try {
     return body();
   } catch (const RequestError& e) {
@@ -383,11 +461,13 @@ class EventsService final : public grpc::Service {
 
 class StatusService final : public v1::Status::Service {
  public:
-  StatusService(Runtime& rt, std::string token) : rt_(rt), token_(std::move(token)) {}
+  StatusService(Runtime& rt, std::string token, const std::atomic<std::uint64_t>& too_large)
+      : rt_(rt), token_(std::move(token)), too_large_(too_large) {}
   Status GetStatus(ServerContext* ctx, const v1::GetStatusRequest*, v1::GetStatusResponse* resp) override {
     return guarded(token_, ctx, [&] {
       to_proto(rt_.status(), *resp);
       for (const std::string& s : not_served_rpcs()) resp->add_not_served(s);
+      resp->set_requests_too_large(too_large_.load(std::memory_order_relaxed));
       return Status::OK;
     });
   }
@@ -404,6 +484,7 @@ class StatusService final : public v1::Status::Service {
  private:
   Runtime& rt_;
   std::string token_;
+  const std::atomic<std::uint64_t>& too_large_;
 };
 
 class SimulationService final : public v1::Simulation::Service {
@@ -718,6 +799,7 @@ class SurfaceService final : public v1::Surface::Service {
 struct GrpcServer::Impl {
   Runtime& rt;
   GrpcServerConfig cfg;
+  std::atomic<std::uint64_t> too_large{0};  // requests refused for their size (RequestSizeInterceptor)
   ModelsService models;
   EventsService events;
   StatusService status;
@@ -735,7 +817,7 @@ struct GrpcServer::Impl {
         cfg(std::move(c)),
         models(r, cfg.token),
         events(r, cfg.token, cfg.cancel_dropped_after_s),
-        status(r, cfg.token),
+        status(r, cfg.token, too_large),
         simulation(r, cfg.token),
         elements(r, cfg.token),
         content(r, cfg.token),
@@ -748,7 +830,11 @@ GrpcServer::GrpcServer(Runtime& runtime, GrpcServerConfig cfg) {
   impl_ = std::make_unique<Impl>(runtime, std::move(cfg));
   grpc::ServerBuilder b;
   b.AddListeningPort(impl_->cfg.listen, grpc::InsecureServerCredentials(), &impl_->port);
-  b.SetMaxReceiveMessageSize(static_cast<int>(impl_->cfg.max_message_bytes));
+  const size_t transport_max = std::min<size_t>(std::max(impl_->cfg.max_message_bytes, impl_->cfg.transport_max_message_bytes), INT_MAX);
+  b.SetMaxReceiveMessageSize(static_cast<int>(transport_max));
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(std::make_unique<RequestSizeInterceptorFactory>(impl_->cfg.max_message_bytes, impl_->too_large));
+  b.experimental().SetInterceptorCreators(std::move(interceptors));
   b.RegisterService(&impl_->models);
   b.RegisterService(&impl_->events);
   b.RegisterService(&impl_->status);

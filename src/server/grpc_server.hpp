@@ -11,6 +11,9 @@
 // every call must then carry as metadata "authorization: Bearer <token>" (UNAUTHENTICATED
 // otherwise). A token given on loopback is checked as well. The channel is not encrypted.
 //
+// Requests: one larger than max_message_bytes is refused (RESOURCE_EXHAUSTED) before its handler
+// runs and counted in the status (see transport_max_message_bytes for the limit of what is seen).
+//
 // Thread safety: construct, then shutdown() from any thread; the handlers run on gRPC's threads.
 #include <memory>
 #include <string>
@@ -28,6 +31,10 @@ struct GrpcServerConfig {
   std::string listen = "127.0.0.1:50151";  // host:port; port 0 picks a free one (see port())
   std::string token;                        // required off loopback; checked on every call when set
   size_t max_message_bytes = (64u << 20) + (1u << 20);  // bytes of one request (a 64 MiB mesh and the rest)
+  // bytes: gRPC's own receive limit (at least max_message_bytes). A request above max_message_bytes
+  // and within this is read, refused with RESOURCE_EXHAUSTED naming both sizes, and counted
+  // (GetStatus requests_too_large); one above this gRPC's transport refuses before the server sees it.
+  size_t transport_max_message_bytes = 256u << 20;
   double cancel_dropped_after_s = 2.0;      // seconds: a dropped client whose stream is still blocked in a write is cancelled
 };
 
