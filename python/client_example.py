@@ -42,6 +42,7 @@ def main():
     ap.add_argument("--events", type=int, default=10)
     ap.add_argument("--element", help="put an element with this id and print its placement")
     ap.add_argument("--layout", action="store_true", help="with --element: wait for its ElementLayout event, not GetLayout")
+    ap.add_argument("--wait", type=float, default=10, help="with --element: seconds to wait for its placement")
     args = ap.parse_args()
     fp = FlowPut(args.address, args.token)
     try:
@@ -73,7 +74,7 @@ def main():
                     break
         elif args.element:
             p = fp.put_element(args.element, png_bytes(160, 120, (40, 160, 220)), 0.08, 0.06, table_point=(0.3, -0.2), draw_line=True)
-            for _ in range(200):
+            for _ in range(max(1, round(args.wait / 0.05))):
                 p = next(q for q in fp.layout().placements if q.element_id == args.element)
                 if p.status != "pending":
                     break

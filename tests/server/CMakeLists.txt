@@ -1,5 +1,5 @@
 file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-flowput_test(server SOURCES ${t} DEPS flowput::server flowput::client flowput::proto flowput::sensor flowput::sim flowput::io)
+flowput_test(server SOURCES ${t} ${CMAKE_CURRENT_SOURCE_DIR}/served.cpp DEPS flowput::server flowput::client flowput::proto flowput::sensor flowput::sim flowput::io)
 add_dependencies(test_server client_example)
 target_compile_definitions(test_server PRIVATE FLOWPUT_CLIENT_EXAMPLE="$<TARGET_FILE:client_example>")
 if(FLOWPUT_PYTHON_OK)

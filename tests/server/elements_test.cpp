@@ -10,6 +10,7 @@
 #include <mutex>
 #include <thread>
 
+#include "served.hpp"
 #include "test_wait.hpp"
 #include "flowput/v1/content.grpc.pb.h"
 #include "flowput/v1/elements.grpc.pb.h"
@@ -50,22 +51,12 @@ std::string car_ply() {
   return bytes;
 }
 
-struct Served {
-  sensor::SimSource* sim = nullptr;
-  std::unique_ptr<Runtime> rt;
-  std::unique_ptr<GrpcServer> grpc;
+// The elements' scenario served, with its simulator (the ground truth) and a client.
+struct Served : flowput::test::Served {
+  sensor::SimSource* sim;
   std::unique_ptr<Client> client;
   int car_id = 0;
-  explicit Served(ServerConfig cfg = {}) {
-    auto src = std::make_unique<sensor::SimSource>(scenario());
-    sim = src.get();
-    rt = std::make_unique<Runtime>(std::move(src), cfg);
-    rt->start();
-    GrpcServerConfig g;
-    g.listen = "127.0.0.1:0";
-    grpc = std::make_unique<GrpcServer>(*rt, g);
-    client = std::make_unique<Client>(ClientOptions{grpc->address(), {}, 30});
-  }
+  explicit Served(ServerConfig cfg = {}) : Served(std::make_unique<sensor::SimSource>(scenario()), std::move(cfg)) {}
   // Registers the car and waits for its recognition; returns its object id.
   int car() {
     auto stream = client->subscribe(true);
@@ -75,14 +66,15 @@ struct Served {
       if (e.kind == EventKind::object_recognised) return car_id = e.object.object_id;
     return 0;
   }
-  ~Served() {
-    grpc->shutdown();
-    rt->stop();
-  }
   Pose car_truth() const {
     const BopFrame f = sim->last_frame_truth();
     return sim->simulator().state_at(f.timestamp_s, sim->overrides()).T_table_object[0];
   }
+
+ private:
+  Served(std::unique_ptr<sensor::SimSource>&& src, ServerConfig cfg) : Served(src.get(), std::move(src), std::move(cfg)) {}
+  Served(sensor::SimSource* s, std::unique_ptr<sensor::SimSource>&& src, ServerConfig cfg)
+      : flowput::test::Served(std::move(src), std::move(cfg)), sim(s), client(std::make_unique<Client>(options())) {}
 };
 
 std::shared_ptr<const render::RgbaImage> picture(int w, int h, render::Rgba8 c = {40, 160, 220, 255}) {
@@ -104,7 +96,7 @@ ElementSpec element(const std::string& id, const ElementAnchor& a, Eigen::Vector
 // Waits until every element has a placement from an update that saw the latest change.
 LayoutReport settled(Client& c, Runtime& rt, int extra_updates = 3) {
   const std::uint64_t from = c.get_layout().updates;
-  rt.background().wait_for_updates(from + static_cast<std::uint64_t>(extra_updates), 20);
+  rt.background().wait_for_updates(from + static_cast<std::uint64_t>(extra_updates), flowput::test::wait_s(20));
   return c.get_layout();
 }
 
@@ -128,7 +120,7 @@ layout::RotatedRect car_rect(const Pose& T) {
 }
 
 bool eventually_frames(const ProjectorOutput& out, long n, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(flowput::test::wait_s(timeout_s));
   while (out.frames() < n && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(20ms);
   return out.frames() >= n;
 }
@@ -190,9 +182,9 @@ TEST(Elements, PlacedOffTheObjectAndFollowIt) {
   // Move the car 12 cm (in 1.5 cm steps the tracker follows); the anchor follows it.
   for (int k = 1; k <= 8; ++k) {
     s.client->set_object_pose("car", planar_pose(0.015f * static_cast<float>(k), 0.05f, 0, 0));
-    std::this_thread::sleep_for(100ms);
+    std::this_thread::sleep_for(flowput::test::wait_ms(100));
   }
-  std::this_thread::sleep_for(500ms);  // settle
+  std::this_thread::sleep_for(flowput::test::wait_ms(500));  // settle
   const LayoutReport r2 = settled(*s.client, *s.rt, 8);
   const Pose T2 = s.car_truth();
   ASSERT_TRUE(r2.placements[0].visible) << r2.placements[0].reason;
@@ -468,8 +460,10 @@ TEST(Elements, ElementPixelMapping) {
 TEST(Elements, PythonClientPutsAnElement) {
   Served s;
   const fs::path out = fs::temp_directory_path() / ("flowput_elements_py_" + std::to_string(::getpid()) + ".out");
+  // The example waits 10 s for the placement (the table found first, then a layout update),
+  // longer under the sanitizers.
   const std::string cmd = std::string(FLOWPUT_PYTHON3) + " " + FLOWPUT_PYTHON_DIR + "/client_example.py --address " + s.grpc->address() +
-                          " --element py.photo --events 0 > " + out.string() + " 2>&1";
+                          " --element py.photo --events 0 --wait " + std::to_string(flowput::test::wait_s(10)) + " > " + out.string() + " 2>&1";
   const int rc = std::system(cmd.c_str());
   std::ifstream in(out);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
@@ -537,8 +531,8 @@ TEST(Elements, ProjectorOutputDrawsTheLayoutAndLightsTheSimulatedTable) {
   {
     ProjectorOutput out(*s.rt, sim.projector_camera(), sim.T_table_projector(), pc);
     ASSERT_TRUE(eventually_frames(out, 3, 30)) << "no frames drawn";
-    std::this_thread::sleep_for(400ms);  // the light reaches the next camera frames
-    s.rt->background().wait_for_updates(s.client->get_layout().updates + 2, 10);
+    std::this_thread::sleep_for(flowput::test::wait_ms(400));  // the light reaches the next camera frames
+    s.rt->background().wait_for_updates(s.client->get_layout().updates + 2, flowput::test::wait_s(10));
     const int after = camera_colour();
     // The element is (40, 160, 220) on a wood table under a projector as bright as the room: its
     // blue adds tens of grey levels where it is projected.
@@ -580,24 +574,24 @@ TEST(Elements, TouchOnAnElementCarriesItsPixel) {
   EXPECT_NEAR(expected->y(), 29.5f - 10 / p.scale, 1e-2);
 
   auto stream = s.client->subscribe(false, false, true);
-  std::this_thread::sleep_for(200ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(200));
   sim::HandPose hand;
   hand.finger_dir = Eigen::Vector3f(0, 1, -1).normalized();
   hand.shoulder = Eigen::Vector3f(target.x(), -0.9f, 0.3f);
   hand.fingertip = Eigen::Vector3f(target.x(), target.y(), 0.05f);  // hovering 4 cm above
   s.client->set_hand_pose("right", hand);
-  std::this_thread::sleep_for(400ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(400));
   hand.fingertip.z() = 0.0078f;  // the 16 mm fingertip resting on the table
   s.client->set_hand_pose("right", hand);
-  std::this_thread::sleep_for(1000ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(1000));
   hand.fingertip.z() = 0.05f;
   s.client->set_hand_pose("right", hand);
-  std::this_thread::sleep_for(400ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(400));
   s.client->set_hand_pose("right", std::nullopt);
 
   std::atomic<bool> reading{true};
   std::thread guard([&] {
-    for (int i = 0; i < 100 && reading; ++i) std::this_thread::sleep_for(100ms);
+    for (int i = 0; i < 100 && reading; ++i) std::this_thread::sleep_for(flowput::test::wait_ms(100));
     if (reading) stream->cancel();
   });
   Event ev;
@@ -717,13 +711,13 @@ TEST(Elements, LayoutEventsFollowTheAnchorObject) {
 
   for (int k = 1; k <= 8; ++k) {
     s.client->set_object_pose("car", planar_pose(0.015f * static_cast<float>(k), 0.05f, 0, 0));
-    std::this_thread::sleep_for(100ms);
+    std::this_thread::sleep_for(flowput::test::wait_ms(100));
   }
-  std::this_thread::sleep_for(500ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(500));
   const LayoutReport r1 = settled(*s.client, *s.rt, 8);
   const Placement& p1 = r1.placements.at(0);
   ASSERT_TRUE(p1.visible) << p1.reason;
-  std::this_thread::sleep_for(200ms);  // the last update's events reach the client
+  std::this_thread::sleep_for(flowput::test::wait_ms(200));  // the last update's events reach the client
   const std::vector<Event> moved = with.layouts("photo");
   ASSERT_GE(moved.size(), 2u) << "the element followed the car: new places were sent";
   const ElementLayoutInfo& last = moved.back().layout;

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "flowput/v1/models.grpc.pb.h"
+#include "flowput/v1/status.grpc.pb.h"
 #include "io/bop_scene.hpp"
 #include "io/mesh_io.hpp"
 #include "sensor/fault_source.hpp"
@@ -41,6 +42,7 @@
 #include "server/model_registry.hpp"
 #include "server/runtime.hpp"
 #include "sim/shapes.hpp"
+#include "served.hpp"
 #include "test_wait.hpp"
 
 namespace fs = std::filesystem;
@@ -49,6 +51,7 @@ using namespace flowput;
 using namespace flowput::server;
 using namespace std::chrono_literals;
 using flowput::test::eventually;
+using flowput::test::Served;
 
 namespace {
 
@@ -83,25 +86,6 @@ std::unique_ptr<sensor::SimSource> car_source() {
   return std::make_unique<sensor::SimSource>(car_scenario(100000), c);
 }
 
-struct Served {
-  std::unique_ptr<Runtime> rt;
-  std::unique_ptr<GrpcServer> grpc;
-  std::string address;
-  Served(std::unique_ptr<sensor::FrameSource> src, ServerConfig cfg = {}, fs::path state = {}) {
-    GrpcServerConfig g;
-    g.listen = "127.0.0.1:0";
-    rt = std::make_unique<Runtime>(std::move(src), cfg, state);
-    rt->start();
-    grpc = std::make_unique<GrpcServer>(*rt, g);
-    address = grpc->address();
-  }
-  ~Served() {
-    grpc->shutdown();
-    rt->stop();
-  }
-  ClientOptions options() const { return {address, "", 30}; }
-};
-
 std::string depth_file(const fs::path& dir, int id) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%06d.png", id);
@@ -132,13 +116,13 @@ TEST(ServerFaults, ReplayWhoseFilesAreTruncatedOrVanishMidRun) {
     reg.add(r);
   }
   sensor::ReplaySourceConfig rc;
-  rc.real_time = true;
-  auto replay = std::make_unique<sensor::ReplaySource>(dir, rc);
+  rc.real_time = false;  // paced by PacedSource: the recording's 30 Hz, slower under the sanitizers
+  auto replay = std::make_unique<flowput::test::PacedSource>(std::make_unique<sensor::ReplaySource>(dir, rc), 30);
   for (int k = 20; k < 30; ++k) {
     const std::string bytes = read_bytes(depth_file(dir, k));
     std::ofstream(depth_file(dir, k), std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 3));
   }
-  Served s(std::move(replay), {}, state);
+  Served s(std::move(replay), {}, {}, state);
   Client client(s.options());
   ASSERT_TRUE(eventually([&] { return client.status().source.status.frames >= 40; }, 30));
   RuntimeStatus st = client.status();
@@ -175,11 +159,13 @@ TEST(ServerFaults, ReplayWhoseFilesAreTruncatedOrVanishMidRun) {
 TEST(ServerFaults, CameraLostMidStreamAndBack) {
   sensor::FaultPlan plan;
   plan.lost_frames = {{150, 209}};  // from 5 s on: the car is recognised before
-  auto faulty = std::make_unique<sensor::FaultSource>(car_source(), plan);
+  sensor::SimSourceConfig c;
+  c.real_time = false;  // paced by PacedSource: 30 Hz, slower under the sanitizers
+  auto faulty = std::make_unique<sensor::FaultSource>(std::make_unique<sensor::SimSource>(car_scenario(100000), c), plan);
   const sensor::FaultSource* fault = faulty.get();
   ServerConfig cfg;
-  cfg.stall_after_s = 0.3;
-  Served s(std::move(faulty), cfg);
+  cfg.stall_after_s = flowput::test::wait_s(0.3);  // 9 frame periods
+  Served s(std::make_unique<flowput::test::PacedSource>(std::move(faulty), 30), cfg);
   Client client(s.options());
   client.register_model_bytes("car", ply_bytes(sim::make_shape("toy_car")), "ply");
   ASSERT_TRUE(eventually([&] { return client.status().objects.size() == 1; }, 30));
@@ -365,33 +351,78 @@ TEST(ServerFaults, KilledWithSigkillWhileWritingItsStateLosesNoModel) {
   fs::remove(state.string() + ".tmp");
 }
 
+// GetStatus.requests_too_large: the requests the server refused for their size.
+std::uint64_t requests_too_large(const std::string& address) {
+  auto stub = v1::Status::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  v1::GetStatusResponse resp;
+  const grpc::Status st = stub->GetStatus(&ctx, v1::GetStatusRequest{}, &resp);
+  if (!st.ok()) ADD_FAILURE() << "GetStatus: " << st.error_message();
+  return resp.requests_too_large();
+}
+
+// A raw RegisterModel call (no client library: it refuses to send what the server would refuse).
+grpc::Status register_raw(const std::string& address, const std::string& name, const std::string& mesh_data) {
+  auto stub = v1::Models::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  v1::RegisterModelRequest req;
+  req.set_name(name);
+  req.set_format("ply");
+  req.set_mesh_data(mesh_data);
+  v1::RegisterModelResponse resp;
+  return stub->RegisterModel(&ctx, req, &resp);
+}
+
 // A client sends a 100 MB RegisterModel request. Over a raw channel it reaches the server, which
-// refuses it (RESOURCE_EXHAUSTED, the message naming the limit) before reading it into a model;
-// the client library refuses to send it at all. The server goes on serving: the same client
-// registers a real model next, and it is recognised.
+// refuses it (RESOURCE_EXHAUSTED, the message naming the limit) before reading it into a model
+// and counts it in its status; the client library refuses to send it at all (not counted: the
+// server never sees it). The server goes on serving: the same client registers a real model
+// next, and it is recognised.
 TEST(ServerFaults, HundredMegabyteMessageIsRefusedAndTheServerServesOn) {
   Served s(car_source());
   const std::string huge(100u << 20, 'x');
-  {
-    auto stub = v1::Models::NewStub(grpc::CreateChannel(s.address, grpc::InsecureChannelCredentials()));
-    grpc::ClientContext ctx;
-    v1::RegisterModelRequest req;
-    req.set_name("huge");
-    req.set_format("ply");
-    req.set_mesh_data(huge);
-    v1::RegisterModelResponse resp;
-    const grpc::Status st = stub->RegisterModel(&ctx, req, &resp);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
-    EXPECT_NE(st.error_message().find("larger than max"), std::string::npos) << st.error_message();
-  }
   Client client(s.options());
+  EXPECT_EQ(requests_too_large(s.address), 0u);
+  const grpc::Status st = register_raw(s.address, "huge", huge);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << st.error_message();
+  EXPECT_NE(st.error_message().find("larger than the server's limit of " + std::to_string(GrpcServerConfig{}.max_message_bytes)),
+            std::string::npos)
+      << st.error_message();
+  EXPECT_EQ(requests_too_large(s.address), 1u) << "the refusal is in the status";
   try {
     client.register_model_bytes("huge", huge, "ply");
     ADD_FAILURE() << "a 100 MB mesh was accepted";
   } catch (const ClientError& e) {
     EXPECT_EQ(e.code_name(), "RESOURCE_EXHAUSTED") << e.what();
   }
+  EXPECT_EQ(requests_too_large(s.address), 1u) << "the client library sent it after all";
   EXPECT_TRUE(client.list_models().empty()) << "nothing half-registered";
   client.register_model_bytes("car", ply_bytes(sim::make_shape("toy_car")), "ply");
   EXPECT_TRUE(eventually([&] { return client.status().objects.size() == 1; }, 30)) << "the server serves on";
+  EXPECT_EQ(requests_too_large(s.address), 1u);
+}
+
+// The two limits, small: a request within max_message_bytes reaches its handler (a broken mesh:
+// INVALID_ARGUMENT naming it), one between the limits is refused by the server and counted, one
+// above gRPC's transport limit is refused by gRPC alone (the server never sees it: not counted).
+TEST(ServerFaults, ARequestAboveTheLimitIsCountedUpToTheTransportLimit) {
+  GrpcServerConfig g;
+  g.max_message_bytes = 1u << 20;
+  g.transport_max_message_bytes = 2u << 20;
+  Served s(car_source(), {}, g);
+  Client client(s.options());
+  const grpc::Status within = register_raw(s.address, "within", std::string(g.max_message_bytes - 1024, 'x'));
+  EXPECT_EQ(within.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << within.error_message();
+  EXPECT_EQ(requests_too_large(s.address), 0u);
+  const size_t between_bytes = (3u << 20) / 2;
+  const grpc::Status between = register_raw(s.address, "between", std::string(between_bytes, 'x'));
+  EXPECT_EQ(between.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << between.error_message();
+  EXPECT_NE(between.error_message().find("larger than the server's limit of " + std::to_string(g.max_message_bytes)), std::string::npos)
+      << between.error_message();
+  EXPECT_EQ(requests_too_large(s.address), 1u);
+  const grpc::Status above = register_raw(s.address, "above", std::string(3u << 20, 'x'));
+  EXPECT_EQ(above.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << above.error_message();
+  EXPECT_NE(above.error_message().find("larger than max"), std::string::npos) << "gRPC's own refusal: " << above.error_message();
+  EXPECT_EQ(requests_too_large(s.address), 1u);
+  EXPECT_TRUE(client.list_models().empty());
 }

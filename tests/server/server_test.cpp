@@ -19,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "served.hpp"
 #include "test_wait.hpp"
 #include "core/error.hpp"
 #include "flowput/v1/elements.grpc.pb.h"
@@ -71,27 +72,6 @@ std::string car_ply(float scale = 1.0f) {
   return bytes;
 }
 
-struct Served {
-  std::unique_ptr<Runtime> rt;
-  std::unique_ptr<GrpcServer> grpc;
-  std::string address;
-  // before_start: runs on the Runtime before its threads start (e.g. to register a model before the first frame).
-  Served(std::unique_ptr<sensor::FrameSource> src, ServerConfig cfg = {}, GrpcServerConfig g = {}, fs::path state = {},
-         const std::function<void(Runtime&)>& before_start = {}) {
-    g.listen = "127.0.0.1:0";
-    rt = std::make_unique<Runtime>(std::move(src), cfg, state);
-    if (before_start) before_start(*rt);
-    rt->start();
-    grpc = std::make_unique<GrpcServer>(*rt, g);
-    address = grpc->address();
-  }
-  ~Served() {
-    grpc->shutdown();
-    rt->stop();
-  }
-  ClientOptions options(std::string token = {}) const { return {address, std::move(token), 30}; }
-};
-
 std::unique_ptr<sensor::SimSource> sim_source(bool path, bool real_time = true) {
   sensor::SimSourceConfig c;
   c.real_time = real_time;
@@ -99,6 +79,7 @@ std::unique_ptr<sensor::SimSource> sim_source(bool path, bool real_time = true) 
 }
 
 using flowput::test::eventually;
+using flowput::test::Served;
 
 }  // namespace
 
@@ -304,7 +285,7 @@ TEST(Server, SimulationApiDrivesTheObject) {
   for (int k = 1; k <= 6; ++k) {
     target = planar_pose(0.015f * static_cast<float>(k), 0.05f, 0, 0.05f * static_cast<float>(k));
     client.set_object_pose("car", target);
-    std::this_thread::sleep_for(100ms);
+    std::this_thread::sleep_for(flowput::test::wait_ms(100));
   }
   bool reached = false;
   while (!reached && stream->next(e)) {
@@ -598,7 +579,7 @@ TEST(Server, CallbackStreamCarriesTheBlockingStreamsEvents) {
   ASSERT_TRUE(thrower->error());
   EXPECT_EQ(thrower->error()->code_name(), "UNKNOWN");
   EXPECT_NE(thrower->error()->message().find("the app's widget broke"), std::string::npos) << thrower->error()->what();
-  std::this_thread::sleep_for(100ms);
+  std::this_thread::sleep_for(flowput::test::wait_ms(100));
   EXPECT_EQ(calls_after, 0);
   std::lock_guard lock(m);
   EXPECT_TRUE(std::is_sorted(cb.begin(), cb.end()) && std::adjacent_find(cb.begin(), cb.end()) == cb.end()) << "increasing";

@@ -21,12 +21,15 @@
 #include "server/server_config.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "served.hpp"
+#include "test_wait.hpp"
 
 namespace fs = std::filesystem;
 namespace v1 = ::flowput::v1;
 using namespace flowput;
 using namespace flowput::server;
 using namespace std::chrono_literals;
+using flowput::test::Served;
 
 namespace {
 
@@ -59,25 +62,6 @@ std::string car_ply() {
 
 // The shipped region file of the toy car (roof, four tires, bonnet: docs/TOUCH.md).
 std::string car_regions() { return read_text(fs::path(FLOWPUT_SOURCE_DIR) / "scenarios/regions/toy_car.regions.json"); }
-
-struct Served {
-  std::unique_ptr<Runtime> rt;
-  std::unique_ptr<GrpcServer> grpc;
-  std::string address;
-  Served(std::unique_ptr<sensor::FrameSource> src, fs::path state = {}) {
-    GrpcServerConfig g;
-    g.listen = "127.0.0.1:0";
-    rt = std::make_unique<Runtime>(std::move(src), ServerConfig{}, state);
-    rt->start();
-    grpc = std::make_unique<GrpcServer>(*rt, g);
-    address = grpc->address();
-  }
-  ~Served() {
-    grpc->shutdown();
-    rt->stop();
-  }
-  ClientOptions options() const { return {address, {}, 30}; }
-};
 
 std::unique_ptr<sensor::SimSource> sim_source(bool real_time, double later = 0) {
   sensor::SimSourceConfig c;
@@ -112,7 +96,7 @@ TEST(ServerTouch, RegionTouchAndTableTouchReachTheClient) {
   // Read until the table touch is up, or 25 s (the scenario needs 4 s).
   std::atomic<bool> reading{true};
   std::thread guard([&] {
-    for (int i = 0; i < 250 && reading; ++i) std::this_thread::sleep_for(100ms);
+    for (int i = 0; i < 250 && reading; ++i) std::this_thread::sleep_for(flowput::test::wait_ms(100));
     if (reading) stream->cancel();
   });
   int car_object = 0;
@@ -202,7 +186,7 @@ TEST(ServerTouch, SubscriptionsGetTheKindsTheyAskFor) {
   auto objects = client.subscribe(false, true, false);
   auto touches = client.subscribe(false, false, true);
   ASSERT_TRUE([&] {
-    for (int i = 0; i < 100 && s.rt->bus().subscribers() < 2; ++i) std::this_thread::sleep_for(20ms);
+    for (int i = 0; i < 100 && s.rt->bus().subscribers() < 2; ++i) std::this_thread::sleep_for(flowput::test::wait_ms(20));
     return s.rt->bus().subscribers() == 2;
   }());
   std::vector<Event> batch(4);
@@ -312,11 +296,11 @@ TEST(ServerTouch, StateFileKeepsRegions) {
   fs::remove(state);
   std::vector<touch::TouchRegion> before;
   {
-    Served s(sim_source(false), state);
+    Served s(sim_source(false), {}, {}, state);
     before = Client(s.options()).register_model_bytes("car", car_ply(), "ply", "m", false, car_regions()).regions.regions;
   }
   {
-    Served s(sim_source(false), state);
+    Served s(sim_source(false), {}, {}, state);
     const auto models = Client(s.options()).list_models();
     ASSERT_EQ(models.size(), 1u);
     const auto& after = models[0].regions.regions;
@@ -344,7 +328,7 @@ TEST(ServerTouch, PythonClientHearsTheRoofTouch) {
   std::ofstream(ply, std::ios::binary) << car_ply();
   const fs::path out = ply.string() + ".out";
   // 30 events: the car's recognition, then the roof touch (about 20 events: down, moves, up).
-  const std::string cmd = "timeout 60 " + std::string(FLOWPUT_PYTHON3) + " " + FLOWPUT_PYTHON_DIR + "/client_example.py --address " +
+  const std::string cmd = "timeout " + std::to_string(static_cast<int>(flowput::test::wait_s(60))) + " " + std::string(FLOWPUT_PYTHON3) + " " + FLOWPUT_PYTHON_DIR + "/client_example.py --address " +
                           s.address + " --model car=" + ply.string() + " --regions " + FLOWPUT_SOURCE_DIR +
                           "/scenarios/regions/toy_car.regions.json --touches --events 30 > " + out.string() + " 2>&1";
   const int rc = std::system(cmd.c_str());

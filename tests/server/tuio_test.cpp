@@ -233,13 +233,13 @@ TEST(Tuio, LiveTouchAndObjectMatchTheSimulator) {
   cfg.target = "127.0.0.1:" + std::to_string(rx.port());
   cfg.keepalive_s = 0.5;
   TuioOutput tuio(rt, cfg);
-  Client client({grpc.address(), {}, 30});
+  Client client({grpc.address(), {}, flowput::test::wait_s(30)});
   const std::string ply_path = (fs::temp_directory_path() / ("flowput_tuio_car_" + std::to_string(::getpid()) + ".ply")).string();
   save_ply(ply_path, sim::make_shape("toy_car"));
   const ModelInfo m = client.register_model_file("car", ply_path);
   fs::remove(ply_path);
   // Until 1 s after the touch's lift-off (scenario time 2.4 s + 0.3 s).
-  ASSERT_TRUE(rt.wait_for_frames(0, 1));
+  ASSERT_TRUE(rt.wait_for_frames(0, flowput::test::wait_s(1)));
   ASSERT_TRUE(eventually([&] { return rt.sim_source()->last_frame_truth().timestamp_s > 3.7; }, 30));
   tuio.stop();
   grpc.shutdown();

@@ -19,6 +19,7 @@
 #include "server/scene_convert.hpp"
 #include "server/server_config.hpp"
 #include "sim/shapes.hpp"
+#include "served.hpp"
 #include "test_wait.hpp"
 
 namespace fs = std::filesystem;
@@ -71,30 +72,23 @@ std::string car_ply() {
   return bytes;
 }
 
-struct Served {
-  sensor::SimSource* sim = nullptr;
-  std::unique_ptr<Runtime> rt;
-  std::unique_ptr<GrpcServer> grpc;
+// The viewers' scenario served, with its simulator (the ground truth) and a client.
+struct Viewed : test::Served {
+  sensor::SimSource* sim;
   std::unique_ptr<Client> client;
-  explicit Served(ServerConfig cfg = {}, fs::path state_file = {}) {
-    auto src = std::make_unique<sensor::SimSource>(scenario());
-    sim = src.get();
-    rt = std::make_unique<Runtime>(std::move(src), cfg, std::move(state_file));
-    rt->start();
-    GrpcServerConfig g;
-    g.listen = "127.0.0.1:0";
-    grpc = std::make_unique<GrpcServer>(*rt, g);
-    client = std::make_unique<Client>(ClientOptions{grpc->address(), {}, 30});
-  }
-  ~Served() {
-    grpc->shutdown();
-    rt->stop();
-  }
+  explicit Viewed(ServerConfig cfg = {}, fs::path state_file = {})
+      : Viewed(std::make_unique<sensor::SimSource>(scenario()), std::move(cfg), std::move(state_file)) {}
   LayoutReport settled(int extra = 3) {
     const std::uint64_t from = client->get_layout().updates;
-    rt->background().wait_for_updates(from + static_cast<std::uint64_t>(extra), 20);
+    rt->background().wait_for_updates(from + static_cast<std::uint64_t>(extra), test::wait_s(20));
     return client->get_layout();
   }
+
+ private:
+  Viewed(std::unique_ptr<sensor::SimSource>&& src, ServerConfig cfg, fs::path state_file)
+      : Viewed(src.get(), std::move(src), std::move(cfg), std::move(state_file)) {}
+  Viewed(sensor::SimSource* s, std::unique_ptr<sensor::SimSource>&& src, ServerConfig cfg, fs::path state_file)
+      : test::Served(std::move(src), std::move(cfg), {}, std::move(state_file)), sim(s), client(std::make_unique<Client>(options())) {}
 };
 
 ElementSpec label(const std::string& viewer) {
@@ -108,7 +102,7 @@ ElementSpec label(const std::string& viewer) {
 }
 
 TEST(Viewers, AnElementIsPlacedWhereItsViewerSeesItAndFacesThem) {
-  Served s;
+  Viewed s;
   const Eigen::Vector3f eye = s.rt->scene().viewers().at(0).eye;  // the south seat
   ASSERT_EQ(s.rt->scene().viewers().at(0).name, "south");
   // Control: laid out for nobody, it sits at its anchor in the mug's shadow.
@@ -129,7 +123,7 @@ TEST(Viewers, AnElementIsPlacedWhereItsViewerSeesItAndFacesThem) {
 }
 
 TEST(Viewers, SetAndGetOverTheApiAndBadViewersLoseNothing) {
-  Served s;
+  Viewed s;
   auto surface = v1::Surface::NewStub(grpc::CreateChannel(s.grpc->address(), grpc::InsecureChannelCredentials()));
   auto set = [&](std::vector<std::tuple<std::string, Eigen::Vector3f, bool>> vs) {
     v1::SetViewersRequest req;
@@ -188,7 +182,7 @@ TEST(Viewers, ARestartKeepsTheViewersInTheStateFile) {
   const fs::path state = dir / "state.json";
   const layout::Viewer ana{"ana", {0.9f, 0.05f, 0.5f}, layout::Hand::left}, ben{"ben", {-0.1f, 0.8f, 0.4f}, layout::Hand::right};
   {
-    Served s({}, state);
+    Viewed s({}, state);
     EXPECT_EQ(s.rt->scene().viewers().at(0).name, "south");  // no viewers kept yet: the default seats
     s.rt->set_viewers({ana, ben});
     EXPECT_THROW(s.rt->set_viewers({{"far", {0.0f, -6.0f, 0.45f}, layout::Hand::right}}), RequestError);
@@ -196,7 +190,7 @@ TEST(Viewers, ARestartKeepsTheViewersInTheStateFile) {
   ServerConfig cfg;
   cfg.viewers = {{"east", {1.05f, 0.0f, 0.45f}, layout::Hand::right}};  // the config's: the state file's win
   {
-    Served s(cfg, state);
+    Viewed s(cfg, state);
     const std::vector<layout::Viewer> got = s.rt->scene().viewers();
     ASSERT_EQ(got.size(), 2u);
     for (size_t i = 0; i < 2; ++i) {
@@ -219,7 +213,7 @@ TEST(Viewers, ARestartKeepsTheViewersInTheStateFile) {
     std::ofstream(state) << text;
   }
   try {
-    Served s(cfg, state);
+    Viewed s(cfg, state);
     ADD_FAILURE() << "a broken viewer in the state file must be refused";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(state.string()), std::string::npos) << e.what();
@@ -231,7 +225,7 @@ TEST(Viewers, ARestartKeepsTheViewersInTheStateFile) {
 TEST(Viewers, ADockedLabelKeepsToItsSideOfTheCarAsItMoves) {
   // Docked "left" of the car as the south viewer sees it: beyond the car's outline on that side,
   // and still there after the car moved 12 cm east.
-  Served s;
+  Viewed s;
   auto stream = s.client->subscribe(true);
   s.client->register_model_bytes("car", car_ply(), "ply");
   int car = 0;
@@ -266,9 +260,9 @@ TEST(Viewers, ADockedLabelKeepsToItsSideOfTheCarAsItMoves) {
     Pose T = Pose::Identity();
     T.translation() = Eigen::Vector3f(0.3f + 0.015f * static_cast<float>(k), -0.15f, 0);
     s.client->set_object_pose("car", T);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(test::wait_ms(100));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::this_thread::sleep_for(test::wait_ms(500));
   check("after the car moved 12 cm");
 }
 
