@@ -81,7 +81,7 @@ export class FlowPut {
 
   // fn(event) for every event of the subscription, in order (fn(events, batch) gets the batch too).
   onEvent(fn) { this._eventHandlers.push(fn); return this; }
-  // fn(frame) for every image: {type: "depth"|"color", header, width, height, depth: Uint16Array (mm) | bitmap: ImageBitmap}.
+  // fn(frame) for every image: {type: "depth"|"color"|"ir", header, width, height, depth: Uint16Array (mm) | bitmap: ImageBitmap | ir: Uint16Array}.
   onFrame(fn) { this._frameHandlers.push(fn); return this; }
   // fn({code, message}) for errors that answer no call (a malformed message, the subscription's end).
   onError(fn) { this._errorHandlers.push(fn); return this; }
@@ -95,13 +95,24 @@ export class FlowPut {
   }
   unsubscribe() { return this._send({ unsubscribe: {} }); }
   // Images of the latest frames at most rate_hz a second (binary messages; onFrame).
-  frames({ depth = true, color = true, rate_hz = 10 } = {}) { return this._send({ frames: { depth, color, rate_hz } }); }
+  frames({ depth = true, color = true, ir = false, rate_hz = 10 } = {}) { return this._send({ frames: { depth, color, ir, rate_hz } }); }
+  // Recording the processed frames on the server (its --record-dir): start({name, maxSeconds}),
+  // stop ({stop: true}) or ask ({}); each answers {recording, name, directory, frames_written,
+  // frames_dropped, seconds, error}.
+  record({ name, maxSeconds } = {}) {
+    return this._send({ record: maxSeconds ? { name, max_seconds: maxSeconds } : { name } });
+  }
+  stopRecording() { return this._send({ record: { stop: true } }); }
+  recording() { return this._send({ record: {} }); }
   close() { this.ws.close(); }
 
   // --- helpers over call() ---
   status() { return this.call("Status/GetStatus"); }
   models() { return this.call("Models/ListModels").then((r) => r.models); }
   layout() { return this.call("Elements/GetLayout"); }
+  // Surface/GetTable: the table model's health, the projector's frame on the table, the
+  // maximum-space contours.
+  table() { return this.call("Surface/GetTable"); }
   // An element showing `image` (a canvas or a base64 PNG string), `size` [w, h] metres, anchored at
   // {table: [x, y]} or {object: id, point: [x, y, z]} (object frame). `constraints` as
   // flowput.v1.LayoutConstraints; `extra` any other Element fields (priority, pinned, viewer, dock).
@@ -175,6 +186,8 @@ export class FlowPut {
     const frame = { type: header.type, header, width: header.width, height: header.height };
     if (header.encoding === "u16_mm") {
       frame.depth = new Uint16Array(buf.slice(4 + n));
+    } else if (header.encoding === "u16") {
+      frame.ir = new Uint16Array(buf.slice(4 + n));
     } else if (header.encoding === "jpeg") {
       frame.bitmap = await createImageBitmap(new Blob([new Uint8Array(buf, 4 + n)], { type: "image/jpeg" }));
     }
@@ -201,4 +214,13 @@ export function projectToImage(header, x, y, z) {
 export function yawOf(pose) {
   const q = pose.rotation;
   return Math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
+}
+
+// A point of an object's frame through a flowput.v1.Pose (T_table_object) into the table frame.
+export function transformPoint(pose, x, y, z) {
+  const q = pose.rotation, t = pose.translation;
+  // v' = v + 2w(q × v) + 2 q × (q × v)
+  const cx = q.y * z - q.z * y, cy = q.z * x - q.x * z, cz = q.x * y - q.y * x;
+  const dx = q.y * cz - q.z * cy, dy = q.z * cx - q.x * cz, dz = q.x * cy - q.y * cx;
+  return { x: x + 2 * (q.w * cx + dx) + t.x, y: y + 2 * (q.w * cy + dy) + t.y, z: z + 2 * (q.w * cz + dz) + t.z };
 }

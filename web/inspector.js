@@ -2,36 +2,44 @@
 // tracked objects, touches with their trails and the elements drawn over them and over a
 // top-down table view on the projectability map, and the server's status. Everything comes from
 // flowput.js; the state is on window.inspector (the browser tests read it).
-import { FlowPut, projectToImage, yawOf } from "/flowput.js";
+import { FlowPut, projectToImage, transformPoint } from "/flowput.js";
 
 const OBJECT_COLOUR = "#ff00ff";  // markers the tests look for in screenshots: no colour-map has it
 const TOUCH_COLOUR = "#00ffff";
 const TRAIL_COLOUR = "#ffe14d";
 const ELEMENT_COLOUR = "#ff9a1f";
+const PROJECTOR_COLOUR = "#7cfc00";  // the projector's frame on the table
+const MAX_SPACE_COLOUR = "#b388ff";  // the maximum-space contours
 const TRAIL_SECONDS = 2;
 
 const $ = (id) => document.getElementById(id);
 
 const state = {
   paused: false,
+  recording: null,         // the server's last answer to `record`
   objects: new Map(),      // object_id → ObjectState
   touches: new Map(),      // touch_id → {touch, trail: [{x, y, z, t}], up_at}
   elements: new Map(),     // element_id → ElementLayout (+ anchor_table from GetLayout)
   depthHeader: null,
   colorHeader: null,
+  irHeader: null,          // null: the source gives no IR (its view stays black)
   events: 0,
   lastSequence: 0,
   draws: 0,
   fps: 0,
   status: null,
   map: null,               // {bitmap, origin, cell, width, height}
-  drawn: { objects: [] },  // where the last draw put each object marker (depth canvas pixels, page pixels)
+  models: new Map(),       // model id → flowput.v1.Model (its footprint)
+  table: null,             // the last Surface/GetTable: table model, projector frame, max-space contours
+  // What the last draw put where: object markers (depth canvas pixels, page pixels); on the table
+  // canvas, each outline as its table-frame points and canvas pixels.
+  drawn: { objects: [], footprints: [], elements: [], projector: null, maxSpace: [] },
   firstObjectMs: null,     // performance.now() when a tracked object was first drawn
 };
 window.inspector = state;
 
-const depthCanvas = $("depth"), colorCanvas = $("color"), tableCanvas = $("table");
-const depthImage = new OffscreenCanvas(512, 424);
+const depthCanvas = $("depth"), colorCanvas = $("color"), irCanvas = $("ir"), tableCanvas = $("table");
+const depthImage = new OffscreenCanvas(512, 424), irImage = new OffscreenCanvas(512, 424);
 let colorBitmap = null;
 
 // Turbo (Mikhailov 2019, polynomial fit): near = red, far = blue; no magenta anywhere.
@@ -84,8 +92,33 @@ function colourDepth(frame) {
   ctx.putImageData(img, 0, 0);
 }
 
+// The IR amplitude as grey, 0 .. its 99th percentile (the brightest spots saturate).
+function greyIr(frame) {
+  const d = frame.ir, hist = new Uint32Array(4096);
+  let n = 0;
+  for (let i = 0; i < d.length; i += 7) hist[d[i] >> 4] += 1, (n += 1);
+  let acc = 0, hi = 4095;
+  for (let b = 0; b < 4096; ++b) if ((acc += hist[b]) >= 0.99 * n) { hi = b; break; }
+  const top = Math.max(16, (hi + 1) << 4), scale = 255 / top;
+  if (irImage.width !== frame.width || irImage.height !== frame.height) irImage.width = frame.width, irImage.height = frame.height;
+  const ctx = irImage.getContext("2d");
+  const img = ctx.createImageData(frame.width, frame.height), out = img.data;
+  for (let i = 0; i < d.length; ++i) {
+    const g = Math.min(255, Math.round(d[i] * scale));
+    out[4 * i] = out[4 * i + 1] = out[4 * i + 2] = g;
+    out[4 * i + 3] = 255;
+  }
+  ctx.putImageData(img, 0, 0);
+  state.irTop = top;
+}
+
 function onFrame(frame) {
   if (state.paused) return;
+  if (frame.type === "ir") {
+    state.irHeader = frame.header;
+    greyIr(frame);
+    return;
+  }
   if (frame.type === "depth") {
     state.depthHeader = frame.header;
     colourDepth(frame);
@@ -170,8 +203,50 @@ function objectText(o) {
 }
 
 // The overlays on a camera image: `project(x, y, z)` → canvas pixels or null.
-function drawOverlays(ctx, project, recordMarkers) {
+// A closed polygon of table-frame points ({x, y}, z = 0 unless given): drawn, and returned as
+// {table, px} (null when a point does not project).
+function polygon(ctx, project, points, colour, width) {
+  const px = points.map((p) => project(p.x, p.y, p.z ?? 0));
+  if (px.length < 2 || px.some((p) => !p)) return null;
+  ctx.beginPath();
+  ctx.moveTo(px[0].u, px[0].v);
+  for (const p of px.slice(1)) ctx.lineTo(p.u, p.v);
+  ctx.closePath();
+  ctx.strokeStyle = colour;
+  ctx.lineWidth = width;
+  ctx.stroke();
+  return { table: points, px };
+}
+
+// An element's rectangle on the table: its size (GetLayout's) at its scale, turned by its angle.
+function elementCorners(e) {
+  const w = (e.size.x * e.scale) / 2, h = (e.size.y * e.scale) / 2, c = Math.cos(e.angle), s = Math.sin(e.angle);
+  return [[-w, -h], [w, -h], [w, h], [-w, h]].map(([x, y]) => ({ x: e.centre_table.x + c * x - s * y, y: e.centre_table.y + s * x + c * y }));
+}
+
+// An object's footprint (its model's, Models/ListModels) by its pose, table frame.
+function footprintOf(o) {
+  const m = state.models.get(o.model_id);
+  if (!m || !m.footprint || m.footprint.length < 3) return null;
+  return m.footprint.map((p) => transformPoint(o.T_table_object, p.x, p.y, 0));
+}
+
+function drawTableOverlays(ctx, project, drawn) {
+  const t = state.table;
+  if (!t) return;
+  if (t.projector_frame_table && t.projector_frame_table.length > 2) {
+    const d = polygon(ctx, project, t.projector_frame_table, PROJECTOR_COLOUR, 2);
+    if (drawn) drawn.projector = d;
+  }
+  for (const c of t.max_space || []) {
+    const d = polygon(ctx, project, c.points_table, MAX_SPACE_COLOUR, 2);
+    if (drawn && d) drawn.maxSpace.push({ object_id: c.object_id, ...d });
+  }
+}
+
+function drawOverlays(ctx, project, recordMarkers, drawn) {
   const now = performance.now() / 1000;
+  drawTableOverlays(ctx, project, drawn);
   for (const [, e] of state.elements) {
     if (!e.visible || !e.centre_table) continue;
     const c = project(e.centre_table.x, e.centre_table.y, 0);
@@ -181,9 +256,16 @@ function drawOverlays(ctx, project, recordMarkers) {
       ctx.beginPath(); ctx.moveTo(a.u, a.v); ctx.lineTo(c.u, c.v);
       ctx.strokeStyle = ELEMENT_COLOUR; ctx.lineWidth = 1; ctx.stroke();
     }
-    ctx.strokeStyle = ELEMENT_COLOUR; ctx.lineWidth = 2;
-    ctx.strokeRect(c.u - 6, c.v - 6, 12, 12);
-    label(ctx, c, `${e.element_id} ${e.status}`, ELEMENT_COLOUR);
+    let at = c;  // the label: beside the rectangle, above its right end (not over its edges)
+    if (e.size && e.size.x > 0) {
+      const d = polygon(ctx, project, elementCorners(e), ELEMENT_COLOUR, 2);
+      if (drawn && d) drawn.elements.push({ element_id: e.element_id, ...d });
+      if (d) at = { u: Math.max(...d.px.map((p) => p.u)), v: Math.min(...d.px.map((p) => p.v)) - 10 };
+    } else {
+      ctx.strokeStyle = ELEMENT_COLOUR; ctx.lineWidth = 2;
+      ctx.strokeRect(c.u - 6, c.v - 6, 12, 12);  // no size known yet (before the first GetLayout)
+    }
+    label(ctx, at, `${e.element_id} ${e.status}`, ELEMENT_COLOUR);
   }
   for (const [, k] of state.touches) {
     const pts = k.trail.filter((p) => now - p.t < TRAIL_SECONDS).map((p) => project(p.x, p.y, p.z)).filter(Boolean);
@@ -199,12 +281,12 @@ function drawOverlays(ctx, project, recordMarkers) {
   }
   for (const [, o] of state.objects) {
     const t = o.T_table_object.translation;
-    const p = project(t.x, t.y, t.z), yaw = yawOf(o.T_table_object);
-    const q = project(t.x + 0.05 * Math.cos(yaw), t.y + 0.05 * Math.sin(yaw), t.z);
+    const p = project(t.x, t.y, t.z);
     if (!p) continue;
-    if (q) {
-      ctx.beginPath(); ctx.moveTo(p.u, p.v); ctx.lineTo(q.u, q.v);
-      ctx.strokeStyle = OBJECT_COLOUR; ctx.lineWidth = 3; ctx.stroke();
+    const foot = footprintOf(o);
+    if (foot) {
+      const d = polygon(ctx, project, foot, OBJECT_COLOUR, 2);
+      if (drawn && d) drawn.footprints.push({ object_id: o.object_id, ...d });
     }
     drawMarker(ctx, p, OBJECT_COLOUR, 7);
     label(ctx, p, objectText(o), "#fff");
@@ -227,7 +309,7 @@ function drawCamera(canvas, image, header, record) {
     canvas.height = header.height;
   }
   if (image) ctx.drawImage(image, 0, 0);
-  drawOverlays(ctx, (x, y, z) => projectToImage(header, x, y, z), record);
+  drawOverlays(ctx, (x, y, z) => projectToImage(header, x, y, z), record, null);
 }
 
 function tableProjector() {
@@ -247,7 +329,9 @@ function drawTable() {
     ctx.globalAlpha = 1;
   }
   const project = tableProjector();
-  drawOverlays(ctx, (x, y) => project(x, y), null);
+  const drawn = { footprints: [], elements: [], projector: null, maxSpace: [] };
+  drawOverlays(ctx, (x, y) => project(x, y), null, drawn);
+  Object.assign(state.drawn, drawn);
 }
 
 function draw() {
@@ -256,6 +340,7 @@ function draw() {
   const markers = [];
   drawCamera(depthCanvas, depthImage, state.depthHeader, (o, p) => markers.push({ object_id: o.object_id, canvas: "depth", ...p, page: canvasToPage(depthCanvas, p) }));
   drawCamera(colorCanvas, colorBitmap, state.colorHeader || state.depthHeader, null);
+  drawCamera(irCanvas, state.irHeader ? irImage : null, state.irHeader, null);
   drawTable();
   state.drawn.objects = markers;
   if (markers.length && state.firstObjectMs == null) state.firstObjectMs = performance.now();
@@ -266,8 +351,28 @@ function draw() {
 
 // --- status and map, polled ---
 
+// The table model's health (Surface/GetTable): state, shares learned and modelled, the last refit.
+function tableModelText() {
+  const h = state.table && state.table.table_model;
+  if (!h) return "-";
+  const pct = (x) => `${(100 * x).toFixed(1)}%`;
+  const refit = Number(h.plane_refit_frame) >= 0
+    ? `pose set at frame ${h.plane_refit_frame} (last refit ${(1000 * h.plane_correction_m).toFixed(2)} mm, ${h.plane_correction_deg.toFixed(3)}°)`
+    : "no pose yet";
+  return `${h.state}${h.ok ? "" : " (not in use)"}: ${pct(h.learned_share)} learned, ${pct(h.modelled_share)} modelled, ` +
+    `${pct(h.valid_share)} valid; ${h.frames_learned} frames, relearned ${h.relearned}; ${refit}${h.message ? "; " + h.message : ""}`;
+}
+
+async function pollTable(fp) {
+  state.table = await fp.table();
+  // The footprints of models not known yet (a model registered since).
+  if ([...state.objects.values()].some((o) => !state.models.has(o.model_id)))
+    for (const m of await fp.models()) state.models.set(m.id, m);
+}
+
 function showStatus(s) {
   state.status = s;
+  state.statusTable = state.table;  // the GetTable the status shows
   const m = s.median || {};
   const rows = [
     ["source", `${s.source.description} ${s.source.state.toLowerCase()}${s.source.reason ? ": " + s.source.reason : ""}`],
@@ -276,6 +381,7 @@ function showStatus(s) {
     ["touch, events", `${m.touch_ms.toFixed(2)} ms, ${m.events_ms.toFixed(2)} ms`],
     ["layout", s.background ? `${s.background.median_total_ms.toFixed(1)} ms median, ${s.background.elements} elements, ${s.background.layout_status || "-"}` : "-"],
     ["table", s.table_known ? "known" : "not yet"],
+    ["table model", tableModelText()],
     ["clients", `${s.subscribers} subscribed, ${s.subscribers_dropped} dropped`],
     ["inspector", `${state.fps.toFixed(0)} draws/s, ${state.events} events`],
   ];
@@ -300,7 +406,7 @@ async function pollLayout(fp) {
   const r = await fp.layout();
   for (const p of r.placements || []) {
     const e = state.elements.get(p.element_id) || {};
-    state.elements.set(p.element_id, { ...p, ...e, anchor_table: p.anchor_table, centre_table: e.centre_table || p.centre_table, visible: e.visible ?? p.visible });
+    state.elements.set(p.element_id, { ...p, ...e, anchor_table: p.anchor_table, centre_table: e.centre_table || p.centre_table, visible: e.visible ?? p.visible, size: p.size });
   }
 }
 
@@ -327,6 +433,31 @@ function enableModelDrop(fp) {
   });
 }
 
+// Record a clip of the processed frames on the server (the socket's `record`): the button starts
+// and stops; the header shows the recording's frames and its folder.
+function showRecording(r) {
+  state.recording = r;
+  const text = r.recording ? `recording ${r.name}: ${r.frames_written} frames` :
+    r.name ? `${r.name}: ${r.frames_written} frames in ${r.directory}${r.error ? " (" + r.error + ")" : ""}` : "";
+  $("recording").textContent = text;
+  $("record").textContent = r.recording ? "Stop" : "Record";
+  $("record").classList.toggle("on", r.recording);
+}
+
+function enableRecord(fp) {
+  const name = () => $("clip").value || `clip_${new Date().toISOString().replace(/[^0-9]/g, "").slice(0, 14)}`;
+  $("record").onclick = async () => {
+    try {
+      showRecording(state.recording && state.recording.recording ? await fp.stopRecording() : await fp.record({ name: name() }));
+      log(state.recording.recording ? `recording ${state.recording.name} to ${state.recording.directory}` : `recorded ${state.recording.frames_written} frames to ${state.recording.directory}`);
+    } catch (e) {
+      log(`record: ${e.message}`);
+    }
+  };
+  fp.recording().then(showRecording, (e) => log(`record: ${e.message}`));
+  setInterval(() => fp.recording().then(showRecording, () => {}), 1000);
+}
+
 async function main() {
   const fp = await FlowPut.connect();
   state.fp = fp;
@@ -335,13 +466,14 @@ async function main() {
   fp.onError((e) => log(`error ${e.code}: ${e.message}`));
   fp.onClose(() => ($("conn").textContent = "disconnected"));
   await fp.subscribe({ objects: true, touches: true, layout: true, initial_state: true });
-  await fp.frames({ depth: true, color: true, rate_hz: 10 });
+  await fp.frames({ depth: true, color: true, ir: true, rate_hz: 10 });
   $("pause").onclick = () => {
     state.paused = !state.paused;
     $("pause").classList.toggle("on", state.paused);
     $("pause").textContent = state.paused ? "Paused" : "Pause";
   };
   enableModelDrop(fp);
+  enableRecord(fp);
   let lastDraws = 0, lastAt = performance.now();
   setInterval(async () => {
     const now = performance.now();
@@ -349,6 +481,7 @@ async function main() {
     lastDraws = state.draws, lastAt = now;
     if (state.paused) return;
     try {
+      await pollTable(fp);
       showStatus(await fp.status());
       await pollLayout(fp);
     } catch (e) {

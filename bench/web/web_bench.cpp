@@ -15,6 +15,7 @@
 #include <mutex>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
 
@@ -63,6 +64,8 @@ int main(int argc, char** argv) {
     if (std::string(argv[i]) == "--pages") pages = std::atoi(argv[i + 1]);
   }
   std::printf("## Web: the socket in a browser\n\n");
+  double load_start[1] = {-1};
+  getloadavg(load_start, 1);
   const auto chromium = test::find_chromium();
   if (!chromium) {
     std::printf("Not measured: chromium is not installed (apt-get install chromium).\n");
@@ -117,27 +120,35 @@ int main(int argc, char** argv) {
 
   test::Chromium browser(*chromium);
   std::vector<std::unique_ptr<test::CdpPage>> open;
-  for (int i = 0; i < pages; ++i) {
-    open.push_back(browser.new_page(800, 600));
-    open.back()->navigate(base + "/bench/latency.html");
-  }
-  for (auto& p : open)
-    if (!p->wait_for("window.bench && bench.ready", 30)) {
-      std::printf("Not measured: a bench page did not subscribe.\n");
-      return 1;
-    }
-  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-  std::vector<double> publish, ready, date;
+  std::vector<double> publish, ready, date, publish_one;
   json kinds = json::object();
-  for (auto& p : open) {
-    const json b = p->eval("({publish: bench.publish_ms, ready: bench.ready_ms, date: bench.date_ms, kinds: bench.kinds})");
-    for (const auto& v : b["date"]) date.push_back(v.get<double>());
-    for (const auto& v : b["publish"]) publish.push_back(v.get<double>());
-    for (const auto& v : b["ready"]) ready.push_back(v.get<double>());
-    for (const auto& [k, v] : b["kinds"].items()) kinds[k] = kinds.value(k, 0) + v.get<int>();
+  // `n` pages subscribed for `s` seconds: every page's latencies. One page first (where the time
+  // goes without ten renderers waking for each event), then all of them.
+  auto measure = [&](int n, double s, bool keep) -> bool {
+    while (static_cast<int>(open.size()) < n) open.push_back(browser.new_page(800, 600));
+    for (int i = 0; i < n; ++i) open[static_cast<size_t>(i)]->navigate(base + "/bench/latency.html");
+    for (int i = 0; i < n; ++i)
+      if (!open[static_cast<size_t>(i)]->wait_for("window.bench && bench.ready", 30)) return false;
+    std::this_thread::sleep_for(std::chrono::duration<double>(s));
+    for (int i = 0; i < n; ++i) {
+      const json b = open[static_cast<size_t>(i)]->eval("({publish: bench.publish_ms, ready: bench.ready_ms, date: bench.date_ms, kinds: bench.kinds})");
+      if (!keep) {
+        for (const auto& v : b["publish"]) publish_one.push_back(v.get<double>());
+        continue;
+      }
+      for (const auto& v : b["date"]) date.push_back(v.get<double>());
+      for (const auto& v : b["publish"]) publish.push_back(v.get<double>());
+      for (const auto& v : b["ready"]) ready.push_back(v.get<double>());
+      for (const auto& [k, v] : b["kinds"].items()) kinds[k] = kinds.value(k, 0) + v.get<int>();
+    }
+    for (int i = 0; i < n; ++i) open[static_cast<size_t>(i)]->navigate("about:blank");
+    return true;
+  };
+  if (!measure(1, seconds / 2, false) || !measure(pages, seconds, true)) {
+    std::printf("Not measured: a bench page did not subscribe.\n");
+    return 1;
   }
   const server::RuntimeStatus st = rt.status();
-  for (auto& p : open) p->navigate("about:blank");
 
   // The inspector alone.
   auto& page = open.front();
@@ -167,6 +178,8 @@ int main(int argc, char** argv) {
   std::printf("| quantity | median | 90th percentile | events | target | met |\n|---|---|---|---|---|---|\n");
   std::printf("| published → browser callback, %d pages | %.2f ms | %.2f ms | %zu (%s) | ≤ 5 ms median | %s |\n", pages, med, percentile(publish, 0.9),
               publish.size(), kinds.dump().c_str(), med <= 5 ? "yes" : "no");
+  std::printf("| published → browser callback, 1 page, %.0f s before | %.2f ms | %.2f ms | %zu | — | — |\n", seconds / 2, percentile(publish_one, 0.5),
+              percentile(publish_one, 0.9), publish_one.size());
   std::printf("| published → C++ socket client in the server's process, %d sockets, %.0f s before | %.2f ms | %.2f ms | %zu | — | — |\n", pages, seconds / 2,
               percentile(native, 0.5), percentile(native, 0.9), native.size());
   std::printf("| pipeline done → browser callback | %.2f ms | %.2f ms | %zu | — | — |\n", percentile(ready, 0.5), percentile(ready, 0.9), ready.size());
@@ -175,6 +188,10 @@ int main(int argc, char** argv) {
               fps >= 30 ? "yes" : "no");
   std::printf("| inspector: navigation start → the tracked car drawn | %.0f ms | — | — | ≤ 2000 ms | %s |\n\n", first_ms,
               first_ms >= 0 && first_ms <= 2000 ? "yes" : "no");
-  std::printf("Headless Chromium paces `requestAnimationFrame` at 60 Hz; the inspector draws on every animation frame.\n");
+  double load_end[1] = {-1};
+  getloadavg(load_end, 1);
+  std::printf("Headless Chromium paces `requestAnimationFrame` at 60 Hz; the inspector draws on every animation frame. The machine's "
+              "1-minute load average: %.1f when the bench started, %.1f when it ended (%u hardware threads).\n",
+              load_start[0], load_end[0], std::thread::hardware_concurrency());
   return 0;
 }

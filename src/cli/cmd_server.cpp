@@ -60,10 +60,12 @@ const char* kServeUsage =
     "                      it needs --token; docs/WEB.md)\n"
     "  --http-root DIR     the web files (default: those built with flowput)\n"
     "  --http-port-file F  write the bound HTTP port to F once serving\n"
+    "  --record-dir DIR    the socket's `record` message (the inspector's Record button) writes\n"
+    "                      BOP recordings of the processed frames to DIR/NAME (default: off)\n"
     "  --quiet             no status line every 5 s\n";
 
 int run_serve(const std::vector<std::string>& args) {
-  std::string source, state, config, port_file, calibration_file, tuio, http, http_root, http_port_file;
+  std::string source, state, config, port_file, calibration_file, tuio, http, http_root, http_port_file, record_dir;
   server::ProjectorOutputConfig pcfg;
   std::vector<std::string> models;
   std::map<std::string, std::string> region_files;
@@ -107,6 +109,7 @@ int run_serve(const std::vector<std::string>& args) {
     else if (a == "--http") http = flag_value(args, i);
     else if (a == "--http-root") http_root = flag_value(args, i);
     else if (a == "--http-port-file") http_port_file = flag_value(args, i);
+    else if (a == "--record-dir") record_dir = flag_value(args, i);
     else if (a == "--fast") sopt.real_time = false;
     else if (a == "--loop") sopt.loop = true;
     else if (a == "--stop-at-end") sopt.stop_at_end = true;
@@ -137,6 +140,7 @@ int run_serve(const std::vector<std::string>& args) {
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   std::unique_ptr<sensor::FrameSource> frames = sensor::make_source(source, sopt);
   if (calib) cfg.background.projector_centre = calib->T_table_projector.translation();
+  if (calib) cfg.projector = server::ServerConfig::Projector{calib->projector, calib->T_table_projector};
   else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
     cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
   server::Runtime runtime(std::move(frames), cfg, state);
@@ -211,6 +215,7 @@ int run_serve(const std::vector<std::string>& args) {
     wcfg.listen = http;
     wcfg.token = gcfg.token;
     wcfg.root = http_root;
+    wcfg.record_dir = record_dir;
     web_out = std::make_unique<web::WebServer>(runtime, grpc, wcfg);
     std::fprintf(stderr, "flowput serve: web inspector at http://%s/%s\n", web_out->address().c_str(), gcfg.token.empty() ? "" : "?token=...");
     if (!http_port_file.empty()) {

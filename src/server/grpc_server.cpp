@@ -29,6 +29,7 @@
 #include "server/proto_convert.hpp"
 #include "server/request_error.hpp"
 #include "server/scene_convert.hpp"
+#include "server/table_overlays.hpp"
 
 namespace flowput::server {
 
@@ -48,6 +49,11 @@ std::vector<std::string> not_served_rpcs() {
 }
 
 namespace {
+
+void set_vec2(const Eigen::Vector2f& p, v1::Vec2& out) {
+  out.set_x(p.x());
+  out.set_y(p.y());
+}
 
 [[maybe_unused]] Status unimplemented(const std::string& rpc) {  // for RPCs whose module is not in (none today)
   for (const std::string& s : not_served_rpcs())
@@ -116,7 +122,12 @@ class ModelsService final : public v1::Models::Service {
   }
   Status ListModels(ServerContext* ctx, const v1::ListModelsRequest*, v1::ListModelsResponse* resp) override {
     return guarded(token_, ctx, [&] {
-      for (const ModelInfo& m : rt_.models()) *resp->add_models() = to_proto(m);
+      for (const ModelInfo& m : rt_.models()) {
+        v1::Model* pm = resp->add_models();
+        *pm = to_proto(m);
+        if (const auto mesh = rt_.background().mesh(m.id))
+          for (const Eigen::Vector2f& p : footprint_hull(*mesh)) set_vec2(p, *pm->add_footprint());
+      }
       return Status::OK;
     });
   }
@@ -554,7 +565,13 @@ class ElementsService final : public v1::Elements::Service {
   Status GetLayout(ServerContext* c, const v1::GetLayoutRequest*, v1::GetLayoutResponse* resp) override {
     return guarded(token_, c, [&] {
       const LayoutReport r = rt_.scene().layout();
-      for (const Placement& p : r.placements) to_proto(p, *resp->add_placements());
+      const std::vector<ElementSpec> specs = rt_.scene().elements();
+      for (const Placement& p : r.placements) {
+        v1::Placement* pp = resp->add_placements();
+        to_proto(p, *pp);
+        const auto spec = std::find_if(specs.begin(), specs.end(), [&](const ElementSpec& e) { return e.id == p.id; });
+        if (spec != specs.end()) set_vec2(spec->size, *pp->mutable_size());
+      }
       resp->set_layout_update(r.updates);
       resp->set_status(r.status);
       return Status::OK;
@@ -704,6 +721,39 @@ class SurfaceService final : public v1::Surface::Service {
       resp->mutable_origin_table()->set_x(g.centre(0, 0).x());
       resp->mutable_origin_table()->set_y(g.centre(0, 0).y());
       resp->set_cell(g.cell);
+      return Status::OK;
+    });
+  }
+  Status GetTable(ServerContext* c, const v1::GetTableRequest*, v1::GetTableResponse* resp) override {
+    return guarded(token_, c, [&] {
+      const RuntimeStatus st = rt_.status();
+      const perception::TableStatus& t = st.table_model;
+      v1::TableModelHealth* h = resp->mutable_table_model();
+      h->set_state(perception::to_string(t.state));
+      h->set_ok(t.ok);
+      h->set_message(st.table_known ? t.message : st.table_error);
+      h->set_frames_learned(t.frames);
+      h->set_relearned(t.relearned);
+      h->set_valid_share(t.valid_share);
+      h->set_modelled_share(t.modelled_share);
+      h->set_learned_share(t.learned_share);
+      h->set_plane_correction_m(t.plane_correction_m);
+      h->set_plane_correction_deg(t.plane_correction_deg);
+      h->set_plane_refit_frame(st.table_pose_frame);
+      std::optional<ServerConfig::Projector> proj = rt_.config().projector;
+      if (!proj && rt_.sim_source())
+        proj = ServerConfig::Projector{rt_.sim_source()->simulator().projector_camera(), rt_.sim_source()->simulator().T_table_projector()};
+      if (proj) {
+        for (const Eigen::Vector2f& p : projector_frame_on_table(proj->camera, proj->T_table_projector))
+          set_vec2(p, *resp->add_projector_frame_table());
+        to_proto(Eigen::Vector3f(proj->T_table_projector.translation()), *resp->mutable_projector_centre_table());
+      }
+      for (const auto& [id, clip] : rt_.scene().layer_clips()) {
+        v1::MaxSpaceContour* m = resp->add_max_space();
+        m->set_object_id(static_cast<std::uint32_t>(id));
+        for (const Eigen::Vector2f& p : clip) set_vec2(p, *m->add_points_table());
+      }
+      resp->set_frame(st.frames_processed);
       return Status::OK;
     });
   }

@@ -255,11 +255,14 @@ bool Runtime::locate_table(const sensor::SensorFrame& f) {
     status_.table_known = false;
     status_.table_error = perception_->table_model().status().message;
     if (status_.table_error.empty()) status_.table_error = "no table found in the frames yet";
+    status_.table_model = perception_->table_model().status();
     return false;
   }
   if (!T_table_camera_ || T_table_camera_->matrix() != T->matrix()) {
     T_table_camera_ = *T;
     touch_.set_camera(f.camera, *T_table_camera_);
+    std::lock_guard lock(status_mutex_);
+    status_.table_pose_frame = frames_processed_;
   }
   return true;
 }
@@ -375,6 +378,7 @@ void Runtime::publish_frame(std::vector<Event> events, const perception::FrameRe
   status_.frames_processed = frames_processed_;
   status_.table_known = true;
   status_.table_error = r.table.ok ? std::string() : r.table.message;  // a table pose, but its model is not usable (the plane alone)
+  status_.table_model = r.table;
   tracked_ = std::move(now_tracked);
   touch_points_.clear();
   for (const TouchInfo& t : touches.touches)

@@ -67,6 +67,13 @@ struct ServerConfig {
   // TUIO output (tuio_output.hpp) when set: the config file's `tuio` key; `serve --tuio` sets or
   // overrides it. The Runtime itself does not use it (the serve command starts the output).
   std::optional<TuioConfig> tuio;
+  // The projector (Surface/GetTable's footprint on the table): from `serve --calibration`. Unset
+  // with a sim: source: the simulator's own.
+  struct Projector {
+    CameraModel camera;
+    Pose T_table_projector = Pose::Identity();
+  };
+  std::optional<Projector> projector;
 };
 
 struct Timings {
@@ -93,6 +100,8 @@ struct RuntimeStatus {
   size_t models = 0;
   bool table_known = false;
   std::string table_error;              // why the table is not known yet
+  perception::TableStatus table_model;  // the per-pixel table model after the last frame
+  std::int64_t table_pose_frame = -1;   // the frame that last set or moved the table pose (a plane refit), -1: none
   BackgroundReport background;          // the layout thread's state and timings
 };
 

@@ -5,7 +5,7 @@ find_package(Boost 1.74 REQUIRED)
 
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 flowput_module(web SOURCES ${sources}
-  PUBLIC_DEPS flowput::server
+  PUBLIC_DEPS flowput::server flowput::io
   PRIVATE_DEPS flowput::proto Boost::boost nlohmann_json::nlohmann_json Threads::Threads opencv_imgcodecs opencv_imgproc)
 
 set(FLOWPUT_WEB_BUILD_DIR ${CMAKE_BINARY_DIR}/web CACHE INTERNAL "")

@@ -85,18 +85,18 @@ ClientMessage parse_client_message(std::string_view text) {
     m.id_json = it->dump();
   }
   const std::string& id = m.id_json;
-  const char* kinds[] = {"call", "subscribe", "unsubscribe", "frames"};
+  const char* kinds[] = {"call", "subscribe", "unsubscribe", "frames", "record"};
   int found = -1;
   for (const auto& [key, value] : j.items()) {
     if (key == "id" || key == "request") continue;
     int k = -1;
-    for (int i = 0; i < 4; ++i)
+    for (int i = 0; i < 5; ++i)
       if (key == kinds[i]) k = i;
-    if (k < 0) throw MessageError("INVALID_ARGUMENT", "unknown message key '" + key + "': a message has an id and one of call, subscribe, unsubscribe, frames", id);
-    if (found >= 0) throw MessageError("INVALID_ARGUMENT", std::string("a message is one of call, subscribe, unsubscribe, frames, not both ") + kinds[found] + " and " + key, id);
+    if (k < 0) throw MessageError("INVALID_ARGUMENT", "unknown message key '" + key + "': a message has an id and one of call, subscribe, unsubscribe, frames, record", id);
+    if (found >= 0) throw MessageError("INVALID_ARGUMENT", std::string("a message is one of call, subscribe, unsubscribe, frames, record, not both ") + kinds[found] + " and " + key, id);
     found = k;
   }
-  if (found < 0) throw MessageError("INVALID_ARGUMENT", "unknown message: give one of call, subscribe, unsubscribe, frames", id);
+  if (found < 0) throw MessageError("INVALID_ARGUMENT", "unknown message: give one of call, subscribe, unsubscribe, frames, record", id);
   m.kind = static_cast<ClientMessage::Kind>(found);
   if (j.contains("request") && m.kind != ClientMessage::Kind::call) throw MessageError("INVALID_ARGUMENT", "request goes with call only", id);
   const json& body = j[kinds[found]];
@@ -127,18 +127,37 @@ ClientMessage parse_client_message(std::string_view text) {
       if (!body.is_object() || !body.empty()) throw MessageError("INVALID_ARGUMENT", "unsubscribe takes an empty object {}", id);
       break;
     case ClientMessage::Kind::frames: {
-      if (!body.is_object()) throw MessageError("INVALID_ARGUMENT", "frames must be an object {depth, color, rate_hz}, not " + type_name(body), id);
+      if (!body.is_object()) throw MessageError("INVALID_ARGUMENT", "frames must be an object {depth, color, ir, rate_hz}, not " + type_name(body), id);
       for (const auto& [key, value] : body.items())
-        if (key != "depth" && key != "color" && key != "rate_hz") throw MessageError("INVALID_ARGUMENT", "frames." + key + ": unknown field (depth, color, rate_hz)", id);
+        if (key != "depth" && key != "color" && key != "ir" && key != "rate_hz") throw MessageError("INVALID_ARGUMENT", "frames." + key + ": unknown field (depth, color, ir, rate_hz)", id);
       m.depth = get_bool(body, "depth", "frames", id);
       m.color = get_bool(body, "color", "frames", id);
+      m.ir = get_bool(body, "ir", "frames", id);
       if (const auto it = body.find("rate_hz"); it != body.end()) {
         if (!it->is_number() || !(it->get<double>() >= 0) || it->get<double>() > 1000)
           throw MessageError("INVALID_ARGUMENT", "frames.rate_hz must be a number 0..1000", id);
         m.rate_hz = it->get<double>();
       } else {
-        m.rate_hz = m.depth || m.color ? 1e9 : 0;  // as often as the server sends them
+        m.rate_hz = m.depth || m.color || m.ir ? 1e9 : 0;  // as often as the server sends them
       }
+      break;
+    }
+    case ClientMessage::Kind::record: {
+      if (!body.is_object()) throw MessageError("INVALID_ARGUMENT", "record must be an object {name, max_seconds} or {stop: true} or {}, not " + type_name(body), id);
+      for (const auto& [key, value] : body.items())
+        if (key != "name" && key != "max_seconds" && key != "stop") throw MessageError("INVALID_ARGUMENT", "record." + key + ": unknown field (name, max_seconds, stop)", id);
+      m.record_stop = get_bool(body, "stop", "record", id);
+      if (const auto it = body.find("name"); it != body.end()) {
+        if (!it->is_string()) throw MessageError("INVALID_ARGUMENT", "record.name must be a string, not " + type_name(*it), id);
+        m.record_name = it->get<std::string>();
+        if (m.record_name.empty()) throw MessageError("INVALID_ARGUMENT", "record.name must not be empty", id);
+      }
+      if (const auto it = body.find("max_seconds"); it != body.end()) {
+        if (!it->is_number() || !(it->get<double>() > 0)) throw MessageError("INVALID_ARGUMENT", "record.max_seconds must be a number > 0", id);
+        m.record_max_seconds = it->get<double>();
+      }
+      if (m.record_stop && !m.record_name.empty()) throw MessageError("INVALID_ARGUMENT", "record: name starts a recording, stop ends one: not both", id);
+      if (m.record_name.empty() && m.record_max_seconds > 0) throw MessageError("INVALID_ARGUMENT", "record.max_seconds goes with name", id);
       break;
     }
   }

@@ -1,6 +1,6 @@
 #pragma once
 // The web socket's JSON messages (docs/API.md "Web socket"): events as the proto3 JSON mapping of
-// flowput.v1.Event, the client's messages (call, subscribe, unsubscribe, frames) parsed and
+// flowput.v1.Event, the client's messages (call, subscribe, unsubscribe, frames, record) parsed and
 // checked, and any unary RPC of proto/flowput/v1 turned from JSON into its protobuf request and
 // its response back into JSON by the protobuf descriptors (google::protobuf::util's JSON util),
 // so there is no second schema to keep: the proto is the schema.
@@ -30,7 +30,7 @@ class MessageError : public std::runtime_error {
 
 // One message from a client.
 struct ClientMessage {
-  enum class Kind { call, subscribe, unsubscribe, frames };
+  enum class Kind { call, subscribe, unsubscribe, frames, record };
   Kind kind = Kind::call;
   std::string id_json;          // the client's id as JSON text, echoed in the reply; empty: none
   // call: "Service/Method" (e.g. "Elements/PutElement") and the request as JSON text.
@@ -39,12 +39,16 @@ struct ClientMessage {
   // subscribe: flowput.v1.SubscribeRequest's fields.
   bool objects = false, touches = false, layout = false, initial_state = false;
   // frames: which images, at most how many a second (0: none).
-  bool depth = false, color = false;
+  bool depth = false, color = false, ir = false;
   double rate_hz = 0;
+  // record: a name starts a recording (recorder.hpp), stop ends it, neither asks how it goes.
+  std::string record_name;
+  bool record_stop = false;
+  double record_max_seconds = 0;   // 0: the server's limit
 };
 
 // Parses and checks one text message. Throws MessageError: malformed JSON (with the parser's
-// byte position), not an object, no or several of call / subscribe / unsubscribe / frames, an
+// byte position), not an object, no or several of call / subscribe / unsubscribe / frames / record, an
 // unknown key, a wrong type.
 ClientMessage parse_client_message(std::string_view text);
 

@@ -37,6 +37,7 @@
 #include "server/runtime.hpp"
 #include "web/access.hpp"
 #include "web/json_api.hpp"
+#include "web/recorder.hpp"
 
 namespace flowput::web {
 
@@ -62,7 +63,7 @@ namespace {
 // every socket that wants them.
 struct FrameSet {
   std::int64_t frame = 0;
-  std::shared_ptr<const std::string> depth, color;  // null when the source has no such image
+  std::shared_ptr<const std::string> depth, color, ir;  // null when the source has no such image
 };
 
 // The frame thread's copy of what a FrameSet is made from.
@@ -73,6 +74,7 @@ struct FrameCopy {
   Pose T_table_camera;
   DepthImage depth;
   ColorImage color;
+  IrImage ir;
 };
 
 std::string frame_header(const FrameCopy& c, const char* type, int w, int h, const char* encoding) {
@@ -115,6 +117,14 @@ std::shared_ptr<const FrameSet> encode_frames(const FrameCopy& c, int jpeg_quali
     cv::imencode(".jpg", bgr, jpg, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality});
     set->color = std::make_shared<const std::string>(binary_message(frame_header(c, "color", c.color.width, c.color.height, "jpeg"),
                                                                     std::string_view(reinterpret_cast<const char*>(jpg.data()), jpg.size())));
+  }
+  if (!c.ir.empty()) {
+    std::string payload(c.ir.data.size() * 2, '\0');
+    for (size_t i = 0; i < c.ir.data.size(); ++i) {
+      payload[2 * i] = static_cast<char>(c.ir.data[i] & 0xFF);
+      payload[2 * i + 1] = static_cast<char>(c.ir.data[i] >> 8);
+    }
+    set->ir = std::make_shared<const std::string>(binary_message(frame_header(c, "ir", c.ir.width, c.ir.height, "u16"), payload));
   }
   return set;
 }
@@ -164,6 +174,9 @@ struct WebServer::Impl {
   std::mutex frame_mutex;
   Clock::time_point last_copy{};
   bool encoding = false;  // one encode at a time; a frame that comes meanwhile is skipped
+
+  // The socket's `record` message: every processed frame into a BOP recording.
+  std::unique_ptr<Recorder> recorder;
 
   Impl(server::Runtime& r, server::GrpcServer& g, WebServerConfig c) : rt(r), cfg(std::move(c)), stub(g.in_process_channel()) {}
 
@@ -302,14 +315,23 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
         case ClientMessage::Kind::unsubscribe:
           detach();
           return reply(reply_message(m.id_json, "{}"));
+        case ClientMessage::Kind::record: {
+          // Stopping writes the frames still queued (at most RecorderConfig::max_queued_frames)
+          // on this thread before it answers.
+          const RecordingReport r = !m.record_name.empty() ? impl_.recorder->start(m.record_name, m.record_max_seconds)
+                                    : m.record_stop        ? impl_.recorder->stop()
+                                                           : impl_.recorder->report();
+          return reply(reply_message(m.id_json, recording_json(r)));
+        }
         case ClientMessage::Kind::frames: {
-          const bool want = (m.depth || m.color) && m.rate_hz > 0;
+          const bool want = (m.depth || m.color || m.ir) && m.rate_hz > 0;
           if (want != wants_frames_) impl_.frame_wanters += want ? 1 : -1;
           wants_frames_ = want;
-          want_depth_ = m.depth, want_color_ = m.color;
+          want_depth_ = m.depth, want_color_ = m.color, want_ir_ = m.ir;
           frame_period_s_ = want ? 1.0 / std::min(m.rate_hz, impl_.cfg.max_frame_rate_hz) : 0;
           if (!want_depth_) depth_.reset();
           if (!want_color_) color_.reset();
+          if (!want_ir_) ir_.reset();
           return reply(reply_message(m.id_json, "{}"));
         }
       }
@@ -380,6 +402,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     if (frames_sent_ && std::chrono::duration<double>(now - last_frame_).count() < frame_period_s_ * 0.95) return;
     if (want_depth_ && set->depth) depth_ = set->depth;  // a newer frame replaces one not sent yet
     if (want_color_ && set->color) color_ = set->color;
+    if (want_ir_ && set->ir) ir_ = set->ir;
     last_frame_ = now;
     frames_sent_ = true;
     pump();
@@ -406,6 +429,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       next = {std::move(depth_), true};
     } else if (color_) {
       next = {std::move(color_), true};
+    } else if (ir_) {
+      next = {std::move(ir_), true};
     } else {
       return;
     }
@@ -503,10 +528,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   bool objects_ = false, touches_ = false, layout_ = false;
   std::string subscribe_id_;
 
-  bool wants_frames_ = false, want_depth_ = false, want_color_ = false, frames_sent_ = false;
+  bool wants_frames_ = false, want_depth_ = false, want_color_ = false, want_ir_ = false, frames_sent_ = false;
   double frame_period_s_ = 0;
   Clock::time_point last_frame_{};
-  std::shared_ptr<const std::string> depth_, color_;  // the latest frame's messages not sent yet
+  std::shared_ptr<const std::string> depth_, color_, ir_;  // the latest frame's messages not sent yet
 };
 
 // One HTTP connection: requests in order, static files, or the upgrade to /ws.
@@ -643,6 +668,7 @@ void WebServer::Impl::accept() {
 // On the frame thread: only when a socket wants images and the rate allows, a copy of them
 // (no encoding here: that runs on the endpoint's threads).
 void WebServer::Impl::on_frame(const sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s) {
+  recorder->offer(f, T_table_camera);
   if (frame_wanters.load() <= 0 || stopping) return;
   const auto now = Clock::now();
   {
@@ -658,6 +684,7 @@ void WebServer::Impl::on_frame(const sensor::SensorFrame& f, const Pose& T_table
   copy->T_table_camera = T_table_camera;
   copy->depth = f.depth;
   copy->color = f.color;
+  copy->ir = f.ir;
   net::post(ioc, [this, copy] {
     const std::shared_ptr<const FrameSet> set = encode_frames(*copy, cfg.jpeg_quality);
     {
@@ -714,6 +741,7 @@ WebServer::WebServer(server::Runtime& runtime, server::GrpcServer& grpc, WebServ
   m.policy.loopback = server::is_loopback(m.cfg.listen);
   m.policy.port = m.port;
   m.policy.allowed_origins = m.cfg.allowed_origins;
+  m.recorder = std::make_unique<Recorder>(RecorderConfig{m.cfg.record_dir, 30, m.cfg.record_max_seconds}, recording_info(runtime));
   runtime.set_frame_observer([&m](const sensor::SensorFrame& f, const Pose& T, std::int64_t frame, double t) { m.on_frame(f, T, frame, t); });
   m.accept();
   for (int i = 0; i < std::max(1, m.cfg.threads); ++i) m.threads.emplace_back([&m] { m.ioc.run(); });
@@ -734,6 +762,7 @@ void WebServer::shutdown() {
   if (!impl_ || impl_->stopping.exchange(true)) return;
   Impl& m = *impl_;
   m.rt.set_frame_observer({});
+  if (m.recorder) m.recorder->stop();  // a recording running is completed as a readable scene
   net::post(m.ioc, [&m] {
     beast::error_code ec;
     m.acceptor.close(ec);

@@ -41,6 +41,8 @@ struct WebServerConfig {
   double cancel_dropped_after_s = 2.0;        // seconds: a dropped socket still stuck in a write is closed
   double call_timeout_s = 30;                 // seconds a call may take
   int threads = 2;                            // the endpoint's I/O threads
+  std::filesystem::path record_dir;           // the socket's `record` writes DIR/NAME (recorder.hpp); empty: recording is off (`serve --record-dir`)
+  double record_max_seconds = 600;            // seconds of source time one recording takes at most
 };
 
 // The static files built with the binary (the build tree's web/), or FLOWPUT_WEB_ROOT when set.

@@ -13,11 +13,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
 #include "cdp.hpp"
+#include "io/bop_scene.hpp"
+#include "io/mesh_io.hpp"
 #include "sim/simulator.hpp"
 #include "web_fixture.hpp"
 
@@ -269,4 +274,210 @@ TEST_F(Browser, AMeshFileDroppedOnTheInspectorIsRegistered) {
     if (!tracked) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   EXPECT_TRUE(tracked) << "the car was not recognised as the dropped model at its place";
+}
+
+namespace {
+
+// Distance from p to the closed polygon's boundary, and whether p is inside it (even-odd).
+double polygon_distance(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p, bool* inside) {
+  double best = 1e9;
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d a = poly[j], b = poly[i], d = b - a;
+    const double t = std::clamp((p - a).dot(d) / std::max(1e-18, d.squaredNorm()), 0.0, 1.0);
+    best = std::min(best, (a + t * d - p).norm());
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < a.x() + (p.y() - a.y()) / (b.y() - a.y()) * (b.x() - a.x())) in = !in;
+  }
+  if (inside) *inside = in;
+  return best;
+}
+
+std::vector<Eigen::Vector2d> table_points(const json& a) {
+  std::vector<Eigen::Vector2d> out;
+  for (const json& p : a) out.emplace_back(p["x"].get<double>(), p["y"].get<double>());
+  return out;
+}
+std::vector<Eigen::Vector2d> pixel_points(const json& a) {
+  std::vector<Eigen::Vector2d> out;
+  for (const json& p : a) out.emplace_back(p["u"].get<double>(), p["v"].get<double>());
+  return out;
+}
+
+// Pixels of the colour along the polygon's edges (at each edge's midpoint, within 3 px), page
+// coordinates through the canvas's rectangle: how many edges show it.
+int edges_drawn(const cv::Mat& shot, const CanvasRect& r, const std::vector<Eigen::Vector2d>& px, cv::Vec3b bgr) {
+  int n = 0;
+  for (size_t i = 0; i < px.size(); ++i) {
+    const Eigen::Vector2d m = 0.5 * (px[i] + px[(i + 1) % px.size()]);
+    if (m.x() < 3 || m.y() < 3 || m.x() > r.pixels_w - 3 || m.y() > r.pixels_h - 3) continue;
+    n += count_near(shot, r.page_x(m.x()), r.page_y(m.y()), 3, bgr) > 0;
+  }
+  return n;
+}
+
+}  // namespace
+
+// The table view's outlines: the car's footprint from its model at its pose (against the mesh's
+// vertices at the simulator's pose), an element's rectangle at its size and scale (against the
+// server's placement), the projector's frame (each point back through the simulator's projector
+// lands on its image border), the car's maximum-space contour (around the car), each drawn in its
+// colour in the screenshot; and the table model's health in the status as the server reports it.
+TEST_F(Browser, InspectorDrawsOutlinesTheProjectorFrameTheMaxSpaceAndTheTableModel) {
+  int run = 0;
+  for (const auto& [x, y, yaw] : {std::tuple{0.1, -0.05, 30.0}, std::tuple{-0.2, 0.12, -75.0}}) {
+    WebServed served({}, "", x, y, yaw);
+    ASSERT_TRUE(served.register_and_track("car", toy_car_ply_path())) << "the car was not tracked";
+    JsonSocket s(served.port());
+    cv::Mat3b img(60, 100, cv::Vec3b(40, 40, 40));
+    std::vector<std::uint8_t> png;
+    cv::imencode(".png", img, png);
+    const std::string png64 = base64(std::string(png.begin(), png.end()));
+    const double ax = x > 0 ? -0.35 : 0.35, ay = 0.2;
+    const json put = s.call("Elements/PutElement", {{"element", {{"element_id", "card"},
+                                                                 {"content", {{"encoding", "PNG"}, {"data", png64}}},
+                                                                 {"size", {{"x", 0.10}, {"y", 0.06}}},
+                                                                 {"anchor", {{"table_point", {{"x", ax}, {"y", ay}, {"z", 0}}}}}}}});
+    ASSERT_TRUE(put.contains("response")) << put.dump();
+    const int car_id = served.rt->tracked_objects().at(0).object_id;
+    const json layer = s.call("ObjectContent/SetContextLayer", {{"object_id", car_id},
+                                                               {"image", {{"encoding", "PNG"}, {"data", png64}}},
+                                                               {"metres_per_pixel", 0.003}});
+    ASSERT_TRUE(layer.contains("response")) << layer.dump();
+
+    auto page = browser()->new_page();
+    page->navigate(url(served, "/inspector.html"));
+    ASSERT_TRUE(page->wait_for("window.inspector && inspector.drawn.footprints.length > 0 && inspector.drawn.elements.length > 0"
+                               " && inspector.drawn.projector && inspector.drawn.maxSpace.length > 0 && inspector.status",
+                               30))
+        << page->eval("window.inspector ? JSON.stringify({d: inspector.drawn, t: inspector.table}) : 'no inspector'").dump();
+    page->wait_for("inspector.draws > 10", 5);
+    // Paused: the page neither draws nor takes events, so what it drew last, its state and the
+    // screenshot are the same moment.
+    page->eval("document.getElementById('pause').click(); true");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const json drawn = page->eval("inspector.drawn");
+    const json shown = page->eval("inspector.elements.get('card')");
+    const cv::Mat shot = save_and_decode(page->screenshot_png(), "inspector_outlines_" + std::to_string(run++) + ".png");
+    const json layout = s.call("Elements/GetLayout", json::object())["response"];
+    const CanvasRect r = canvas_rect(*page, "table");
+
+    // The footprint: the toy car's vertices at the simulator's pose all inside it (or within
+    // 5 mm: tracking's 3 mm and 1° at the car's 7 cm radius), each of its corners within 5 mm of
+    // a vertex.
+    const sim::SceneState st = served.sim->simulator().state_at(served.sim->last_frame_truth().timestamp_s, served.sim->overrides());
+    const Pose T_truth = st.T_table_object[0];
+    const TriangleMesh mesh = load_mesh(toy_car_ply_path());
+    const json& foot = drawn["footprints"][0];
+    const std::vector<Eigen::Vector2d> fp = table_points(foot["table"]);
+    ASSERT_GE(fp.size(), 4u);
+    double worst_out = 0;
+    for (size_t i = 0; i < mesh.vertices.size(); i += 7) {
+      const Eigen::Vector3f v = T_truth * mesh.vertices[i];
+      bool inside = false;
+      const double d = polygon_distance(fp, v.head<2>().cast<double>(), &inside);
+      if (!inside) worst_out = std::max(worst_out, d);
+    }
+    EXPECT_LT(worst_out, 0.005) << "a vertex of the car lies outside the drawn footprint";
+    for (const Eigen::Vector2d& c : fp) {
+      double nearest = 1;
+      for (const Eigen::Vector3f& v : mesh.vertices) nearest = std::min(nearest, ((T_truth * v).head<2>().cast<double>() - c).norm());
+      EXPECT_LT(nearest, 0.005) << "a corner of the drawn footprint is not at the car";
+    }
+    EXPECT_GE(edges_drawn(shot, r, pixel_points(foot["px"]), cv::Vec3b(255, 0, 255)), static_cast<int>(fp.size()) * 3 / 4);
+
+    // The element's rectangle: the size put (GetLayout's size), at the scale, angle and centre
+    // of the page's last layout event for it.
+    const json& pl = layout["placements"][0];
+    ASSERT_EQ(pl["element_id"], "card");
+    EXPECT_NEAR(pl["size"]["x"].get<double>(), 0.10, 1e-6);  // float metres
+    EXPECT_NEAR(pl["size"]["y"].get<double>(), 0.06, 1e-6);
+    const json& el = drawn["elements"][0];
+    const std::vector<Eigen::Vector2d> rc = table_points(el["table"]);
+    ASSERT_EQ(rc.size(), 4u);
+    const double scale = shown["scale"].get<double>(), angle = shown["angle"].get<double>();
+    EXPECT_NEAR((rc[1] - rc[0]).norm(), 0.10 * scale, 1e-5);  // float placements: ~1e-7 m
+    EXPECT_NEAR((rc[2] - rc[1]).norm(), 0.06 * scale, 1e-5);
+    EXPECT_NEAR((rc[1] - rc[0]).dot(rc[2] - rc[1]), 0.0, 1e-9);  // square corners
+    EXPECT_NEAR(std::remainder(std::atan2(rc[1].y() - rc[0].y(), rc[1].x() - rc[0].x()) - angle, 2 * M_PI), 0.0, 1e-4);
+    const Eigen::Vector2d centre = 0.25 * (rc[0] + rc[1] + rc[2] + rc[3]);
+    EXPECT_NEAR(centre.x(), shown["centre_table"]["x"].get<double>(), 1e-6);
+    EXPECT_NEAR(centre.y(), shown["centre_table"]["y"].get<double>(), 1e-6);
+    // The page's place is from a layout update the server had made by then.
+    EXPECT_LE(std::stoull(shown["layout_update"].get<std::string>()), std::stoull(pl["layout_update"].get<std::string>()));
+    EXPECT_EQ(edges_drawn(shot, r, pixel_points(el["px"]), cv::Vec3b(31, 154, 255)), 4);
+
+    // The projector's frame: every point through the simulator's projector on its image border.
+    const json& pj = drawn["projector"];
+    const std::vector<Eigen::Vector2d> pf = table_points(pj["table"]);
+    EXPECT_EQ(pf.size(), 32u);
+    const CameraModel& pc = served.sim->simulator().projector_camera();
+    const Pose T_projector_table = served.sim->simulator().T_table_projector().inverse();
+    for (const Eigen::Vector2d& p : pf) {
+      const auto uv = pc.project((T_projector_table * Eigen::Vector3f(static_cast<float>(p.x()), static_cast<float>(p.y()), 0)).cast<double>());
+      ASSERT_TRUE(uv.has_value());
+      const double border = std::min({std::abs(uv->x() + 0.5), std::abs(uv->x() - (pc.width - 0.5)), std::abs(uv->y() + 0.5), std::abs(uv->y() - (pc.height - 0.5))});
+      EXPECT_LT(border, 0.05);  // float table points (≈ 1e-7 m at ~1 m): far below 0.05 px
+    }
+    EXPECT_GE(edges_drawn(shot, r, pixel_points(pj["px"]), cv::Vec3b(0, 252, 124)), 8) << "the projector's frame is not drawn";
+
+    // The maximum-space contour: the server's, around the car.
+    const json table = s.call("Surface/GetTable", json::object())["response"];
+    const json& ms = drawn["maxSpace"][0];
+    EXPECT_EQ(ms["object_id"].get<int>(), car_id);
+    const std::vector<Eigen::Vector2d> contour = table_points(ms["table"]);
+    bool car_inside = false;
+    polygon_distance(contour, T_truth.translation().head<2>().cast<double>(), &car_inside);
+    EXPECT_TRUE(car_inside) << "the car is not inside its maximum-space contour";
+    EXPECT_GE(edges_drawn(shot, r, pixel_points(ms["px"]), cv::Vec3b(255, 136, 179)), static_cast<int>(contour.size()) / 2);
+
+    // The table model: learned on the simulated table, the status row shows the page's numbers.
+    const json& h = table["table_model"];
+    EXPECT_EQ(h["state"], "ready");
+    EXPECT_TRUE(h["ok"].get<bool>());
+    EXPECT_GT(h["learned_share"].get<double>(), 0.5);
+    EXPECT_LE(h["learned_share"].get<double>(), 1.0);
+    EXPECT_GE(h["modelled_share"].get<double>(), h["learned_share"].get<double>());
+    EXPECT_GE(std::stoll(h["plane_refit_frame"].get<std::string>()), 0);
+    const json seen = page->eval("[inspector.statusTable.table_model.learned_share, document.getElementById('status').textContent]");
+    EXPECT_NEAR(seen[0].get<double>(), h["learned_share"].get<double>(), 0.02);
+    char pct[32];
+    std::snprintf(pct, sizeof pct, "%.1f%% learned", 100 * seen[0].get<double>());
+    EXPECT_NE(seen[1].get<std::string>().find(std::string("ready: ") + pct), std::string::npos) << seen[1];
+
+    // The IR view: the source's IR frames drawn (the simulated camera gives IR): not blank.
+    ASSERT_TRUE(page->wait_for("inspector.irHeader != null", 10)) << "no IR frame on the page";
+    const double ir_sd = page->eval(
+        "(() => { const c = document.getElementById('ir'), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;"
+        " let s = 0, s2 = 0, n = 0; for (let i = 0; i < d.length; i += 4) s += d[i], s2 += d[i] * d[i], n += 1;"
+        " return Math.sqrt(s2 / n - (s / n) ** 2); })()").get<double>();
+    EXPECT_GT(ir_sd, 5) << "the IR canvas is blank";
+  }
+}
+
+// The inspector's Record button: a clip named on the page is recorded on the server (the
+// socket's `record`) while it runs; Stop completes it; the folder reads back as a BOP recording
+// with as many frames as the page reports.
+TEST_F(Browser, TheInspectorsRecordButtonRecordsAClipThatReadsBack) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("flowput_web_record_page_" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  web::WebServerConfig w;
+  w.record_dir = dir;
+  WebServed served(w, "", 0.05, 0.1, 10);
+  auto page = browser()->new_page();
+  page->navigate(url(served, "/inspector.html"));
+  ASSERT_TRUE(page->wait_for("window.inspector && inspector.ready && inspector.recording", 15));
+  EXPECT_EQ(page->eval("document.getElementById('record').textContent"), "Record");
+  page->eval("document.getElementById('clip').value = 'page_clip'; document.getElementById('record').click(); true");
+  ASSERT_TRUE(page->wait_for("inspector.recording.recording && inspector.recording.frames_written >= 5", 30))
+      << page->eval("document.getElementById('log').textContent").dump();
+  EXPECT_EQ(page->eval("document.getElementById('record').textContent"), "Stop");
+  page->eval("document.getElementById('record').click(); true");
+  ASSERT_TRUE(page->wait_for("!inspector.recording.recording && inspector.recording.frames_written > 0", 30));
+  const json r = page->eval("inspector.recording");
+  EXPECT_EQ(r["directory"], (dir / "page_clip").string());
+  EXPECT_EQ(r["error"], "");
+  const BopScene scene = BopScene::open(dir / "page_clip");
+  EXPECT_EQ(static_cast<std::int64_t>(scene.num_frames()), r["frames_written"].get<std::int64_t>());
+  EXPECT_NE(page->eval("document.getElementById('recording').textContent").get<std::string>().find((dir / "page_clip").string()), std::string::npos);
+  std::filesystem::remove_all(dir);
 }

@@ -35,6 +35,29 @@ TEST(WebJson, ClientMessagesParse) {
   EXPECT_TRUE(m.depth && !m.color);
   EXPECT_EQ(m.rate_hz, 4);
   EXPECT_EQ(parse_client_message(R"({"unsubscribe": {}})").kind, ClientMessage::Kind::unsubscribe);
+  m = parse_client_message(R"({"frames": {"ir": true}})");
+  EXPECT_TRUE(m.ir && !m.depth && !m.color);
+  EXPECT_GT(m.rate_hz, 0);  // as often as the server sends them
+  m = parse_client_message(R"({"id": 3, "record": {"name": "clip_1", "max_seconds": 20}})");
+  EXPECT_EQ(m.kind, ClientMessage::Kind::record);
+  EXPECT_EQ(m.record_name, "clip_1");
+  EXPECT_EQ(m.record_max_seconds, 20);
+  EXPECT_FALSE(m.record_stop);
+  m = parse_client_message(R"({"record": {"stop": true}})");
+  EXPECT_TRUE(m.record_stop && m.record_name.empty());
+  m = parse_client_message(R"({"record": {}})");
+  EXPECT_TRUE(!m.record_stop && m.record_name.empty());
+}
+
+TEST(WebJson, BadRecordMessagesAreRefusedNamingWhat) {
+  EXPECT_NE(refusal(R"({"record": 1})").find("record must be an object"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"file": "x"}})").find("record.file: unknown field"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"name": 5}})").find("record.name must be a string"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"name": ""}})").find("record.name must not be empty"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"name": "a", "max_seconds": 0}})").find("max_seconds must be a number > 0"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"name": "a", "stop": true}})").find("not both"), std::string::npos);
+  EXPECT_NE(refusal(R"({"record": {"max_seconds": 3}})").find("max_seconds goes with name"), std::string::npos);
+  EXPECT_NE(refusal(R"({"frames": {"infrared": true}})").find("frames.infrared: unknown field (depth, color, ir, rate_hz)"), std::string::npos);
 }
 
 TEST(WebJson, BadClientMessagesAreRefusedNamingWhat) {

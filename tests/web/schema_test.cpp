@@ -12,6 +12,7 @@
 #include <set>
 
 #include "flowput/v1/events.pb.h"
+#include "flowput/v1/surface.pb.h"
 #include "web/json_api.hpp"
 
 namespace pb = google::protobuf;
@@ -25,9 +26,16 @@ json load_schema() {
   return json::parse(in);
 }
 
-// What proto3's JSON mapping makes of a field: the schema entry it must match.
-void expect_field_matches(const pb::FieldDescriptor* f, const json& entry, std::set<const pb::Descriptor*>& todo, const std::string& where) {
-  ASSERT_FALSE(f->is_repeated()) << where << ": repeated fields are not in the event tree (update this test)";
+// What proto3's JSON mapping makes of a field: the schema entry it must match (a repeated
+// field: an array whose items match).
+void expect_field_matches(const pb::FieldDescriptor* f, const json& field_entry, std::set<const pb::Descriptor*>& todo, const std::string& where) {
+  if (f->is_map()) {
+    FAIL() << where << ": map fields are not in the checked trees (update this test)";
+  }
+  if (f->is_repeated()) {
+    EXPECT_EQ(field_entry.value("type", ""), "array") << where << ": a repeated field is an array";
+  }
+  const json& entry = f->is_repeated() ? field_entry.value("items", json::object()) : field_entry;
   switch (f->cpp_type()) {
     case pb::FieldDescriptor::CPPTYPE_DOUBLE:
     case pb::FieldDescriptor::CPPTYPE_FLOAT: EXPECT_EQ(entry.value("type", ""), "number") << where; break;
@@ -69,27 +77,39 @@ void expect_keys_in_schema(const json& value, const std::string& type, const jso
   }
 }
 
-}  // namespace
-
-TEST(WebSchema, EveryProtoFieldOfAnEventIsInTheSchemaWithItsJsonType) {
-  const json defs = load_schema()["$defs"];
-  std::set<const pb::Descriptor*> todo{flowput::v1::Event::descriptor()}, done;
+// Every message reachable from `root` is in the schema's $defs with every field and its JSON type,
+// and nothing more; returns the messages checked.
+size_t expect_tree_in_schema(const pb::Descriptor* root, const json& defs) {
+  std::set<const pb::Descriptor*> todo{root}, done;
   while (!todo.empty()) {
     const pb::Descriptor* d = *todo.begin();
     todo.erase(todo.begin());
     if (!done.insert(d).second) continue;
-    ASSERT_TRUE(defs.contains(d->name())) << d->full_name() << " is not in the schema's $defs";
+    EXPECT_TRUE(defs.contains(d->name())) << d->full_name() << " is not in the schema's $defs";
+    if (!defs.contains(d->name())) continue;
     const json& props = defs[d->name()]["properties"];
     std::set<std::string> proto_names;
     for (int i = 0; i < d->field_count(); ++i) {
       const pb::FieldDescriptor* f = d->field(i);
       proto_names.insert(f->name());
-      ASSERT_TRUE(props.contains(f->name())) << d->name() << "." << f->name() << " is in the proto but not in the schema";
-      expect_field_matches(f, props[f->name()], todo, d->name() + "." + f->name());
+      EXPECT_TRUE(props.contains(f->name())) << d->name() << "." << f->name() << " is in the proto but not in the schema";
+      if (props.contains(f->name())) expect_field_matches(f, props[f->name()], todo, d->name() + "." + f->name());
     }
     for (const auto& [key, v] : props.items()) EXPECT_TRUE(proto_names.count(key)) << d->name() << "." << key << " is in the schema but not in the proto";
   }
-  EXPECT_GE(done.size(), 10u);  // Event, its five kinds' messages, ObjectState, Pose, Vec3, Vec2, Quaternion
+  return done.size();
+}
+
+}  // namespace
+
+TEST(WebSchema, EveryProtoFieldOfAnEventIsInTheSchemaWithItsJsonType) {
+  const json defs = load_schema()["$defs"];
+  EXPECT_GE(expect_tree_in_schema(flowput::v1::Event::descriptor(), defs), 10u);  // Event, its five kinds' messages, ObjectState, Pose, Vec3, Vec2, Quaternion
+}
+
+TEST(WebSchema, EveryProtoFieldOfTheTableResponseIsInTheSchemaWithItsJsonType) {
+  const json defs = load_schema()["$defs"];
+  EXPECT_GE(expect_tree_in_schema(flowput::v1::GetTableResponse::descriptor(), defs), 5u);  // it, TableModelHealth, MaxSpaceContour, Vec2, Vec3
 }
 
 TEST(WebSchema, WhatTheServerPrintsForEveryKindOfEventIsInTheSchema) {

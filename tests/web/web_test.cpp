@@ -4,7 +4,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 
@@ -12,6 +15,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "core/error.hpp"
+#include "io/bop_scene.hpp"
 #include "flowput/v1/elements.grpc.pb.h"
 #include "server/client.hpp"
 #include "web_fixture.hpp"
@@ -275,13 +279,13 @@ TEST(Web, OffLoopbackWithoutTheTokenNothingIsServed) {
 
 // Images on request: binary messages with a header; the depth image is the camera's, and the car
 // stands out of the table where the header's camera and pose project the simulator's car.
-TEST(Web, FramesComeAsBinaryDepthAndColourWithTheirCamera) {
+TEST(Web, FramesComeAsBinaryDepthColourAndIrWithTheirCamera) {
   WebServed served({}, "", 0.1, -0.05, 30);
   JsonSocket s(served.port());
-  ASSERT_EQ(error_code(s.send_and_reply({{"frames", {{"depth", true}, {"color", true}, {"rate_hz", 5}}}})), "(no error)");
+  ASSERT_EQ(error_code(s.send_and_reply({{"frames", {{"depth", true}, {"color", true}, {"ir", true}, {"rate_hz", 5}}}})), "(no error)");
   std::map<std::string, WsMessage> got;
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (got.size() < 2 && std::chrono::steady_clock::now() < until) {
+  while (got.size() < 3 && std::chrono::steady_clock::now() < until) {
     s.next_other(0.2);
     for (const WsMessage& m : s.binaries) {
       const std::uint32_t n = static_cast<std::uint8_t>(m.data[0]) | static_cast<std::uint8_t>(m.data[1]) << 8 | static_cast<std::uint8_t>(m.data[2]) << 16 |
@@ -290,7 +294,7 @@ TEST(Web, FramesComeAsBinaryDepthAndColourWithTheirCamera) {
     }
     s.binaries.clear();
   }
-  ASSERT_EQ(got.size(), 2u) << "no depth and colour frames";
+  ASSERT_EQ(got.size(), 3u) << "no depth, colour and IR frames";
   const WsMessage& d = got["depth"];
   const std::uint32_t n = static_cast<std::uint8_t>(d.data[0]) | static_cast<std::uint8_t>(d.data[1]) << 8;
   const json h = json::parse(d.data.substr(4, n));
@@ -320,4 +324,89 @@ TEST(Web, FramesComeAsBinaryDepthAndColourWithTheirCamera) {
   const std::string jpg = c.data.substr(4 + cn);
   const cv::Mat img = cv::imdecode(std::vector<std::uint8_t>(jpg.begin(), jpg.end()), cv::IMREAD_COLOR);
   EXPECT_EQ(img.cols, json::parse(c.data.substr(4, cn))["width"].get<int>());
+  // IR: u16 amplitudes at the depth camera's pixels (registered to it), not all one value.
+  const WsMessage& ir = got["ir"];
+  const std::uint32_t in = static_cast<std::uint8_t>(ir.data[0]) | static_cast<std::uint8_t>(ir.data[1]) << 8;
+  const json ih = json::parse(ir.data.substr(4, in));
+  EXPECT_EQ(ih["encoding"], "u16");
+  EXPECT_EQ(ih["width"], w);
+  EXPECT_EQ(ih["height"], ht);
+  ASSERT_EQ(ir.data.size(), 4 + in + static_cast<size_t>(w * ht * 2));
+  std::set<int> values;
+  for (size_t i = 4 + in; i + 1 < ir.data.size() && values.size() < 50; i += 2 * 97)
+    values.insert(static_cast<std::uint8_t>(ir.data[i]) | static_cast<std::uint8_t>(ir.data[i + 1]) << 8);
+  EXPECT_GE(values.size(), 10u) << "the IR image is flat";
+}
+
+// The socket's `record`: the frames the server processes go into a BOP recording under its
+// --record-dir that reads back (io/bop_scene.hpp) with every frame written, in time order, with
+// the camera and table the server had: the car nearer than the table where the simulator put it,
+// a bare table point at the table's depth. Bad names, a second start, an existing name and a
+// server without a recording folder are refused with the reason.
+TEST(Web, RecordWritesTheProcessedFramesAsABopRecording) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("flowput_web_record_" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  {
+    WebServed off;  // no record_dir
+    JsonSocket s(off.port());
+    const json e = s.send_and_reply({{"record", {{"name", "clip"}}}});
+    EXPECT_EQ(error_code(e), "FAILED_PRECONDITION");
+    EXPECT_NE(e.dump().find("--record-dir"), std::string::npos) << e.dump();
+  }
+  web::WebServerConfig w;
+  w.record_dir = dir;
+  for (const auto& [x, y, yaw] : {std::tuple{0.1, -0.05, 30.0}, std::tuple{-0.2, 0.15, -50.0}}) {
+    WebServed served(w, "", x, y, yaw);
+    JsonSocket s(served.port());
+    const std::string name = "clip" + std::to_string(x > 0);
+    json r = s.send_and_reply({{"record", json::object()}});
+    ASSERT_TRUE(r.contains("response")) << r.dump();
+    EXPECT_FALSE(r["response"]["recording"].get<bool>());
+    EXPECT_EQ(error_code(s.send_and_reply({{"record", {{"name", "../up"}}}})), "INVALID_ARGUMENT");
+    EXPECT_EQ(error_code(s.send_and_reply({{"record", {{"name", "a"}, {"stop", true}}}})), "INVALID_ARGUMENT");
+    EXPECT_EQ(error_code(s.send_and_reply({{"record", {{"nme", "a"}}}})), "INVALID_ARGUMENT");
+    r = s.send_and_reply({{"record", {{"name", name}}}});
+    ASSERT_TRUE(r.contains("response")) << r.dump();
+    EXPECT_TRUE(r["response"]["recording"].get<bool>());
+    EXPECT_EQ(r["response"]["directory"], (dir / name).string());
+    EXPECT_EQ(error_code(s.send_and_reply({{"record", {{"name", "other"}}}})), "FAILED_PRECONDITION");
+    const std::int64_t at = served.rt->status().frames_processed;
+    ASSERT_TRUE(served.rt->wait_for_frames(at + 12, 60));
+    r = s.send_and_reply({{"record", {{"stop", true}}}});
+    ASSERT_TRUE(r.contains("response")) << r.dump();
+    const json& rep = r["response"];
+    EXPECT_FALSE(rep["recording"].get<bool>());
+    EXPECT_EQ(rep["error"], "");
+    const std::int64_t written = rep["frames_written"].get<std::int64_t>();
+    // At least the 12 frames waited for (the first may have come just before the start); every
+    // frame offered is written or counted as dropped.
+    EXPECT_GE(written + rep["frames_dropped"].get<std::int64_t>(), 11);
+    EXPECT_GT(written, 0);
+    EXPECT_EQ(error_code(s.send_and_reply({{"record", {{"name", name}}}})), "ALREADY_EXISTS");
+
+    const BopScene scene = BopScene::open(dir / name);
+    ASSERT_EQ(static_cast<std::int64_t>(scene.num_frames()), written);
+    double last_t = -1;
+    for (size_t i = 0; i < scene.num_frames(); ++i) {
+      const BopFrame f = scene.read_frame(i);
+      EXPECT_GT(f.timestamp_s, last_t);
+      last_t = f.timestamp_s;
+      ASSERT_FALSE(f.depth.empty());
+      const Pose T_camera_table = f.T_camera_world;
+      auto depth_at = [&](double px, double py, double* expected) {
+        const Eigen::Vector3d p = (T_camera_table.cast<double>() * Eigen::Vector3d(px, py, 0));
+        const auto uv = f.camera.project(p);
+        *expected = p.z();
+        return static_cast<double>(f.depth.at(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y()))));
+      };
+      double table_z = 0;
+      // The car's top about 3 cm above the table (sim/shapes toy_car): nearer by > 1 cm.
+      const double car = depth_at(x, y, &table_z);
+      EXPECT_LT(car, table_z - 0.01) << "frame " << i;
+      // A bare table point: within 1 cm of the table's depth there (ToF noise ~1 mm at 1 m).
+      const double d = depth_at(-x, -y - 0.2, &table_z);
+      EXPECT_NEAR(d, table_z, 0.01) << "frame " << i;
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
