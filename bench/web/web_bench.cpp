@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
               percentile(native, 0.5), percentile(native, 0.9), native.size());
   std::printf("| pipeline done → browser callback | %.2f ms | %.2f ms | %zu | — | — |\n", percentile(ready, 0.5), percentile(ready, 0.9), ready.size());
   std::printf("| published → browser callback by `Date.now()` (whole ms) | %.1f ms | %.1f ms | %zu | — | — |\n", percentile(date, 0.5), percentile(date, 0.9), date.size());
-  std::printf("| inspector redraws (depth + colour + table canvases), alone | %.1f /s | — | %.0f events/s drawn | ≥ 30 /s | %s |\n", fps, events_s,
+  std::printf("| inspector redraws (depth, colour, IR and table canvases), alone | %.1f /s | — | %.0f events/s drawn | ≥ 30 /s | %s |\n", fps, events_s,
               fps >= 30 ? "yes" : "no");
   std::printf("| inspector: navigation start → the tracked car drawn | %.0f ms | — | — | ≤ 2000 ms | %s |\n\n", first_ms,
               first_ms >= 0 && first_ms <= 2000 ? "yes" : "no");
