@@ -363,11 +363,16 @@ function tableModelText() {
     `${pct(h.valid_share)} valid; ${h.frames_learned} frames, relearned ${h.relearned}; ${refit}${h.message ? "; " + h.message : ""}`;
 }
 
+// A failure here (a server without Surface/GetTable) leaves the outlines out, not the status.
 async function pollTable(fp) {
-  state.table = await fp.table();
-  // The footprints of models not known yet (a model registered since).
-  if ([...state.objects.values()].some((o) => !state.models.has(o.model_id)))
-    for (const m of await fp.models()) state.models.set(m.id, m);
+  try {
+    state.table = await fp.table();
+    // The footprints of models not known yet (a model registered since).
+    if ([...state.objects.values()].some((o) => !state.models.has(o.model_id)))
+      for (const m of await fp.models()) state.models.set(m.id, m);
+  } catch (e) {
+    log(`table: ${e.message}`);
+  }
 }
 
 function showStatus(s) {

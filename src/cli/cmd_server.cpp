@@ -139,9 +139,10 @@ int run_serve(const std::vector<std::string>& args) {
   std::optional<calibration::Calibration> calib;
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   std::unique_ptr<sensor::FrameSource> frames = sensor::make_source(source, sopt);
-  if (calib) cfg.background.projector_centre = calib->T_table_projector.translation();
-  if (calib) cfg.projector = server::ServerConfig::Projector{calib->projector, calib->T_table_projector};
-  else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
+  if (calib) {
+    cfg.background.projector_centre = calib->T_table_projector.translation();
+    cfg.projector = server::ServerConfig::Projector{calib->projector, calib->T_table_projector};
+  } else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
     cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
   server::Runtime runtime(std::move(frames), cfg, state);
   for (const std::string& m : models) {
