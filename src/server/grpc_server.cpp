@@ -131,6 +131,22 @@ class ModelsService final : public v1::Models::Service {
       return Status::OK;
     });
   }
+  Status GetModelMesh(ServerContext* ctx, const v1::GetModelMeshRequest* req, v1::ModelMesh* resp) override {
+    return guarded(token_, ctx, [&] {
+      std::shared_ptr<const TriangleMesh> mesh;
+      for (const ModelInfo& m : rt_.models())
+        if (m.name == req->name()) mesh = rt_.background().mesh(m.id);
+      if (!mesh) throw RequestError(RequestError::Code::not_found, "no model named '" + req->name() + "' (Models/ListModels has them)");
+      resp->set_name(req->name());
+      resp->mutable_vertices()->Reserve(static_cast<int>(3 * mesh->vertices.size()));
+      for (const Eigen::Vector3f& v : mesh->vertices)
+        for (int k = 0; k < 3; ++k) resp->add_vertices(v[k]);
+      resp->mutable_triangles()->Reserve(static_cast<int>(3 * mesh->triangles.size()));
+      for (const Eigen::Vector3i& t : mesh->triangles)
+        for (int k = 0; k < 3; ++k) resp->add_triangles(static_cast<std::uint32_t>(t[k]));
+      return Status::OK;
+    });
+  }
 
  private:
   Runtime& rt_;

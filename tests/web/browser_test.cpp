@@ -23,6 +23,8 @@
 #include "cdp.hpp"
 #include "io/bop_scene.hpp"
 #include "io/mesh_io.hpp"
+#include "sim/shapes.hpp"
+#include "touch/touch_regions.hpp"
 #include "sim/simulator.hpp"
 #include "web_fixture.hpp"
 
@@ -102,6 +104,8 @@ sim::HandPose press_pose(double x, double y) {
   p.shoulder = Eigen::Vector3f(static_cast<float>(sx), static_cast<float>(sy), 0.30f);
   return p;
 }
+
+std::string error_code_of(const json& reply) { return reply.contains("error") ? reply["error"].value("code", "") : std::string("(no error)"); }
 
 std::string url(const WebServed& s, const std::string& path) { return "http://127.0.0.1:" + std::to_string(s.port()) + path; }
 
@@ -480,4 +484,70 @@ TEST_F(Browser, TheInspectorsRecordButtonRecordsAClipThatReadsBack) {
   EXPECT_EQ(static_cast<std::int64_t>(scene.num_frames()), r["frames_written"].get<std::int64_t>());
   EXPECT_NE(page->eval("document.getElementById('recording').textContent").get<std::string>().find((dir / "page_clip").string()), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+// The region editor (/regions.html): a box's top-face triangles on its -x half painted in one
+// stroke of real mouse input (CDP Input events through each triangle's centre as the page
+// projects it), named and saved; the saved file, read by the touch module's parser and checked
+// against the mesh, names exactly those triangles.
+TEST_F(Browser, TheRegionEditorSavesThePaintedTrianglesAsARegionFile) {
+  WebServed served;
+  const TriangleMesh box = sim::box(0.10f, 0.06f, 0.04f);
+  const std::string ply = (std::filesystem::temp_directory_path() / ("flowput_web_box_" + std::to_string(getpid()) + ".ply")).string();
+  save_ply(ply, box);
+  JsonSocket s(served.port());
+  const json reg = s.call("Models/RegisterModel", {{"name", "box"}, {"mesh_path", ply}, {"unit", "METRE"}});
+  ASSERT_TRUE(reg.contains("response")) << reg.dump();
+  bool taken = false;  // the frame thread takes the model up at its next frame
+  for (int i = 0; i < 100 && !taken; ++i) {
+    taken = s.call("Models/GetModelMesh", {{"name", "box"}}).contains("response");
+    if (!taken) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(taken);
+  EXPECT_EQ(error_code_of(s.call("Models/GetModelMesh", {{"name", "nothing"}})), "NOT_FOUND");
+
+  std::vector<int> expected;  // top face (normal up), centre at x < 0
+  for (size_t t = 0; t < box.triangles.size(); ++t) {
+    const Eigen::Vector3f n = box.face_normal_scaled(t).normalized();
+    const Eigen::Vector3f c = (box.vertex(t, 0) + box.vertex(t, 1) + box.vertex(t, 2)) / 3;
+    if (n.z() > 0.9f && c.x() < -0.005f) expected.push_back(static_cast<int>(t));
+  }
+  ASSERT_GE(expected.size(), 4u);
+
+  auto page = browser()->new_page();
+  page->navigate(url(served, "/regions.html?model=box"));
+  ASSERT_TRUE(page->wait_for("window.editor && editor.ready && editor.model && editor.screen", 15)) << page->eval("document.body.innerText").dump();
+  EXPECT_EQ(page->eval("editor.model.triangles.length / 3").get<size_t>(), box.triangles.size());
+  page->eval("document.getElementById('brush').value = 0; true");
+  const CanvasRect r = canvas_rect(*page, "view");
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const json c = page->eval("(() => { const s = editor.screen[" + std::to_string(expected[i]) +
+                              "].p; return [(s[0] + s[2] + s[4]) / 3, (s[1] + s[3] + s[5]) / 3]; })()");
+    const json at = {{"x", r.page_x(c[0].get<double>())}, {"y", r.page_y(c[1].get<double>())}, {"button", "left"}, {"buttons", 1}};
+    json ev = at;
+    ev["type"] = i == 0 ? "mousePressed" : "mouseMoved";
+    if (i == 0) ev["clickCount"] = 1;
+    page->send("Input.dispatchMouseEvent", ev);
+    if (i + 1 == expected.size()) {
+      json up = at;
+      up["type"] = "mouseReleased";
+      up["clickCount"] = 1;
+      page->send("Input.dispatchMouseEvent", up);
+    }
+  }
+  EXPECT_EQ(page->eval("editor.painting.size").get<size_t>(), expected.size());
+  page->eval("document.getElementById('name').value = 'left_top'; document.getElementById('add').click();"
+             " document.getElementById('save').click(); true");
+  ASSERT_TRUE(page->wait_for("editor.saved", 5)) << page->eval("document.getElementById('msg').textContent").dump();
+  save_and_decode(page->screenshot_png(), "region_editor.png");
+  const std::string text = page->eval("editor.saved").get<std::string>();
+  const touch::RegionSet set = touch::parse_regions(text, "the editor's region file");
+  EXPECT_EQ(set.model, "box");
+  ASSERT_EQ(set.regions.size(), 1u);
+  EXPECT_EQ(set.regions[0].name, "left_top");
+  std::vector<int> got = set.regions[0].triangles;
+  std::sort(got.begin(), got.end());
+  EXPECT_EQ(got, expected);
+  EXPECT_NO_THROW(touch::check_regions(set, box.triangles.size(), 1000000, "the editor's region file"));
+  std::filesystem::remove(ply);
 }
