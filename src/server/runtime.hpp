@@ -76,6 +76,13 @@ struct ServerConfig {
   // projector's pose is that of another set-up: RuntimeStatus::calibration_error says so.
   std::optional<CameraModel> calibrated_camera;
   std::string calibration_name;
+  // The projector (Surface/GetTable's footprint on the table): from `serve --calibration`. Unset
+  // with a sim: source: the simulator's own.
+  struct Projector {
+    CameraModel camera;
+    Pose T_table_projector = Pose::Identity();
+  };
+  std::optional<Projector> projector;
 };
 
 struct Timings {
@@ -103,6 +110,8 @@ struct RuntimeStatus {
   bool table_known = false;
   std::string table_error;              // why the table is not known yet
   std::string calibration_error;        // the frames are not from the calibrated camera (both named)
+  perception::TableStatus table_model;  // the per-pixel table model after the last frame
+  std::int64_t table_pose_frame = -1;   // the frame that last set or moved the table pose (a plane refit), -1: none
   BackgroundReport background;          // the layout thread's state and timings
 };
 
