@@ -132,13 +132,13 @@ int run_serve(const std::vector<std::string>& args) {
   // replacing a waiting one, so --fast gives the same frames whatever the machine's load.
   if (!sopt.real_time) cfg.lockstep = true;
   // The projector: from the calibration file, else the simulator's true one. The layout keeps
-  // elements out of its shadow behind tall objects.
+  // elements out of its shadow behind tall objects and off the table beyond its image.
   std::optional<calibration::Calibration> calib;
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   std::unique_ptr<sensor::FrameSource> frames = sensor::make_source(source, sopt);
-  if (calib) cfg.background.projector_centre = calib->T_table_projector.translation();
+  if (calib) cfg.background.projector = {calib->projector, calib->T_table_projector};
   else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
-    cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
+    cfg.background.projector = {sim->simulator().projector_camera(), sim->simulator().T_table_projector()};
   server::Runtime runtime(std::move(frames), cfg, state);
   for (const std::string& m : models) {
     const auto eq = m.find('=');

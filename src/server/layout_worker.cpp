@@ -28,7 +28,10 @@ std::vector<cv::Point> to_cells(const surface::TableGrid& g, const std::vector<E
 
 }  // namespace
 
-LayoutWorker::LayoutWorker(SceneState& scene, LayoutWorkerConfig cfg) : scene_(scene), cfg_(std::move(cfg)), layout_(cfg_.layout) {}
+LayoutWorker::LayoutWorker(SceneState& scene, LayoutWorkerConfig cfg)
+    : scene_(scene), cfg_(std::move(cfg)), layout_(cfg_.layout), projector_mask_(cfg_.sight) {
+  if (cfg_.projector) outside_ = layout::outside_projector(cfg_.grid, cfg_.projector->model, cfg_.projector->T_table_projector);
+}
 
 LayoutWorker::~LayoutWorker() { stop(); }
 
@@ -198,6 +201,27 @@ cv::Mat1b LayoutWorker::body_cells(const FrameSnapshot& s) const {
   return body;
 }
 
+std::vector<cv::Mat1b> LayoutWorker::sight(const cv::Mat1f& heights, const std::vector<layout::Viewer>& viewers, cv::Mat1b& obstacles,
+                                            surface::ProjectabilityMap& pm) {
+  const surface::TableGrid& g = cfg_.grid;
+  const cv::Mat1b* shadow = nullptr;
+  if (cfg_.projector) {
+    // Not projectable: the projector's shadow and the table beyond its image (obstacle, P = 255).
+    shadow = &projector_mask_.update(g, heights, cfg_.projector->T_table_projector.translation());
+    cv::Mat1b unlit = *shadow | outside_;
+    obstacles.setTo(255, unlit);
+    cv::Mat1b P = pm.P.clone();
+    P.setTo(255, unlit);
+    pm.P = P;
+  }
+  viewer_masks_.resize(viewers.size(), layout::HiddenMask(cfg_.sight));
+  std::vector<cv::Mat1b> hidden;
+  hidden.reserve(viewers.size());
+  for (size_t i = 0; i < viewers.size(); ++i) hidden.push_back(viewer_masks_[i].update(g, heights, viewers[i].eye));  // shares the mask
+  if (sight_listener_) sight_listener_({heights, shadow, cfg_.projector ? &outside_ : nullptr, viewers, viewer_masks_});
+  return hidden;
+}
+
 void LayoutWorker::update(const FrameSnapshot& s) {
   const auto t0 = Clock::now();
   const surface::TableGrid& g = cfg_.grid;
@@ -278,17 +302,8 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     heights = tmap_.height.clone();
     heights.setTo(0.0f, body);
   }
-  if (cfg_.projector_centre) {
-    const cv::Mat1b unlit = layout::hidden_from(g, heights, *cfg_.projector_centre, cfg_.sight);
-    obstacles.setTo(255, unlit);
-    cv::Mat1b P = pm.P.clone();
-    P.setTo(255, unlit);
-    pm.P = P;
-  }
   const std::vector<layout::Viewer> viewers = scene_.viewers();
-  std::vector<cv::Mat1b> hidden;
-  hidden.reserve(viewers.size());
-  for (const layout::Viewer& v : viewers) hidden.push_back(layout::hidden_from(g, heights, v.eye, cfg_.sight));
+  const std::vector<cv::Mat1b> hidden = sight(heights, viewers, obstacles, pm);
   auto viewer_of = [&](const std::string& name) -> int {  // index into viewers, −1 = none, −2 = unknown
     if (name == "none") return -1;
     if (name.empty()) return 0;

@@ -18,7 +18,9 @@
 //   3. obstacles: the tracked objects' footprints (the model's vertices by the latest pose,
 //      their convex hull on the table, grown by footprint_margin), and the table in the
 //      projector's shadow behind tall objects (from the table map's heights; also P = 255 there);
-//      what each viewer cannot see (layout/sight.hpp), for the elements laid out in their sight;
+//      and beyond the projector's image (also P = 255 there); what each viewer cannot see
+//      (layout/sight.hpp, HiddenMask: only the shadows of columns whose height changed are
+//      redrawn), for the elements laid out in their sight;
 //   4. anchors on objects become table points by the latest pose (an element whose object is not
 //      tracked is hidden, with the reason);
 //   5. layout::Layout with its history (hysteresis, smoothing), the viewers' arms in the cost, and
@@ -44,6 +46,7 @@
 
 #include "core/mesh.hpp"
 #include "layout/layout.hpp"
+#include "layout/sight.hpp"
 #include "sensor/frame_source.hpp"
 #include "server/event.hpp"
 #include "server/scene_state.hpp"
@@ -70,9 +73,24 @@ struct LayoutWorkerConfig {
   int max_footprint_vertices = 4000; // model vertices used for a footprint (evenly subsampled beyond)
   int nice = 10;                     // niceness of the background thread (0..19; 0 = the frame thread's): not latency-critical (thread_priority.hpp)
   layout::SightConfig sight;         // lines of sight of the viewers and the projector over the table map's heights
-  // The projector's centre of projection (table frame, metres): the table in its shadow behind
-  // tall objects is not projectable. Unset: no projector known (no shadow is computed).
-  std::optional<Eigen::Vector3f> projector_centre;
+  // The projector (its model and pose in the table frame, metres): the table in its shadow behind
+  // tall objects and the table its image does not reach are not projectable. Unset: no projector
+  // known (neither is computed).
+  struct Projector {
+    CameraModel model;
+    Pose T_table_projector = Pose::Identity();
+  };
+  std::optional<Projector> projector;
+};
+
+// What one update's lines of sight were computed from and gave (tests: the incremental masks
+// against the whole recomputation on the same heights).
+struct SightSnapshot {
+  const cv::Mat1f& heights;                 // the table map's heights, hands and arms removed
+  const cv::Mat1b* projector_shadow;        // the projector's HiddenMask (null: no projector)
+  const cv::Mat1b* outside;                 // cells beyond the projector's image (null: no projector)
+  const std::vector<layout::Viewer>& viewers;
+  const std::vector<layout::HiddenMask>& hidden;  // per viewer
 };
 
 // What the frame thread hands over.
@@ -111,6 +129,8 @@ class LayoutWorker {
   // Called on the worker thread after each published layout with its ElementLayout events (when
   // there are any). Set before start().
   void set_layout_listener(std::function<void(std::vector<Event>)> listener) { listener_ = std::move(listener); }
+  // Called on the worker thread after each update's lines of sight (tests). Set before start().
+  void set_sight_listener(std::function<void(const SightSnapshot&)> listener) { sight_listener_ = std::move(listener); }
   // The latest snapshot's objects and time (for the renderer).
   std::shared_ptr<const FrameSnapshot> latest() const;
   const LayoutWorkerConfig& config() const { return cfg_; }
@@ -124,6 +144,10 @@ class LayoutWorker {
   cv::Mat1b footprints(const std::vector<ObjectInfo>& objects, std::map<int, std::vector<Eigen::Vector2f>>* hulls) const;
   // Cells under the hands and arms and behind them from the camera, grown by body_margin (empty: none).
   cv::Mat1b body_cells(const FrameSnapshot& s) const;
+  // Step 3's lines of sight over `heights`: the projector's shadow and the table beyond its image
+  // into `obstacles` and pm.P (255), and each viewer's hidden mask (sharing viewer_masks_' buffers).
+  std::vector<cv::Mat1b> sight(const cv::Mat1f& heights, const std::vector<layout::Viewer>& viewers, cv::Mat1b& obstacles,
+                               surface::ProjectabilityMap& pm);
 
   SceneState& scene_;
   LayoutWorkerConfig cfg_;
@@ -151,6 +175,13 @@ class LayoutWorker {
   std::uint64_t seen_elements_version_ = 0;
   ColorImage grey_;
   std::function<void(std::vector<Event>)> listener_;
+  std::function<void(const SightSnapshot&)> sight_listener_;
+  // Lines of sight, kept incrementally across updates (layout/sight.hpp): the projector's shadow,
+  // one mask per viewer (by index into the scene's viewers), and the table beyond the
+  // projector's image (fixed: the grid and the projector are the configuration's).
+  layout::HiddenMask projector_mask_;
+  std::vector<layout::HiddenMask> viewer_masks_;
+  cv::Mat1b outside_;
   std::map<std::string, ElementLayoutInfo> sent_;  // element id -> its last ElementLayout event
 };
 
