@@ -45,9 +45,10 @@ ElementSpec element(size_t k) {
 
 // Ground truth: whether all four corners of the rectangle (on the table, z = 0) land inside the
 // simulator's true projector image (its outer edge, pixel centres at integers).
-bool corners_in_image(const sim::Simulator& sim, const Eigen::Vector2f& centre, float angle, float scale) {
+// `inset`: metres taken off each side of the rectangle first.
+bool corners_in_image(const sim::Simulator& sim, const Eigen::Vector2f& centre, float angle, float scale, float inset = 0) {
   layout::Element le;
-  le.width = kSize.x(), le.height = kSize.y();
+  le.width = kSize.x() - 2 * inset / scale, le.height = kSize.y() - 2 * inset / scale;
   const CameraModel& m = sim.projector_camera();
   const Pose T_projector_table = sim.T_table_projector().inverse();
   for (const Eigen::Vector2f& c : layout::element_rect(le, {centre.x(), centre.y(), scale, angle}).corners()) {
@@ -55,6 +56,13 @@ bool corners_in_image(const sim::Simulator& sim, const Eigen::Vector2f& centre, 
     if (!uv || uv->x() < -0.5 || uv->y() < -0.5 || uv->x() > m.width - 0.5 || uv->y() > m.height - 0.5) return false;
   }
   return true;
+}
+
+// How far (metres, in 0.5 mm steps up to 5 cm) the rectangle reaches beyond the image.
+float beyond_image(const sim::Simulator& sim, const Placement& p) {
+  float inset = 0;
+  while (inset < 0.05f && !corners_in_image(sim, p.centre, p.angle, p.scale, inset)) inset += 0.0005f;
+  return inset;
 }
 
 struct Served {
@@ -110,16 +118,22 @@ TEST(LayoutProjector, ElementsAreLaidOutInsideTheProjectorsImage) {
     EXPECT_EQ(outside, static_cast<int>(kAnchors.size())) << "the control must place every element beyond the image";
   }
   Served s(true);
+  const float wc_cell = s.rt->background().config().grid.cell;
+  float worst = 0;  // metres beyond the image, over all placements
   for (size_t k = 0; k < kAnchors.size(); ++k) s.rt->scene().put_element(element(k), [](int) { return false; });
   for (int round = 0; round < 3; ++round) {
     const LayoutReport r = s.settled(3);
     ASSERT_EQ(r.placements.size(), kAnchors.size());
     for (const Placement& p : r.placements) {
       ASSERT_TRUE(p.visible) << p.id << ": " << p.reason;
-      // Exact: a cell is free only when its four corners project inside the image, and a shown
-      // rectangle covers no obstacle cell (an element whose corners fall in one would be there).
-      EXPECT_TRUE(corners_in_image(s.sim->simulator(), p.centre, p.angle, p.scale))
-          << p.id << " at (" << p.centre.x() << ", " << p.centre.y() << ") reaches beyond the projector's image";
+      // A cell is free only when its four corners project inside the image, and a shown
+      // rectangle covers no obstacle cell's row centre (layout/costs.hpp): it may reach into the
+      // cell straddling the image's edge by less than half a cell, hence one cell of tolerance
+      // (4 mm; the anchors are 3–12 cm beyond the edge).
+      worst = std::max(worst, beyond_image(s.sim->simulator(), p));
+      EXPECT_LE(beyond_image(s.sim->simulator(), p), wc_cell)
+          << p.id << " at (" << p.centre.x() << ", " << p.centre.y() << ") reaches beyond the projector's image; layout "
+          << r.status;
       // Still near its anchor: moved in from the edge, not thrown anywhere (the image's edge is
       // within 0.25 m of every anchor).
       EXPECT_LT((p.centre - p.anchor_table).norm(), 0.30f) << p.id;
@@ -128,7 +142,8 @@ TEST(LayoutProjector, ElementsAreLaidOutInsideTheProjectorsImage) {
   // The incremental masks are the whole recomputation's, bit for bit, on every update's heights.
   EXPECT_GE(s.checked.load(), 9);
   EXPECT_EQ(s.differing.load(), 0) << "of " << s.checked.load() << " updates";
-  std::printf("sight masks: %d updates checked, %d with an incremental viewer mask\n", s.checked.load(), s.incremental.load());
+  std::printf("worst reach beyond the image %.1f mm; sight masks: %d updates checked, %d with an incremental viewer mask\n",
+              worst * 1000, s.checked.load(), s.incremental.load());
 }
 
 }  // namespace
