@@ -158,20 +158,20 @@ int run_serve(const std::vector<std::string>& args) {
   // replacing a waiting one, so --fast gives the same frames whatever the machine's load.
   if (!sopt.real_time) cfg.lockstep = true;
   // The projector: from the calibration file, else the simulator's true one. The layout keeps
-  // elements out of its shadow behind tall objects.
+  // elements out of its shadow behind tall objects and off the table beyond its image.
   std::optional<calibration::Calibration> calib;
   if (!calibration_file.empty()) calib = calibration::load_calibration(calibration_file);
   std::unique_ptr<sensor::FrameSource> frames = sensor::make_source(source, sopt);
   if (calib) {
-    cfg.background.projector_centre = calib->T_table_projector.translation();
+    cfg.background.projector = {calib->projector, calib->T_table_projector};
     cfg.calibrated_camera = calib->camera, cfg.calibration_name = calibration_file;
-    cfg.projector = server::ServerConfig::Projector{calib->projector, calib->T_table_projector};
     // A sim: source's camera is known before its first frame: a calibration of another is refused.
     if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
       if (const std::string diff = camera_difference(calib->camera, sim->simulator().depth_camera()); !diff.empty())
         throw InputError(calibration_file, "is for " + diff + " (" + source + "): calibrate this camera (flowput calibrate)");
-  } else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get()))
-    cfg.background.projector_centre = sim->simulator().T_table_projector().translation();
+  } else if (const auto* sim = dynamic_cast<const sensor::SimSource*>(frames.get())) {
+    cfg.background.projector = {sim->simulator().projector_camera(), sim->simulator().T_table_projector()};
+  }
   if (!table_model_file.empty()) cfg.table_model = load_table_model(table_model_file, calib, *frames, cfg.pipeline.table_model);
   server::Runtime runtime(std::move(frames), cfg, state);
   for (const std::string& m : models) {

@@ -837,11 +837,12 @@ class SurfaceService final : public v1::Surface::Service {
       h->set_plane_correction_m(t.plane_correction_m);
       h->set_plane_correction_deg(t.plane_correction_deg);
       h->set_plane_refit_frame(st.table_pose_frame);
-      std::optional<ServerConfig::Projector> proj = rt_.config().projector;
+      // The projector the layout uses (`serve --calibration`, or the simulator's), else a sim: source's own.
+      std::optional<LayoutWorkerConfig::Projector> proj = rt_.config().background.projector;
       if (!proj && rt_.sim_source())
-        proj = ServerConfig::Projector{rt_.sim_source()->simulator().projector_camera(), rt_.sim_source()->simulator().T_table_projector()};
+        proj = LayoutWorkerConfig::Projector{rt_.sim_source()->simulator().projector_camera(), rt_.sim_source()->simulator().T_table_projector()};
       if (proj) {
-        for (const Eigen::Vector2f& p : projector_frame_on_table(proj->camera, proj->T_table_projector))
+        for (const Eigen::Vector2f& p : projector_frame_on_table(proj->model, proj->T_table_projector))
           set_vec2(p, *resp->add_projector_frame_table());
         to_proto(Eigen::Vector3f(proj->T_table_projector.translation()), *resp->mutable_projector_centre_table());
       }

@@ -76,13 +76,6 @@ struct ServerConfig {
   // projector's pose is that of another set-up: RuntimeStatus::calibration_error says so.
   std::optional<CameraModel> calibrated_camera;
   std::string calibration_name;
-  // The projector (Surface/GetTable's footprint on the table): from `serve --calibration`. Unset
-  // with a sim: source: the simulator's own.
-  struct Projector {
-    CameraModel camera;
-    Pose T_table_projector = Pose::Identity();
-  };
-  std::optional<Projector> projector;
 };
 
 struct Timings {

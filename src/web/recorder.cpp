@@ -169,9 +169,9 @@ BopSceneInfo recording_info(const server::Runtime& rt) {
   const server::RuntimeStatus st = rt.status();
   info.scenario = st.source.description;
   info.frame_rate_hz = st.source.nominal_frame_rate_hz > 0 ? st.source.nominal_frame_rate_hz : 30;
-  if (rt.config().projector) {
-    info.projector = rt.config().projector->camera;
-    info.T_table_projector = rt.config().projector->T_table_projector;
+  if (const auto& projector = rt.config().background.projector) {
+    info.projector = projector->model;
+    info.T_table_projector = projector->T_table_projector;
   }
   return info;
 }
