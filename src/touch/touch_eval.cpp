@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <string>
+#include <utility>
 
 namespace flowput::touch {
 
@@ -56,6 +59,15 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
     }
     episodes.back().points[c.frame] = c.point_table;
   }
+  // The fingertip's gap per (hand, frame) and surface type, for early_gap.
+  std::map<std::pair<int, int>, std::pair<std::string, float>> gaps;
+  if (cfg.early_gap > 0)
+    for (const auto& c : g)
+      if (c.gap >= 0) gaps[{c.hand, c.frame}] = {c.surface_type, c.gap};
+  auto close_at = [&](const Episode& ep, int frame) {
+    const auto it = gaps.find({ep.hand, frame});
+    return it != gaps.end() && it->second.first == ep.type && it->second.second <= cfg.early_gap;
+  };
   std::map<int, Tracked> tracked;
   for (const auto& e : events) {
     Tracked& t = tracked[e.touch_id];
@@ -73,7 +85,8 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
     ++out.touches;
     Tracked* best = nullptr;
     for (auto& [id, t] : tracked) {
-      if (t.used || t.down < 0 || t.down < ep.first - cfg.early_frames || t.down > ep.last) continue;
+      if (t.used || t.down < 0 || t.down > ep.last) continue;
+      if (t.down < ep.first - cfg.early_frames && !close_at(ep, t.down)) continue;
       const Eigen::Vector3f& p_true = ep.points.begin()->second;
       if ((t.positions.at(t.down) - p_true).norm() > cfg.match_radius) continue;
       if (!best || t.down < best->down) best = &t;

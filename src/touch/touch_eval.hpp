@@ -6,8 +6,9 @@
 //
 //  - A ground-truth touch is a run of consecutive frames in which one hand's fingertip touches.
 //  - A tracked touch (one touch id, down … up) detects it when its down falls between
-//    `early_frames` before the contact and the contact's last frame, within match_radius of the
-//    contact point. Each tracked touch detects at most one ground-truth touch; tracked touches
+//    `early_frames` before the contact (or earlier, while the fingertip was within `early_gap` of
+//    the surface, when the records carry that gap) and the contact's last frame, within
+//    match_radius of the contact point. Each tracked touch detects at most one ground-truth touch; tracked touches
 //    that detect none are false touches.
 //  - Region naming of a detected touch: the region its down event named against the region of
 //    the contact's first frame; scored where either is non-empty.
@@ -29,6 +30,9 @@ struct GtContactRecord {
   std::string surface_type;                 // what to group by: "table", "side (frontal)", "convex", ...
   Eigen::Vector3f point_table = Eigen::Vector3f::Zero();
   std::string region;                       // the touch region the contact lies in, "" = none
+  // Metres between the fingertip and the surface along the surface's normal in this frame
+  // (approaching or touching), negative when not known. Only TouchEvalConfig::early_gap uses it.
+  float gap = -1;
 };
 
 struct EventRecord {
@@ -41,6 +45,12 @@ struct EventRecord {
 
 struct TouchEvalConfig {
   int early_frames = 3;                     // a down this many frames before contact still counts
+  // Metres: a down earlier than that still counts when, at the down's frame, the same hand's
+  // record (same surface type) puts its fingertip no farther than this from the surface (its
+  // `gap`). A finger coming in at 20° is within 7 mm of the surface 4 frames before the contact
+  // (the simulator's 6 cm approach over 0.35 s); a down there is the touch, early, not a false
+  // touch. 0: frames only.
+  float early_gap = 0;
   float match_radius = 0.03f;               // metres between a down and the contact point
 };
 

@@ -421,6 +421,40 @@ TEST(TouchEval, CountsLatencyAndErrorExactly) {
   EXPECT_EQ(r.surfaces.at("side").latency_down, std::vector<int>{0});
 }
 
+TEST(TouchEval, AnEarlyDownCountsOnlyWhereTheFingertipWasWithinEarlyGap) {
+  // Two touches (frames 10-19 and 40-49), each approached over the 8 frames before it with the
+  // fingertip's gap along the normal falling 2 mm a frame (16 mm 8 frames before, 2 mm 1 before).
+  // Each gets a down 5 frames early, the first while its gap was 10 mm, the second at the same
+  // frame offset but on an approach twice as steep (20 mm). Frames only: both downs are false and
+  // both touches missed. With early_gap 10 mm: the first detects its touch (latency -5), the
+  // second is still false and its touch missed.
+  std::vector<GtContactRecord> gt;
+  for (int t = 0; t < 2; ++t) {
+    const int first = t == 0 ? 10 : 40;
+    const float per_frame = t == 0 ? 0.002f : 0.004f;
+    const Eigen::Vector3f p(0.1f + 0.2f * static_cast<float>(t), 0, 0);
+    for (int f = first - 8; f < first; ++f) gt.push_back({f, 0, false, "table", p, "", per_frame * static_cast<float>(first - f)});
+    for (int f = first; f < first + 10; ++f) gt.push_back({f, 0, true, "table", p, "", 0.0f});
+  }
+  std::vector<EventRecord> ev;
+  for (int t = 0; t < 2; ++t) {
+    const int first = t == 0 ? 10 : 40;
+    const Eigen::Vector3f p(0.1f + 0.2f * static_cast<float>(t), 0, 0);
+    ev.push_back({first - 5, t + 1, "down", p, ""});
+    ev.push_back({first + 11, t + 1, "up", p, ""});
+  }
+  const TouchEvalResult frames_only = evaluate_touches(gt, ev);
+  EXPECT_EQ(frames_only.detected, 0);
+  EXPECT_EQ(frames_only.false_touches, 2);
+  TouchEvalConfig cfg;
+  cfg.early_gap = 0.0101f;  // 10 mm, and float rounding of 5 × 2 mm
+  const TouchEvalResult by_gap = evaluate_touches(gt, ev, cfg);
+  EXPECT_EQ(by_gap.detected, 1);
+  EXPECT_EQ(by_gap.false_touches, 1);
+  EXPECT_EQ(by_gap.false_touch_frames, std::vector<int>{35});
+  EXPECT_EQ(by_gap.surfaces.at("table").latency_down, std::vector<int>{-5});
+}
+
 TEST(TouchEval, ScoresRegionNamesOfDetectedTouches) {
   // Four ground-truth touches: on the roof, on a tire, on the roof again and on no region. The
   // tracked touches name the roof (right), the roof (wrong: a tire), nothing (wrong: the roof)
