@@ -55,6 +55,7 @@ struct TouchResult {
   std::string kind;
   bool in_gt = false;      // the simulator reported it touching
   bool detected = false;
+  bool detected_gap = false;  // with a down counted from 10 mm above the surface (TouchEvalConfig::early_gap)
   int latency_down = 0, latency_up = 0;
   bool has_up = false, has_error = false, on_object = false;
   Eigen::Vector3f error_table = Eigen::Vector3f::Zero(), error_object = Eigen::Vector3f::Zero();
@@ -67,11 +68,25 @@ struct FalseTouch {
   bool on_passed = false;
 };
 
+// What one frame's contact search found, kept for explaining the missed touches afterwards.
+struct FoundContact {
+  Eigen::Vector3f point = Eigen::Vector3f::Zero();
+  float clearance = 0, threshold = 0;  // metres: the contact's clearance, the tracker's start threshold
+  std::string model;                   // "" for the table
+};
+struct FrameFound {
+  std::vector<FoundContact> contacts;
+  std::vector<std::string> tracked;  // models with a live (not lost) track
+  touch::ContactStats stats;
+};
+
 struct SceneResult {
   std::vector<TouchResult> touches;
+  std::vector<std::string> miss_causes;  // per missed touch: "class\tcause"
   std::vector<FalseTouch> falses;
   int hover_episodes[4] = {0, 0, 0, 0};
   int arm_passes = 0, passed_downs = 0;
+  int false_gap = 0;  // false touches with TouchEvalConfig::early_gap
   float min_clearance = 1;                  // metres: the lowest the hand came over its box
   float design_min = 1, design_max = 0;     // metres: the clearances the generator drew
   double presence_s = 0;
@@ -173,6 +188,97 @@ void trace_frame(int i, const BopFrame& f, const touch::ContactResult& c, const 
   }
 }
 
+// Why a ground-truth touch (episode k) was missed, from what the frames found. In order:
+//  - "object not tracked": the touched object had no live track in any frame in contact;
+//  - "down too early": a touch went down within 3 cm of the contact more than the scorer's 3
+//    frames before it and was still down at the contact (the approach counted as the touch);
+//  - "down > 3 cm away": a down in the scorer's window, but farther than 3 cm from the contact;
+//  - "no contact within 3 cm": no contact found near the true one in any frame in contact (the
+//    frames' rejections by step follow: which step dropped the fingertip's area);
+//  - "never pressed": contacts found near it, never two frames in a row at or below the start
+//    threshold (the lowest clearance and its threshold follow);
+//  - "pressed, no down": the tracker's (matching, or the down given to another touch).
+std::string miss_cause(const RandomScene& rs, int k, const std::vector<touch::GtContactRecord>& gt, const std::vector<touch::EventRecord>& events,
+                       const std::vector<FrameFound>& found) {
+  const Episode& e = rs.episodes[static_cast<size_t>(k)];
+  const std::string key = "episode " + std::to_string(k);
+  std::vector<const touch::GtContactRecord*> in;
+  for (const auto& g : gt)
+    if (g.surface_type == key && g.touching) in.push_back(&g);
+  if (in.empty()) return "no contact frames";
+  const int first = in.front()->frame, last = in.back()->frame;
+  const Eigen::Vector3f p0 = in.front()->point_table;
+  const std::string model = e.object >= 0 ? rs.scenario.objects[static_cast<size_t>(e.object)].name : std::string();
+  if (!model.empty()) {
+    bool tracked = false;
+    for (const auto* g : in)
+      for (const auto& m : found[static_cast<size_t>(g->frame)].tracked) tracked |= m == model;
+    if (!tracked) return "object not tracked (" + rs.scenario.objects[static_cast<size_t>(e.object)].model + ")";
+  }
+  // Downs near the contact: too early (and still down at the contact), or in the window but far.
+  std::map<int, int> down_frame, up_frame;
+  std::map<int, Eigen::Vector3f> down_at;
+  for (const auto& ev : events) {
+    if (ev.phase == "down") down_frame[ev.touch_id] = ev.frame, down_at[ev.touch_id] = ev.position_table;
+    if (ev.phase == "up") up_frame[ev.touch_id] = ev.frame;
+  }
+  char buf[256];
+  for (const auto& [id, fr] : down_frame) {
+    const float d = (down_at[id] - p0).norm();
+    const bool alive = !up_frame.count(id) || up_frame[id] >= first;
+    if (fr < first - 3 && alive && d < 0.03f) {
+      float gap = -1;
+      for (const auto& g : gt)
+        if (g.surface_type == key && g.frame == fr) gap = g.gap;
+      std::snprintf(buf, sizeof buf, "down too early (%d frames before the contact, the fingertip %.1f mm from the surface)", first - fr, gap * 1e3);
+      return buf;
+    }
+  }
+  // (Within 10 cm: a down farther away is another finger's.)
+  for (const auto& [id, fr] : down_frame)
+    if (fr >= first - 3 && fr <= last && (down_at[id] - p0).norm() >= 0.03f && (down_at[id] - p0).norm() < 0.1f) {
+      std::snprintf(buf, sizeof buf, "down > 3 cm away (%.0f mm)", (down_at[id] - p0).norm() * 1e3);
+      return buf;
+    }
+  int near_frames = 0, run = 0, best_run = 0;
+  float best = 1e9f, best_thr = 0;
+  touch::ContactStats sum;
+  for (const auto* g : in) {
+    const FrameFound& ff = found[static_cast<size_t>(g->frame)];
+    bool near = false, pressed = false;
+    for (const auto& c : ff.contacts) {
+      if ((c.point - g->point_table).norm() > 0.03f) continue;
+      near = true;
+      pressed |= c.clearance <= c.threshold;
+      if (c.clearance - c.threshold < best - best_thr) best = c.clearance, best_thr = c.threshold;
+    }
+    near_frames += near;
+    run = pressed ? run + 1 : 0;
+    best_run = std::max(best_run, run);
+    const touch::ContactStats& s = ff.stats;
+    sum.areas += s.areas, sum.rejected_small += s.rejected_small, sum.rejected_large += s.rejected_large;
+    sum.rejected_detached += s.rejected_detached, sum.rejected_sibling += s.rejected_sibling;
+    sum.rejected_behind_surface += s.rejected_behind_surface, sum.rejected_not_end += s.rejected_not_end;
+  }
+  if (near_frames == 0) {
+    std::snprintf(buf, sizeof buf, "no contact within 3 cm (%zu frames; rejected: small %d, large %d, detached %d, behind %d, not end %d, sibling %d)", in.size(),
+                  sum.rejected_small, sum.rejected_large, sum.rejected_detached, sum.rejected_behind_surface, sum.rejected_not_end, sum.rejected_sibling);
+    return buf;
+  }
+  if (best_run < 2) {
+    std::snprintf(buf, sizeof buf, "never pressed (near in %d of %zu frames, lowest clearance %.1f mm, threshold %.1f)", near_frames, in.size(), best * 1e3,
+                  best_thr * 1e3);
+    return buf;
+  }
+  return "pressed, no down (tracker)";
+}
+
+// The first words of a miss cause (its kind, without the numbers).
+std::string cause_kind(const std::string& cause) {
+  const size_t p = cause.find(" (");
+  return p == std::string::npos ? cause : cause.substr(0, p);
+}
+
 SceneResult run_scene(const RandomScene& rs) {
   SceneResult out;
   const sim::Scenario& sc = rs.scenario;
@@ -184,12 +290,15 @@ SceneResult run_scene(const RandomScene& rs) {
   const touch::ContactCamera cam = touch::ContactCamera::from(sim.depth_camera(), sim.T_table_camera());
   touch::ContactConfig cfg;
   cfg.sigma.samples = axial_sigma_table(sc.camera.noise);
+  // Development switch: TOUCH_RANDOM_INCIDENCE=0/1 sets ContactConfig::explain_by_incidence.
+  if (const char* v = std::getenv("TOUCH_RANDOM_INCIDENCE")) cfg.explain_by_incidence = std::atoi(v) != 0;
   touch::TouchTracker tracker;
   std::vector<touch::GtContactRecord> gt;
   std::vector<touch::EventRecord> events;
   std::vector<Down> downs;
   std::vector<perception::FrameResult> two_hand_inputs;
   std::map<int, Eigen::Matrix3f> R_first;  // per episode: the object's rotation at its first contact frame
+  std::vector<FrameFound> found;           // per frame
   BopFrame f;
   for (int i = 0; i < sc.frames; ++i) {
     sim.frame(i, f);
@@ -198,6 +307,16 @@ SceneResult run_scene(const RandomScene& rs) {
     const touch::ContactResult c = touch::find_contacts(r.bodies, r.objects, db, cam, cfg);
     const std::vector<touch::TouchEvent> ev = tracker.update(c.contacts, r.bodies, f.timestamp_s);
     const double ms = thread_ms() - t0;
+    {
+      FrameFound ff;
+      ff.stats = c.stats;
+      for (const auto& k : c.contacts)
+        ff.contacts.push_back({k.point_table, k.clearance, tracker.config().fingertip_clearance + tracker.config().down_sigmas * k.sigma,
+                               k.surface == touch::SurfaceKind::object ? k.model_name : std::string()});
+      for (const auto& o : r.objects)
+        if (o.status != perception::TrackStatus::lost) ff.tracked.push_back(o.model_name);
+      found.push_back(std::move(ff));
+    }
     const sim::SceneState st = sim.state_at(f.timestamp_s);
     const int present = static_cast<int>(std::count_if(st.hands.begin(), st.hands.end(), [](const auto& h) { return h.has_value(); }));
     if (present > 0) out.presence_s += 1.0 / sc.fps;
@@ -224,7 +343,10 @@ SceneResult run_scene(const RandomScene& rs) {
     for (const auto& g : f.contacts) {
       const int k = episode_at(rs, g.hand, f.timestamp_s);
       if (k < 0 || !rs.episodes[static_cast<size_t>(k)].touches()) continue;
-      gt.push_back({i, g.hand, g.touching, "episode " + std::to_string(k), g.point_table, g.region});
+      // The gap along the surface's normal: the simulator's is along the finger's approach.
+      const auto& hp = st.hands[static_cast<size_t>(g.hand)];
+      const float gap_n = hp ? g.distance * std::abs(hp->finger_dir.normalized().dot(g.normal_table)) : -1.0f;
+      gt.push_back({i, g.hand, g.touching, "episode " + std::to_string(k), g.point_table, g.region, gap_n});
       const int obj = rs.episodes[static_cast<size_t>(k)].object;
       if (g.touching && obj >= 0 && !R_first.count(k)) R_first[k] = st.T_table_object[static_cast<size_t>(obj)].linear();
     }
@@ -244,6 +366,12 @@ SceneResult run_scene(const RandomScene& rs) {
   if (!two_hand_inputs.empty()) out.two_hand_alone_ms = time_alone(two_hand_inputs, db, cam, cfg, 5);
 
   const touch::TouchEvalResult res = touch::evaluate_touches(gt, events);
+  // The same with a down counted while the approaching fingertip is within 10 mm of the surface
+  // (the hover target's boundary: the targets claim nothing of a finger nearer than that).
+  touch::TouchEvalConfig gap_cfg;
+  gap_cfg.early_gap = 0.01f;
+  const touch::TouchEvalResult res_gap = touch::evaluate_touches(gt, events, gap_cfg);
+  out.false_gap = res_gap.false_touches;
   for (size_t k = 0; k < rs.episodes.size(); ++k) {
     const Episode& e = rs.episodes[k];
     if (e.kind == "hover") {
@@ -272,6 +400,7 @@ SceneResult run_scene(const RandomScene& rs) {
         t.error_object = R != R_first.end() ? Eigen::Vector3f(R->second.transpose() * t.error_table) : t.error_table;
       }
     }
+    if (const auto ig = res_gap.surfaces.find("episode " + std::to_string(k)); ig != res_gap.surfaces.end()) t.detected_gap = ig->second.detected > 0;
     out.touches.push_back(t);
   }
   // False touches: the tracked touches no ground-truth touch took. The scorer gives their down
@@ -295,9 +424,19 @@ SceneResult run_scene(const RandomScene& rs) {
                    touch::to_string(c.surface), c.clearance * 1e3, c.sigma * 1e3, c.beyond * 1e3, c.has_finger, c.tip_points);
     }
   }
-  if (std::getenv("TOUCH_RANDOM_DEBUG"))
-    for (size_t k = 0; k < out.touches.size(); ++k)
-      if (out.touches[k].in_gt && !out.touches[k].detected) std::fprintf(stderr, "missed seed %llu: %s\n", static_cast<unsigned long long>(sc.seed), out.touches[k].kind.c_str());
+  size_t ti = 0;
+  for (size_t k = 0; k < rs.episodes.size(); ++k) {
+    if (rs.episodes[k].kind == "hover") continue;
+    const TouchResult& t = out.touches[ti++];
+    if (!t.in_gt || t.detected) continue;
+    const std::string cause = miss_cause(rs, static_cast<int>(k), gt, events, found);
+    out.miss_causes.push_back(t.kind + "\t" + cause);
+    const int obj = rs.episodes[k].object;
+    if (std::getenv("TOUCH_RANDOM_DEBUG"))
+      std::fprintf(stderr, "missed seed %llu: %s (%s, %.0f° down, frames %d-%d): %s\n", static_cast<unsigned long long>(sc.seed), t.kind.c_str(),
+                   obj >= 0 ? sc.objects[static_cast<size_t>(obj)].model.c_str() : "table", rs.episodes[k].down_deg,
+                   static_cast<int>(rs.episodes[k].start * sc.fps), static_cast<int>(rs.episodes[k].end * sc.fps), cause.c_str());
+  }
   for (const Down& d : downs) out.passed_downs += d.model == "passed";
   return out;
 }
@@ -460,6 +599,34 @@ int run_random_bench(const std::string& work) {
                 all_down.empty() ? 0 : *std::max_element(all_down.begin(), all_down.end()), verdict(all_n && 100.0 * all_det / all_n >= 99.0),
                 verdict(!all_down.empty() && percentile(all_down, 0.9) <= 2 && percentile(all_down, 0.5) <= 1));
   md << buf;
+  {
+    int det_gap = 0, false_gap = 0;
+    for (const auto& [k, v] : by_class)
+      for (const auto& t : v) det_gap += t.detected_gap;
+    for (const SceneResult& r : results) false_gap += r.false_gap;
+    std::snprintf(buf, sizeof buf,
+                  "\nWith a down counted while the approaching fingertip is within 10 mm of the surface (along its normal; "
+                  "`TouchEvalConfig::early_gap`, the hover target's boundary), not only from 3 frames before the contact: %d of %d detected "
+                  "(%.1f %%), %d false touches (%.2f per minute).\n",
+                  det_gap, all_n, all_n ? 100.0 * det_gap / all_n : 0.0, false_gap, presence_s > 0 ? false_gap / (presence_s / 60) : 0.0);
+    md << buf;
+  }
+
+  // Missed touches by cause (miss_cause), per class.
+  std::map<std::string, std::map<std::string, int>> misses;  // cause -> class -> count
+  for (const SceneResult& r : results)
+    for (const std::string& m : r.miss_causes) {
+      const size_t tab = m.find('\t');
+      ++misses[cause_kind(m.substr(tab + 1))][m.substr(0, tab)];
+    }
+  md << "\n### Missed touches by cause\n\nPer missed touch, from what the frames in contact found (`miss_cause` in `bench/touch/random_bench.cpp`; "
+        "`TOUCH_RANDOM_DEBUG=1` prints each with its scene and numbers).\n\n| cause | missed | by class |\n|---|---:|---|\n";
+  for (const auto& [cause, by] : misses) {
+    int n = 0;
+    std::string list;
+    for (const auto& [k, c] : by) n += c, list += (list.empty() ? "" : ", ") + k + " " + std::to_string(c);
+    md << "| " << cause << " | " << n << " | " << list << " |\n";
+  }
 
   // False touches.
   std::map<std::string, int> by_cause;
