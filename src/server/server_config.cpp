@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "touch/touch_contacts.hpp"
+#include "touch/touch_tracker.hpp"
 
 namespace flowput::server {
 
@@ -103,6 +105,11 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.up_sigmas must be >= touch.down_sigmas (hysteresis)");
     if (n.max_tip_area < n.min_tip_area)
       throw InputError(r.where + ":" + std::to_string(t.Mark().line + 1), "touch.max_tip_area must be >= touch.min_tip_area");
+    // The touch module's own checks (what the ranges above do not see: every length positive,
+    // the thresholds' order), naming this file's touch section and the key.
+    const std::string section = r.where + ":" + std::to_string(t.Mark().line + 1) + ": touch";
+    touch::check_config(n, section);
+    touch::check_config(k, section);
   }
   if (const YAML::Node t = root["tuio"]) {
     r.keys(t, "tuio", {"target", "area", "keepalive_s", "source"});

@@ -9,7 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "core/error.hpp"
 #include "flowput/v1/models.grpc.pb.h"
@@ -371,14 +373,23 @@ TEST(ServerTouch, ConfigFileTouchSection) {
   EXPECT_EQ(c.touch.tracker.frames_to_up, touch::TouchTrackerConfig{}.frames_to_up) << "unset keys keep their defaults";
   EXPECT_EQ(c.touch.tracker.beta, 20.0f);
   EXPECT_EQ(c.touch.contacts.fingertip_radius, 0.01f);
-  for (const std::string bad : {"touch: {down_sigma: 1}\n", "touch: {down_sigmas: 3, up_sigmas: 2}\n", "touch: {frames_to_up: 0}\n"}) {
+  // Each bad file is refused with the file's name and the key at fault. The last passes the
+  // file's ranges (each area within 0..0.01 m², in order) and is the touch module's own check
+  // (touch::check_config: a fingertip's maximum area must be positive).
+  const std::vector<std::pair<std::string, std::string>> bad_files = {{"touch: {down_sigma: 1}\n", "down_sigma"},
+                                                                      {"touch: {down_sigmas: 3, up_sigmas: 2}\n", "up_sigmas"},
+                                                                      {"touch: {frames_to_up: 0}\n", "frames_to_up"},
+                                                                      {"touch: {min_tip_area: 0, max_tip_area: 0}\n", "max_tip_area"}};
+  for (const auto& [bad, key] : bad_files) {
     std::ofstream(file) << bad;
     try {
       load_server_config(file);
       ADD_FAILURE() << bad << " accepted";
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
   }
   fs::remove(file);
 }
+
