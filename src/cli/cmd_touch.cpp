@@ -101,10 +101,14 @@ int run_touches(const std::vector<std::string>& args) {
   const BopScene scene = BopScene::open(dir);
   if (scene.num_frames() == 0) throw InputError(dir, "the scene has no frames");
   const perception::ModelDatabase db = load_models(models, scene);
-  std::map<std::string, touch::RegionSet> regions;
+  // Each region file parsed and checked against its model's triangles and 2 mm samples: a bad
+  // file is an InputError naming the file, the key and the reason.
+  touch::RegionStore regions;
   for (const auto& [name, file] : region_files) {
-    if (db.find(name) < 0) throw UsageError("--regions " + name + "=...: no model of that name (give it with --model)");
-    regions[name] = touch::parse_regions(read_text(file), file);
+    const int k = db.find(name);
+    if (k < 0) throw UsageError("--regions " + name + "=...: no model of that name (give it with --model)");
+    const perception::ObjectModel& m = db.model(static_cast<size_t>(k));
+    regions.load(name, read_text(file), file, m.mesh().num_triangles(), m.tracking().size());
   }
   const Pose T_table_camera = camera_table(scene).inverse();
   const BopFrame first = scene.read_frame(0);
@@ -126,8 +130,7 @@ int run_touches(const std::vector<std::string>& args) {
     for (touch::TouchEvent& e : tracker.update(contacts.contacts, r.bodies, f.timestamp_s)) {
       const touch::TouchContact& c = e.contact;
       if (c.surface == touch::SurfaceKind::object) {
-        const auto it = regions.find(c.model_name);
-        if (it != regions.end()) e.region = it->second.region_at(c.point_object, c.sample, c.triangle);
+        e.region = regions.of(c.model_name).region_at(c.point_object, c.sample, c.triangle);
       }
       downs += e.phase == touch::TouchPhase::down;
       nlohmann::json line = {{"frame", f.image_id},
