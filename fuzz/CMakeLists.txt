@@ -43,9 +43,10 @@ if(TARGET flowput_calibration)
 endif()
 if(TARGET flowput_server)
   # Header-only use of the modules ServerConfig gathers (their config structs): include paths only;
-  # the viewers' seats and checks come from layout (sight.cpp).
+  # the viewers' seats and checks come from layout (sight.cpp), the touch section's checks from
+  # touch (touch_contacts.cpp, touch_tracker.cpp: check_config).
   flowput_fuzzer(server_config SOURCES fuzz_server_config.cpp ${src}/server/server_config.cpp ${src}/server/tuio_config.cpp
-                 DEPS flowput::core flowput::layout yaml-cpp opencv_core)
+                 DEPS flowput::core flowput::layout flowput::touch yaml-cpp opencv_core)
   target_include_directories(fuzz_server_config PRIVATE $<TARGET_PROPERTY:flowput_server,INTERFACE_INCLUDE_DIRECTORIES>)
   target_compile_definitions(fuzz_server_config PRIVATE $<TARGET_PROPERTY:flowput_server,INTERFACE_COMPILE_DEFINITIONS>)
 endif()
