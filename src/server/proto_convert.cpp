@@ -351,6 +351,8 @@ void to_proto(const RuntimeStatus& s, v1::GetStatusResponse& out) {
   out.set_events_published(s.events_published);
   out.set_models(static_cast<std::uint32_t>(s.models));
   out.set_table_known(s.table_known);
+  out.set_table_error(s.table_error);
+  out.set_calibration_error(s.calibration_error);
   to_proto(s.background, *out.mutable_background());
 }
 
@@ -380,6 +382,8 @@ RuntimeStatus from_proto(const v1::GetStatusResponse& s) {
   out.events_published = s.events_published();
   out.models = s.models();
   out.table_known = s.table_known();
+  out.table_error = s.table_error();
+  out.calibration_error = s.calibration_error();
   out.background = from_proto(s.background());
   return out;
 }

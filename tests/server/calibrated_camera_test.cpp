@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "core/camera_check.hpp"
+#include "flowput/v1/status.pb.h"
+#include "server/proto_convert.hpp"
 #include "sensor/sim_source.hpp"
 #include "server/runtime.hpp"
 #include "sim/scenario.hpp"
@@ -44,8 +46,12 @@ TEST(CalibratedCamera, FramesOfAnotherCameraAreServedAndTheStatusSaysSo) {
     server::Runtime rt(std::move(src), cfg);
     rt.start();
     ASSERT_TRUE(eventually([&] { return rt.status().frames_processed > 5; }, 60)) << "frames are processed either way";
-    const std::string error = rt.status().calibration_error;
+    const server::RuntimeStatus st = rt.status();
+    const std::string error = st.calibration_error;
     rt.stop();
+    v1::GetStatusResponse served;  // what GetStatus answers
+    server::to_proto(st, served);
+    EXPECT_EQ(served.calibration_error(), error);
     if (width == 512) {
       EXPECT_EQ(error, "") << "the calibrated camera itself";
     } else {
