@@ -19,6 +19,7 @@
 #include "layout/layout.hpp"
 #include "layout/picture.hpp"
 #include "layout/sight.hpp"
+#include "map_edit.hpp"
 #include "sim_maps.hpp"
 #include "slide.hpp"
 #include "user_view.hpp"
@@ -714,25 +715,6 @@ void movement_run(const CostMap& map, const std::vector<Element>& es, const View
     out[policy].moves_per_min.push_back(moves * 60 / T);
     out[policy].rest_cover_s.push_back(rests > 0 ? under_rest / rests : 0);
   }
-}
-
-// Moves one object of a height map: the cells within `radius` of `from` above the table go to
-// `to` (the table left behind at 0), as a moved mug or tangible appears in the next map.
-cv::Mat1f move_object(const surface::TableGrid& g, const cv::Mat1f& height, const Eigen::Vector2f& from, const Eigen::Vector2f& to,
-                      float radius) {
-  cv::Mat1f out = height.clone();
-  const Eigen::Vector2f d = g.to_cell(to) - g.to_cell(from);
-  const int dc = static_cast<int>(std::lround(d.x())), dr = static_cast<int>(std::lround(d.y()));
-  std::vector<std::tuple<int, int, float>> moved;
-  for (int r = 0; r < g.rows; ++r)
-    for (int c = 0; c < g.cols; ++c)
-      if ((g.centre(c, r) - from).norm() <= radius && height(r, c) > 0.0f) {
-        moved.emplace_back(r + dr, c + dc, height(r, c));
-        out(r, c) = 0.0f;
-      }
-  for (const auto& [r, c, h] : moved)
-    if (r >= 0 && c >= 0 && r < g.rows && c < g.cols) out(r, c) = std::max(out(r, c), h);
-  return out;
 }
 
 // The viewer's and the projector's masks kept incrementally (HiddenMask) at cell_factor 1 and 2,
