@@ -44,6 +44,20 @@ struct VirtualRigConfig {
   double warmup_start_s = 0;             // seconds the projector has been on when the rig starts
   bool real_time = false;                // pace camera frames in real time (the CLI) or not (tests)
   std::uint64_t seed = 1;                // latency, blends and drops
+
+  // A rig without the faults of real hardware: a fixed latency, no mixed or dropped frames, no
+  // auto-exposure, no warm-up drift (for tests of what the loop does with clean frames).
+  static VirtualRigConfig ideal(int latency_frames, std::uint64_t seed) {
+    VirtualRigConfig c;
+    c.latency_min_frames = c.latency_max_frames = latency_frames;
+    c.mixed_frame_probability = 0;
+    c.drop_probability = 0;
+    c.auto_exposure = false;
+    c.warmup_drift_px = 0;
+    c.warmup_brightness = 1;
+    c.seed = seed;
+    return c;
+  }
 };
 
 class VirtualRig {

@@ -28,17 +28,7 @@ sim::Scenario desk_boxes(std::uint64_t seed) {
   return sc;
 }
 
-VirtualRigConfig quiet_rig(std::uint64_t seed) {
-  VirtualRigConfig c;
-  c.latency_min_frames = c.latency_max_frames = 1;
-  c.mixed_frame_probability = 0;
-  c.drop_probability = 0;
-  c.auto_exposure = false;
-  c.warmup_drift_px = 0;
-  c.warmup_brightness = 1;
-  c.seed = seed;
-  return c;
-}
+VirtualRigConfig quiet_rig(std::uint64_t seed) { return VirtualRigConfig::ideal(1, seed); }
 
 // What the simulator's camera reads on the empty table without its frame-to-frame noise: the same
 // scenario and seed (the same bias field and warp), the targets gone, the random noise, flying

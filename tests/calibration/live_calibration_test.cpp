@@ -23,17 +23,7 @@ constexpr float kRad2Deg = 180.0f / static_cast<float>(M_PI);
 
 sim::Scenario calib_boxes() { return sim::load_scenario(sim::resolve_scenario("calib_boxes")); }
 
-VirtualRigConfig quiet_rig(int latency, std::uint64_t seed) {
-  VirtualRigConfig c;
-  c.latency_min_frames = c.latency_max_frames = latency;
-  c.mixed_frame_probability = 0;
-  c.drop_probability = 0;
-  c.auto_exposure = false;
-  c.warmup_drift_px = 0;
-  c.warmup_brightness = 1;
-  c.seed = seed;
-  return c;
-}
+VirtualRigConfig quiet_rig(int latency, std::uint64_t seed) { return VirtualRigConfig::ideal(latency, seed); }
 
 TEST(LiveCalibration, FlashTestMeasuresTheRigsLatency) {
   for (int latency : {1, 3, 5}) {
