@@ -1,5 +1,6 @@
 #include "touch/touch_contacts.hpp"
 
+#include "touch/config_check.hpp"
 #include "core/error.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -28,14 +29,8 @@ float DepthSigmaTable::operator()(float z) const {
 }
 
 void check_config(const ContactConfig& cfg, const std::string& where) {
-  auto positive = [&](float v, const char* key, const char* unit) {
-    if (!(v > 0) || !std::isfinite(v))
-      throw InputError(where + ": " + key, std::string("must be a positive number of ") + unit + ", got " + std::to_string(v));
-  };
-  auto non_negative = [&](float v, const char* key, const char* unit) {
-    if (!(v >= 0) || !std::isfinite(v))
-      throw InputError(where + ": " + key, std::string("must be zero or a positive number of ") + unit + ", got " + std::to_string(v));
-  };
+  auto positive = [&](float v, const char* key, const char* unit) { config_check::positive(v, where, key, unit); };
+  auto non_negative = [&](float v, const char* key, const char* unit) { config_check::non_negative(v, where, key, unit); };
   positive(cfg.fingertip_radius, "fingertip_radius", "metres");
   positive(cfg.area_distance, "area_distance", "metres");
   positive(cfg.area_link, "area_link", "metres");

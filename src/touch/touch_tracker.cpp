@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "touch/config_check.hpp"
 #include "core/error.hpp"
 
 namespace flowput::touch {
@@ -18,13 +19,8 @@ const char* to_string(TouchPhase p) {
 }
 
 void check_config(const TouchTrackerConfig& cfg, const std::string& where) {
-  auto positive = [&](float v, const char* key, const char* unit) {
-    if (!(v > 0) || !std::isfinite(v)) throw InputError(where + ": " + key, std::string("must be a positive number of ") + unit + ", got " + std::to_string(v));
-  };
-  auto non_negative = [&](float v, const char* key, const char* unit) {
-    if (!(v >= 0) || !std::isfinite(v))
-      throw InputError(where + ": " + key, std::string("must be zero or a positive number of ") + unit + ", got " + std::to_string(v));
-  };
+  auto positive = [&](float v, const char* key, const char* unit) { config_check::positive(v, where, key, unit); };
+  auto non_negative = [&](float v, const char* key, const char* unit) { config_check::non_negative(v, where, key, unit); };
   non_negative(cfg.fingertip_clearance, "fingertip_clearance", "metres");
   non_negative(cfg.down_sigmas, "down_sigmas", "σ");
   non_negative(cfg.beta, "beta", "Hz per m/s");
