@@ -139,14 +139,15 @@ int run_record(const std::vector<std::string>& args) {
   }
   if (spec.empty() || out.empty()) throw UsageError(std::string("SOURCE and --out are required\n") + kUsage);
   if (frames > 0 && seconds > 0) throw UsageError("give --seconds or --frames, not both");
-  auto source = open_live_source(spec, opt);
-  const std::filesystem::path dir(out);
-  auto writer = std::make_unique<BopSceneWriter>(dir, recording_info(*source));
-
+  // Ctrl-C is caught before the source opens (a simulator or a camera can take seconds to start):
+  // a stop then ends the run before the first frame with a complete, empty scene.
   g_signal = 0;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit is a failed write (EFBIG), like a full disk
+  auto source = open_live_source(spec, opt);
+  const std::filesystem::path dir(out);
+  auto writer = std::make_unique<BopSceneWriter>(dir, recording_info(*source));
   RecordProgress progress(spec, frames, seconds);
   sensor::SensorFrame f;
   BopFrame bf;

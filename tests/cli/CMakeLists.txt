@@ -57,12 +57,14 @@ set_tests_properties(cli_record_replays PROPERTIES FIXTURES_REQUIRED "setup_dir;
 flowput_setup_test(record_camera_lost 1 "recorded 12 frames.*the camera was lost: .*no frame 12"
                    record sim:toy_car --out ${setup_dir}/rec_lost --frames 40 --fault lost:12-30 --no-pacing)
 flowput_setup_test(record_lost_keeps_frames 0 "recorded 12 frames" record replay:${setup_dir}/rec_lost --out ${setup_dir}/rec_lost_copy --no-pacing)
-set_tests_properties(cli_record_lost_keeps_frames PROPERTIES DEPENDS cli_record_camera_lost)
+set_tests_properties(cli_record_camera_lost PROPERTIES FIXTURES_SETUP record_camera_lost)
+set_tests_properties(cli_record_lost_keeps_frames PROPERTIES FIXTURES_REQUIRED "setup_dir;record_camera_lost")
 flowput_setup_raw_test(record_full_disk 1 "writing frame 0 failed: .*write"
                        sh -c "ulimit -f 64 && exec $<TARGET_FILE:flowput> record sim:toy_car --out ${setup_dir}/rec_full --frames 5 --no-pacing")
 flowput_setup_test(record_full_disk_not_complete 1 "${setup_dir}/rec_full"
                    record replay:${setup_dir}/rec_full --out ${setup_dir}/rec_full_copy --no-pacing)
-set_tests_properties(cli_record_full_disk_not_complete PROPERTIES DEPENDS cli_record_full_disk)
+set_tests_properties(cli_record_full_disk PROPERTIES FIXTURES_SETUP record_full_disk)
+set_tests_properties(cli_record_full_disk_not_complete PROPERTIES FIXTURES_REQUIRED "setup_dir;record_full_disk")
 
 # calibrate, live, on the virtual hardware (latency with jitter, dropped frames, auto-exposure,
 # warm-up): against the simulator's projector (the printed truth line), kept views replay.
@@ -78,7 +80,8 @@ flowput_setup_test(calibrate_camera_lost 1 "recorded view 1 to .*views_lost/view
 # What was captured before the camera went is a view that calibrates again without the camera.
 flowput_setup_test(calibrate_lost_view_kept 0 "calibration from 1 view\\(s\\).*wrote .*calib_lost_replay\\.yaml"
                    calibrate --source replay:${setup_dir}/views_lost/view_0 --out ${setup_dir}/calib_lost_replay.yaml)
-set_tests_properties(cli_calibrate_lost_view_kept PROPERTIES DEPENDS cli_calibrate_camera_lost)
+set_tests_properties(cli_calibrate_camera_lost PROPERTIES FIXTURES_SETUP calibrate_camera_lost)
+set_tests_properties(cli_calibrate_lost_view_kept PROPERTIES FIXTURES_REQUIRED "setup_dir;calibrate_camera_lost")
 flowput_setup_raw_test(calibrate_window_without_display 1 "--projector window:HDMI-9: .*DISPLAY"
                    ${CMAKE_COMMAND} -E env --unset=DISPLAY --unset=WAYLAND_DISPLAY $<TARGET_FILE:flowput>
                    calibrate --source replay:${setup_dir}/rec --projector window:HDMI-9 --yes)
@@ -137,13 +140,15 @@ flowput_setup_test(serve_other_camera 1 "calib_640\\.yaml: is for a 640x424 came
 set_tests_properties(cli_serve_other_camera PROPERTIES FIXTURES_REQUIRED "setup_dir;calib640")
 
 # The last steps of docs/SETUP.md: the models, and serving with the live calibration (stopped by
-# SIGINT after 40 s; serve shuts down cleanly, exit status 0).
+# SIGINT once two seconds of projector frames are drawn; serve shuts down cleanly, exit status 0).
 flowput_setup_test(setup_models 0 "" models --out ${setup_dir}/models)
+set_tests_properties(cli_setup_models PROPERTIES FIXTURES_SETUP models)
 flowput_setup_raw_test(setup_serve 0 "table model .*calib_table_model\\.bin loaded.*projector 1280x800 to .*frames.*SIGINT, shutting down"
-                       timeout --preserve-status -s INT 40 $<TARGET_FILE:flowput> serve --source sim:relief_map
+                       sh ${CMAKE_CURRENT_SOURCE_DIR}/interrupt_when.sh ${setup_dir}/frames/frame_000060.png
+                       $<TARGET_FILE:flowput> serve --source sim:relief_map
                        --calibration ${setup_dir}/calib.yaml --table-model ${setup_dir}/calib_table_model.bin --render ${setup_dir}/frames --listen 127.0.0.1:0
                        --model relief=${setup_dir}/models/relief_map.ply --regions relief=${PROJECT_SOURCE_DIR}/scenarios/regions/relief_map.regions.json)
-set_tests_properties(cli_setup_serve PROPERTIES FIXTURES_REQUIRED "setup_dir;calib" DEPENDS cli_setup_models)
+set_tests_properties(cli_setup_serve PROPERTIES FIXTURES_REQUIRED "setup_dir;calib;models")
 # The two apps of step 7, each against the serve of step 7 (setup_app.sh), with the Python of
 # Debian's python3-grpcio (the server's FLOWPUT_PYTHON_OK: the generated client in build/python).
 if(FLOWPUT_PYTHON_OK)
@@ -155,13 +160,15 @@ if(FLOWPUT_PYTHON_OK)
     flowput_setup_raw_test(setup_app_${app} 0 "registered model [0-9]+ '${name}' with"
                            sh ${CMAKE_CURRENT_SOURCE_DIR}/setup_app.sh $<TARGET_FILE:flowput> ${FLOWPUT_PYTHON3} ${CMAKE_BINARY_DIR}/python
                            ${PROJECT_SOURCE_DIR} ${setup_dir} ${model} ${app} ${model} ${name})
-    set_tests_properties(cli_setup_app_${app} PROPERTIES FIXTURES_REQUIRED "setup_dir;calib" DEPENDS cli_setup_models)
+    set_tests_properties(cli_setup_app_${app} PROPERTIES FIXTURES_REQUIRED "setup_dir;calib;models")
   endforeach()
 endif()
 
-# Ctrl-C during a recording (SIGINT after 20 s, real-time pacing: time for the simulator to start on a loaded machine): the run stops, the frames so far
-# are a complete scene that replays.
-flowput_setup_raw_test(record_ctrl_c 0 "stopped by signal 2: recorded [1-9][0-9]* frames"
-                       timeout --preserve-status -s INT 20 $<TARGET_FILE:flowput> record sim:toy_car --out ${setup_dir}/rec_ctrl_c --seconds 100)
+# Ctrl-C during a recording (SIGINT once the third frame is on disk, real-time pacing): the run
+# stops, the frames so far are a complete scene that replays.
+flowput_setup_raw_test(record_ctrl_c 0 "stopped by signal 2: recorded ([3-9]|[1-9][0-9]+) frames"
+                       sh ${CMAKE_CURRENT_SOURCE_DIR}/interrupt_when.sh ${setup_dir}/rec_ctrl_c/depth/000002.png
+                       $<TARGET_FILE:flowput> record sim:toy_car --out ${setup_dir}/rec_ctrl_c --seconds 100)
 flowput_setup_test(record_ctrl_c_replays 0 "recorded [1-9][0-9]* frames" record replay:${setup_dir}/rec_ctrl_c --out ${setup_dir}/rec_ctrl_c_copy --no-pacing)
-set_tests_properties(cli_record_ctrl_c_replays PROPERTIES DEPENDS cli_record_ctrl_c)
+set_tests_properties(cli_record_ctrl_c PROPERTIES FIXTURES_SETUP record_ctrl_c)
+set_tests_properties(cli_record_ctrl_c_replays PROPERTIES FIXTURES_REQUIRED "setup_dir;record_ctrl_c")
