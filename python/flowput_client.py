@@ -46,6 +46,11 @@ class FlowPut:
                                               regions_json=regions_json)
         return self._call(self.models.RegisterModel, req).model
 
+    def set_model_regions(self, name, regions_json=""):
+        """Replaces a registered model's touch regions (a region file's text; empty clears them)."""
+        req = models_pb2.SetModelRegionsRequest(name=name, regions_json=regions_json)
+        return self._call(self.models.SetModelRegions, req).model
+
     def list_models(self):
         return list(self._call(self.models.ListModels, models_pb2.ListModelsRequest()).models)
 

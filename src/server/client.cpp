@@ -238,6 +238,17 @@ ModelInfo Client::register_model_bytes(const std::string& name, const std::strin
   return from_proto(resp.model());
 }
 
+ModelInfo Client::set_model_regions(const std::string& name, const std::string& regions_json) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::SetModelRegionsRequest req;
+  req.set_name(name);
+  req.set_regions_json(regions_json);
+  v1::SetModelRegionsResponse resp;
+  check(impl_->models->SetModelRegions(&ctx, req, &resp));
+  return from_proto(resp.model());
+}
+
 std::vector<ModelInfo> Client::list_models() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);

@@ -83,6 +83,9 @@ class Client {
                                 bool symmetric = false, const std::string& regions_json = {});
   ModelInfo register_model_bytes(const std::string& name, const std::string& mesh_bytes, const std::string& format,
                                  const std::string& unit = "m", bool symmetric = false, const std::string& regions_json = {});
+  // Replaces a registered model's touch regions by those of a region file's text (empty: none);
+  // touches are named by them from the next frame on (Models/SetModelRegions).
+  ModelInfo set_model_regions(const std::string& name, const std::string& regions_json);
   std::vector<ModelInfo> list_models();
 
   // Object events and/or touch events (EventKind::touch, Event::touch) and/or layout events

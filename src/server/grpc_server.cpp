@@ -198,6 +198,16 @@ class ModelsService final : public v1::Models::Service {
       return Status::OK;
     });
   }
+  Status SetModelRegions(ServerContext* ctx, const v1::SetModelRegionsRequest* req, v1::SetModelRegionsResponse* resp) override {
+    return guarded(token_, ctx, [&] {
+      ModelRequest r;
+      r.regions_json = req->regions_json();
+      for (int i = 0; i < req->regions_size(); ++i)
+        r.regions.push_back(from_proto(req->regions(i), "model '" + req->name() + "': regions[" + std::to_string(i) + "]"));
+      *resp->mutable_model() = to_proto(rt_.set_model_regions(req->name(), r));
+      return Status::OK;
+    });
+  }
   Status ListModels(ServerContext* ctx, const v1::ListModelsRequest*, v1::ListModelsResponse* resp) override {
     return guarded(token_, ctx, [&] {
       for (const ModelInfo& m : rt_.models()) {

@@ -162,7 +162,6 @@ LoadedModel ModelRegistry::load(const ModelRequest& r, const std::string& where)
     throw RequestError(Code::invalid_argument, where + buf + (diag > limits_.max_size ? " (is the unit right? mm files need unit mm)" : ""));
   }
   LoadedModel lm;
-  lm.info.regions = regions_of(r, mesh.num_triangles(), where);
   lm.info.name = r.name;
   lm.info.unit = to_string(unit);
   lm.info.symmetric = r.symmetric;
@@ -175,16 +174,12 @@ LoadedModel ModelRegistry::load(const ModelRequest& r, const std::string& where)
   } catch (const std::invalid_argument& e) {
     throw RequestError(Code::invalid_argument, where + ": " + e.what());
   }
-  const size_t samples = lm.model->tracking().size();
-  for (const touch::TouchRegion& region : lm.info.regions.regions)
-    for (int k : region.samples)
-      if (k < 0 || static_cast<size_t>(k) >= samples)
-        throw RequestError(Code::invalid_argument, where + ": region '" + region.name + "': sample " + std::to_string(k) +
-                                                       " does not exist (the model's 2 mm cloud has " + std::to_string(samples) + " samples)");
+  lm.info.samples = lm.model->tracking().size();
+  lm.info.regions = regions_of(r, lm.info.triangles, lm.info.samples, where);
   return lm;
 }
 
-touch::RegionSet ModelRegistry::regions_of(const ModelRequest& r, size_t triangles, const std::string& where) const {
+touch::RegionSet ModelRegistry::regions_of(const ModelRequest& r, size_t triangles, size_t samples, const std::string& where) const {
   touch::RegionSet set;
   if (r.regions_json.size() > limits_.max_regions_json_bytes)
     throw RequestError(Code::invalid_argument, where + ": regions_json has " + std::to_string(r.regions_json.size()) + " bytes, the limit is " +
@@ -214,6 +209,10 @@ touch::RegionSet ModelRegistry::regions_of(const ModelRequest& r, size_t triangl
       if (k < 0 || static_cast<size_t>(k) >= triangles)
         throw RequestError(Code::invalid_argument, at + ": triangle " + std::to_string(k) + " does not exist (the mesh has " +
                                                        std::to_string(triangles) + " triangles)");
+    for (int k : region.samples)
+      if (k < 0 || static_cast<size_t>(k) >= samples)
+        throw RequestError(Code::invalid_argument, at + ": sample " + std::to_string(k) + " does not exist (the model's 2 mm cloud has " +
+                                                       std::to_string(samples) + " samples)");
     for (const Aabb& b : region.boxes)
       if (!b.min.allFinite() || !b.max.allFinite() || (b.min.array() > b.max.array()).any())
         throw RequestError(Code::invalid_argument, at + ": a box needs finite min <= max on every axis");
@@ -272,6 +271,24 @@ LoadedModel ModelRegistry::add(const ModelRequest& r) {
   }
   ++next_id_;
   return lm;
+}
+
+ModelInfo ModelRegistry::set_regions(const std::string& name, const ModelRequest& regions) {
+  const std::string where = "model '" + name + "'";
+  std::lock_guard lock(mutex_);
+  const auto it = std::find_if(models_.begin(), models_.end(), [&](const ModelInfo& m) { return m.name == name; });
+  if (it == models_.end()) throw RequestError(Code::not_found, where + " is not registered (Models/ListModels has them)");
+  ModelRequest named = regions;
+  named.name = name;
+  touch::RegionSet set = regions_of(named, it->triangles, it->samples, where);
+  std::swap(it->regions, set);
+  try {
+    save_locked();
+  } catch (const std::exception& e) {
+    std::swap(it->regions, set);
+    throw RequestError(Code::internal, where + ": the state file cannot be written: " + e.what());
+  }
+  return *it;
 }
 
 void ModelRegistry::save_locked() const {

@@ -56,6 +56,7 @@ struct ModelInfo {
   bool symmetric = false;
   Aabb bounds;             // object frame, metres
   size_t triangles = 0, vertices = 0;
+  size_t samples = 0;        // points of its 2 mm tracking cloud (what a region's samples index)
   touch::RegionSet regions;  // its touch regions (model = its name)
 };
 
@@ -77,6 +78,12 @@ class ModelRegistry {
   // state cannot be written); a failed request changes nothing.
   LoadedModel add(const ModelRequest& request);
 
+  // Replaces the touch regions of the model named `name` by those of `regions` (its regions_json
+  // and regions, checked as add() checks them; none clears them) and writes the state file.
+  // Throws RequestError (not_found, invalid_argument, internal when the state cannot be written);
+  // a refused request changes nothing: the model keeps the regions it had.
+  ModelInfo set_regions(const std::string& name, const ModelRequest& regions);
+
   std::vector<ModelInfo> list() const;
   // The models read from the state file, once (the caller hands them to perception).
   std::vector<LoadedModel> take_startup_models();
@@ -90,7 +97,7 @@ class ModelRegistry {
 
  private:
   LoadedModel load(const ModelRequest& r, const std::string& where) const;
-  touch::RegionSet regions_of(const ModelRequest& r, size_t triangles, const std::string& where) const;
+  touch::RegionSet regions_of(const ModelRequest& r, size_t triangles, size_t samples, const std::string& where) const;
   void save_locked() const;
 
   std::filesystem::path state_file_;

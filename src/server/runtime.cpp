@@ -88,7 +88,18 @@ ModelInfo Runtime::register_model(const ModelRequest& request) {
   LoadedModel lm = registry_.add(request);
   const ModelInfo info = lm.info;
   std::lock_guard lock(pending_mutex_);
+  // Its regions as the registry holds them now: a set_model_regions between add() and this lock
+  // may have replaced them already.
+  for (const ModelInfo& m : registry_.list())
+    if (m.id == info.id) lm.info.regions = m.regions;
   pending_.push_back(std::move(lm));
+  return info;
+}
+
+ModelInfo Runtime::set_model_regions(const std::string& name, const ModelRequest& regions) {
+  std::lock_guard lock(pending_mutex_);  // held over the registry's change: updates reach the frame thread in order
+  const ModelInfo info = registry_.set_regions(name, regions);
+  pending_regions_.emplace_back(info.id, info.regions);
   return info;
 }
 
@@ -174,11 +185,14 @@ void Runtime::frame_loop() {
   while (!stop_) {
     {
       std::vector<LoadedModel> pending;
+      std::vector<std::pair<int, touch::RegionSet>> regions;
       {
         std::lock_guard lock(pending_mutex_);
         pending.swap(pending_);
+        regions.swap(pending_regions_);
       }
       for (LoadedModel& m : pending) add_model(m);
+      for (auto& [id, set] : regions) touch_.set_regions(id, std::move(set));
     }
     std::int64_t arrival_ns = 0;
     Clock::time_point arrival;

@@ -122,6 +122,9 @@ class Runtime {
 
   // Throws RequestError; see ModelRegistry::add. The model takes part from the next frame on.
   ModelInfo register_model(const ModelRequest& request);
+  // Throws RequestError; see ModelRegistry::set_regions. Touches are named by the new regions from
+  // the next frame on; a refused request leaves the old ones in use.
+  ModelInfo set_model_regions(const std::string& name, const ModelRequest& regions);
   std::vector<ModelInfo> models() const { return registry_.list(); }
 
   RuntimeStatus status() const;
@@ -213,9 +216,11 @@ class Runtime {
   std::mutex observer_mutex_;
   std::shared_ptr<const FrameObserver> observer_;  // under observer_mutex_, and called under it
 
-  // Models registered while running, waiting for the frame thread.
+  // Models registered and touch regions replaced while running, waiting for the frame thread
+  // (which takes the models first: a model's region update can follow its registration).
   std::mutex pending_mutex_;
   std::vector<LoadedModel> pending_;
+  std::vector<std::pair<int, touch::RegionSet>> pending_regions_;  // model id, its regions
 
   // The latest frame (capture → frame thread), and the restart handshake.
   std::unique_ptr<Slot> slot_;

@@ -321,6 +321,73 @@ TEST(ServerTouch, StateFileKeepsRegions) {
   fs::remove(state);
 }
 
+// Regions replaced while the server runs: the next touch is named by the new file's region; a
+// refused replacement (an unknown triangle, an unknown model) changes nothing, neither the regions
+// in use nor those kept in the state file, which a restarted server reads back.
+TEST(ServerTouch, RegionsReplacedWhileRunningNameTheNextTouch) {
+  const fs::path state = fs::temp_directory_path() / ("flowput_touch_set_regions_" + std::to_string(::getpid()) + ".json");
+  fs::remove(state);
+  fs::remove_all(state.string() + ".models");
+  // The shipped file with the roof renamed: the same box, another name, so a touch named "top"
+  // can only come from the replacement.
+  std::string renamed = car_regions();
+  const auto at = renamed.find("\"roof\"");
+  ASSERT_NE(at, std::string::npos);
+  renamed.replace(at, 6, "\"top\"");
+  const double later = 0.6;
+  {
+    Served s(sim_source(true, later), {}, {}, state);
+    Client client(s.options());
+    auto stream = client.subscribe(false, false, true);
+    ASSERT_EQ(client.register_model_bytes("car", car_ply(), "ply", "m", false, car_regions()).regions.regions[0].name, "roof");
+    const ModelInfo replaced = client.set_model_regions("car", renamed);
+    ASSERT_EQ(replaced.regions.regions.size(), 3u);
+    EXPECT_EQ(replaced.regions.regions[0].name, "top");
+    auto refused = [&](const std::string& model, const std::string& json, const std::string& code, const std::string& says) {
+      try {
+        client.set_model_regions(model, json);
+        ADD_FAILURE() << "accepted; expected " << code << " saying '" << says << "'";
+      } catch (const ClientError& e) {
+        EXPECT_EQ(e.code_name(), code) << e.what();
+        EXPECT_NE(e.message().find(says), std::string::npos) << e.what();
+      }
+    };
+    refused("car", R"({"format_version": 1, "regions": [{"name": "door", "triangles": [999999]}]})", "INVALID_ARGUMENT", "triangle 999999");
+    refused("car", R"({"format_version": 1, "regions": [{"name": "badge", "samples": [9999999]}]})", "INVALID_ARGUMENT", "sample 9999999");
+    refused("van", renamed, "NOT_FOUND", "model 'van' is not registered");
+    const auto models = client.list_models();
+    ASSERT_EQ(models.size(), 1u);
+    ASSERT_EQ(models[0].regions.regions.size(), 3u);
+    EXPECT_EQ(models[0].regions.regions[0].name, "top") << "a refused replacement keeps the regions before it";
+
+    // The roof touch (at 1.6 s + later on the scenario's clock), within 25 s.
+    std::atomic<bool> reading{true};
+    std::thread guard([&] {
+      for (int i = 0; i < 250 && reading; ++i) std::this_thread::sleep_for(flowput::test::wait_ms(100));
+      if (reading) stream->cancel();
+    });
+    std::string region;
+    Event e;
+    while (stream->next(e)) {
+      if (e.kind != EventKind::touch || e.touch.phase != TouchPhase::down || e.touch.object_id == 0) continue;
+      region = e.touch.region;
+      break;
+    }
+    reading = false;
+    guard.join();
+    EXPECT_EQ(region, "top") << "the touch on the roof, named by the replaced regions";
+  }
+  {
+    Served s(sim_source(false), {}, {}, state);
+    const auto models = Client(s.options()).list_models();
+    ASSERT_EQ(models.size(), 1u);
+    ASSERT_EQ(models[0].regions.regions.size(), 3u);
+    EXPECT_EQ(models[0].regions.regions[0].name, "top") << "the state file keeps the replaced regions";
+  }
+  fs::remove_all(state.string() + ".models");
+  fs::remove(state);
+}
+
 #ifdef FLOWPUT_PYTHON3
 // The Python client receives the touch on the roof with its region's name.
 TEST(ServerTouch, PythonClientHearsTheRoofTouch) {
@@ -341,6 +408,41 @@ TEST(ServerTouch, PythonClientHearsTheRoofTouch) {
   EXPECT_NE(text.find("(car) region 'roof'"), std::string::npos) << text;
   EXPECT_NE(text.find("touch UP"), std::string::npos) << text;
   fs::remove(ply);
+  fs::remove(out);
+}
+// The Python client replaces a model's regions (Models/SetModelRegions) and hears a refusal with
+// the server's reason; the C++ client then lists the replaced regions.
+TEST(ServerTouch, PythonClientReplacesRegions) {
+  Served s(sim_source(false));
+  Client client(s.options());
+  client.register_model_bytes("car", car_ply(), "ply", "m", false, car_regions());
+  const fs::path out = fs::temp_directory_path() / ("flowput_touch_py_regions_" + std::to_string(::getpid()) + ".out");
+  const std::string script =
+      "import sys, grpc\n"
+      "from flowput_client import FlowPut\n"
+      "fp = FlowPut(sys.argv[1])\n"
+      "m = fp.set_model_regions('car', '{\\\"format_version\\\": 1, \\\"regions\\\": [{\\\"name\\\": \\\"door\\\", \\\"triangles\\\": [3, 4]}]}')\n"
+      "print('regions', [r.name for r in m.regions])\n"
+      "try:\n"
+      "    fp.set_model_regions('car', '{\\\"format_version\\\": 1, \\\"regions\\\": [{\\\"name\\\": \\\"x\\\", \\\"triangles\\\": [999999]}]}')\n"
+      "except grpc.RpcError as e:\n"
+      "    print('refused', e.code().name, e.details())\n";
+  const fs::path py = out.string() + ".py";
+  std::ofstream(py) << script;
+  const std::string cmd = "PYTHONPATH=" + std::string(FLOWPUT_PYTHON_DIR) + " timeout " + std::to_string(static_cast<int>(flowput::test::wait_s(60))) + " " +
+                          std::string(FLOWPUT_PYTHON3) + " " + py.string() + " " + s.address + " > " + out.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string text = read_text(out);
+  EXPECT_EQ(rc, 0) << text;
+  EXPECT_NE(text.find("regions ['door']"), std::string::npos) << text;
+  EXPECT_NE(text.find("refused INVALID_ARGUMENT"), std::string::npos) << text;
+  EXPECT_NE(text.find("triangle 999999 does not exist"), std::string::npos) << text;
+  const auto models = client.list_models();
+  ASSERT_EQ(models.size(), 1u);
+  ASSERT_EQ(models[0].regions.regions.size(), 1u);
+  EXPECT_EQ(models[0].regions.regions[0].name, "door");
+  EXPECT_EQ(models[0].regions.regions[0].triangles, (std::vector<int>{3, 4}));
+  fs::remove(py);
   fs::remove(out);
 }
 #endif
