@@ -52,11 +52,28 @@ std::unique_ptr<sensor::FrameSource> with_faults(std::unique_ptr<sensor::FrameSo
   return std::make_unique<sensor::FaultSource>(std::move(inner), std::move(f.plan), std::move(f.covered));
 }
 
+namespace {
+
+// What an OpenNI2 device does not deliver of what the source asked for, and why, on stderr.
+void print_stream_notes([[maybe_unused]] const sensor::FrameSource& source) {
+#ifdef FLOWPUT_HAVE_OPENNI2
+  if (const auto* oni = dynamic_cast<const sensor::OpenNI2Source*>(&source)) {
+    if (const std::string note = oni->colour_note(); !note.empty())
+      std::fprintf(stderr, "%s: no colour: %s\n", oni->describe().c_str(), note.c_str());
+    if (const std::string note = oni->ir_note(); !note.empty())
+      std::fprintf(stderr, "%s: no IR: %s\n", oni->describe().c_str(), note.c_str());
+  }
+#endif
+}
+
+}  // namespace
+
 std::unique_ptr<sensor::FrameSource> open_live_source(const std::string& spec, const LiveSourceOptions& options) {
   sensor::SourceOptions so;
   so.real_time = options.real_time;
   so.sim_overrides = options.overrides;
   auto src = sensor::make_source(spec, so);
+  print_stream_notes(*src);
   if (options.faults.empty()) return src;
   return with_faults(std::move(src), options.faults);
 }
@@ -145,11 +162,8 @@ LiveHardware open_live_hardware(const std::string& source, const std::string& pr
   if (!rig_settings.empty()) throw UsageError("--rig is for the virtual hardware (sim: sources) only");
   hw.camera = open_live_source(source, options);
 #ifdef FLOWPUT_HAVE_OPENNI2
-  if (auto* oni = dynamic_cast<sensor::OpenNI2Source*>(hw.camera.get())) {
+  if (auto* oni = dynamic_cast<sensor::OpenNI2Source*>(hw.camera.get()))
     hw.set_auto_exposure = [oni](bool on) { return oni->set_auto_exposure(on); };
-    if (const std::string note = oni->colour_note(); !note.empty())
-      std::fprintf(stderr, "%s: depth only, no colour: %s\n", oni->describe().c_str(), note.c_str());
-  }
 #endif
   if (projector.rfind("window:", 0) == 0) {
     hw.window = std::make_unique<calibration::WindowDisplay>(projector.substr(7));

@@ -10,20 +10,33 @@ namespace {
 
 int bytes_per_pixel(OniPixelFormat f) {
   switch (f) {
+    case OniPixelFormat::gray8: return 1;
     case OniPixelFormat::depth_1_mm:
     case OniPixelFormat::depth_100_um:
     case OniPixelFormat::yuv422:
-    case OniPixelFormat::yuyv: return 2;
+    case OniPixelFormat::yuyv:
+    case OniPixelFormat::gray16: return 2;
     case OniPixelFormat::rgb888: return 3;
   }
   return 0;
 }
 
-void check(const OniFrameView& f, bool colour) {
-  const bool is_depth = f.format == OniPixelFormat::depth_1_mm || f.format == OniPixelFormat::depth_100_um;
-  const std::string what = std::string("OpenNI2 ") + to_string(f.format) + " frame of " + std::to_string(f.width) + "x" +
-                           std::to_string(f.height);
-  if (colour == is_depth) throw std::invalid_argument(what + ": not a " + (colour ? "colour" : "depth") + " format");
+const char* kind_name(OniFrameKind k) {
+  switch (k) {
+    case OniFrameKind::depth: return "a depth";
+    case OniFrameKind::colour: return "a colour";
+    case OniFrameKind::ir: return "an IR";
+  }
+  return "?";
+}
+
+std::string describe(const OniFrameView& f) {
+  return std::string("OpenNI2 ") + to_string(f.format) + " frame of " + std::to_string(f.width) + "x" + std::to_string(f.height);
+}
+
+void check(const OniFrameView& f, OniFrameKind kind) {
+  const std::string what = describe(f);
+  if (kind_of(f.format) != kind) throw std::invalid_argument(what + ": not " + kind_name(kind) + " format");
   if (f.width <= 0 || f.height <= 0 || !f.data) throw std::invalid_argument(what + ": empty");
   if ((f.format == OniPixelFormat::yuv422 || f.format == OniPixelFormat::yuyv) && f.width % 2 != 0)
     throw std::invalid_argument(what + ": a YUV 4:2:2 row needs an even width");
@@ -48,8 +61,23 @@ const char* to_string(OniPixelFormat f) {
     case OniPixelFormat::rgb888: return "RGB888";
     case OniPixelFormat::yuv422: return "YUV422";
     case OniPixelFormat::yuyv: return "YUYV";
+    case OniPixelFormat::gray8: return "GRAY8";
+    case OniPixelFormat::gray16: return "GRAY16";
   }
   return "?";
+}
+
+OniFrameKind kind_of(OniPixelFormat f) {
+  switch (f) {
+    case OniPixelFormat::depth_1_mm:
+    case OniPixelFormat::depth_100_um: return OniFrameKind::depth;
+    case OniPixelFormat::rgb888:
+    case OniPixelFormat::yuv422:
+    case OniPixelFormat::yuyv: return OniFrameKind::colour;
+    case OniPixelFormat::gray8:
+    case OniPixelFormat::gray16: return OniFrameKind::ir;
+  }
+  return OniFrameKind::depth;
 }
 
 std::optional<OniPixelFormat> oni_pixel_format(int v) {
@@ -57,6 +85,8 @@ std::optional<OniPixelFormat> oni_pixel_format(int v) {
     case 100: return OniPixelFormat::depth_1_mm;
     case 101: return OniPixelFormat::depth_100_um;
     case 200: return OniPixelFormat::rgb888;
+    case 202: return OniPixelFormat::gray8;
+    case 203: return OniPixelFormat::gray16;
     case 205: return OniPixelFormat::yuv422;
     case 210: return OniPixelFormat::yuyv;
     default: return std::nullopt;
@@ -64,7 +94,7 @@ std::optional<OniPixelFormat> oni_pixel_format(int v) {
 }
 
 void convert_depth(const OniFrameView& f, DepthImage& out) {
-  check(f, false);
+  check(f, OniFrameKind::depth);
   const double scale = f.format == OniPixelFormat::depth_100_um ? 1e-4 : 1e-3;
   if (out.width != f.width || out.height != f.height) out = DepthImage(f.width, f.height);
   const auto* base = static_cast<const std::uint8_t*>(f.data);
@@ -79,7 +109,7 @@ void convert_depth(const OniFrameView& f, DepthImage& out) {
 }
 
 void convert_color(const OniFrameView& f, ColorImage& out) {
-  check(f, true);
+  check(f, OniFrameKind::colour);
   if (out.width != f.width || out.height != f.height) out = ColorImage(f.width, f.height);
   const auto* base = static_cast<const std::uint8_t*>(f.data);
   for (int y = 0; y < f.height; ++y) {
@@ -98,12 +128,32 @@ void convert_color(const OniFrameView& f, ColorImage& out) {
   }
 }
 
-void ColorPairer::add(ColorImage image, std::uint64_t timestamp_us) {
+void convert_ir(const OniFrameView& f, IrImage& out) {
+  check(f, OniFrameKind::ir);
+  if (out.width != f.width || out.height != f.height) out = IrImage(f.width, f.height);
+  const auto* base = static_cast<const std::uint8_t*>(f.data);
+  for (int y = 0; y < f.height; ++y) {
+    const std::uint8_t* row = base + static_cast<size_t>(y) * static_cast<size_t>(f.stride_bytes);
+    if (f.format == OniPixelFormat::gray8) {
+      for (int x = 0; x < f.width; ++x) out.at(x, y) = row[x];
+      continue;
+    }
+    for (int x = 0; x < f.width; ++x) {
+      std::uint16_t v = 0;
+      std::memcpy(&v, row + 2 * x, 2);  // rows need not be 2-byte aligned
+      out.at(x, y) = v;
+    }
+  }
+}
+
+template <class Image>
+void NearestPairer<Image>::add(Image image, std::uint64_t timestamp_us) {
   frames_.push_back({std::move(image), timestamp_us});
   while (frames_.size() > std::max<size_t>(cfg_.keep, 1)) frames_.pop_front();
 }
 
-const ColorImage* ColorPairer::take(std::uint64_t t) {
+template <class Image>
+const Image* NearestPairer<Image>::take(std::uint64_t t) {
   auto skew = [t](std::uint64_t c) { return c > t ? c - t : t - c; };
   auto best = frames_.end();
   for (auto it = frames_.begin(); it != frames_.end(); ++it)
@@ -117,26 +167,51 @@ const ColorImage* ColorPairer::take(std::uint64_t t) {
   return &taken_;
 }
 
-bool ColorPairer::complete_for(std::uint64_t t) const {
+template <class Image>
+bool NearestPairer<Image>::complete_for(std::uint64_t t) const {
   return std::any_of(frames_.begin(), frames_.end(), [&](const Entry& e) { return e.t >= t; });
 }
 
-OniFrameAssembler::OniFrameAssembler(double fps)
-    : fps_(fps > 0 ? fps : 30), pairer_(ColorPairerConfig{static_cast<std::uint64_t>(0.5e6 / fps_), 3}) {}
+template class NearestPairer<ColorImage>;
+template class NearestPairer<IrImage>;
 
-void OniFrameAssembler::read_colour(OniStreams& streams, int wait_ms) {
-  while (const std::optional<OniFrameView> c = streams.next_colour(wait_ms)) {
-    wait_ms = 0;  // after the first, only what is already there
-    ColorImage img;
-    try {
-      convert_color(*c, img);
-    } catch (const std::invalid_argument& e) {
-      colour_error_ = e.what();
-      continue;
+OniFrameAssembler::OniFrameAssembler(double fps) : fps_(fps > 0 ? fps : 30) {
+  const PairerConfig pc{static_cast<std::uint64_t>(0.5e6 / fps_), 3};
+  colour_.pairer = ColorPairer(pc);
+  ir_.pairer = IrPairer(pc);
+}
+
+// The partner stream's frames that have come (waiting up to a frame period when none at or after
+// the depth frame has), converted into the pairer, and the one nearest the depth frame into `out`
+// when it has the depth's size. A frame that cannot be converted or is of another size is left
+// out with its reason in p.error.
+template <class Image, class Next, class Convert>
+void OniFrameAssembler::pair(Next next, Convert convert, const OniFrameView& depth, Partner<Image>& p, Image& out) {
+  auto read = [&](int wait_ms) {
+    while (const std::optional<OniFrameView> v = next(wait_ms)) {
+      wait_ms = 0;  // after the first, only what is already there
+      Image img;
+      try {
+        convert(*v, img);
+      } catch (const std::invalid_argument& e) {
+        p.error = e.what();
+        continue;
+      }
+      p.error.clear();
+      p.pairer.add(std::move(img), v->timestamp_us);
     }
-    colour_error_.clear();
-    pairer_.add(std::move(img), c->timestamp_us);
+  };
+  out = {};
+  read(0);
+  if (!p.pairer.complete_for(depth.timestamp_us)) read(static_cast<int>(1000 / fps_) + 1);
+  const Image* m = p.pairer.take(depth.timestamp_us);
+  if (!m) return;
+  if (m->width != depth.width || m->height != depth.height) {
+    p.error = "a " + std::to_string(m->width) + "x" + std::to_string(m->height) + " frame for the depth's " + std::to_string(depth.width) +
+              "x" + std::to_string(depth.height) + " (left out: the frame's pixels must be the depth's)";
+    return;
   }
+  out = *m;
 }
 
 bool OniFrameAssembler::next(OniStreams& streams, int timeout_ms, SensorFrame& out) {
@@ -144,11 +219,11 @@ bool OniFrameAssembler::next(OniStreams& streams, int timeout_ms, SensorFrame& o
   if (!d) return false;
   convert_depth(*d, out.depth);
   out.color = {};
-  if (streams.has_colour()) {
-    read_colour(streams, 0);
-    if (!pairer_.complete_for(d->timestamp_us)) read_colour(streams, static_cast<int>(1000 / fps_) + 1);
-    if (const ColorImage* c = pairer_.take(d->timestamp_us)) out.color = *c;
-  }
+  out.ir = {};
+  if (streams.has_colour())
+    pair([&](int ms) { return streams.next_colour(ms); }, [](const OniFrameView& v, ColorImage& i) { convert_color(v, i); }, *d, colour_, out.color);
+  if (streams.has_ir())
+    pair([&](int ms) { return streams.next_ir(ms); }, [](const OniFrameView& v, IrImage& i) { convert_ir(v, i); }, *d, ir_, out.ir);
   if (delivered_ == 0) first_timestamp_us_ = d->timestamp_us;
   out.index = delivered_++;
   out.timestamp_s = static_cast<double>(static_cast<std::int64_t>(d->timestamp_us - first_timestamp_us_)) * 1e-6;

@@ -4,6 +4,7 @@
 
 #include "core/error.hpp"
 #include "sensor/openni2_frames.hpp"
+#include "sensor/openni2_streams.hpp"
 
 namespace flowput::sensor {
 
@@ -32,41 +33,44 @@ OniFrameView view_of(const openni::VideoFrameRef& f) {
   return v;
 }
 
-// The colour mode for a depth mode: the same size and rate, a format convert_color reads.
-std::optional<openni::VideoMode> colour_mode_for(const openni::SensorInfo& info, const openni::VideoMode& depth) {
+// A mode of `kind` for a depth mode: the same size, the same rate where there is one, `preferred`
+// among those of that rate.
+std::optional<openni::VideoMode> mode_for(const openni::SensorInfo& info, const openni::VideoMode& depth, OniFrameKind kind,
+                                          OniPixelFormat preferred) {
   const auto& modes = info.getSupportedVideoModes();
   std::optional<openni::VideoMode> best;
   for (int k = 0; k < modes.getSize(); ++k) {
     const openni::VideoMode& m = modes[k];
     const auto fmt = oni_pixel_format(m.getPixelFormat());
-    if (!fmt || *fmt == OniPixelFormat::depth_1_mm || *fmt == OniPixelFormat::depth_100_um) continue;
+    if (!fmt || kind_of(*fmt) != kind) continue;
     if (m.getResolutionX() != depth.getResolutionX() || m.getResolutionY() != depth.getResolutionY()) continue;
     if (!best || (m.getFps() == depth.getFps() && best->getFps() != depth.getFps()) ||
-        (*fmt == OniPixelFormat::rgb888 && m.getFps() == best->getFps()))
+        (*fmt == preferred && m.getFps() == best->getFps()))
       best = m;
   }
   return best;
 }
+
+std::string size_of(const openni::VideoMode& m) { return std::to_string(m.getResolutionX()) + "x" + std::to_string(m.getResolutionY()); }
 }  // namespace
 
 namespace {
 // OpenNI2's streams behind the assembler's interface.
 class OpenNIStreams final : public OniStreams {
  public:
-  OpenNIStreams(openni::VideoStream& depth, openni::VideoStream& colour, const bool& has_colour)
-      : depth_(depth), colour_(colour), has_colour_(has_colour) {}
+  OpenNIStreams(openni::VideoStream& depth, openni::VideoStream& colour, openni::VideoStream& ir, const bool& has_colour,
+                const bool& has_ir)
+      : depth_(depth), colour_(colour), ir_(ir), has_colour_(has_colour), has_ir_(has_ir) {}
   std::optional<OniFrameView> next_depth(int timeout_ms) override {
     if (!wait(depth_, timeout_ms)) return std::nullopt;
     if (depth_.readFrame(&depth_frame_) != openni::STATUS_OK || !depth_frame_.isValid())
       throw std::invalid_argument(std::string("a depth frame could not be read: ") + openni::OpenNI::getExtendedError());
     return view_of(depth_frame_);
   }
-  std::optional<OniFrameView> next_colour(int timeout_ms) override {
-    if (!has_colour_ || !wait(colour_, timeout_ms)) return std::nullopt;
-    if (colour_.readFrame(&colour_frame_) != openni::STATUS_OK || !colour_frame_.isValid()) return std::nullopt;
-    return view_of(colour_frame_);
-  }
+  std::optional<OniFrameView> next_colour(int timeout_ms) override { return has_colour_ ? next(colour_, colour_frame_, timeout_ms) : std::nullopt; }
+  std::optional<OniFrameView> next_ir(int timeout_ms) override { return has_ir_ ? next(ir_, ir_frame_, timeout_ms) : std::nullopt; }
   bool has_colour() const override { return has_colour_; }
+  bool has_ir() const override { return has_ir_; }
 
  private:
   static bool wait(openni::VideoStream& s, int timeout_ms) {
@@ -74,24 +78,35 @@ class OpenNIStreams final : public OniStreams {
     int ready = -1;
     return openni::OpenNI::waitForAnyStream(streams, 1, &ready, timeout_ms) == openni::STATUS_OK;
   }
+  static std::optional<OniFrameView> next(openni::VideoStream& s, openni::VideoFrameRef& f, int timeout_ms) {
+    if (!wait(s, timeout_ms)) return std::nullopt;
+    if (s.readFrame(&f) != openni::STATUS_OK || !f.isValid()) return std::nullopt;
+    return view_of(f);
+  }
   openni::VideoStream& depth_;
   openni::VideoStream& colour_;
+  openni::VideoStream& ir_;
   const bool& has_colour_;
-  openni::VideoFrameRef depth_frame_, colour_frame_;
+  const bool& has_ir_;
+  openni::VideoFrameRef depth_frame_, colour_frame_, ir_frame_;
 };
 }  // namespace
 
 struct OpenNI2Source::Device {
   openni::Device device;
-  openni::VideoStream depth, colour;
-  bool has_colour = false;
-  OpenNIStreams streams{depth, colour, has_colour};
+  openni::VideoStream depth, colour, ir;
+  bool has_colour = false, has_ir = false;
+  OpenNIStreams streams{depth, colour, ir, has_colour, has_ir};
   OniFrameAssembler assembler;
   CameraModel camera;
   bool file = false;
   int file_frames = 0;
   std::int64_t delivered = 0;
   ~Device() {
+    if (has_ir) {
+      ir.stop();
+      ir.destroy();
+    }
     if (has_colour) {
       colour.stop();
       colour.destroy();
@@ -102,7 +117,65 @@ struct OpenNI2Source::Device {
   }
 };
 
-OpenNI2Source::OpenNI2Source(std::string uri, OpenNI2SourceConfig cfg) : uri_(std::move(uri)), cfg_(cfg) { open(); }
+namespace {
+// The device's colour and IR streams behind open_optional_streams' interface, in depth's size.
+class OpenNIOptional final : public OniOptionalStreams {
+ public:
+  OpenNIOptional(openni::Device& device, openni::VideoStream& colour, openni::VideoStream& ir, const openni::VideoMode& depth)
+      : device_(device), colour_(colour), ir_(ir), depth_(depth) {}
+  bool has(OniStream s) const override { return device_.getSensorInfo(sensor(s)) != nullptr; }
+  std::string start(OniStream s) override { return s == OniStream::colour ? start_colour() : start_ir(); }
+
+ private:
+  static openni::SensorType sensor(OniStream s) { return s == OniStream::colour ? openni::SENSOR_COLOR : openni::SENSOR_IR; }
+  static std::string start(openni::VideoStream& v, openni::Device& d, openni::SensorType t, const openni::VideoMode& m) {
+    if (v.create(d, t) != openni::STATUS_OK || v.setVideoMode(m) != openni::STATUS_OK || v.start() != openni::STATUS_OK) {
+      std::string why = openni::OpenNI::getExtendedError();
+      v.destroy();
+      return why.empty() ? std::string("the device refused to start it") : why;
+    }
+    return "";
+  }
+  // Registered to depth by the device (IMAGE_REGISTRATION_DEPTH_TO_COLOR: one camera model
+  // serves both); registration is switched off again when colour does not start.
+  std::string start_colour() {
+    const std::optional<openni::VideoMode> m = mode_for(*device_.getSensorInfo(openni::SENSOR_COLOR), depth_, OniFrameKind::colour, OniPixelFormat::rgb888);
+    if (!m) return "no colour mode of the depth's " + size_of(depth_) + " in RGB888, YUV422 or YUYV";
+    const bool file = device_.isFile();
+    if (!file) {
+      if (!device_.isImageRegistrationModeSupported(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR))
+        return "the device cannot register depth to colour (IMAGE_REGISTRATION_DEPTH_TO_COLOR)";
+      if (device_.setImageRegistrationMode(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR) != openni::STATUS_OK)
+        return std::string("registering depth to colour failed: ") + openni::OpenNI::getExtendedError();
+      device_.setDepthColorSyncEnabled(true);  // best effort: the pairer matches timestamps either way
+    }
+    const std::string why = start(colour_, device_, openni::SENSOR_COLOR, *m);
+    if (why.empty()) return "";
+    if (!file) device_.setImageRegistrationMode(openni::IMAGE_REGISTRATION_OFF);  // depth in its own pixels again, as IR's
+    return "the colour stream does not start: " + why;
+  }
+  // The depth sensor's own image: in depth's pixels without registration.
+  std::string start_ir() {
+    const std::optional<openni::VideoMode> m = mode_for(*device_.getSensorInfo(openni::SENSOR_IR), depth_, OniFrameKind::ir, OniPixelFormat::gray16);
+    if (!m) return "no IR mode of the depth's " + size_of(depth_) + " in GRAY16 or GRAY8";
+    const std::string why = start(ir_, device_, openni::SENSOR_IR, *m);
+    return why.empty() ? "" : "the IR stream does not start: " + why;
+  }
+  openni::Device& device_;
+  openni::VideoStream& colour_;
+  openni::VideoStream& ir_;
+  const openni::VideoMode& depth_;
+};
+}  // namespace
+
+OpenNI2Source::OpenNI2Source(std::string uri, OpenNI2SourceConfig cfg) : uri_(std::move(uri)), cfg_(cfg) {
+  try {
+    spec_ = parse_oni_spec(uri_);
+  } catch (const std::invalid_argument& e) {
+    throw InputError("openni2:" + uri_, e.what());
+  }
+  open();
+}
 OpenNI2Source::~OpenNI2Source() = default;
 
 void OpenNI2Source::fail(const std::string& reason) {
@@ -122,7 +195,8 @@ void OpenNI2Source::open() {
   std::string error;
   if (!initialise(error)) return fail(where + ": " + error);
   auto d = std::make_unique<Device>();
-  const char* uri = uri_.empty() || uri_ == "any" ? openni::ANY_DEVICE : uri_.c_str();
+  const std::string& device = spec_.device;
+  const char* uri = device.empty() || device == "any" ? openni::ANY_DEVICE : device.c_str();
   if (d->device.open(uri) != openni::STATUS_OK) {
     openni::Array<openni::DeviceInfo> list;
     openni::OpenNI::enumerateDevices(&list);
@@ -137,7 +211,16 @@ void OpenNI2Source::open() {
   d->camera = CameraModel::from_fov(mode.getResolutionX(), mode.getResolutionY(), d->depth.getHorizontalFieldOfView());
   fps_ = mode.getFps() > 0 ? mode.getFps() : 30;
   d->assembler = OniFrameAssembler(fps_);
-  open_colour(*d, mode);
+  OpenNIOptional optional(d->device, d->colour, d->ir, mode);
+  const OniStreamsOpened opened = open_optional_streams(optional, spec_.streams);
+  d->has_colour = opened.colour;
+  d->has_ir = opened.ir;
+  {
+    std::lock_guard lock(mutex_);
+    colour_note_ = opened.colour_note;
+    ir_note_ = opened.ir_note;
+  }
+  if (!opened.error.empty()) return fail(where + ": " + opened.error);
   d->file = d->device.isFile();
   if (d->file) {
     openni::PlaybackControl* pb = d->device.getPlaybackControl();
@@ -145,35 +228,6 @@ void OpenNI2Source::open() {
     d->file_frames = pb->getNumberOfFrames(d->depth);
   }
   dev_ = std::move(d);
-}
-
-// The colour stream, registered to depth by the device (IMAGE_REGISTRATION_DEPTH_TO_COLOR: the
-// depth image is warped into the colour camera, so one camera model serves both), in depth's size
-// and rate. Without it (no colour sensor, no mode of depth's size, no hardware registration) the
-// source delivers depth alone and colour_note() says why.
-void OpenNI2Source::open_colour(Device& d, const openni::VideoMode& depth_mode) {
-  const openni::SensorInfo* info = d.device.getSensorInfo(openni::SENSOR_COLOR);
-  auto none = [&](const std::string& why) {
-    std::lock_guard lock(mutex_);
-    colour_note_ = why;
-  };
-  if (!info) return none("the device has no colour camera");
-  const std::optional<openni::VideoMode> m = colour_mode_for(*info, depth_mode);
-  if (!m)
-    return none("no colour mode of the depth's " + std::to_string(depth_mode.getResolutionX()) + "x" +
-                std::to_string(depth_mode.getResolutionY()) + " in RGB888, YUV422 or YUYV");
-  if (!d.device.isFile()) {
-    if (!d.device.isImageRegistrationModeSupported(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR))
-      return none("the device cannot register depth to colour (IMAGE_REGISTRATION_DEPTH_TO_COLOR)");
-    if (d.device.setImageRegistrationMode(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR) != openni::STATUS_OK)
-      return none(std::string("registering depth to colour failed: ") + openni::OpenNI::getExtendedError());
-    d.device.setDepthColorSyncEnabled(true);  // best effort: the pairer matches timestamps either way
-  }
-  if (d.colour.create(d.device, openni::SENSOR_COLOR) != openni::STATUS_OK || d.colour.setVideoMode(*m) != openni::STATUS_OK ||
-      d.colour.start() != openni::STATUS_OK)
-    return none(std::string("the colour stream does not start: ") + openni::OpenNI::getExtendedError());
-  d.has_colour = true;
-  none("");
 }
 
 bool OpenNI2Source::set_auto_exposure(bool enabled) {
@@ -187,6 +241,11 @@ std::string OpenNI2Source::colour_note() const {
   return colour_note_;
 }
 
+std::string OpenNI2Source::ir_note() const {
+  std::lock_guard lock(mutex_);
+  return ir_note_;
+}
+
 void OpenNI2Source::restart() {
   open();
   const SourceStatus s = status();
@@ -197,10 +256,11 @@ bool OpenNI2Source::next(SensorFrame& out) {
   if (status().state != SourceState::running || !dev_) return false;
   Device& d = *dev_;
   if (d.file && !cfg_.loop && d.file_frames > 0 && d.delivered >= d.file_frames) {
+    const int frames = d.file_frames;  // d is gone after the reset
     dev_.reset();
     std::lock_guard lock(mutex_);
     status_.state = SourceState::ended;
-    status_.reason = "the recording " + uri_ + " ended after its " + std::to_string(d.file_frames) + " frames";
+    status_.reason = "the recording " + uri_ + " ended after its " + std::to_string(frames) + " frames";
     return false;
   }
   const int timeout_ms = static_cast<int>(cfg_.frame_timeout_s * 1000);
@@ -221,12 +281,15 @@ bool OpenNI2Source::next(SensorFrame& out) {
     std::lock_guard lock(mutex_);
     status_.last_error = "openni2:" + uri_ + ": colour: " + d.assembler.colour_error();
   }
+  if (!d.assembler.ir_error().empty()) {
+    std::lock_guard lock(mutex_);
+    status_.last_error = "openni2:" + uri_ + ": IR: " + d.assembler.ir_error();
+  }
   ++d.delivered;
   const int w = out.depth.width, h = out.depth.height;
   out.camera = d.camera;
   if (out.camera.width != w || out.camera.height != h) out.camera = CameraModel::from_fov(w, h, d.depth.getHorizontalFieldOfView());
   out.T_table_camera.reset();
-  out.ir = {};
   std::lock_guard lock(mutex_);
   ++status_.frames;
   return true;

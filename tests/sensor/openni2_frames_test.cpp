@@ -1,19 +1,25 @@
 // The device-independent half of the OpenNI2 source (sensor/openni2_frames.hpp), without a
-// camera: OpenNI2's depth and colour layouts (padded rows, both depth units, RGB888 and the two
-// YUV 4:2:2 orders) against values written into them by hand, the BT.601 conversion against its
-// defining formula in floating point, the pairing of depth with colour by device timestamps, and
-// the frames assembled from a fake device's two streams (OniStreams) as the OpenNI2 source does.
+// camera: OpenNI2's depth, colour and IR layouts (padded rows, both depth units, RGB888 and the
+// two YUV 4:2:2 orders, GRAY16 and GRAY8) against values written into them by hand, the BT.601
+// conversion against its defining formula in floating point, the pairing of depth with colour by
+// device timestamps, the frames assembled from a fake device's streams (OniStreams) as the
+// OpenNI2 source does, and those frames' IR through a recording (BopSceneWriter, ReplaySource).
 // What needs OpenNI2 and a camera (opening the streams, hardware registration, auto-exposure,
 // the real streams' timing) is not here.
 #include "sensor/openni2_frames.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <random>
 #include <vector>
+
+#include "io/bop_scene.hpp"
+#include "sensor/replay_source.hpp"
 
 namespace flowput::sensor {
 namespace {
@@ -66,6 +72,63 @@ TEST(OpenNI2Frames, Rgb888IsCopiedPixelForPixel) {
       EXPECT_EQ(out.at(x, y).g, 50 + 20 * y);
       EXPECT_EQ(out.at(x, y).b, 200 + x + y);
     }
+}
+
+TEST(OpenNI2Frames, IrInBothFormatsIsBitExactFromPaddedRows) {
+  std::mt19937 rng(11);
+  for (const OniPixelFormat f : {OniPixelFormat::gray16, OniPixelFormat::gray8}) {
+    const int bpp = f == OniPixelFormat::gray8 ? 1 : 2;
+    std::uniform_int_distribution<int> raw(0, bpp == 1 ? 255 : 65535);
+    for (const int pad : {0, 1, 5}) {  // odd pads: GRAY16 rows that are not 2-byte aligned
+      Buffer b(9, 4, bpp, pad);
+      std::vector<std::uint16_t> want(36);
+      for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 9; ++x) {
+          const auto v = static_cast<std::uint16_t>(raw(rng));
+          want[static_cast<size_t>(y * 9 + x)] = v;
+          if (bpp == 1) *b.px(x, y) = static_cast<std::uint8_t>(v);
+          else std::memcpy(b.px(x, y), &v, 2);
+        }
+      IrImage out;
+      convert_ir(b.view(f), out);
+      ASSERT_EQ(out.width, 9);
+      ASSERT_EQ(out.height, 4);
+      for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 9; ++x)  // the device's value, unscaled
+          EXPECT_EQ(out.at(x, y), want[static_cast<size_t>(y * 9 + x)]) << to_string(f) << " pad " << pad << " " << x << "," << y;
+    }
+  }
+  EXPECT_EQ(oni_pixel_format(202), OniPixelFormat::gray8);
+  EXPECT_EQ(oni_pixel_format(203), OniPixelFormat::gray16);
+  EXPECT_EQ(kind_of(OniPixelFormat::gray8), OniFrameKind::ir);
+  EXPECT_EQ(kind_of(OniPixelFormat::yuyv), OniFrameKind::colour);
+}
+
+TEST(OpenNI2Frames, BadIrFramesAreRefusedNamingFormatAndSize) {
+  Buffer b(6, 2, 2, 0);
+  auto message = [](auto&& fn) {
+    try {
+      fn();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  IrImage ir;
+  DepthImage d;
+  for (const OniPixelFormat f : {OniPixelFormat::depth_1_mm, OniPixelFormat::depth_100_um, OniPixelFormat::rgb888, OniPixelFormat::yuyv})
+    EXPECT_NE(message([&] { convert_ir(b.view(f), ir); }).find(std::string(to_string(f)) + " frame of 6x2: not an IR format"),
+              std::string::npos)
+        << to_string(f);
+  EXPECT_NE(message([&] { convert_depth(b.view(OniPixelFormat::gray16), d); }).find("GRAY16 frame of 6x2: not a depth format"),
+            std::string::npos);
+  Buffer narrow(6, 2, 1, 0);  // 6 bytes a row: GRAY8's, half of GRAY16's
+  EXPECT_NE(message([&] { convert_ir(narrow.view(OniPixelFormat::gray16), ir); }).find("GRAY16 frame of 6x2: stride 6 bytes is shorter than a row (12)"),
+            std::string::npos);
+  OniFrameView empty = b.view(OniPixelFormat::gray8);
+  empty.height = 0;
+  EXPECT_NE(message([&] { convert_ir(empty, ir); }).find("GRAY8 frame of 6x0: empty"), std::string::npos);
+  EXPECT_TRUE(ir.empty()) << "nothing converted";
 }
 
 // BT.601, limited range, in floating point: the reference the integer conversion must meet.
@@ -129,6 +192,9 @@ TEST(OpenNI2Frames, BadFramesAreRefusedNamingFormatAndSize) {
   OniFrameView odd = b.view(OniPixelFormat::yuyv);
   odd.width = 5;
   EXPECT_NE(message([&] { convert_color(odd, c); }).find("even width"), std::string::npos);
+  EXPECT_NE(message([&] { convert_color(b.view(OniPixelFormat::gray16), c); }).find("GRAY16 frame of 6x2: not a colour format"),
+            std::string::npos)
+      << "an IR mode is not taken for colour";
   EXPECT_FALSE(oni_pixel_format(300));  // JPEG: not read
   EXPECT_EQ(oni_pixel_format(200), OniPixelFormat::rgb888);
   EXPECT_EQ(oni_pixel_format(101), OniPixelFormat::depth_100_um);
@@ -139,7 +205,7 @@ ColorImage tagged(std::uint8_t tag) { return ColorImage(2, 2, Rgb8{tag, 0, 0}); 
 TEST(ColorPairer, EachDepthFrameGetsTheNearestColourWithinTheSkew) {
   // 30 Hz: colour every 33 333 µs, offset from depth by a phase; a colour frame lost now and then.
   for (const std::int64_t phase : {-12000, -3000, 0, 5000, 15000}) {
-    ColorPairer p(ColorPairerConfig{16667, 3});
+    ColorPairer p(PairerConfig{16667, 3});
     int paired = 0, missing = 0;
     for (int k = 0; k < 30; ++k) {
       const std::uint64_t depth_t = 1000000 + static_cast<std::uint64_t>(k) * 33333;
@@ -161,7 +227,7 @@ TEST(ColorPairer, EachDepthFrameGetsTheNearestColourWithinTheSkew) {
 }
 
 TEST(ColorPairer, TooFarApartIsNoColourAndCompletenessFollowsTimestamps) {
-  ColorPairer p(ColorPairerConfig{10000, 3});
+  ColorPairer p(PairerConfig{10000, 3});
   p.add(tagged(1), 100000);
   EXPECT_FALSE(p.complete_for(120000)) << "a later colour frame may still come";
   EXPECT_EQ(p.take(120000), nullptr) << "20 ms apart with a 10 ms skew";
@@ -184,9 +250,10 @@ class FakeStreams final : public OniStreams {
     std::uint64_t timestamp_us, arrival_us;
     int tag;
     OniPixelFormat format = OniPixelFormat::rgb888;
+    int height = 2;  // pixels (4 wide)
   };
-  std::deque<Frame> depth, colour;
-  bool colour_stream = true;
+  std::deque<Frame> depth, colour, ir;  // ir frames: give them GRAY16 or GRAY8
+  bool colour_stream = true, ir_stream = false;
   std::uint64_t now_us = 0;
 
   std::optional<OniFrameView> next_depth(int timeout_ms) override { return take(depth, timeout_ms, depth_bytes_, true); }
@@ -194,7 +261,14 @@ class FakeStreams final : public OniStreams {
     if (!colour_stream) return std::nullopt;
     return take(colour, timeout_ms, colour_bytes_, false);
   }
+  std::optional<OniFrameView> next_ir(int timeout_ms) override {
+    if (!ir_stream) return std::nullopt;
+    return take(ir, timeout_ms, ir_bytes_, false);
+  }
   bool has_colour() const override { return colour_stream; }
+  bool has_ir() const override { return ir_stream; }
+  // IR frame number `tag`'s pixel (x, y): every pixel differs, within GRAY8's range.
+  static int ir_value(int tag, int x, int y) { return (tag * 8 + y * 4 + x) % 256; }
 
  private:
   std::optional<OniFrameView> take(std::deque<Frame>& q, int timeout_ms, std::vector<std::uint8_t>& bytes, bool is_depth) {
@@ -205,9 +279,19 @@ class FakeStreams final : public OniStreams {
     const Frame f = q.front();
     q.pop_front();
     now_us = std::max(now_us, f.arrival_us);
-    constexpr int w = 4, h = 2;
+    const int w = 4, h = f.height;
     OniFrameView v{w, h, 0, is_depth ? OniPixelFormat::depth_1_mm : f.format, nullptr, f.timestamp_us};
-    if (is_depth) {
+    if (kind_of(v.format) == OniFrameKind::ir && !is_depth) {
+      const int bpp = v.format == OniPixelFormat::gray8 ? 1 : 2;
+      bytes.assign(static_cast<size_t>(w * h * bpp), 0);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const auto value = static_cast<std::uint16_t>(ir_value(f.tag, x, y));
+          if (bpp == 1) bytes[static_cast<size_t>(y * w + x)] = static_cast<std::uint8_t>(value);
+          else std::memcpy(bytes.data() + 2 * (y * w + x), &value, 2);
+        }
+      v.stride_bytes = bpp * w;
+    } else if (is_depth) {
       bytes.assign(w * h * 2, 0);
       for (int i = 0; i < w * h; ++i) {
         const auto d = static_cast<std::uint16_t>(1000 + f.tag);
@@ -222,7 +306,7 @@ class FakeStreams final : public OniStreams {
     v.data = bytes.data();
     return v;
   }
-  std::vector<std::uint8_t> depth_bytes_, colour_bytes_;
+  std::vector<std::uint8_t> depth_bytes_, colour_bytes_, ir_bytes_;
 };
 
 TEST(OniFrameAssembler, EachDepthFrameWithItsColourAndTimestampsFromTheFirst) {
@@ -291,6 +375,124 @@ TEST(OniFrameAssembler, DepthGoesOnWhenColourStopsOrCannotBeRead) {
   ASSERT_TRUE(b.next(d, 100, f));
   EXPECT_TRUE(f.color.empty());
   EXPECT_EQ(d.now_us, 0u);
+}
+
+// 30 Hz depth, IR at 60 Hz (two IR frames within the skew of each depth frame, one nearer) and
+// colour at 30 Hz, as a Kinect v2 streams all three. IR frame j's pixels hold ir_value(j, x, y).
+FakeStreams three_streams(std::int64_t ir_phase_us, OniPixelFormat ir_format, int frames) {
+  FakeStreams s;
+  s.ir_stream = true;
+  const std::uint64_t t0 = 2000000;
+  s.now_us = t0 - 40000;
+  for (int k = 0; k < frames; ++k) {
+    const std::uint64_t t = t0 + static_cast<std::uint64_t>(k) * 33333;
+    s.depth.push_back({t, t + 2000, k});
+    s.colour.push_back({t, t + 3000, k});
+  }
+  for (int j = -1; j < 2 * frames + 1; ++j) {
+    const auto t = static_cast<std::uint64_t>(static_cast<std::int64_t>(t0) + j * 16667 + ir_phase_us);
+    s.ir.push_back({t, t + 1000, j + 1, ir_format});  // tag j + 1: never negative
+  }
+  return s;
+}
+
+TEST(OniFrameAssembler, IrIsTheNearestFrameBitExactInBothFormats) {
+  // IR exposed `phase` from the 60 Hz grid: depth frame k is nearest IR frame 2k (tag 2k + 1),
+  // and IR frame 2k - 1 or 2k + 1 is within the skew as well (16.7 ms - |phase|): a pairer that
+  // took the first or the last in reach would take the wrong one.
+  for (const OniPixelFormat fmt : {OniPixelFormat::gray16, OniPixelFormat::gray8}) {
+    for (const std::int64_t phase : {-6000, -2500, 3000, 7000}) {
+      SCOPED_TRACE(std::string(to_string(fmt)) + ", phase " + std::to_string(phase) + " µs");
+      FakeStreams s = three_streams(phase, fmt, 10);
+      OniFrameAssembler a(30);
+      SensorFrame f;
+      for (int k = 0; k < 10; ++k) {
+        ASSERT_TRUE(a.next(s, 2000, f));
+        ASSERT_FALSE(f.ir.empty()) << "frame " << k;
+        ASSERT_EQ(f.ir.width, 4);
+        ASSERT_EQ(f.ir.height, 2);
+        for (int y = 0; y < 2; ++y)
+          for (int x = 0; x < 4; ++x)
+            ASSERT_EQ(f.ir.at(x, y), FakeStreams::ir_value(2 * k + 1, x, y)) << "frame " << k << " pixel " << x << "," << y;
+        ASSERT_FALSE(f.color.empty());
+        EXPECT_EQ(f.color.at(0, 0).r, k) << "colour is paired on its own";
+        EXPECT_TRUE(a.ir_error().empty()) << a.ir_error();
+      }
+    }
+  }
+}
+
+TEST(OniFrameAssembler, IrOfAnotherSizeOrFormatIsLeftOutNamingIt) {
+  FakeStreams s;
+  s.colour_stream = false;
+  s.ir_stream = true;
+  // Frames 100 ms apart: the good frame does not come while the assembler waits for the bad
+  // one's partner (it would clear the error, as it should).
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t t = static_cast<std::uint64_t>(k) * 100000;
+    s.depth.push_back({t, t, k});
+  }
+  s.ir.push_back({0, 0, 0, OniPixelFormat::gray16, 3});                // 4x3 for the depth's 4x2
+  s.ir.push_back({100000, 100000, 1, OniPixelFormat::rgb888});         // a colour format on the IR stream
+  s.ir.push_back({200000, 200000, 2, OniPixelFormat::gray8});          // good
+  OniFrameAssembler a(30);
+  SensorFrame f;
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_TRUE(f.ir.empty());
+  EXPECT_NE(a.ir_error().find("a 4x3 frame for the depth's 4x2"), std::string::npos) << a.ir_error();
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_TRUE(f.ir.empty());
+  EXPECT_NE(a.ir_error().find("RGB888 frame of 4x2: not an IR format"), std::string::npos) << a.ir_error();
+  ASSERT_TRUE(a.next(s, 100, f));
+  ASSERT_FALSE(f.ir.empty()) << "depth and IR go on after bad frames";
+  EXPECT_EQ(f.ir.at(3, 1), FakeStreams::ir_value(2, 3, 1));
+  EXPECT_TRUE(a.ir_error().empty());
+  EXPECT_TRUE(f.color.empty());
+}
+
+// The record path: the OpenNI2 source's frames written as `flowput record` writes them (a
+// BopFrame of the SensorFrame's images, BopSceneWriter) and read back by ReplaySource carry the
+// same IR, bit for bit (16-bit PNG, lossless), in both IR formats.
+TEST(OniFrameAssembler, IrSurvivesARecordingAndItsReplay) {
+  namespace fs = std::filesystem;
+  for (const OniPixelFormat fmt : {OniPixelFormat::gray16, OniPixelFormat::gray8}) {
+    const fs::path dir = fs::temp_directory_path() / ("flowput_oni_ir_" + std::string(to_string(fmt)) + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    FakeStreams s = three_streams(3000, fmt, 4);
+    OniFrameAssembler a(30);
+    std::vector<SensorFrame> sent;
+    {
+      BopSceneInfo info;
+      info.frame_rate_hz = 30;
+      BopSceneWriter w(dir, info);
+      SensorFrame f;
+      for (int k = 0; k < 4; ++k) {
+        ASSERT_TRUE(a.next(s, 2000, f));
+        f.camera = CameraModel::from_fov(f.depth.width, f.depth.height, 1.0);
+        BopFrame bf;
+        bf.image_id = k;
+        bf.timestamp_s = f.timestamp_s;
+        bf.camera = f.camera;
+        bf.depth = f.depth;
+        bf.rgb = f.color;
+        bf.ir = f.ir;
+        w.write(bf);
+        sent.push_back(f);
+      }
+      w.finish();
+    }
+    ReplaySourceConfig rc;
+    rc.real_time = false;
+    ReplaySource replay(dir, rc);
+    SensorFrame got;
+    for (const SensorFrame& want : sent) {
+      ASSERT_TRUE(replay.next(got));
+      ASSERT_FALSE(want.ir.empty());
+      EXPECT_TRUE(got.ir == want.ir) << to_string(fmt) << " frame " << want.index;
+      EXPECT_TRUE(got.color == want.color);
+    }
+    fs::remove_all(dir);
+  }
 }
 
 }  // namespace
