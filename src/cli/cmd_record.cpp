@@ -8,12 +8,15 @@
 // removed, the frames before it are kept as a readable scene when they can be completed, and the
 // scene is left marked unfinished (scene_camera.json.part, no scene_camera.json) when they
 // cannot. A source that is lost or fails ends the run the same way, keeping what was recorded.
+// A frame the scene cannot hold (one without the colour or IR that the first frame had) is left
+// out with a message, and the run goes on.
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 #include <unistd.h>
 
 #include "cli/commands.hpp"
@@ -30,7 +33,8 @@ const char* kUsage =
     "colour and IR as the source has them, timestamps and the camera model with its distortion. Without\n"
     "--seconds or --frames it records until Ctrl-C or the source ends. Ctrl-C stops and keeps what was\n"
     "recorded as a readable scene.\n"
-    "  --fault F     injects camera faults for testing: lost:A-B (frames A..B lost), drop:K (frame K dropped)\n"
+    "  --fault F     injects camera faults for testing: lost:A-B (frames A..B lost), drop:K (frame K dropped),\n"
+    "                unpaired:A-B (frames A..B without colour and IR: left out of a recording that has them)\n"
     "  --set k=v     changes a value of a sim scenario (docs/SCENARIOS.md)\n"
     "  --no-pacing   sim and replay sources as fast as they go instead of in real time\n"
     "Exit status 0 done (or stopped by Ctrl-C), 1 the source was lost or a write failed (what was\n"
@@ -179,17 +183,22 @@ int run_record(const std::vector<std::string>& args) {
     const double t = f.timestamp_s - first_t;
     if (seconds > 0 && t >= seconds) break;
     const double period = 1.0 / source->frame_rate_hz();
-    if (n > 0 && t - last_t > 1.5 * period) ++gaps;  // a frame (or more) the camera did not deliver
-    last_t = t;
     to_bop_frame(f, static_cast<int>(n), bf);
     try {
       writer->write(bf);
+    } catch (const std::invalid_argument& e) {
+      // A frame the scene cannot hold (checked before anything is written), e.g. one without the
+      // colour or IR the first frame had (a live camera's partner frame was dropped): left out.
+      std::fprintf(stderr, "\nflowput record: left out a frame at %.3f s: %s\n", t, e.what());
+      continue;
     } catch (const InputError& e) {
       std::fprintf(stderr, "\n");
       std::fprintf(stderr, "flowput record: writing frame %lld failed: %s%s\n", n, e.what(), space_hint(dir).c_str());
       std::fprintf(stderr, "flowput record: %s\n", keep_what_was_written(std::move(writer), dir, static_cast<int>(n)).c_str());
       return 1;
     }
+    if (n > 0 && t - last_t > 1.5 * period) ++gaps;  // a frame (or more) the camera did not deliver, or left out
+    last_t = t;
     ++n;
     progress.update(n, t, gaps, false);
   }

@@ -26,20 +26,24 @@ FaultSpec parse_fault_plan(const std::string& text) {
     const auto colon = item.find(':');
     const std::string kind = item.substr(0, colon);
     const std::string arg = colon == std::string::npos ? "" : item.substr(colon + 1);
+    // A-B or A (one frame) of --fault KIND:
+    auto range = [&] {
+      const auto dash = arg.find('-');
+      const std::string what = "--fault " + kind + ":";
+      const int first = parse_int(arg.substr(0, dash), what, 0, 100000000);
+      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), what, first, 100000000);
+      return std::pair{first, last};
+    };
     if (kind == "lost" && !arg.empty()) {
-      const auto dash = arg.find('-');
-      const int first = parse_int(arg.substr(0, dash), "--fault lost:", 0, 100000000);
-      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), "--fault lost:", first, 100000000);
-      plan.lost_frames.emplace_back(first, last);
+      plan.lost_frames.push_back(range());
     } else if (kind == "covered" && !arg.empty()) {
-      const auto dash = arg.find('-');
-      const int first = parse_int(arg.substr(0, dash), "--fault covered:", 0, 100000000);
-      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), "--fault covered:", first, 100000000);
-      spec.covered.emplace_back(first, last);
+      spec.covered.push_back(range());
+    } else if (kind == "unpaired" && !arg.empty()) {
+      spec.unpaired.push_back(range());
     } else if (kind == "drop" && !arg.empty()) {
       plan.dropped_frames.push_back(parse_int(arg, "--fault drop:", 0, 100000000));
     } else {
-      throw UsageError("--fault expects lost:A-B, covered:A-B or drop:K items, comma-separated, got '" + item + "'");
+      throw UsageError("--fault expects lost:A-B, covered:A-B, unpaired:A-B or drop:K items, comma-separated, got '" + item + "'");
     }
     if (comma == std::string::npos) break;
     start = comma + 1;
@@ -49,7 +53,7 @@ FaultSpec parse_fault_plan(const std::string& text) {
 
 std::unique_ptr<sensor::FrameSource> with_faults(std::unique_ptr<sensor::FrameSource> inner, const std::string& text) {
   FaultSpec f = parse_fault_plan(text);
-  return std::make_unique<sensor::FaultSource>(std::move(inner), std::move(f.plan), std::move(f.covered));
+  return std::make_unique<sensor::FaultSource>(std::move(inner), std::move(f.plan), std::move(f.covered), std::move(f.unpaired));
 }
 
 namespace {

@@ -26,6 +26,7 @@ struct LiveSourceOptions {
 struct FaultSpec {
   sensor::FaultPlan plan;
   std::vector<std::pair<int, int>> covered;
+  std::vector<std::pair<int, int>> unpaired;
 };
 FaultSpec parse_fault_plan(const std::string& text);
 // `inner` with the faults of `text` injected.

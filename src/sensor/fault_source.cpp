@@ -5,10 +5,11 @@
 
 namespace flowput::sensor {
 
-FaultSource::FaultSource(std::unique_ptr<FrameSource> inner, FaultPlan plan, std::vector<std::pair<int, int>> covered_frames)
-    : inner_(std::move(inner)), plan_(std::move(plan)), covered_(std::move(covered_frames)) {
+FaultSource::FaultSource(std::unique_ptr<FrameSource> inner, FaultPlan plan, std::vector<std::pair<int, int>> covered_frames,
+                         std::vector<std::pair<int, int>> unpaired_frames)
+    : inner_(std::move(inner)), plan_(std::move(plan)), covered_(std::move(covered_frames)), unpaired_(std::move(unpaired_frames)) {
   if (!inner_) throw std::invalid_argument("FaultSource: no inner source");
-  for (const auto* ranges : {&plan_.lost_frames, &covered_})
+  for (const auto* ranges : {&plan_.lost_frames, &covered_, &unpaired_})
     for (const auto& [first, last] : *ranges) {
       if (first < 0 || last < first)
         throw std::invalid_argument("FaultSource: range [" + std::to_string(first) + ", " + std::to_string(last) + "] is not a range of frame numbers");
@@ -34,6 +35,7 @@ void cover(SensorFrame& f) {
 
 bool FaultSource::is_lost(std::int64_t frame) const { return in_ranges(plan_.lost_frames, frame); }
 bool FaultSource::is_covered(std::int64_t frame) const { return in_ranges(covered_, frame); }
+bool FaultSource::is_unpaired(std::int64_t frame) const { return in_ranges(unpaired_, frame); }
 
 bool FaultSource::is_dropped(std::int64_t frame) const {
   return std::find(plan_.dropped_frames.begin(), plan_.dropped_frames.end(), frame) != plan_.dropped_frames.end();
@@ -72,6 +74,10 @@ bool FaultSource::next(SensorFrame& out) {
     }
     if (dropped) continue;
     if (is_covered(frame)) cover(out);
+    if (is_unpaired(frame)) {
+      out.color = {};
+      out.ir = {};
+    }
     std::lock_guard lock(mutex_);
     out.index = delivered_++;
     return true;

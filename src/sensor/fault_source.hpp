@@ -8,6 +8,9 @@
 //    InputError, so a caller that treats "one bad frame" as recoverable (the server) keeps going,
 //    and a caller that must not go on with a gap (calibration, recording) can tell it apart.
 //  - dropped frames: camera frames that never arrive; next() silently delivers the one after;
+//  - unpaired frames (a constructor argument): frames delivered without their colour and IR
+//    images (a live camera's colour or IR frame that was dropped or came too late to pair with
+//    its depth frame: the OpenNI2 source delivers such a depth frame alone);
 //  - covered frames (a constructor argument beside the plan): a hand or a lens cap over the
 //    camera: the frame arrives with no depth (every pixel 0, as a time-of-flight camera measures
 //    nothing that close) and dark colour and IR.
@@ -48,10 +51,11 @@ struct FaultPlan {
 
 class FaultSource final : public FrameSource {
  public:
-  // `covered_frames`: [first, last] camera-frame ranges delivered covered. Throws
-  // std::invalid_argument for a null inner source, a range with first > last or a negative frame
-  // number.
-  FaultSource(std::unique_ptr<FrameSource> inner, FaultPlan plan, std::vector<std::pair<int, int>> covered_frames = {});
+  // `covered_frames`, `unpaired_frames`: [first, last] camera-frame ranges delivered covered, or
+  // without colour and IR. Throws std::invalid_argument for a null inner source, a range with
+  // first > last or a negative frame number.
+  FaultSource(std::unique_ptr<FrameSource> inner, FaultPlan plan, std::vector<std::pair<int, int>> covered_frames = {},
+              std::vector<std::pair<int, int>> unpaired_frames = {});
 
   bool next(SensorFrame& out) override;
   void restart() override;
@@ -69,10 +73,12 @@ class FaultSource final : public FrameSource {
   bool is_lost(std::int64_t frame) const;
   bool is_dropped(std::int64_t frame) const;
   bool is_covered(std::int64_t frame) const;
+  bool is_unpaired(std::int64_t frame) const;
 
   std::unique_ptr<FrameSource> inner_;
   FaultPlan plan_;
   std::vector<std::pair<int, int>> covered_;
+  std::vector<std::pair<int, int>> unpaired_;
   SensorFrame scratch_;           // where lost and dropped frames go
   mutable std::mutex mutex_;      // guards the counters and last_error_
   std::int64_t camera_frame_ = 0;  // the next camera frame's number

@@ -1,6 +1,7 @@
 #include "sensor/openni2_frames.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -175,7 +176,8 @@ bool NearestPairer<Image>::complete_for(std::uint64_t t) const {
 template class NearestPairer<ColorImage>;
 template class NearestPairer<IrImage>;
 
-OniFrameAssembler::OniFrameAssembler(double fps) : fps_(fps > 0 ? fps : 30) {
+OniFrameAssembler::OniFrameAssembler(OniAssemblerConfig cfg)
+    : fps_(cfg.fps_hz > 0 ? cfg.fps_hz : 30), startup_frames_(static_cast<int>(std::ceil(std::max(cfg.startup_s, 0.0) * fps_))) {
   const PairerConfig pc{static_cast<std::uint64_t>(0.5e6 / fps_), 3};
   colour_.pairer = ColorPairer(pc);
   ir_.pairer = IrPairer(pc);
@@ -214,20 +216,35 @@ void OniFrameAssembler::pair(Next next, Convert convert, const OniFrameView& dep
   out = *m;
 }
 
+bool OniFrameAssembler::complete(const OniStreams& streams, const SensorFrame& f) const {
+  return (!streams.has_colour() || !f.color.empty()) && (!streams.has_ir() || !f.ir.empty());
+}
+
 bool OniFrameAssembler::next(OniStreams& streams, int timeout_ms, SensorFrame& out) {
-  const std::optional<OniFrameView> d = streams.next_depth(timeout_ms);
-  if (!d) return false;
-  convert_depth(*d, out.depth);
-  out.color = {};
-  out.ir = {};
-  if (streams.has_colour())
-    pair([&](int ms) { return streams.next_colour(ms); }, [](const OniFrameView& v, ColorImage& i) { convert_color(v, i); }, *d, colour_, out.color);
-  if (streams.has_ir())
-    pair([&](int ms) { return streams.next_ir(ms); }, [](const OniFrameView& v, IrImage& i) { convert_ir(v, i); }, *d, ir_, out.ir);
-  if (delivered_ == 0) first_timestamp_us_ = d->timestamp_us;
-  out.index = delivered_++;
-  out.timestamp_s = static_cast<double>(static_cast<std::int64_t>(d->timestamp_us - first_timestamp_us_)) * 1e-6;
-  return true;
+  for (;;) {
+    const std::optional<OniFrameView> d = streams.next_depth(timeout_ms);
+    if (!d) return false;
+    convert_depth(*d, out.depth);
+    out.color = {};
+    out.ir = {};
+    if (streams.has_colour())
+      pair([&](int ms) { return streams.next_colour(ms); }, [](const OniFrameView& v, ColorImage& i) { convert_color(v, i); }, *d, colour_, out.color);
+    if (streams.has_ir())
+      pair([&](int ms) { return streams.next_ir(ms); }, [](const OniFrameView& v, IrImage& i) { convert_ir(v, i); }, *d, ir_, out.ir);
+    if (delivered_ == 0 && !complete(streams, out)) {
+      if (held_ < startup_frames_) {
+        ++held_;
+        continue;  // a partner stream has not started yet
+      }
+      const std::string none = "none paired with the first " + std::to_string(held_ + 1) + " depth frames; going on without it";
+      if (streams.has_colour() && out.color.empty() && colour_.error.empty()) colour_.error = none;
+      if (streams.has_ir() && out.ir.empty() && ir_.error.empty()) ir_.error = none;
+    }
+    if (delivered_ == 0) first_timestamp_us_ = d->timestamp_us;
+    out.index = delivered_++;
+    out.timestamp_s = static_cast<double>(static_cast<std::int64_t>(d->timestamp_us - first_timestamp_us_)) * 1e-6;
+    return true;
+  }
 }
 
 }  // namespace flowput::sensor

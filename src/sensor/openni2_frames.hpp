@@ -102,13 +102,23 @@ class OniStreams {
   virtual bool has_ir() const = 0;
 };
 
+struct OniAssemblerConfig {
+  double fps_hz = 30;     // the depth stream's frame rate (frames a second; ≤ 0: 30)
+  double startup_s = 2;   // seconds of depth frames held back at the start until colour and IR have come
+};
+
 // SensorFrames from a device's streams: the depth frame in metres, the colour and IR frames
 // taken with it (NearestPairer; waiting at most one frame period for each when it has not come
-// yet), the index and the timestamp in seconds from the first depth frame (the device's clock).
-// The camera model and the table pose are the caller's.
+// yet), the index and the timestamp in seconds from the first delivered depth frame (the
+// device's clock). The camera model and the table pose are the caller's.
+//
+// Start-up: streams start at different moments, and a recording holds colour (IR) in every frame
+// or in none (BopSceneWriter), so the first frames delivered are the first that have every
+// streamed partner; depth frames before are read and dropped, for at most startup_s worth. A
+// partner that has not come by then is named in its error and the frames go out without it.
 class OniFrameAssembler {
  public:
-  explicit OniFrameAssembler(double fps = 30);
+  explicit OniFrameAssembler(OniAssemblerConfig cfg = {});
   // false when no depth frame came within timeout_ms (`out` untouched). Throws
   // std::invalid_argument for a depth frame that cannot be read or converted (the next call
   // goes on with the next frame). A colour (IR) frame that cannot be converted, or is not of the
@@ -117,6 +127,8 @@ class OniFrameAssembler {
   bool next(OniStreams& streams, int timeout_ms, SensorFrame& out);
   const std::string& colour_error() const { return colour_.error; }
   const std::string& ir_error() const { return ir_.error; }
+  // Depth frames read: delivered or held back at the start.
+  std::int64_t depth_frames() const { return delivered_ + held_; }
 
  private:
   template <class Image>
@@ -126,7 +138,10 @@ class OniFrameAssembler {
   };
   template <class Image, class Next, class Convert>
   void pair(Next next, Convert convert, const OniFrameView& depth, Partner<Image>& p, Image& out);
+  bool complete(const OniStreams& streams, const SensorFrame& f) const;
   double fps_;
+  int startup_frames_;   // depth frames that may be held back at the start
+  int held_ = 0;         // depth frames held back so far
   Partner<ColorImage> colour_;
   Partner<IrImage> ir_;
   std::int64_t delivered_ = 0;

@@ -101,7 +101,6 @@ struct OpenNI2Source::Device {
   CameraModel camera;
   bool file = false;
   int file_frames = 0;
-  std::int64_t delivered = 0;
   ~Device() {
     if (has_ir) {
       ir.stop();
@@ -210,7 +209,10 @@ void OpenNI2Source::open() {
     return fail(where + ": unsupported depth pixel format " + std::to_string(mode.getPixelFormat()));
   d->camera = CameraModel::from_fov(mode.getResolutionX(), mode.getResolutionY(), d->depth.getHorizontalFieldOfView());
   fps_ = mode.getFps() > 0 ? mode.getFps() : 30;
-  d->assembler = OniFrameAssembler(fps_);
+  OniAssemblerConfig ac;
+  ac.fps_hz = fps_;
+  ac.startup_s = cfg_.startup_s;
+  d->assembler = OniFrameAssembler(ac);
   OpenNIOptional optional(d->device, d->colour, d->ir, mode);
   const OniStreamsOpened opened = open_optional_streams(optional, spec_.streams);
   d->has_colour = opened.colour;
@@ -255,7 +257,7 @@ void OpenNI2Source::restart() {
 bool OpenNI2Source::next(SensorFrame& out) {
   if (status().state != SourceState::running || !dev_) return false;
   Device& d = *dev_;
-  if (d.file && !cfg_.loop && d.file_frames > 0 && d.delivered >= d.file_frames) {
+  if (d.file && !cfg_.loop && d.file_frames > 0 && d.assembler.depth_frames() >= d.file_frames) {
     const int frames = d.file_frames;  // d is gone after the reset
     dev_.reset();
     std::lock_guard lock(mutex_);
@@ -285,7 +287,6 @@ bool OpenNI2Source::next(SensorFrame& out) {
     std::lock_guard lock(mutex_);
     status_.last_error = "openni2:" + uri_ + ": IR: " + d.assembler.ir_error();
   }
-  ++d.delivered;
   const int w = out.depth.width, h = out.depth.height;
   out.camera = d.camera;
   if (out.camera.width != w || out.camera.height != h) out.camera = CameraModel::from_fov(w, h, d.depth.getHorizontalFieldOfView());

@@ -21,7 +21,9 @@
 // is not known (the caller fits the table plane). A device that cannot be opened does not throw: the source is `failed`
 // with a reason naming the URI and OpenNI's own message, so a server can keep serving and retry
 // with restart(). Frames that stop for longer than frame_timeout_s fail the source the same way.
-// An .oni file ends after its last frame (or loops).
+// An .oni file ends after its last frame (or loops). The first frame delivered is the first with
+// every stream that is open (up to startup_s of depth frames are held back for it), so that a
+// recording's first frame says which streams it has.
 //
 // Thread safety: next() and restart() from one thread; status() from any.
 #include <memory>
@@ -36,6 +38,7 @@ namespace flowput::sensor {
 struct OpenNI2SourceConfig {
   double frame_timeout_s = 2.0;  // seconds without a frame before the source is failed
   bool loop = false;             // .oni files: start over after the last frame
+  double startup_s = 2.0;        // seconds of depth frames held back at the start until colour and IR have come
 };
 
 class OpenNI2Source final : public FrameSource {

@@ -65,6 +65,14 @@ flowput_setup_test(record_full_disk_not_complete 1 "${setup_dir}/rec_full"
                    record replay:${setup_dir}/rec_full --out ${setup_dir}/rec_full_copy --no-pacing)
 set_tests_properties(cli_record_full_disk PROPERTIES FIXTURES_SETUP record_full_disk)
 set_tests_properties(cli_record_full_disk_not_complete PROPERTIES FIXTURES_REQUIRED "setup_dir;record_full_disk")
+# Frames whose colour and IR did not come (a live camera's dropped partner frames) are left out
+# with a message naming why (stderr, after the summary on stdout), the run goes on (a gap), and
+# the recording replays whole.
+flowput_setup_test(record_unpaired_frames 0 "recorded 20 frames \\(.*1 gap.*left out a frame at 0.167 s: .*rgb and ir must be present"
+                   record sim:toy_car --out ${setup_dir}/rec_unpaired --frames 20 --fault unpaired:5-6 --no-pacing)
+flowput_setup_test(record_unpaired_replays 0 "recorded 20 frames" record replay:${setup_dir}/rec_unpaired --out ${setup_dir}/rec_unpaired_copy --no-pacing)
+set_tests_properties(cli_record_unpaired_frames PROPERTIES FIXTURES_SETUP record_unpaired)
+set_tests_properties(cli_record_unpaired_replays PROPERTIES FIXTURES_REQUIRED "setup_dir;record_unpaired")
 
 # calibrate, live, on the virtual hardware (latency with jitter, dropped frames, auto-exposure,
 # warm-up): against the simulator's projector (the printed truth line), kept views replay.

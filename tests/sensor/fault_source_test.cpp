@@ -145,3 +145,24 @@ TEST(FaultSource, CoveredFramesHaveNoDepthAndTheOthersAreUntouched) {
   }
   EXPECT_THROW(FaultSource(sim_source(2, false), FaultPlan{}, {{3, 1}}), std::invalid_argument);
 }
+
+TEST(FaultSource, UnpairedFramesHaveDepthButNoColourOrIr) {
+  const int n = 6;
+  SimSourceConfig cfg;
+  cfg.real_time = false;  // IR on, as the simulator delivers it by default
+  FaultSource src(std::make_unique<SimSource>(small_scenario(n), cfg), FaultPlan{}, {}, {{1, 1}, {4, 5}});
+  const sim::Simulator ref(small_scenario(n));
+  SensorFrame f;
+  for (int k = 0; k < n; ++k) {
+    ASSERT_TRUE(src.next(f));
+    const BopFrame want = ref.frame(k);
+    EXPECT_TRUE(f.depth == want.depth) << "frame " << k << ": depth is always delivered";
+    const bool unpaired = k == 1 || k >= 4;
+    EXPECT_EQ(f.color.empty(), unpaired) << "frame " << k;
+    EXPECT_EQ(f.ir.empty(), unpaired) << "frame " << k;
+    if (!unpaired) {
+      EXPECT_TRUE(f.ir == want.ir) << "frame " << k;
+    }
+  }
+  EXPECT_THROW(FaultSource(sim_source(2, false), FaultPlan{}, {}, {{2, 1}}), std::invalid_argument);
+}

@@ -324,7 +324,7 @@ TEST(OniFrameAssembler, EachDepthFrameWithItsColourAndTimestampsFromTheFirst) {
         s.colour.push_back({static_cast<std::uint64_t>(static_cast<std::int64_t>(t) + phase),
                             static_cast<std::uint64_t>(static_cast<std::int64_t>(t) + 2000 + lag), k});
       }
-      OniFrameAssembler a(30);
+      OniFrameAssembler a;  // 30 Hz
       SensorFrame f;
       for (int k = 0; k < 12; ++k) {
         ASSERT_TRUE(a.next(s, 2000, f));
@@ -347,7 +347,7 @@ TEST(OniFrameAssembler, DepthGoesOnWhenColourStopsOrCannotBeRead) {
     // Colour for frames 0, 1 (in a format that is not colour) and 4 only.
     if (k <= 1 || k == 4) s.colour.push_back({t, t, k, k == 1 ? OniPixelFormat::depth_1_mm : OniPixelFormat::rgb888});
   }
-  OniFrameAssembler a(30);
+  OniFrameAssembler a;  // 30 Hz
   SensorFrame f;
   ASSERT_TRUE(a.next(s, 100, f));
   EXPECT_FALSE(f.color.empty());
@@ -371,7 +371,7 @@ TEST(OniFrameAssembler, DepthGoesOnWhenColourStopsOrCannotBeRead) {
   FakeStreams d;
   d.colour_stream = false;
   d.depth.push_back({0, 0, 0});
-  OniFrameAssembler b(30);
+  OniFrameAssembler b;
   ASSERT_TRUE(b.next(d, 100, f));
   EXPECT_TRUE(f.color.empty());
   EXPECT_EQ(d.now_us, 0u);
@@ -404,7 +404,7 @@ TEST(OniFrameAssembler, IrIsTheNearestFrameBitExactInBothFormats) {
     for (const std::int64_t phase : {-6000, -2500, 3000, 7000}) {
       SCOPED_TRACE(std::string(to_string(fmt)) + ", phase " + std::to_string(phase) + " µs");
       FakeStreams s = three_streams(phase, fmt, 10);
-      OniFrameAssembler a(30);
+      OniFrameAssembler a;  // 30 Hz
       SensorFrame f;
       for (int k = 0; k < 10; ++k) {
         ASSERT_TRUE(a.next(s, 2000, f));
@@ -428,15 +428,18 @@ TEST(OniFrameAssembler, IrOfAnotherSizeOrFormatIsLeftOutNamingIt) {
   s.ir_stream = true;
   // Frames 100 ms apart: the good frame does not come while the assembler waits for the bad
   // one's partner (it would clear the error, as it should).
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 4; ++k) {
     const std::uint64_t t = static_cast<std::uint64_t>(k) * 100000;
     s.depth.push_back({t, t, k});
   }
-  s.ir.push_back({0, 0, 0, OniPixelFormat::gray16, 3});                // 4x3 for the depth's 4x2
-  s.ir.push_back({100000, 100000, 1, OniPixelFormat::rgb888});         // a colour format on the IR stream
-  s.ir.push_back({200000, 200000, 2, OniPixelFormat::gray8});          // good
-  OniFrameAssembler a(30);
+  s.ir.push_back({0, 0, 0, OniPixelFormat::gray16});                   // good
+  s.ir.push_back({100000, 100000, 1, OniPixelFormat::gray16, 3});      // 4x3 for the depth's 4x2
+  s.ir.push_back({200000, 200000, 2, OniPixelFormat::rgb888});         // a colour format on the IR stream
+  s.ir.push_back({300000, 300000, 3, OniPixelFormat::gray8});          // good
+  OniFrameAssembler a;
   SensorFrame f;
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_FALSE(f.ir.empty());
   ASSERT_TRUE(a.next(s, 100, f));
   EXPECT_TRUE(f.ir.empty());
   EXPECT_NE(a.ir_error().find("a 4x3 frame for the depth's 4x2"), std::string::npos) << a.ir_error();
@@ -445,9 +448,58 @@ TEST(OniFrameAssembler, IrOfAnotherSizeOrFormatIsLeftOutNamingIt) {
   EXPECT_NE(a.ir_error().find("RGB888 frame of 4x2: not an IR format"), std::string::npos) << a.ir_error();
   ASSERT_TRUE(a.next(s, 100, f));
   ASSERT_FALSE(f.ir.empty()) << "depth and IR go on after bad frames";
-  EXPECT_EQ(f.ir.at(3, 1), FakeStreams::ir_value(2, 3, 1));
+  EXPECT_EQ(f.index, 3);
+  EXPECT_EQ(f.ir.at(3, 1), FakeStreams::ir_value(3, 3, 1));
   EXPECT_TRUE(a.ir_error().empty());
   EXPECT_TRUE(f.color.empty());
+}
+
+TEST(OniFrameAssembler, TheFirstFrameHasEveryStreamThatHasStarted) {
+  // IR starts `late` depth frames after depth, colour one frame after: the first frame delivered
+  // is depth frame `late`, as index 0 at time 0, with both partners.
+  for (const int late : {1, 4, 9}) {
+    SCOPED_TRACE("IR " + std::to_string(late) + " frames late");
+    FakeStreams s;
+    s.ir_stream = true;
+    s.now_us = 990000;
+    for (int k = 0; k < 14; ++k) {
+      const std::uint64_t t = 1000000 + static_cast<std::uint64_t>(k) * 33333;
+      s.depth.push_back({t, t + 1000, k});
+      if (k >= 1) s.colour.push_back({t, t + 2000, k});
+      if (k >= late) s.ir.push_back({t, t + 3000, k, OniPixelFormat::gray16});
+    }
+    OniFrameAssembler a;  // 30 Hz, 2 s of start-up: 60 frames may be held back
+    SensorFrame f;
+    ASSERT_TRUE(a.next(s, 100, f));
+    EXPECT_EQ(f.index, 0);
+    EXPECT_DOUBLE_EQ(f.timestamp_s, 0);
+    EXPECT_FLOAT_EQ(f.depth.at(0, 0), static_cast<float>((1000 + late) * 1e-3)) << "depth frame " << late << " comes first";
+    ASSERT_FALSE(f.color.empty());
+    EXPECT_EQ(f.color.at(0, 0).r, late);
+    ASSERT_FALSE(f.ir.empty());
+    EXPECT_EQ(f.ir.at(1, 1), FakeStreams::ir_value(late, 1, 1));
+    EXPECT_EQ(a.depth_frames(), late + 1) << "the frames held back count as read (the end of an .oni file)";
+    ASSERT_TRUE(a.next(s, 100, f));
+    EXPECT_EQ(f.index, 1);
+    EXPECT_NEAR(f.timestamp_s, 0.033333, 1e-9);
+  }
+  // An IR stream that never delivers: after the start-up (0.1 s: 3 frames at 30 Hz) frames go
+  // out without IR, and the IR error says so.
+  FakeStreams s;
+  s.ir_stream = true;
+  for (int k = 0; k < 8; ++k) {
+    const std::uint64_t t = static_cast<std::uint64_t>(k) * 33333;
+    s.depth.push_back({t, t, k});
+    s.colour.push_back({t, t, k});
+  }
+  OniFrameAssembler a(OniAssemblerConfig{30, 0.1});
+  SensorFrame f;
+  ASSERT_TRUE(a.next(s, 100, f));
+  EXPECT_FLOAT_EQ(f.depth.at(0, 0), 1.003f) << "frames 0-2 held back, frame 3 delivered";
+  EXPECT_FALSE(f.color.empty());
+  EXPECT_TRUE(f.ir.empty());
+  EXPECT_NE(a.ir_error().find("none paired with the first 4 depth frames"), std::string::npos) << a.ir_error();
+  EXPECT_TRUE(a.colour_error().empty()) << a.colour_error();
 }
 
 // The record path: the OpenNI2 source's frames written as `flowput record` writes them (a
@@ -459,7 +511,7 @@ TEST(OniFrameAssembler, IrSurvivesARecordingAndItsReplay) {
     const fs::path dir = fs::temp_directory_path() / ("flowput_oni_ir_" + std::string(to_string(fmt)) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     FakeStreams s = three_streams(3000, fmt, 4);
-    OniFrameAssembler a(30);
+    OniFrameAssembler a;  // 30 Hz
     std::vector<SensorFrame> sent;
     {
       BopSceneInfo info;
