@@ -26,20 +26,24 @@ FaultSpec parse_fault_plan(const std::string& text) {
     const auto colon = item.find(':');
     const std::string kind = item.substr(0, colon);
     const std::string arg = colon == std::string::npos ? "" : item.substr(colon + 1);
+    // A-B or A (one frame) of --fault KIND:
+    auto range = [&] {
+      const auto dash = arg.find('-');
+      const std::string what = "--fault " + kind + ":";
+      const int first = parse_int(arg.substr(0, dash), what, 0, 100000000);
+      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), what, first, 100000000);
+      return std::pair{first, last};
+    };
     if (kind == "lost" && !arg.empty()) {
-      const auto dash = arg.find('-');
-      const int first = parse_int(arg.substr(0, dash), "--fault lost:", 0, 100000000);
-      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), "--fault lost:", first, 100000000);
-      plan.lost_frames.emplace_back(first, last);
+      plan.lost_frames.push_back(range());
     } else if (kind == "covered" && !arg.empty()) {
-      const auto dash = arg.find('-');
-      const int first = parse_int(arg.substr(0, dash), "--fault covered:", 0, 100000000);
-      const int last = dash == std::string::npos ? first : parse_int(arg.substr(dash + 1), "--fault covered:", first, 100000000);
-      spec.covered.emplace_back(first, last);
+      spec.covered.push_back(range());
+    } else if (kind == "unpaired" && !arg.empty()) {
+      spec.unpaired.push_back(range());
     } else if (kind == "drop" && !arg.empty()) {
       plan.dropped_frames.push_back(parse_int(arg, "--fault drop:", 0, 100000000));
     } else {
-      throw UsageError("--fault expects lost:A-B, covered:A-B or drop:K items, comma-separated, got '" + item + "'");
+      throw UsageError("--fault expects lost:A-B, covered:A-B, unpaired:A-B or drop:K items, comma-separated, got '" + item + "'");
     }
     if (comma == std::string::npos) break;
     start = comma + 1;
@@ -49,14 +53,31 @@ FaultSpec parse_fault_plan(const std::string& text) {
 
 std::unique_ptr<sensor::FrameSource> with_faults(std::unique_ptr<sensor::FrameSource> inner, const std::string& text) {
   FaultSpec f = parse_fault_plan(text);
-  return std::make_unique<sensor::FaultSource>(std::move(inner), std::move(f.plan), std::move(f.covered));
+  return std::make_unique<sensor::FaultSource>(std::move(inner), std::move(f.plan), std::move(f.covered), std::move(f.unpaired));
 }
+
+namespace {
+
+// What an OpenNI2 device does not deliver of what the source asked for, and why, on stderr.
+void print_stream_notes([[maybe_unused]] const sensor::FrameSource& source) {
+#ifdef FLOWPUT_HAVE_OPENNI2
+  if (const auto* oni = dynamic_cast<const sensor::OpenNI2Source*>(&source)) {
+    if (const std::string note = oni->colour_note(); !note.empty())
+      std::fprintf(stderr, "%s: no colour: %s\n", oni->describe().c_str(), note.c_str());
+    if (const std::string note = oni->ir_note(); !note.empty())
+      std::fprintf(stderr, "%s: no IR: %s\n", oni->describe().c_str(), note.c_str());
+  }
+#endif
+}
+
+}  // namespace
 
 std::unique_ptr<sensor::FrameSource> open_live_source(const std::string& spec, const LiveSourceOptions& options) {
   sensor::SourceOptions so;
   so.real_time = options.real_time;
   so.sim_overrides = options.overrides;
   auto src = sensor::make_source(spec, so);
+  print_stream_notes(*src);
   if (options.faults.empty()) return src;
   return with_faults(std::move(src), options.faults);
 }
@@ -145,11 +166,8 @@ LiveHardware open_live_hardware(const std::string& source, const std::string& pr
   if (!rig_settings.empty()) throw UsageError("--rig is for the virtual hardware (sim: sources) only");
   hw.camera = open_live_source(source, options);
 #ifdef FLOWPUT_HAVE_OPENNI2
-  if (auto* oni = dynamic_cast<sensor::OpenNI2Source*>(hw.camera.get())) {
+  if (auto* oni = dynamic_cast<sensor::OpenNI2Source*>(hw.camera.get()))
     hw.set_auto_exposure = [oni](bool on) { return oni->set_auto_exposure(on); };
-    if (const std::string note = oni->colour_note(); !note.empty())
-      std::fprintf(stderr, "%s: depth only, no colour: %s\n", oni->describe().c_str(), note.c_str());
-  }
 #endif
   if (projector.rfind("window:", 0) == 0) {
     hw.window = std::make_unique<calibration::WindowDisplay>(projector.substr(7));
