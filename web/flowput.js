@@ -126,6 +126,12 @@ export class FlowPut {
     });
     return r.placement;
   }
+  // A registered model's touch regions replaced by a region file's text (Models/SetModelRegions;
+  // empty clears them): touches are named by them from the next frame on.
+  async setModelRegions(name, regionsJson) {
+    const r = await this.call("Models/SetModelRegions", { name, regions_json: regionsJson });
+    return r.model;
+  }
   // A model from a mesh file's bytes (a File or ArrayBuffer; format "ply", "stl" or "obj"; unit
   // "m", "cm", "mm" or "inch"; regionsJson: a region file's text, optional).
   async registerModel({ name, bytes, format, unit = "m", regionsJson = "" }) {

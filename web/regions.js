@@ -2,7 +2,8 @@
 // on a canvas (orthographic, turned and tilted by the sliders, back faces culled, painter's
 // order, Lambert shading); dragging paints the front-most triangles under the brush into the
 // region being drawn; "Add region" names it; "Save" writes the region file (the format of
-// `flowput regions`, docs/TOUCH.md: triangles by index) as a download. State on window.editor.
+// `flowput regions`, docs/TOUCH.md: triangles by index) as a download; "Apply to the model"
+// replaces the running model's regions with it (Models/SetModelRegions). State on window.editor.
 import { FlowPut } from "/flowput.js";
 
 const $ = (id) => document.getElementById(id);
@@ -14,6 +15,7 @@ const editor = {
   painting: new Set(),     // triangle indices of the region being drawn
   regions: [],             // [{name, triangles: [..]}]
   saved: null,             // the last saved file's text
+  applied: null,           // the model's regions as the server gave them back after Apply, or its refusal
   screen: null,            // per triangle: [u0, v0, u1, v1, u2, v2], depth, front-facing
   ready: false,
 };
@@ -184,6 +186,17 @@ async function main() {
     a.textContent = a.download;
     a.click();
     say(`saved ${a.download}`);
+  };
+  $("apply").onclick = async () => {
+    if (!editor.model || !editor.regions.length) return say("add a region first");
+    try {
+      const m = await fp.setModelRegions(editor.model.name, regionFile());
+      editor.applied = { regions: m.regions || [] };
+      say(`${editor.model.name}: ${editor.applied.regions.length} region(s) in use`);
+    } catch (e) {
+      editor.applied = { error: e.message };
+      say(`refused: ${e.message}`);
+    }
   };
   if (models.length) await load(fp, $("model").value);
   editor.ready = true;

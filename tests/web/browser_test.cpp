@@ -490,7 +490,7 @@ TEST_F(Browser, TheInspectorsRecordButtonRecordsAClipThatReadsBack) {
 // stroke of real mouse input (CDP Input events through each triangle's centre as the page
 // projects it), named and saved; the saved file, read by the touch module's parser and checked
 // against the mesh, names exactly those triangles.
-TEST_F(Browser, TheRegionEditorSavesThePaintedTrianglesAsARegionFile) {
+TEST_F(Browser, TheRegionEditorSavesAndAppliesThePaintedTriangles) {
   WebServed served;
   const TriangleMesh box = sim::box(0.10f, 0.06f, 0.04f);
   const std::string ply = (std::filesystem::temp_directory_path() / ("flowput_web_box_" + std::to_string(getpid()) + ".ply")).string();
@@ -549,5 +549,19 @@ TEST_F(Browser, TheRegionEditorSavesThePaintedTrianglesAsARegionFile) {
   std::sort(got.begin(), got.end());
   EXPECT_EQ(got, expected);
   EXPECT_NO_THROW(touch::check_regions(set, box.triangles.size(), 1000000, "the editor's region file"));
+
+  // Apply: the running model's regions are the painted ones (Models/SetModelRegions), as the
+  // server lists them to any client.
+  page->eval("document.getElementById('apply').click(); true");
+  ASSERT_TRUE(page->wait_for("editor.applied", 5)) << page->eval("document.getElementById('msg').textContent").dump();
+  EXPECT_FALSE(page->eval("editor.applied").contains("error")) << page->eval("editor.applied").dump();
+  const json listed = s.call("Models/ListModels", json::object());
+  ASSERT_TRUE(listed.contains("response")) << listed.dump();
+  const json& regions = listed["response"]["models"][0]["regions"];
+  ASSERT_EQ(regions.size(), 1u) << listed.dump();
+  EXPECT_EQ(regions[0]["name"], "left_top");
+  std::vector<int> served_triangles = regions[0]["triangles"].get<std::vector<int>>();
+  std::sort(served_triangles.begin(), served_triangles.end());
+  EXPECT_EQ(served_triangles, expected);
   std::filesystem::remove(ply);
 }
