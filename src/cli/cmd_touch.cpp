@@ -106,7 +106,11 @@ int run_touches(const std::vector<std::string>& args) {
   touch::RegionStore regions;
   for (const auto& [name, file] : region_files) {
     const int k = db.find(name);
-    if (k < 0) throw UsageError("--regions " + name + "=...: no model of that name (give it with --model)");
+    if (k < 0) {
+      std::string names;
+      for (size_t i = 0; i < db.size(); ++i) names += (i ? ", " : "") + db.model(i).name();
+      throw UsageError("--regions " + name + "=...: no model of that name (the models: " + names + "; or give it with --model)");
+    }
     const perception::ObjectModel& m = db.model(static_cast<size_t>(k));
     regions.load(name, read_text(file), file, m.mesh().num_triangles(), m.tracking().size());
   }

@@ -180,3 +180,23 @@ flowput_setup_raw_test(record_ctrl_c 0 "stopped by signal 2: recorded ([3-9]|[1-
 flowput_setup_test(record_ctrl_c_replays 0 "recorded [1-9][0-9]* frames" record replay:${setup_dir}/rec_ctrl_c --out ${setup_dir}/rec_ctrl_c_copy --no-pacing)
 set_tests_properties(cli_record_ctrl_c PROPERTIES FIXTURES_SETUP record_ctrl_c)
 set_tests_properties(cli_record_ctrl_c_replays PROPERTIES FIXTURES_REQUIRED "setup_dir;record_ctrl_c")
+
+# flowput touches --regions: a scene of §8.3's touch targets (the relief's peak among them), its
+# touches named by the relief's region file, scored against the scene's ground truth names; a file
+# naming a triangle the model lacks is refused naming the file, key and reason; an unknown model
+# name lists the scene's models.
+flowput_setup_test(touches_scene 0 "wrote 150 frames" sim touch_targets --out ${setup_dir}/touch_targets --frames 150)
+set_tests_properties(cli_touches_scene PROPERTIES FIXTURES_SETUP touch_scene)
+flowput_setup_test(touches_regions 0 "touches: 150 frames, [1-9][0-9]* touches, wrote"
+                   touches ${setup_dir}/touch_targets --regions relief=${PROJECT_SOURCE_DIR}/scenarios/regions/relief_map.regions.json
+                   --out ${setup_dir}/touch_targets.jsonl)
+set_tests_properties(cli_touches_regions PROPERTIES FIXTURES_REQUIRED "setup_dir;touch_scene" FIXTURES_SETUP touch_events)
+flowput_setup_test(touches_regions_named 0 "regions: [1-9][0-9]* of [1-9][0-9]* detected touches in or naming a region named right \\(100 %\\)"
+                   eval touch ${setup_dir}/touch_targets ${setup_dir}/touch_targets.jsonl)
+set_tests_properties(cli_touches_regions_named PROPERTIES FIXTURES_REQUIRED "setup_dir;touch_scene;touch_events")
+flowput_setup_test(touches_bad_regions 1 "bad_triangle\\.regions\\.json: regions\\[0\\]\\.triangles\\[0\\]: triangle 999999 does not exist"
+                   touches ${setup_dir}/touch_targets --regions relief=${CMAKE_CURRENT_SOURCE_DIR}/bad_triangle.regions.json)
+set_tests_properties(cli_touches_bad_regions PROPERTIES FIXTURES_REQUIRED "setup_dir;touch_scene")
+flowput_setup_test(touches_regions_unknown_model 2 "--regions car=\\.\\.\\.: no model of that name \\(the models: block, relief"
+                   touches ${setup_dir}/touch_targets --regions car=${PROJECT_SOURCE_DIR}/scenarios/regions/toy_car.regions.json)
+set_tests_properties(cli_touches_regions_unknown_model PROPERTIES FIXTURES_REQUIRED "setup_dir;touch_scene")
