@@ -9,7 +9,10 @@
 // Status/RestartSource (it waits for the capture thread, which does not run here).
 //
 // The server is made afresh every 500 inputs so that registered models and elements (limited to
-// 64 and 256) do not fill up and turn every later request into RESOURCE_EXHAUSTED.
+// 64 and 256) do not fill up and turn every later request into RESOURCE_EXHAUSTED. The next one
+// is built on another thread while the current one serves (and the first in
+// LLVMFuzzerInitialize): a server takes seconds to build under the sanitizers, which inside one
+// input would be libFuzzer's time-out (10 s an input) for an input that is not slow.
 //
 // FLOWPUT_FUZZ_WRITE_SEEDS=DIR: writes one valid request per RPC into DIR and exits (the seeds
 // of fuzz/corpus/grpc).
@@ -19,7 +22,9 @@
 
 #include <cstdio>
 #include <functional>
+#include <future>
 #include <memory>
+#include <thread>
 
 #include "flowput/v1/content.grpc.pb.h"
 #include "flowput/v1/elements.grpc.pb.h"
@@ -120,6 +125,11 @@ const std::vector<Call>& calls() {
       call(&v1::Surface::Stub::SetWeights, &S::surface),
       call(&v1::Surface::Stub::SetUserMask, &S::surface),
       call(&v1::Surface::Stub::GetMap, &S::surface),
+      call(&v1::Models::Stub::SetModelRegions, &S::models),
+      call(&v1::Models::Stub::GetModelMesh, &S::models),
+      call(&v1::Surface::Stub::SetViewers, &S::surface),
+      call(&v1::Surface::Stub::GetViewers, &S::surface),
+      call(&v1::Surface::Stub::GetTable, &S::surface),
   };
   return c;
 }
@@ -226,7 +236,45 @@ void write_seeds(const std::string& dir) {
   mask.mutable_mask()->set_data(std::string("\x00\xff", 2));
   write_seed(dir, 16, mask);
   write_seed(dir, 17, v1::GetMapRequest());
+  v1::SetModelRegionsRequest regions;
+  regions.set_name("car");
+  regions.set_regions_json(R"({"format_version": 1, "regions": [{"name": "roof", "triangles": [0, 1]}]})");
+  regions.add_regions()->set_name("side");
+  regions.mutable_regions(0)->add_samples(3);
+  write_seed(dir, 18, regions);
+  v1::GetModelMeshRequest mesh;
+  mesh.set_name("car");
+  write_seed(dir, 19, mesh);
+  v1::SetViewersRequest viewers;
+  v1::Viewer* v = viewers.add_viewers();
+  v->set_name("south");
+  v->mutable_eye_table()->set_y(-0.75);
+  v->mutable_eye_table()->set_z(0.45);
+  write_seed(dir, 20, viewers);
+  write_seed(dir, 21, v1::GetViewersRequest());
+  write_seed(dir, 22, v1::GetTableRequest());
 }
+
+// The server the inputs meet, the next one (built on another thread meanwhile) and the one
+// before (shut down on another thread). Made once and never destroyed: the process ends with
+// libFuzzer's exit(), where a joinable std::thread's destructor would abort.
+struct Servers {
+  std::unique_ptr<Served> current;
+  std::future<std::unique_ptr<Served>> next;
+  std::thread retiring;
+
+  Servers() : current(std::make_unique<Served>()), next(build()) {}
+  static std::future<std::unique_ptr<Served>> build() {
+    return std::async(std::launch::async, [] { return std::make_unique<Served>(); });
+  }
+  void replace() {
+    if (retiring.joinable()) retiring.join();
+    retiring = std::thread([old = std::move(current)]() mutable { old.reset(); });
+    current = next.get();
+    next = build();
+  }
+};
+Servers* servers = nullptr;
 
 }  // namespace
 
@@ -235,21 +283,19 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     write_seeds(dir);
     std::exit(0);
   }
+  servers = new Servers();  // reachable from a global to the end: not a leak
   return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static std::unique_ptr<Served> served;
   static size_t runs = 0;
   if (size == 0) return 0;
-  if (!served || ++runs % 500 == 0) {
-    served.reset();
-    served = std::make_unique<Served>();
-  }
+  if (++runs % 500 == 0) servers->replace();
+  Served& served = *servers->current;
   const std::vector<Call>& c = calls();
   const size_t which = data[0] % c.size();
   bool parsed = false;
-  const grpc::Status st = c[which](*served, fuzz::as_text(data + 1, size - 1), parsed);
+  const grpc::Status st = c[which](served, fuzz::as_text(data + 1, size - 1), parsed);
   if (parsed && (st.error_code() == grpc::StatusCode::INTERNAL || st.error_code() == grpc::StatusCode::UNKNOWN ||
                  st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED)) {
     std::fprintf(stderr, "fuzz_grpc: RPC %zu answered %d: %s\n", which, static_cast<int>(st.error_code()), st.error_message().c_str());
