@@ -20,6 +20,7 @@
 #include "core/error.hpp"
 #include "perception/preprocess.hpp"
 #include "perception/table_plane.hpp"
+#include "sensor/ir_saturation.hpp"
 
 namespace flowput::cli {
 
@@ -159,7 +160,7 @@ std::optional<perception::TablePlaneFit> check_table(Report& rep, const Watched&
 void check_lighting(Report& rep, const Watched& w) {
   const sensor::SensorFrame& f = w.frames.back();
   if (!f.ir.empty()) {
-    const float sat = share_at_least<std::uint16_t>(f.ir, 65000, [](const std::uint16_t& v) { return v; });
+    const float sat = sensor::ir_saturation(f.ir);  // at the sensor's ceiling, whatever its bit depth
     const Level l = sat <= 0.01f ? Level::pass : sat <= 0.1f ? Level::warn : Level::fail;
     rep.line(l, "ir", fmt("%.1f %% of the IR image saturated", 100 * sat),
              "sunlight or a reflective surface in view: close the blinds, cover glossy surfaces, tilt the camera");
