@@ -8,11 +8,12 @@
 // a crash. Not covered: Events/Subscribe (streams; the soak, bench/server/soak_bench.cpp) and
 // Status/RestartSource (it waits for the capture thread, which does not run here).
 //
-// The server is made afresh every 500 inputs so that registered models and elements (limited to
+// The server is made afresh after 500 inputs so that registered models and elements (limited to
 // 64 and 256) do not fill up and turn every later request into RESOURCE_EXHAUSTED. The next one
-// is built on another thread while the current one serves (and the first in
-// LLVMFuzzerInitialize): a server takes seconds to build under the sanitizers, which inside one
-// input would be libFuzzer's time-out (10 s an input) for an input that is not slow.
+// is built on another thread while the current one serves, and taken when it is ready (the
+// first in LLVMFuzzerInitialize): a server takes seconds to build under the sanitizers (tens of
+// seconds on a loaded machine), which inside one input would be libFuzzer's time-out (10 s an
+// input) for an input that is not slow.
 //
 // FLOWPUT_FUZZ_WRITE_SEEDS=DIR: writes one valid request per RPC into DIR and exits (the seeds
 // of fuzz/corpus/grpc).
@@ -20,6 +21,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <functional>
 #include <future>
@@ -267,11 +269,14 @@ struct Servers {
   static std::future<std::unique_ptr<Served>> build() {
     return std::async(std::launch::async, [] { return std::make_unique<Served>(); });
   }
-  void replace() {
-    if (retiring.joinable()) retiring.join();
+  // Swaps in the next server when it is ready (true); until then the current one goes on serving.
+  bool replace() {
+    if (next.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    if (retiring.joinable()) retiring.join();  // the one before the current: long shut down by now
     retiring = std::thread([old = std::move(current)]() mutable { old.reset(); });
     current = next.get();
     next = build();
+    return true;
   }
 };
 Servers* servers = nullptr;
@@ -290,7 +295,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static size_t runs = 0;
   if (size == 0) return 0;
-  if (++runs % 500 == 0) servers->replace();
+  if (++runs >= 500 && servers->replace()) runs = 0;
   Served& served = *servers->current;
   const std::vector<Call>& c = calls();
   const size_t which = data[0] % c.size();
