@@ -362,6 +362,8 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
 
 Simulator::~Simulator() = default;
 
+float Simulator::table_top_height(float x_m, float y_m) const { return impl_->desk ? impl_->desk->warp().height(x_m, y_m) : 0.0f; }
+
 const HandGeometry& Simulator::hand_geometry(size_t hand) const {
   if (hand >= impl_->hand_geometries.size())
     throw std::out_of_range("Simulator::hand_geometry: hand " + std::to_string(hand) + " of " + std::to_string(impl_->hand_geometries.size()));

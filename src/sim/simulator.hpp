@@ -79,6 +79,11 @@ class Simulator {
   // hand_geometry_for). Throws std::out_of_range for a hand beyond the scenario's.
   const HandGeometry& hand_geometry(size_t hand) const;
 
+  // Ground truth of the table top: its height (metres, table frame z) at table point (x, y)
+  // (metres): the warp of the real_desk preset's desk errors (sim/desk_errors.hpp: TableWarp),
+  // 0 on an ideal plane table (desk errors or noise off).
+  float table_top_height(float x_m, float y_m) const;
+
   // The scene description for a BOP writer; model files named models/obj_%06d.ply.
   BopSceneInfo scene_info() const;
 

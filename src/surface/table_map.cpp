@@ -94,13 +94,14 @@ TableMapper::TableMapper(const TableGrid& grid, const CameraModel& camera, const
     }
 }
 
-TableMap TableMapper::build(const DepthImage& depth, const ColorImage& color, const IrImage& ir) {
+TableMap TableMapper::build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, std::span<const float> table_height) {
   TableMap m;
-  build(depth, color, ir, m);
+  build(depth, color, ir, m, table_height);
   return m;
 }
 
-void TableMapper::build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, TableMap& out) {
+void TableMapper::build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, TableMap& out,
+                        std::span<const float> table_height) {
   const int W = camera_.width, H = camera_.height;
   const std::string cam = size_text(W, H);
   if (depth.empty()) throw InputError("build_table_map", "depth image is empty");
@@ -116,6 +117,12 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
   if (depth.data.size() != static_cast<size_t>(W) * H || color.data.size() != depth.data.size() ||
       (have_ir && ir.data.size() != depth.data.size()))
     throw InputError("build_table_map", "an image's buffer does not match its width x height");
+  if (!table_height.empty() && table_height.size() != depth.data.size())
+    throw InputError("build_table_map", "the table model has " + std::to_string(table_height.size()) + " pixels, the camera " +
+                                            std::to_string(depth.data.size()) + " (" + cam + ")");
+  const bool have_table = !table_height.empty();
+  // The table's own height above the plane at depth pixel p (0: the plane is the table).
+  auto table_at = [&](size_t p) { return have_table ? table_height[p] : 0.0f; };
 
   const int cols = grid_.cols, rows = grid_.rows;
   out.grid = grid_;
@@ -133,12 +140,13 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
     const float z = depth.data[p];
     if (!(z > 0)) continue;
     const Eigen::Vector3f q = centre_table_ + z * ray_table_[p];
-    if (!(q.z() > band) || q.z() > top) continue;
+    const float hq = q.z() - table_at(p);  // above the table there
+    if (!(hq > band) || hq > top) continue;
     const int c = static_cast<int>(std::floor((q.x() - grid_.x_min) * inv_cell));
     const int r = static_cast<int>(std::floor((y_max - q.y()) * inv_cell));
     if (c < 0 || r < 0 || c >= cols || r >= rows) continue;
     float& s = splat_(r, c);
-    if (!(s >= q.z())) s = q.z();
+    if (!(s >= hq)) s = hq;
   }
 
   // 1. Ground look-up, and the splats' hole filling where the ground was not seen.
@@ -167,7 +175,7 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
           const float z = depth.data[static_cast<size_t>(qp)];
           if (!(z > 0)) continue;
           no_depth = false;
-          const float hz = centre_table_.z() + z * ray_table_[static_cast<size_t>(qp)].z();
+          const float hz = centre_table_.z() + z * ray_table_[static_cast<size_t>(qp)].z() - table_at(static_cast<size_t>(qp));
           ground = std::abs(hz) <= band;
           if (ground) h = hz;
           break;
@@ -218,16 +226,18 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
         continue;
       }
       // 3. Appearance where the surface point projects: a bare-table cell at its precomputed
-      // ground sample (z = 0), anything above the table projected at its height.
+      // ground sample (z = 0), anything above the table projected at its height. The point's
+      // table-frame z is its height plus the table's own there (at the cell's ground pixel).
+      const float t = L.depth_pixel >= 0 ? table_at(static_cast<size_t>(L.depth_pixel)) : 0.0f;
       float u = 0, v = 0;
       bool in = false;
       if (ground || !(h == h)) {
-        const float hh = h == h ? h : 0.0f;
+        const float hh = (h == h ? h : 0.0f) + t;
         u = L.u + hh * L.du;
         v = L.v + hh * L.dv;
         in = L.u >= 0 && u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1;
       } else {
-        const Eigen::Vector3f pc = ground_camera_[i] + h * up_camera_;
+        const Eigen::Vector3f pc = ground_camera_[i] + (h + t) * up_camera_;
         in = proj(pc, u, v) && u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1;
       }
       if (!in) {
@@ -255,9 +265,10 @@ void TableMapper::build(const DepthImage& depth, const ColorImage& color, const 
 }
 
 TableMap build_table_map(const TableGrid& grid, const DepthImage& depth, const ColorImage& color, const IrImage& ir,
-                         const CameraModel& camera, const Pose& T_table_camera, const TableMapConfig& cfg) {
+                         const CameraModel& camera, const Pose& T_table_camera, const TableMapConfig& cfg,
+                         std::span<const float> table_height) {
   TableMapper mapper(grid, camera, T_table_camera, cfg);
-  return mapper.build(depth, color, ir);
+  return mapper.build(depth, color, ir, table_height);
 }
 
 }  // namespace flowput::surface

@@ -3,10 +3,16 @@
 // depth camera into a top-down grid over the table frame (TableGrid, default 2 mm a cell).
 //
 // How a cell gets its values (TableMapper::build):
+//   0. The table: the plane z = 0 of T_table_camera, or, given a per-pixel table model
+//      (`table_height`: per depth pixel the table's own height above that plane, as
+//      perception::TableModel::heights() gives for the same pose), the table as modelled. Every
+//      height below is above the table at the pixel that measured it (the point's z less the
+//      table's there), so a sagging or warped table, boards, the camera's fixed bias field and its
+//      drift read as flat bare table, not as objects or as an unflat surface.
 //   1. Ground look-up (precomputed once per camera and grid): the cell centre on the table plane
 //      (z = 0) is projected into the depth camera, with distortion. If the depth pixel there sees a
-//      point within ±ground_band of the plane, the ray reached the table: the cell is bare table
-//      and its height is that point's height.
+//      point within ±ground_band of the table, the ray reached the table: the cell is bare table
+//      and its height is that point's height above the table.
 //   2. Elevated points: every depth pixel whose point lies between ground_band and max_height above
 //      the table is splatted into the cell under it, keeping the highest (an object's top wins
 //      over its sides). A cell left empty between splats (the camera's pixels are coarser than the
@@ -33,6 +39,7 @@
 #include <opencv2/core.hpp>
 #include <array>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "core/camera_model.hpp"
@@ -55,7 +62,8 @@ struct TableMap {
   TableGrid grid;
   cv::Mat3b color;   // rows × cols, channel order R, G, B (not OpenCV's BGR), 0 where not seen
   cv::Mat1f ir;      // IR intensity (the sensor's linear units), NaN where not seen or no IR given
-  cv::Mat1f height;  // metres above the table (table frame z), NaN where not seen or no depth
+  cv::Mat1f height;  // metres above the table (above the table model when one was given, else table
+                     //   frame z), NaN where not seen or no depth
   cv::Mat1b seen;    // 255 where the camera saw this cell (colour valid), 0 elsewhere
 };
 
@@ -71,9 +79,12 @@ class TableMapper {
   const TableMapConfig& config() const { return cfg_; }
 
   // Throws InputError when depth or colour is empty or a size differs from the camera's
-  // (the IR image may be empty). `out`'s buffers are reused when their size fits.
-  void build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, TableMap& out);
-  TableMap build(const DepthImage& depth, const ColorImage& color, const IrImage& ir);
+  // (the IR image may be empty), or when `table_height` is neither empty nor one value per depth
+  // pixel. `table_height`: the per-pixel table model (see 0. above) for the pose this mapper was
+  // made with; empty: heights above the plane. `out`'s buffers are reused when their size fits.
+  void build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, TableMap& out,
+             std::span<const float> table_height = {});
+  TableMap build(const DepthImage& depth, const ColorImage& color, const IrImage& ir, std::span<const float> table_height = {});
 
  private:
   TableGrid grid_;
@@ -96,6 +107,7 @@ class TableMapper {
 
 // The simple entry point: builds a TableMapper and uses it once.
 TableMap build_table_map(const TableGrid& grid, const DepthImage& depth, const ColorImage& color, const IrImage& ir,
-                         const CameraModel& camera, const Pose& T_table_camera, const TableMapConfig& cfg = {});
+                         const CameraModel& camera, const Pose& T_table_camera, const TableMapConfig& cfg = {},
+                         std::span<const float> table_height = {});
 
 }  // namespace flowput::surface

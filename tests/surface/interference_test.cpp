@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "learned_table.hpp"
 #include "sim/scenario.hpp"
 #include "sim/simulator.hpp"
 #include "surface/projectability_cache.hpp"
@@ -69,15 +70,20 @@ double mean_over(const cv::Mat1b& P, const TableGrid& g, float x0, float y0, flo
   return n ? sum / n : 0;
 }
 
+// The maps above the table as perception models it from frames 20–29 (after the frames the tests
+// use; depth is blind to the projector), not above the simulator's true plane.
 struct Rig {
   sim::Simulator sim;
   TableGrid grid = TableGrid::covering(-0.1f, -0.25f, 0.35f, 0.2f);
+  testing::LearnedTable table;
   TableMapper mapper;
   explicit Rig(const char* yaml)
-      : sim(sim::parse_scenario(yaml, "interference")), mapper(grid, sim.depth_camera(), sim.T_table_camera()) {}
+      : sim(sim::parse_scenario(yaml, "interference")),
+        table(testing::learn_table(sim, 10, 20)),
+        mapper(grid, sim.depth_camera(), table.T_table_camera) {}
   TableMap map(int frame) {
     const BopFrame f = sim.frame(frame);
-    return mapper.build(f.depth, f.rgb, f.ir);
+    return mapper.build(f.depth, f.rgb, f.ir, table.model.heights());
   }
 };
 

@@ -1,10 +1,15 @@
 // The table map against the simulator's ground truth: objects land where their poses say, with
 // their heights and colours; bare table is flat and seen; what the camera cannot see is not seen.
+// The map is built above the table as perception models it from the scene's first frames
+// (learned_table.hpp), whatever the noise preset: nothing of the simulator's true plane is handed
+// in (table_model_map_test.cpp checks the table model's part on a warped, drifting desk).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "core/error.hpp"
+#include "learned_table.hpp"
 #include "sim/scenario.hpp"
 #include "sim/simulator.hpp"
 #include "surface/table_map.hpp"
@@ -14,7 +19,7 @@ namespace {
 
 const char* kScene = R"(
 name: two_boxes
-frames: 2
+frames: 12
 table: {size: [1.6, 1.0], base: wood}
 objects:
   - {name: big, model: box_10x6x3, pose: [0.20, -0.10, 30], color: [200, 40, 40]}
@@ -44,12 +49,21 @@ const BopFrame& frame0() {
   static const BopFrame f = simulator().frame(0);
   return f;
 }
+// The table model learned from frames 0–9, and frame 11 (not one it learned from).
+const testing::LearnedTable& learned() {
+  static const testing::LearnedTable t = testing::learn_table(simulator());
+  return t;
+}
+const BopFrame& frame11() {
+  static const BopFrame f = simulator().frame(11);
+  return f;
+}
 
 TEST(TableMap, ObjectsLandWhereTheirPosesSay) {
   const sim::Simulator& s = simulator();
-  const BopFrame& f = frame0();
+  const BopFrame& f = frame11();
   const TableGrid grid;  // 1.6 × 1.0 m, 2 mm
-  const TableMap m = build_table_map(grid, f.depth, f.rgb, f.ir, s.depth_camera(), s.T_table_camera());
+  const TableMap m = build_table_map(grid, f.depth, f.rgb, f.ir, s.depth_camera(), learned().T_table_camera, {}, learned().model.heights());
   ASSERT_EQ(m.height.cols, grid.cols);
   ASSERT_EQ(m.height.rows, grid.rows);
   const Box boxes[] = {{0.20f, -0.10f, 30, 0.05f, 0.03f, 0.03f}, {-0.30f, 0.15f, -15, 0.025f, 0.025f, 0.02f}};
@@ -69,12 +83,17 @@ TEST(TableMap, ObjectsLandWhereTheirPosesSay) {
         // highest of its splats, which picks the noise's upper tail). Inside, up to 1 % of the cells
         // may miss: the noise model's flying pixels and dropouts (as a real ToF camera's) reach a
         // few millimetres into the top.
+        // The top's true height is above the true table under it (the real_desk preset's table
+        // sags; the boxes stand at their poses). Outside, no cell reads as the top (within the
+        // same 6 mm of it); a mixed pixel at the edge lies anywhere between table and top (its
+        // depth is mixed: seen 15–22 mm up, 6–7 mm out from a 3 cm box on real_desk).
+        const float top = b.h - s.table_top_height(p.x(), p.y());
         if (in_rect(p, b.x, b.y, b.yaw, b.hx, b.hy, -0.004f)) {
           ++inside;
-          inside_ok += m.seen(r, c) && std::abs(h - b.h) < 0.006f;
+          inside_ok += m.seen(r, c) && std::abs(h - top) < 0.006f;
         } else if (!in_rect(p, b.x, b.y, b.yaw, b.hx, b.hy, 0.006f)) {
           ++ring;
-          ring_ok += !(h > b.h / 2);  // bare table, a mixed pixel at the edge or not seen (shadow): never the top
+          ring_ok += !(std::abs(h - top) < 0.006f);  // bare table, a mixed pixel or not seen (shadow): never the top
         }
       }
     EXPECT_GT(inside, 100);
@@ -96,10 +115,10 @@ TEST(TableMap, ObjectsLandWhereTheirPosesSay) {
 
 TEST(TableMap, BareTableIsFlatSeenAndFloorIsNot) {
   const sim::Simulator& s = simulator();
-  const BopFrame& f = frame0();
+  const BopFrame& f = frame11();
   // A grid larger than the table (1.6 × 1.0 m): the floor past the north edge is not table.
   const TableGrid grid = TableGrid::covering(-0.3f, 0.3f, 0.3f, 0.6f);
-  const TableMap m = build_table_map(grid, f.depth, f.rgb, f.ir, s.depth_camera(), s.T_table_camera());
+  const TableMap m = build_table_map(grid, f.depth, f.rgb, f.ir, s.depth_camera(), learned().T_table_camera, {}, learned().model.heights());
   int table = 0, table_ok = 0, floor = 0, floor_seen = 0;
   for (int r = 0; r < grid.rows; ++r)
     for (int c = 0; c < grid.cols; ++c) {
@@ -158,6 +177,10 @@ TEST(TableMap, BadInputIsAClearError) {
   TableGrid empty = grid;
   empty.cols = 0;
   EXPECT_NE(message([&] { build_table_map(empty, f.depth, f.rgb, f.ir, cam, T); }).find("empty table grid"), std::string::npos);
+  const std::vector<float> small_model(100, 0.0f);  // a table model of another camera
+  EXPECT_NE(message([&] { build_table_map(grid, f.depth, f.rgb, f.ir, cam, T, {}, small_model); })
+                .find("the table model has 100 pixels, the camera 217088 (512x424)"),
+            std::string::npos);
   // No IR is allowed: the IR map is NaN.
   const TableMap m = build_table_map(grid, f.depth, f.rgb, IrImage(), cam, T);
   EXPECT_TRUE(std::isnan(m.ir(10, 10)));
