@@ -65,13 +65,14 @@ std::shared_ptr<const FrameSnapshot> LayoutWorker::latest() const {
 }
 
 void LayoutWorker::offer(sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s, std::vector<ObjectInfo> objects,
-                         std::vector<Eigen::Vector3f> body_points) {
+                         std::vector<Eigen::Vector3f> body_points, std::span<const float> table_height) {
   if (!want_.exchange(false)) return;
   auto s = std::make_shared<FrameSnapshot>();
   s->frame = frame;
   s->time_s = time_s;
   s->camera = f.camera;
   s->T_table_camera = T_table_camera;
+  s->table_height.assign(table_height.begin(), table_height.end());
   // exchange, not move: a moved-from image keeps its width and height without pixels, and a
   // source refilling `f` would take it for allocated.
   s->depth = std::exchange(f.depth, {});
@@ -245,7 +246,8 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   }
   const IrImage no_ir;
   const IrImage& ir = s.ir.width == s.depth.width && s.ir.height == s.depth.height ? s.ir : no_ir;
-  mapper_->build(s.depth, *color, ir, tmap_);
+  const bool model_fits = s.table_height.size() == s.depth.data.size();  // a camera change while the model relearns: the plane
+  mapper_->build(s.depth, *color, ir, tmap_, model_fits ? std::span<const float>(s.table_height) : std::span<const float>());
   const auto t1 = Clock::now();
   rep.map_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
 

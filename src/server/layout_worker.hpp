@@ -41,6 +41,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -99,6 +100,10 @@ struct FrameSnapshot {
   double time_s = 0;
   CameraModel camera;
   Pose T_table_camera = Pose::Identity();
+  // Perception's per-pixel table model for T_table_camera (TableModel::heights(): the table's own
+  // height above that plane per depth pixel), empty when it has none: the table map's heights are
+  // above it (surface/table_map.hpp).
+  std::vector<float> table_height;
   DepthImage depth;
   ColorImage color;
   IrImage ir;
@@ -124,8 +129,10 @@ class LayoutWorker {
   // Frame thread: a new frame and the objects tracked in it. Nothing when the worker does not want
   // one; otherwise the frame's images move into the snapshot (`f`'s are left empty). Never blocks
   // on an update.
+  // `table_height`: perception's table model for T_table_camera (FrameSnapshot::table_height),
+  // copied; empty: the plane.
   void offer(sensor::SensorFrame& f, const Pose& T_table_camera, std::int64_t frame, double time_s, std::vector<ObjectInfo> objects,
-             std::vector<Eigen::Vector3f> body_points = {});
+             std::vector<Eigen::Vector3f> body_points = {}, std::span<const float> table_height = {});
   // Called on the worker thread after each published layout with its ElementLayout events (when
   // there are any). Set before start().
   void set_layout_listener(std::function<void(std::vector<Event>)> listener) { listener_ = std::move(listener); }

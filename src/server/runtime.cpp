@@ -241,7 +241,9 @@ void Runtime::process(sensor::SensorFrame& f, std::int64_t arrival_ns, Clock::ti
     std::vector<Eigen::Vector3f> body_points;
     for (const perception::Cluster& b : r.bodies)
       for (size_t i = 0; i < b.points_table.size(); i += 4) body_points.push_back(b.points_table[i]);
-    worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, std::move(tracked_now), std::move(body_points));
+    // The table model's heights are above the pose in use (*T_table_camera_, perception's).
+    const std::span<const float> table_height = r.table.ok ? perception_->table_model().heights() : std::span<const float>();
+    worker_->offer(f, *T_table_camera_, stamp.frame, stamp.time_s, std::move(tracked_now), std::move(body_points), table_height);
   }
 }
 
