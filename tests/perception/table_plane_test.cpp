@@ -32,6 +32,15 @@ Plane true_plane(const BopFrame& f) { return Plane::from_pose(f.T_camera_world);
 constexpr float kNormalTolDeg = 0.1f;
 constexpr float kOffsetTolM = 0.001f;
 
+// A named oracle: the fit's accuracy is measured against the simulator's true plane, so the
+// table must be that plane — the ideal kinect_v2 preset, named here whatever the default preset
+// is. On the real_desk preset the table sags, the camera's bias field bends it and the drift
+// moves it: no one plane is the truth to a millimetre there; the table model's refit of the pose
+// onto such a table is tested in table_model_test.cpp.
+sim::Simulator ideal_table(const char* scenario) {
+  return sim::Simulator(sim::load_scenario(sim::resolve_scenario(scenario), {"camera.noise.preset=kinect_v2"}));
+}
+
 void expect_matches_truth(const TablePlaneFit& fit, const BopFrame& f) {
   ASSERT_TRUE(fit.ok) << fit.reason;
   const Plane truth = true_plane(f);
@@ -50,7 +59,7 @@ void expect_matches_truth(const TablePlaneFit& fit, const BopFrame& f) {
 }
 
 TEST(TablePlane, EmptySimulatedTableMatchesTheTruth) {
-  const sim::Simulator s(sim::load_scenario(sim::resolve_scenario("empty_table")));
+  const sim::Simulator s = ideal_table("empty_table");
   const BopFrame f = s.frame(0);
   const TablePlaneFit fit = fit_table_plane(depth_to_points(f.depth, f.camera));
   expect_matches_truth(fit, f);
@@ -58,7 +67,7 @@ TEST(TablePlane, EmptySimulatedTableMatchesTheTruth) {
 }
 
 TEST(TablePlane, SeveralFramesPooled) {
-  const sim::Simulator s(sim::load_scenario(sim::resolve_scenario("empty_table")));
+  const sim::Simulator s = ideal_table("empty_table");
   std::vector<PointSet> frames;
   for (int i = 0; i < 4; ++i) frames.push_back(depth_to_points(s.frame(i).depth, s.frame(i).camera));
   const BopFrame f = s.frame(0);
@@ -68,7 +77,7 @@ TEST(TablePlane, SeveralFramesPooled) {
 }
 
 TEST(TablePlane, ClutterAndObjectsDoNotPullThePlane) {
-  const sim::Simulator s(sim::load_scenario(sim::resolve_scenario("cluttered_table")));
+  const sim::Simulator s = ideal_table("cluttered_table");
   for (int i : {0, 20}) {
     SCOPED_TRACE("frame " + std::to_string(i));
     const BopFrame f = s.frame(i);
