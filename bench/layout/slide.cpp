@@ -5,10 +5,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <span>
+#include <vector>
 
 #include "layout/costs.hpp"
 #include "layout/layout.hpp"
 #include "layout/picture.hpp"
+#include "perception/table_model.hpp"
 #include "sim/scenario.hpp"
 #include "sim/simulator.hpp"
 #include "surface/map_image.hpp"
@@ -67,7 +71,18 @@ double mean_in(const cv::Mat1b& P, const cv::Mat1b& mask) {
 SlideResult run_slide(const SlideConfig& cfg) {
   sim::Simulator sim(sim::parse_scenario(scenario_yaml(cfg), "slide_document"));
   const surface::TableGrid grid = surface::TableGrid::covering(-0.40f, -0.30f, 0.40f, 0.30f);
-  surface::TableMapper mapper(grid, sim.depth_camera(), sim.T_table_camera());
+  // The table as perception models it (learned from the first 10 frames: nothing projected yet,
+  // the document waiting at its start; the recorded pose refined onto it), as the server's layout
+  // worker maps it: a warped or drifting table (the real_desk preset) is then bare table.
+  perception::TableModel table(sim.depth_camera());
+  std::optional<Pose> T_table_camera = sim.T_table_camera();
+  {
+    std::vector<DepthImage> empty;
+    for (int k = 0; k < table.config().learn_frames; ++k) empty.push_back(sim.frame(k).depth);
+    table.learn(empty, T_table_camera);
+  }
+  const std::span<const float> table_height = table.status().ok && T_table_camera ? table.heights() : std::span<const float>();
+  surface::TableMapper mapper(grid, sim.depth_camera(), T_table_camera.value_or(sim.T_table_camera()));
   surface::ProjectabilityCache cache;
 
   std::vector<Element> elements(2);
@@ -151,7 +166,7 @@ SlideResult run_slide(const SlideConfig& cfg) {
       sim.set_projector_image(img);
     }
     sim.frame(k, f);
-    mapper.build(f.depth, f.rgb, f.ir, tm);
+    mapper.build(f.depth, f.rgb, f.ir, tm, table_height);
     const surface::ProjectabilityMap& pm = cache.update(tm, projected);
     // The cache's stale cells (IR changed under the projection, not yet seen clean) are no-go
     // for the layout, as the cache asks: an element on them must move off at once.
