@@ -130,6 +130,20 @@ Scene make_scene(int seed) {
   return s;
 }
 
+// Every contact of a run, frame by frame: its surface, clearance, the default start threshold
+// (8 mm + 2 σ) and its tip's points (ANGLE_DEBUG=1 prints them per episode).
+std::string contacts_line(const SegmentRun& run) {
+  std::string line;
+  for (size_t f = 0; f < run.contacts.size(); ++f)
+    for (const auto& c : run.contacts[f]) {
+      char b[96];
+      std::snprintf(b, sizeof b, " [%zu %s cl %.1f thr %.1f tip %d]", f, to_string(c.surface), c.clearance * 1e3, (0.008f + 2 * c.sigma) * 1e3,
+                    c.tip_points);
+      line += b;
+    }
+  return line;
+}
+
 struct Count {
   int touches = 0, detected = 0;
 };
@@ -139,6 +153,7 @@ class ApproachAngle : public ::testing::TestWithParam<int> {};
 TEST_P(ApproachAngle, TouchesAreFoundAtEveryAngleAndHoversFrom15mmAreNot) {
   Scene s = make_scene(GetParam());
   SimRunner runner(s.sc);
+  const bool debug = std::getenv("ANGLE_DEBUG") != nullptr;
   std::map<int, Count> per_band;         // band → counts
   std::map<std::pair<int, std::string>, std::pair<int, int>> hover;  // (gap mm, surface) → (hovers, counted as touches)
   for (const Episode& ep : s.episodes) {
@@ -149,17 +164,7 @@ TEST_P(ApproachAngle, TouchesAreFoundAtEveryAngleAndHoversFrom15mmAreNot) {
     if (ep.gap > 0) {
       int downs = 0;
       for (const TouchEvent& ev : run.events) downs += ev.phase == TouchPhase::down;
-      if (std::getenv("ANGLE_DEBUG")) {
-        std::string line;
-        for (size_t f = 0; f < run.contacts.size(); ++f)
-          for (const auto& c : run.contacts[f]) {
-            char b[96];
-            std::snprintf(b, sizeof b, " [%zu %s cl %.1f thr %.1f tip %d]", f, to_string(c.surface), c.clearance * 1e3, (0.008f + 2 * c.sigma) * 1e3,
-                          c.tip_points);
-            line += b;
-          }
-        std::printf("hover %s: downs %d%s\n", what.c_str(), downs, line.c_str());
-      }
+      if (debug) std::printf("hover %s: downs %d%s\n", what.c_str(), downs, contacts_line(run).c_str());
       auto& h = hover[{static_cast<int>(std::lround(ep.gap * 1000)), name(ep.where)}];
       ++h.first;
       h.second += downs > 0;
@@ -194,17 +199,8 @@ TEST_P(ApproachAngle, TouchesAreFoundAtEveryAngleAndHoversFrom15mmAreNot) {
       const bool right_surface = (ev.contact.surface == SurfaceKind::table) == (ep.where == Where::table);
       if (right_surface && (ev.position_table - runner.T_table_sim() * gt->point_table).norm() < 0.03f) detected = true;
     }
-    if (std::getenv("ANGLE_DEBUG")) {
-      std::string line;
-      for (size_t f = 0; f < run.contacts.size(); ++f)
-        for (const auto& c : run.contacts[f]) {
-          char b[96];
-          std::snprintf(b, sizeof b, " [%zu %s cl %.1f thr %.1f tip %d]", f, to_string(c.surface), c.clearance * 1e3, (0.008f + 2 * c.sigma) * 1e3,
-                        c.tip_points);
-          line += b;
-        }
-      std::printf("touch %s: detected %d, contact frames %d-%d%s\n", what.c_str(), detected, first_touching, last_touching, line.c_str());
-    }
+    if (debug)
+      std::printf("touch %s: detected %d, contact frames %d-%d%s\n", what.c_str(), detected, first_touching, last_touching, contacts_line(run).c_str());
     Count& c = per_band[ep.band];
     ++c.touches;
     c.detected += detected;
