@@ -29,7 +29,8 @@ std::vector<cv::Point> to_cells(const surface::TableGrid& g, const std::vector<E
 }  // namespace
 
 LayoutWorker::LayoutWorker(SceneState& scene, LayoutWorkerConfig cfg)
-    : scene_(scene), cfg_(std::move(cfg)), layout_(cfg_.layout), projector_mask_(cfg_.sight) {
+    : scene_(scene), cfg_(std::move(cfg)), layout_(cfg_.layout), projector_mask_(cfg_.sight), held_(cfg_.hold) {
+  held_.set_tall(cfg_.sight.min_height);
   if (cfg_.projector) outside_ = layout::outside_projector(cfg_.grid, cfg_.projector->model, cfg_.projector->T_table_projector);
 }
 
@@ -208,6 +209,8 @@ std::vector<cv::Mat1b> LayoutWorker::sight(const cv::Mat1f& heights, const std::
   if (cfg_.projector) {
     // Not projectable: the projector's shadow and the table beyond its image (obstacle, P = 255).
     shadow = &projector_mask_.update(g, heights, cfg_.projector->T_table_projector.translation());
+    sight_masks_ += 1;
+    sight_incremental_ += !projector_mask_.stats().full;
     cv::Mat1b unlit = *shadow | outside_;
     obstacles.setTo(255, unlit);
     cv::Mat1b P = pm.P.clone();
@@ -217,7 +220,11 @@ std::vector<cv::Mat1b> LayoutWorker::sight(const cv::Mat1f& heights, const std::
   viewer_masks_.resize(viewers.size(), layout::HiddenMask(cfg_.sight));
   std::vector<cv::Mat1b> hidden;
   hidden.reserve(viewers.size());
-  for (size_t i = 0; i < viewers.size(); ++i) hidden.push_back(viewer_masks_[i].update(g, heights, viewers[i].eye));  // shares the mask
+  for (size_t i = 0; i < viewers.size(); ++i) {
+    hidden.push_back(viewer_masks_[i].update(g, heights, viewers[i].eye));  // shares the mask
+    sight_masks_ += 1;
+    sight_incremental_ += !viewer_masks_[i].stats().full;
+  }
   if (sight_listener_) sight_listener_({heights, shadow, cfg_.projector ? &outside_ : nullptr, viewers, viewer_masks_});
   return hidden;
 }
@@ -236,6 +243,7 @@ void LayoutWorker::update(const FrameSnapshot& s) {
       rotation_distance(mapper_T_, s.T_table_camera) > 2e-3f) {
     mapper_ = std::make_unique<surface::TableMapper>(g, s.camera, s.T_table_camera, cfg_.map);
     mapper_T_ = s.T_table_camera;
+    sigma_ = layout::range_sigma(g, s.T_table_camera.translation(), [this](float z) { return cfg_.depth_sigma(z); });
   }
   const ColorImage* color = &s.color;
   if (s.color.empty() || s.color.width != s.depth.width || s.color.height != s.depth.height) {
@@ -297,13 +305,18 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   std::map<int, std::vector<Eigen::Vector2f>> hulls;
   cv::Mat1b obstacles = footprints(s.objects, &hulls);
   // Lines of sight over the objects only: hands and arms are transient (§4.1.3) and cast none.
-  cv::Mat1f heights = tmap_.height;
+  // Over the held heights: the depth noise alone changes (almost) no column.
+  cv::Mat1f measured = tmap_.height;
   if (!body.empty()) {
-    heights = tmap_.height.clone();
-    heights.setTo(0.0f, body);
+    measured = tmap_.height.clone();
+    measured.setTo(0.0f, body);
   }
+  const cv::Mat1f& heights = held_.update(measured, sigma_);
   const std::vector<layout::Viewer> viewers = scene_.viewers();
   const std::vector<cv::Mat1b> hidden = sight(heights, viewers, obstacles, pm);
+  rep.sight_masks = sight_masks_;
+  rep.sight_incremental = sight_incremental_;
+  rep.held_changed = held_.stats().changed_tall;
   auto viewer_of = [&](const std::string& name) -> int {  // index into viewers, −1 = none, −2 = unknown
     if (name == "none") return -1;
     if (name.empty()) return 0;

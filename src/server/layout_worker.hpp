@@ -20,7 +20,9 @@
 //      projector's shadow behind tall objects (from the table map's heights; also P = 255 there);
 //      and beyond the projector's image (also P = 255 there); what each viewer cannot see
 //      (layout/sight.hpp, HiddenMask: only the shadows of columns whose height changed are
-//      redrawn), for the elements laid out in their sight;
+//      redrawn), for the elements laid out in their sight; all over the held height map
+//      (layout/held_heights.hpp: a cell changes only beyond the depth noise's dead-band, so that
+//      a still scene redraws almost nothing);
 //   4. anchors on objects become table points by the latest pose (an element whose object is not
 //      tracked is hidden, with the reason);
 //   5. layout::Layout with its history (hysteresis, smoothing), the viewers' arms in the cost, and
@@ -45,6 +47,7 @@
 #include <vector>
 
 #include "core/mesh.hpp"
+#include "layout/held_heights.hpp"
 #include "layout/layout.hpp"
 #include "layout/sight.hpp"
 #include "sensor/frame_source.hpp"
@@ -53,6 +56,7 @@
 #include "surface/max_space.hpp"
 #include "surface/projectability_cache.hpp"
 #include "surface/table_map.hpp"
+#include "touch/touch_contacts.hpp"
 
 namespace flowput::server {
 
@@ -72,7 +76,12 @@ struct LayoutWorkerConfig {
   double hold_touched_s = 0.5;       // seconds: an element touched this recently stays where it is
   int max_footprint_vertices = 4000; // model vertices used for a footprint (evenly subsampled beyond)
   int nice = 10;                     // niceness of the background thread (0..19; 0 = the frame thread's): not latency-critical (thread_priority.hpp)
-  layout::SightConfig sight;         // lines of sight of the viewers and the projector over the table map's heights
+  layout::SightConfig sight;         // lines of sight of the viewers and the projector over the held heights
+  // The lines of sight are drawn over the table map's heights held against the depth noise: a
+  // cell changes beyond hold.sigmas × σ at its range from the camera, σ from depth_sigma
+  // (range → σ, metres; the default the Kinect v2 model's, as the touch stage's).
+  layout::HeightHoldConfig hold;
+  touch::DepthSigmaTable depth_sigma;
   // The projector (its model and pose in the table frame, metres): the table in its shadow behind
   // tall objects and the table its image does not reach are not projectable. Unset: no projector
   // known (neither is computed).
@@ -86,7 +95,7 @@ struct LayoutWorkerConfig {
 // What one update's lines of sight were computed from and gave (tests: the incremental masks
 // against the whole recomputation on the same heights).
 struct SightSnapshot {
-  const cv::Mat1f& heights;                 // the table map's heights, hands and arms removed
+  const cv::Mat1f& heights;                 // the held heights (hands and arms removed first)
   const cv::Mat1b* projector_shadow;        // the projector's HiddenMask (null: no projector)
   const cv::Mat1b* outside;                 // cells beyond the projector's image (null: no projector)
   const std::vector<layout::Viewer>& viewers;
@@ -181,6 +190,9 @@ class LayoutWorker {
   // projector's image (fixed: the grid and the projector are the configuration's).
   layout::HiddenMask projector_mask_;
   std::vector<layout::HiddenMask> viewer_masks_;
+  layout::HeldHeights held_;
+  cv::Mat1f sigma_;                     // σ of the depth noise per cell (for the mapper's camera)
+  std::uint64_t sight_masks_ = 0, sight_incremental_ = 0;
   cv::Mat1b outside_;
   std::map<std::string, ElementLayoutInfo> sent_;  // element id -> its last ElementLayout event
 };

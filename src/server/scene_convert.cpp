@@ -190,6 +190,9 @@ void to_proto(const BackgroundReport& r, v1::BackgroundStatus& out) {
   out.set_elements(static_cast<std::uint32_t>(r.elements));
   out.set_hidden(static_cast<std::uint32_t>(r.hidden));
   out.set_stale_cells(static_cast<std::uint32_t>(std::max(0, r.stale_cells)));
+  out.set_sight_masks(r.sight_masks);
+  out.set_sight_incremental(r.sight_incremental);
+  out.set_held_changed(static_cast<std::uint32_t>(std::max(0, r.held_changed)));
   out.set_layout_status(r.layout_status);
   out.set_error(r.error);
 }
@@ -209,6 +212,9 @@ BackgroundReport from_proto(const v1::BackgroundStatus& r) {
   out.elements = r.elements();
   out.hidden = r.hidden();
   out.stale_cells = static_cast<int>(r.stale_cells());
+  out.sight_masks = r.sight_masks();
+  out.sight_incremental = r.sight_incremental();
+  out.held_changed = static_cast<int>(r.held_changed());
   out.layout_status = r.layout_status();
   out.error = r.error();
   return out;

@@ -119,6 +119,11 @@ struct BackgroundReport {
   double map_ms = 0, projectability_ms = 0, layout_ms = 0, max_space_ms = 0, total_ms = 0, median_total_ms = 0;
   size_t elements = 0, hidden = 0;
   int stale_cells = 0;
+  // Lines of sight: masks updated since start (the projector's and one per viewer each update),
+  // those that took HiddenMask's incremental path, and the tall columns of the held height map
+  // (layout/held_heights.hpp) that changed in the last update.
+  std::uint64_t sight_masks = 0, sight_incremental = 0;
+  int held_changed = 0;
   std::string layout_status = "no frame yet";
   std::string error;
 };

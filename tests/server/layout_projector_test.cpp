@@ -142,8 +142,16 @@ TEST(LayoutProjector, ElementsAreLaidOutInsideTheProjectorsImage) {
   // The incremental masks are the whole recomputation's, bit for bit, on every update's heights.
   EXPECT_GE(s.checked.load(), 9);
   EXPECT_EQ(s.differing.load(), 0) << "of " << s.checked.load() << " updates";
-  std::printf("worst reach beyond the image %.1f mm; sight masks: %d updates checked, %d with an incremental viewer mask\n",
-              worst * 1000, s.checked.load(), s.incremental.load());
+  // The scene is still and the heights are held against the depth noise (the simulator's
+  // Kinect v2 noise is on): after the first update, which draws the projector's and the viewer's
+  // masks whole, every mask takes the incremental path, and the status counts them.
+  const BackgroundReport b = s.rt->scene().background();
+  EXPECT_GE(b.sight_masks, 2u * static_cast<std::uint64_t>(s.checked.load()));
+  EXPECT_EQ(b.sight_incremental + 2, b.sight_masks) << "masks drawn whole after the first update";
+  std::printf("worst reach beyond the image %.1f mm; sight masks: %d updates checked, %d with an incremental viewer mask; status: %llu of "
+              "%llu masks incremental\n",
+              worst * 1000, s.checked.load(), s.incremental.load(), static_cast<unsigned long long>(b.sight_incremental),
+              static_cast<unsigned long long>(b.sight_masks));
 }
 
 }  // namespace
