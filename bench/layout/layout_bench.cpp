@@ -1,7 +1,7 @@
 // Layout benchmarks (issue 5, docs/LAYOUT.md): time for 12 elements, quality against exhaustive
 // search, NLopt algorithms compared, stability over 300 noisy simulated frames, share of element
 // area on clutter. Prints Markdown on stdout; pictures into OUT_DIR.
-//   layout_bench time|quality|stability|clutter|slide|sight|all OUT_DIR [--quick]
+//   layout_bench time|quality|stability|clutter|slide|sight|sight_time|sight_first|all OUT_DIR [--quick]
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -763,6 +763,95 @@ struct SightMasks {
   }
 };
 
+// One variant of the sight section: its noise-free scene, maps and twelve elements, with the
+// new terms (the viewer's mask, the projector's reach, the arm) and without.
+struct SightCase {
+  std::unique_ptr<sim::Simulator> clean;
+  bench::SimTable t;
+  cv::Mat1f height;
+  cv::Mat1b P, hidden, unlit, obstacles, P_lit;
+  std::vector<Element> es, es_seeing;
+  Viewer viewer;
+  sim::Scenario sc;
+  std::unique_ptr<CostMap> seeing;
+};
+
+// Variants 1.. are scenes and element sets made with seeds no layout setting was chosen on.
+SightCase sight_case(int var, SightMasks& masks) {
+  SightCase k;
+  k.clean = std::make_unique<sim::Simulator>(static_scene(1, false, var + 1));
+  const sim::Simulator& clean = *k.clean;
+  k.t = bench::build_sim_table(clean, kSimGrid);
+  const bench::SimTable& t = k.t;
+  const BopFrame f = clean.frame(0);
+  k.height = bench::height_map(f, clean.T_table_camera(), kSimGrid);
+  surface::TableMapper mapper(kSimGrid, clean.depth_camera(), clean.T_table_camera());
+  surface::TableMap tm;
+  k.P = surface_map(mapper, tm, f);
+  // Twelve elements: the study's eight, and labels for the mug, the keyboard, the pen and a document.
+  std::vector<Element>& es = k.es;
+  es = study_elements(t);
+  k.sc = static_scene(1, false, var + 1);
+  const sim::Scenario& sc = k.sc;
+  for (const auto& c : sc.clutter) es.push_back(photo(c.model, c.pose.head<2>(), 0.07f, 0.04f));
+  if (!sc.table.texture.items.empty()) es.push_back(photo("document", sc.table.texture.items[0].centre, 0.07f, 0.04f));
+  k.viewer = seat(kSimGrid, "south");
+  k.viewer.hand = var % 2 ? Hand::left : Hand::right;  // both hands over the variants
+  const Eigen::Vector3f projector = clean.T_table_projector().translation();
+  for (Element& e : es) {
+    e.facing = facing_towards(e.anchor, k.viewer.eye);
+    e.alpha_min = e.facing - kPi / 4, e.alpha_max = e.facing + kPi / 4;
+  }
+  // With the new terms: the viewer's mask, the projector's reach (its shadow and the table its
+  // image does not cover) as obstacle and P = 255, the arm. The masks as a running system keeps
+  // them (HiddenMask, one per source, across updates), each checked against the whole
+  // recomputation (hidden_from) bit for bit.
+  const cv::Mat1b outside = outside_projector(kSimGrid, clean.projector_camera(), clean.T_table_projector());
+  masks.time(k.height, projector, k.viewer.eye, sc);
+  k.hidden = masks.viewer.mask().clone();
+  k.unlit = masks.projector.mask().clone();
+  k.unlit.setTo(255, outside);
+  k.obstacles = t.obstacles.clone(), k.P_lit = k.P.clone();
+  k.obstacles.setTo(255, k.unlit);
+  k.P_lit.setTo(255, k.unlit);
+  k.seeing = std::make_unique<CostMap>(kSimGrid, k.P_lit, k.obstacles);
+  k.seeing->set_hidden({k.hidden});
+  k.seeing->set_viewers({k.viewer});
+  k.es_seeing = es;
+  for (Element& e : k.es_seeing) e.viewer = 0;
+  return k;
+}
+
+// The sight section's first layouts and `updates` updates after each (with the new terms) only,
+// `repeats` times over the variants: stable medians, and what callgrind profiles
+// (`layout_bench sight_time`; `sight_first`: the first layouts alone).
+void bench_sight_time(int variants, int repeats, int updates) {
+  SightMasks masks;
+  std::vector<SightCase> cases;
+  for (int var = 0; var < variants; ++var) cases.push_back(sight_case(var, masks));
+  LayoutConfig cfg;
+  cfg.time_budget_ms = kBenchBudgetMs;
+  std::vector<double> first, upd;
+  int evals = 0, layouts = 0;
+  for (int rep = 0; rep < repeats; ++rep)
+    for (const SightCase& k : cases) {
+      Layout layout(cfg);
+      double c0 = cpu_ms();
+      const LayoutResult r = layout.update(*k.seeing, k.es_seeing);
+      first.push_back(cpu_ms() - c0);
+      evals += r.evaluations, ++layouts;
+      for (int u = 0; u < updates; ++u) {
+        c0 = cpu_ms();
+        layout.update(*k.seeing, k.es_seeing);
+        upd.push_back(cpu_ms() - c0);
+      }
+    }
+  if (upd.empty()) upd.push_back(0);
+  std::printf("Sight layouts only (%d variants × %d): first layout median %.2f ms (p90 %.2f), update median %.2f ms (p90 %.2f); "
+              "%.0f evaluations per first layout.\n\n",
+              variants, repeats, median(first), percentile(first, 0.9), median(upd), percentile(upd, 0.9), static_cast<double>(evals) / layouts);
+}
+
 void bench_sight(const fs::path& out, int variants) {
   struct Acc {
     std::vector<double> seen, view_seen, lit, first_ms, update_ms, arm_cm2;
@@ -796,43 +885,15 @@ void bench_sight(const fs::path& out, int variants) {
     return;
   }
   for (int var = 0; var < variants; ++var) {
-    // Variants 1.. are scenes and element sets made with seeds no layout setting was chosen on.
-    sim::Simulator clean(static_scene(1, false, var + 1));
-    const bench::SimTable t = bench::build_sim_table(clean, kSimGrid);
-    const BopFrame f = clean.frame(0);
-    const cv::Mat1f height = bench::height_map(f, clean.T_table_camera(), kSimGrid);
-    surface::TableMapper mapper(kSimGrid, clean.depth_camera(), clean.T_table_camera());
-    surface::TableMap tm;
-    const cv::Mat1b P = surface_map(mapper, tm, f);
-    // Twelve elements: the study's eight, and labels for the mug, the keyboard, the pen and a document.
-    std::vector<Element> es = study_elements(t);
-    const sim::Scenario sc = static_scene(1, false, var + 1);
-    for (const auto& c : sc.clutter) es.push_back(photo(c.model, c.pose.head<2>(), 0.07f, 0.04f));
-    if (!sc.table.texture.items.empty()) es.push_back(photo("document", sc.table.texture.items[0].centre, 0.07f, 0.04f));
-    Viewer viewer = seat(kSimGrid, "south");
-    viewer.hand = var % 2 ? Hand::left : Hand::right;  // both hands over the variants
-    const Eigen::Vector3f projector = clean.T_table_projector().translation();
-    for (Element& e : es) {
-      e.facing = facing_towards(e.anchor, viewer.eye);
-      e.alpha_min = e.facing - kPi / 4, e.alpha_max = e.facing + kPi / 4;
-    }
-    // With the new terms: the viewer's mask, the projector's reach (its shadow and the table its
-    // image does not cover) as obstacle and P = 255, the arm. The masks as a running system keeps
-    // them (HiddenMask, one per source, across updates), each checked against the whole
-    // recomputation (hidden_from) bit for bit.
-    const cv::Mat1b outside = outside_projector(kSimGrid, clean.projector_camera(), clean.T_table_projector());
-    masks.time(height, projector, viewer.eye, sc);
-    const cv::Mat1b hidden = masks.viewer.mask().clone();
-    cv::Mat1b unlit = masks.projector.mask().clone();
-    unlit.setTo(255, outside);
-    cv::Mat1b obstacles = t.obstacles.clone(), P_lit = P.clone();
-    obstacles.setTo(255, unlit);
-    P_lit.setTo(255, unlit);
-    CostMap seeing(kSimGrid, P_lit, obstacles);
-    seeing.set_hidden({hidden});
-    seeing.set_viewers({viewer});
-    std::vector<Element> es_seeing = es;
-    for (Element& e : es_seeing) e.viewer = 0;
+    SightCase kase = sight_case(var, masks);
+    sim::Simulator& clean = *kase.clean;
+    const bench::SimTable& t = kase.t;
+    const cv::Mat1f& height = kase.height;
+    const cv::Mat1b &P = kase.P, &hidden = kase.hidden, &unlit = kase.unlit;
+    const std::vector<Element>& es = kase.es;
+    const std::vector<Element>& es_seeing = kase.es_seeing;
+    const Viewer& viewer = kase.viewer;
+    const CostMap& seeing = *kase.seeing;
     const CostMap blind(kSimGrid, P, t.obstacles);
     LayoutConfig cfg;
     cfg.time_budget_ms = kBenchBudgetMs;
@@ -926,7 +987,7 @@ void bench_sight(const fs::path& out, int variants) {
     // The same scene laid out for each of the other seats and rendered from its eye.
     for (OtherSeat& o : others) {
       const cv::Mat1b hid = hidden_from(kSimGrid, height, o.viewer.eye);
-      CostMap seat_map(kSimGrid, P_lit, obstacles);
+      CostMap seat_map(kSimGrid, kase.P_lit, kase.obstacles);
       seat_map.set_hidden({hid});
       seat_map.set_viewers({o.viewer});
       std::vector<Element> set = es_seeing;
@@ -1076,7 +1137,7 @@ void bench_slide(const fs::path& out) {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|slide|sight|all OUT_DIR [--quick]\n");
+    std::fprintf(stderr, "usage: layout_bench time|quality|stability|clutter|slide|sight|sight_time|sight_first|all OUT_DIR [--quick]\n");
     return 2;
   }
   const std::string what = argv[1];
@@ -1089,5 +1150,7 @@ int main(int argc, char** argv) {
   if (what == "clutter" || what == "all") bench_clutter(out, quick ? 3 : 10);
   if (what == "slide" || what == "all") bench_slide(out);
   if (what == "sight" || what == "all") bench_sight(out, quick ? 3 : 10);
+  if (what == "sight_time") bench_sight_time(quick ? 3 : 10, quick ? 1 : 5, 5);
+  if (what == "sight_first") bench_sight_time(quick ? 3 : 10, 1, 0);
   return 0;
 }

@@ -161,10 +161,13 @@ Coverage CostMap::cover_impl(const RotatedRect& rect, bool banding, int viewer) 
   const double ux = ca, uy = -sa, vx = -sa, vy = -ca;
   const double hw = rect.half_w / cell, hh = rect.half_h / cell;
   const double ext_y = hw * std::abs(uy) + hh * std::abs(vy);
+  const double ext_x = hw * std::abs(ux) + hh * std::abs(vx);
+  // No hidden cell anywhere the sums below read (the rows they take and the columns of the
+  // bounding box, a cell wider each side): the hidden share is exactly 0, as summed.
+  if (hid && !any_hidden(*hid, qcx, qcy, ext_x, ext_y)) hid = nullptr;
   // Tall rectangles wholly on the map and clear of obstacles: c_P over bands of `band_rows_`
   // rows (see cover_banded). Its bounding box decides, so feasibility is exactly the row-by-row one.
   if (banding && band_rows_ > 1 && 2.0 * ext_y >= band_min_rows_) {
-    const double ext_x = hw * std::abs(ux) + hh * std::abs(vx);
     const int c0 = static_cast<int>(std::floor(qcx - ext_x)), c1 = static_cast<int>(std::floor(qcx + ext_x)) + 1;
     const int r0 = static_cast<int>(std::floor(qcy - ext_y)), r1 = static_cast<int>(std::floor(qcy + ext_y)) + 1;
     if (c0 >= 0 && r0 >= 0 && c1 <= grid_.cols && r1 <= grid_.rows &&
@@ -172,6 +175,16 @@ Coverage CostMap::cover_impl(const RotatedRect& rect, bool banding, int viewer) 
       return cover_banded(qcx, qcy, ux, uy, vx, vy, hw, hh, ext_y, hid);
   }
   return cover_rows(qcx, qcy, ux, uy, vx, vy, hw, hh, ext_y, hid);
+}
+
+bool CostMap::any_hidden(const cv::Mat1i& hid, double qcx, double qcy, double ext_x, double ext_y) const {
+  int r_lo = static_cast<int>(std::ceil(qcy - ext_y - 0.5)), r_hi = static_cast<int>(std::floor(qcy + ext_y - 0.5));
+  if (r_hi < r_lo) r_lo = r_hi = static_cast<int>(std::floor(qcy));  // cover_rows' degenerate row
+  const int r0 = std::max(0, r_lo), r1 = std::min(grid_.rows, r_hi + 1);
+  const int c0 = std::clamp(static_cast<int>(std::floor(qcx - ext_x - 0.5)) - 1, 0, grid_.cols - 1);
+  const int c1 = std::clamp(static_cast<int>(std::floor(qcx + ext_x + 0.5)) + 1, 0, grid_.cols - 1) + 1;
+  if (r1 <= r0) return false;
+  return hid(r1, c1) - hid(r0, c1) - hid(r1, c0) + hid(r0, c0) != 0;
 }
 
 Coverage CostMap::cover_banded(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh,

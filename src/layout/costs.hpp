@@ -151,6 +151,9 @@ class CostMap {
   int band_rows_ = 1;
   double band_min_rows_ = 0;   // band_min_height in rows
   Coverage cover_impl(const RotatedRect& r, bool banding, int viewer) const;
+  // Whether any cell the row sums of a rectangle (centre qcx, qcy and half extents, cells) read
+  // is hidden in `hid` (an integral image).
+  bool any_hidden(const cv::Mat1i& hid, double qcx, double qcy, double ext_x, double ext_y) const;
   Coverage cover_banded(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh, double ext_y,
                         const cv::Mat1i* hid) const;
   Coverage cover_rows(double qcx, double qcy, double ux, double uy, double vx, double vy, double hw, double hh, double ext_y,

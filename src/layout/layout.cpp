@@ -6,8 +6,10 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
+#include <unordered_map>
 
 #include "core/error.hpp"
 #include "layout/arm.hpp"
@@ -141,6 +143,38 @@ Shown make_shown(const CostMap& map, const Element& e, const ElementPose& v, con
 struct SpotCache;  // below: free-spot scans kept for one update
 struct EvalMemo;   // below: the last few poses scored for one element against one set of placed ones
 
+// What a pose costs on the map alone, whatever is placed (element_costs, and the element's own
+// arm and its cover of the element itself), kept for one element and one map for the whole
+// update: the two orders of a first layout refine from the same free spots, and the optimiser
+// asks for the same poses again until the elements placed before make a difference (about half
+// of a first layout's evaluations on the sight benchmark). The same values as computed afresh
+// (every one is a deterministic function of the map, the element and the pose).
+struct PoseCosts {
+  ElementCosts costs;
+  bool arm_done = false, has_arm = false, self_done = false;
+  ArmShape arm;
+  double self_cover = 0;  // the arm's cover of the element, square metres (self_done)
+};
+struct PoseCostCache {
+  struct Key {
+    std::uint32_t b[4];
+    bool operator==(const Key& o) const { return std::memcmp(b, o.b, sizeof b) == 0; }
+  };
+  struct Hash {
+    size_t operator()(const Key& k) const {
+      std::uint64_t h = 1469598103934665603ull;
+      for (std::uint32_t x : k.b) h = (h ^ x) * 1099511628211ull;
+      return static_cast<size_t>(h);
+    }
+  };
+  std::unordered_map<Key, PoseCosts, Hash> entries;
+  static Key key(const ElementPose& v) {
+    Key k;
+    std::memcpy(&k.b[0], &v.x, 4), std::memcpy(&k.b[1], &v.y, 4), std::memcpy(&k.b[2], &v.s, 4), std::memcpy(&k.b[3], &v.alpha, 4);
+    return k;
+  }
+};
+
 // Everything the objective of one element needs.
 struct Problem {
   const CostMap* map = nullptr;
@@ -154,6 +188,7 @@ struct Problem {
   bool* out_of_time = nullptr;
   bool* contested = nullptr;  // set when a placed element took this one's best free spot (order matters)
   SpotCache* spots = nullptr;  // this element's free-spot scans in this update (shared by the orders)
+  PoseCostCache* pose_costs = nullptr;  // this element's map-only costs in this update (shared by the orders); may be null
   EvalMemo* memo = nullptr;    // poses already scored with these placed ones (optimise_element); may be null
   // Variable mapping: which of (x, y, s, α) are free, and how they map.
   bool fixed_s = false;
@@ -204,10 +239,23 @@ bool memo_arm(const Problem& p, const ElementPose& v, ArmShape& arm) {
 }
 
 
+// The map-only costs of pose v, through the update's cache when there is one.
+PoseCosts& pose_costs(const Problem& p, const ElementPose& v, PoseCosts& local) {
+  if (!p.pose_costs) {
+    local.costs = element_costs(*p.map, *p.e, v, *p.cfg);
+    return local;
+  }
+  auto [it, fresh] = p.pose_costs->entries.try_emplace(PoseCostCache::key(v));
+  if (fresh) it->second.costs = element_costs(*p.map, *p.e, v, *p.cfg);
+  return it->second;
+}
+
 Scored score_pose(const Problem& p, const ElementPose& v) {
   Scored r;
   const Element& e = *p.e;
-  r.costs = element_costs(*p.map, e, v, *p.cfg);
+  PoseCosts local;
+  PoseCosts& pc = pose_costs(p, v, local);
+  r.costs = pc.costs;
   const RotatedRect grown = element_rect(e, v, 0.5f * p.cfg->min_gap);
   const Eigen::Vector2f c = v.centre();
   double overlap = 0;
@@ -236,8 +284,12 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
   r.costs.weighted += p.cfg->crossing_weight * crossings;
   // The arm when the user touches this element (its cover of the others and of itself), and the
   // others' arms over it; not for an infeasible pose (its penalty outweighs any cover).
-  ArmShape arm;
-  const bool has_arm = r.costs.feasible() && memo_arm(p, v, arm);
+  if (r.costs.feasible() && !pc.arm_done) {
+    pc.arm_done = true;
+    pc.has_arm = memo_arm(p, v, pc.arm);
+  }
+  const bool has_arm = r.costs.feasible() && pc.has_arm;
+  const ArmShape& arm = pc.arm;
   bool any_arm = has_arm;
   for (const Shown& s : *p.placed) any_arm = any_arm || s.has_arm;
   if (any_arm && r.costs.feasible()) {
@@ -253,7 +305,11 @@ Scored score_pose(const Problem& p, const ElementPose& v) {
       if (s.has_arm && !apart(s.arm.lo, s.arm.hi, rect.lo, rect.hi)) others += s.arm.cover_area(rect);
     }
     r.costs.c_arm = std::min(1.0, others / area);
-    r.costs.c_arm_self = has_arm ? std::min(1.0, arm.cover_area(rect) / area) : 0.0;
+    if (has_arm && !pc.self_done) {
+      pc.self_done = true;
+      pc.self_cover = arm.cover_area(rect);
+    }
+    r.costs.c_arm_self = has_arm ? std::min(1.0, pc.self_cover / area) : 0.0;
     r.costs.weighted += p.cfg->arm_weight * (r.costs.c_arm + r.costs.c_arm_self);
   }
   r.feasible = r.costs.feasible();
@@ -854,6 +910,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   // total cost of its targets, plus a penalty per hidden element so that hiding fewer wins).
   std::vector<SpotCache> spot_caches(elements.size());  // free-spot scans, shared by the passes
   std::vector<SpotCache> spare_caches(elements.size());  // an element's scans on the map with its lasting cover lifted
+  std::vector<PoseCostCache> pose_caches(elements.size()), spare_pose_caches(elements.size());  // likewise, the map-only costs
   auto run_pass = [&](const std::vector<size_t>& ord, std::vector<State>& sts, std::vector<PlacedElement>& outs) {
   std::vector<Shown> placed;
   for (size_t idx : ord) {
@@ -882,6 +939,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     p.out_of_time = &out_of_time;
     p.contested = &contested;
     p.spots = &spot_caches[idx];
+    p.pose_costs = &pose_caches[idx];
 
     if (e.pinned && st.has_pose) {
       out.status = ElementStatus::pinned;
@@ -894,6 +952,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
         p_map = &map;
         p.map = p_map;
         p.spots = &spare_caches[idx];
+        p.pose_costs = &spare_pose_caches[idx];
         best = optimise_element(p, current, pass_cfg, steady);
       } else if (leave[idx]) {
         out.reason = "moved from under a lasting hand or arm";
