@@ -245,6 +245,7 @@ PoseCosts& pose_costs(const Problem& p, const ElementPose& v, PoseCosts& local) 
     local.costs = element_costs(*p.map, *p.e, v, *p.cfg);
     return local;
   }
+  if (p.pose_costs->entries.empty()) p.pose_costs->entries.reserve(256);  // a first layout asks ≈ 90 poses per element
   auto [it, fresh] = p.pose_costs->entries.try_emplace(PoseCostCache::key(v));
   if (fresh) it->second.costs = element_costs(*p.map, *p.e, v, *p.cfg);
   return it->second;
@@ -939,7 +940,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
     p.out_of_time = &out_of_time;
     p.contested = &contested;
     p.spots = &spot_caches[idx];
-    p.pose_costs = &pose_caches[idx];
+    p.pose_costs = steady ? nullptr : &pose_caches[idx];  // the steady state has one order: nothing to share
 
     if (e.pinned && st.has_pose) {
       out.status = ElementStatus::pinned;
@@ -952,7 +953,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
         p_map = &map;
         p.map = p_map;
         p.spots = &spare_caches[idx];
-        p.pose_costs = &spare_pose_caches[idx];
+        p.pose_costs = steady ? nullptr : &spare_pose_caches[idx];
         best = optimise_element(p, current, pass_cfg, steady);
       } else if (leave[idx]) {
         out.reason = "moved from under a lasting hand or arm";
