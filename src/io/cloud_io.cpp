@@ -86,8 +86,10 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
       else throw InputError(where, "unknown PLY format '" + f + "'");
     } else if (word == "element") {
       Element e;
-      s >> e.name >> e.count;
-      if (!s) throw InputError(where, "malformed element line");
+      long long count = -1;  // read signed: an unsigned read takes "-2" as 2^64 - 2
+      s >> e.name >> count;
+      if (!s || count < 0) throw InputError(where, "malformed element line '" + line + "' (a name and a count >= 0)");
+      e.count = static_cast<std::size_t>(count);
       elements.push_back(e);
     } else if (word == "property") {
       if (elements.empty()) throw InputError(where, "property before any element");
@@ -115,7 +117,7 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
     if (e.name != "vertex") {
       // Elements before the vertices must be skipped; ascii: one line per item, binary: by size.
       if (have_vertices) continue;
-      for (std::size_t k = 0; k < e.count; ++k) {
+      for (std::size_t k = 0; k < e.count && in; ++k) {  // a count beyond the file stops at its end
         if (format == Format::ascii) {
           std::getline(in, line);
           continue;

@@ -58,5 +58,30 @@ TEST(CloudIo, BadFilesAreInputErrorsNamingTheFile) {
   EXPECT_THROW(load_ply_cloud(write_file("flowput_cloud_magic.ply", "not a ply\n")), InputError);
 }
 
+// An element count below zero is refused at its header line (read unsigned, "-2" was 2^64 - 2 and
+// the skip of an element before the vertices went on past the file's end: fuzz_ply's time-out);
+// a count beyond the file, before the vertices, ends at the file's end with the element named.
+TEST(CloudIo, ElementCountsBelowZeroOrBeyondTheFileAreRefused) {
+  for (const char* format : {"ascii", "binary_big_endian"}) {
+    const std::string head = std::string("ply\nformat ") + format + " 1.0\n";
+    const std::string neg = write_file("flowput_cloud_neg.ply", head + "element face -2\nproperty list uchar int vertex_indices\n"
+                                                                        "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
+    try {
+      load_ply_cloud(neg);
+      ADD_FAILURE() << format << ": a count of -2 was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("element face -2"), std::string::npos) << e.what();
+    }
+    const std::string many = write_file("flowput_cloud_many.ply", head + "element face 1000000000000000000\nproperty list uchar int vertex_indices\n"
+                                                                         "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n3 0 0 0\n");
+    try {
+      load_ply_cloud(many);
+      ADD_FAILURE() << format << ": 10^18 faces in a few bytes were accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("ends inside element 'face'"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace flowput
