@@ -63,7 +63,13 @@ struct Served {
     sensor::SimSourceConfig sc;
     sc.real_time = false;
     auto src = std::make_unique<sensor::SimSource>(sim::parse_scenario(yaml, "fuzz_grpc.yaml", fuzz::scratch_dir()), sc);
-    rt = std::make_unique<server::Runtime>(std::move(src));
+    // Models at most 0.3 m across (the server's limit is 1.5 m): every check of RegisterModel and
+    // SetModelRegions still runs, but preparing a valid model for recognition grows with its
+    // area, and a valid 1 m sliver took 13 s under ASan (0.6 s without): a time-out that is the
+    // model's size, not a slow path.
+    server::ServerConfig cfg;
+    cfg.models.max_size = 0.3f;
+    rt = std::make_unique<server::Runtime>(std::move(src), cfg);
     server::GrpcServerConfig g;
     g.listen = "127.0.0.1:0";
     grpc = std::make_unique<server::GrpcServer>(*rt, g);
