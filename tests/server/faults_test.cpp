@@ -97,7 +97,11 @@ std::string depth_file(const fs::path& dir, int id) {
 // A replay whose frames 20-29 are cut short after it was opened, and whose whole folder is
 // deleted while it plays (at frame ≈ 50 of 90): every frame is either delivered or counted bad,
 // the status names the file, the car stays tracked through the gaps, the recording ends, and the
-// server answers calls throughout.
+// server answers calls throughout. The recording plays at its 30 Hz in lockstep
+// (ServerConfig::lockstep): the source reads a frame only once the pipeline has taken the one
+// before, so the 40 frames delivered before the deletion are 40 frames through the pipeline
+// whatever its speed (about 2 frames/s under the sanitizers, where a replay that skips frames
+// delivered its 40 before the car was recognised).
 TEST(ServerFaults, ReplayWhoseFilesAreTruncatedOrVanishMidRun) {
   const fs::path dir = temp_path("replay");
   const fs::path state = temp_path("replay_state") += ".json";
@@ -116,17 +120,20 @@ TEST(ServerFaults, ReplayWhoseFilesAreTruncatedOrVanishMidRun) {
     reg.add(r);
   }
   sensor::ReplaySourceConfig rc;
-  rc.real_time = false;  // paced by PacedSource: the recording's 30 Hz, slower under the sanitizers
-  auto replay = std::make_unique<flowput::test::PacedSource>(std::make_unique<sensor::ReplaySource>(dir, rc), 30);
+  rc.real_time = true;  // the recorded 30 Hz, or the pipeline's pace when that is slower (lockstep)
+  auto replay = std::make_unique<sensor::ReplaySource>(dir, rc);
   for (int k = 20; k < 30; ++k) {
     const std::string bytes = read_bytes(depth_file(dir, k));
     std::ofstream(depth_file(dir, k), std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 3));
   }
-  Served s(std::move(replay), {}, {}, state);
+  ServerConfig cfg;
+  cfg.lockstep = true;
+  Served s(std::move(replay), cfg, {}, state);
   Client client(s.options());
   ASSERT_TRUE(eventually([&] { return client.status().source.status.frames >= 40; }, 30));
   RuntimeStatus st = client.status();
   EXPECT_EQ(st.source.status.bad_frames, 10) << "the ten truncated frames, skipped";
+  EXPECT_EQ(st.frames_skipped, 0) << "lockstep: every delivered frame reaches the pipeline";
   EXPECT_NE(st.source.status.last_error.find(dir.string()), std::string::npos) << st.source.status.last_error;
   EXPECT_EQ(st.source.status.state, sensor::SourceState::running);
   ASSERT_EQ(st.objects.size(), 1u) << "the car is tracked over the skipped frames";

@@ -672,7 +672,10 @@ TEST(Server, ClientKilledMidStream) {
 }
 
 // A recording that ends: status says so, the tracked car is kept, RestartSource plays it again
-// with the same object id and pipeline time still increasing.
+// with the same object id and pipeline time still increasing. Played at its recorded 30 Hz in
+// lockstep (ServerConfig::lockstep): the pipeline takes every frame in turn, so what is asserted
+// holds after the same frames whatever the pipeline's speed (under the sanitizers it runs at
+// about 2 frames/s, and a replay that skips frames would end before the car is recognised).
 TEST(Server, ReplayEndsAndRestarts) {
   const fs::path dir = fs::temp_directory_path() / ("flowput_server_replay_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -697,12 +700,15 @@ TEST(Server, ReplayEndsAndRestarts) {
     r.format = "ply";
     reg.add(r);
   }
-  Served s(std::make_unique<sensor::ReplaySource>(dir, rc), {}, {}, state);
+  ServerConfig cfg;
+  cfg.lockstep = true;
+  Served s(std::make_unique<sensor::ReplaySource>(dir, rc), cfg, {}, state);
   Client client(s.options());
   auto stream = client.subscribe();
   ASSERT_TRUE(eventually([&] { return client.status().source.status.state == sensor::SourceState::ended; }, 20));
   RuntimeStatus st = client.status();
   EXPECT_NE(st.source.status.reason.find("ended"), std::string::npos);
+  EXPECT_EQ(st.frames_skipped, 0) << "lockstep: every recorded frame reaches the pipeline";
   ASSERT_EQ(st.objects.size(), 1u) << "the car stays tracked while the source is over";
   const int id = st.objects[0].object_id;
   const std::int64_t frames = st.frames_processed;
@@ -713,6 +719,7 @@ TEST(Server, ReplayEndsAndRestarts) {
   st = client.status();
   ASSERT_EQ(st.objects.size(), 1u);
   EXPECT_EQ(st.objects[0].object_id, id);
+  EXPECT_EQ(st.frames_skipped, 0);
   s.rt->bus().close_all("test over");
   Event e;
   double last_t = -1;
