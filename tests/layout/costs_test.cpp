@@ -164,9 +164,17 @@ void table_like(const surface::TableGrid& g, std::mt19937& rng, cv::Mat1b& P, cv
   cv::normalize(n, n, 0, 200, cv::NORM_MINMAX);
   n.convertTo(P, CV_8U);
   std::uniform_int_distribution<int> C(0, g.cols - 1), R(0, g.rows - 1), S(5, 40), V(0, 255);
-  for (int k = 0; k < 6; ++k) cv::rectangle(P, cv::Rect(C(rng), R(rng), S(rng), S(rng)), cv::Scalar(V(rng)), cv::FILLED);
+  // Each draw in its own statement: the order function arguments are evaluated in is unspecified
+  // (gcc and clang differ), and the map must not depend on the compiler.
+  for (int k = 0; k < 6; ++k) {
+    const int v = V(rng), h = S(rng), w = S(rng), r = R(rng), c = C(rng);
+    cv::rectangle(P, cv::Rect(c, r, w, h), cv::Scalar(v), cv::FILLED);
+  }
   obs = cv::Mat1b(g.rows, g.cols, std::uint8_t{0});
-  for (int k = 0; k < 3; ++k) cv::circle(obs, cv::Point(C(rng), R(rng)), S(rng) / 3, cv::Scalar(255), cv::FILLED);
+  for (int k = 0; k < 3; ++k) {
+    const int radius = S(rng) / 3, r = R(rng), c = C(rng);
+    cv::circle(obs, cv::Point(c, r), radius, cv::Scalar(255), cv::FILLED);
+  }
 }
 
 TEST(Costs, BandedCoverMatchesRowByRow) {
@@ -191,7 +199,8 @@ TEST(Costs, BandedCoverMatchesRowByRow) {
     const CostMap plain(g, P, obs, CoverConfig{1, 0.0f});
     for (int t = 0; t < 400; ++t) {
       const ElementPose v{0.3f * U(rng), 0.2f * U(rng), 1.0f, kPi * U(rng)};
-      const RotatedRect r = element_rect(elem(L(rng), L(rng)), v);
+      const float h = L(rng), w = L(rng);  // one by one: the sample must not depend on the compiler
+      const RotatedRect r = element_rect(elem(w, h), v);
       const Coverage a = map.cover(r), b = map.cover_exact(r), c = plain.cover(r);
       EXPECT_EQ(a.obstacle_cells, b.obstacle_cells) << m << " " << t;
       EXPECT_EQ(a.outside_fraction, b.outside_fraction) << m << " " << t;

@@ -40,7 +40,8 @@ cv::Mat1f random_scene(const surface::TableGrid& g, std::mt19937& rng) {
   std::uniform_real_distribution<float> size(0.015f, 0.045f), tall(0.01f, 0.10f);
   const int n = std::uniform_int_distribution<int>(2, 4)(rng);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2f c(x(rng), y(rng));
+    const float cy = y(rng), cx = x(rng);  // one by one: the sample must not depend on the compiler
+    const Eigen::Vector2f c(cx, cy);
     const float s = size(rng), h = tall(rng);
     if (rng() % 2)
       add_box(g, height, c.x() - s, c.y() - s * 0.7f, c.x() + s, c.y() + s * 0.7f, h);
