@@ -47,8 +47,9 @@ void expect_same_result(const PreprocessResult& a, const PreprocessResult& b) {
   ASSERT_EQ(a.height.data.size(), b.height.data.size());
   // Not memcmp on empty images (images off): their data() may be null, and memcmp's arguments
   // must not be even for 0 bytes (UBSan's nonnull-attribute finding).
-  if (!a.height.data.empty())
+  if (!a.height.data.empty()) {
     EXPECT_EQ(std::memcmp(a.height.data.data(), b.height.data.data(), a.height.data.size() * sizeof(float)), 0);
+  }
   EXPECT_EQ(a.labels.data, b.labels.data);
   EXPECT_EQ(a.above_pixels, b.above_pixels);
   EXPECT_EQ(a.above_points_table, b.above_points_table);
