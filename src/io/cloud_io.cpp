@@ -100,6 +100,8 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
       else p.type = t, s >> p.name;
       if (!s || type_size(p.type) == 0 || (!p.count_type.empty() && type_size(p.count_type) == 0))
         throw InputError(where, "malformed property line '" + line + "'");
+      if (p.count_type == "float" || p.count_type == "float32" || p.count_type == "double" || p.count_type == "float64")
+        throw InputError(where, "property line '" + line + "': a list's count must be an integer type, not " + p.count_type);
       elements.back().props.push_back(p);
     } else if (word == "end_header") {
       header_done = true;
@@ -128,8 +130,9 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
           } else {
             char buf[8];
             in.read(buf, static_cast<std::streamsize>(type_size(p.count_type)));
-            const auto n = static_cast<std::size_t>(read_binary(buf, p.count_type, swap));
-            in.ignore(static_cast<std::streamsize>(n * type_size(p.type)));
+            const double n = read_binary(buf, p.count_type, swap);  // an integer type's value
+            if (n < 0) throw InputError(path, "element '" + e.name + "' has a list of " + std::to_string(static_cast<long long>(n)) + " items");
+            in.ignore(static_cast<std::streamsize>(static_cast<std::size_t>(n) * type_size(p.type)));
           }
         }
       }

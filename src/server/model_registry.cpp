@@ -57,9 +57,10 @@ ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_fi
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(read_file(state_file_));
-    if (j.at("format_version").get<int>() != kStateVersion)
-      throw InputError(where, "state format_version " + std::to_string(j.at("format_version").get<int>()) + ", this server reads " +
-                                  std::to_string(kStateVersion));
+    // Integers checked as integers before get<int>() (a float beyond int is undefined there).
+    const nlohmann::json& version = j.at("format_version");
+    if (!version.is_number_integer() || version.get<long long>() != kStateVersion)
+      throw InputError(where, "state format_version " + version.dump() + ", this server reads " + std::to_string(kStateVersion));
     for (const auto& m : j.at("models")) {
       ModelRequest r;
       r.name = m.at("name").get<std::string>();
@@ -74,7 +75,10 @@ ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_fi
       } catch (const RequestError& e) {
         throw InputError(where, "model '" + r.name + "' (" + r.mesh_path + ") no longer loads: " + e.what());
       }
-      lm.info.id = m.at("id").get<int>();
+      const nlohmann::json& id = m.at("id");
+      if (!id.is_number_integer() || id.get<long long>() < 1 || id.get<long long>() > 1'000'000'000)
+        throw InputError(where, "model '" + r.name + "': id " + id.dump() + " is not a whole number 1..10^9");
+      lm.info.id = static_cast<int>(id.get<long long>());
       lm.info.source = m.at("source").get<std::string>();
       models_.push_back(lm.info);
       startup_.push_back(std::move(lm));
@@ -85,9 +89,12 @@ ModelRegistry::ModelRegistry(fs::path state_file, ModelLimits limits) : state_fi
       for (const auto& v : j.at("viewers")) {
         layout::Viewer viewer;
         viewer.name = v.at("name").get<std::string>();
-        const auto eye = v.at("eye").get<std::vector<float>>();
-        if (eye.size() != 3) throw InputError(where, "viewer '" + viewer.name + "': eye must be [x, y, z]");
-        viewer.eye = {eye[0], eye[1], eye[2]};
+        // Read as double: a number beyond float's range is undefined as a float; the caller's
+        // checks (SceneState::set_viewers) bound the eye to metres about the table.
+        const auto eye = v.at("eye").get<std::vector<double>>();
+        if (eye.size() != 3 || std::any_of(eye.begin(), eye.end(), [](double x) { return !(std::abs(x) < 1e6); }))
+          throw InputError(where, "viewer '" + viewer.name + "': eye must be [x, y, z] in metres");
+        viewer.eye = {static_cast<float>(eye[0]), static_cast<float>(eye[1]), static_cast<float>(eye[2])};
         const std::string hand = v.at("hand").get<std::string>();
         if (hand != "right" && hand != "left") throw InputError(where, "viewer '" + viewer.name + "': hand must be right or left, got '" + hand + "'");
         viewer.hand = hand == "left" ? layout::Hand::left : layout::Hand::right;

@@ -91,11 +91,14 @@ void render_mesh(const RenderCamera& cam, const RenderMesh& rm, int mesh_index, 
     const bool back = d >= 0;  // the camera (origin) is behind the face
     const float area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
     if (std::abs(area) < 1e-12f) continue;
-    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
-    const int x1 = std::min(W - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(H - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
-    if (x0 > x1 || y0 > y1) continue;
+    // The bounding box clamped to the image in float before the cast: a vertex near the camera
+    // plane projects to ~1e10 px, beyond int (UBSan: float-cast-overflow).
+    const float fx0 = std::max(0.0f, std::ceil(std::min({a.x(), b.x(), c.x()})));
+    const float fx1 = std::min(static_cast<float>(W - 1), std::floor(std::max({a.x(), b.x(), c.x()})));
+    const float fy0 = std::max(0.0f, std::ceil(std::min({a.y(), b.y(), c.y()})));
+    const float fy1 = std::min(static_cast<float>(H - 1), std::floor(std::max({a.y(), b.y(), c.y()})));
+    if (!(fx0 <= fx1 && fy0 <= fy1)) continue;
+    const int x0 = static_cast<int>(fx0), x1 = static_cast<int>(fx1), y0 = static_cast<int>(fy0), y1 = static_cast<int>(fy1);
     const float s = area > 0 ? 1.0f : -1.0f;
     // Edge functions, normalised to the triangle's orientation; a small negative slack keeps
     // shared edges free of cracks (a pixel on an edge is claimed by both triangles; the z-buffer

@@ -61,6 +61,29 @@ TEST(CloudIo, BadFilesAreInputErrorsNamingTheFile) {
 // An element count below zero is refused at its header line (read unsigned, "-2" was 2^64 - 2 and
 // the skip of an element before the vertices went on past the file's end: fuzz_ply's time-out);
 // a count beyond the file, before the vertices, ends at the file's end with the element named.
+// A list whose count is a float type is refused in the header (a NaN count was undefined in the
+// cast to a size: fuzz_ply), and a negative count in a signed type where it is read.
+TEST(CloudIo, ListCountsMustBeWholeNumbersAtLeastZero) {
+  const std::string fl = write_file("flowput_cloud_floatcount.ply", "ply\nformat binary_little_endian 1.0\nelement face 1\n"
+                                                                      "property list float int vertex_indices\nelement vertex 0\n"
+                                                                      "property float x\nproperty float y\nproperty float z\nend_header\n");
+  try {
+    load_ply_cloud(fl);
+    ADD_FAILURE() << "a float list count was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a list's count must be an integer type, not float"), std::string::npos) << e.what();
+  }
+  std::string neg = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list char int vertex_indices\nelement vertex 0\n"
+                    "property float x\nproperty float y\nproperty float z\nend_header\n";
+  neg += static_cast<char>(-3);
+  try {
+    load_ply_cloud(write_file("flowput_cloud_negcount.ply", neg));
+    ADD_FAILURE() << "a list of -3 items was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a list of -3 items"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CloudIo, ElementCountsBelowZeroOrBeyondTheFileAreRefused) {
   for (const char* format : {"ascii", "binary_big_endian"}) {
     const std::string head = std::string("ply\nformat ") + format + " 1.0\n";
