@@ -115,6 +115,8 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
   const bool swap = (format == Format::le) != (std::endian::native == std::endian::little);
   bool have_vertices = false;
   for (const Element& e : elements) {
+    // Items without properties take no bytes: a count there would only spin.
+    if (e.props.empty() && e.count > 0) throw InputError(path, "element '" + e.name + "' has " + std::to_string(e.count) + " items but no properties");
     if (e.name == "face") out.faces = e.count;
     if (e.name != "vertex") {
       // Elements before the vertices must be skipped; ascii: one line per item, binary: by size.

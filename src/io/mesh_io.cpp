@@ -250,6 +250,9 @@ RawMesh read_ply(const std::string& path, const std::string& data) {
     const std::size_t reserve = std::min(e.count, body.remaining());
     if (is_vertex) raw.positions.reserve(reserve);
     if (with_uv) raw.uv.reserve(reserve);
+    // Items without properties take no bytes: a count there is nothing to read, and a large one
+    // would only spin (fuzz_ply: "element face 766349667" with its property on the same line).
+    if (e.properties.empty() && e.count > 0) throw bad("element '" + e.name + "' has " + std::to_string(e.count) + " items but no properties");
     std::vector<double> values(e.properties.size());
     std::vector<int> polygon;
     for (std::size_t item = 0; item < e.count; ++item) {

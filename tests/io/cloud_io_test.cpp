@@ -5,6 +5,7 @@
 
 #include "core/error.hpp"
 #include "io/cloud_io.hpp"
+#include "io/mesh_io.hpp"
 
 namespace flowput {
 namespace {
@@ -81,6 +82,28 @@ TEST(CloudIo, ListCountsMustBeWholeNumbersAtLeastZero) {
     ADD_FAILURE() << "a list of -3 items was accepted";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("a list of -3 items"), std::string::npos) << e.what();
+  }
+}
+
+// An element with items but no properties is refused by both PLY readers: its items take no bytes,
+// so a large count only spun (fuzz_ply: 766 million faces, the property line glued to the count).
+TEST(CloudIo, ItemsWithoutPropertiesAreRefusedByBothReaders) {
+  const std::string f = write_file("flowput_cloud_noprops.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                                                  "property float z\nelement face 00766349667property list uchar int vertex_indices\n"
+                                                                  "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  try {
+    load_mesh(f, {LengthUnit::m});
+    ADD_FAILURE() << "load_mesh read 766349667 faces without properties";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("element 'face' has 766349667 items but no properties"), std::string::npos) << e.what();
+  }
+  const std::string g = write_file("flowput_cloud_noprops2.ply", "ply\nformat binary_little_endian 1.0\nelement face 1000000000000\n"
+                                                                   "element vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
+  try {
+    load_ply_cloud(g);
+    ADD_FAILURE() << "load_ply_cloud read 10^12 faces without properties";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("element 'face' has 1000000000000 items but no properties"), std::string::npos) << e.what();
   }
 }
 

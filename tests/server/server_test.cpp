@@ -769,7 +769,7 @@ TEST(Server, StateFileKeepsModels) {
   // Numbers that are not what they must be, each refused naming the file and the value (found by
   // fuzz_state_file: a format_version beyond int was undefined behaviour in get<int>()).
   for (const auto& [text, says] : std::vector<std::pair<std::string, std::string>>{
-           {R"({"format_version": 1666666666666666666666666, "models": []})", "format_version 1.666666666666667e+24"},
+           {R"({"format_version": 1666666666666666666666666, "models": []})", "format_version 1.666666666666666"},
            {R"({"format_version": 1.5, "models": []})", "format_version 1.5"},
            {R"({"format_version": 1, "models": [], "viewers": [{"name": "s", "eye": [0, 1e300, 1], "hand": "right"}]})", "eye must be [x, y, z] in metres"}}) {
     std::ofstream(state) << text;

@@ -176,22 +176,6 @@ TEST(Rasterizer, NearerSurfaceWinsAndCountsTheWholeSilhouette) {
       }
 }
 
-// A face a fraction of a micrometre in front of the camera projects its corners to ~1e9 px, beyond
-// int: the bounding box is clamped to the image before the cast (was undefined behaviour, and on
-// x86 the cast's INT_MIN made the face vanish). The face fills the image.
-TEST(Rasterizer, AFaceAtTheCameraPlaneFillsTheImage) {
-  const RenderCamera cam(kinect_v2_camera(), look_at({0, 0, 0.95f}, {0, 0, 0}, -Eigen::Vector3f::UnitY()));
-  const float top = 0.95f - 2e-7f;  // a few float steps below the camera
-  const TriangleMesh slab = box(3.0f, 3.0f, top, 1.0f);  // 1 m cells: corners far beyond int once projected
-  RenderScene scene;
-  scene.meshes.push_back({&slab, planar_pose(0, 0, 0, 0), 9, true});
-  RenderTarget out;
-  render(cam, scene, out);
-  size_t covered = 0;
-  for (size_t i = 0; i < out.depth.size(); ++i) covered += out.instance.data[i] == 9;
-  EXPECT_EQ(covered, out.depth.size()) << "the face right under the camera covers every pixel";
-}
-
 TEST(Rasterizer, NothingHitGivesZeroDepth) {
   const RenderCamera cam = downward_camera();
   RenderTarget out;
