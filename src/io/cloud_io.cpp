@@ -1,5 +1,6 @@
 #include "io/cloud_io.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -160,7 +161,11 @@ PlyCloud load_ply_cloud(const std::string& path, LengthUnit unit) {
     std::size_t stride = 0;
     for (std::size_t k = 0; k < e.props.size(); ++k) offset[k] = stride, stride += type_size(e.props[k].type);
     std::vector<char> buf(stride);
-    out.points.points.reserve(e.count);
+    // Not the header's count for memory: each vertex takes at least one byte of the file
+    // (fuzz_ply: 405 million vertices declared in a few bytes asked for 4.8 GB).
+    std::error_code size_ec;
+    const auto file_bytes = std::filesystem::file_size(path, size_ec);
+    out.points.points.reserve(size_ec ? 0 : std::min<std::size_t>(e.count, file_bytes));
     for (std::size_t i = 0; i < e.count; ++i) {
       if (format == Format::ascii) {
         if (!std::getline(in, line)) throw InputError(path, "the file ends after " + std::to_string(i) + " of " + std::to_string(e.count) + " vertices");
