@@ -59,30 +59,30 @@ TEST(CloudIo, BadFilesAreInputErrorsNamingTheFile) {
   EXPECT_THROW(load_ply_cloud(write_file("flowput_cloud_magic.ply", "not a ply\n")), InputError);
 }
 
-// An element count below zero is refused at its header line (read unsigned, "-2" was 2^64 - 2 and
-// the skip of an element before the vertices went on past the file's end: fuzz_ply's time-out);
-// a count beyond the file, before the vertices, ends at the file's end with the element named.
+// The message of the InputError `read` throws, "(accepted)" when it throws none.
+template <typename F>
+std::string input_error(F&& read) {
+  try {
+    read();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
 // A list whose count is a float type is refused in the header (a NaN count was undefined in the
 // cast to a size: fuzz_ply), and a negative count in a signed type where it is read.
 TEST(CloudIo, ListCountsMustBeWholeNumbersAtLeastZero) {
   const std::string fl = write_file("flowput_cloud_floatcount.ply", "ply\nformat binary_little_endian 1.0\nelement face 1\n"
                                                                       "property list float int vertex_indices\nelement vertex 0\n"
                                                                       "property float x\nproperty float y\nproperty float z\nend_header\n");
-  try {
-    load_ply_cloud(fl);
-    ADD_FAILURE() << "a float list count was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("a list's count must be an integer type, not float"), std::string::npos) << e.what();
-  }
+  const std::string e1 = input_error([&] { load_ply_cloud(fl); });
+  EXPECT_NE(e1.find("a list's count must be an integer type, not float"), std::string::npos) << e1;
   std::string neg = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list char int vertex_indices\nelement vertex 0\n"
                     "property float x\nproperty float y\nproperty float z\nend_header\n";
   neg += static_cast<char>(-3);
-  try {
-    load_ply_cloud(write_file("flowput_cloud_negcount.ply", neg));
-    ADD_FAILURE() << "a list of -3 items was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("a list of -3 items"), std::string::npos) << e.what();
-  }
+  const std::string e2 = input_error([&] { load_ply_cloud(write_file("flowput_cloud_negcount.ply", neg)); });
+  EXPECT_NE(e2.find("a list of -3 items"), std::string::npos) << e2;
 }
 
 // An element with items but no properties is refused by both PLY readers: its items take no bytes,
@@ -91,41 +91,28 @@ TEST(CloudIo, ItemsWithoutPropertiesAreRefusedByBothReaders) {
   const std::string f = write_file("flowput_cloud_noprops.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                                                   "property float z\nelement face 00766349667property list uchar int vertex_indices\n"
                                                                   "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  try {
-    load_mesh(f, {LengthUnit::m});
-    ADD_FAILURE() << "load_mesh read 766349667 faces without properties";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("element 'face' has 766349667 items but no properties"), std::string::npos) << e.what();
-  }
+  const std::string e1 = input_error([&] { load_mesh(f, {LengthUnit::m}); });
+  EXPECT_NE(e1.find("element 'face' has 766349667 items but no properties"), std::string::npos) << e1;
   const std::string g = write_file("flowput_cloud_noprops2.ply", "ply\nformat binary_little_endian 1.0\nelement face 1000000000000\n"
                                                                    "element vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
-  try {
-    load_ply_cloud(g);
-    ADD_FAILURE() << "load_ply_cloud read 10^12 faces without properties";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("element 'face' has 1000000000000 items but no properties"), std::string::npos) << e.what();
-  }
+  const std::string e2 = input_error([&] { load_ply_cloud(g); });
+  EXPECT_NE(e2.find("element 'face' has 1000000000000 items but no properties"), std::string::npos) << e2;
 }
 
+// An element count below zero is refused at its header line (read unsigned, "-2" was 2^64 - 2 and
+// the skip of an element before the vertices went on past the file's end: fuzz_ply's time-out);
+// a count beyond the file, before the vertices, ends at the file's end with the element named.
 TEST(CloudIo, ElementCountsBelowZeroOrBeyondTheFileAreRefused) {
   for (const char* format : {"ascii", "binary_big_endian"}) {
     const std::string head = std::string("ply\nformat ") + format + " 1.0\n";
     const std::string neg = write_file("flowput_cloud_neg.ply", head + "element face -2\nproperty list uchar int vertex_indices\n"
                                                                         "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
-    try {
-      load_ply_cloud(neg);
-      ADD_FAILURE() << format << ": a count of -2 was accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("element face -2"), std::string::npos) << e.what();
-    }
+    const std::string e1 = input_error([&] { load_ply_cloud(neg); });
+    EXPECT_NE(e1.find("element face -2"), std::string::npos) << format << ": " << e1;
     const std::string many = write_file("flowput_cloud_many.ply", head + "element face 1000000000000000000\nproperty list uchar int vertex_indices\n"
                                                                          "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n3 0 0 0\n");
-    try {
-      load_ply_cloud(many);
-      ADD_FAILURE() << format << ": 10^18 faces in a few bytes were accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("ends inside element 'face'"), std::string::npos) << e.what();
-    }
+    const std::string e2 = input_error([&] { load_ply_cloud(many); });
+    EXPECT_NE(e2.find("ends inside element 'face'"), std::string::npos) << format << ": " << e2;
   }
 }
 

@@ -104,16 +104,19 @@ TEST(OpenNI2Frames, IrInBothFormatsIsBitExactFromPaddedRows) {
   EXPECT_EQ(kind_of(OniPixelFormat::yuyv), OniFrameKind::colour);
 }
 
+// The message of the std::invalid_argument `fn` throws, "(no error)" when it throws none.
+template <typename F>
+std::string message(F&& fn) {
+  try {
+    fn();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
 TEST(OpenNI2Frames, BadIrFramesAreRefusedNamingFormatAndSize) {
   Buffer b(6, 2, 2, 0);
-  auto message = [](auto&& fn) {
-    try {
-      fn();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
-  };
   IrImage ir;
   DepthImage d;
   for (const OniPixelFormat f : {OniPixelFormat::depth_1_mm, OniPixelFormat::depth_100_um, OniPixelFormat::rgb888, OniPixelFormat::yuyv})
@@ -173,14 +176,6 @@ TEST(OpenNI2Frames, YuvInBothOrdersMeetsBt601) {
 
 TEST(OpenNI2Frames, BadFramesAreRefusedNamingFormatAndSize) {
   Buffer b(6, 2, 2, 0);
-  auto message = [](auto&& fn) {
-    try {
-      fn();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
-  };
   DepthImage d;
   ColorImage c;
   EXPECT_NE(message([&] { convert_depth(b.view(OniPixelFormat::rgb888), d); }).find("RGB888 frame of 6x2: not a depth format"),
