@@ -44,6 +44,8 @@ TEST(HeldHeights, StillSceneChangesAlmostNothingAndAMovedObjectChangesAtOnce) {
     for (std::uint64_t seed : {11u, 12u, 13u}) {
       SCOPED_TRACE(preset + " seed " + std::to_string(seed));
       const sim::Simulator sim(scene(preset, seed, true)), clean(scene(preset, seed, false));
+      // Oracle, named: the true table pose maps the frames. The test is about the dead-band over
+      // a height map, not the table fit (perception's tests earn that from the frames).
       surface::TableMapper mapper(kGrid, sim.depth_camera(), sim.T_table_camera());
       const DepthNoiseConfig noise = depth_noise_preset(preset);
       // σ at the image centre and normal incidence: the camera's nominal noise at each range.

@@ -24,7 +24,9 @@ inline LearnedTable learn_table(const sim::Simulator& sim, int n = 10, int first
   std::vector<DepthImage> frames;
   for (int k = first; k < first + n; ++k) frames.push_back(sim.frame(k).depth);
   LearnedTable t{perception::TableModel(sim.depth_camera()), sim.T_table_camera()};
-  std::optional<Pose> T = sim.T_table_camera();  // the recorded calibration
+  // Oracle, named: the learning starts from the true pose, standing in for a calibration's
+  // (TableModel::learn refines it from the frames; on real_desk that is 3.9 mm off the plane).
+  std::optional<Pose> T = sim.T_table_camera();
   t.model.learn(frames, T);
   if (!t.model.status().ok || !T) throw std::runtime_error("no table model: " + t.model.status().message);
   t.T_table_camera = *T;
