@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <mutex>
+#include <string>
 
 #include "layout/sight.hpp"
 #include "sensor/sim_source.hpp"
@@ -113,9 +114,15 @@ TEST(LayoutProjector, ElementsAreLaidOutInsideTheProjectorsImage) {
     const LayoutReport r = blind.settled(4);
     ASSERT_EQ(r.placements.size(), kAnchors.size());
     int outside = 0;
-    for (const Placement& p : r.placements)
+    std::string placed;  // each element's placement, for the message of a failure
+    for (const Placement& p : r.placements) {
       outside += p.visible && !corners_in_image(blind.sim->simulator(), p.centre, p.angle, p.scale);
-    EXPECT_EQ(outside, static_cast<int>(kAnchors.size())) << "the control must place every element beyond the image";
+      placed += " " + p.id + (p.visible ? "" : " hidden (" + p.reason + ")") + " at (" + std::to_string(p.centre.x()) + ", " +
+                std::to_string(p.centre.y()) + "), anchor (" + std::to_string(p.anchor_table.x()) + ", " +
+                std::to_string(p.anchor_table.y()) + ");";
+    }
+    EXPECT_EQ(outside, static_cast<int>(kAnchors.size()))
+        << "the control must place every element beyond the image:" << placed << " layout " << r.status;
   }
   Served s(true);
   const float wc_cell = s.rt->background().config().grid.cell;
