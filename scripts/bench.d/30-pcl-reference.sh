@@ -13,7 +13,7 @@ fi
 frames=60
 "$exe" cluttered_table "$frames" "$work/pcl_reference.md" 2>"$work/pcl_reference.log"
 # The PCL version this run linked against (the Debian package's), not a typed one.
-pcl=$(pkg-config --list-all 2>/dev/null | awk '/^pcl_common/ {print $1; exit}')
+pcl=$(pkg-config --list-all 2>/dev/null | awk '/^pcl_common/ && !found {print $1; found = 1}')  # awk reads to the end: an early exit would SIGPIPE pkg-config and fail the pipe
 pcl_version=$( [ -n "$pcl" ] && pkg-config --modversion "$pcl" 2>/dev/null || echo "(version unknown)")
 echo "What §7 says the paper used, written with PCL $pcl_version as a careful user would, run in the same"
 echo "process on the same $frames simulated \`cluttered_table\` frames (Kinect v2 noise, three tangibles,"
