@@ -5,7 +5,7 @@ BUILD  := build
 OUT    := out
 FLOWPUT := $(BUILD)/src/cli/flowput
 
-.PHONY: all deps configure build demo demo-docs test bench fuzz sanitize clean
+.PHONY: all deps configure build demo demo-docs test bench bench-section fuzz sanitize clean
 
 all: build
 
@@ -46,6 +46,11 @@ test: build
 # make bench OCCLUSION=full: the whole occlusion x speed grid of Fig. 8, five seeds (~45 min the first time).
 bench: build
 	@OCCLUSION=$(OCCLUSION) scripts/run-bench $(BUILD) docs/BENCHMARKS.md
+
+# make bench-section SECTIONS="60-layout 93-web": those scripts/bench.d sections alone, each put in
+# place of its old text in docs/BENCHMARKS.md and marked with the commit it ran at.
+bench-section: build
+	@scripts/bench-section $(BUILD) docs/BENCHMARKS.md $(SECTIONS)
 
 # The libFuzzer targets of fuzz/ (docs/TRUST.md), built with clang, AddressSanitizer and UBSan in
 # build-asan/ (the asan preset), FUZZ_S seconds each from their seed corpora fuzz/corpus/<target>/.
