@@ -583,8 +583,12 @@ void bench_clutter(const fs::path& out, int variants) {
 
 // ---- (6) sight: elements where their viewer sees them, out of the projector's shadow ----
 
-// Shares of an element's rectangle (10 × 10 points) that the eye sees and that the projector
-// lights, by ray casting through the height map (the reference, not the layout's masks).
+// Shares of an element's rectangle (kSightSamples² points) that the eye sees and that the
+// projector lights, by ray casting through the height map (the reference, not the layout's masks).
+// 20 × 20: a point is 0.25 % of the element, so the 95 % target is judged to a quarter of a
+// percent (10 × 10 points, 1 % each, scored an element at the edge of a shadow 94 % or 96 % by
+// where the grid of points happened to fall).
+constexpr int kSightSamples = 20;
 struct SightScore {
   double seen = 1, lit = 1;
 };
@@ -600,13 +604,14 @@ SightScore sight_score(const surface::TableGrid& g, const cv::Mat1f& height, con
   const auto corners = element_rect(e, v).corners();
   const Eigen::Vector2f o = corners[0], ex = corners[1] - corners[0], ey = corners[3] - corners[0];
   int seen = 0, lit = 0;
-  for (int i = 0; i < 10; ++i)
-    for (int j = 0; j < 10; ++j) {
-      const Eigen::Vector2f q = o + (i + 0.5f) / 10 * ex + (j + 0.5f) / 10 * ey;
+  for (int i = 0; i < kSightSamples; ++i)
+    for (int j = 0; j < kSightSamples; ++j) {
+      const Eigen::Vector2f q = o + (i + 0.5f) / kSightSamples * ex + (j + 0.5f) / kSightSamples * ey;
       seen += visible_from(g, height, q, eye);
       lit += in_image(q) && visible_from(g, height, q, projector);
     }
-  return {seen / 100.0, lit / 100.0};
+  const double n = kSightSamples * kSightSamples;
+  return {seen / n, lit / n};
 }
 
 // A colour view as an OpenCV BGR image (for pictures).
@@ -1047,7 +1052,7 @@ void bench_sight(const fs::path& out, int variants) {
               "projector's shadow as obstacle, the arm (c_arm). **In the view**: the simulator renders the table from the eye "
               "(`Simulator::view`, 640 × 400, 80°) with the elements projected white by its projector, and once with nothing "
               "projected; an element's pixel is seen when it is lit in the view (brighter by > 40 in R+G+B), so an object in "
-              "front of it or the projector's shadow both hide it. *Ray cast*: 10 × 10 points of every element traced to the "
+              "front of it or the projector's shadow both hide it. *Ray cast*: 20 × 20 points of every element traced to the "
               "eye and to the projector through the frame's height map. **Arm**: the simulator's own hand model "
               "(`sim::hand_parts`: finger, palm, forearm, upper arm) touching each element's centre from the viewer's shoulder; "
               "the area of the *other* elements whose line of sight to the eye it crosses.\n\n",
