@@ -6,8 +6,9 @@
 //  - Elements are placed one after another in priority order (higher first, ties in input
 //    order); each sees the ones already placed, and pinned ones, as obstacles.
 //  - Each element starts from several places: its current pose, and free spots near its anchor
-//    found on a coarse grid of axis-aligned boxes summed through the integral images (O(1) each);
-//    NLopt refines the best few starts locally; the best refined pose wins.
+//    found on a coarse grid of axis-aligned boxes summed through the integral images (O(1) each;
+//    free_spots.hpp); NLopt refines the best few starts locally (nlopt_refine.hpp) on the
+//    element's objective (objective.hpp); the best refined pose wins.
 //  - Out of space: an element that finds no feasible place is retried at its s_min (status
 //    `shrunk`), then hidden (status `hidden`, with the reason). Elements of higher priority are
 //    never shrunk or hidden to make room for lower ones. Never an overlap left silently: every
@@ -126,6 +127,18 @@ struct BodyCover {
   double time_s = 0;  // seconds, any monotonic clock (the frames' time)
 };
 
+namespace detail {
+// What a Layout keeps per element between updates (its state; internal).
+struct ElementState {
+  ElementPose pose, target;
+  bool has_pose = false;
+  std::optional<Eigen::Vector2f> dragged_anchor;
+  bool just_dragged = false;
+  std::optional<double> covered_since;  // BodyCover::time_s since when it has been under the body
+  std::optional<ElementPose> left_from; // where it was when a lasting cover made it leave (while the body covers that)
+};
+}  // namespace detail
+
 class Layout {
  public:
   explicit Layout(LayoutConfig config = {});
@@ -147,21 +160,13 @@ class Layout {
   const LayoutConfig& config() const { return config_; }
 
  private:
-  struct State {
-    ElementPose pose, target;
-    bool has_pose = false;
-    std::optional<Eigen::Vector2f> dragged_anchor;
-    bool just_dragged = false;
-    std::optional<double> covered_since;  // BodyCover::time_s since when it has been under the body
-    std::optional<ElementPose> left_from; // where it was when a lasting cover made it leave (while the body covers that)
-  };
+  using State = detail::ElementState;
   LayoutConfig config_;
   std::vector<std::pair<std::string, State>> state_;  // small: linear lookup, deterministic order
   State* find_state(const std::string& id);
-  // Per element: must it leave from under the body now (LayoutConfig::cover_hold_s)? Updates the
-  // states' cover times.
-  std::vector<bool> leaving(const CostMap& map, const std::vector<Element>& elements, const std::vector<State*>& states,
-                            const BodyCover& cover) const;
+  // The state of each element (new ids get a fresh one, ids no longer present are forgotten);
+  // dragged elements' anchors replaced by where they were dragged to.
+  std::vector<State*> bind_states(std::vector<Element>& elements);
 };
 
 // A fresh Layout's first update: the optimum for one map, without history.
