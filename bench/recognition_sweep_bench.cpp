@@ -44,6 +44,7 @@
 
 #include <unistd.h>
 
+#include "core/angles.hpp"
 #include "io/mesh_io.hpp"
 #include "core/depth_cloud.hpp"
 #include "perception/pipeline.hpp"
@@ -58,8 +59,6 @@ using namespace flowput::perception;
 
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
-constexpr float kDeg = kPi / 180;
 
 // A blob (sim::blob's shape) scaled to the bounding box sx × sy × sz.
 TriangleMesh sized_blob(float sx, float sy, float sz, std::uint64_t seed) {

@@ -16,6 +16,7 @@
 #include <string>
 #include <ctime>
 
+#include "core/angles.hpp"
 #include "layout/layout.hpp"
 #include "layout/picture.hpp"
 #include "layout/sight.hpp"
@@ -34,7 +35,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
 
 // Thread CPU time: the machine these run on is shared (load ≫ cores), so wall time measures the
 // neighbours. The layouts below get a generous wall budget so that load does not cut them short.

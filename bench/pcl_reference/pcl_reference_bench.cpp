@@ -39,6 +39,7 @@
 
 #include <filesystem>
 
+#include "core/angles.hpp"
 #include "core/depth_cloud.hpp"
 #include "perception/cloud_frame.hpp"
 #include "perception/sensor_scale.hpp"
@@ -67,7 +68,6 @@ double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
 }
-constexpr float kPi = 3.14159265f;
 
 // Pose error against the ground truth; `square` footprints count k·90° about z as no error
 // (the model is rotationally symmetric there, both pipelines may pick any of the four).

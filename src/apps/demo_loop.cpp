@@ -8,6 +8,7 @@
 #include <future>
 
 #include "apps/content.hpp"
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "layout/picture.hpp"
 #include "render/uv.hpp"
@@ -18,9 +19,7 @@ namespace flowput::apps {
 
 namespace {
 
-constexpr float kDeg = static_cast<float>(M_PI / 180.0);
 
-float yaw_of(const Pose& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 
 // The object's top-view bounding box in the table frame, grown by `grow` metres.
 std::vector<Eigen::Vector2f> footprint(const TriangleMesh& m, const Pose& T, float grow) {

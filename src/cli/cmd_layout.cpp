@@ -14,6 +14,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/cmd_layout_elements.hpp"
+#include "core/angles.hpp"
 #include "core/depth_cloud.hpp"
 #include "core/error.hpp"
 #include "io/bop_scene.hpp"
@@ -26,7 +27,6 @@
 namespace flowput::cli {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 const char* kUsage =
     "usage: flowput layout --scene DIR --frame N --elements FILE.json [--out layout.json] [--png vis.png]\n"
@@ -111,7 +111,7 @@ int run_layout(const std::vector<std::string>& args) {
       e["x_m"] = pe.pose.x;
       e["y_m"] = pe.pose.y;
       e["scale"] = pe.pose.s;
-      e["angle_deg"] = pe.pose.alpha / kDeg;
+      e["angle_deg"] = pe.pose.alpha / kDegD;
       e["anchor_m"] = {parsed.elements[i].anchor.x(), parsed.elements[i].anchor.y()};
       e["on_bad_surface"] = pe.on_bad_surface;
       e["costs"] = {{"c_P", pe.costs.c_P}, {"c_pos", pe.costs.c_pos}, {"c_angle", pe.costs.c_angle}, {"c_scale", pe.costs.c_scale},

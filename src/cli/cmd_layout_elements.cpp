@@ -5,12 +5,12 @@
 #include <numbers>
 #include <optional>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 
 namespace flowput::cli {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 float num(const nlohmann::json& j, const std::string& where) {
   if (!j.is_number()) throw InputError(where, "expected a number");
@@ -83,9 +83,9 @@ ElementsFile parse_elements(const std::string& text, const std::string& file, co
         e.s_max = s.y();
       } else if (k == "angle_deg") {
         const Eigen::Vector2f a = pair(v, wk);
-        e.alpha_min = static_cast<float>(a.x() * kDeg);
-        e.alpha_max = static_cast<float>(a.y() * kDeg);
-      } else if (k == "facing_deg") e.facing = static_cast<float>(num(v, wk) * kDeg);
+        e.alpha_min = static_cast<float>(a.x() * kDegD);
+        e.alpha_max = static_cast<float>(a.y() * kDegD);
+      } else if (k == "facing_deg") e.facing = static_cast<float>(num(v, wk) * kDegD);
       else if (k == "weights") {
         if (!v.is_object()) throw InputError(wk, "expected {\"P\", \"pos\", \"angle\", \"scale\"}");
         for (const auto& [wk2, wv] : v.items()) {

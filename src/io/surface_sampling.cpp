@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/angles.hpp"
+
 namespace flowput {
 namespace {
 
@@ -17,7 +19,6 @@ namespace {
 // (measured on a 15 × 10 × 5 cm box at 2 mm and 1 cm: 0.435 and 0.43). So the output has
 // θ·(4/π)/r² samples per m², which with r = spacing / 1.11 is 0.69 / spacing².
 constexpr double kCoveredFraction = 0.44;
-constexpr double kPi = 3.14159265358979323846;
 
 // Uniform in [0, 1) from 53 random bits; std::uniform_real_distribution is not the same on every
 // standard library, this is (mt19937_64's output is fixed by the standard).
@@ -43,7 +44,7 @@ std::string millions(double n) {
 
 double expected_samples_per_area(double area_m2, double spacing_m) {
   const double r = spacing_m / kNearestOverRadius;
-  return kCoveredFraction * (4 / kPi) * area_m2 / (r * r);
+  return kCoveredFraction * (4 / kPiD) * area_m2 / (r * r);
 }
 
 PointSet sample_surface(const TriangleMesh& mesh, const SurfaceSamplingConfig& cfg) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 
 namespace flowput::layout {
@@ -300,10 +301,7 @@ Coverage CostMap::cover_rows(double qcx, double qcy, double ux, double uy, doubl
 }
 
 double normalised_angle_cost(float alpha, float facing) {
-  double d = std::fmod(static_cast<double>(alpha) - facing, 2 * std::numbers::pi);
-  if (d > std::numbers::pi) d -= 2 * std::numbers::pi;
-  if (d < -std::numbers::pi) d += 2 * std::numbers::pi;
-  return std::abs(d) / std::numbers::pi;
+  return std::abs(wrap_angle(static_cast<double>(alpha) - facing)) / kPiD;
 }
 
 double normalised_scale_cost(const Element& e, float s) {

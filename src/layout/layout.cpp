@@ -9,6 +9,7 @@
 #include <numbers>
 #include <numeric>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "layout/free_spots.hpp"
 #include "layout/nlopt_refine.hpp"
@@ -67,7 +68,6 @@ const PlacedElement* LayoutResult::find(const std::string& id) const {
 namespace {
 
 using State = detail::ElementState;
-constexpr double kPi = std::numbers::pi;
 
 void validate(const std::vector<Element>& elements) {
   for (size_t i = 0; i < elements.size(); ++i) {
@@ -99,7 +99,7 @@ void validate(const std::vector<Element>& elements) {
 std::string too_large(const Element& e, const surface::TableGrid& g) {
   std::vector<float> angles{e.alpha_min, e.alpha_max};
   for (int k = -8; k <= 8; ++k)
-    if (k * kPi / 2 >= e.alpha_min && k * kPi / 2 <= e.alpha_max) angles.push_back(static_cast<float>(k * kPi / 2));
+    if (k * kPiD / 2 >= e.alpha_min && k * kPiD / 2 <= e.alpha_max) angles.push_back(static_cast<float>(k * kPiD / 2));
   for (int k = 0; k <= 32; ++k) angles.push_back(e.alpha_min + (e.alpha_max - e.alpha_min) * static_cast<float>(k) / 32);
   const float W = g.x_max() - g.x_min, H = g.y_max() - g.y_min;
   for (float a : angles) {
@@ -159,7 +159,7 @@ std::pair<ElementPose, Scored> optimise_element(const Problem& p_in, const std::
 }
 
 bool close(const ElementPose& a, const ElementPose& b, float min_move) {
-  return (a.centre() - b.centre()).norm() < min_move && std::abs(a.alpha - b.alpha) < static_cast<float>(kPi / 180) &&
+  return (a.centre() - b.centre()).norm() < min_move && std::abs(a.alpha - b.alpha) < static_cast<float>(kPiD / 180) &&
          std::abs(a.s - b.s) < 0.01f;
 }
 

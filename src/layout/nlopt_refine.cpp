@@ -4,7 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
+
+#include "core/angles.hpp"
 
 namespace flowput::layout::detail {
 
@@ -12,7 +13,7 @@ namespace {
 
 // Variable scales: one unit of the optimiser's variables is 1 cm, 0.05 of scale, 5° (so that
 // the initial steps and tolerances are alike in every dimension, which PRAXIS needs).
-constexpr double kUnitXY = 0.01, kUnitS = 0.05, kUnitA = 5.0 * std::numbers::pi / 180.0;
+constexpr double kUnitXY = 0.01, kUnitS = 0.05, kUnitA = 5.0 * kPiD / 180.0;
 
 // Optimiser variables ↔ pose.
 ElementPose to_pose(const Problem& p, const double* z) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/angles.hpp"
+
 namespace flowput::render {
 
 Pose predict_pose(const Pose& T, const Eigen::Vector3f& velocity, float yaw_rate, double dt_s) {
@@ -12,13 +14,6 @@ Pose predict_pose(const Pose& T, const Eigen::Vector3f& velocity, float yaw_rate
   out.translation() = T.translation() + velocity * dt;
   return out;
 }
-
-namespace {
-double yaw_of(const Pose& T) {
-  const Eigen::Vector3f x = T.linear().col(0);
-  return std::atan2(x.y(), x.x());
-}
-}  // namespace
 
 void MotionEstimator::add(const Pose& T, double time_s) {
   if (!history_.empty() && time_s <= history_.back().t)

@@ -10,12 +10,12 @@
 
 #include "calibration/check.hpp"
 #include "calibration/sim_capture.hpp"
+#include "core/angles.hpp"
 #include "sim/scenario.hpp"
 
 namespace flowput::calibration {
 namespace {
 
-constexpr float kRad2Deg = 180.0f / static_cast<float>(M_PI);
 
 struct SimRun {
   std::unique_ptr<sim::Simulator> sim;
@@ -54,7 +54,7 @@ TEST_F(CalibrateSim, RecoversTheSimulatedProjector) {
   const CameraModel& p = r.calibration.projector;
   const CameraModel& t = good_->sim->projector_camera();
   const float dt = translation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector());
-  const float dr = rotation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector()) * kRad2Deg;
+  const float dr = rotation_distance(r.calibration.T_table_projector, good_->sim->T_table_projector()) / kDeg;
   std::printf("median %.3f px p95 %.3f px coverage %.2f; fx %.2f (true %.2f) cx %.2f cy %.2f; pose %.2f mm %.3f deg\n", r.median_px,
               r.p95_px, r.coverage, p.fx, t.fx, p.cx, p.cy, dt * 1000, dr);
   // The targets are 0.5 px, 2 mm and 0.2°; what the calibration does is far better

@@ -4,6 +4,7 @@
 // loop, projector warm-up) recovers the true projector, and a camera lost mid-run ends it with the
 // views captured so far.
 #include "calibration/live_calibration.hpp"
+#include "core/angles.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,7 +20,6 @@
 namespace flowput::calibration {
 namespace {
 
-constexpr float kRad2Deg = 180.0f / static_cast<float>(M_PI);
 
 sim::Scenario calib_boxes() { return sim::load_scenario(sim::resolve_scenario("calib_boxes")); }
 
@@ -102,7 +102,7 @@ TEST(LiveCalibration, OnVirtualHardwareRecoversTheTrueProjector) {
   ASSERT_TRUE(live.result.ok);
   const Calibration& cal = live.result.calibration;
   const float dt = translation_distance(cal.T_table_projector, rig.true_T_table_projector());
-  const float dr = rotation_distance(cal.T_table_projector, rig.true_T_table_projector()) * kRad2Deg;
+  const float dr = rotation_distance(cal.T_table_projector, rig.true_T_table_projector()) / kDeg;
   std::printf("latency %d frames, retakes %d + %d, gaps %d; median %.3f px; pose %.2f mm %.3f deg; fx %.2f (true %.2f)\n",
               live.latency.latency_frames, live.views[0].retakes, live.views[1].retakes, live.camera_gaps, live.result.median_px,
               1000 * dt, dr, cal.projector.fx, rig.true_projector().fx);

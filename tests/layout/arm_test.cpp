@@ -6,13 +6,13 @@
 #include <numbers>
 #include <random>
 
+#include "core/angles.hpp"
 #include "layout/arm.hpp"
 #include "layout/layout.hpp"
 
 namespace flowput::layout {
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
 
 // Area of {p : inside(p)} over the box [lo, hi] by cell centres of a raster of `cell` metres.
 template <class F>

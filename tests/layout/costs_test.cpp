@@ -9,13 +9,13 @@
 #include <numbers>
 #include <random>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "layout/costs.hpp"
 
 namespace flowput::layout {
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
 
 surface::TableGrid small_grid() { return surface::TableGrid::covering(-0.2f, -0.1f, 0.2f, 0.1f); }  // 200 x 100 cells
 

@@ -6,13 +6,13 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "layout/layout.hpp"
 
 namespace flowput::layout {
 namespace {
 
-constexpr float kPi = std::numbers::pi_v<float>;
 
 surface::TableGrid grid() { return surface::TableGrid::covering(-0.4f, -0.25f, 0.4f, 0.25f); }  // 400 x 250 cells
 
