@@ -40,8 +40,8 @@ TEST(Angles, WrapAngleIsTheInputLessWholeTurnsDouble) { check_wrap<double>(1e-12
 TEST(Angles, WrapAngleIsTheInputLessWholeTurnsFloat) { check_wrap<float>(2e-5f); }
 
 TEST(Angles, YawOfAPlanarPoseIsItsYawWrapped) {
-  // Ground truth: the yaw planar_pose was built from, also tilted-free rotations through the
-  // matrix overload; tolerance: float rotation matrices (a few ulp of 1).
+  // Ground truth: the yaw planar_pose was built from; the matrix overload must agree with the
+  // pose one. Tolerance: float rotation matrices (a few ulp of 1) and atan2 near ±π.
   std::mt19937 rng(11);
   std::uniform_real_distribution<float> u(-20.0f, 20.0f);
   for (int i = 0; i < 2000; ++i) {
