@@ -1,3 +1,7 @@
+// Layout::update and its stages, in the order update() calls them (bind states, lasting cover,
+// priority order, candidate orders, passes, smoothing, final costs), with one element's
+// optimisation over its starts. The objective, the free-spot scan and the NLopt adapter are
+// their own files (objective.hpp, free_spots.hpp, nlopt_refine.hpp).
 #include "layout/layout.hpp"
 
 #include <nlopt.h>
