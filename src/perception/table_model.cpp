@@ -449,11 +449,22 @@ void TableModel::update(const DepthImage& depth, std::span<const std::uint8_t> a
   // mean of a window's pixels carries a fraction of one pixel's noise) plus the pixel's own
   // difference from that mean, shrunk by the Wiener factor of learning (a fixed bias field is
   // followed per pixel only where learning found one).
-  const int half = std::max(cfg_.update_window_px / 2, 0);
+  // The window's weights are triangular (a box of a quarter of update_window_px each side, applied
+  // twice): the model's error e moves by −rate × its window mean, and a kernel whose Fourier
+  // transform is negative somewhere makes that pattern grow at every update instead of
+  // shrinking. A flat box's transform (a sinc) is −0.22 between 1.4 and 1.7 cycles per window:
+  // with the Wiener factor near 0 (white noise) a row pattern of that period grew by
+  // 1 + 0.22 × update_rate an update, to millimetres in a few thousand frames. The triangle's is
+  // sinc² ≥ 0 (so is any masked window of it: its weights form a positive semi-definite matrix),
+  // and no pattern grows.
+  const int quarter = std::max(cfg_.update_window_px / 4, 0);
   std::vector<float> d(static_cast<size_t>(w));
   std::vector<std::uint8_t> ok(static_cast<size_t>(w));
-  std::vector<double> sum(static_cast<size_t>(w) + 1);
-  std::vector<int> cnt(static_cast<size_t>(w) + 1);
+  std::vector<double> sum(static_cast<size_t>(w) + 1), sum2(static_cast<size_t>(w) + 1);
+  std::vector<int> cnt(static_cast<size_t>(w) + 1), cnt2(static_cast<size_t>(w) + 1);
+  auto box = [&](int x) {  // [lo, hi) of the box around x, clipped to the row
+    return std::pair<size_t, size_t>(static_cast<size_t>(std::max(x - quarter, 0)), static_cast<size_t>(std::min(x + quarter + 1, w)));
+  };
   for (int y = update_phase_ % cfg_.update_row_stride; y < h; y += cfg_.update_row_stride) {
     const size_t row = static_cast<size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
@@ -473,11 +484,17 @@ void TableModel::update(const DepthImage& depth, std::span<const std::uint8_t> a
       sum[static_cast<size_t>(x) + 1] = sum[static_cast<size_t>(x)] + (ok[static_cast<size_t>(x)] ? d[static_cast<size_t>(x)] : 0.0f);
       cnt[static_cast<size_t>(x) + 1] = cnt[static_cast<size_t>(x)] + ok[static_cast<size_t>(x)];
     }
+    // The boxes' sums, summed again over a box: the triangle-weighted sums of d and of ok.
+    for (int x = 0; x < w; ++x) {
+      const auto [lo, hi] = box(x);
+      sum2[static_cast<size_t>(x) + 1] = sum2[static_cast<size_t>(x)] + (sum[hi] - sum[lo]);
+      cnt2[static_cast<size_t>(x) + 1] = cnt2[static_cast<size_t>(x)] + (cnt[hi] - cnt[lo]);
+    }
     for (int x = 0; x < w; ++x) {
       if (!ok[static_cast<size_t>(x)]) continue;
       const size_t i = row + static_cast<size_t>(x);
-      const size_t lo = static_cast<size_t>(std::max(x - half, 0)), hi = static_cast<size_t>(std::min(x + half + 1, w));
-      const float mean = static_cast<float>((sum[hi] - sum[lo]) / (cnt[hi] - cnt[lo]));
+      const auto [lo, hi] = box(x);  // x itself is ok: the weights' sum is at least 1
+      const float mean = static_cast<float>((sum2[hi] - sum2[lo]) / (cnt2[hi] - cnt2[lo]));
       const float own = d[static_cast<size_t>(x)];
       const float wiener = bias_var_ / (bias_var_ + var_[i]);
       depth_[i] += a * (mean + wiener * (own - mean));

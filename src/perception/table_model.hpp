@@ -19,9 +19,10 @@
 //   online (every frame after): wherever preprocess left a pixel at the table (no cluster, no
 //     track, no body above it) and its depth is within update_sigmas σ of the model, the mean and
 //     variance move towards it (an exponential average; one row in update_row_stride a frame),
-//     each pixel by its row window's mean difference plus its own difference shrunk by the
-//     learned Wiener factor: drift is followed without adding per-pixel noise, objects are not
-//     learned (they are above the threshold);
+//     each pixel by its row window's mean difference (triangular weights: no pattern of the
+//     model's error grows from update to update) plus its own difference shrunk by the learned
+//     Wiener factor: drift is followed without adding per-pixel noise, objects are not learned
+//     (they are above the threshold);
 //   the plane: refitted to the learned pixels at the end of learning and every
 //     plane_refine_every frames, and the caller's table pose corrected by the smallest rotation
 //     and shift onto it (table_plane.hpp: correct_table_pose): it stays the table frame.
@@ -55,7 +56,7 @@ struct TableModelConfig {
   int learn_clearance_px = 4;       // pixels: not learned this close to a raised one (≈ 1 cm at 1 m, Kinect v2)
   float update_rate = 0.05f;        // 0..1: weight of one observation in the online average
   int update_row_stride = 4;        // rows: each frame updates one row in this many (rotating)
-  int update_window_px = 17;        // pixels: a row window whose mean difference moves every pixel in it
+  int update_window_px = 17;        // pixels: a row window whose mean difference (triangular weights) moves every pixel in it
   float update_sigmas = 4.0f;       // a pixel updates within this many σ of its model
   float min_sigma = 0.0008f;        // metres: floor on a pixel's noise
   float fill_sigma = 0.002f;        // metres: the noise given to a filled-in pixel

@@ -252,6 +252,53 @@ TEST(TableModel, FollowsASlowDrift) {
   EXPECT_FALSE(stale.clusters.empty()) << "a frozen model must see the drifted table (else this test proves nothing)";
 }
 
+// The model's error e (model − truth, per pixel) after learning, root mean square over the
+// learned pixels (metres of depth).
+double rms_error(const TableModel& model, const std::vector<float>& truth) {
+  double sq = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < truth.size(); ++i)
+    if (model.learned(i)) sq += static_cast<double>(model.depth(i) - truth[i]) * (model.depth(i) - truth[i]), ++n;
+  return n ? std::sqrt(sq / static_cast<double>(n)) : 0.0;
+}
+
+TEST(TableModel, OnlineUpdateLetsNoRowPatternGrow) {
+  // Learned from noisy frames (white noise: the Wiener factor near 0, as on the simulator), then
+  // shown the true table without noise for 2400 frames (600 updates of each row). Each update
+  // moves the model's error by −update_rate × its window mean: observing the truth can only
+  // shrink it when the window's weights have a non-negative transform. With a flat window (a
+  // sinc, −0.22 at its first side lobe) the 10–12-pixel row patterns of the learning noise grew
+  // ×1.011 an update, to millimetres (in `flowput serve` on sim: ±3.7 mm after 3000 frames,
+  // preprocessing 2 → 100 ms a frame). Two tables, two seeds each.
+  const Rig r = rig();
+  const Surface flat = [](float, float) { return 0.0f; };
+  for (const auto& [name, surface] : {std::pair<const char*, Surface>{"flat", flat}, {"warped", warped}})
+    for (const unsigned seed : {3u, 29u}) {
+      SCOPED_TRACE(std::string(name) + " table, seed " + std::to_string(seed));
+      const std::vector<float> truth = true_depth(r, surface);
+      std::mt19937 rng(seed);
+      TableModel model(r.camera);
+      std::optional<Pose> pose = r.T_table_camera;
+      for (int f = 0; f < 10; ++f) model.observe(noisy(r, truth, 0.0013f, rng), pose);  // σ 1.3 mm: the Kinect v2's at 1 m
+      ASSERT_TRUE(model.status().ok) << model.status().message;
+      const double learned_rms = rms_error(model, truth);
+      DepthImage exact(r.camera.width, r.camera.height, 0.0f);
+      exact.data = truth;
+      PreprocessScratch scratch;
+      for (int f = 0; f < 2400; ++f) {
+        model.observe(exact, pose);
+        run_preprocess(r, exact, *pose, model.heights(), scratch);
+        model.update(exact, scratch.above);
+      }
+      // A contraction: the error after is at most the error after learning. The margin, 1 %,
+      // for the weights' normalisation over the pixels each window accepts (a contraction in
+      // their weighted norm, not exactly in this one) and the plane's refits.
+      EXPECT_LE(rms_error(model, truth), 1.01 * learned_rms) << "learned: " << learned_rms * 1e3 << " mm";
+      // What the growth did to the pipeline: a noisy frame of the empty table is all table.
+      EXPECT_TRUE(run_preprocess(r, noisy(r, truth, 0.0013f, rng), *pose, model.heights(), scratch).clusters.empty());
+    }
+}
+
 TEST(TableModel, DoesNotLearnAnObjectStandingOnTheTableIntoTheTable) {
   // Boxes standing there from the first frame (the minimum size 3 × 3 × 1.5 cm and a 6 × 4 × 3 cm
   // one) at seeded places, 300 frames of updates: the table under them stays filled in from
