@@ -100,6 +100,7 @@ std::string soak_scenario(double seconds) {
 
 struct Proc {
   long rss_kb = 0, threads = 0;
+  double cpu_s = 0;  // user + system CPU of the whole process
 };
 
 Proc read_proc(pid_t pid) {
@@ -111,6 +112,18 @@ Proc read_proc(pid_t pid) {
     else if (key == "Threads:") in >> p.threads;
     std::string rest;
     std::getline(in, rest);
+  }
+  // /proc/PID/stat: fields 14 and 15 (utime, stime) in clock ticks, after the ')' closing the name.
+  std::ifstream st("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(st, line);
+  if (const size_t close = line.rfind(')'); close != std::string::npos) {
+    std::istringstream f(line.substr(close + 2));
+    std::string skip;
+    for (int i = 3; i < 14; ++i) f >> skip;
+    long long utime = 0, stime = 0;
+    f >> utime >> stime;
+    p.cpu_s = static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
   }
   return p;
 }
@@ -416,10 +429,16 @@ int main(int argc, char** argv) {
   threads.emplace_back(churn, opt, std::ref(stats), std::ref(counters), std::cref(stop), 99u, true);
   threads.emplace_back(slow_reader, opt, std::ref(counters), std::cref(stop));
 
-  // Every 5 s: the server's RSS and threads.
+  // Every 5 s: the server's RSS, threads and CPU, and its GetStatus (stage times, rates, sizes).
   std::ofstream csv(dir / "soak_rss.csv");
   csv << "t_s,rss_mb,threads\n";
+  std::ofstream status_csv(dir / "soak_status.csv");
+  status_csv << "t_s,rss_mb,threads,cpu_s,source_frames,frames_processed,frames_skipped,frame_rate_hz,preprocess_ms,tracking_ms,"
+                "recognition_ms,perception_ms,touch_ms,events_ms,objects,subscribers,events_published,background_updates,"
+                "background_median_ms,elements\n";
+  Client status_client(opt);
   std::vector<std::pair<double, Proc>> samples;
+  std::vector<std::pair<double, RuntimeStatus>> statuses;
   Proc after_warmup{};
   bool server_died = false;
   while (true) {
@@ -434,6 +453,19 @@ int main(int argc, char** argv) {
     samples.emplace_back(t, p);
     if (t >= warmup_s && after_warmup.rss_kb == 0) after_warmup = p;
     csv << fmt(t, 0) << "," << fmt(static_cast<double>(p.rss_kb) / 1024.0, 2) << "," << p.threads << "\n" << std::flush;
+    try {
+      const RuntimeStatus s = status_client.status();
+      statuses.emplace_back(t, s);
+      status_csv << fmt(t, 0) << "," << fmt(static_cast<double>(p.rss_kb) / 1024.0, 2) << "," << p.threads << "," << fmt(p.cpu_s, 2) << ","
+                 << s.source.status.frames << "," << s.frames_processed << "," << s.frames_skipped << "," << fmt(s.frame_rate_hz, 1) << ","
+                 << fmt(s.median.preprocess_ms, 2) << "," << fmt(s.median.tracking_ms, 2) << "," << fmt(s.median.recognition_ms, 2) << ","
+                 << fmt(s.median.total_ms, 2) << "," << fmt(s.median.touch_ms, 2) << "," << fmt(s.median.events_ms, 3) << ","
+                 << s.objects.size() << "," << s.subscribers << "," << s.events_published << "," << s.background.updates << ","
+                 << fmt(s.background.median_total_ms, 2) << "," << s.background.elements << "\n"
+                 << std::flush;
+    } catch (const std::exception& e) {
+      counters.error(std::string("status: ") + e.what());
+    }
     std::this_thread::sleep_for(std::chrono::duration<double>(std::min(5.0, seconds - t)));
   }
   const Proc at_end_connected = server_died ? Proc{} : read_proc(pid);
@@ -482,19 +514,41 @@ int main(int argc, char** argv) {
               "the first %s s.\n\n",
               fmt(seconds / 60.0, 1).c_str(), kChurning, fmt(warmup_s, 0).c_str());
   if (server_died) std::printf("**The server died during the run** (see serve.log).\n\n");
-  std::printf("| window | server RSS at its end (MB) | events received | lost | reordered | streams | p50 latency (ms) | p99 latency (ms) | p50 delivery (ms) | p99 delivery (ms) |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| window | server RSS at its end (MB) | events received | lost | reordered | streams | p50 latency (ms) | p99 latency (ms) | "
+              "p50 delivery (ms) | p99 delivery (ms) | frames/s processed | perception median (ms) | server CPU (cores) |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (size_t i = 0; i < windows.size(); ++i) {
     const Window& w = windows[i];
-    const double end = std::min(seconds, static_cast<double>(i + 1) * window_s);
+    const double begin = static_cast<double>(i) * window_s, end = std::min(seconds, static_cast<double>(i + 1) * window_s);
     long rss = 0;
     for (const auto& [t, p] : samples)
       if (t <= end) rss = p.rss_kb;
-    std::printf("| %s–%s min | %s | %llu | %llu | %llu | %llu | %s | %s | %s | %s |\n", fmt(static_cast<double>(i) * window_s / 60, 1).c_str(),
+    // From the GetStatus samples inside the window: its frame rate, the median of the pipeline's
+    // per-frame medians, and the server's CPU over the window's RSS samples.
+    const std::pair<double, RuntimeStatus>*first = nullptr, *last = nullptr;
+    std::vector<double> perception_ms;
+    for (const auto& ts : statuses)
+      if (ts.first >= begin && ts.first <= end) {
+        if (!first) first = &ts;
+        last = &ts;
+        perception_ms.push_back(ts.second.median.total_ms);
+      }
+    double fps = std::nan(""), cores = std::nan("");
+    if (first && last && last->first > first->first)
+      fps = static_cast<double>(last->second.frames_processed - first->second.frames_processed) / (last->first - first->first);
+    const std::pair<double, Proc>*p0 = nullptr, *p1 = nullptr;
+    for (const auto& tp : samples)
+      if (tp.first >= begin && tp.first <= end) {
+        if (!p0) p0 = &tp;
+        p1 = &tp;
+      }
+    if (p0 && p1 && p1->first > p0->first) cores = (p1->second.cpu_s - p0->second.cpu_s) / (p1->first - p0->first);
+    std::printf("| %s–%s min | %s | %llu | %llu | %llu | %llu | %s | %s | %s | %s | %s | %s | %s |\n", fmt(begin / 60, 1).c_str(),
                 fmt(end / 60, 1).c_str(), fmt(mb(rss)).c_str(), static_cast<unsigned long long>(w.events),
                 static_cast<unsigned long long>(w.lost), static_cast<unsigned long long>(w.reordered),
                 static_cast<unsigned long long>(w.sessions), fmt(quantile(w.total_ms, 0.5)).c_str(), fmt(quantile(w.total_ms, 0.99)).c_str(),
-                fmt(quantile(w.delivery_ms, 0.5), 2).c_str(), fmt(quantile(w.delivery_ms, 0.99), 2).c_str());
+                fmt(quantile(w.delivery_ms, 0.5), 2).c_str(), fmt(quantile(w.delivery_ms, 0.99), 2).c_str(), fmt(fps).c_str(),
+                fmt(quantile(perception_ms, 0.5)).c_str(), fmt(cores, 2).c_str());
   }
   std::printf("\nLatency: from the frame's arrival at the server to the client's handler (object and touch events; the pipeline "
               "included); delivery: from the bus's publish to the handler. Lost and reordered: gaps and steps back in the bus's "
