@@ -522,7 +522,11 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     const DepthView view{&depth, &camera_, T_table_camera_.inverse()};
     const RecognitionResult rec = recognize(c.points_table, db_, cfg_.recognition, &view);
     if (!rec.found) {
-      rejected_.push_back({centre, n, time_s});
+      // Only a rejection that cost candidate poses waits retry_rejected_after_s: a cluster the
+      // footprint gate turned away cost its footprint alone, and one frame's flying pixels widen
+      // a footprint past the gate (a 16 cm map measured 16.4–18.8 cm over ten frames at rest),
+      // which kept it unrecognised for half a second.
+      if (rec.candidates > 0) rejected_.push_back({centre, n, time_s});
       continue;
     }
     const float sigma = cfg_.confirm_frames > 1 || cfg_.polish_yaw_sigma > 0 ? yaw_sigma(c, rec) : 0.0f;

@@ -325,6 +325,7 @@ Footprint compute_footprint(const std::vector<Eigen::Vector3f>& points, const To
     max_w = std::max(max_w, w);
   }
   fp.roundness = min_w / max_w;
+  fp.min_width = min_w, fp.max_width = max_w;
 
   const float major = width_along(cells, pca_angle, cfg.cell), minor = width_along(cells, pca_angle + kPi / 2, cfg.cell);
   fp.angle = pca_angle;
@@ -580,9 +581,12 @@ RecognitionResult recognize(const std::vector<Eigen::Vector3f>& cluster_table, c
     const Footprint& mf = db.footprint(i);
     // Gate: the model's top view must be able to hold the cluster (an occluded cluster is
     // smaller than its model, never larger); an occluded cluster may also be narrower than it
-    // and cover less of it (RecognitionConfig::occlusion).
-    if (cl.extents.x() > mf.extents.x() + cfg.extent_tolerance || cl.extents.y() > mf.extents.y() + cfg.extent_tolerance ||
-        cl.height > mf.height + cfg.height_tolerance || cl.cells < min_area_ratio * static_cast<float>(mf.cells) ||
+    // and cover less of it (RecognitionConfig::occlusion). An occluded cluster's principal axis
+    // is not its model's (the half of a 16 x 10 cm map left by a cardboard measured 18.8 x 13.9
+    // cm along its own axes, 23° off): it is held to the widths that do not depend on an axis.
+    const bool too_wide = occluded ? cl.min_width > mf.min_width + cfg.extent_tolerance || cl.max_width > mf.max_width + cfg.extent_tolerance
+                                   : cl.extents.x() > mf.extents.x() + cfg.extent_tolerance || cl.extents.y() > mf.extents.y() + cfg.extent_tolerance;
+    if (too_wide || cl.height > mf.height + cfg.height_tolerance || cl.cells < min_area_ratio * static_cast<float>(mf.cells) ||
         (!occluded && (cl.extents.x() < cfg.min_extent_ratio * mf.extents.x() || cl.extents.y() < cfg.min_extent_ratio * mf.extents.y())) ||
         cl.cells > cfg.max_area_ratio * static_cast<float>(mf.cells))
       continue;

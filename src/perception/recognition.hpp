@@ -59,6 +59,10 @@ struct Footprint {
   Eigen::Vector2f extents = Eigen::Vector2f::Zero();  // metres: width along the major axis, across it
   float height = 0;                  // metres: the 98th percentile of the points' heights (robust to flying pixels)
   float roundness = 0;               // min / max width over directions, 0..1 (1 = a disc)
+  // Metres: the least and the largest width over directions (2° steps). Unlike `extents` they
+  // do not depend on the principal axis, which a part of a footprint (an occluded cluster) need
+  // not share with the whole; a part is never wider than the whole in either.
+  float min_width = 0, max_width = 0;
   FootprintShape shape = FootprintShape::rectangular;
   int cells = 0;                     // occupied cells (0: empty input)
 };
