@@ -156,6 +156,76 @@ TEST(OccludedRecognition, HalfCoveredFromTheFirstFrameIsRecognisedWithin30Frames
   }
 }
 
+TEST(OccludedRecognition, HalfCoveredFarFromTheCameraIsRecognisedWithin30Frames) {
+  // Far from the camera's axis (the start of occlusion_path's 215 cm path, and places like it):
+  // the camera sees the cluster's sides, and the visible half's principal axis is 6–24° off
+  // the model's, so its widths along that axis (the half of the relief map: 18.8 × 13.9 cm)
+  // exceed the whole model's (16.0 × 10.4 cm). Shapes, places, turns, shares and seeds vary.
+  const ModelDatabase db = tangible_database();
+  const std::vector<std::pair<Case, float>> cases = {{{"relief_map", -0.45f, 0.20f, 0.5f, 200}, 0.5f},
+                                                     {{"relief_map", -0.45f, 0.20f, 0.5f, 201}, 0.6f},
+                                                     {{"relief_map", 0.42f, -0.18f, 175, 202}, 0.5f},
+                                                     {{"relief_map", -0.40f, -0.20f, 20, 203}, 0.4f},
+                                                     {{"toy_car", -0.45f, 0.22f, 10, 204}, 0.5f},
+                                                     {{"box_10x6x3", 0.45f, 0.20f, 200, 205}, 0.5f}};
+  for (const auto& [c, share] : cases) {
+    int wrong = 0;
+    const int at = frames_to_recognition(c, share, 30, db, wrong);
+    EXPECT_GE(at, 0) << c.shape << " at (" << c.x << ", " << c.y << ") yaw " << c.yaw_deg << " seed " << c.seed << " share " << share
+                     << ": not recognised within 30 frames" << (at < 0 ? reasons(c, share, db) : std::string());
+    EXPECT_EQ(wrong, 0) << c.shape << " at yaw " << c.yaw_deg << " seed " << c.seed;
+  }
+}
+
+TEST(OccludedRecognition, AClusterTheFootprintGateTurnedAwayIsTriedAgainNextFrame) {
+  // One frame's stray pixels (here a 3 cm ledge at 2 cm height against the object's +x side,
+  // in frame 0 only) widen a cluster past the footprint gate; the next frame is clean. That
+  // rejection cost no candidate pose, so the cluster is tried again at once rather than after
+  // PipelineConfig::retry_rejected_after_s (0.5 s = frame 15 at 30 Hz).
+  const ModelDatabase db = tangible_database();
+  const std::vector<Case> cases = {{"relief_map", -0.30f, 0.10f, 0, 11}, {"relief_map", 0.10f, -0.05f, 120, 12},
+                                   {"box_10x6x3", 0.05f, 0.12f, 30, 13}};
+  for (const Case& c : cases) {
+    const sim::Simulator sim(occluded_scene(c, 0.0f, 5));  // the cardboard covers nothing
+    EndToEnd run{sim, db, {}, std::nullopt};
+    const Aabb box = sim.object_models()[0].bounds();
+    int at = -1;
+    for (int i = 0; i < 5 && at < 0; ++i) {
+      BopFrame f = sim.frame(i);
+      if (i == 0) {  // the ledge: table frame z = 2 cm over x in [max, max + 3 cm] (object frame), the object's width
+        const Pose T_object_camera = sim.state_at(0).T_table_object[0].inverse() * sim.T_table_camera();
+        const std::vector<Eigen::Vector3f> rays = pixel_rays(f.camera);
+        for (size_t p = 0; p < rays.size(); ++p) {
+          const Eigen::Vector3f o = T_object_camera.translation(), d = T_object_camera.linear() * rays[p];
+          const float t = (0.02f - o.z()) / d.z();  // along the ray (camera z = 1): the depth
+          const Eigen::Vector3f q = o + t * d;
+          if (t > 0 && q.x() > box.max.x() && q.x() < box.max.x() + 0.03f && q.y() > box.min.y() && q.y() < box.max.y() &&
+              (f.depth.data[p] <= 0 || t < f.depth.data[p]))
+            f.depth.data[p] = t;
+        }
+      }
+      if (i == 0) {
+        const TablePlaneFit fit = fit_table_plane(depth_to_points(sim.frame(0).depth, f.camera));
+        ASSERT_TRUE(fit.ok) << fit.reason;
+        run.T_fit_sim = fit.T_camera_table.inverse() * sim.T_table_camera().inverse();
+        run.perception.emplace(db, sim.depth_camera(), fit.T_camera_table.inverse());
+      }
+      const FrameResult r = run.perception->process(f.depth, f.timestamp_s);
+      const Pose truth = run.truth(i, 0);
+      for (const auto& o : r.objects) {
+        const bool right = o.model_name == c.shape && (o.T_table_object.translation() - truth.translation()).cwiseAbs().maxCoeff() <= 0.003f &&
+                           rotation_error(o.T_table_object, truth, symmetry_of(c.shape)) <= 5 * kDeg;
+        EXPECT_TRUE(right) << c.shape << " seed " << c.seed << " frame " << i << ": '" << o.model_name << "' reported off its place";
+        if (right && at < 0) at = i;
+      }
+      if (i == 0) {
+        EXPECT_EQ(r.objects.size(), 0u) << c.shape << " seed " << c.seed << ": the ledge did not widen frame 0's cluster past the gate";
+      }
+    }
+    EXPECT_EQ(at, 1) << c.shape << " seed " << c.seed;
+  }
+}
+
 TEST(OccludedRecognition, WithoutOcclusionTolerantCoverageHalfCoveredIsNotRecognised) {
   // The same scene with RecognitionConfig::occlusion off: coverage counts the hidden half as
   // missing, and the relief map is never reported (what `flowput track` did on occlusion_path).
