@@ -106,7 +106,7 @@ int episode_at(const RandomScene& rs, int hand, double t, double before = 0.4, d
 }
 
 struct Down {
-  int frame, id;
+  int frame, id, body_id;
   Eigen::Vector3f position, fingertip;
   touch::SurfaceKind surface;
   std::string model;
@@ -292,7 +292,10 @@ SceneResult run_scene(const RandomScene& rs) {
   cfg.sigma.samples = axial_sigma_table(sc.camera.noise);
   // Development switch: TOUCH_RANDOM_INCIDENCE=0/1 sets ContactConfig::explain_by_incidence.
   if (const char* v = std::getenv("TOUCH_RANDOM_INCIDENCE")) cfg.explain_by_incidence = std::atoi(v) != 0;
-  touch::TouchTracker tracker;
+  touch::TouchTrackerConfig tracker_cfg;
+  // Development switch: TOUCH_RANDOM_FRAMES_TO_DOWN=N sets TouchTrackerConfig::frames_to_down.
+  if (const char* v = std::getenv("TOUCH_RANDOM_FRAMES_TO_DOWN")) tracker_cfg.frames_to_down = std::atoi(v);
+  touch::TouchTracker tracker(tracker_cfg);
   std::vector<touch::GtContactRecord> gt;
   std::vector<touch::EventRecord> events;
   std::vector<Down> downs;
@@ -336,9 +339,13 @@ SceneResult run_scene(const RandomScene& rs) {
                      st.T_table_object[k].translation().y() * 1e3, st.T_table_object[k].translation().z() * 1e3);
     }
     for (const auto& e : ev) {
+      if (trace_scene(sc.seed) && e.phase != touch::TouchPhase::move)
+        std::fprintf(stderr, "   event %s touch %d body %d %s at %.0f,%.0f,%.0f clear %.1f\n", touch::to_string(e.phase), e.touch_id, e.body_id,
+                     touch::to_string(e.contact.surface), e.position_table.x() * 1e3, e.position_table.y() * 1e3, e.position_table.z() * 1e3,
+                     e.contact.clearance * 1e3);
       events.push_back({i, e.touch_id, touch::to_string(e.phase), e.position_table, e.region});
       if (e.phase == touch::TouchPhase::down)
-        downs.push_back({i, e.touch_id, e.position_table, e.contact.fingertip_table, e.contact.surface, e.contact.model_name, e.contact});
+        downs.push_back({i, e.touch_id, e.body_id, e.position_table, e.contact.fingertip_table, e.contact.surface, e.contact.model_name, e.contact});
     }
     for (const auto& g : f.contacts) {
       const int k = episode_at(rs, g.hand, f.timestamp_s);
@@ -422,6 +429,32 @@ SceneResult run_scene(const RandomScene& rs) {
       std::fprintf(stderr, "false seed %llu frame %d: %s (during %s gap %.0f mm) %s clearance %.1f mm sigma %.1f beyond %.1f mm finger %d tip %d\n",
                    static_cast<unsigned long long>(sc.seed), fr, out.falses.back().cause.c_str(), out.falses.back().during.c_str(), out.falses.back().gap * 1e3,
                    touch::to_string(c.surface), c.clearance * 1e3, c.sigma * 1e3, c.beyond * 1e3, c.has_finger, c.tip_points);
+      // Where it lies against the ground truth's touches of the frames around it, and the other
+      // downs of its body near it in time (a second touch, a re-down).
+      for (size_t k = 0; k < rs.episodes.size(); ++k) {
+        int first = -1, last = -1;
+        Eigen::Vector3f p0 = Eigen::Vector3f::Zero();
+        for (const auto& g : gt)
+          if (g.touching && g.surface_type == "episode " + std::to_string(k)) {
+            if (first < 0) first = g.frame, p0 = g.point_table;
+            last = g.frame;
+          }
+        if (first < 0 || fr < first - 20 || fr > last + 20) continue;
+        std::fprintf(stderr, "   episode %zu %s hand %d contact frames %d-%d: down at %+d, %.0f mm from the first contact\n", k, rs.episodes[k].kind.c_str(),
+                     rs.episodes[k].hand, first, last, fr - first, (pick->position - p0).norm() * 1e3);
+      }
+      auto up_of = [&](int id) {
+        int up_fr = -1;
+        for (const auto& ev : events)
+          if (ev.touch_id == id && ev.phase == "up") up_fr = ev.frame;
+        return up_fr;
+      };
+      std::fprintf(stderr, "   this touch %d body %d up at %d; other downs:", pick->id, pick->body_id, up_of(pick->id));
+      for (const Down& d : downs)
+        if (&d != pick && std::abs(d.frame - fr) <= 30 && (d.position - pick->position).norm() < 0.1f)
+          std::fprintf(stderr, " [touch %d body %d frame %d-%d %s %.0f mm away]", d.id, d.body_id, d.frame, up_of(d.id), touch::to_string(d.surface),
+                       (d.position - pick->position).norm() * 1e3);
+      std::fprintf(stderr, "\n");
     }
   }
   size_t ti = 0;

@@ -34,6 +34,11 @@ void check_config(const TouchTrackerConfig& cfg, const std::string& where) {
                                                 std::to_string(cfg.down_sigmas) + ")");
   if (cfg.frames_to_down < 1) throw InputError(where + ": frames_to_down", "must be at least 1 frame");
   if (cfg.frames_to_up < 1) throw InputError(where + ": frames_to_up", "must be at least 1 frame");
+  if (cfg.frames_to_up_unseen < cfg.frames_to_up)
+    throw InputError(where + ": frames_to_up_unseen", "must not be below frames_to_up (" + std::to_string(cfg.frames_to_up_unseen) + " < " +
+                                                         std::to_string(cfg.frames_to_up) + ")");
+  non_negative(cfg.body_touch_distance, "body_touch_distance", "metres");
+  positive(cfg.lift_radius, "lift_radius", "metres");
 }
 
 TouchTracker::TouchTracker(TouchTrackerConfig cfg) : cfg_(cfg) {}
@@ -64,68 +69,123 @@ Eigen::Vector3f TouchTracker::Filter::step(const Eigen::Vector3f& v, double dt, 
   return x;
 }
 
-std::vector<int> TouchTracker::match_bodies(const std::vector<perception::Cluster>& bodies) {
-  std::vector<int> ids(bodies.size(), 0);
-  std::vector<Body> next;
-  std::vector<bool> used(bodies_.size(), false);
+std::vector<int> TouchTracker::match_bodies(const std::vector<perception::Cluster>& bodies, const std::vector<TouchContact>& contacts) {
+  // The centroid of at most ~500 points spread over each body (every step-th): as good for
+  // following an arm as all of its ~10⁴ points, at a twentieth of the cost.
+  std::vector<Eigen::Vector3f> centroid(bodies.size(), Eigen::Vector3f::Zero());
   for (size_t b = 0; b < bodies.size(); ++b) {
-    // The centroid of at most ~500 points spread over the body (every step-th): as good for
-    // following an arm as all of its ~10⁴ points, at a twentieth of the cost.
-    Eigen::Vector3f c = Eigen::Vector3f::Zero();
     int n = 0;
     const std::vector<Eigen::Vector3f>& pts = bodies[b].points_table;
     const size_t step = std::max<size_t>(1, pts.size() / 500);
     for (size_t i = 0; i < pts.size(); i += step)
-      if (pts[i].allFinite()) c += pts[i], ++n;
-    if (n) c /= static_cast<float>(n);
-    int best = -1;
-    float best_d = cfg_.body_match_distance;
+      if (pts[i].allFinite()) centroid[b] += pts[i], ++n;
+    if (n) centroid[b] /= static_cast<float>(n);
+  }
+  // Nearest centroids first, over all pairs (a fragment of an arm listed first must not take the
+  // id of the arm nearer to it).
+  struct Pair {
+    float d;
+    size_t k, b;
+  };
+  std::vector<Pair> pairs;
+  for (size_t b = 0; b < bodies.size(); ++b)
     for (size_t k = 0; k < bodies_.size(); ++k)
-      if (!used[k] && (bodies_[k].centroid - c).norm() < best_d) best_d = (bodies_[k].centroid - c).norm(), best = static_cast<int>(k);
-    int id;
-    if (best >= 0) {
-      used[static_cast<size_t>(best)] = true;
-      id = bodies_[static_cast<size_t>(best)].id;
-    } else {
-      id = next_body_++;
+      if (const float d = (bodies_[k].centroid - centroid[b]).norm(); d < cfg_.body_match_distance) pairs.push_back({d, k, b});
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::vector<int> of_new(bodies.size(), -1), of_old(bodies_.size(), -1);
+  for (const Pair& p : pairs)
+    if (of_new[p.b] < 0 && of_old[p.k] < 0) of_new[p.b] = static_cast<int>(p.k), of_old[p.k] = static_cast<int>(p.b);
+  // A body no centroid followed takes the id of the body whose live touch one of its contacts
+  // continues (within body_touch_distance), unless the body that id went to continues a touch of
+  // it too.
+  auto touch_gap = [&](size_t b, int body_id) {
+    float best = std::numeric_limits<float>::infinity();
+    for (const TouchContact& c : contacts) {
+      if (c.body != static_cast<int>(b) || !pressed(c, false)) continue;
+      for (const Track& tr : tracks_)
+        if (tr.body_id == body_id) best = std::min(best, (c.point_table - tr.contact.point_table).norm());
     }
-    ids[b] = id;
-    next.push_back({id, c});
+    return best;
+  };
+  if (cfg_.body_touch_distance > 0)
+    for (size_t b = 0; b < bodies.size(); ++b) {
+      if (of_new[b] >= 0) continue;
+      int k_best = -1;
+      float d_best = cfg_.body_touch_distance;
+      for (size_t k = 0; k < bodies_.size(); ++k)
+        if (const float d = touch_gap(b, bodies_[k].id); d <= d_best) d_best = d, k_best = static_cast<int>(k);
+      if (k_best < 0) continue;
+      const int holder = of_old[static_cast<size_t>(k_best)];
+      if (holder >= 0) {
+        if (touch_gap(static_cast<size_t>(holder), bodies_[static_cast<size_t>(k_best)].id) <= cfg_.body_touch_distance) continue;
+        of_new[static_cast<size_t>(holder)] = -1;
+      }
+      of_new[b] = k_best;
+      of_old[static_cast<size_t>(k_best)] = static_cast<int>(b);
+    }
+  std::vector<int> ids(bodies.size(), 0);
+  std::vector<Body> next;
+  for (size_t b = 0; b < bodies.size(); ++b) {
+    ids[b] = of_new[b] >= 0 ? bodies_[static_cast<size_t>(of_new[b])].id : next_body_++;
+    next.push_back({ids[b], centroid[b]});
   }
   bodies_ = std::move(next);
   return ids;
 }
 
-std::vector<TouchEvent> TouchTracker::update(const std::vector<TouchContact>& contacts, const std::vector<perception::Cluster>& bodies,
-                                             double time_s) {
-  const std::vector<int> body_ids = match_bodies(bodies);
+bool TouchTracker::fingertip_present(const Eigen::Vector3f& p, const std::vector<perception::Cluster>& bodies) const {
+  const float r2 = cfg_.lift_radius * cfg_.lift_radius;
+  for (const auto& b : bodies)
+    for (const auto& q : b.points_table)
+      if ((q - p).squaredNorm() <= r2) return true;
+  return false;
+}
+
+std::vector<int> TouchTracker::match_contacts(const std::vector<TouchContact>& contacts, const std::vector<int>& body_ids,
+                                              std::vector<char>& released) const {
   auto body_of = [&](const TouchContact& c) {
     return c.body >= 0 && static_cast<size_t>(c.body) < body_ids.size() ? body_ids[static_cast<size_t>(c.body)] : 0;
   };
-  // Contacts within the release threshold can continue a touch; only those within the start
-  // threshold can begin one.
-  std::vector<int> owner(contacts.size(), -1);
-  std::vector<bool> track_seen(tracks_.size(), false);
-  // Greedy nearest matching, same body and same surface target.
+  // Greedy nearest matching within the same body: pressed contacts (within the release
+  // threshold) first, then those above it, which only mark their touch seen.
   struct Pair {
+    bool above;
     float d;
     size_t t, c;
   };
   std::vector<Pair> pairs;
   for (size_t t = 0; t < tracks_.size(); ++t)
     for (size_t c = 0; c < contacts.size(); ++c) {
-      const Track& tr = tracks_[t];
-      if (body_of(contacts[c]) != tr.body_id) continue;
-      if (!pressed(contacts[c], false)) continue;
-      const float d = (contacts[c].point_table - tr.contact.point_table).norm();
-      if (d <= cfg_.match_distance) pairs.push_back({d, t, c});
+      if (body_of(contacts[c]) != tracks_[t].body_id) continue;
+      const float d = (contacts[c].point_table - tracks_[t].contact.point_table).norm();
+      if (d <= cfg_.match_distance) pairs.push_back({!pressed(contacts[c], false), d, t, c});
     }
-  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.above != b.above ? b.above : a.d < b.d; });
+  std::vector<int> owner(contacts.size(), -1);
+  std::vector<char> track_done(tracks_.size(), 0), contact_done(contacts.size(), 0);
+  released.assign(tracks_.size(), 0);
   for (const Pair& p : pairs) {
-    if (track_seen[p.t] || owner[p.c] >= 0) continue;
-    track_seen[p.t] = true;
-    owner[p.c] = static_cast<int>(p.t);
+    if (track_done[p.t] || contact_done[p.c]) continue;
+    track_done[p.t] = contact_done[p.c] = 1;
+    if (p.above) released[p.t] = 1;
+    else owner[p.c] = static_cast<int>(p.t);
   }
+  return owner;
+}
+
+std::vector<TouchEvent> TouchTracker::update(const std::vector<TouchContact>& contacts, const std::vector<perception::Cluster>& bodies,
+                                             double time_s) {
+  const std::vector<int> body_ids = match_bodies(bodies, contacts);
+  auto body_of = [&](const TouchContact& c) {
+    return c.body >= 0 && static_cast<size_t>(c.body) < body_ids.size() ? body_ids[static_cast<size_t>(c.body)] : 0;
+  };
+  // Contacts within the release threshold can continue a touch; only those within the start
+  // threshold can begin one.
+  std::vector<char> released;
+  const std::vector<int> owner = match_contacts(contacts, body_ids, released);
+  std::vector<bool> track_seen(tracks_.size(), false);
+  for (const int t : owner)
+    if (t >= 0) track_seen[static_cast<size_t>(t)] = true;
 
   std::vector<TouchEvent> ups, others;
   std::vector<Track> kept;
@@ -133,8 +193,11 @@ std::vector<TouchEvent> TouchTracker::update(const std::vector<TouchContact>& co
     Track tr = tracks_[t];
     if (!track_seen[t]) {
       ++tr.missed_frames;
+      // Released: its contact seen above the release threshold, or no contact and the fingertip gone.
+      tr.released_frames += released[t] || (tr.down && !fingertip_present(tr.contact.fingertip_table, bodies));
       tr.pressed_frames = 0;
-      if (tr.down && tr.missed_frames >= cfg_.frames_to_up) {
+      const bool lifted = tr.released_frames >= cfg_.frames_to_up || tr.missed_frames >= std::max(cfg_.frames_to_up, cfg_.frames_to_up_unseen);
+      if (tr.down && lifted) {
         TouchEvent e{tr.id, tr.body_id, TouchPhase::up, time_s, tr.contact, tr.f_table.x, tr.f_object.x, {}};
         ups.push_back(e);
         continue;
@@ -151,7 +214,7 @@ std::vector<TouchEvent> TouchTracker::update(const std::vector<TouchContact>& co
     if (ct.surface != tr.contact.surface || ct.object_id != tr.contact.object_id) tr.f_object.init = false;
     tr.contact = ct;
     tr.time_s = time_s;
-    tr.missed_frames = 0;
+    tr.missed_frames = tr.released_frames = 0;
     tr.f_table.step(ct.point_table, dt, cfg_);
     tr.f_object.step(ct.point_object, dt, cfg_);
     if (tr.down) {

@@ -30,7 +30,16 @@ struct TouchTrackerConfig {
   float down_sigmas = 2.0f;            // pressed below fingertip_clearance + this many σ
   float up_sigmas = 3.5f;              // released above fingertip_clearance + this many σ
   int frames_to_down = 2;              // consecutive pressed frames before down
-  int frames_to_up = 2;                // consecutive frames without a pressed contact before up
+  int frames_to_up = 2;                // consecutive frames with the contact seen above the release threshold before up
+  // Consecutive frames without a pressed contact before up when the contact was not seen at all
+  // in some of them (no contact of its body within match_distance): a fingertip whose area a
+  // step of find_contacts dropped for a frame or two (a tip too large, a body split) has not
+  // lifted, and an up there came back as a second down of the same finger. A lifted finger is
+  // seen, above the release threshold, and goes up after frames_to_up.
+  int frames_to_up_unseen = 4;
+  // Metres: a touch whose contact is not seen counts as lifted (frames_to_up) in a frame where no
+  // body point lies within this of its last fingertip centre — the finger has left.
+  float lift_radius = 0.015f;
   // Gate (metres): a live touch continues only with a contact of its own body within this distance
   // of its last seen contact — how far a finger moves in a frame (1.2 m/s, a fast swipe, at 30 Hz).
   // A touch whose contact is missing keeps its id and place for frames_to_up − 1 frames and is
@@ -38,6 +47,10 @@ struct TouchTrackerConfig {
   // its own).
   float match_distance = 0.04f;
   float body_match_distance = 0.20f;   // metres a body's centroid may move between frames
+  // Metres: a body that no centroid followed (a hand's cluster split or merged, its centroid
+  // jumped) takes over the id of the body whose live touch lies within this of one of its
+  // contacts, so the touch is not lost and found again as a second one.
+  float body_touch_distance = 0.02f;
   // One-Euro filter: cut-off (Hz) = min_cutoff + beta × speed (m/s).
   float min_cutoff_hz = 1.0f;
   float beta = 40.0f;                  // Hz per m/s
@@ -85,7 +98,9 @@ class TouchTracker {
   };
   struct Track {
     int id = 0, body_id = 0;
-    int pressed_frames = 0, missed_frames = 0;
+    int pressed_frames = 0;
+    int missed_frames = 0;   // consecutive frames without a pressed contact
+    int released_frames = 0; // of those, the frames with its contact seen above the release threshold
     bool down = false;
     TouchContact contact;
     Filter f_table, f_object;
@@ -95,7 +110,12 @@ class TouchTracker {
     int id;
     Eigen::Vector3f centroid;
   };
-  std::vector<int> match_bodies(const std::vector<perception::Cluster>& bodies);
+  // Whether any body point lies within lift_radius of p.
+  bool fingertip_present(const Eigen::Vector3f& p, const std::vector<perception::Cluster>& bodies) const;
+  std::vector<int> match_bodies(const std::vector<perception::Cluster>& bodies, const std::vector<TouchContact>& contacts);
+  // Per contact the index of the track it continues (-1: none); a contact above the release
+  // threshold continues none but marks its track seen (released).
+  std::vector<int> match_contacts(const std::vector<TouchContact>& contacts, const std::vector<int>& body_ids, std::vector<char>& released) const;
 
   TouchTrackerConfig cfg_;
   std::vector<Track> tracks_;

@@ -196,6 +196,7 @@ TouchContact contact_at(const Eigen::Vector3f& p, float cl, int body = 0) {
   TouchContact c;
   c.body = body;
   c.point_table = c.point_object = p;
+  c.fingertip_table = p + Eigen::Vector3f(0, 0, 0.008f);
   c.clearance = cl;
   c.sigma = 0.0025f;
   return c;
@@ -322,6 +323,71 @@ TEST(TouchTracker, ATouchWhoseContactMissesAFrameKeepsItsIdAndDoesNotJumpToAnoth
   EXPECT_EQ(index_events, 4) << "the index finger's touch moves on in each frame it is seen again";
   EXPECT_EQ(other_downs, 1) << "the second finger is a touch of its own";
   EXPECT_EQ(tracker.active_touches(), 2);
+}
+
+TEST(TouchTracker, AFingertipUnseenForTwoFramesDoesNotLiftAndComeDownAgain) {
+  // A resting finger whose contact find_contacts drops for two frames (its tip read too large,
+  // its body's end elsewhere) while its points are still there: it has not lifted, so its touch
+  // neither ends nor comes down a second time. It has lifted when its contact is seen above the
+  // release threshold, or when its fingertip's points are gone: up after frames_to_up frames.
+  TouchTracker tracker;
+  const TouchTrackerConfig& cfg = tracker.config();
+  ASSERT_GE(cfg.frames_to_up_unseen, 3);
+  const Eigen::Vector3f p(0.1f, 0.05f, 0);
+  auto hand = bodies_at({{0.1f, -0.2f, 0.2f}});
+  hand[0].points_table.push_back(p + Eigen::Vector3f(0.002f, 0, 0.01f));  // on the fingertip
+  const auto arm_only = bodies_at({{0.1f, -0.2f, 0.2f}});
+  int downs = 0, ups = 0, frame = 0;
+  std::set<int> ids;
+  auto step = [&](const std::vector<TouchContact>& c, const std::vector<perception::Cluster>& b) {
+    for (const auto& e : tracker.update(c, b, frame++ / 30.0)) downs += e.phase == TouchPhase::down, ups += e.phase == TouchPhase::up, ids.insert(e.touch_id);
+  };
+  for (int i = 0; i < 5; ++i) step({contact_at(p, 0.006f)}, hand);
+  step({}, hand);
+  step({}, hand);
+  for (int i = 0; i < 5; ++i) step({contact_at(p, 0.006f)}, hand);
+  EXPECT_EQ(downs, 1);
+  EXPECT_EQ(ups, 0);
+  EXPECT_EQ(ids.size(), 1u);
+  step({contact_at(p, 0.03f)}, hand);  // lifting: seen 3 cm up twice
+  step({contact_at(p, 0.03f)}, hand);
+  EXPECT_EQ(ups, 1);
+  // No contact while its points stay: up after frames_to_up_unseen frames, not before.
+  for (int i = 0; i < 4; ++i) step({contact_at(p, 0.006f)}, hand);
+  ASSERT_EQ(downs, 2);
+  for (int i = 1; i < cfg.frames_to_up_unseen; ++i) step({}, hand);
+  EXPECT_EQ(ups, 1);
+  step({}, hand);
+  EXPECT_EQ(ups, 2);
+  // No contact and the fingertip gone: up after frames_to_up.
+  for (int i = 0; i < 4; ++i) step({contact_at(p, 0.006f)}, hand);
+  ASSERT_EQ(downs, 3);
+  for (int i = 0; i < cfg.frames_to_up; ++i) step({}, arm_only);
+  EXPECT_EQ(ups, 3);
+}
+
+TEST(TouchTracker, ATouchSurvivesItsBodySplitting) {
+  // A hand touching the table; its body cluster splits: a piece of the arm stays near the old
+  // centroid and is listed first, the hand's part (with the fingertip) has its centroid 12 or
+  // 30 cm away (beyond body_match_distance). The touch stays with the fingertip: one down, no
+  // up, one id, and no other body takes it.
+  for (const float jump : {0.12f, 0.30f}) {
+    TouchTracker tracker;
+    const Eigen::Vector3f p(-0.2f, 0.1f, 0), c0(-0.2f, -0.15f, 0.25f);
+    int downs = 0, ups = 0, frame = 0;
+    std::set<int> ids;
+    auto step = [&](const std::vector<perception::Cluster>& bodies, int body) {
+      for (const auto& e : tracker.update({contact_at(p, 0.006f, body)}, bodies, frame++ / 30.0))
+        downs += e.phase == TouchPhase::down, ups += e.phase == TouchPhase::up, ids.insert(e.touch_id);
+    };
+    for (int i = 0; i < 5; ++i) step(bodies_at({c0}), 0);
+    const Eigen::Vector3f piece = c0 + Eigen::Vector3f(0, -0.05f, 0.02f), hand = c0 + Eigen::Vector3f(0, jump, -0.05f);
+    ASSERT_LT((piece - c0).norm(), (hand - c0).norm());
+    for (int i = 0; i < 8; ++i) step(bodies_at({piece, hand}), 1);
+    EXPECT_EQ(downs, 1) << jump;
+    EXPECT_EQ(ups, 0) << jump;
+    EXPECT_EQ(ids.size(), 1u) << jump;
+  }
 }
 
 TEST(TouchTracker, TwoHandsKeepTheirTouchesApart) {
