@@ -410,19 +410,13 @@ SceneResult run_scene(const RandomScene& rs) {
     if (const auto ig = res_gap.surfaces.find("episode " + std::to_string(k)); ig != res_gap.surfaces.end()) t.detected_gap = ig->second.detected > 0;
     out.touches.push_back(t);
   }
-  // False touches: the tracked touches no ground-truth touch took. The scorer gives their down
-  // frames; among the downs of such a frame, the one farthest from every contact of that frame
-  // is the false one.
-  for (const int fr : res.false_touch_frames) {
+  // False touches: the tracked touches no ground-truth touch took (the scorer gives their ids;
+  // two false touches may go down in the same frame).
+  for (size_t q = 0; q < res.false_touch_ids.size(); ++q) {
+    const int fr = res.false_touch_frames[q];
     const Down* pick = nullptr;
-    float far = -1;
-    for (const Down& d : downs) {
-      if (d.frame != fr) continue;
-      float nearest = 1e9f;
-      for (const auto& g : gt)
-        if (g.frame == fr) nearest = std::min(nearest, (g.point_table - d.position).norm());
-      if (nearest > far) far = nearest, pick = &d;
-    }
+    for (const Down& d : downs)
+      if (d.id == res.false_touch_ids[q]) pick = &d;
     if (pick) out.falses.push_back(attribute(rs, sim, *pick));
     if (pick && std::getenv("TOUCH_RANDOM_DEBUG")) {
       const touch::TouchContact& c = pick->contact;

@@ -118,6 +118,7 @@ TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const s
     if (t.down >= 0 && !t.used) {
       ++out.false_touches;
       out.false_touch_frames.push_back(t.down);
+      out.false_touch_ids.push_back(id);
     }
   return out;
 }

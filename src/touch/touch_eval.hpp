@@ -70,6 +70,7 @@ struct TouchEvalResult {
   int touches = 0, detected = 0, false_touches = 0, tracked_touches = 0;
   int region_touches = 0, region_correct = 0;  // over all surfaces (SurfaceScore)
   std::vector<int> false_touch_frames;         // down frames of the false touches
+  std::vector<int> false_touch_ids;            // their touch ids (same order)
 };
 
 TouchEvalResult evaluate_touches(const std::vector<GtContactRecord>& gt, const std::vector<EventRecord>& events,

@@ -518,6 +518,8 @@ TEST(TouchEval, AnEarlyDownCountsOnlyWhereTheFingertipWasWithinEarlyGap) {
   EXPECT_EQ(by_gap.detected, 1);
   EXPECT_EQ(by_gap.false_touches, 1);
   EXPECT_EQ(by_gap.false_touch_frames, std::vector<int>{35});
+  EXPECT_EQ(by_gap.false_touch_ids, std::vector<int>{2});  // the second touch's (its id, not the first one's)
+  EXPECT_EQ(frames_only.false_touch_ids, (std::vector<int>{1, 2}));
   EXPECT_EQ(by_gap.surfaces.at("table").latency_down, std::vector<int>{-5});
 }
 
