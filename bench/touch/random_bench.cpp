@@ -9,7 +9,8 @@
 // TOUCH_RANDOM_THREADS (2), TOUCH_RANDOM_NOISE (a YAML map for camera.noise, default: today's
 // noise; e.g. the real-desk preset once the noise model has one), TOUCH_RANDOM_MODELS (the
 // folder of foreign meshes, default ../shared/data/models), TOUCH_RANDOM_HAND (finger, or
-// capsule: the detector's own fingertip model, for comparison).
+// capsule: the detector's own fingertip model, for comparison); development: TOUCH_RANDOM_INCIDENCE,
+// TOUCH_RANDOM_FRAMES_TO_DOWN (the tracker's frames_to_down), TOUCH_RANDOM_DEBUG, TOUCH_RANDOM_TRACE.
 #include "random_bench.hpp"
 
 #include <algorithm>
