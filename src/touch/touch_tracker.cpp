@@ -34,9 +34,8 @@ void check_config(const TouchTrackerConfig& cfg, const std::string& where) {
                                                 std::to_string(cfg.down_sigmas) + ")");
   if (cfg.frames_to_down < 1) throw InputError(where + ": frames_to_down", "must be at least 1 frame");
   if (cfg.frames_to_up < 1) throw InputError(where + ": frames_to_up", "must be at least 1 frame");
-  if (cfg.frames_to_up_unseen < cfg.frames_to_up)
-    throw InputError(where + ": frames_to_up_unseen", "must not be below frames_to_up (" + std::to_string(cfg.frames_to_up_unseen) + " < " +
-                                                         std::to_string(cfg.frames_to_up) + ")");
+  // (Below frames_to_up it is frames_to_up: an unseen frame never ends a touch sooner than a lifted one.)
+  if (cfg.frames_to_up_unseen < 1) throw InputError(where + ": frames_to_up_unseen", "must be at least 1 frame");
   non_negative(cfg.body_touch_distance, "body_touch_distance", "metres");
   positive(cfg.lift_radius, "lift_radius", "metres");
 }

@@ -35,7 +35,8 @@ struct TouchTrackerConfig {
   // in some of them (no contact of its body within match_distance): a fingertip whose area a
   // step of find_contacts dropped for a frame or two (a tip too large, a body split) has not
   // lifted, and an up there came back as a second down of the same finger. A lifted finger is
-  // seen, above the release threshold, and goes up after frames_to_up.
+  // seen, above the release threshold, and goes up after frames_to_up (the larger of the two
+  // applies).
   int frames_to_up_unseen = 4;
   // Metres: a touch whose contact is not seen counts as lifted (frames_to_up) in a frame where no
   // body point lies within this of its last fingertip centre — the finger has left.

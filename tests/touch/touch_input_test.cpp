@@ -105,6 +105,16 @@ TEST(TouchInput, ATrackerConfigWithoutHysteresisOrWithNonPositiveValuesIsRefused
   TouchTrackerConfig frames;
   frames.frames_to_down = 0;
   EXPECT_TRUE(has(error_of([&] { check_config(frames, "f"); }), "f: frames_to_down"));
+  TouchTrackerConfig unseen;
+  unseen.frames_to_up_unseen = 0;
+  EXPECT_TRUE(has(error_of([&] { check_config(unseen, "f"); }), "f: frames_to_up_unseen: must be at least 1 frame"));
+  TouchTrackerConfig lift;
+  lift.lift_radius = -0.01f;
+  EXPECT_TRUE(has(error_of([&] { check_config(lift, "f"); }), "f: lift_radius: must be a positive number of metres"));
+  // A server file's frames_to_up above the default frames_to_up_unseen is valid (the larger applies).
+  TouchTrackerConfig slow_up;
+  slow_up.frames_to_up = 6;
+  EXPECT_EQ(error_of([&] { check_config(slow_up, "f"); }), "no error");
 }
 
 }  // namespace
