@@ -86,7 +86,8 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
   if (const YAML::Node t = root["touch"]) {
     // The touch module's contact search and tracker (touch/touch_contacts.hpp, touch_tracker.hpp).
     r.keys(t, "touch", {"fingertip_clearance", "down_sigmas", "up_sigmas", "frames_to_down", "frames_to_up", "match_distance", "min_cutoff_hz",
-                        "beta", "area_distance", "fingertip_radius", "min_tip_area", "max_tip_area"});
+                        "beta", "area_distance", "fingertip_radius", "min_tip_area", "max_tip_area", "frames_to_up_unseen",
+                        "lift_radius", "body_touch_distance"});
     touch::TouchTrackerConfig& k = c.touch.tracker;
     touch::ContactConfig& n = c.touch.contacts;
     r.get(t, "fingertip_clearance", k.fingertip_clearance, 0, 0.05, "touch.");
@@ -94,6 +95,9 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
     r.get(t, "up_sigmas", k.up_sigmas, 0, 20, "touch.");
     r.get(t, "frames_to_down", k.frames_to_down, 1, 100, "touch.");
     r.get(t, "frames_to_up", k.frames_to_up, 1, 100, "touch.");
+    r.get(t, "frames_to_up_unseen", k.frames_to_up_unseen, 1, 100, "touch.");
+    r.get(t, "lift_radius", k.lift_radius, 0.001, 0.2, "touch.");
+    r.get(t, "body_touch_distance", k.body_touch_distance, 0.001, 0.5, "touch.");
     r.get(t, "match_distance", k.match_distance, 0.001, 1, "touch.");
     r.get(t, "min_cutoff_hz", k.min_cutoff_hz, 0.001, 1000, "touch.");
     r.get(t, "beta", k.beta, 0, 10000, "touch.");

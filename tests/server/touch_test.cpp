@@ -451,7 +451,8 @@ TEST(ServerTouch, PythonClientReplacesRegions) {
 // keys and a reversed hysteresis are errors naming the file.
 TEST(ServerTouch, ConfigFileTouchSection) {
   const fs::path file = fs::temp_directory_path() / ("flowput_touch_config_" + std::to_string(::getpid()) + ".yaml");
-  std::ofstream(file) << "touch: {down_sigmas: 1.5, up_sigmas: 4, frames_to_down: 3, beta: 20, fingertip_radius: 0.01}\n";
+  std::ofstream(file) << "touch: {down_sigmas: 1.5, up_sigmas: 4, frames_to_down: 3, beta: 20, fingertip_radius: 0.01,"
+                          " frames_to_up_unseen: 6, lift_radius: 0.02, body_touch_distance: 0.03}\n";
   const ServerConfig c = load_server_config(file);
   EXPECT_EQ(c.touch.tracker.down_sigmas, 1.5f);
   EXPECT_EQ(c.touch.tracker.up_sigmas, 4.0f);
@@ -459,12 +460,16 @@ TEST(ServerTouch, ConfigFileTouchSection) {
   EXPECT_EQ(c.touch.tracker.frames_to_up, touch::TouchTrackerConfig{}.frames_to_up) << "unset keys keep their defaults";
   EXPECT_EQ(c.touch.tracker.beta, 20.0f);
   EXPECT_EQ(c.touch.contacts.fingertip_radius, 0.01f);
+  EXPECT_EQ(c.touch.tracker.frames_to_up_unseen, 6);
+  EXPECT_EQ(c.touch.tracker.lift_radius, 0.02f);
+  EXPECT_EQ(c.touch.tracker.body_touch_distance, 0.03f);
   // Each bad file is refused with the file's name and the key at fault. The last passes the
   // file's ranges (each area within 0..0.01 m², in order) and is the touch module's own check
   // (touch::check_config: a fingertip's maximum area must be positive).
   const std::vector<std::pair<std::string, std::string>> bad_files = {{"touch: {down_sigma: 1}\n", "down_sigma"},
                                                                       {"touch: {down_sigmas: 3, up_sigmas: 2}\n", "up_sigmas"},
                                                                       {"touch: {frames_to_up: 0}\n", "frames_to_up"},
+                                                                      {"touch: {lift_radius: 0}\n", "lift_radius"},
                                                                       {"touch: {min_tip_area: 0, max_tip_area: 0}\n", "max_tip_area"}};
   for (const auto& [bad, key] : bad_files) {
     std::ofstream(file) << bad;
