@@ -514,6 +514,103 @@ FLOWPUT_INLINE inline void isolated_points(Frame& f) {
   res.time_ms_filter = ms_since(t0);
 }
 
+// 2b. Surfaces seen edge-on (`grazing_min_group`, `grazing_gap`). Where the view runs within
+// about 20° of a surface — a steep finger seen along its axis — one pixel row along it is
+// p / sin α of depth (p the pixel footprint, 2.6 mm at 0.95 m; 7.5 mm at 20°): the disk of
+// step 2 then finds only the pixels of the same row, and the finger's last phalanx, its lowest
+// pixels, goes. A flying pixel looks the same from one pixel (a depth step to the surface it
+// hangs off), but it hangs there alone: mixed pixels along a silhouette get independent depths
+// between foreground and background. So a dropped pixel comes back when it is part of a group
+// of at least grazing_min_group dropped pixels, 8-neighbours linked within neighbour_radius (a
+// row of the surface), of which one has a kept 8-neighbour within grazing_gap (the next row)
+// that the surface continues through: the step from the kept pixel before it bends by at most
+// grazing_max_bend.
+// Each group is decided once, as found (no chains through groups brought back); its pixels
+// join the components of their kept neighbours within max(connect_distance, grazing_gap).
+// Scalar code shared by both builds: the same bits either way.
+void grazing_groups(Frame& f) {
+  const PreprocessConfig& cfg = f.cfg;
+  if (cfg.grazing_min_group <= 0 || f.n_above == 0) return;
+  const int w = f.w, h = f.h;
+  PreprocessScratch& scratch = f.scratch;
+  std::uint8_t* A = scratch.above.data();  // 1 dropped, 2 kept; here also 3 seen, 4 brought back
+  const float* Xp = scratch.point_x.data();
+  const float* Yp = scratch.point_y.data();
+  const float* Zp = scratch.point_z.data();
+  auto dist2 = [Xp, Yp, Zp](size_t i, size_t j) {
+    const float dx = Xp[j] - Xp[i], dy = Yp[j] - Yp[i], dz = Zp[j] - Zp[i];
+    return dx * dx + dy * dy + dz * dz;
+  };
+  const float r2 = cfg.neighbour_radius * cfg.neighbour_radius;
+  const float g2 = cfg.grazing_gap * cfg.grazing_gap;
+  const float link2 = std::max(cfg.connect_distance * cfg.connect_distance, g2);
+  const size_t group_min = static_cast<size_t>(cfg.grazing_min_group);
+  // The 8-neighbours of pixel (x, y) inside the image, as pixel indices.
+  auto for_neighbours = [w, h](std::int32_t pi, auto&& fn) {
+    const int x = pi % w, y = pi / w;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int xx = x + dx, yy = y + dy;
+        if ((dx | dy) == 0 || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+        fn(static_cast<size_t>(yy) * static_cast<size_t>(w) + static_cast<size_t>(xx));
+      }
+  };
+  // Whether the step from kept pixel j to dropped pixel i continues the surface: the kept pixel
+  // k one more image step back (k = 2j − i) is kept, and the steps k → j and j → i bend by no
+  // more than grazing_max_bend (a flying pixel off a surface seen face-on steps along the view
+  // ray, at right angles to the surface's own steps).
+  const float cos_bend = std::cos(cfg.grazing_max_bend);
+  auto continues = [&](size_t i, size_t j) {
+    const int xi = static_cast<int>(i % static_cast<size_t>(w)), yi = static_cast<int>(i / static_cast<size_t>(w));
+    const int xk = 2 * static_cast<int>(j % static_cast<size_t>(w)) - xi, yk = 2 * static_cast<int>(j / static_cast<size_t>(w)) - yi;
+    if (xk < 0 || yk < 0 || xk >= w || yk >= h) return false;
+    const size_t k = static_cast<size_t>(yk) * static_cast<size_t>(w) + static_cast<size_t>(xk);
+    if (A[k] != 2) return false;
+    const float ax = Xp[i] - Xp[j], ay = Yp[i] - Yp[j], az = Zp[i] - Zp[j];
+    const float bx = Xp[j] - Xp[k], by = Yp[j] - Yp[k], bz = Zp[j] - Zp[k];
+    const float dot = ax * bx + ay * by + az * bz;
+    return dot > 0 && dot * dot >= cos_bend * cos_bend * (ax * ax + ay * ay + az * az) * (bx * bx + by * by + bz * bz);
+  };
+  std::vector<std::int32_t> group, back;
+  for (const std::int32_t pi : std::span<const std::int32_t>(scratch.above_list.data(), f.n_above)) {
+    if (A[pi] != 1) continue;
+    // The group of dropped pixels linked to pi, found breadth first (marked 3 as seen).
+    group.assign(1, pi);
+    A[pi] = 3;
+    bool attached = false;
+    for (size_t q = 0; q < group.size(); ++q) {
+      const size_t i = static_cast<size_t>(group[q]);
+      for_neighbours(group[q], [&](size_t j) {
+        if (A[j] == 1 && dist2(i, j) < r2) A[j] = 3, group.push_back(static_cast<std::int32_t>(j));
+        attached = attached || (A[j] == 2 && dist2(i, j) < g2 && continues(i, j));
+      });
+    }
+    if (group.size() < group_min || !attached) continue;
+    for (const std::int32_t g : group) A[g] = 4;
+    back.insert(back.end(), group.begin(), group.end());
+  }
+  for (const std::int32_t pi : std::span<const std::int32_t>(scratch.above_list.data(), f.n_above))
+    if (A[pi] == 3) A[pi] = 1;
+  if (back.empty()) return;
+  std::sort(back.begin(), back.end());
+  std::int32_t* par = scratch.parent.data();
+  for (const std::int32_t pi : back) A[pi] = 2, par[pi] = pi;
+  // Linked to every kept 8-neighbour (brought back or not) within link2: the sets keep their
+  // smallest pixel as the root (unite_sets), as number_components expects.
+  for (const std::int32_t pi : back)
+    for_neighbours(pi, [&](size_t j) {
+      if (A[j] == 2 && dist2(static_cast<size_t>(pi), j) < link2) unite_sets(par, pi, static_cast<std::int32_t>(j));
+    });
+  // The kept list stays in image order: the pixels brought back merged into it.
+  std::vector<std::int32_t>& kept = scratch.kept_list;
+  const size_t n_kept = f.n_kept, n_all = n_kept + back.size();
+  if (kept.size() < n_all) kept.resize(n_all);
+  std::copy(back.begin(), back.end(), kept.begin() + static_cast<std::ptrdiff_t>(n_kept));
+  std::inplace_merge(kept.begin(), kept.begin() + static_cast<std::ptrdiff_t>(n_kept), kept.begin() + static_cast<std::ptrdiff_t>(n_all));
+  f.n_kept = n_all;
+  f.res.removed_isolated -= static_cast<int>(back.size());
+}
+
 // 3. Clusters (§4.1.3): the components of 3a, numbered (number_components), merged
 // (merge_components) and numbered as clusters (emit_clusters).
 //
@@ -825,6 +922,11 @@ FLOWPUT_INLINE inline PreprocessResult preprocess_body(const DepthImage& depth, 
   f.w = w, f.h = h, f.n = n, f.z_of = depth.data.data();
   heights(f, kAvx2);
   isolated_points<kAvx2>(f);
+  {
+    const auto t_grazing = Clock::now();
+    grazing_groups(f);
+    res.time_ms_filter += ms_since(t_grazing);
+  }
   const auto t0 = Clock::now();
   const Components cc = number_components(f);
   merge_components(f, cc);

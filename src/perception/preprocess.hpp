@@ -28,6 +28,16 @@ struct PreprocessConfig {
   float height_threshold = 0.0025f;  // metres above the table; lower is table (§4.1.2: 0.25 cm)
   int min_neighbours = 5;            // other points needed within neighbour_radius (§4.1.2: 5)
   float neighbour_radius = 0.0075f;  // metres (§4.1.2: 0.75 cm)
+  // Surfaces seen edge-on (preprocess.cpp, 2b): dropped pixels that form a group of at least
+  // grazing_min_group 8-neighbours linked within neighbour_radius, one of them with a kept
+  // 8-neighbour within grazing_gap continuing the kept surface (its step bends by at most
+  // grazing_max_bend), are kept (a steep finger's last phalanx seen along its axis: one pixel
+  // row is 7.5 mm or more of depth there). 0: off (the paper's filter alone), the default: in
+  // the random touch benchmark 2 brought back flying pixels under hovering fingers (more hover
+  // touches) while touch still rejected the steep tips as too small (docs/PERCEPTION.md).
+  int grazing_min_group = 0;         // pixels; 2 when on
+  float grazing_gap = 0.02f;         // metres from a group to the kept pixel it continues
+  float grazing_max_bend = 0.5236f;  // radians (30°) between that step and the kept surface's previous one
   float connect_distance = 0.01f;    // metres between neighbouring pixels of one component
   // Metres between components that are merged into one cluster. Not the paper's 5 cm: with 5 cm
   // a hand 4 cm away from a tangible, or two tangibles 4 cm apart (common on a cluttered table),

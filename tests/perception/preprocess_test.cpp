@@ -249,6 +249,7 @@ TEST(Preprocess, HeightsAndIsolatedFilterMatchABruteForce) {
       else if (u < 0.06f) depth.at(x, y) = -0.5f;
     }
   PreprocessConfig cfg;
+  cfg.grazing_min_group = 0;  // the disk's test alone (the grazing groups: preprocess_grazing_test.cpp)
   cfg.neighbour_radius = 0.02f;  // 1–2 pixels here
   cfg.min_neighbours = 3;
   PreprocessScratch scratch;
@@ -343,11 +344,22 @@ TEST(Preprocess, SyntheticBlocksSpikeAndBorder) {
 //      with a pixel within border_margin_px of the border touches it.
 // Everything is compared exactly: both sides compute the same float expressions.
 void expect_clusters_match_the_definition(const PreprocessResult& r, const DepthImage& depth, const std::vector<Eigen::Vector3f>& rays,
-                                          const PreprocessConfig& cfg) {
+                                          const Pose& T_table_camera, const PreprocessConfig& cfg) {
   const int w = depth.width, h = depth.height;
   const size_t n = depth.size();
   std::vector<int> slot(n, -1);  // pixel → index into above_pixels
   for (size_t q = 0; q < r.above_pixels.size(); ++q) slot[static_cast<size_t>(r.above_pixels[q])] = static_cast<int>(q);
+  // The pixels the grazing groups brought back (kept with them, not without: the groups are
+  // checked against their definition in preprocess_grazing_test.cpp) link to kept neighbours
+  // within max(connect_distance, grazing_gap).
+  std::vector<char> grazing(n, 0);
+  if (cfg.grazing_min_group > 0) {
+    PreprocessConfig off = cfg;
+    off.grazing_min_group = 0;
+    for (const int i : r.above_pixels) grazing[static_cast<size_t>(i)] = 1;
+    for (const int i : preprocess(depth, rays, T_table_camera, off).above_pixels) grazing[static_cast<size_t>(i)] = 0;
+  }
+  const float link2 = std::max(cfg.connect_distance * cfg.connect_distance, cfg.grazing_gap * cfg.grazing_gap);
   auto P = [&](size_t i) -> const Eigen::Vector3f& { return r.above_points_table[static_cast<size_t>(slot[i])]; };
   auto d2 = [&](size_t i, size_t j) {  // the same expression as preprocess's
     const Eigen::Vector3f &a = P(i), &b = P(j);
@@ -369,7 +381,8 @@ void expect_clusters_match_the_definition(const PreprocessResult& r, const Depth
           const int xx = x + dx, yy = y + dy;
           if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
           const size_t j = static_cast<size_t>(yy) * w + xx;
-          if (slot[j] < 0 || comp[j] >= 0 || !(d2(static_cast<size_t>(i), j) < c2)) continue;
+          const float limit = grazing[static_cast<size_t>(i)] || grazing[j] ? link2 : c2;
+          if (slot[j] < 0 || comp[j] >= 0 || !(d2(static_cast<size_t>(i), j) < limit)) continue;
           comp[j] = n_comp;
           queue.push_back(static_cast<int>(j));
         }
@@ -518,7 +531,7 @@ TEST(Preprocess, ClustersMatchABreadthFirstSearchOnRandomFrames) {
       cfg.min_cluster_points = 8;
       const PreprocessResult r = preprocess(depth, rays, T_table_camera, cfg, scratch);
       EXPECT_GT(r.clusters.size(), 3u);
-      expect_clusters_match_the_definition(r, depth, rays, cfg);
+      expect_clusters_match_the_definition(r, depth, rays, T_table_camera, cfg);
     }
     // The scratch keeps up · ray between calls: after a change of the camera's pose or of the
     // rays, the same result as with a new scratch (the heights bit for bit).
@@ -545,7 +558,10 @@ TEST(Preprocess, ClustersMatchABreadthFirstSearchOnSimulatedFrames) {
     const BopFrame f = cluttered().sim.frame(frame);
     const PreprocessResult r = run(f);
     EXPECT_GT(r.clusters.size(), 3u);
-    expect_clusters_match_the_definition(r, f.depth, cluttered().rays, PreprocessConfig{});
+    expect_clusters_match_the_definition(r, f.depth, cluttered().rays, f.T_camera_world.inverse(), PreprocessConfig{});
+    PreprocessConfig grazing;  // with the grazing groups on: their pixels' links
+    grazing.grazing_min_group = 2;
+    expect_clusters_match_the_definition(run(f, grazing), f.depth, cluttered().rays, f.T_camera_world.inverse(), grazing);
     // Without the images (as the pipeline runs it): the same points and clusters, and
     // above_cluster is the label image at the kept pixels.
     ASSERT_EQ(r.above_cluster.size(), r.above_pixels.size());
@@ -612,6 +628,7 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
       const BopFrame f = cluttered().sim.frame(frame);
       const Pose T = f.T_camera_world.inverse();
       PreprocessConfig cfg;
+      cfg.grazing_min_group = 0;  // the disk's test alone (the grazing groups: preprocess_grazing_test.cpp)
       if (wide) cfg.neighbour_radius = 0.02f, cfg.connect_distance = 0.02f;  // ≈ 8 px at 95 cm
       const int w = f.depth.width, h = f.depth.height;
       const size_t n = f.depth.size();
@@ -706,6 +723,7 @@ TEST(Preprocess, DiskCountsMatchTheDefinitionAtEveryWindowRadius) {
   for (int R = 2; R <= 12; ++R) {
     SCOPED_TRACE("radius " + std::to_string(R) + " px");
     PreprocessConfig cfg;
+    cfg.grazing_min_group = 0;  // the disk's test alone (the grazing groups: preprocess_grazing_test.cpp)
     // Just under R pixels at the points' depths (0.97–0.996 m): the disk's rim pixels (the
     // largest |dx| of each row, 2.8–3.6 px away for R = 3, 4) can be within it.
     cfg.neighbour_radius = (static_cast<float>(R) - 0.1f) * spacing * 0.985f;
