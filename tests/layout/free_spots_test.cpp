@@ -126,12 +126,7 @@ TEST(FreeSpots, LazyCachedScanGivesTheStartsOfTheWholeDiscScoredAfresh) {
         }
       for (const float s : {1.0f, 0.6f})
         for (const int count : {1, 3, 6}) {
-          Problem p;
-          p.map = &map;
-          p.e = &e;
-          p.cfg = &cc;
-          p.placed = &placed;
-          p.anchors = &anchors;
+          Problem p = scoring_problem(map, e, cc, placed, anchors);
           p.penalty = 20;
           bool contested = false;
           p.contested = &contested;
