@@ -236,6 +236,9 @@ const DemoFrame& DemoLoop::step() {
     }
     at.region = e.region;
     af.touches.push_back(at);
+    if (e.phase != touch::TouchPhase::up && !at.on_object)
+      for (const ShownElement& s : shown_)
+        if (s.local(e.position_table.head<2>()).x() >= 0) touched_at_[s.id] = t;
     if (e.phase == touch::TouchPhase::down) {
       char buf[160];
       std::snprintf(buf, sizeof buf, "%s%s%s at (%.3f, %.3f, %.3f) m", at.on_object ? c.model_name.c_str() : "table",
@@ -257,21 +260,20 @@ const DemoFrame& DemoLoop::step() {
   surface::ProjectabilityMap pm = cache_.update(table_, f.projected);
   pm.P = pm.P.clone();
   pm.P.setTo(255, coverage_ == 0);
-  f.P = pm.P;
+  // Hands and arms: the table under them and behind them from the camera keeps its former P (an
+  // arm reaching for an element must not turn the table under it bad and chase the element off).
+  std::vector<Eigen::Vector3f> body_points;
+  for (const auto& b : f.perception.bodies) body_points.insert(body_points.end(), b.points_table.begin(), b.points_table.end());
+  cv::Mat1b body = surface::body_cells(grid_, body_points, sim_.T_table_camera().translation(), cfg_.body_margin);
+  if (body.empty()) body = cv::Mat1b(grid_.rows, grid_.cols, std::uint8_t{0});
+  f.P = body_P_.apply(pm.P, body);
 
   // Obstacles: raised cells but the bodies' (a hand on an element must not push it away), then
   // every tracked object's footprint (a hand touching an object merges with it).
-  cv::Mat1b raised(grid_.rows, grid_.cols, std::uint8_t{0}), body(grid_.rows, grid_.cols, std::uint8_t{0});
+  cv::Mat1b raised(grid_.rows, grid_.cols, std::uint8_t{0});
   for (int r = 0; r < grid_.rows; ++r)
     for (int c = 0; c < grid_.cols; ++c)
       if (std::isfinite(table_.height(r, c)) && table_.height(r, c) > cfg_.obstacle_height) raised(r, c) = 255;
-  for (const auto& b : f.perception.bodies)
-    for (const auto& p : b.points_table) {
-      const Eigen::Vector2f cc = grid_.to_cell(p.head<2>());
-      const int c = static_cast<int>(cc.x()), r = static_cast<int>(cc.y());
-      if (c >= 0 && r >= 0 && c < grid_.cols && r < grid_.rows) body(r, c) = 255;
-    }
-  cv::dilate(body, body, cv::Mat(), {-1, -1}, 3);
   raised.setTo(0, body);
   for (const auto& o : af.objects) {
     const auto m = meshes_.find(o.model);
@@ -320,7 +322,8 @@ const DemoFrame& DemoLoop::step() {
     le.alpha_min = le.facing - 25 * kDeg;
     le.alpha_max = le.facing + 25 * kDeg;
     le.priority = e.priority;
-    le.pinned = e.pinned;
+    const auto touched = touched_at_.find(e.id);
+    le.pinned = e.pinned || (touched != touched_at_.end() && t - touched->second <= cfg_.hold_touched_s);  // not moved under a finger
     f.elements.push_back(le);
     anchors3.push_back(a);
     sources.push_back(&e);

@@ -27,6 +27,7 @@
 #include "render/prediction.hpp"
 #include "render/renderer.hpp"
 #include "sim/simulator.hpp"
+#include "surface/body_cover.hpp"
 #include "surface/max_space.hpp"
 #include "surface/projectability_cache.hpp"
 #include "surface/table_map.hpp"
@@ -63,6 +64,8 @@ struct DemoConfig {
   float element_gap = 0.012f;       // metres kept between elements and obstacles (beyond obstacle_grow)
   bool carry_only_while_moving = true;  // hands that carry an object are away while it stands still
   double carry_margin_s = 0.25;     // seconds the carrying hand arrives before the move and stays after it
+  float body_margin = 0.02f;        // metres: the cells under and behind (from the camera) a hand or arm, grown by this, keep their P (as the server's)
+  double hold_touched_s = 0.5;      // seconds: an element touched this recently stays where it is (as the server's)
   std::vector<ScriptedAction> actions;
   std::vector<ElementTouch> element_touches;
   std::map<std::string, touch::RegionSet> regions;  // touch regions by model name
@@ -178,6 +181,8 @@ class DemoLoop {
   Pose T_table_eye_;
   ColorImage projector_image_;
   std::vector<ShownElement> shown_;
+  surface::BodyHeldP body_P_;                 // P under the hands and arms, held from before them
+  std::map<std::string, double> touched_at_;  // per element id: when a touch was last on it (seconds)
   std::vector<DemoEvent> events_;
   std::map<std::string, size_t> hand_index_;
   std::vector<std::pair<double, double>> carry_windows_;  // per hand: present in [a, b] (carrying hands)

@@ -189,21 +189,24 @@ double share_on(const surface::TableGrid& g, const cv::Mat1b& mask, const Elemen
   return on / 64.0;
 }
 
-// Lasting cover: per element, must it leave from under the body now (an element under the body
-// mask for cover_hold_s or longer; a shorter pass of the hand changes nothing)? Updates the
-// states' cover times.
-std::vector<bool> leaving(const CostMap& map, const std::vector<Element>& elements, const std::vector<State*>& states,
-                          const BodyCover& cover, const LayoutConfig& config) {
-  std::vector<bool> leave(elements.size(), false);
+// Lasting cover: per element, the body cover it must keep off now (null: none). An element
+// under the body mask for cover_hold_s or longer leaves from under the cover of this moment; a
+// shorter pass of the hand changes nothing. One that left keeps off the cover as it was when it
+// left, while the body still covers the place it left: the cover at that moment, not the moving
+// hand's, or a hand reaching for it where it went would chase it on. Updates the states' cover
+// times.
+std::vector<const cv::Mat1b*> leaving(const CostMap& map, const std::vector<Element>& elements, const std::vector<State*>& states,
+                                      const BodyCover& cover, const LayoutConfig& config) {
+  std::vector<const cv::Mat1b*> away_from(elements.size(), nullptr);
   for (size_t i = 0; i < elements.size(); ++i) {
     State& st = *states[i];
     const bool usable = !cover.mask.empty() && st.has_pose && !elements[i].pinned;
-    // An element that left keeps away while the body still covers the place it left.
     if (usable && st.left_from && share_on(map.grid(), cover.mask, elements[i], *st.left_from) >= config.cover_share) {
-      leave[i] = true;
+      away_from[i] = &st.left_cover;
       continue;
     }
     st.left_from.reset();
+    st.left_cover.release();
     const bool under = usable && share_on(map.grid(), cover.mask, elements[i], st.pose) >= config.cover_share;
     if (!under) {
       st.covered_since.reset();
@@ -211,12 +214,13 @@ std::vector<bool> leaving(const CostMap& map, const std::vector<Element>& elemen
     }
     if (!st.covered_since) st.covered_since = cover.time_s;
     if (cover.time_s - *st.covered_since >= config.cover_hold_s) {
-      leave[i] = true;
+      away_from[i] = &cover.mask;
       st.left_from = st.pose;
+      st.left_cover = cover.mask.clone();
       st.covered_since.reset();
     }
   }
-  return leave;
+  return away_from;
 }
 
 bool pinned_in_place(const Element& e, const State& st) { return e.pinned && st.has_pose; }
@@ -268,9 +272,10 @@ std::vector<std::vector<size_t>> candidate_orders(const std::vector<size_t>& ord
 // the order and is kept for all passes. Not copyable: the Problems point into it.
 struct Pass {
   const CostMap* map = nullptr;
-  std::optional<CostMap> covered_map;  // the map with the lasting body cover as an obstacle (when an element leaves)
+  std::vector<CostMap> covered_maps;   // the map with a lasting body cover as an obstacle, one per cover kept off
   const std::vector<Element>* elements = nullptr;
-  std::vector<bool> leave;             // per element: under a lasting cover (leaving())
+  std::vector<bool> leave;             // per element: keeping off a lasting cover (leaving())
+  std::vector<int> covered_map_of;     // per element: its index in covered_maps (−1: none)
   std::vector<Eigen::Vector2f> anchors;  // every element's anchor
   double penalty = 0;                  // cost units: the infeasibility penalty, above any feasible cost
   Clock::time_point deadline;
@@ -285,23 +290,34 @@ struct Pass {
 
   Pass(const Pass&) = delete;
   Pass& operator=(const Pass&) = delete;
-  Pass(const CostMap& m, const std::vector<Element>& es, std::vector<bool> leave_, const BodyCover& cover,
+  Pass(const CostMap& m, const std::vector<Element>& es, const std::vector<const cv::Mat1b*>& away_from,
        const LayoutConfig& config, Clock::time_point deadline_, int* evals)
-      : map(&m), elements(&es), leave(std::move(leave_)), deadline(deadline_), cfg(config), evaluations(evals),
-        spot_caches(es.size()), spare_caches(es.size()), pose_caches(es.size()), spare_pose_caches(es.size()) {
-    if (std::find(leave.begin(), leave.end(), true) != leave.end()) covered_map.emplace(m.with_obstacles(cover.mask));
+      : map(&m), elements(&es), leave(es.size(), false), covered_map_of(es.size(), -1), deadline(deadline_), cfg(config),
+        evaluations(evals), spot_caches(es.size()), spare_caches(es.size()), pose_caches(es.size()), spare_pose_caches(es.size()) {
+    // One covered map per distinct cover (the elements leaving now share this moment's).
+    std::vector<const cv::Mat1b*> covers;
+    for (size_t i = 0; i < es.size(); ++i) {
+      if (!away_from[i]) continue;
+      leave[i] = true;
+      const auto it = std::find(covers.begin(), covers.end(), away_from[i]);
+      covered_map_of[i] = static_cast<int>(it - covers.begin());
+      if (it == covers.end()) {
+        covers.push_back(away_from[i]);
+        covered_maps.push_back(m.with_obstacles(*away_from[i]));
+      }
+    }
     for (const Element& e : es) anchors.push_back(e.anchor);
     double weight_sum = 0;
     for (const Element& e : es) weight_sum = std::max(weight_sum, static_cast<double>(e.w_P + e.w_pos + e.w_angle + e.w_scale));
     penalty = 2 * weight_sum + cfg.costs.crossing_weight * static_cast<double>(es.size()) + 10;
   }
-  bool any_leave() const { return covered_map.has_value(); }
+  bool any_leave() const { return !covered_maps.empty(); }
 
   // Element idx's problem against `placed`: on the covered map when it leaves (its scans kept
   // apart from the other elements').
   Problem problem(size_t idx, const std::vector<Shown>& placed) {
     Problem p;
-    p.map = leave[idx] ? &*covered_map : map;
+    p.map = leave[idx] ? &covered_maps[static_cast<size_t>(covered_map_of[idx])] : map;
     p.e = &(*elements)[idx];
     p.cfg = &cfg.costs;
     p.placed = &placed;
@@ -585,7 +601,7 @@ LayoutResult Layout::update(const CostMap& map, const std::vector<Element>& inpu
   std::vector<Element> elements = input;  // with their dragged anchors
   const std::vector<State*> states = bind_states(elements);
   const Clock::time_point deadline = t0 + std::chrono::microseconds(static_cast<long long>(config_.time_budget_ms * 1000));
-  Pass pass(map, elements, leaving(map, elements, states, cover, config_), cover, config_, deadline, &result.evaluations);
+  Pass pass(map, elements, leaving(map, elements, states, cover, config_), config_, deadline, &result.evaluations);
   pass.steady = !pass.any_leave() && std::all_of(states.begin(), states.end(), [](const State* s) { return s->has_pose && !s->just_dragged; });
   if (pass.steady) pass.cfg.starts = std::max(1, config_.steady_starts);
   const std::vector<size_t> order = priority_order(elements, states);

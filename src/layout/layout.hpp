@@ -136,6 +136,7 @@ struct ElementState {
   bool just_dragged = false;
   std::optional<double> covered_since;  // BodyCover::time_s since when it has been under the body
   std::optional<ElementPose> left_from; // where it was when a lasting cover made it leave (while the body covers that)
+  cv::Mat1b left_cover;                 // the body's cover at that moment: kept off while the body covers left_from
 };
 }  // namespace detail
 
@@ -148,9 +149,10 @@ class Layout {
   // field: non-positive size, s_min > s_max, α_min > α_max, non-finite numbers, duplicate ids).
   LayoutResult update(const CostMap& map, const std::vector<Element>& elements);
   // The same with the body's cover now: an element covered for cover_hold_s or longer is placed
-  // with the cover as an obstacle (it moves out; its reason says so) and keeps so while the body
-  // covers the place it left; one covered for less is laid out as without the cover. Throws
-  // InputError for a mask of another size.
+  // with the cover as an obstacle (it moves out; its reason says so) and, while the body covers
+  // the place it left, keeps off the cover as it was when it left (not off the moving hand: a
+  // hand reaching for it where it went does not chase it on); one covered for less is laid out
+  // as without the cover. Throws InputError for a mask of another size.
   LayoutResult update(const CostMap& map, const std::vector<Element>& elements, const BodyCover& cover);
 
   // A drag by hand (§9.4): the element's anchor becomes `to` and it is shown there at once (no

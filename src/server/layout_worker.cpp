@@ -185,24 +185,6 @@ float reach_along(const std::vector<Eigen::Vector2f>& poly, const Eigen::Vector2
 
 }  // namespace
 
-cv::Mat1b LayoutWorker::body_cells(const FrameSnapshot& s) const {
-  if (s.body_points.empty()) return {};
-  const surface::TableGrid& g = cfg_.grid;
-  cv::Mat1b body(g.rows, g.cols, std::uint8_t{0});
-  const Eigen::Vector3f C = s.T_table_camera.translation();
-  for (const Eigen::Vector3f& p : s.body_points) {
-    for (const Eigen::Vector2f& q : {Eigen::Vector2f(p.head<2>()),
-                                    Eigen::Vector2f((C + (p - C) * (C.z() / std::max(1e-3f, C.z() - p.z()))).head<2>())}) {
-      const Eigen::Vector2f c = g.to_cell(q);
-      const int x = static_cast<int>(c.x()), y = static_cast<int>(c.y());
-      if (x >= 0 && y >= 0 && x < g.cols && y < g.rows) body(y, x) = 255;
-    }
-  }
-  const int r = std::max(1, static_cast<int>(std::ceil(cfg_.body_margin / g.cell)));
-  cv::dilate(body, body, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
-  return body;
-}
-
 std::vector<cv::Mat1b> LayoutWorker::sight(const cv::Mat1f& heights, const std::vector<layout::Viewer>& viewers, cv::Mat1b& obstacles,
                                             surface::ProjectabilityMap& pm) {
   const surface::TableGrid& g = cfg_.grid;
@@ -293,13 +275,8 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   surface::ProjectabilityMap pm = cache_->update(tmap_, projected, mask);  // shares the cache's images
   rep.stale_cells = cache_->stats().stale;
   // Hands and arms: their cells, and the table they hide from the camera, keep their former P.
-  const cv::Mat1b body = body_cells(s);
-  if (!body.empty() && !P_kept_.empty() && P_kept_.size() == pm.P.size()) {
-    cv::Mat1b P = pm.P.clone();
-    P_kept_.copyTo(P, body);
-    pm.P = P;
-  }
-  P_kept_ = pm.P.clone();
+  const cv::Mat1b body = surface::body_cells(cfg_.grid, s.body_points, s.T_table_camera.translation(), cfg_.body_margin);
+  pm.P = body_P_.apply(pm.P, body);
   const auto t2 = Clock::now();
   rep.projectability_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
 

@@ -54,6 +54,7 @@
 #include "sensor/frame_source.hpp"
 #include "server/event.hpp"
 #include "server/scene_state.hpp"
+#include "surface/body_cover.hpp"
 #include "surface/max_space.hpp"
 #include "surface/projectability_cache.hpp"
 #include "surface/table_map.hpp"
@@ -158,8 +159,6 @@ class LayoutWorker {
   void update(const FrameSnapshot& s);
   void layout_events(const FrameSnapshot& s, const std::vector<Placement>& placements);
   cv::Mat1b footprints(const std::vector<ObjectInfo>& objects, std::map<int, std::vector<Eigen::Vector2f>>* hulls) const;
-  // Cells under the hands and arms and behind them from the camera, grown by body_margin (empty: none).
-  cv::Mat1b body_cells(const FrameSnapshot& s) const;
   // Step 3's lines of sight over `heights`: the projector's shadow and the table beyond its image
   // into `obstacles` and pm.P (255), and each viewer's hidden mask (sharing viewer_masks_' buffers).
   std::vector<cv::Mat1b> sight(const cv::Mat1f& heights, const std::vector<layout::Viewer>& viewers, cv::Mat1b& obstacles,
@@ -185,7 +184,7 @@ class LayoutWorker {
   layout::Layout layout_;
   std::map<int, surface::MaxSpace> max_space_;
   std::vector<Placement> last_placements_;
-  cv::Mat1b P_kept_;                    // P with the hands' cells kept from before them
+  surface::BodyHeldP body_P_;           // P under the hands and arms held from before them
   std::vector<double> recent_total_;
   std::uint64_t updates_ = 0;
   std::uint64_t seen_elements_version_ = 0;

@@ -1,7 +1,8 @@
 // Lasting cover (Layout::update with a BodyCover): a hand passing over an element for less than
 // cover_hold_s leaves it exactly where it was; a hand resting on it for longer moves it out from
 // under the hand, not before cover_hold_s, stays away while the hand rests and returns when it
-// lifts; random places, sizes, hands and hold times.
+// lifts; a hand reaching for it where it went does not chase it on; random places, sizes, hands
+// and hold times.
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
@@ -88,6 +89,45 @@ TEST(Cover, AShortPassDoesNotMoveALastingCoverDoes) {
     // The hand lifts: its place near the anchor is free again and clearly better, so it returns.
     for (int k = 0; k < 40; ++k, t += dt) res = layout.update(map, {e, other}, {cv::Mat1b(), t});
     EXPECT_LT((res.elements[0].pose.centre() - start.centre()).norm(), 0.002f) << trial;
+  }
+}
+
+// The element that left goes on keeping off the cover it left from while that hand rests, but a
+// second hand reaching for it where it went (for less than the hold time, as a hand does before
+// it touches) does not chase it on: its target stays. Keeping off each frame's cover instead
+// would move it at once, every frame the reaching hand covers it.
+TEST(Cover, AHandReachingForAnElementThatLeftDoesNotChaseItOn) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> x(-0.15f, 0.15f), y(-0.05f, 0.1f), w(0.06f, 0.1f);
+  for (int trial = 0; trial < 8; ++trial) {
+    Scene s;
+    const CostMap map(s.g, s.P, cv::Mat());
+    Element e;
+    e.id = "palette";
+    e.width = w(rng), e.height = 0.6f * e.width;
+    e.anchor = {x(rng), y(rng)};
+    LayoutConfig cfg;
+    cfg.time_budget_ms = 1000;
+    cfg.cover_hold_s = 0.5;
+    Layout layout(cfg);
+    const double dt = 0.1;
+    double t = 0;
+    LayoutResult res;
+    for (int k = 0; k < 10; ++k, t += dt) res = layout.update(map, {e}, {cv::Mat1b(), t});
+    const ElementPose start = res.elements[0].pose;
+    const cv::Mat1b resting = body_mask(s.g, start.centre(), 0.05f);
+    for (int k = 0; k < 8; ++k, t += dt) res = layout.update(map, {e}, {resting, t});  // leaves after 0.5 s
+    ASSERT_LT(share_under(s.g, resting, e, res.elements[0].target), cfg.cover_share) << trial;
+    for (int k = 0; k < 30; ++k, t += dt) res = layout.update(map, {e}, {resting, t});  // arrived where it went
+    const ElementPose went = res.elements[0].target;
+    ASSERT_LT((res.elements[0].pose.centre() - went.centre()).norm(), 0.002f) << trial;
+    // The resting hand stays; a second one reaches over where the element went, for 0.4 s.
+    cv::Mat1b both = resting | body_mask(s.g, went.centre(), 0.03f);
+    ASSERT_GT(share_under(s.g, both, e, went), cfg.cover_share) << trial;
+    for (int k = 0; k < 4; ++k, t += dt) {
+      res = layout.update(map, {e}, {both, t});
+      EXPECT_LT((res.elements[0].target.centre() - went.centre()).norm(), 0.002f) << trial << " frame " << k;
+    }
   }
 }
 
