@@ -212,7 +212,7 @@ TrackResult track(const TrackState& prev, const std::vector<Eigen::Vector3f>& ic
                   const ObjectModel& model, double time_s, const TrackerConfig& cfg) {
   TrackResult res;
   const double dt = std::max(0.0, time_s - prev.time_s);
-  res.T_table_predicted = predict(prev, dt);
+  res.T_table_predicted = predict(prev, std::min(dt, static_cast<double>(cfg.max_extrapolation_s)));
 
   thread_local std::vector<Eigen::Vector3f> cropped;
   if (!cfg.icp_points_in_box) cropped = points_in_model_box(icp_scene, model, res.T_table_predicted, cfg.box_margin);

@@ -86,6 +86,12 @@ struct TrackerConfig {
   // a camera that stalled) they grow with the number of frames missed, so a stale prediction does
   // not hold the pose away from what the points say.
   float prior_frame_period = 1.0f / 30;
+  // Seconds the prediction runs the velocity and yaw rate on, at most. After a longer gap
+  // (dropped frames, a stalled camera, a test that jumps ahead) a velocity that old says little,
+  // and a stale one (the last frames of a push, an ICP slip under a hand) would put the crop
+  // centimetres beside an object that stands still; the object is looked for where this much of
+  // the motion would have taken it.
+  float max_extrapolation_s = 0.2f;
 
   // Velocity (m/s) and yaw rate (rad/s): exponential smoothing of the frame-to-frame change of
   // the raw ICP pose, weight of the newest measurement (0..1].

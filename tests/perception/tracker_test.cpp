@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "core/depth_cloud.hpp"
 #include "perception/preprocess.hpp"
@@ -153,6 +154,7 @@ TEST(Tracker, AStalePredictionAfterAGapDoesNotHoldThePose) {
                                                "block.yaml"));
   const ObjectModel model("block", sim.object_models()[0]);
   TrackerConfig cfg = camera_config(sim);
+  cfg.max_extrapolation_s = 1e9f;  // the prediction runs on over the whole gap: the prior alone is tested
   ScenePoints scene_points;
   BopFrame f;
   sim.frame(0, f);
@@ -171,6 +173,42 @@ TEST(Tracker, AStalePredictionAfterAGapDoesNotHoldThePose) {
   cfg.prior_frame_period = 1e9f;
   const TrackResult held = track(state, scene_points(f), model, f.timestamp_s, cfg);
   EXPECT_GT(translation_distance(held.state.T_table_object_raw, truth), translation_distance(r.state.T_table_object_raw, truth) + 0.0003f);
+}
+
+TEST(Tracker, AfterAGapThePredictionRunsTheVelocityOnForMaxExtrapolationAtMost) {
+  // A hand's last push (or an ICP slip under it) leaves a velocity of 5-8 cm/s on a box that then
+  // stands still, and the frames stop for 1-1.5 s: run on over the whole gap, the prediction
+  // would be 5-12 cm off, beyond the crop's margin (2 cm); capped at max_extrapolation_s it is
+  // at most 1.6 cm off and the box is found where it stands. Boxes, places, directions and gaps vary.
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> speed(0.05f, 0.08f), angle(-3.1f, 3.1f), x(-0.2f, 0.2f), y(-0.1f, 0.15f), gap(1.0f, 1.5f);
+  const char* models[] = {"box_5x5x2", "box_10x6x3", "box_5x5x2"};
+  for (int trial = 0; trial < 3; ++trial) {
+    char yaml[200];
+    std::snprintf(yaml, sizeof yaml, "frames: 60\nseed: %d\nobjects:\n  - {name: box, model: %s, pose: [%.3f, %.3f, 0]}\n", 20 + trial,
+                  models[trial], x(rng), y(rng));
+    const sim::Simulator sim(sim::parse_scenario(yaml, "gap.yaml"));
+    const ObjectModel model("box", sim.object_models()[0]);
+    TrackerConfig cfg = camera_config(sim);
+    ScenePoints scene_points;
+    BopFrame f;
+    sim.frame(0, f);
+    const Pose truth = true_pose(f);
+    TrackState state = start_track(truth, f.timestamp_s);
+    const float a = angle(rng), v = speed(rng);
+    state.velocity = v * Eigen::Vector3f(std::cos(a), std::sin(a), 0);
+    const int frames = static_cast<int>(std::lround(gap(rng) * 30));
+    sim.frame(frames, f);
+    const TrackResult r = track(state, scene_points(f), model, f.timestamp_s, cfg);
+    EXPECT_LE(translation_distance(r.T_table_predicted, truth), v * cfg.max_extrapolation_s + 1e-4f) << trial;
+    EXPECT_TRUE(r.reason.empty()) << trial << ": " << r.reason;
+    EXPECT_LT(translation_distance(r.state.T_table_object_raw, truth), 0.003f) << trial;  // one frame's convergence from ≤ 1.6 cm (as above: 2 mm, plus the small box's side)
+    // Run on over the whole gap, the crop misses the box.
+    cfg.max_extrapolation_s = 1e9f;
+    const TrackResult stale = track(state, scene_points(f), model, f.timestamp_s, cfg);
+    EXPECT_GT(translation_distance(stale.T_table_predicted, truth), 0.02f) << trial;
+    EXPECT_FALSE(stale.reason.empty() && translation_distance(stale.state.T_table_object_raw, truth) < 0.003f) << trial << ": the stale prediction found it too";
+  }
 }
 
 TEST(Tracker, PoseAtRestIsSteadyAndUnbiased) {
