@@ -1,4 +1,5 @@
 #include "perception/body_split.hpp"
+#include "core/angles.hpp"
 #include "perception/scene_pixels.hpp"
 #include "perception/surface_distance.hpp"
 
@@ -8,8 +9,6 @@
 namespace flowput::perception {
 
 namespace {
-
-constexpr float kPi = static_cast<float>(M_PI);
 
 // The body points that the model explains at T_table_object: within `tolerance` of its surface
 // (point-to-plane at the nearest sample when that is within 4 mm, else point-to-point) and inside
@@ -77,7 +76,6 @@ Pose seed_pose(float yaw, const Eigen::Vector2f& footprint_centre_table, const F
   const Eigen::Vector2f c = Eigen::Rotation2Df(yaw) * fp.center;
   return planar_pose(footprint_centre_table.x() - c.x(), footprint_centre_table.y() - c.y(), z, yaw);
 }
-
 
 // One seed: 6 DoF on the body's points around it, hand included (the cut-offs reach the object
 // from the seed's error), then polished on the points the model explains there. A fit that runs

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <deque>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "perception/cloud_model.hpp"
 #include "perception/point_tree.hpp"
@@ -287,14 +288,14 @@ std::vector<Pose> candidate_starts(const CloudScene& scene, const PartialModel& 
   Eigen::Vector3f e1 = m.view.unitOrthogonal(), e2 = m.view.cross(e1);
   const int n_up = std::max(1, cfg.up_directions);
   for (int k = 0; k < n_up; ++k) {
-    const float a = 2 * static_cast<float>(M_PI) * static_cast<float>(k) / static_cast<float>(n_up);
+    const float a = 2 * kPi * static_cast<float>(k) / static_cast<float>(n_up);
     const Eigen::Vector3f up = std::cos(a) * e1 + std::sin(a) * e2;
     const Eigen::Matrix3f R1 = rotation_between(up, N);
     Eigen::Vector3f v = R1 * m.view;
     v -= v.dot(N) * N;
     const float yaw0 = std::atan2(v.cross(to_cam).dot(N), v.dot(to_cam));
     for (const float off : cfg.yaw_offsets_deg) {
-      const Eigen::Matrix3f R = Eigen::AngleAxisf(yaw0 + off * static_cast<float>(M_PI) / 180, N).toRotationMatrix() * R1;
+      const Eigen::Matrix3f R = Eigen::AngleAxisf(yaw0 + off * kPi / 180, N).toRotationMatrix() * R1;
       Pose T = Pose::Identity();
       T.linear() = R;
       T.translation() = centroid - R * m.centre;

@@ -1,4 +1,5 @@
 #include "perception/recognition.hpp"
+#include "core/angles.hpp"
 #include "perception/point_sampling.hpp"
 #include "perception/surface_distance.hpp"
 
@@ -7,7 +8,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <optional>
 #include <stdexcept>
 #include <unordered_map>
@@ -16,8 +16,6 @@
 namespace flowput::perception {
 
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
 
 // Points bucketed in cubes of the query radius: a radius query looks at 27 buckets. The buckets
 // are a dense grid over the points' bounds (offsets into one index array, built by counting: no
@@ -91,8 +89,6 @@ float wrap_angle(float a) {
   if (a < 0) a += 2 * kPi;
   return a - kPi;
 }
-
-float yaw_of(const Pose& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
 
 Eigen::Matrix2f rot2(float a) {
   Eigen::Matrix2f R;

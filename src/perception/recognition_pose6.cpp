@@ -6,10 +6,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <limits>
-#include <numbers>
 #include <stdexcept>
 #include <unordered_map>
 
+#include "core/angles.hpp"
 #include "perception/cloud_model.hpp"
 #include "perception/icp.hpp"
 #include "perception/point_sampling.hpp"
@@ -19,8 +19,6 @@
 namespace flowput::perception {
 
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
 
 std::uint64_t key2(int x, int y) { return cell_key(x, y, 0); }
 

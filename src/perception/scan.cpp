@@ -1,4 +1,5 @@
 #include "perception/scan.hpp"
+#include "core/angles.hpp"
 #include "perception/point_sampling.hpp"
 
 #include <Eigen/Cholesky>
@@ -272,7 +273,7 @@ struct Scanner::Impl {
     const Eigen::Matrix3f Rp = Eigen::AngleAxisf(theta, Eigen::Vector3f::UnitZ()).toRotationMatrix();
     std::vector<Eigen::Matrix3f> sides = {Eigen::Matrix3f::Identity()};
     if (cfg.search_sides) {
-      const float h = static_cast<float>(M_PI / 2);
+      const float h = kPi / 2;
       for (const auto& aa : {Eigen::AngleAxisf(h, Eigen::Vector3f::UnitX()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitX()),
                              Eigen::AngleAxisf(h, Eigen::Vector3f::UnitY()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitY()),
                              Eigen::AngleAxisf(2 * h, Eigen::Vector3f::UnitX())})
@@ -285,7 +286,7 @@ struct Scanner::Impl {
     const int steps = std::max(1, cfg.yaw_steps);
     for (const auto& S : sides) {
       for (int k = 0; k < steps; ++k) {
-        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * M_PI * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
+        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * kPiD * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
         // Seat the turned model on the table, its top-view box centred on the view's.
         Eigen::Vector3f mn = Eigen::Vector3f::Constant(1e9f), mx = -mn;
         std::vector<float> zs;
@@ -346,7 +347,7 @@ struct Scanner::Impl {
   int global_pass(std::vector<PlacedView>& vs, const std::vector<const DepthImage*>& rest_depths) const {
     const int nrest = static_cast<int>(rest_depths.size());
     if (nrest < 2 || cfg.global_rounds <= 0) return 0;
-    const float max_rot = cfg.global_max_rotation_deg * static_cast<float>(M_PI / 180);
+    const float max_rot = cfg.global_max_rotation_deg * kDeg;
     int kept = 0;
     for (int round = 0; round < cfg.global_rounds; ++round) {
       float largest = 0;  // metres, the largest move of a rest's points this round (rotation at 5 cm and shift)

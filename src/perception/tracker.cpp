@@ -4,14 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "core/angles.hpp"
 #include "perception/preprocess.hpp"
 #include "perception/scene_pixels.hpp"
 
 namespace flowput::perception {
 
 namespace {
-
-float yaw_of(const Eigen::Matrix3f& R) { return std::atan2(R(1, 0), R(0, 0)); }
 
 // Angle of the rotation R_b R_aᵀ about the table's z axis, wrapped to (−π, π].
 float yaw_change(const Pose& a, const Pose& b) { return yaw_of(b.linear() * a.linear().transpose()); }

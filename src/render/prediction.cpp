@@ -23,7 +23,7 @@ void MotionEstimator::add(const Pose& T, double time_s) {
   if (!history_.empty()) {
     // Unwrap against the previous yaw, so a turn through ±π is a small step.
     const double prev = history_.back().yaw;
-    yaw = prev + std::remainder(yaw - prev, 2 * M_PI);
+    yaw = prev + std::remainder(yaw - prev, 2 * kPiD);
   }
   history_.push_back({time_s, T.translation(), yaw, T});
   while (history_.size() > 1 && time_s - history_.front().t > cfg_.window_s + 1e-9) history_.pop_front();

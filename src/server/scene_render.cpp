@@ -2,18 +2,12 @@
 
 #include <cmath>
 
+#include "core/angles.hpp"
 #include "layout/costs.hpp"
 #include "layout/picture.hpp"
 #include "server/runtime.hpp"
 
 namespace flowput::server {
-
-namespace {
-float yaw_of(const Pose& T) {
-  const Eigen::Vector3f x = T.linear().col(0);
-  return std::atan2(x.y(), x.x());
-}
-}  // namespace
 
 render::RenderScene build_render_scene(const SceneState& scene, const LayoutWorker& worker, const std::vector<ObjectInfo>& objects,
                                        double time_s, const std::vector<RenderDotSpec>& touches, const RegionOf& region_of) {

@@ -8,13 +8,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/angles.hpp"
 #include "core/depth_cloud.hpp"
 #include "sim/random.hpp"
 
 namespace flowput::sim {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 float smoothstep(float t) { return t * t * (3.0f - 2.0f * t); }
 
@@ -73,8 +72,8 @@ DeskDrift desk_drift(const DeskErrorConfig& cfg, double time_s) {
   const double t = std::max(0.0, static_cast<double>(cfg.drift_elapsed_s) + time_s);
   const double tau = std::max(static_cast<double>(cfg.drift_warmup_tau_s), 1e-6);
   d.offset_m = static_cast<float>(cfg.drift_warmup_m * (1.0 - std::exp(-t / tau)));
-  const double angle = cfg.drift_tilt_deg_per_hour * kDeg * t / 3600.0;
-  const double axis = cfg.drift_tilt_axis_deg * kDeg;
+  const double angle = cfg.drift_tilt_deg_per_hour * kDegD * t / 3600.0;
+  const double axis = cfg.drift_tilt_axis_deg * kDegD;
   d.omega_rad = Eigen::Vector2f(static_cast<float>(angle * std::cos(axis)), static_cast<float>(angle * std::sin(axis)));
   return d;
 }

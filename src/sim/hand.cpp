@@ -7,6 +7,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/angles.hpp"
 #include "sim/random.hpp"
 #include "sim/shapes.hpp"
 
@@ -45,8 +46,6 @@ HandGeometry hand_geometry_for(const std::string& shape, float finger_width, std
 }
 
 namespace {
-
-constexpr float kDeg = static_cast<float>(M_PI / 180);
 
 // The hand's frame and the index finger's joints. dir: the last phalanx's direction; side: across
 // the finger (horizontal when the finger is not vertical); up: the finger's back.
@@ -126,7 +125,7 @@ TriangleMesh tube(const std::vector<Ring>& rings, const Eigen::Vector3f& back_po
   for (const Ring& r : rings) {
     const Eigen::Vector3f u = side.cross(r.d).normalized();  // the finger's back at this ring
     for (int k = 0; k < segments; ++k) {
-      const float phi = 2.0f * static_cast<float>(M_PI) * static_cast<float>(k) / static_cast<float>(segments);
+      const float phi = 2.0f * kPi * static_cast<float>(k) / static_cast<float>(segments);
       const float c = std::cos(phi), s = std::sin(phi);
       const float raise = r.nail && s > 0 && std::abs(c) <= nail_cos ? g.nail_thickness : 0.0f;
       m.vertices.push_back(r.c + side * (r.a * c) + u * (r.b * s + raise));
@@ -156,7 +155,7 @@ TriangleMesh finger_mesh(const Layout& L, const HandGeometry& g) {
   std::vector<Ring> rings;
   // Behind the knuckle a short rounded end (inside the palm).
   for (int k = 2; k >= 1; --k) {
-    const float th = static_cast<float>(k) * 0.5f * static_cast<float>(M_PI) / 3.0f;
+    const float th = static_cast<float>(k) * 0.5f * kPi / 3.0f;
     rings.push_back({L.knuckle - L.d_prox * (0.5f * L.a_knuckle * std::sin(th)), L.d_prox, L.a_knuckle * std::cos(th),
                      L.a_knuckle * g.joint_flatten * std::cos(th), false});
   }
@@ -184,7 +183,7 @@ TriangleMesh finger_mesh(const Layout& L, const HandGeometry& g) {
   // The rounded end: a half ellipsoid of length end_length · a_end; the nail reaches over it.
   const float c = g.end_length * L.a_end;
   for (int k = 1; k <= 4; ++k) {
-    const float th = static_cast<float>(k) * 0.5f * static_cast<float>(M_PI) / 5.0f;
+    const float th = static_cast<float>(k) * 0.5f * kPi / 5.0f;
     const float shrink = std::cos(th);
     rings.push_back({L.end + L.dir * (c * std::sin(th)), L.dir, L.a_end * shrink, L.a_end * g.flatten * shrink, shrink > 0.5f});
   }

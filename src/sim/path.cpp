@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/angles.hpp"
+
 namespace flowput::sim {
 
 Path::Path(std::vector<Eigen::Vector2f> waypoints, float speed, float start_time)
@@ -68,7 +70,7 @@ std::vector<Eigen::Vector2f> paper_test_path() {
   // (1) a nearly straight part, 90 cm along +x; (2) a 180° turn of 10 cm radius (31.4 cm);
   // (3) back along a slightly sloped line that ends 20 cm lower; its length makes up 215 cm.
   constexpr float kTotal = 2.15f, kRadius = 0.10f, kStraight = 0.90f;
-  const float turn = static_cast<float>(M_PI) * kRadius;
+  const float turn = kPi * kRadius;
   const float sloped = kTotal - kStraight - turn;           // ≈ 0.936 m
   const float drop = 0.20f;
   const float run = std::sqrt(sloped * sloped - drop * drop);  // its extent along x
@@ -80,7 +82,7 @@ std::vector<Eigen::Vector2f> paper_test_path() {
   // Exact length bookkeeping uses the straight chord; the bow adds < 0.1 mm.
   pts.push_back(turn_in);
   const Eigen::Vector2f centre(turn_in.x(), turn_in.y() - kRadius);
-  auto a = arc(centre, kRadius, static_cast<float>(M_PI / 2), static_cast<float>(-M_PI / 2), 0.002f);
+  auto a = arc(centre, kRadius, kPi / 2, -kPi / 2, 0.002f);
   pts.insert(pts.end(), a.begin() + 1, a.end());
   const Eigen::Vector2f turn_out = pts.back();
   pts.emplace_back(turn_out.x() - run, turn_out.y() - drop);

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "sim/shapes.hpp"
 
@@ -214,7 +215,7 @@ void parse_table(MapReader& r, TableSpec& t) {
       ir.get_vec<2>("centre", item.centre);
       float angle_deg = 0;
       ir.get("angle_deg", angle_deg);
-      item.angle = angle_deg * static_cast<float>(M_PI / 180);
+      item.angle = angle_deg * kDeg;
       item.size = item.kind == "document" ? Eigen::Vector2f(0.21f, 0.297f) : Eigen::Vector2f(0.15f, 0.21f);
       ir.get_vec<2>("size", item.size);
       if (ir.has("path")) {

@@ -1,19 +1,16 @@
 #include "sim/shapes.hpp"
 
+#include "core/angles.hpp"
 #include "sim/random.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <numbers>
 #include <stdexcept>
 #include <unordered_map>
 
 namespace flowput::sim {
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
-
 
 void translate(TriangleMesh& m, const Eigen::Vector3f& t) {
   for (auto& v : m.vertices) v += t;

@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/angles.hpp"
 #include "core/error.hpp"
 #include "io/image_io.hpp"
 #include "io/mesh_io.hpp"
@@ -34,7 +35,6 @@ CameraModel kinect_v2_camera() {
 
 namespace {
 
-constexpr float kDeg = static_cast<float>(M_PI / 180);
 // Touch timing (seconds): the arm reaches in, the finger approaches along its direction, dwells,
 // lifts off and the arm leaves.
 constexpr float kEnter = 0.5f, kApproach = 0.35f, kLift = 0.3f, kLeave = 0.5f;

@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <numbers>
 #include <stdexcept>
+
+#include "core/angles.hpp"
 
 namespace flowput::sim {
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
 
 std::uint64_t mix(std::uint64_t z) {  // splitmix64 finaliser
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;

@@ -8,11 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numbers>
 #include <random>
 #include <string>
 #include <unistd.h>
 
+#include "core/angles.hpp"
 #include "io/mesh_io.hpp"
 #include "perception/pipeline.hpp"
 #include "sim/shapes.hpp"
@@ -20,9 +20,6 @@
 
 namespace flowput::perception {
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
-constexpr float kDeg = kPi / 180;
 
 struct TempDir {
   std::filesystem::path path = std::filesystem::temp_directory_path() / ("flowput_recognition_small_test_" + std::to_string(::getpid()));

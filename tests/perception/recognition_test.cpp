@@ -6,9 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numbers>
 #include <unistd.h>
 
+#include "core/angles.hpp"
 #include "io/mesh_io.hpp"
 #include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
@@ -16,8 +16,6 @@
 
 namespace flowput::perception {
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
 
 // What the recognizer would get from the real pipeline, cut out with the simulator's ground truth
 // instead of the preprocessing module: the pixels of object k, unprojected through the camera

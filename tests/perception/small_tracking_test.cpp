@@ -8,12 +8,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numbers>
 #include <random>
 #include <string>
 
 #include <unistd.h>
 
+#include "core/angles.hpp"
 #include "core/depth_cloud.hpp"
 #include "io/mesh_io.hpp"
 #include "perception/preprocess.hpp"
@@ -24,9 +24,6 @@
 
 namespace flowput::perception {
 namespace {
-
-constexpr float kPi = std::numbers::pi_v<float>;
-constexpr float kDeg = kPi / 180;
 
 // Yaw error modulo the square's quarter turn, in (−45°, 45°].
 float square_yaw_error(const Pose& est, const Pose& truth) {

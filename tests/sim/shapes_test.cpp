@@ -4,14 +4,13 @@
 
 #include <cmath>
 #include <map>
-#include <numbers>
 #include <stdexcept>
 #include <utility>
 
+#include "core/angles.hpp"
+
 namespace flowput::sim {
 namespace {
-
-constexpr double kPi = std::numbers::pi;
 
 // Every directed edge must appear exactly once and its reverse exactly once: then every edge is
 // shared by exactly two triangles that traverse it in opposite directions (closed, consistently
@@ -64,8 +63,8 @@ double inner_capsule_radius(const TriangleMesh& m, const Eigen::Vector3d& p0, co
   return r;
 }
 
-double capsule_volume(double r, double length) { return kPi * r * r * length + 4.0 / 3.0 * kPi * r * r * r; }
-double capsule_area(double r, double length) { return 2 * kPi * r * length + 4 * kPi * r * r; }
+double capsule_volume(double r, double length) { return kPiD * r * r * length + 4.0 / 3.0 * kPiD * r * r * r; }
+double capsule_area(double r, double length) { return 2 * kPiD * r * length + 4 * kPiD * r * r; }
 
 void expect_valid_solid(const TriangleMesh& m) {
   EXPECT_TRUE(is_watertight(m)) << m.name;
@@ -160,12 +159,12 @@ TEST(Primitives, CylinderMatchesTheInscribedPrismAndTheBound) {
     const double r = 0.02, h = 0.05;
     const TriangleMesh m = cylinder(static_cast<float>(r), static_cast<float>(h), n);
     expect_valid_solid(m);
-    const double polygon = 0.5 * n * r * r * std::sin(2 * kPi / n);
-    const double perimeter = 2 * n * r * std::sin(kPi / n);
+    const double polygon = 0.5 * n * r * r * std::sin(2 * kPiD / n);
+    const double perimeter = 2 * n * r * std::sin(kPiD / n);
     EXPECT_NEAR(m.signed_volume(), polygon * h, 1e-5 * polygon * h) << n;
     EXPECT_NEAR(m.surface_area(), 2 * polygon + perimeter * h, 1e-5 * (2 * polygon + perimeter * h)) << n;
-    const double deficit = 1 - std::sin(2 * kPi / n) / (2 * kPi / n);
-    const double exact = kPi * r * r * h;
+    const double deficit = 1 - std::sin(2 * kPiD / n) / (2 * kPiD / n);
+    const double exact = kPiD * r * r * h;
     EXPECT_LE(m.signed_volume(), exact);
     EXPECT_GE(m.signed_volume(), exact * (1 - deficit) * (1 - 1e-5));
   }
@@ -238,7 +237,7 @@ TEST(Primitives, RoundedBoxIsBetweenItsInnerAndOuterBox) {
   const TriangleMesh m = rounded_box(sx, sy, sz, r);
   expect_valid_solid(m);
   // Exact rounded box: box minus edge and corner material.
-  const double exact = sx * sy * sz - (4 - kPi) * r * r * (sx + sy + sz - 6 * r) - (8 - 4.0 / 3 * kPi) * r * r * r;
+  const double exact = sx * sy * sz - (4 - kPiD) * r * r * (sx + sy + sz - 6 * r) - (8 - 4.0 / 3 * kPiD) * r * r * r;
   EXPECT_LE(m.signed_volume(), exact * (1 + 1e-5));
   EXPECT_GT(m.signed_volume(), exact * 0.99);  // chords across the 6 mm roundings: < 1 %
   EXPECT_TRUE(m.bounds().size().isApprox(Eigen::Vector3f(sx, sy, sz), 1e-5f));
