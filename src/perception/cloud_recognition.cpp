@@ -8,6 +8,7 @@
 #include "core/angles.hpp"
 #include "core/error.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/point_to_plane.hpp"
 #include "perception/point_tree.hpp"
 #include "perception/surface_distance.hpp"
 
@@ -230,13 +231,9 @@ PartialFit score_partial(const CloudScene& scene, const PartialModel& m, const P
 Pose align_partial(const CloudScene& scene, const PartialModel& m, const Pose& T0, const std::vector<float>& cutoffs, int iterations,
                    float visible_cos) {
   Pose T = T0;
-  using Vec6 = Eigen::Matrix<double, 6, 1>;
-  using Mat6 = Eigen::Matrix<double, 6, 6>;
   for (const float cut : cutoffs) {
     for (int it = 0; it < iterations; ++it) {
-      Mat6 A = Mat6::Zero();
-      Vec6 g = Vec6::Zero();
-      int used = 0;
+      PointToPlaneSystem system;
       const Eigen::Vector3f o = T * m.centre;
       for (size_t i = 0; i < m.icp_points.size(); ++i) {
         const Eigen::Vector3f p = T * m.icp_points[i], n = T.linear() * m.icp_normals[i];
@@ -245,28 +242,13 @@ Pose align_partial(const CloudScene& scene, const PartialModel& m, const Pose& T
         if (q.index < 0) continue;
         const Eigen::Vector3f& qn = scene.above_normals[static_cast<size_t>(q.index)];
         if (qn.dot(n) < 0.3f) continue;  // a surface facing another way is not this one
-        const double r = qn.dot(p - scene.above[static_cast<size_t>(q.index)]);
-        Vec6 J;
-        J.head<3>() = (p - o).cross(qn).cast<double>();
-        J.tail<3>() = qn.cast<double>();
-        A += J * J.transpose();
-        g += J * r;
-        ++used;
+        system.add(p, scene.above[static_cast<size_t>(q.index)], qn, o);
       }
-      if (used < 12) break;
-      // A little damping keeps the directions the points leave free (sliding along a flat
-      // patch) from taking steps of rounding noise.
-      A.diagonal().array() += 1e-6 * A.trace() / 6;
-      const Vec6 x = -A.ldlt().solve(g);
-      if (!x.allFinite()) break;
-      const Eigen::Vector3d w = x.head<3>();
-      const double angle = w.norm();
-      const Eigen::Matrix3f R = angle > 0 ? Eigen::Matrix3f(Eigen::AngleAxisd(angle, w / angle).toRotationMatrix().cast<float>()) : Eigen::Matrix3f(Eigen::Matrix3f::Identity());
-      Pose step = Pose::Identity();
-      step.linear() = R;
-      step.translation() = o - R * o + x.tail<3>().cast<float>();
-      T = step * T;
-      if (x.tail<3>().norm() < 1e-5 && angle < 1e-4) break;
+      if (system.count() < 12) break;
+      const PointToPlaneStep step = solve_point_to_plane(system);
+      if (!step.finite) break;
+      T = apply_point_to_plane_step(T, step.delta, o);
+      if (step.delta.tail<3>().norm() < 1e-5 && step.delta.head<3>().norm() < 1e-4) break;
     }
   }
   return T;

@@ -1,44 +1,18 @@
 #include "perception/icp.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
+#include "perception/point_to_plane.hpp"
+
 namespace flowput::perception {
 
-namespace {
-// The 6-DoF update (ω, v) applied to T: a turn by ω about the object's origin o, then a shift by v.
-Pose update_6dof(const Pose& T, const Eigen::Matrix<double, 6, 1>& d) {
-  const Eigen::Vector3d w = d.head<3>();
-  const double angle = w.norm();
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  if (angle > 1e-12) R = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-  Pose out = T;
-  out.linear() = R.cast<float>() * T.linear();
-  out.translation() = T.translation() + d.tail<3>().cast<float>();
-  return out;
-}
-
-// Solves A x = b in A's eigenbasis, leaving out the directions whose information is below
-// `ratio` × the largest (x has no component along them). Where the points leave a direction
-// unconstrained — the flat top of a held box with its sides hidden by the hands: x, y and the
-// turn about z are free — A is singular up to rounding, and a plain LDLT solve divides the
-// rounding noise of b by an eigenvalue of ≈ 1e-15: steps of metres.
-Eigen::Matrix<double, 6, 1> solve_constrained(const Eigen::Matrix<double, 6, 6>& A, const Eigen::Matrix<double, 6, 1>& b, double ratio) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(A);
-  const Eigen::Matrix<double, 6, 1>& ev = es.eigenvalues();  // ascending
-  Eigen::Matrix<double, 6, 1> y = es.eigenvectors().transpose() * b;
-  const double floor = std::max(0.0, ratio * ev(5));
-  for (int i = 0; i < 6; ++i) y(i) = ev(i) > floor ? y(i) / ev(i) : 0.0;
-  return es.eigenvectors() * y;
-}
-}  // namespace
 
 // The planar update (ω about the table's z axis through the object's origin o, then a shift v in
-// x, y) and the 6-DoF one (ω about an axis through o, then a shift v; update_6dof) share the loop
-// below. Turning about o rather than the table's origin keeps the rotation and translation columns
+// x, y) and the 6-DoF one (ω about an axis through o, then a shift v: the point-to-plane core,
+// point_to_plane.hpp, with its policy for unconstrained directions) share the loop below. Turning about o rather than the table's origin keeps the rotation and translation columns
 // of the normal equations apart (lever arms of centimetres, not of the object's distance from the
 // table's origin), which keeps them well conditioned. The
 // normal equations are summed as the upper triangle of AᵀA in plain doubles (Eigen's 6 × 6
@@ -80,8 +54,9 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
       // Linearised point-to-plane error, residual r = (p − q')·n with q' the moved model point.
       // Planar: q' = o + R_z(ω)(q − o) + v, J = ((q − o) × n)_z, n_x, n_y (3 unknowns).
       // 6 DoF: q' = q + ω × (q − o) + v, J = ((q − o) × n, n).
-      double a[21] = {0};  // upper triangle, row by row
+      double a[21] = {0};  // planar and point-to-point: upper triangle, row by row
       double bb[6] = {0};
+      PointToPlaneSystem six;  // 6 DoF
       int used = 0;
       const bool grid_only = cfg.grid_correspondences && !p2p;
       const float cutoff2 = cutoff * cutoff;
@@ -155,14 +130,7 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
           bb[1] += wr * j1;
           bb[2] += wr * j2;
         } else {
-          const Eigen::Vector3f c = (q - o).cross(n);
-          const double J[6] = {c.x(), c.y(), c.z(), n.x(), n.y(), n.z()};
-          int k = 0;
-          for (int i = 0; i < 6; ++i) {
-            const double wji = w * J[i];
-            bb[i] += wr * J[i];
-            for (int j = i; j < 6; ++j) a[k++] += wji * J[j];
-          }
+          six.add_row((q - o).cross(n), n, r, w);
         }
       }
       if (used < 6) break;
@@ -199,14 +167,10 @@ IcpResult align_icp(const std::vector<Eigen::Vector3f>& scene, const ObjectModel
           break;
         }
       } else {
-        Eigen::Matrix<double, 6, 6> A;
-        int k = 0;
-        for (int i = 0; i < 6; ++i)
-          for (int j = i; j < 6; ++j) A(i, j) = A(j, i) = a[k++];
-        const Eigen::Matrix<double, 6, 1> b = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(bb);
-        const Eigen::Matrix<double, 6, 1> delta = solve_constrained(A, b, static_cast<double>(cfg.degenerate_ratio));
-        if (!delta.allFinite()) break;
-        T = update_6dof(T, delta);
+        const PointToPlaneStep step = solve_point_to_plane(six, {.degenerate_ratio = static_cast<double>(cfg.degenerate_ratio)});
+        if (!step.finite) break;
+        const Vector6d& delta = step.delta;
+        T = apply_point_to_plane_step(T, delta, o);
         if (delta.tail<3>().norm() < cfg.converged_translation && delta.head<3>().norm() < converged_rotation) {
           converged = true;
           break;

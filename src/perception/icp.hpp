@@ -32,12 +32,10 @@ struct IcpConfig {
   // constrains only z point-to-plane; point-to-point, the scene points beyond the model's outline
   // pull it back, so the footprint's edges fix x, y and the yaw of a small object.
   bool point_to_point_last = false;
-  // 6 DoF only: directions of the update whose information (eigenvalue of the normal equations)
-  // is below this share of the best-constrained one are left unchanged instead of solved for.
-  // A direction the points do not constrain (the held box of carry_in seen mostly by its flat
-  // top: eigenvalues of 1e-15 against 600) is numerically singular, and solving for it turned
-  // rounding noise into a 33 cm step. 1e-6: a direction 1000× less certain (in σ) than the best
-  // is noise; genuinely weak ones (a few side points, ≈ 1e-3 of the best) are still solved.
+  // 6 DoF only: PointToPlaneConfig::degenerate_ratio of the point-to-plane core
+  // (point_to_plane.hpp): directions of the update whose information is at most this share of the
+  // best-constrained one are left unchanged instead of solved for (the held box of carry_in seen
+  // mostly by its flat top: eigenvalues of 1e-15 against 600).
   float degenerate_ratio = 1e-6f;
   // Correspondences of the iterations (not of the final statistics, which always use
   // ObjectModel::nearest_fast): false, the nearest tracking sample (nearest_fast: the grid's sample

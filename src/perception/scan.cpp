@@ -2,7 +2,6 @@
 #include "core/angles.hpp"
 #include "perception/point_sampling.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -16,6 +15,7 @@
 #include "core/error.hpp"
 #include "io/surface_sampling.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/point_to_plane.hpp"
 #include "perception/point_tree.hpp"
 #include "perception/sensor_scale.hpp"
 
@@ -47,43 +47,25 @@ struct Indexed {
   }
 };
 
-Pose exp_se3(const Eigen::Matrix<double, 6, 1>& d) {
-  const Eigen::Vector3d w = d.head<3>();
-  const double angle = w.norm();
-  Pose T = Pose::Identity();
-  if (angle > 1e-12) T.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix().cast<float>();
-  T.translation() = d.tail<3>().cast<float>();
-  return T;
-}
-
-// Point-to-plane ICP of `view` (table frame) onto the model, updating T (table → model).
+// Point-to-plane ICP of `view` (table frame) onto the model, updating T (table → model): the
+// nearest model sample within the cut-off, the step by the point-to-plane core about the model's
+// origin.
 void icp(const std::vector<Eigen::Vector3f>& view, const Indexed& model, Pose& T, const std::vector<float>& cutoffs, int iterations) {
   for (const float cutoff : cutoffs) {
     const float c2 = cutoff * cutoff;
     for (int it = 0; it < iterations; ++it) {
-      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-      int used = 0;
+      PointToPlaneSystem system;
       for (const auto& p : view) {
         const Eigen::Vector3f q = T * p;
         const auto [i, d2] = model.nearest(q);
         if (d2 > c2) continue;
-        const Eigen::Vector3d n = model.normals[i].cast<double>();
-        const Eigen::Vector3d qd = q.cast<double>();
-        const double r = (qd - model.points[i].cast<double>()).dot(n);
-        Eigen::Matrix<double, 6, 1> J;
-        J.head<3>() = qd.cross(n);
-        J.tail<3>() = n;
-        A += J * J.transpose();
-        b += J * r;
-        ++used;
+        system.add(q, model.points[i], model.normals[i], Eigen::Vector3f::Zero());
       }
-      if (used < 12) return;
-      A.diagonal().array() += 1e-9 * used;  // a flat patch leaves some directions free: keep them still
-      const Eigen::Matrix<double, 6, 1> delta = -A.ldlt().solve(b);
-      if (!delta.allFinite()) return;
-      T = exp_se3(delta) * T;
-      if (delta.tail<3>().norm() < 2e-5 && delta.head<3>().norm() < 2e-4) break;
+      if (system.count() < 12) return;
+      const PointToPlaneStep step = solve_point_to_plane(system);
+      if (!step.finite) return;
+      T = apply_point_to_plane_step(T, step.delta, Eigen::Vector3f::Zero());
+      if (step.delta.tail<3>().norm() < 2e-5 && step.delta.head<3>().norm() < 2e-4) break;
     }
   }
 }
