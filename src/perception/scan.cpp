@@ -1,7 +1,7 @@
 #include "perception/scan.hpp"
+#include "core/angles.hpp"
 #include "perception/point_sampling.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -15,6 +15,7 @@
 #include "core/error.hpp"
 #include "io/surface_sampling.hpp"
 #include "perception/cloud_model.hpp"
+#include "perception/point_to_plane.hpp"
 #include "perception/point_tree.hpp"
 #include "perception/sensor_scale.hpp"
 
@@ -46,43 +47,25 @@ struct Indexed {
   }
 };
 
-Pose exp_se3(const Eigen::Matrix<double, 6, 1>& d) {
-  const Eigen::Vector3d w = d.head<3>();
-  const double angle = w.norm();
-  Pose T = Pose::Identity();
-  if (angle > 1e-12) T.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix().cast<float>();
-  T.translation() = d.tail<3>().cast<float>();
-  return T;
-}
-
-// Point-to-plane ICP of `view` (table frame) onto the model, updating T (table → model).
+// Point-to-plane ICP of `view` (table frame) onto the model, updating T (table → model): the
+// nearest model sample within the cut-off, the step by the point-to-plane core about the model's
+// origin.
 void icp(const std::vector<Eigen::Vector3f>& view, const Indexed& model, Pose& T, const std::vector<float>& cutoffs, int iterations) {
   for (const float cutoff : cutoffs) {
     const float c2 = cutoff * cutoff;
     for (int it = 0; it < iterations; ++it) {
-      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-      int used = 0;
+      PointToPlaneSystem system;
       for (const auto& p : view) {
         const Eigen::Vector3f q = T * p;
         const auto [i, d2] = model.nearest(q);
         if (d2 > c2) continue;
-        const Eigen::Vector3d n = model.normals[i].cast<double>();
-        const Eigen::Vector3d qd = q.cast<double>();
-        const double r = (qd - model.points[i].cast<double>()).dot(n);
-        Eigen::Matrix<double, 6, 1> J;
-        J.head<3>() = qd.cross(n);
-        J.tail<3>() = n;
-        A += J * J.transpose();
-        b += J * r;
-        ++used;
+        system.add(q, model.points[i], model.normals[i], Eigen::Vector3f::Zero());
       }
-      if (used < 12) return;
-      A.diagonal().array() += 1e-9 * used;  // a flat patch leaves some directions free: keep them still
-      const Eigen::Matrix<double, 6, 1> delta = -A.ldlt().solve(b);
-      if (!delta.allFinite()) return;
-      T = exp_se3(delta) * T;
-      if (delta.tail<3>().norm() < 2e-5 && delta.head<3>().norm() < 2e-4) break;
+      if (system.count() < 12) return;
+      const PointToPlaneStep step = solve_point_to_plane(system);
+      if (!step.finite) return;
+      T = apply_point_to_plane_step(T, step.delta, Eigen::Vector3f::Zero());
+      if (step.delta.tail<3>().norm() < 2e-5 && step.delta.head<3>().norm() < 2e-4) break;
     }
   }
 }
@@ -272,7 +255,7 @@ struct Scanner::Impl {
     const Eigen::Matrix3f Rp = Eigen::AngleAxisf(theta, Eigen::Vector3f::UnitZ()).toRotationMatrix();
     std::vector<Eigen::Matrix3f> sides = {Eigen::Matrix3f::Identity()};
     if (cfg.search_sides) {
-      const float h = static_cast<float>(M_PI / 2);
+      const float h = kPi / 2;
       for (const auto& aa : {Eigen::AngleAxisf(h, Eigen::Vector3f::UnitX()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitX()),
                              Eigen::AngleAxisf(h, Eigen::Vector3f::UnitY()), Eigen::AngleAxisf(-h, Eigen::Vector3f::UnitY()),
                              Eigen::AngleAxisf(2 * h, Eigen::Vector3f::UnitX())})
@@ -285,7 +268,7 @@ struct Scanner::Impl {
     const int steps = std::max(1, cfg.yaw_steps);
     for (const auto& S : sides) {
       for (int k = 0; k < steps; ++k) {
-        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * M_PI * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
+        const Eigen::Matrix3f R = Eigen::AngleAxisf(static_cast<float>(2 * kPiD * k / steps), Eigen::Vector3f::UnitZ()).toRotationMatrix() * S;
         // Seat the turned model on the table, its top-view box centred on the view's.
         Eigen::Vector3f mn = Eigen::Vector3f::Constant(1e9f), mx = -mn;
         std::vector<float> zs;
@@ -346,7 +329,7 @@ struct Scanner::Impl {
   int global_pass(std::vector<PlacedView>& vs, const std::vector<const DepthImage*>& rest_depths) const {
     const int nrest = static_cast<int>(rest_depths.size());
     if (nrest < 2 || cfg.global_rounds <= 0) return 0;
-    const float max_rot = cfg.global_max_rotation_deg * static_cast<float>(M_PI / 180);
+    const float max_rot = cfg.global_max_rotation_deg * kDeg;
     int kept = 0;
     for (int round = 0; round < cfg.global_rounds; ++round) {
       float largest = 0;  // metres, the largest move of a rest's points this round (rotation at 5 cm and shift)
