@@ -81,6 +81,7 @@ void LayoutWorker::offer(sensor::SensorFrame& f, const Pose& T_table_camera, std
   s->ir = std::exchange(f.ir, {});
   s->objects = std::move(objects);
   s->body_points = std::move(body_points);
+  s->offered_at = Clock::now();
   {
     std::lock_guard lock(mutex_);
     snapshot_.swap(s);
@@ -305,6 +306,9 @@ void LayoutWorker::update(const FrameSnapshot& s) {
   };
   std::map<int, const ObjectInfo*> tracked;
   for (const ObjectInfo& o : s.objects) tracked[o.object_id] = &o;
+  std::erase_if(anchor_seen_, [&](const auto& kv) {
+    return std::none_of(elements.begin(), elements.end(), [&](const ElementSpec& e) { return e.id == kv.first; });
+  });
   std::vector<layout::Element> les;
   std::vector<size_t> le_of;  // per layout element: index into elements
   std::vector<Placement> out(elements.size());
@@ -325,6 +329,16 @@ void LayoutWorker::update(const FrameSnapshot& s) {
     Eigen::Vector2f a = e.anchor.point.head<2>();
     if (e.anchor.object_id > 0) {
       const auto it = tracked.find(e.anchor.object_id);
+      auto& seen = anchor_seen_[e.id];
+      if (seen.first != e.anchor.object_id) seen = {e.anchor.object_id, Clock::now()};
+      if (it == tracked.end() && s.offered_at < seen.second) {
+        // The frame was handed over before this anchor was seen: the object may have been
+        // recognised after it (the element was put on its recognition while the worker was busy).
+        // As it was (its last placement, or pending) until an update on a later frame.
+        const auto last = std::find_if(last_placements_.begin(), last_placements_.end(), [&](const Placement& q) { return q.id == e.id; });
+        if (last != last_placements_.end()) p = *last;
+        continue;
+      }
       if (it == tracked.end()) {
         p.status = "hidden";
         p.reason = "its object " + std::to_string(e.anchor.object_id) + " is not tracked now";

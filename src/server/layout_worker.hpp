@@ -24,7 +24,10 @@
 //      (layout/held_heights.hpp: a cell changes only beyond the depth noise's dead-band, so that
 //      a still scene redraws almost nothing);
 //   4. anchors on objects become table points by the latest pose (an element whose object is not
-//      tracked is hidden, with the reason);
+//      tracked is hidden, with the reason — unless the frame was handed over before the worker
+//      first saw the element with that anchor: the frame may then predate the object's
+//      recognition, so the element keeps its last placement, or stays "pending" when new, until
+//      an update on a frame handed over after it);
 //   5. layout::Layout with its history (hysteresis, smoothing), the viewers' arms in the cost, and
 //      the hands and arms present now (an element under them for LayoutConfig::cover_hold_s
 //      moves out; a passing hand moves nothing); max_distance checked after it;
@@ -37,6 +40,7 @@
 //
 // Thread safety: offer() from the frame thread, add_model() from any; the rest is the worker's.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <functional>
 #include <map>
@@ -119,6 +123,7 @@ struct FrameSnapshot {
   IrImage ir;
   std::vector<ObjectInfo> objects;
   std::vector<Eigen::Vector3f> body_points;  // arms and hands (perception's border clusters), table frame, subsampled
+  std::chrono::steady_clock::time_point offered_at;  // when offer() took it (after its objects were tracked)
 };
 
 class LayoutWorker {
@@ -201,6 +206,8 @@ class LayoutWorker {
   std::uint64_t sight_masks_ = 0, sight_incremental_ = 0;
   cv::Mat1b outside_;
   std::map<std::string, ElementLayoutInfo> sent_;  // element id -> its last ElementLayout event
+  // Element id -> the object it is anchored to and when an update first saw it so (step 4).
+  std::map<std::string, std::pair<int, std::chrono::steady_clock::time_point>> anchor_seen_;
 };
 
 }  // namespace flowput::server

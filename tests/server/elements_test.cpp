@@ -704,7 +704,7 @@ TEST(Elements, LayoutEventsFollowTheAnchorObject) {
   ASSERT_TRUE(eventually([&] { return !with.layouts("photo").empty(); }, 10));
   // The first event: the element's placement as laid out (floats through proto doubles: exact).
   const Event first = with.layouts("photo").front();
-  EXPECT_TRUE(first.layout.visible);
+  EXPECT_TRUE(first.layout.visible) << first.layout.status << ": " << first.layout.reason;
   EXPECT_TRUE(first.layout.status == "placed" || first.layout.status == "shrunk") << first.layout.status;
   EXPECT_GT(first.layout.layout_update, 0u);
   EXPECT_GT(first.ready_unix_ns, 0);
