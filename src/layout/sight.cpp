@@ -57,54 +57,88 @@ void check_viewer(const surface::TableGrid& grid, const Viewer& v, const SightCo
 
 namespace {
 
-// The shadow segment of one column (the reference's marks, shared by hidden_from and HiddenMask
-// so that both mark exactly the same cells).
+// The shadow of one column (shared by hidden_from and HiddenMask so that both mark exactly the
+// same cells). The column is the box of its cell, [c, c+1] × [r, r+1] in cell coordinates, from
+// the table to its height h; seen from the source S at height H its shadow on the table is the
+// convex hull of its base and its top face projected from S, the same square scaled by
+// F = H / (H − h) about S (similar triangles). That hull is the union over t ∈ [0, 1] of the boxes
+// (1 − t)·base + t·top, whose four edges move linearly with t: on a row of cells the boxes that
+// reach into it are those of an interval of t, and the hull's extent along the row is that of
+// the boxes at the interval's ends. Every cell that any part of the hull covers is marked, so a
+// cell is hidden as soon as any point of it is (what a ray cast from that point sees).
 class ShadowCaster {
  public:
   ShadowCaster(const surface::TableGrid& grid, const Eigen::Vector3f& source, const SightConfig& cfg)
-      : cols_(grid.cols), rows_(grid.rows), step_(cfg.step), min_height_(cfg.min_height), H_(source.z()),
-        max_len_(std::hypot(static_cast<float>(grid.cols), static_cast<float>(grid.rows))),  // across the whole map
-        s_(grid.to_cell(source.head<2>())) {}
-  // Calls mark(x, y) for every mark of column (c, r) of height h (none when h is low or NaN).
+      : cols_(grid.cols), rows_(grid.rows), min_height_(cfg.min_height), H_(source.z()),
+        max_len_(std::hypot(static_cast<double>(grid.cols), static_cast<double>(grid.rows))),  // across the whole map
+        s_(grid.to_cell(source.head<2>()).cast<double>()) {}
+  // Calls mark(x, y) once for every cell (x, y) of column (c, r)'s shadow, height h (none when h
+  // is low or NaN). The column's own cell is among them.
   template <class Mark>
   void draw(int c, int r, float h, Mark&& mark) const {
     if (!(h >= min_height_)) return;  // low, or NaN (the table)
-    const Eigen::Vector2f p(c + 0.5f, r + 0.5f);
-    Eigen::Vector2f d = p - s_;
-    const float dist = d.norm();
-    if (dist < 1e-6f) return;  // right under the source: no shadow
-    d /= dist;
-    // The shadow's end: h·dist / (H − h) beyond the column (similar triangles), all the way when h ≥ H.
-    const float len = h >= H_ ? max_len_ : std::min(max_len_, h * dist / (H_ - h));
-    for (float t = step_; t <= len; t += step_) {
-      const int x = static_cast<int>(std::floor(p.x() + t * d.x())), y = static_cast<int>(std::floor(p.y() + t * d.y()));
-      if (x < 0 || y < 0 || x >= cols_ || y >= rows_) break;
-      mark(x, y);
+    const double dist = std::hypot(c + 0.5 - s_.x(), r + 0.5 - s_.y());
+    double F;
+    if (h < H_) {
+      F = H_ / (H_ - static_cast<double>(h));
+    } else {
+      // At or above the source: everything behind it. The top face pushed beyond the map's far
+      // side (its nearest point farther from the column than the map is across).
+      if (dist <= 0.75) return;  // the source inside the column: no line of sight to speak of
+      F = 1 + 4 * (max_len_ + dist) / (dist - 0.71);
+    }
+    const double b[4] = {static_cast<double>(c), c + 1.0, static_cast<double>(r), r + 1.0};  // x0, x1, y0, y1
+    double d[4];                                                                              // the top's edges minus the base's
+    for (int i = 0; i < 4; ++i) d[i] = (s_[i / 2] + (b[i] - s_[i / 2]) * F) - b[i];
+    constexpr double e = 1e-6;  // cells: a hull that only touches a cell's edge does not cover it
+    const int j0 = std::max(0, static_cast<int>(std::floor(std::min(b[2], b[2] + d[2]) + e)));
+    const int j1 = std::min(rows_ - 1, static_cast<int>(std::ceil(std::max(b[3], b[3] + d[3]) - e)) - 1);
+    for (int j = j0; j <= j1; ++j) {
+      // The t whose box reaches into row j: y0(t) < j + 1 and y1(t) > j.
+      double ta = 0, tb = 1;
+      if (!clip(b[2] - (j + 1 - e), d[2], ta, tb) || !clip(j + e - b[3], -d[3], ta, tb)) continue;
+      const double xl = b[0] + (d[0] < 0 ? tb : ta) * d[0];
+      const double xr = b[1] + (d[1] > 0 ? tb : ta) * d[1];
+      const int i0 = std::max(0, static_cast<int>(std::floor(xl + e)));
+      const int i1 = std::min(cols_ - 1, static_cast<int>(std::ceil(xr - e)) - 1);
+      for (int i = i0; i <= i1; ++i) mark(i, j);
     }
   }
 
  private:
+  // Narrows [ta, tb] to the t with a + t·k < 0; false when none is left.
+  static bool clip(double a, double k, double& ta, double& tb) {
+    if (k > 0) {
+      tb = std::min(tb, -a / k);
+    } else if (k < 0) {
+      ta = std::max(ta, -a / k);
+    } else if (a >= 0) {
+      return false;
+    }
+    return ta <= tb;
+  }
+
   int cols_, rows_;
-  float step_, min_height_, H_, max_len_;
-  Eigen::Vector2f s_;  // the source above the map, in cells
+  float min_height_;
+  double H_, max_len_;
+  Eigen::Vector2d s_;  // the source above the map, in cells
 };
 
-// Segments from neighbouring columns fan out away from the source and can leave one-cell gaps
-// between them far behind a tall object: a 3 × 3 closing fills those (and grows no convex edge).
-// Then the columns themselves are not table. `out` over `roi` only, from `marks` (its cells depend
-// on the marks within 2 cells of them; `marks` may be `out` when roi is the whole map).
-void close_and_clear_columns(const cv::Mat1f& height, const cv::Mat1b& marks, cv::Mat1b& out, const cv::Rect& roi,
-                             const SightConfig& cfg) {
-  static thread_local cv::Mat1b part, closed;
-  const cv::Rect src = cv::Rect(roi.x - 2, roi.y - 2, roi.width + 4, roi.height + 4) & cv::Rect(0, 0, marks.cols, marks.rows);
-  marks(src).copyTo(part);  // a whole image of its own: the map's edges are the same borders as the whole map's
-  cv::morphologyEx(part, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  closed(cv::Rect(roi.x - src.x, roi.y - src.y, roi.width, roi.height)).copyTo(out(roi));
+// The shadows of neighbouring columns share their edges, so their union has no gaps: the mask is
+// the marks with the columns themselves cleared (they are obstacles, not table). `out` over `roi`
+// only, from `marks` (`marks` may be `out`). On a coarse grid (cell_factor > 1) the columns stay
+// marked: a coarse column's block also holds low fine cells that may be in its shadow, and the
+// spreading back clears the fine columns.
+void clear_columns(const cv::Mat1f& height, const cv::Mat1b& marks, cv::Mat1b& out, const cv::Rect& roi, const SightConfig& cfg) {
+  if (cfg.cell_factor > 1) {
+    if (&marks != &out) marks(roi).copyTo(out(roi));
+    return;
+  }
   for (int r = roi.y; r < roi.y + roi.height; ++r) {
     const float* hrow = height[r];
+    const std::uint8_t* m = marks[r];
     std::uint8_t* o = out[r];
-    for (int c = roi.x; c < roi.x + roi.width; ++c)
-      if (hrow[c] >= cfg.min_height) o[c] = 0;
+    for (int c = roi.x; c < roi.x + roi.width; ++c) o[c] = hrow[c] >= cfg.min_height ? 0 : m[c];
   }
 }
 
@@ -143,6 +177,18 @@ void spread(const cv::Mat1f& height, const cv::Mat1b& coarse, int k, const cv::R
   }
 }
 
+void draw_shadows(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, cv::Mat1b& hidden,
+                  const SightConfig& cfg) {
+  hidden.create(grid.rows, grid.cols);
+  hidden.setTo(0);
+  const ShadowCaster caster(grid, source, cfg);
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* hrow = height[r];
+    for (int c = 0; c < grid.cols; ++c) caster.draw(c, r, hrow[c], [&](int x, int y) { hidden(y, x) = 255; });
+  }
+  clear_columns(height, hidden, hidden, cv::Rect(0, 0, grid.cols, grid.rows), cfg);
+}
+
 void hidden_coarse(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source, const SightConfig& cfg,
                    cv::Mat1b& hidden) {
   const int k = cfg.cell_factor;
@@ -150,9 +196,7 @@ void hidden_coarse(const surface::TableGrid& grid, const cv::Mat1f& height, cons
   static thread_local cv::Mat1f ch;
   static thread_local cv::Mat1b coarse;
   coarse_heights(height, k, cg, ch);
-  SightConfig fine = cfg;
-  fine.cell_factor = 1;
-  hidden_from(cg, ch, source, coarse, fine);
+  draw_shadows(cg, ch, source, coarse, cfg);
   hidden.create(grid.rows, grid.cols);
   spread(height, coarse, k, cv::Rect(0, 0, grid.cols, grid.rows), cfg, hidden);
 }
@@ -185,14 +229,7 @@ void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const 
                  const SightConfig& cfg) {
   check_height(grid, height);
   if (cfg.cell_factor > 1) return hidden_coarse(grid, height, source, cfg, hidden);
-  hidden.create(grid.rows, grid.cols);
-  hidden.setTo(0);
-  const ShadowCaster caster(grid, source, cfg);
-  for (int r = 0; r < grid.rows; ++r) {
-    const float* hrow = height[r];
-    for (int c = 0; c < grid.cols; ++c) caster.draw(c, r, hrow[c], [&](int x, int y) { hidden(y, x) = 255; });
-  }
-  close_and_clear_columns(height, hidden, hidden, cv::Rect(0, 0, grid.cols, grid.rows), cfg);
+  draw_shadows(grid, height, source, hidden, cfg);
 }
 
 const cv::Mat1b& HiddenMask::update(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source) {
@@ -257,7 +294,7 @@ void HiddenMask::redraw_all(const surface::TableGrid& grid, const cv::Mat1f& hei
   marks_.create(grid.rows, grid.cols);
   cv::compare(count_, 0, marks_, cv::CMP_GT);
   core_.create(grid.rows, grid.cols);
-  close_and_clear_columns(height, marks_, core_, cv::Rect(0, 0, grid.cols, grid.rows), cfg);
+  clear_columns(height, marks_, core_, cv::Rect(0, 0, grid.cols, grid.rows), cfg_);
   height.copyTo(height_);
   grid_ = grid;
   source_ = source;
@@ -304,9 +341,8 @@ bool HiddenMask::redraw_changed(const surface::TableGrid& grid, const cv::Mat1f&
   for (int r : rows) std::memcpy(height_[r], height[r], sizeof(float) * static_cast<size_t>(grid.cols));
   stats_.columns = static_cast<int>(changed.size());
   if (flipped.empty()) return true;
-  // A closed cell depends on the marks within 2 cells of it.
-  dirty = cv::Rect(flipped.x - 2, flipped.y - 2, flipped.width + 4, flipped.height + 4) & cv::Rect(0, 0, grid.cols, grid.rows);
-  close_and_clear_columns(height, marks_, core_, dirty, cfg);
+  dirty = flipped & cv::Rect(0, 0, grid.cols, grid.rows);
+  clear_columns(height, marks_, core_, dirty, cfg_);
   stats_.closed = dirty;
   return true;
 }

@@ -3,13 +3,16 @@
 // projector lights (issue "a layout people would choose": visibility and the projector's reach).
 //
 // A viewer is a point in the table frame (an eye; the projector's centre of projection). A table
-// cell q (on the surface, z = 0) is hidden from a point S when the segment q → S passes under the
-// height map somewhere. A column of height h at horizontal distance d from S hides, behind it along
-// the direction away from S, the table out to h·d / (S.z − h) (similar triangles; everything
-// behind it when h ≥ S.z). `hidden_from` rasterises that segment for every cell taller than
-// `min_height`: O(tall cells × shadow length), about 1 ms for a mug, a car and a box seen from a
-// seat, far less than a ray march from every cell. `visible_from` is the ray march itself, for one
-// point: the reference the mask is tested against, and what the benchmarks score with.
+// point q (on the surface, z = 0) is hidden from a point S when the segment q → S passes under the
+// height map somewhere; the height map is a field of box columns, one per cell. A column of height
+// h hides the convex hull of its base and its top face projected from S onto the table (the cell's
+// square scaled by H / (H − h) about S, similar triangles; everything behind it when h ≥ S.z).
+// `hidden_from` marks every cell that any part of such a hull covers, for every cell taller than
+// `min_height`: a cell counts as hidden as soon as any point of it is, so the mask never counts
+// less hidden than rays cast from points of the cell. O(tall cells × shadow length), about 1 ms
+// for a mug, a car and a box seen from a seat, far less than a ray march from every cell.
+// `visible_from` is the ray march itself, for one point: the reference the mask is tested
+// against, and what the benchmarks score with.
 //
 // Frames and units: table frame (z up, metres). Height maps are surface::TableGrid images
 // (cv::Mat1f, metres above the table, NaN = not seen, taken as the table itself). Pure
@@ -39,7 +42,6 @@ struct Viewer {
 
 struct SightConfig {
   float min_height = 0.003f;   // metres: columns lower than this cast no shadow (the table's own noise)
-  float step = 0.7f;           // cells between two marks along a shadow (< 1/√2 marks every cell a segment crosses diagonally)
   float max_distance = 5.0f;   // metres: a viewer farther than this from the grid's centre is refused (outside the room)
   float seat_distance = 0.25f; // metres beyond the map's edge where the default seats' eyes are
   float seat_height = 0.45f;   // metres above the table of the default seats' eyes
@@ -74,10 +76,10 @@ void hidden_from(const surface::TableGrid& grid, const cv::Mat1f& height, const 
 
 // Recomputes hidden_from's mask incrementally for one source (a viewer's eye, the projector):
 // every update compares the height map with the last one and redraws only the shadows of the
-// columns whose height changed — the old shadow taken off, the new one drawn — and closes the
-// mask again only around the cells whose marks changed. The result is hidden_from's, bit for bit
-// (each cell keeps the count of the shadow marks on it; the marks, the closing and the
-// coarsening are the same code). A new source, grid or first map redraws everything, as does a
+// columns whose height changed — the old shadow taken off, the new one drawn — and recomputes the
+// mask only on the cells whose marks changed. The result is hidden_from's, bit for bit
+// (each cell keeps the count of the shadows covering it; the shadows and the coarsening are the
+// same code). A new source, grid or first map redraws everything, as does a
 // change of more than `redraw_all_share` of the tall columns (a noisy height map).
 class HiddenMask {
  public:
@@ -86,7 +88,7 @@ class HiddenMask {
   const cv::Mat1b& update(const surface::TableGrid& grid, const cv::Mat1f& height, const Eigen::Vector3f& source);
   const cv::Mat1b& mask() const { return cfg_.cell_factor > 1 ? out_ : core_; }
   // What the last update did: everything redrawn, the columns redrawn (of the grid the shadows
-  // are drawn on: the coarse one when cell_factor > 1), the cells closed again.
+  // are drawn on: the coarse one when cell_factor > 1), the box of cells recomputed.
   struct Stats {
     bool full = false;
     int columns = 0;
@@ -106,8 +108,8 @@ class HiddenMask {
   surface::TableGrid grid_;  // of the core
   Eigen::Vector3f source_ = Eigen::Vector3f::Zero();
   cv::Mat1f height_;  // the core's last map
-  cv::Mat1i count_;   // shadow marks per cell
-  cv::Mat1b marks_;   // 255 where count_ > 0 (the reference's marks before the closing)
+  cv::Mat1i count_;   // shadows covering each cell
+  cv::Mat1b marks_;   // 255 where count_ > 0 (before the columns are cleared)
   cv::Mat1b core_;    // the mask on the core's grid
   int tall_ = 0;      // columns of the core's last map at least min_height tall
   Stats stats_;

@@ -3,6 +3,8 @@
 // viewer against ray casting from the viewer's eye on random scenes.
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -52,69 +54,162 @@ cv::Mat1f random_scene(const surface::TableGrid& g, std::mt19937& rng) {
   return height;
 }
 
-TEST(Sight, HiddenCellsAgreeWithARayMarchFromEveryCell) {
-  // The mask rasterises each column's shadow segment from the column's centre; the reference marches
-  // from each cell's centre to the eye through square columns. They can disagree only near the
-  // shadow's boundary (a column's corner clipped by a cell's line of sight, the segments' half-cell
-  // steps): every disagreeing cell must lie within two cells of a cell on which the reference
-  // itself flips or of a column, and there must be few of them (under 6 % of the hidden area: a low
-  // object's shadow is a few cells deep, so its one-cell boundary is a large share of it).
-  // With SightConfig::cell_factor k (the mask on k-times coarser cells, each the highest of its
-  // block) the boundary is k cells less exact: disagreements within 2k cells of it, and the band
-  // they lie in k times as deep on both of its sides (share bound × k²; 11–17 % measured at k = 2).
+TEST(Sight, HiddenCellsContainARayMarchFromEveryCellsCentre) {
+  // The mask marks every cell any part of which lies in some column's shadow (the column a box, its
+  // shadow the hull of its base and its projected top); the reference marches from each cell's
+  // centre to the eye through the same square columns. So every cell the reference hides is in
+  // the mask (none missed: a centre hidden is a point of the cell hidden), and the mask's extra
+  // cells are the ones a shadow's boundary crosses without reaching their centre: each within one
+  // cell of a cell the reference hides or of a column (a shadow is at least a column wide, so a
+  // cell it touches has a neighbour whose centre it covers), fewer than 20 % of the hidden area
+  // (a one-cell boundary ring of shadows a few cells deep). With SightConfig::cell_factor k (the
+  // mask on k-times coarser cells, each the highest of its block: a coarse column covers every
+  // fine column of it, so its shadow every fine shadow) the mask still contains the reference; the
+  // extras lie within 2k cells and their share is bounded k² times the factor-1 bound.
   const auto g = small_grid();
   for (const int k : {1, 2}) {
-  std::mt19937 rng(7);
-  SightConfig cfg;
-  cfg.cell_factor = k;
-  const int window = 2 * k;
-  for (int scene = 0; scene < 4; ++scene) {
-    const cv::Mat1f height = random_scene(g, rng);
-    for (const Viewer& v : default_seats(g)) {
-      const cv::Mat1b hidden = hidden_from(g, height, v.eye, cfg);
-      cv::Mat1b ref(g.rows, g.cols, std::uint8_t{0});
-      int tall = 0;
-      for (int r = 0; r < g.rows; ++r)
-        for (int c = 0; c < g.cols; ++c) {
-          const float h = height(r, c);
-          if (std::isfinite(h) && h >= cfg.min_height) {
-            ++tall;
-            continue;  // columns are not table: both leave them 0
-          }
-          ref(r, c) = visible_from(g, height, g.centre(c, r), v.eye, cfg) ? 0 : 255;
-        }
-      ASSERT_GT(tall, 0);
-      int ref_hidden = 0, mismatched = 0, off_boundary = 0;
-      for (int r = 0; r < g.rows; ++r)
-        for (int c = 0; c < g.cols; ++c) {
-          const float h = height(r, c);
-          if (std::isfinite(h) && h >= cfg.min_height) continue;
-          ref_hidden += ref(r, c) != 0;
-          if ((hidden(r, c) != 0) == (ref(r, c) != 0)) continue;
-          ++mismatched;
-          bool boundary = false;
-          for (int dr = -window; dr <= window && !boundary; ++dr)
-            for (int dc = -window; dc <= window && !boundary; ++dc) {
-              const int rr = r + dr, cc = c + dc;
-              if (rr < 0 || cc < 0 || rr >= g.rows || cc >= g.cols) continue;
-              const float hh = height(rr, cc);
-              boundary = (std::isfinite(hh) && hh >= cfg.min_height) || ref(rr, cc) != ref(r, c);
+    std::mt19937 rng(7);
+    SightConfig cfg;
+    cfg.cell_factor = k;
+    const int window = k == 1 ? 1 : 2 * k;
+    for (int scene = 0; scene < 4; ++scene) {
+      const cv::Mat1f height = random_scene(g, rng);
+      for (const Viewer& v : default_seats(g)) {
+        const cv::Mat1b hidden = hidden_from(g, height, v.eye, cfg);
+        cv::Mat1b ref(g.rows, g.cols, std::uint8_t{0});
+        int tall = 0;
+        for (int r = 0; r < g.rows; ++r)
+          for (int c = 0; c < g.cols; ++c) {
+            const float h = height(r, c);
+            if (std::isfinite(h) && h >= cfg.min_height) {
+              ++tall;
+              continue;  // columns are not table: both leave them 0
             }
-          if (!boundary) ADD_FAILURE() << "cell (" << c << ", " << r << ") mask " << int(hidden(r, c)) << " reference " << int(ref(r, c));
-          off_boundary += !boundary;
-        }
-      EXPECT_GT(ref_hidden, 0) << "scene " << scene << " from " << v.name << ": something must be hidden";
-      EXPECT_EQ(off_boundary, 0) << "scene " << scene << " from " << v.name;
-      EXPECT_LT(mismatched, 0.06 * k * k * ref_hidden + 4 * k) << "factor " << k << " scene " << scene << " from " << v.name << ": "
-                                                           << mismatched << " cells differ of " << ref_hidden << " hidden";
+            ref(r, c) = visible_from(g, height, g.centre(c, r), v.eye, cfg) ? 0 : 255;
+          }
+        ASSERT_GT(tall, 0);
+        int ref_hidden = 0, missed = 0, extra = 0, far_extra = 0;
+        for (int r = 0; r < g.rows; ++r)
+          for (int c = 0; c < g.cols; ++c) {
+            const float h = height(r, c);
+            if (std::isfinite(h) && h >= cfg.min_height) {
+              EXPECT_EQ(hidden(r, c), 0) << "a column is not table";
+              continue;
+            }
+            ref_hidden += ref(r, c) != 0;
+            if (ref(r, c) != 0 && hidden(r, c) == 0) ++missed;
+            if (ref(r, c) != 0 || hidden(r, c) == 0) continue;
+            ++extra;
+            bool near = false;
+            for (int dr = -window; dr <= window && !near; ++dr)
+              for (int dc = -window; dc <= window && !near; ++dc) {
+                const int rr = r + dr, cc = c + dc;
+                if (rr < 0 || cc < 0 || rr >= g.rows || cc >= g.cols) continue;
+                const float hh = height(rr, cc);
+                near = (std::isfinite(hh) && hh >= cfg.min_height) || ref(rr, cc) != 0;
+              }
+            far_extra += !near;
+          }
+        const std::string where = "factor " + std::to_string(k) + " scene " + std::to_string(scene) + " from " + v.name;
+        EXPECT_GT(ref_hidden, 0) << where << ": something must be hidden";
+        EXPECT_EQ(missed, 0) << where << ": cells whose centre is hidden, not in the mask";
+        EXPECT_EQ(far_extra, 0) << where;
+        EXPECT_LT(extra, 0.2 * k * k * ref_hidden + 4 * k) << where << ": " << extra << " extra cells of " << ref_hidden << " hidden";
+      }
     }
-  }
   }
 }
 
+// The share of a rectangle's points hidden from `eye` by ray casting n × n points (cell centres of
+// an n × n split of the rectangle).
+double ray_hidden_share(const surface::TableGrid& g, const cv::Mat1f& height, const RotatedRect& rect, const Eigen::Vector3f& eye, int n) {
+  const auto corners = rect.corners();
+  const Eigen::Vector2f o = corners[0], ex = corners[1] - corners[0], ey = corners[3] - corners[0];
+  int hidden = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) hidden += !visible_from(g, height, o + (i + 0.5f) / n * ex + (j + 0.5f) / n * ey, eye);
+  return static_cast<double>(hidden) / (n * n);
+}
+
+TEST(Sight, MaskNeverCountsLessHiddenThanAFineRayCast) {
+  // Brute force: rays cast to the eye from 6 × 6 points of every cell (its corners, edges and
+  // inside) and from 30 × 30 points of rectangles the size of elements, on random scenes (seeds
+  // 101–104; boxes and cylinders 1–10 cm tall, NaN holes) from the four seats and a high corner
+  // eye, at the server's 4 mm cells. Cells (those within 2 cells of a shadow or a column, where
+  // a partly hidden one can be): a cell with any hidden point must be in the mask — none missed (the mask covers every shadow point exactly; the rays sample the columns at
+  // quarter-cell steps, so they can only find less). Elements: the layout's hidden share
+  // (CostMap::cover over the mask, what max_hidden is compared with) must not be below the rays'
+  // share by more than 0.5 points: the rays' hidden points are all on mask cells, so the only
+  // shortfall is cover's integration of the 0/1 mask (each map row's interval taken on its centre
+  // line; Sight.HiddenShareUnderARectangleCountsTheHiddenCells), which on these partly shadowed
+  // rectangles stays well under that. Rectangles lie on the table (off the columns, which are
+  // obstacles in a layout and not table in the mask). A mask that marks a cell only when its centre is hidden
+  // misses the cells a shadow's edge crosses short of their centres, and puts such rectangles
+  // up to a point or more under the rays (the margin the layout's 5 % max_hidden does not have).
+  const surface::TableGrid g = surface::TableGrid::covering(-0.3f, -0.2f, 0.3f, 0.2f, 0.004f);
+  std::vector<Viewer> viewers = default_seats(g);
+  viewers.push_back({"corner", {g.x_min - 0.1f, g.y_max() + 0.2f, 0.6f}, Hand::left});
+  int cells_checked = 0, cells_partly = 0, rects = 0;
+  double worst_shortfall = -1;
+  for (std::uint32_t seed = 101; seed <= 104; ++seed) {
+    std::mt19937 rng(seed);
+    const cv::Mat1f height = random_scene(g, rng);
+    const cv::Mat1b P(g.rows, g.cols, std::uint8_t{20});
+    const cv::Mat1b tall = height >= 0.003f;  // the columns: obstacles, never under an element
+    for (const Viewer& v : viewers) {
+      const cv::Mat1b hidden = hidden_from(g, height, v.eye);
+      // Marked cells and columns grown by 2 cells: where a cell with a hidden point can be at all
+      // (a shadow is at least a column wide; one missed whole is ruled out by the centre march).
+      cv::Mat1b near;
+      cv::dilate(hidden | tall, near, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+      int missed = 0;
+      for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+          const float h = height(r, c);
+          if ((std::isfinite(h) && h >= 0.003f) || near(r, c) == 0) continue;  // columns; far from every shadow
+          if (hidden(r, c) != 0) {  // hidden although its centre is seen: what a centre-only mask misses
+            cells_partly += visible_from(g, height, g.centre(c, r), v.eye);
+            continue;
+          }
+          ++cells_checked;
+          const Eigen::Vector2f corner = g.centre(c, r) - 0.5f * g.cell * Eigen::Vector2f(1, -1);  // its north-west corner
+          bool any = false;
+          for (int i = 0; i < 6 && !any; ++i)
+            for (int j = 0; j < 6 && !any; ++j) {
+              // 0.001 .. 0.999 of the cell: its own points, not its neighbours' edges.
+              const Eigen::Vector2f q = corner + g.cell * Eigen::Vector2f(0.001f + 0.998f * i / 5, -(0.001f + 0.998f * j / 5));
+              any = !visible_from(g, height, q, v.eye);
+            }
+          missed += any;
+        }
+      EXPECT_EQ(missed, 0) << "seed " << seed << " from " << v.name << ": cells partly hidden by the rays, not in the mask";
+      CostMap map(g, P, tall);
+      map.set_hidden({hidden});
+      std::uniform_real_distribution<float> x(g.x_min + 0.05f, g.x_max() - 0.05f), y(g.y_min + 0.05f, g.y_max() - 0.05f);
+      std::uniform_real_distribution<float> w(0.015f, 0.05f), a(-1.5f, 1.5f);
+      for (int k = 0, found = 0; k < 600 && found < 12; ++k) {
+        const float cx = x(rng), cy = y(rng), hw = w(rng), hh = w(rng), al = a(rng);
+        const RotatedRect rect{{cx, cy}, hw, hh, al};
+        const double mask_share = map.cover(rect, 0).hidden_fraction;
+        if (mask_share <= 0 || mask_share >= 0.3) continue;  // partly hidden ones: where the edges decide
+        const auto cov = map.cover(rect, -1);
+        if (cov.outside_fraction > 0 || cov.obstacle_cells > 0) continue;
+        ++found, ++rects;
+        const double rays = ray_hidden_share(g, height, rect, v.eye, 30);
+        worst_shortfall = std::max(worst_shortfall, rays - mask_share);
+        EXPECT_GE(mask_share, rays - 0.005) << "seed " << seed << " from " << v.name << " rectangle " << k;
+      }
+    }
+  }
+  EXPECT_GT(cells_checked, 2000);
+  EXPECT_GT(cells_partly, 100) << "cells only partly hidden (their centres seen) must be among them";
+  EXPECT_GT(rects, 150) << "enough partly hidden rectangles";
+  std::cout << "worst shortfall " << worst_shortfall << " over " << rects << " rectangles, partly " << cells_partly << "\n";
+}
+
 TEST(Sight, IncrementalMaskIsTheWholeRecomputationBitForBit) {
-  // HiddenMask redraws only the shadows of the columns whose height changed and closes the mask
-  // again around the cells whose marks changed; it must equal hidden_from of the same map exactly,
+  // HiddenMask redraws only the shadows of the columns whose height changed and recomputes the mask
+  // on the cells whose marks changed; it must equal hidden_from of the same map exactly,
   // whatever changed: objects moved, grown, shrunk, appearing and going, NaN holes, one cell's
   // height nudged, nothing at all, the source moved, the map noisy all over (the redraw-all path),
   // at cell_factor 1 and 2. Random sequences of 12 maps per seed.
@@ -173,8 +268,8 @@ TEST(Sight, IncrementalMaskIsTheWholeRecomputationBitForBit) {
 }
 
 TEST(Sight, IncrementalMaskRedrawsOnlyTheMovedObjectsShadow) {
-  // Two objects, a large one and a small one; the small one moves: only its columns (old and new places) are redrawn and the closing is
-  // redone only around its old and new shadows, not over the other object's.
+  // Two objects, a large one and a small one; the small one moves: only its columns (old and new places) are redrawn and the mask is
+  // recomputed only around its old and new shadows, not over the other object's.
   const auto g = small_grid();
   cv::Mat1f height(g.rows, g.cols, 0.0f);
   add_cylinder(g, height, {-0.2f, 0.1f}, 0.04f, 0.08f);
