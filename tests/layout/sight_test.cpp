@@ -442,7 +442,7 @@ TEST(Sight, ElementsAreLaidOutWhereTheirViewerSeesThem) {
   // Random scenes: a tall object (6–10 cm) with 2–3 elements anchored just behind it as seen from
   // the viewer (the spot the layout takes without a viewer). With the viewer's mask every shown
   // element is ≥ 95 % visible by ray casting (CostConfig::max_hidden 5 %, less a 3 % margin for
-  // the mask's one-cell boundary); without it, some must be hidden (the test has teeth).
+  // the 10 × 10 rays, 1 % each, and c_vis summed row by row); without it, some must be hidden (the test has teeth).
   const auto g = small_grid();
   std::mt19937 rng(21);
   int worst_without = 100, shown = 0;
