@@ -58,6 +58,7 @@ void check_config(const ContactConfig& cfg, const std::string& where) {
   if (cfg.capsule_iterations < 0) throw InputError(where + ": capsule_iterations", "must not be negative");
   if (cfg.clearance_rank < 0) throw InputError(where + ": clearance_rank", "must not be negative");
   if (cfg.side_view_cos < 0 || cfg.side_view_cos > 1) throw InputError(where + ": side_view_cos", "must lie in 0..1");
+  if (!(cfg.min_footprint_sin > 0) || cfg.min_footprint_sin > 1) throw InputError(where + ": min_footprint_sin", "must lie in (0, 1]");
   if (cfg.sigma.samples.empty()) throw InputError(where + ": sigma", "the depth noise table is empty");
   for (size_t i = 0; i < cfg.sigma.samples.size(); ++i) {
     const Eigen::Vector2f& q = cfg.sigma.samples[i];
@@ -162,6 +163,25 @@ FingerAxis finger_axis(const std::vector<Eigen::Vector3f>& hand, const Eigen::Ve
   fa.dir = dir;
   fa.tip = mean + s_max * dir;
   return fa;
+}
+
+// The area the tip points `tip` (indices into pts) cover on the finger: per point its pixel's
+// footprint at its range, (range / focal)², over the sine of the angle between its view ray and
+// the finger's axis (at least cfg.min_footprint_sin; no axis: 1) — the finger's length seen
+// foreshortened along the view.
+float footprint_area(const std::vector<Eigen::Vector3f>& pts, const std::vector<int>& tip, const FingerAxis& fa, const ContactCamera& camera,
+                     const ContactConfig& cfg) {
+  const float min_sin = std::clamp(cfg.min_footprint_sin, 1e-3f, 1.0f);
+  double area = 0;
+  for (int i : tip) {
+    const Eigen::Vector3f ray = pts[static_cast<size_t>(i)] - camera.position_table;
+    const float range = ray.norm();
+    const float pixel = range / camera.focal_px;  // metres a pixel covers face-on at that range
+    float sin_a = 1;
+    if (fa.ok && range > 0) sin_a = std::max(ray.cross(fa.dir).norm() / range, min_sin);
+    area += static_cast<double>(pixel * pixel / sin_a);
+  }
+  return static_cast<float>(area);
 }
 
 struct LiveObject {
@@ -682,13 +702,17 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         }
       tip_centroid /= static_cast<float>(tip.size());
       const float range = (tip_centroid - camera.position_table).norm();
-      const float pixel = range / camera.focal_px;  // metres a pixel covers at that range
-      const float px_area = pixel * pixel;
-      if (static_cast<float>(tip.size()) * px_area < cfg.min_tip_area) {
+      // 6 (measured here, used by step 3). The finger's direction: principal axis of the hand
+      // near the tip, pointing at the tip.
+      const FingerAxis fa = finger_axis(hand_pts, tip_centroid, cfg);
+      // Too small on the finger (seen along its axis, a finger's tip covers few pixels), too
+      // large face-on (a palm or a group of knuckles: flat, seen face-on).
+      const float tip_area = footprint_area(local_pts, tip, fa, camera, cfg);
+      if (tip_area < cfg.min_tip_area) {
         ++out.stats.rejected_small;
         continue;
       }
-      if (static_cast<float>(tip.size()) * px_area > cfg.max_tip_area) {
+      if (footprint_area(local_pts, tip, FingerAxis{}, camera, cfg) > cfg.max_tip_area) {
         ++out.stats.rejected_large;
         continue;
       }
@@ -748,6 +772,7 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
       c.sigma = cfg.sigma(range) * cfg.incidence_gain;
       c.area_points = static_cast<int>(area.size());
       c.tip_points = static_cast<int>(tip.size());
+      c.tip_area = tip_area;
       const Eigen::Vector3f to_camera = (camera.position_table - tip_centroid).normalized();
       c.fingertip_table = tip_centroid - 0.5f * cfg.fingertip_radius * to_camera;
       if (surface < 0) {
@@ -818,8 +843,8 @@ ContactResult find_contacts(const std::vector<perception::Cluster>& bodies, cons
         c.point_table = lo.track->T_table_object * p_obj;
         c.normal_table = lo.track->T_table_object.linear() * nq;
       }
-      // 6. The finger's direction: principal axis of the hand near the tip, pointing at the tip.
-      if (const FingerAxis fa = finger_axis(hand_pts, tip_centroid, cfg); fa.ok) {
+      // 6. The finger's direction (measured before step 3).
+      if (fa.ok) {
         c.has_finger = true;
         c.finger_dir = fa.dir;
         c.finger_tip = fa.tip;

@@ -67,6 +67,14 @@ struct ContactConfig {
   // 50 × (2.25 mm)² of surface seen from above), turned into points at each area's range.
   float min_tip_area = 2.5e-5f;        // m²
   float max_tip_area = 4.0e-4f;        // m² (a 16 mm finger end seen slanted: about 16 × 22 mm)
+  // A tip point's area is its pixel's footprint at its range, (range / focal)², divided by the
+  // sine of the angle between its view ray and the finger's measured axis (step 6), at least
+  // min_footprint_sin: a finger seen along its axis (a steep finger, the view running down it)
+  // shows each millimetre of its length on 1 / sin of a pixel row, so the same fingertip covers
+  // fewer pixels. The area is then that of the finger seen broadside. min_tip_area is tested on
+  // that area, max_tip_area on the face-on one (a palm or a group of knuckles is flat and seen
+  // face-on). 1 (or no measured axis): the face-on footprint for both.
+  float min_footprint_sin = 0.25f;     // dimensionless (0.25: at most 4 × the face-on footprint, a view within 14.5° of the axis)
   // Metres from the tip's centroid to its farthest point: a slanted finger end reaches ≈ 14 mm
   // (half its 16 × 22 mm diagonal), a tip of two fingers' areas joined by a few points between
   // them (the rim pixels under a palm holding an object, perception/body_edges.hpp) 3 cm and more.
@@ -156,6 +164,7 @@ struct TouchContact {
   float sigma = 0;                      // metres: σ of the depth noise on the fingertip (incidence_gain applied)
   float range = 0;                      // metres from the camera
   int area_points = 0, tip_points = 0;
+  float tip_area = 0;                   // m²: the tip's area on the finger (step 3, ContactConfig::min_footprint_sin)
   float beyond = 0;                     // metres the body reaches on ahead of the fingertip (step 9; the end_min_points-th farthest)
   bool has_finger = false;              // the finger's direction could be measured
   Eigen::Vector3f finger_tip = Eigen::Vector3f::Zero();   // the finger's end (table frame)
