@@ -285,8 +285,13 @@ const DemoFrame& DemoLoop::step() {
   if (grow > 0) cv::dilate(raised, raised, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * grow + 1, 2 * grow + 1}));
   // Lines of sight over the objects (hands and arms are transient and cast none): the projector's
   // shadow is an obstacle and unusable, each viewer's hidden table is their elements' c_vis.
-  cv::Mat1f heights = table_.height.clone();
-  heights.setTo(0.0f, body);
+  // Over the heights held against the depth noise, as the server's: a noise spike of a few
+  // millimetres casts no shadow, and a still scene redraws (almost) no column.
+  cv::Mat1f measured = table_.height.clone();
+  measured.setTo(0.0f, body);
+  if (height_sigma_.empty())
+    height_sigma_ = layout::range_sigma(grid_, sim_.T_table_camera().translation(), [](float z) { return touch::DepthSigmaTable{}(z); });
+  const cv::Mat1f& heights = held_heights_.update(measured, height_sigma_);
   f.unlit = projector_sight_.update(grid_, heights, sim_.T_table_projector().translation()).clone();
   raised.setTo(255, f.unlit);
   f.P = f.P.clone();

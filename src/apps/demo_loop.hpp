@@ -21,6 +21,7 @@
 
 #include "apps/app.hpp"
 #include "io/bop_scene.hpp"
+#include "layout/held_heights.hpp"
 #include "layout/layout.hpp"
 #include "layout/sight.hpp"
 #include "perception/pipeline.hpp"
@@ -177,6 +178,8 @@ class DemoLoop {
   std::vector<layout::Viewer> viewers_;
   std::vector<layout::HiddenMask> sight_;  // per viewer, kept across frames
   layout::HiddenMask projector_sight_;
+  layout::HeldHeights held_heights_;       // the heights the lines of sight are drawn over
+  cv::Mat1f height_sigma_;                 // the depth noise σ per cell (layout::range_sigma)
   CameraModel eye_;
   Pose T_table_eye_;
   ColorImage projector_image_;
