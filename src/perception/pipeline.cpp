@@ -10,6 +10,7 @@
 
 #include "core/depth_cloud.hpp"
 #include "perception/surface_distance.hpp"
+#include "perception/table_relative.hpp"
 
 namespace flowput::perception {
 
@@ -199,6 +200,19 @@ void Perception::set_table_pose(const Pose& T_table_camera) {
   table_pose_ = T_table_camera;
   ray_bounds_ = RayBounds(rays_, table_.camera().width, table_.camera().height, T_table_camera);
   cfg_.tracker.camera_position_table = T_table_camera.translation();
+}
+
+// Poses found above the table under the objects, reported in the plane's frame: each raised by
+// the table model's height under the centre of its model's footprint.
+void Perception::poses_onto_plane(FrameResult& out) const {
+  const std::span<const float> heights = table_.heights();
+  const Pose T_camera_table = T_table_camera_.inverse();
+  for (TrackedObject& o : out.objects) {
+    const Aabb& b = db_.model(static_cast<size_t>(o.model)).bounds();
+    const Eigen::Vector3f foot = o.T_table_object * Eigen::Vector3f(b.center().x(), b.center().y(), 0);
+    o.table_height = table_height_under(foot, camera_, T_camera_table, heights);
+    o.T_table_object.translation().z() += o.table_height;
+  }
 }
 
 // Giant or table-like (PipelineConfig::giant_factor, table_like_height, max_body_share): what a
@@ -412,6 +426,10 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
     return out;
   }
   PreprocessResult pre = preprocess(depth, rays_, T_table_camera_, pre_cfg, scratch_, table_height);
+  // Recognised and tracked above the table under them once the model is learned (while learning
+  // it changes every frame, and points a tentative track keeps over frames would not agree).
+  const bool above_model = cfg_.points_above_table_model && out.table.state == TableState::ready && !table_height.empty();
+  if (above_model) points_above_table(pre, table_height);
   // The table is followed wherever nothing stood above it this frame (no cluster, track or body).
   if (cfg_.table_model.enabled) table_.update(depth, scratch_.above);
   out.timings.preprocess_ms = ms_since(t0);
@@ -551,6 +569,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   lost_.erase(std::remove_if(lost_.begin(), lost_.end(), [&](const LostTrack& l) { return time_s - l.time_s > cfg_.forget_lost_after_s; }),
               lost_.end());
   out.timings.recognition_ms = ms_since(t0);
+  if (above_model) poses_onto_plane(out);
   // 4. The bodies' rim pixels the isolated-point filter dropped (a fingertip's lowest visible
   //    points, body_edges.hpp), after tracking and recognition, which keep preprocess's clusters.
   t0 = std::chrono::steady_clock::now();

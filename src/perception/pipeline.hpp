@@ -26,6 +26,12 @@ struct PipelineConfig {
   // The per-pixel table (table_model.hpp): learned from the first frames, followed online; the
   // table pose given (or found) is refined onto it. enabled = false: height above the plane.
   TableModelConfig table_model;
+  // With the table model: recognition and tracking see each point's height above the table under
+  // it (its plane-frame z less the model's height at its pixel: table_relative.hpp), so an object
+  // on a sagging or warped part of the table stands at z = 0 of its model; reported poses are
+  // raised by the table under the object, back into the plane's frame; bodies stay in it. false:
+  // points above the plane (the model only removes the table).
+  bool points_above_table_model = true;
   RecognitionConfig recognition;
   TrackerConfig tracker;
   float claim_margin = 0.01f;          // metres around a tracked object's box that claim a cluster's points
@@ -127,6 +133,9 @@ struct TrackedObject {
   bool moving = false;
   bool ambiguous = false;     // recognised with rotationally symmetric alternatives
   bool held = false;          // lifted off the table (by a hand): tracked in 6 DoF
+  // Metres: the table model's height above the plane under the object, included in the pose's z
+  // (PipelineConfig::points_above_table_model); z − table_height is its height above the table.
+  float table_height = 0;
 };
 
 struct StageTimings {
@@ -204,6 +213,7 @@ class Perception {
   void set_table_pose(const Pose& T_table_camera);
   bool turned_away(const Cluster& c, size_t image_pixels);
   void measure_models();
+  void poses_onto_plane(FrameResult& out) const;  // PipelineConfig::points_above_table_model
 
   const ModelDatabase& db_;
   const std::vector<Eigen::Vector3f> rays_;  // one per pixel; const: preprocess need not compare them each frame

@@ -100,16 +100,21 @@ DeskErrors::DeskErrors(const DeskErrorConfig& cfg, const CameraModel& camera, co
                                               cfg.bias_lowfreq_m * smooth_at(nodes, gx, gy, static_cast<float>(x) / cell_px, static_cast<float>(y) / cell_px);
     }
   // 2. The warp's depth change where a pixel's ray meets the table: the point c + d·z (table
-  // frame, d = R·ray) is at height d.z·z + c.z; at height h instead of 0, z changes by h / d.z.
+  // frame, d = R·ray) is at height d.z·z + c.z; at height h instead of 0, z changes by h / d.z,
+  // with h taken where the ray meets the warped top (a few fixed-point steps from where it meets
+  // z = 0: the warp's slope is about 1 %, so each step gains two orders of magnitude).
   warp_dz_.assign(n, 0.0f);
   const Eigen::Matrix3f R = T_table_camera.linear();
   const Eigen::Vector3f c = T_table_camera.translation();
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f d = R * rays_[i];
     if (!(d.z() < -1e-6f)) continue;  // the ray never meets the table
-    const float z = -c.z() / d.z();
-    const Eigen::Vector3f p = c + d * z;
-    warp_dz_[i] = warp_.height(p.x(), p.y()) / d.z();
+    float top = 0;
+    for (int it = 0; it < 3; ++it) {
+      const Eigen::Vector3f p = c + d * ((top - c.z()) / d.z());
+      top = warp_.height(p.x(), p.y());
+    }
+    warp_dz_[i] = top / d.z();
   }
 }
 
@@ -153,7 +158,8 @@ void DeskErrors::add_multipath(const DepthImage& clean, const Image<DeskSurface>
   bool any = false;
   for (size_t i = 0; i < clean.data.size(); ++i) {
     if (surface.data[i] != DeskSurface::kStanding || !(clean.data[i] > 0)) continue;
-    const float height = (c + R * (rays_[i] * clean.data[i])).z();
+    const Eigen::Vector3f p = c + R * (rays_[i] * clean.data[i]);
+    const float height = p.z() - warp_.height(p.x(), p.y());  // above the (warped) table top under it
     if (height >= cfg_.multipath_wall_height_m) continue;
     not_corner.data[i] = 0;
     out.data[i] += cfg_.multipath_m * std::exp(-std::max(height, 0.0f) / decay);

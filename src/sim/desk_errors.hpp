@@ -35,9 +35,9 @@
 //      0, 1) (Corti et al. 2016, Tölgyessy et al. 2021 with 18 materials: offsets of millimetres
 //      that depend on the surface material).
 //
+// Objects, clutter and table touches rest on the warped top (the simulator, sim/table_rest.hpp).
 // Not modelled: the harmonic "wiggling" error over depth (a constant on a table at one depth),
-// objects following the table warp (they stand at their poses; a few mm), multipath between
-// objects, the ground truth of a tilted camera (frames keep the calibrated pose).
+// multipath between objects, the ground truth of a tilted camera (frames keep the calibrated pose).
 //
 // Thread safety: DeskErrors::apply() is const and may run on several threads at once.
 #include <cstdint>

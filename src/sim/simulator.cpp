@@ -16,6 +16,7 @@
 #include "sim/random.hpp"
 #include "sim/ray_cast.hpp"
 #include "sim/shapes.hpp"
+#include "sim/table_rest.hpp"
 
 namespace flowput::sim {
 
@@ -173,6 +174,16 @@ struct Simulator::Impl {
   std::vector<MovingItem> moving_items;
   std::vector<Eigen::Vector2f> table_xy;    // per depth pixel: where its ray meets z = 0 (only with moving items)
   std::unique_ptr<DeskErrors> desk;         // systematic errors (camera.noise.desk), null when off
+  // Per object: its footprint standing upright (table_rest.hpp), for resting it on the warped
+  // table top; empty without desk errors (the plane z = 0 is the table).
+  std::vector<std::vector<Eigen::Vector3f>> footprints;
+  // `T_table_base` (footprint on z = 0) onto the table top, applied to T_table_pose (derived from
+  // the base: lifted or tilted above the same spot). T_table_pose itself on an ideal table.
+  Pose on_table(const std::vector<Eigen::Vector3f>& footprint_object, const Pose& T_table_base, const Pose& T_table_pose) const {
+    if (!desk) return T_table_pose;
+    const TableWarp& warp = desk->warp();
+    return rest_on_table(footprint_object, T_table_base, [&warp](float x, float y) { return warp.height(x, y); }) * T_table_pose;
+  }
   // What each depth pixel shows and its near-IR reflectance, for the desk errors.
   void desk_inputs(const RenderTarget& rt, const SceneState& st, const std::vector<const TableTextureSpec::Item*>& moving_specs,
                    Image<DeskSurface>& surface, Image<float>& ir) const {
@@ -220,11 +231,30 @@ struct Simulator::Impl {
 
 Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_unique<Impl>()) {
   const std::string& where = scenario_.name;
+  // Cameras.
+  const CameraSpec& cs = scenario_.camera;
+  CameraModel cam = cs.model == "kinect_v2" ? kinect_v2_camera()
+                                            : load_iai_kinect2_calibration(scenario_.base_dir / cs.model.substr(6));
+  camera_ = RenderCamera(cam, look_at(cs.position, cs.look_at, -Eigen::Vector3f::UnitY()));
+  const ProjectorSpec& ps = scenario_.projector;
+  CameraModel proj = CameraModel::from_fov(ps.width, ps.height, ps.fov_x_deg * kDeg);
+  proj.distortion = {ps.distortion[0], ps.distortion[1], ps.distortion[2], ps.distortion[3], ps.distortion[4]};
+  projector_ = RenderCamera(proj, look_at(ps.position, ps.look_at, -Eigen::Vector3f::UnitY()));
+  const int sw = std::min(ps.width, 400);
+  const int sh = std::max(1, ps.height * sw / ps.width);
+  impl_->shadow_camera = RenderCamera(CameraModel::from_fov(sw, sh, ps.fov_x_deg * kDeg), projector_.T_world_camera);
+  if (ps.enabled) impl_->projector_image = projector_pattern(ps.image, ps.width, ps.height, scenario_.base_dir);
+  // The desk's systematic errors (before the objects: they rest on its warped table top).
+  if (scenario_.camera.noise.enabled && scenario_.camera.noise.desk.enabled)  // noise off: ideal depth
+    impl_->desk = std::make_unique<DeskErrors>(scenario_.camera.noise.desk, camera_.model, camera_.T_world_camera,
+                                               scenario_.table.texture.size_x, scenario_.table.texture.size_y,
+                                               mix_seed(scenario_.seed, 3, scenario_.camera.noise.desk.unit));
   // Models.
   for (const auto& o : scenario_.objects) {
     TriangleMesh m = load_model(o.model, o.unit, scenario_.base_dir, where + ": object '" + o.name + "'");
     m.name = o.name;
     impl_->render_models.push_back(subdivide_long_edges(m, 0.01f));
+    impl_->footprints.push_back(impl_->desk ? footprint(impl_->render_models.back(), Eigen::Matrix3f::Identity()) : std::vector<Eigen::Vector3f>{});
     models_.push_back(std::move(m));
     if (o.path) {
       std::vector<Eigen::Vector2f> wp = o.path->preset == "paper_215cm" ? paper_test_path() : o.path->waypoints;
@@ -248,14 +278,20 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
       Pose T_tilt = Pose::Identity();
       T_tilt.linear() = tilt;
       T_tilt.translation().z() = -lowest;
-      rests.push_back(planar_pose(r.pose.x(), r.pose.y(), 0, r.pose.z() * kDeg) * T_tilt);
+      const Pose T_rest = planar_pose(r.pose.x(), r.pose.y(), 0, r.pose.z() * kDeg) * T_tilt;
+      const std::vector<Eigen::Vector3f> feet =
+          impl_->desk ? footprint(impl_->render_models.back(), T_rest.linear()) : std::vector<Eigen::Vector3f>{};
+      rests.push_back(impl_->on_table(feet, T_rest, T_rest));
     }
     impl_->rest_poses.push_back(std::move(rests));
   }
   for (const auto& c : scenario_.clutter) {
     TriangleMesh m = load_model(c.model, c.unit, scenario_.base_dir, where + ": clutter '" + c.model + "'");
     impl_->clutter_meshes.push_back(subdivide_long_edges(m, 0.01f));
-    impl_->T_table_clutter.push_back(planar_pose(c.pose.x(), c.pose.y(), 0, c.pose.z() * kDeg));
+    const Pose T = planar_pose(c.pose.x(), c.pose.y(), 0, c.pose.z() * kDeg);
+    const std::vector<Eigen::Vector3f> feet =
+        impl_->desk ? footprint(impl_->clutter_meshes.back(), Eigen::Matrix3f::Identity()) : std::vector<Eigen::Vector3f>{};
+    impl_->T_table_clutter.push_back(impl_->on_table(feet, T, T));
   }
   for (const auto& occ : scenario_.occluders) {
     size_t k = 0;
@@ -277,10 +313,14 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
       ResolvedTouch r;
       r.spec = &t;
       if (t.target == "table") {
-        // The table plane z = 0 (what is on it is not the target).
+        // The table top (what is on it is not the target): the plane z = 0, or the warped top
+        // (a few fixed-point steps along the ray: the warp's slope is at most about 1 %).
         if (t.ray_dir.z() >= 0) throw InputError(where, "a touch on the table needs a downward ray");
-        const float u = -t.ray_from.z() / t.ray_dir.z();
-        r.point = t.ray_from + u * t.ray_dir;
+        float top = 0;
+        for (int it = 0; it < (impl_->desk ? 4 : 1); ++it) {
+          r.point = t.ray_from + ((top - t.ray_from.z()) / t.ray_dir.z()) * t.ray_dir;
+          top = table_top_height(r.point.x(), r.point.y());
+        }
         r.normal = Eigen::Vector3f::UnitZ();
       } else {
         size_t k = 0;
@@ -316,19 +356,6 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
     if (!item.moves()) continue;
     impl_->moving_items.push_back({k, make_item_texture(scenario_.table.texture, k), Path(item.path, item.path_speed, item.path_start)});
   }
-  // Cameras.
-  const CameraSpec& cs = scenario_.camera;
-  CameraModel cam = cs.model == "kinect_v2" ? kinect_v2_camera()
-                                            : load_iai_kinect2_calibration(scenario_.base_dir / cs.model.substr(6));
-  camera_ = RenderCamera(cam, look_at(cs.position, cs.look_at, -Eigen::Vector3f::UnitY()));
-  const ProjectorSpec& ps = scenario_.projector;
-  CameraModel proj = CameraModel::from_fov(ps.width, ps.height, ps.fov_x_deg * kDeg);
-  proj.distortion = {ps.distortion[0], ps.distortion[1], ps.distortion[2], ps.distortion[3], ps.distortion[4]};
-  projector_ = RenderCamera(proj, look_at(ps.position, ps.look_at, -Eigen::Vector3f::UnitY()));
-  const int sw = std::min(ps.width, 400);
-  const int sh = std::max(1, ps.height * sw / ps.width);
-  impl_->shadow_camera = RenderCamera(CameraModel::from_fov(sw, sh, ps.fov_x_deg * kDeg), projector_.T_world_camera);
-  if (ps.enabled) impl_->projector_image = projector_pattern(ps.image, ps.width, ps.height, scenario_.base_dir);
 
   RenderScene statics;
   add_static_scene(scenario_, impl_->clutter_meshes, impl_->T_table_clutter, statics);
@@ -354,15 +381,13 @@ Simulator::Simulator(Scenario s) : scenario_(std::move(s)), impl_(std::make_uniq
       impl_->table_xy[i] = (c + r * (-c.z() / r.z())).head<2>();
     }
   }
-  if (scenario_.camera.noise.enabled && scenario_.camera.noise.desk.enabled)  // noise off: ideal depth
-    impl_->desk = std::make_unique<DeskErrors>(scenario_.camera.noise.desk, camera_.model, camera_.T_world_camera,
-                                               scenario_.table.texture.size_x, scenario_.table.texture.size_y,
-                                               mix_seed(scenario_.seed, 3, scenario_.camera.noise.desk.unit));
 }
 
 Simulator::~Simulator() = default;
 
 float Simulator::table_top_height(float x_m, float y_m) const { return impl_->desk ? impl_->desk->warp().height(x_m, y_m) : 0.0f; }
+
+const std::vector<Pose>& Simulator::T_table_clutter() const { return impl_->T_table_clutter; }
 
 const HandGeometry& Simulator::hand_geometry(size_t hand) const {
   if (hand >= impl_->hand_geometries.size())
@@ -432,13 +457,17 @@ SceneState Simulator::state_at(double time_s, const SceneOverrides& overrides) c
       st.T_table_object.push_back(impl_->rest_poses[k][r]);
       st.object_moving.push_back(false);
     } else if (path.waypoints().empty()) {
-      st.T_table_object.push_back(planar_pose(o.pose.x(), o.pose.y(), 0, o.pose.z() * kDeg));
+      const Pose T = planar_pose(o.pose.x(), o.pose.y(), 0, o.pose.z() * kDeg);
+      st.T_table_object.push_back(impl_->on_table(impl_->footprints[k], T, T));
       st.object_moving.push_back(false);
     } else {
+      // Heights and tilts of the path are above the table top under the object.
       const PathState ps = path.at(t);
-      Pose T = planar_pose(ps.position.x(), ps.position.y(), ps.height, ps.heading + o.path->yaw_offset_deg * kDeg);
+      const Pose T_base = planar_pose(ps.position.x(), ps.position.y(), 0, ps.heading + o.path->yaw_offset_deg * kDeg);
+      Pose T = T_base;
+      T.translation().z() = ps.height;
       if (ps.tilt != 0) T.rotate(Eigen::AngleAxisf(ps.tilt, Eigen::Vector3f::UnitX()));
-      st.T_table_object.push_back(T);
+      st.T_table_object.push_back(impl_->on_table(impl_->footprints[k], T_base, T));
       st.object_moving.push_back(ps.moving);
     }
     if (const auto it = overrides.T_table_object.find(k); it != overrides.T_table_object.end()) {

@@ -83,6 +83,9 @@ class Simulator {
   // (metres): the warp of the real_desk preset's desk errors (sim/desk_errors.hpp: TableWarp),
   // 0 on an ideal plane table (desk errors or noise off).
   float table_top_height(float x_m, float y_m) const;
+  // Ground truth of the clutter (scenario order): each item's pose in the table frame, resting on
+  // the table top (on its warp with desk errors; sim/table_rest.hpp).
+  const std::vector<Pose>& T_table_clutter() const;
 
   // The scene description for a BOP writer; model files named models/obj_%06d.ply.
   BopSceneInfo scene_info() const;

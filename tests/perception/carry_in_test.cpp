@@ -12,6 +12,7 @@
 #include "perception/pipeline.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -70,7 +71,8 @@ CarryRun run(PipelineConfig cfg, const std::vector<std::string>& overrides = {},
   for (int i = 0; i < sc.frames; ++i) {
     sim.frame(i, f);
     const FrameResult r = perception.process(f.depth, f.timestamp_s);
-    const Pose T_true = sim.state_at(f.timestamp_s).T_table_object[0];
+    // z above the table under the box on both sides (table_truth.hpp: on real_desk the table sags).
+    const Pose T_true = testing::truth_above_table(sim, sim.state_at(f.timestamp_s).T_table_object[0], db.model(0).bounds());
     if (out.in_view_frame < 0 && fully_in_view(sim, db.model(0).bounds(), T_true)) out.in_view_frame = i;
     if (out.release_frame < 0 && i > 0 && !sim.state_at(f.timestamp_s).hands[0]) out.release_frame = i;
     const bool lifted = T_true.translation().z() > 0.01f;
@@ -84,14 +86,15 @@ CarryRun run(PipelineConfig cfg, const std::vector<std::string>& overrides = {},
       }
       if (o.status == TrackStatus::lost) ++out.frames_lost;
       if (o.held) ++out.frames_held;
-      const auto [et, er] = pose_error(o.T_table_object, T_true, half_turn_symmetric);
+      const Pose T_est = testing::estimate_above_table(o);
+      const auto [et, er] = pose_error(T_est, T_true, half_turn_symmetric);
       // Confident frames only: a rejected frame reports the prediction it coasts on.
       if (lifted && i >= out.recognised_frame + 3 && o.status != TrackStatus::lost && o.confidence >= cfg.tracker.min_confidence) {
         out.worst_held_translation = std::max(out.worst_held_translation, et);
         out.worst_held_rotation = std::max(out.worst_held_rotation, er);
       }
       out.final_translation = et;
-      out.final_height = o.T_table_object.translation().z();
+      out.final_height = T_est.translation().z();  // above the table model under it: 0 once snapped onto it
     }
   }
   return out;

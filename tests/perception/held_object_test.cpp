@@ -9,6 +9,7 @@
 #include "perception/pipeline.hpp"
 #include "perception/track_eval.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -34,12 +35,17 @@ HeldRun run(PipelineConfig cfg) {
   for (int i = 0; i < sc.frames; ++i) {
     const BopFrame f = sim.frame(i);
     const FrameResult r = perception.process(f.depth, f.timestamp_s);
-    const Pose T_true = sim.state_at(f.timestamp_s).T_table_object[0];
+    // Heights above the table under the box (table_truth.hpp): on real_desk the table sags.
+    const Pose T_true = testing::truth_above_table(sim, sim.state_at(f.timestamp_s).T_table_object[0], sim.object_models()[0].bounds());
     const float height = T_true.translation().z();
+    // Resting: 0 on an ideal table; on a warped one within the warp's curvature over the box (µm).
+    const bool resting = std::abs(height) < 1e-4f;
     gt.push_back({i, "box", T_true, f.gt_info[0].visib_fract});
     if (height > 0.01f) ++out.frames_lifted;
-    if (height == 0 && out.put_down_frame < 0 && i > sc.fps * 2) out.put_down_frame = i;
-    for (const auto& o : r.objects) {
+    if (resting && out.put_down_frame < 0 && i > sc.fps * 2) out.put_down_frame = i;
+    for (const TrackedObject& reported : r.objects) {
+      TrackedObject o = reported;
+      o.T_table_object = testing::estimate_above_table(reported);
       // The box looks the same after a half turn about its vertical axis, and which of its two yaws
       // recognition reports is a matter of noise: score the estimate modulo that symmetry (the one
       // of the two equivalent poses nearer to the truth).
@@ -51,7 +57,7 @@ HeldRun run(PipelineConfig cfg) {
         out.last_held_frame = i;
       }
       // Resting on the table (before the lift, and from 5 frames after the put-down on).
-      if (o.held && height == 0 && (i < sc.fps * 1.0 || (out.put_down_frame >= 0 && i > out.put_down_frame + 5))) ++out.held_while_resting;
+      if (o.held && resting && (i < sc.fps * 1.0 || (out.put_down_frame >= 0 && i > out.put_down_frame + 5))) ++out.held_while_resting;
       if (height > 0.01f && o.status != TrackStatus::lost) {
         // The box is symmetric under a half turn about its vertical axis: compare with the closer.
         const Pose T_flip = T_true * Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ());

@@ -20,6 +20,7 @@
 #include "perception/table_plane.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -74,8 +75,14 @@ struct EndToEnd {
     }
     return perception->process(f.depth, f.timestamp_s);
   }
-  // Object k's true pose at frame i, in the fitted table's frame.
-  Pose truth(int i, size_t k) const { return T_fit_sim * sim.state_at(i / sim.scenario().fps).T_table_object[k]; }
+  // Object k's true pose at frame i in the frame the pipeline reports in (its table pose, refined
+  // from the fit), z above the true table top under it (table_truth.hpp): the frames' rotation and
+  // x, y, not their offset along z (the drift and the sag the fitted plane took up).
+  Pose truth(int i, size_t k) const {
+    Pose T_pipeline_sim = *perception->T_table_camera() * sim.T_table_camera().inverse();
+    T_pipeline_sim.translation().z() = 0;
+    return T_pipeline_sim * testing::truth_above_table(sim, sim.state_at(i / sim.scenario().fps).T_table_object[k], sim.object_models()[k].bounds());
+  }
 };
 
 struct Case {
@@ -106,7 +113,7 @@ int frames_to_recognition(const Case& c, float share, int frames, const ModelDat
     for (const auto& o : r.objects) {
       if (o.status == TrackStatus::lost) continue;
       const bool right = o.model_name == c.shape &&
-                         (o.T_table_object.translation() - truth.translation()).cwiseAbs().maxCoeff() <= 0.003f &&
+                         (testing::estimate_above_table(o).translation() - truth.translation()).cwiseAbs().maxCoeff() <= 0.003f &&
                          rotation_error(o.T_table_object, truth, symmetry_of(c.shape)) <= 5 * kDeg;
       if (right)
         found = true;

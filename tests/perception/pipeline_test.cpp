@@ -8,9 +8,13 @@
 
 #include "perception/track_eval.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
+
+using testing::estimate_above_table;
+using testing::truth_above_table;
 
 ModelDatabase database(const sim::Simulator& sim) {
   ModelDatabase db;
@@ -34,9 +38,10 @@ TEST(Pipeline, RecognisesAndTracksTheClutteredTableWithStableIds) {
     const FrameResult r = perception.process(f.depth, f.timestamp_s);
     const sim::SceneState st = sim.state_at(f.timestamp_s);
     for (size_t k = 0; k < sc.objects.size(); ++k)
-      gt.push_back({i, sc.objects[k].name, st.T_table_object[k], f.gt_info[k].visib_fract});
+      gt.push_back({i, sc.objects[k].name, truth_above_table(sim, st.T_table_object[k], sim.object_models()[k].bounds()),
+                    f.gt_info[k].visib_fract});
     for (const auto& o : r.objects) {
-      est.push_back({i, o.model_name, o.id, o.T_table_object, o.status != TrackStatus::lost});
+      est.push_back({i, o.model_name, o.id, estimate_above_table(o), o.status != TrackStatus::lost});
       ids[o.model_name].insert(o.id);
     }
     if (i == 0) {
@@ -103,6 +108,9 @@ TEST(Pipeline, LosesAnObjectThatIsTakenAwayAndKeepsItsIdWhenItComesBack) {
 namespace flowput::perception {
 namespace {
 
+using testing::estimate_above_table;
+using testing::truth_above_table;
+
 TEST(Pipeline, CopiesOfOneModelGetDistinctStableIds) {
   // A set of identical game pieces (the issue: users of other trackers ask for this): three copies
   // of one block, one of them pushed along the table past the others.
@@ -128,7 +136,8 @@ TEST(Pipeline, CopiesOfOneModelGetDistinctStableIds) {
       int copy = -1;
       float best = 1;
       for (int k = 0; k < 3; ++k) {
-        const float d = translation_distance(o.T_table_object, st.T_table_object[static_cast<size_t>(k)]);
+        const float d = translation_distance(estimate_above_table(o),
+                                             truth_above_table(sim, st.T_table_object[static_cast<size_t>(k)], sim.object_models()[0].bounds()));
         if (d < best) best = d, copy = k;
       }
       EXPECT_LT(best, 0.003f) << "frame " << i << " id " << o.id;

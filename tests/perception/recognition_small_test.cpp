@@ -17,6 +17,7 @@
 #include "perception/pipeline.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -100,7 +101,7 @@ TEST(RecognitionSmall, TheThreeCentimetreBoxIsRecognisedAndFollowed) {
         id = o.id;
       }
       EXPECT_EQ(o.id, id);
-      EXPECT_LT(axis_error(o.T_table_object, truth), 0.003f) << "frame " << i;
+      EXPECT_LT(axis_error(testing::estimate_above_table(o), testing::truth_above_table(sim, truth, sim.object_models()[0].bounds())), 0.003f) << "frame " << i;
     }
   }
 }
@@ -131,7 +132,7 @@ TEST(RecognitionSmall, TheThreeCentimetreBlobWhenRecognisedIsAtItsPlace) {
       const FrameResult r = perception.process(f.depth, f.timestamp_s);
       for (const auto& o : r.objects) {
         EXPECT_EQ(o.model_name, "blob");
-        EXPECT_LT(axis_error(o.T_table_object, sim.state_at(f.timestamp_s).T_table_object[0]), 0.003f);
+        EXPECT_LT(axis_error(testing::estimate_above_table(o), testing::truth_above_table(sim, sim.state_at(f.timestamp_s).T_table_object[0], sim.object_models()[0].bounds())), 0.003f);
         here = true;
       }
     }
@@ -368,7 +369,7 @@ TEST(RecognitionSmall, TheFirstYawOfTheThreeCentimetreShapesIsRightWhereOneFrame
       const TrackedObject& o = r.objects[0];
       EXPECT_EQ(o.id, id) << "frame " << i;
       EXPECT_NE(o.status, TrackStatus::lost) << "frame " << i;
-      EXPECT_LE(axis_error(o.T_table_object, truth), 0.003f) << "frame " << i;
+      EXPECT_LE(axis_error(testing::estimate_above_table(o), testing::truth_above_table(sim, truth, sim.object_models()[0].bounds())), 0.003f) << "frame " << i;
       EXPECT_LE(yaw_error(o.T_table_object, truth, c.period), 5 * kDeg) << "frame " << i;
     }
     ASSERT_GE(first, 0) << "never reported";

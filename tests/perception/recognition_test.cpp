@@ -7,12 +7,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <span>
 #include <unistd.h>
 
 #include "io/mesh_io.hpp"
 #include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -21,26 +23,34 @@ constexpr float kPi = std::numbers::pi_v<float>;
 
 // What the recognizer would get from the real pipeline, cut out with the simulator's ground truth
 // instead of the preprocessing module: the pixels of object k, unprojected through the camera
-// model into the table frame, keeping only what is more than 2.5 mm above the table (§4.1.2).
+// model into the table frame, keeping only what is more than 2.5 mm above the table under it
+// (§4.1.2), z above that table. Oracle, named: the instance mask is the segmentation (the point
+// here is recognition, not clustering). The table is the pipeline's own: the table model learned
+// from the scene's first frames from the recorded pose (table_truth.hpp), as Perception has it;
+// the truth's z is above the simulator's true table top.
 struct Observed {
-  std::vector<Eigen::Vector3f> cluster;  // table frame
-  Pose T_table_object;                   // ground truth
+  std::vector<Eigen::Vector3f> cluster;  // table frame, z above the table under each point
+  Pose T_table_object;                   // ground truth, z above the true table top under it
 };
 
 std::vector<Observed> observe(const std::string& yaml, const std::filesystem::path& base_dir = ".") {
   const sim::Simulator simulator(sim::parse_scenario(yaml, "recognition_test", base_dir));
   const BopFrame f = simulator.frame(0);
-  const Pose T_table_camera = f.T_camera_world.inverse();
+  const testing::LearnedTable table(simulator);
+  const std::span<const float> heights = table.model.heights();
   std::vector<Observed> out;
-  for (const BopObjectGt& g : f.gt) {
+  for (size_t k = 0; k < f.gt.size(); ++k) {
+    const BopObjectGt& g = f.gt[k];
     if (g.instance_id < sim::kInstanceObject || g.instance_id >= sim::kInstanceClutter) continue;
     Observed o;
-    o.T_table_object = T_table_camera * g.T_camera_object;
+    o.T_table_object = testing::truth_above_table(simulator, f.T_camera_world.inverse() * g.T_camera_object,
+                                                  simulator.object_models()[static_cast<size_t>(g.instance_id - sim::kInstanceObject)].bounds());
     for (int y = 0; y < f.depth.height; ++y)
       for (int x = 0; x < f.depth.width; ++x) {
         const float d = f.depth.at(x, y);
         if (d <= 0 || f.instances.at(x, y) != g.instance_id) continue;
-        const Eigen::Vector3f p = T_table_camera * f.camera.unproject(x, y, d).cast<float>();
+        Eigen::Vector3f p = table.T_table_camera * f.camera.unproject(x, y, d).cast<float>();
+        p.z() -= heights.empty() ? 0.0f : heights[static_cast<size_t>(y) * static_cast<size_t>(f.depth.width) + static_cast<size_t>(x)];
         if (p.z() > 0.0025f) o.cluster.push_back(p);
       }
     out.push_back(std::move(o));

@@ -275,7 +275,9 @@ TEST(Scan, ScannedModelIsTrackedAgainstTheGroundTruth) {
 // The sim's rests (the additive change this scan needs): the car laid on its side (rest 9,
 // tilt [90, 0]) stands on its lowest point, with its y axis pointing down, at the rest's x, y.
 TEST(Scan, SimulatorRestsLayTheObjectOnItsSide) {
-  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("scan_toy_car")));
+  // On the ideal plane (kinect_v2, named: on real_desk the rest is on the warped top, tilted by it;
+  // tests/sim/table_rest_test.cpp checks that rest), where the seat is exact.
+  const sim::Simulator sim(sim::load_scenario(sim::resolve_scenario("scan_toy_car"), {"camera.noise.preset=kinect_v2"}));
   const double t = 8 * 0.134 + 0.05;  // inside the ninth rest
   const Pose T = sim.state_at(t).T_table_object[0];
   float lowest = 1e9f;

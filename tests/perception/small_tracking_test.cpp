@@ -21,6 +21,7 @@
 #include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -60,14 +61,16 @@ SlideStats slide(const std::string& model_file, std::uint64_t seed, const Tracke
   const ObjectModel model("box", load_mesh(model_file));
   TrackerConfig cfg = base;
   cfg.camera_position_table = sim.T_table_camera().translation();
-  const auto rays = pixel_rays(sim.depth_camera());
+  // Points above the table as the pipeline models it, the truth above the true table top (table_truth.hpp).
+  const testing::LearnedTable table(sim);
+  auto truth_at = [&](double t) { return testing::truth_above_table(sim, sim.state_at(t).T_table_object[0], model.bounds()); };
   BopFrame f;
   sim.frame(0, f);
-  TrackState state = start_track(sim.state_at(f.timestamp_s).T_table_object[0], f.timestamp_s);
+  TrackState state = start_track(truth_at(f.timestamp_s), f.timestamp_s);
   SlideStats st;
   for (int i = 1; i < sim.num_frames(); ++i) {
     sim.frame(i, f);
-    const PreprocessResult pre = preprocess(f.depth, rays, sim.T_table_camera(), PreprocessConfig{});
+    const PreprocessResult pre = table.preprocess(f.depth);
     const TrackResult r = track(state, pre.above_points_table, model, f.timestamp_s, cfg);
     state = r.state;
     st.rejected += r.reason.empty() ? 0 : 1;
@@ -79,7 +82,7 @@ SlideStats slide(const std::string& model_file, std::uint64_t seed, const Tracke
     const float a = yaw_observability(r.icp.yaw_information, prior);
     st.max_observability = std::max(st.max_observability, a);
     st.min_observability = std::min(st.min_observability, a);
-    const Pose truth = sim.state_at(f.timestamp_s).T_table_object[0];
+    const Pose truth = truth_at(f.timestamp_s);
     st.worst_axis = std::max(st.worst_axis, (state.T_table_object.translation() - truth.translation()).cwiseAbs().maxCoeff());
     st.worst_yaw = std::max(st.worst_yaw, square_yaw_error(state.T_table_object, truth));
   }

@@ -19,6 +19,7 @@
 #include "perception/preprocess.hpp"
 #include "perception/track_eval.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
@@ -488,7 +489,7 @@ std::string placements(unsigned seed) {
 }
 
 // Runs the pipeline over the scene and scores it in the true table frame (the pipeline's poses
-// are in its own, refined one: taken through the camera).
+// are in its own, refined one: taken through the camera), heights above the table under the objects.
 std::vector<ObjectTrackEval> run_pipeline(const sim::Simulator& sim, std::optional<Pose> T_table_camera_given) {
   const ModelDatabase db = database(sim);
   std::optional<Perception> p;
@@ -501,11 +502,16 @@ std::vector<ObjectTrackEval> run_pipeline(const sim::Simulator& sim, std::option
     const FrameResult r = p->process(f.depth, f.timestamp_s);
     const sim::SceneState st = sim.state_at(f.timestamp_s);
     for (size_t k = 0; k < sim.scenario().objects.size(); ++k)
-      gt.push_back({i, sim.scenario().objects[k].name, st.T_table_object[k], f.gt_info[k].visib_fract});
+      gt.push_back({i, sim.scenario().objects[k].name, testing::truth_above_table(sim, st.T_table_object[k], sim.object_models()[k].bounds()),
+                    f.gt_info[k].visib_fract});
     EXPECT_TRUE(p->T_table_camera().has_value()) << "frame " << i << ": " << r.table.message;
     if (!p->T_table_camera()) continue;
-    const Pose T_true_pipeline = sim.T_table_camera() * p->T_table_camera()->inverse();
-    for (const auto& o : r.objects) est.push_back({i, o.model_name, o.id, T_true_pipeline * o.T_table_object, o.status != TrackStatus::lost});
+    // Heights above the table under each object on both sides (table_truth.hpp): the frames'
+    // rotation and x, y, not their offset along z.
+    Pose T_true_pipeline = sim.T_table_camera() * p->T_table_camera()->inverse();
+    T_true_pipeline.translation().z() = 0;
+    for (const auto& o : r.objects)
+      est.push_back({i, o.model_name, o.id, T_true_pipeline * testing::estimate_above_table(o), o.status != TrackStatus::lost});
   }
   return evaluate_tracking(gt, est);
 }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <span>
 
 #include "core/depth_cloud.hpp"
 #include "perception/preprocess.hpp"
@@ -13,39 +14,41 @@
 #include "sim/scenario.hpp"
 #include "sim/shapes.hpp"
 #include "sim/simulator.hpp"
+#include "table_truth.hpp"
 
 namespace flowput::perception {
 namespace {
 
 constexpr float kDeg = static_cast<float>(M_PI / 180.0);
 
-// Every pixel with depth, in the table frame, kept when more than 2.5 mm above the table (the
-// paper's height threshold, §4.1.2): what preprocessing will hand the tracker. The pixel rays
-// (an iterative undistortion each) are computed once per camera.
+// Every pixel with depth, in the table frame, kept when more than 2.5 mm above the table under
+// it (the paper's height threshold, §4.1.2; the table as the pipeline models it, table_truth.hpp):
+// what preprocessing will hand the tracker, z above that table. truth(): the simulator's pose,
+// z above its true table top (table_truth.hpp).
 class ScenePoints {
  public:
-  std::vector<Eigen::Vector3f> operator()(const BopFrame& f) {
-    if (rays_.size() != f.depth.size()) {
-      rays_.clear();
-      for (int y = 0; y < f.depth.height; ++y)
-        for (int x = 0; x < f.depth.width; ++x) rays_.push_back(f.camera.pixel_ray(x, y).cast<float>());
-    }
-    const Pose T_table_camera = f.T_camera_world.inverse();
+  explicit ScenePoints(const sim::Simulator& sim) : sim_(sim), table_(sim) {}
+  std::vector<Eigen::Vector3f> operator()(const BopFrame& f) const {
+    const std::span<const float> h = table_.model.heights();
     std::vector<Eigen::Vector3f> pts;
-    for (size_t i = 0; i < rays_.size(); ++i) {
+    for (size_t i = 0; i < table_.rays.size(); ++i) {
       const float z = f.depth.data[i];
       if (z <= 0) continue;
-      const Eigen::Vector3f p = T_table_camera * (rays_[i] * z);
+      Eigen::Vector3f p = table_.T_table_camera * (table_.rays[i] * z);
+      p.z() -= h.empty() ? 0.0f : h[i];
       if (p.z() > 0.0025f) pts.push_back(p);
     }
     return pts;
   }
+  Pose truth(const BopFrame& f, size_t k = 0) const {
+    const Pose T = f.T_camera_world.inverse() * f.gt[k].T_camera_object;
+    return testing::truth_above_table(sim_, T, sim_.object_models()[k].bounds());
+  }
 
  private:
-  std::vector<Eigen::Vector3f> rays_;
+  const sim::Simulator& sim_;
+  testing::LearnedTable table_;
 };
-
-Pose true_pose(const BopFrame& f, size_t k = 0) { return f.T_camera_world.inverse() * f.gt[k].T_camera_object; }
 
 TrackerConfig camera_config(const sim::Simulator& s) {
   TrackerConfig cfg;
@@ -67,10 +70,10 @@ RunStats run_path(float share, float speed, int first, int last, bool planar = t
   const ObjectModel model("relief", sim.object_models()[0]);
   TrackerConfig cfg = camera_config(sim);
   cfg.planar = planar;
-  ScenePoints scene_points;
+  ScenePoints scene_points(sim);
   BopFrame f;
   sim.frame(first, f);
-  TrackState state = start_track(true_pose(f), f.timestamp_s);
+  TrackState state = start_track(scene_points.truth(f), f.timestamp_s);
   RunStats st;
   last = std::min(last, sim.num_frames() - 1);
   for (int i = first + 1; i <= last; ++i) {
@@ -80,7 +83,7 @@ RunStats run_path(float share, float speed, int first, int last, bool planar = t
     const TrackResult r = track(state, scene, model, f.timestamp_s, cfg);
     st.track_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     state = r.state;
-    const Pose truth = true_pose(f);
+    const Pose truth = scene_points.truth(f);
     ++st.frames;
     st.rejected += r.reason.empty() ? 0 : 1;
     st.lost += r.lost ? 1 : 0;
@@ -153,10 +156,10 @@ TEST(Tracker, AStalePredictionAfterAGapDoesNotHoldThePose) {
                                                "block.yaml"));
   const ObjectModel model("block", sim.object_models()[0]);
   TrackerConfig cfg = camera_config(sim);
-  ScenePoints scene_points;
+  ScenePoints scene_points(sim);
   BopFrame f;
   sim.frame(0, f);
-  const Pose truth = true_pose(f);
+  const Pose truth = scene_points.truth(f);
   TrackState state = start_track(truth, f.timestamp_s);
   state.velocity = Eigen::Vector3f(0.015f, 0, 0);  // m/s: the last frames' push
   sim.frame(30, f);                                // 1 s later
@@ -177,10 +180,10 @@ TEST(Tracker, PoseAtRestIsSteadyAndUnbiased) {
   const sim::Simulator sim(resting(0.05f));
   const ObjectModel model("relief", sim.object_models()[0]);
   const TrackerConfig cfg = camera_config(sim);
-  ScenePoints scene_points;
+  ScenePoints scene_points(sim);
   BopFrame f;
   sim.frame(0, f);
-  const Pose truth = true_pose(f);
+  const Pose truth = scene_points.truth(f);
   // Start 2 mm and 1° off, as a recognised pose might be: the track settles onto the object.
   TrackState state = start_track(Pose(Eigen::Translation3f(0.002f, 0, 0)) * truth * Eigen::AngleAxisf(kDeg, Eigen::Vector3f::UnitZ()),
                                  f.timestamp_s);
@@ -237,17 +240,17 @@ std::pair<float, float> piece_yaw_error(const TrackerConfig& base) {
   const ObjectModel model("piece", sim.object_models()[k]);
   TrackerConfig cfg = base;
   cfg.camera_position_table = sim.T_table_camera().translation();
-  ScenePoints scene_points;
+  ScenePoints scene_points(sim);
   BopFrame f;
   sim.frame(0, f);
-  TrackState state = start_track(true_pose(f, k), f.timestamp_s);
+  TrackState state = start_track(scene_points.truth(f, k), f.timestamp_s);
   std::vector<float> err;
   for (int i = 1; i < sim.num_frames(); ++i) {
     sim.frame(i, f);
     const TrackResult r = track(state, scene_points(f), model, f.timestamp_s, cfg);
     EXPECT_TRUE(r.reason.empty()) << i << ": " << r.reason;
     state = r.state;
-    err.push_back(rotation_distance(state.T_table_object, true_pose(f, k)));
+    err.push_back(rotation_distance(state.T_table_object, scene_points.truth(f, k)));
   }
   std::sort(err.begin(), err.end());
   return {err[err.size() / 2], err.back()};
@@ -290,10 +293,10 @@ TEST(Tracker, ConfidenceDropsOnWrongPosesAndTheWrongModel) {
   const ObjectModel block("block", sim::box(b.size().x(), b.size().y(), b.size().z()));  // same size, wrong shape
   const ObjectModel car("car", sim::toy_car());
   const TrackerConfig cfg = camera_config(sim);
-  ScenePoints scene_points;
+  ScenePoints scene_points(sim);
   const BopFrame f = sim.frame(3);
   const auto scene = scene_points(f);
-  const Pose truth = true_pose(f);
+  const Pose truth = scene_points.truth(f);
   // The block's frame: centred box standing on z = 0; the relief's bounds centre maps onto it.
   const Pose block_pose = truth * Pose(Eigen::Translation3f(b.center().x(), b.center().y(), b.min.z() + b.size().z() / 2));
   struct Case {
@@ -329,7 +332,8 @@ struct ClutteredTable {
   sim::Scenario sc = sim::load_scenario(sim::resolve_scenario("cluttered_table"));
   sim::Simulator sim{sc};
   std::vector<Eigen::Vector3f> rays = pixel_rays(sim.depth_camera());
-  RayBounds bounds{rays, sim.depth_camera().width, sim.depth_camera().height, sim.T_table_camera()};
+  testing::LearnedTable table{sim};  // the points above the table as the pipeline models it
+  RayBounds bounds{rays, sim.depth_camera().width, sim.depth_camera().height, table.T_table_camera};
   std::vector<ObjectModel> models;
   ClutteredTable() {
     for (size_t k = 0; k < sim.object_models().size(); ++k) models.emplace_back(sc.objects[k].name, sim.object_models()[k]);
@@ -347,13 +351,13 @@ TEST(Tracker, ConfidenceOnThePixelsUnderItsRaysIsTheWholeFrames) {
   int compared = 0, occluded = 0, rated = 0;
   for (int i : {0, 12, 25, 37}) {
     const BopFrame f = t.sim.frame(i);
-    const PreprocessResult pre = preprocess(f.depth, t.rays, t.sim.T_table_camera());
+    const PreprocessResult pre = t.table.preprocess(f.depth);
     const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &t.bounds};
     TrackerConfig windowed = whole;
     windowed.scene_pixels = &scene;
     const sim::SceneState st = t.sim.state_at(f.timestamp_s);
     for (size_t k = 0; k < t.models.size(); ++k) {
-      const Pose truth = st.T_table_object[k];
+      const Pose truth = testing::truth_above_table(t.sim, st.T_table_object[k], t.models[k].bounds());
       const Pose poses[] = {truth, Pose(Eigen::Translation3f(0.01f, 0, 0)) * truth, Pose(Eigen::Translation3f(0, -0.03f, 0.005f)) * truth,
                             truth * Eigen::AngleAxisf(20 * kDeg, Eigen::Vector3f::UnitZ()),
                             truth * Eigen::AngleAxisf(static_cast<float>(M_PI), Eigen::Vector3f::UnitZ())};
@@ -389,10 +393,10 @@ TEST(Tracker, APreCroppedSceneTracksAsTheWholeOne) {
   const BopFrame f0 = t.sim.frame(10);
   const sim::SceneState st0 = t.sim.state_at(f0.timestamp_s);
   const BopFrame f = t.sim.frame(11);
-  const PreprocessResult pre = preprocess(f.depth, t.rays, t.sim.T_table_camera());
+  const PreprocessResult pre = t.table.preprocess(f.depth);
   const ScenePixels scene{&pre.above_points_table, &pre.above_pixels, &t.bounds};
   for (size_t k = 0; k < t.models.size(); ++k) {
-    const Pose truth = st0.T_table_object[k];
+    const Pose truth = testing::truth_above_table(t.sim, st0.T_table_object[k], t.models[k].bounds());
     for (const Pose& T : {truth, Pose(Eigen::Translation3f(0.008f, 0, 0)) * truth * Pose(Eigen::AngleAxisf(10 * kDeg, Eigen::Vector3f::UnitZ()))}) {
       const TrackState s = start_track(T, f0.timestamp_s);
       const TrackResult a = track(s, pre.above_points_table, t.models[k], f.timestamp_s, whole);
@@ -419,10 +423,10 @@ TEST(Tracker, LossIsReportedWithinTwoFramesWhenTheObjectIsGone) {
   const sim::Simulator here(resting(0.05f)), away(resting(-0.25f));
   const ObjectModel model("relief", here.object_models()[0]);
   const TrackerConfig cfg = camera_config(here);
-  ScenePoints scene_points;
+  ScenePoints scene_points(here);
   for (const bool empty : {true, false}) {
     BopFrame f = here.frame(0);
-    TrackState state = start_track(true_pose(f), f.timestamp_s);
+    TrackState state = start_track(scene_points.truth(f), f.timestamp_s);
     for (int i = 1; i < 5; ++i) {
       f = here.frame(i);
       state = track(state, scene_points(f), model, f.timestamp_s, cfg).state;
