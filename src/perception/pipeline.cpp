@@ -205,12 +205,12 @@ void Perception::set_table_pose(const Pose& T_table_camera) {
 // Poses found above the table under the objects, reported in the plane's frame: each raised by
 // the table model's height under the centre of its model's footprint.
 void Perception::poses_onto_plane(FrameResult& out) const {
-  const std::span<const float> heights = table_.heights();
+  const TableUnder under{table_.heights(), &table_};
   const Pose T_camera_table = T_table_camera_.inverse();
   for (TrackedObject& o : out.objects) {
     const Aabb& b = db_.model(static_cast<size_t>(o.model)).bounds();
     const Eigen::Vector3f foot = o.T_table_object * Eigen::Vector3f(b.center().x(), b.center().y(), 0);
-    o.table_height = table_height_under(foot, camera_, T_camera_table, heights);
+    o.table_height = table_height_under(foot, camera_, T_camera_table, under);
     o.T_table_object.translation().z() += o.table_height;
   }
 }
@@ -429,7 +429,7 @@ FrameResult Perception::process(const DepthImage& depth, double time_s) {
   // Recognised and tracked above the table under them once the model is learned (while learning
   // it changes every frame, and points a tentative track keeps over frames would not agree).
   const bool above_model = cfg_.points_above_table_model && out.table.state == TableState::ready && !table_height.empty();
-  if (above_model) points_above_table(pre, table_height);
+  if (above_model) points_above_table(pre, TableUnder{table_height, &table_});
   // The table is followed wherever nothing stood above it this frame (no cluster, track or body).
   if (cfg_.table_model.enabled) table_.update(depth, scratch_.above);
   out.timings.preprocess_ms = ms_since(t0);

@@ -37,7 +37,6 @@ std::vector<Observed> observe(const std::string& yaml, const std::filesystem::pa
   const sim::Simulator simulator(sim::parse_scenario(yaml, "recognition_test", base_dir));
   const BopFrame f = simulator.frame(0);
   const testing::LearnedTable table(simulator);
-  const std::span<const float> heights = table.model.heights();
   std::vector<Observed> out;
   for (size_t k = 0; k < f.gt.size(); ++k) {
     const BopObjectGt& g = f.gt[k];
@@ -50,7 +49,7 @@ std::vector<Observed> observe(const std::string& yaml, const std::filesystem::pa
         const float d = f.depth.at(x, y);
         if (d <= 0 || f.instances.at(x, y) != g.instance_id) continue;
         Eigen::Vector3f p = table.T_table_camera * f.camera.unproject(x, y, d).cast<float>();
-        p.z() -= heights.empty() ? 0.0f : heights[static_cast<size_t>(y) * static_cast<size_t>(f.depth.width) + static_cast<size_t>(x)];
+        p.z() -= table.under(static_cast<size_t>(y) * static_cast<size_t>(f.depth.width) + static_cast<size_t>(x));
         if (p.z() > 0.0025f) o.cluster.push_back(p);
       }
     out.push_back(std::move(o));

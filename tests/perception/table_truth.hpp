@@ -62,10 +62,12 @@ struct LearnedTable {
     if (!model.status().ok || !T) throw std::runtime_error("no table model: " + model.status().message);
     T_table_camera = *T;
   }
+  // The table under pixel i as the pipeline measures points from it (table_relative.hpp).
+  float under(size_t i) const { return model.heights().empty() ? 0.0f : TableUnder{model.heights(), &model}.at(static_cast<int>(i)); }
   PreprocessResult preprocess(const DepthImage& depth, const PreprocessConfig& cfg = {}) const {
     PreprocessScratch scratch;
     PreprocessResult pre = perception::preprocess(depth, rays, T_table_camera, cfg, scratch, model.heights());
-    points_above_table(pre, model.heights());
+    points_above_table(pre, TableUnder{model.heights(), &model});
     return pre;
   }
 };

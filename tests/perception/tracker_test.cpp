@@ -29,13 +29,12 @@ class ScenePoints {
  public:
   explicit ScenePoints(const sim::Simulator& sim) : sim_(sim), table_(sim) {}
   std::vector<Eigen::Vector3f> operator()(const BopFrame& f) const {
-    const std::span<const float> h = table_.model.heights();
     std::vector<Eigen::Vector3f> pts;
     for (size_t i = 0; i < table_.rays.size(); ++i) {
       const float z = f.depth.data[i];
       if (z <= 0) continue;
       Eigen::Vector3f p = table_.T_table_camera * (table_.rays[i] * z);
-      p.z() -= h.empty() ? 0.0f : h[i];
+      p.z() -= table_.under(i);
       if (p.z() > 0.0025f) pts.push_back(p);
     }
     return pts;
