@@ -27,7 +27,8 @@ struct PipelineConfig {
   // table pose given (or found) is refined onto it. enabled = false: height above the plane.
   TableModelConfig table_model;
   // With the table model: recognition and tracking see each point's height above the table under
-  // it (its plane-frame z less the model's height at its pixel: table_relative.hpp), so an object
+  // it (its plane-frame z less the model's height at its pixel beyond the model's standard error
+  // there: table_relative.hpp, TableUnder; on a flat table the plane), so an object
   // on a sagging or warped part of the table stands at z = 0 of its model; reported poses are
   // raised by the table under the object, back into the plane's frame; bodies stay in it. false:
   // points above the plane (the model only removes the table).
@@ -133,7 +134,8 @@ struct TrackedObject {
   bool moving = false;
   bool ambiguous = false;     // recognised with rotationally symmetric alternatives
   bool held = false;          // lifted off the table (by a hand): tracked in 6 DoF
-  // Metres: the table model's height above the plane under the object, included in the pose's z
+  // Metres: the table model's height above the plane under the object beyond its standard error
+  // (table_relative.hpp: 0 where the model cannot tell the table from the plane), included in the pose's z
   // (PipelineConfig::points_above_table_model); z − table_height is its height above the table.
   float table_height = 0;
 };
