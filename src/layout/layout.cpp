@@ -274,7 +274,6 @@ struct Pass {
   const CostMap* map = nullptr;
   std::vector<CostMap> covered_maps;   // the map with a lasting body cover as an obstacle, one per cover kept off
   const std::vector<Element>* elements = nullptr;
-  std::vector<bool> leave;             // per element: keeping off a lasting cover (leaving())
   std::vector<int> covered_map_of;     // per element: its index in covered_maps (−1: none)
   std::vector<Eigen::Vector2f> anchors;  // every element's anchor
   double penalty = 0;                  // cost units: the infeasibility penalty, above any feasible cost
@@ -292,13 +291,12 @@ struct Pass {
   Pass& operator=(const Pass&) = delete;
   Pass(const CostMap& m, const std::vector<Element>& es, const std::vector<const cv::Mat1b*>& away_from,
        const LayoutConfig& config, Clock::time_point deadline_, int* evals)
-      : map(&m), elements(&es), leave(es.size(), false), covered_map_of(es.size(), -1), deadline(deadline_), cfg(config),
+      : map(&m), elements(&es), covered_map_of(es.size(), -1), deadline(deadline_), cfg(config),
         evaluations(evals), spot_caches(es.size()), spare_caches(es.size()), pose_caches(es.size()), spare_pose_caches(es.size()) {
     // One covered map per distinct cover (the elements leaving now share this moment's).
     std::vector<const cv::Mat1b*> covers;
     for (size_t i = 0; i < es.size(); ++i) {
       if (!away_from[i]) continue;
-      leave[i] = true;
       const auto it = std::find(covers.begin(), covers.end(), away_from[i]);
       covered_map_of[i] = static_cast<int>(it - covers.begin());
       if (it == covers.end()) {
@@ -312,12 +310,13 @@ struct Pass {
     penalty = 2 * weight_sum + cfg.costs.crossing_weight * static_cast<double>(es.size()) + 10;
   }
   bool any_leave() const { return !covered_maps.empty(); }
+  bool leaves(size_t idx) const { return covered_map_of[idx] >= 0; }  // keeping off a lasting cover (leaving())
 
   // Element idx's problem against `placed`: on the covered map when it leaves (its scans kept
   // apart from the other elements').
   Problem problem(size_t idx, const std::vector<Shown>& placed) {
     Problem p;
-    p.map = leave[idx] ? &covered_maps[static_cast<size_t>(covered_map_of[idx])] : map;
+    p.map = leaves(idx) ? &covered_maps[static_cast<size_t>(covered_map_of[idx])] : map;
     p.e = &(*elements)[idx];
     p.cfg = &cfg.costs;
     p.placed = &placed;
@@ -340,12 +339,12 @@ std::pair<ElementPose, Scored> best_place(Pass& pass, size_t idx, Problem& p, co
                                           PlacedElement& out) {
   const Element& e = *p.e;
   auto best = optimise_element(p, current, pass.cfg, pass.steady);
-  if (pass.leave[idx] && !best.second.feasible) {  // no place off the body: it stays (the usual rules)
+  if (pass.leaves(idx) && !best.second.feasible) {  // no place off the body: it stays (the usual rules)
     p.map = pass.map;
     p.spots = &pass.spare_caches[idx];
     p.pose_costs = pass.steady ? nullptr : &pass.spare_pose_caches[idx];
     best = optimise_element(p, current, pass.cfg, pass.steady);
-  } else if (pass.leave[idx]) {
+  } else if (pass.leaves(idx)) {
     out.reason = "moved from under a lasting hand or arm";
   }
   if (best.second.costs.crossings > 0) pass.contested = true;  // its line crosses an earlier one's
