@@ -5,6 +5,7 @@
 #include <iostream>
 #include <string>
 
+#include "brute_heights.hpp"
 #include "core/depth_cloud.hpp"
 #include "perception/preprocess.hpp"
 #include "sim/simulator.hpp"
@@ -94,16 +95,8 @@ TEST(PreprocessGrazing, GroupsMatchTheirDefinition) {
       PreprocessConfig cfg, off;
       cfg.grazing_min_group = 2;  // on (off by default)
       off.grazing_min_group = 0;
-      std::vector<Eigen::Vector3f> p(n);
-      std::vector<char> above(n, 0), disk_kept(n, 0);
-      for (size_t i = 0; i < n; ++i) {
-        const float z = f.depth.data[i];
-        if (!(z > 0.0f) || !std::isfinite(z)) continue;
-        const Eigen::Vector3f ray = rays[i];
-        const float up_dot = T.linear()(2, 0) * ray.x() + T.linear()(2, 1) * ray.y() + T.linear()(2, 2) * ray.z();
-        above[i] = z * up_dot + T.translation().z() > cfg.height_threshold;  // preprocess's height expression
-        p[i] = T * (ray * z);
-      }
+      const auto [above, p] = brute_heights(f.depth, rays, T, cfg.height_threshold);
+      std::vector<char> disk_kept(n, 0);
       const PreprocessResult without = preprocess(f.depth, rays, T, off);
       for (size_t q = 0; q < without.above_pixels.size(); ++q) {
         const size_t i = static_cast<size_t>(without.above_pixels[q]);

@@ -11,6 +11,7 @@
 #include <map>
 #include <unordered_map>
 
+#include "brute_heights.hpp"
 #include "core/depth_cloud.hpp"
 #include "perception/table_plane.hpp"
 #include "sim/simulator.hpp"
@@ -632,19 +633,10 @@ TEST(Preprocess, IsolatedFilterMatchesTheDiskDefinitionOnSimulatedFrames) {
       if (wide) cfg.neighbour_radius = 0.02f, cfg.connect_distance = 0.02f;  // ≈ 8 px at 95 cm
       const int w = f.depth.width, h = f.depth.height;
       const size_t n = f.depth.size();
-      std::vector<Eigen::Vector3f> p(n);
-      std::vector<char> above(n, 0);
+      const auto [above, p] = brute_heights(f.depth, rays, T, cfg.height_threshold);
       float z_min = std::numeric_limits<float>::infinity();
-      for (size_t i = 0; i < n; ++i) {
-        const float z = f.depth.data[i];
-        if (!(z > 0.0f) || !std::isfinite(z)) continue;
-        const Eigen::Vector3f ray = rays[i];
-        const float up_dot = T.linear()(2, 0) * ray.x() + T.linear()(2, 1) * ray.y() + T.linear()(2, 2) * ray.z();
-        above[i] = z * up_dot + T.translation().z() > cfg.height_threshold;  // preprocess's height expression
-        if (!above[i]) continue;
-        p[i] = T * (ray * z);
-        z_min = std::min(z_min, z);
-      }
+      for (size_t i = 0; i < n; ++i)
+        if (above[i]) z_min = std::min(z_min, f.depth.data[i]);
       float spacing = std::numeric_limits<float>::infinity();  // as preprocess: every 8th pixel
       for (int y = 0; y + 1 < h; y += 8)
         for (int x = 0; x + 1 < w; x += 8) {
